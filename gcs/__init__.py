@@ -1,0 +1,1 @@
+"""Ground-station side: MAVLink missions, mission files, the uploader and the gcs command."""

@@ -1,0 +1,134 @@
+"""Terrain models: ``height_km(x, y)`` vectorised over numpy arrays.
+
+Local frame: x east, y north, z up, all in km, z measured above the scenario's datum (the
+origin's altitude ``alt_m``).  Two kinds:
+
+* :class:`PeaksTerrain` - the paper's model (Table 1, the Duan et al. form)
+  ``z(x, y) = sum_i Z_i exp(-((x - x0_i)/xs_i)^2 - ((y - y0_i)/ys_i)^2)``.
+* :class:`GridTerrain` - a regular height grid (a ``.npy`` array, or an SRTM ``.hgt`` tile
+  resampled onto the local frame), bilinearly interpolated; outside the grid the edge value holds.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.interpolate import RegularGridInterpolator
+
+
+@dataclass(frozen=True)
+class Peak:
+    """One Gaussian peak: centre (km), height above datum (km), spreads (km)."""
+
+    x_km: float
+    y_km: float
+    height_km: float
+    sx_km: float
+    sy_km: float
+
+
+@dataclass(frozen=True)
+class PeaksTerrain:
+    """Sum of Gaussian peaks (the paper's terrain, Table 1)."""
+
+    peaks: tuple[Peak, ...]
+    kind: str = field(default="peaks", init=False)
+
+    def height_km(self, x, y):
+        """Terrain height in km above the datum at local (x, y) km; arrays broadcast."""
+        x = np.asarray(x, dtype=float)
+        y = np.asarray(y, dtype=float)
+        z = np.zeros(np.broadcast(x, y).shape)
+        for p in self.peaks:
+            z = z + p.height_km * np.exp(-(((x - p.x_km) / p.sx_km) ** 2) - (((y - p.y_km) / p.sy_km) ** 2))
+        return z
+
+    def max_height_km(self) -> float:
+        """An upper bound of the terrain height (km), used for sizing pictures."""
+        return float(sum(p.height_km for p in self.peaks)) if self.peaks else 0.0
+
+
+@dataclass(frozen=True, eq=False)
+class GridTerrain:
+    """Height grid ``heights_km[iy, ix]`` at ``x0 + ix*cell``, ``y0 + iy*cell`` (km)."""
+
+    heights_km: np.ndarray
+    x0_km: float
+    y0_km: float
+    cell_km: float
+    source: str = ""
+    kind: str = field(default="grid", init=False)
+
+    def __post_init__(self):
+        h = np.asarray(self.heights_km, dtype=float)
+        ny, nx = h.shape
+        xs = self.x0_km + self.cell_km * np.arange(nx)
+        ys = self.y0_km + self.cell_km * np.arange(ny)
+        interp = RegularGridInterpolator((ys, xs), h, method="linear", bounds_error=False, fill_value=None)
+        object.__setattr__(self, "_interp", interp)
+        object.__setattr__(self, "_xr", (xs[0], xs[-1]))
+        object.__setattr__(self, "_yr", (ys[0], ys[-1]))
+
+    def height_km(self, x, y):
+        """Bilinear terrain height (km above datum) at local (x, y) km; clamped at the edges."""
+        x = np.asarray(x, dtype=float)
+        y = np.asarray(y, dtype=float)
+        shape = np.broadcast(x, y).shape
+        xb = np.clip(np.broadcast_to(x, shape), *self._xr)
+        yb = np.clip(np.broadcast_to(y, shape), *self._yr)
+        pts = np.stack([yb.ravel(), xb.ravel()], axis=-1)
+        return self._interp(pts).reshape(shape)
+
+    def max_height_km(self) -> float:
+        return float(np.max(self.heights_km))
+
+
+def read_hgt(path) -> tuple[np.ndarray, float, float]:
+    """Read an SRTM ``.hgt`` tile: (heights_m[row, col] north-up, lat_sw_deg, lon_sw_deg).
+
+    The tile is big-endian int16, square (1201 or 3601 samples), named like ``S36E149.hgt`` after
+    its south-west corner; -32768 marks a void (filled here with the tile's minimum).
+    """
+    import os
+
+    name = os.path.basename(str(path)).upper()
+    if len(name) < 11 or name[0] not in "NS" or name[3] not in "EW":
+        raise ValueError(f"{path}: an SRTM tile is named like N47E008.hgt (south-west corner)")
+    try:
+        lat = int(name[1:3]) * (1 if name[0] == "N" else -1)
+        lon = int(name[4:7]) * (1 if name[3] == "E" else -1)
+    except ValueError:
+        raise ValueError(f"{path}: an SRTM tile is named like N47E008.hgt (south-west corner)") from None
+    raw = np.fromfile(path, dtype=">i2")
+    n = int(round(np.sqrt(raw.size)))
+    if n * n != raw.size or n not in (1201, 3601):
+        raise ValueError(f"{path}: {raw.size} samples; an SRTM tile has 1201^2 or 3601^2")
+    h = raw.reshape(n, n).astype(float)
+    void = h == -32768
+    if void.all():
+        raise ValueError(f"{path}: every sample is a void")
+    h[void] = h[~void].min()
+    return h, float(lat), float(lon)
+
+
+def hgt_to_local_grid(path, origin_lat, origin_lon, origin_alt_m, x_range, y_range, cell_km) -> GridTerrain:
+    """Resample an SRTM tile onto the local ENU frame around the origin (geodesy by pymap3d).
+
+    Heights become km above the datum: ``(h_amsl_m - origin_alt_m) / 1000``.
+    """
+    import pymap3d
+
+    h, lat_sw, lon_sw = read_hgt(path)
+    n = h.shape[0]
+    xs = np.arange(x_range[0], x_range[1] + cell_km / 2, cell_km)
+    ys = np.arange(y_range[0], y_range[1] + cell_km / 2, cell_km)
+    gx, gy = np.meshgrid(xs, ys)
+    lat, lon, _ = pymap3d.enu2geodetic(gx * 1000.0, gy * 1000.0, 0.0, origin_lat, origin_lon, origin_alt_m)
+    # row 0 is the north edge of the tile
+    row = (lat_sw + 1.0 - lat) * (n - 1)
+    col = (lon - lon_sw) * (n - 1)
+    if row.min() < 0 or row.max() > n - 1 or col.min() < 0 or col.max() > n - 1:
+        raise ValueError(f"{path}: the airspace reaches outside this SRTM tile")
+    interp = RegularGridInterpolator((np.arange(n), np.arange(n)), h, method="linear")
+    hm = interp(np.stack([row.ravel(), col.ravel()], axis=-1)).reshape(gx.shape)
+    return GridTerrain((hm - origin_alt_m) / 1000.0, float(xs[0]), float(ys[0]), float(cell_km), source=str(path))

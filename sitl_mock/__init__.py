@@ -1,0 +1,1 @@
+"""A mock MAVLink vehicle endpoint: several vehicles, mission protocol, kinematic flight, faults."""
