@@ -1,0 +1,61 @@
+"""MissionItem and Mission: exactly the fields of MAVLink's MISSION_ITEM_INT.
+
+``x`` and ``y`` are latitude and longitude in degE7 integers, ``z`` the altitude in metres in the
+item's ``frame``.  Frozen so a mission built and checked cannot change on its way to a vehicle.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+
+MISSION_TYPE_MISSION = 0
+MISSION_TYPE_FENCE = 1
+MISSION_TYPE_RALLY = 2
+
+
+@dataclass(frozen=True)
+class MissionItem:
+    seq: int
+    frame: int
+    command: int
+    current: int
+    autocontinue: int
+    param1: float
+    param2: float
+    param3: float
+    param4: float
+    x: int
+    y: int
+    z: float
+    mission_type: int = MISSION_TYPE_MISSION
+
+    def with_seq(self, seq: int) -> "MissionItem":
+        return replace(self, seq=seq)
+
+    def to_message(self, mav, target_system: int, target_component: int = 1):
+        """The pymavlink MISSION_ITEM_INT message for this item (``mav`` is a MAVLink object)."""
+        return mav.mission_item_int_encode(
+            target_system, target_component, self.seq, self.frame, self.command, self.current,
+            self.autocontinue, self.param1, self.param2, self.param3, self.param4,
+            self.x, self.y, self.z, self.mission_type,
+        )
+
+    @classmethod
+    def from_message(cls, m) -> "MissionItem":
+        """From a received MISSION_ITEM_INT (pymavlink message object)."""
+        return cls(
+            int(m.seq), int(m.frame), int(m.command), int(m.current), int(m.autocontinue),
+            float(m.param1), float(m.param2), float(m.param3), float(m.param4),
+            int(m.x), int(m.y), float(m.z), int(getattr(m, "mission_type", 0)),
+        )
+
+
+@dataclass(frozen=True)
+class Mission:
+    """The items one vehicle (``sysid``) flies, in seq order 0..n-1."""
+
+    sysid: int
+    items: tuple[MissionItem, ...] = field(default_factory=tuple)
+    mission_type: int = MISSION_TYPE_MISSION
+
+    def __len__(self) -> int:
+        return len(self.items)
