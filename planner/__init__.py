@@ -23,3 +23,7 @@ __all__ = [
     "Peak", "PeaksTerrain", "PlanResult", "Scenario", "ScenarioError", "Vehicle", "VehiclePlan",
     "load_scenario", "scenario_from_dict",
 ]
+
+from .core import plan  # noqa: E402
+
+__all__.append("plan")

@@ -1,0 +1,172 @@
+"""Ant colonies on the lattice: the walk (6), (8); pheromone updates (9)-(13); DE (14)-(16).
+
+Pheromone lives on directed lattice edges: ``tau[c, a, k]`` for colony c, from node a along
+lattice offset k.  Every operator takes the random generator explicitly.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True, eq=False)
+class Walks:
+    """Routes of a batch of ants.  ``nodes[i, :steps[i]+1]`` and ``dirs[i, :steps[i]]``; ``ok``."""
+
+    nodes: np.ndarray
+    dirs: np.ndarray
+    steps: np.ndarray
+    ok: np.ndarray
+
+    def route(self, i: int) -> np.ndarray:
+        return self.nodes[i, : self.steps[i] + 1]
+
+
+def transition_probabilities(tau_row, eta_row, allowed, alpha, beta):
+    """Eq. (6): p_ab = tau_ab^alpha eta_ab^beta / sum_{e allowed} tau_ae^alpha eta_ae^beta.
+
+    Rows are candidate neighbours b of the current node a; forbidden ones get 0.  A row with no
+    allowed neighbour gets all zeros (a dead end).
+    """
+    w = np.where(allowed, np.power(tau_row, alpha) * np.power(eta_row, beta), 0.0)
+    tot = w.sum(axis=-1, keepdims=True)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.where(tot > 0, w / tot, 0.0)
+
+
+def heuristic(pos: np.ndarray, goal: np.ndarray, floor_km: float = 1e-3) -> np.ndarray:
+    """Eq. (8): eta_b = 1 / d(b, goal) (km^-1), floored so the goal node itself is finite."""
+    d = np.linalg.norm(pos - goal, axis=1)
+    return 1.0 / np.maximum(d, floor_km)
+
+
+def walk(nbr, tau, eta, dgoal, colony_of_ant, start, goal, alpha, beta, rng, max_steps=None) -> Walks:
+    """Every ant walks from its colony's start node to its goal node, all ants in lock-step.
+
+    Moves follow eq. (6) over the unvisited free neighbours; among them only those that bring
+    the ant closer to its goal are allowed when there is one (**[choice]** a progress rule, so the
+    weak 1/d heuristic of eq. (8) still gives directed walks).  Nodes are never revisited; an ant
+    in a dead end steps back along its own route (the dead end stays visited) and fails only when
+    it backs out of its start.  ``tau`` (C, N, K), ``eta`` and ``dgoal`` (C, N).
+    """
+    N, K = nbr.shape
+    A = len(colony_of_ant)
+    col = np.asarray(colony_of_ant)
+    if max_steps is None:
+        max_steps = 2 * N + 2
+    nb = np.where(nbr < 0, N, nbr)  # index N: a sentinel that is always "visited"
+    eta_b = np.concatenate([np.power(eta, beta), np.zeros((eta.shape[0], 1))], axis=1)
+    dg = np.concatenate([dgoal, np.full((dgoal.shape[0], 1), np.inf)], axis=1)
+    visited = np.zeros((A, N + 1), dtype=bool)
+    visited[:, N] = True
+    cur = np.asarray(start)[col].copy()
+    tgt = np.asarray(goal)[col]
+    ar = np.arange(A)
+    visited[ar, cur] = True
+    cap = min(max_steps, N) + 1
+    nodes = np.full((A, cap), -1, dtype=int)
+    dirs = np.full((A, cap), -1, dtype=int)
+    nodes[:, 0] = cur
+    depth = np.zeros(A, dtype=int)
+    done = cur == tgt
+    failed = np.zeros(A, dtype=bool)
+    tau_a = np.power(tau, alpha)
+    for _ in range(max_steps):
+        act = np.nonzero(~(done | failed))[0]
+        if len(act) == 0:
+            break
+        c = cur[act]
+        ca = col[act]
+        cand = nb[c]  # (a, K)
+        allowed = ~visited[act[:, None], cand]
+        closer = dg[ca[:, None], cand] < dg[ca, c][:, None]
+        prog = allowed & closer
+        use = np.where(prog.any(axis=1)[:, None], prog, allowed)
+        w = np.where(use, tau_a[ca, c] * eta_b[ca[:, None], cand], 0.0)
+        cs = np.cumsum(w, axis=1)
+        tot = cs[:, -1]
+        dead = tot <= 0
+        u = (1.0 - rng.random(len(act))) * tot  # in (0, tot]
+        k = np.argmax(cs >= u[:, None], axis=1)
+        # moves
+        mv = act[~dead]
+        if len(mv):
+            km = k[~dead]
+            nxt = cand[~dead, km]
+            depth[mv] += 1
+            nodes[mv, depth[mv]] = nxt
+            dirs[mv, depth[mv] - 1] = km
+            visited[mv, nxt] = True
+            cur[mv] = nxt
+            done[mv] = nxt == tgt[mv]
+        # dead ends: step back
+        bk = act[dead]
+        if len(bk):
+            depth[bk] -= 1
+            gone = depth[bk] < 0
+            failed[bk[gone]] = True
+            live = bk[~gone]
+            cur[live] = nodes[live, depth[live]]
+    return Walks(nodes, dirs, depth.copy(), done & ~failed)
+
+
+def route_lengths(walks: Walks, edge_km: np.ndarray) -> np.ndarray:
+    """Lattice length (km) of each ant's route; inf for an ant that did not arrive."""
+    d = np.where(walks.dirs >= 0, edge_km[np.maximum(walks.dirs, 0)], 0.0)
+    L = d.sum(axis=1)
+    return np.where(walks.ok, L, np.inf)
+
+
+def deposit(tau_c: np.ndarray, walks: Walks, which: np.ndarray, amount: np.ndarray) -> None:
+    """Add ``amount[j]`` on every edge of route ``which[j]`` (in place, eq. 10-11's sum)."""
+    for j, i in enumerate(which):
+        s = walks.steps[i]
+        if s <= 0 or not np.isfinite(amount[j]):
+            continue
+        np.add.at(tau_c, (walks.nodes[i, :s], walks.dirs[i, :s]), amount[j])
+
+
+def classical_update(tau_c, walks, ants, costs, rho, q):
+    """Eqs. (9)-(11): tau <- (1 - rho) tau + sum_l Q / J_l over the edges ant l used."""
+    tau_c *= 1.0 - rho
+    good = [i for i in ants if np.isfinite(costs[i])]
+    deposit(tau_c, walks, np.array(good, int), q / np.asarray(costs)[good])
+
+
+def maxmin_update(tau_c, walks, best, best_cost, rho, q, tau_min, tau_max):
+    """Eqs. (12)-(13): evaporate, let only the best ant deposit Q / J_best, clamp to [tau_min, tau_max]."""
+    tau_c *= 1.0 - rho
+    if best is not None and np.isfinite(best_cost):
+        deposit(tau_c, walks, np.array([best]), np.array([q / best_cost]))
+    np.clip(tau_c, tau_min, tau_max, out=tau_c)
+
+
+def de_mutation(taus: np.ndarray, n: int, F: float, rng) -> tuple[np.ndarray, tuple[int, int, int]]:
+    """Eq. (14): tau1_n = tau_r1 + F (tau_r2 - tau_r3), r1, r2, r3 distinct colonies at random.
+
+    With exactly three colonies this is a random permutation of the three (the paper's setup);
+    with more, three are drawn without replacement.  ``n`` is the target (unused in the draw but
+    kept for the record of which trial this is).
+    """
+    C = len(taus)
+    if C < 3:
+        raise ValueError("DE mutation needs at least three colonies")
+    r1, r2, r3 = (int(v) for v in rng.choice(C, size=3, replace=False))
+    return taus[r1] + F * (taus[r2] - taus[r3]), (r1, r2, r3)
+
+
+def de_crossover(target: np.ndarray, mutant: np.ndarray, CR: float, tau_min: float, tau_max: float, rng) -> np.ndarray:
+    """Eq. (15): binomial crossover element by element, then clamp to [tau_min, tau_max].
+
+    Take the mutant's value where rand <= CR, the target's elsewhere; one element chosen at
+    random always comes from the mutant.
+    """
+    mask = rng.random(target.shape) <= CR
+    mask.flat[int(rng.integers(target.size))] = True
+    return np.clip(np.where(mask, mutant, target), tau_min, tau_max)
+
+
+def de_select(L_best1: float, L_best2: float) -> bool:
+    """Eq. (16): greedy selection; True means keep the trial matrix (its best route is shorter)."""
+    return bool(L_best2 < L_best1)

@@ -1,0 +1,85 @@
+"""The airspace as a 3D lattice: free nodes and the free straight edges between 26-neighbours.
+
+Nodes sit at ``x0 + i*grid_km``, ``y0 + j*grid_km``, ``k*grid_z_km`` (k >= 1) and are free when
+above terrain + clearance, below z_max and outside no-fly zones.  An edge is kept only when the
+straight segment between its nodes is free on the continuous terrain: a coarse pass samples every
+50 m, and edges that come within 20 m of the limit there are re-checked every 10 m.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from itertools import product
+
+import numpy as np
+
+from .validity import SAMPLE_KM, TOL_KM, Space
+
+OFFSETS = np.array([d for d in product((-1, 0, 1), repeat=3) if d != (0, 0, 0)], dtype=int)  # (26, 3)
+NODE_MARGIN_KM = 0.002  # nodes keep 2 m above the clearance surface so edges leaving them can pass
+
+
+@dataclass(frozen=True, eq=False)
+class Lattice:
+    """``pos[n]`` node positions (km); ``nbr[n, k]`` neighbour via OFFSETS[k] or -1; ``edge_km[k]``."""
+
+    pos: np.ndarray
+    nbr: np.ndarray
+    edge_km: np.ndarray
+    shape: tuple[int, int, int]
+
+    @property
+    def n(self) -> int:
+        return len(self.pos)
+
+    def nearest_free(self, p, k: int = 64) -> np.ndarray:
+        """Indices of up to ``k`` nodes (with at least one edge) nearest to point p, nearest first."""
+        has_edge = (self.nbr >= 0).any(axis=1)
+        idx = np.nonzero(has_edge)[0]
+        d = np.linalg.norm(self.pos[idx] - np.asarray(p, float), axis=1)
+        o = np.argsort(d, kind="stable")[:k]
+        return idx[o]
+
+
+def build_lattice(space: Space, grid_km: float, grid_z_km: float) -> Lattice:
+    xs = np.arange(space.x_km[0], space.x_km[1] + 1e-9, grid_km)
+    ys = np.arange(space.y_km[0], space.y_km[1] + 1e-9, grid_km)
+    zs = np.arange(grid_z_km, space.z_max_km + 1e-9, grid_z_km)
+    if len(zs) == 0:
+        zs = np.array([space.z_max_km])
+    nx, ny, nz = len(xs), len(ys), len(zs)
+    gx, gy, gz = np.meshgrid(xs, ys, zs, indexing="ij")
+    pos_all = np.stack([gx.ravel(), gy.ravel(), gz.ravel()], axis=1)
+    free = space.margin_km(pos_all) >= NODE_MARGIN_KM
+    # compact index of free nodes
+    compact = np.full(len(pos_all), -1, dtype=int)
+    compact[free] = np.arange(int(free.sum()))
+    pos = pos_all[free]
+    ijk = np.stack(np.unravel_index(np.nonzero(free)[0], (nx, ny, nz)), axis=1)
+    n = len(pos)
+    nbr = np.full((n, len(OFFSETS)), -1, dtype=int)
+    step = np.array([grid_km, grid_km, grid_z_km])
+    edge_km = np.linalg.norm(OFFSETS * step, axis=1)
+    dims = np.array([nx, ny, nz])
+    # check each undirected edge once (13 of the 26 offsets), then mirror
+    half = [k for k, d in enumerate(OFFSETS) if tuple(d) > (0, 0, 0)]
+    opposite = {k: int(np.nonzero((OFFSETS == -OFFSETS[k]).all(axis=1))[0][0]) for k in range(len(OFFSETS))}
+    for k in half:
+        t = ijk + OFFSETS[k]
+        inb = ((t >= 0) & (t < dims)).all(axis=1)
+        src = np.nonzero(inb)[0]
+        flat = np.ravel_multi_index(tuple(t[src].T), (nx, ny, nz))
+        dst = compact[flat]
+        keep = dst >= 0
+        src, dst = src[keep], dst[keep]
+        if len(src) == 0:
+            continue
+        m = space.segments_margin(pos[src], pos[dst], step_km=0.05)
+        ok = m >= 0.02
+        near = (~ok) & (m >= -TOL_KM)
+        if near.any():
+            fine = space.segments_margin(pos[src[near]], pos[dst[near]], step_km=SAMPLE_KM) >= -TOL_KM
+            ok[np.nonzero(near)[0][fine]] = True
+        s, d = src[ok], dst[ok]
+        nbr[s, k] = d
+        nbr[d, opposite[k]] = s
+    return Lattice(pos, nbr, edge_km, (nx, ny, nz))

@@ -1,0 +1,246 @@
+"""From a lattice route to a flyable path that keeps every constraint, and the final check.
+
+1. shortcut ("string pulling") on the continuous terrain, then relax the corners toward their
+   neighbours while the legs stay free (a taut string along the clearance surface);
+2. enforce the turn limit (18) by cutting corners that turn too sharply;
+3. split legs longer than L_max (17);
+4. check the result by sampling every 10 m; any violation is reported, never hidden.
+
+Take-off and landing: a start (goal) at or below terrain + clearance gets a vertical leg up to
+(down from) the clearance surface; that leg counts in the length, the clearance check does not
+apply along it, and the turn limit does not apply at its top corner.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .scenario import Scenario, Vehicle
+from .validity import SAMPLE_KM, TOL_KM, Space
+
+
+@dataclass(frozen=True)
+class Ends:
+    """Fixed ends of a vehicle's path: start S, top of climb T (== S when airborne), approach point
+    G' above the goal (== G when airborne) and goal G, all km."""
+
+    start: np.ndarray
+    top: np.ndarray
+    approach: np.ndarray
+    goal: np.ndarray
+
+    @property
+    def takeoff(self) -> bool:
+        return bool(np.linalg.norm(self.top - self.start) > TOL_KM)
+
+    @property
+    def landing(self) -> bool:
+        return bool(np.linalg.norm(self.approach - self.goal) > TOL_KM)
+
+
+def vehicle_ends(space: Space, v: Vehicle) -> Ends:
+    S = np.array(v.start_km, float)
+    G = np.array(v.goal_km, float)
+    c = space.clearance_km
+    gs = float(space.ground_km(S[0], S[1])) + c
+    gg = float(space.ground_km(G[0], G[1])) + c
+    T = np.array([S[0], S[1], gs]) if S[2] < gs - TOL_KM else S.copy()
+    Ga = np.array([G[0], G[1], gg]) if G[2] < gg - TOL_KM else G.copy()
+    return Ends(S, T, Ga, G)
+
+
+def path_length_km(path: np.ndarray) -> float:
+    return float(np.linalg.norm(np.diff(path, axis=0), axis=1).sum())
+
+
+def turn_angles_deg(path: np.ndarray) -> np.ndarray:
+    """Eq. (18): angle (deg) between consecutive segments a_i, a_(i+1) at each interior vertex."""
+    a = np.diff(path, axis=0)
+    n = np.linalg.norm(a, axis=1)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        cos = (a[:-1] * a[1:]).sum(axis=1) / (n[:-1] * n[1:])
+    return np.degrees(np.arccos(np.clip(cos, -1.0, 1.0)))
+
+
+def _no_coop(_mid):
+    return 0.0
+
+
+def shortcut(space: Space, pts: np.ndarray, coop=_no_coop) -> np.ndarray:
+    """Greedy string pulling: from each kept point jump to the farthest later point in free sight.
+
+    ``coop(points) -> shortfall`` scores the separation to the other vehicles; a jump is taken only
+    if it does not make that score worse (so smoothing never breaks the cooperation)."""
+    out = [0]
+    i = 0
+    n = len(pts)
+    while i < n - 1:
+        js = np.arange(i + 1, n)
+        ok = space.segments_ok(np.repeat(pts[i][None], len(js), 0), pts[js])
+        ok[0] = True  # the next point of a valid route is always reachable
+        base = coop(np.concatenate([pts[out], pts[i + 1 :]]))
+        nxt = i + 1
+        for j in js[np.nonzero(ok)[0]][::-1]:
+            if j == i + 1 or coop(np.concatenate([pts[out], pts[j:]])) <= base + 1e-12:
+                nxt = int(j)
+                break
+        i = nxt
+        out.append(i)
+    return pts[out]
+
+
+def relax(space: Space, pts: np.ndarray, sweeps: int = 30, coop=_no_coop) -> np.ndarray:
+    """Move each interior vertex toward the midpoint of its neighbours while both legs stay free,
+    and drop vertices whose neighbours see each other: shortens toward the taut path.  Moves
+    that worsen ``coop`` (separation shortfall) are refused."""
+    p = pts.copy()
+    score = coop(p)
+    for _ in range(sweeps):
+        moved = 0.0
+        i = 1
+        while i < len(p) - 1:
+            a, v, b = p[i - 1], p[i], p[i + 1]
+            if space.segments_ok(a[None], b[None])[0]:
+                q = np.delete(p, i, axis=0)
+                sq = coop(q)
+                if sq <= score + 1e-12:
+                    p, score = q, sq
+                    moved += 1.0
+                    continue
+            mid = 0.5 * (a + b)
+            for lam in (0.5, 0.25, 0.1):
+                c = v + lam * (mid - v)
+                if not space.segments_ok(np.stack([a, c]), np.stack([c, b])).all():
+                    continue
+                q = p.copy()
+                q[i] = c
+                sq = coop(q)
+                if sq <= score + 1e-12:
+                    score = sq
+                    moved += float(np.linalg.norm(c - v))
+                    p = q
+                    break
+            i += 1
+        if moved < 1e-4:
+            break
+    return p
+
+
+def limit_turns(space: Space, pts: np.ndarray, max_turn_deg: float, rounds: int = 12, coop=_no_coop) -> tuple[np.ndarray, str]:
+    """Cut every corner that turns more than ``max_turn_deg`` (18) with a chord; a chord that is not
+    free is tried shorter.  Returns the path and "" or the reason it could not be fixed.  The first
+    and last vertices are the path's fixed ends (no turn there)."""
+    p = pts.copy()
+    for _ in range(rounds):
+        ang = turn_angles_deg(p)
+        bad = np.nonzero(ang > max_turn_deg + 1e-9)[0]
+        if len(bad) == 0:
+            return p, ""
+        i = int(bad[0]) + 1
+        a, v, b = p[i - 1], p[i], p[i + 1]
+        la, lb = np.linalg.norm(a - v), np.linalg.norm(b - v)
+        done = False
+        for frac in (0.45, 0.3, 0.2, 0.1, 0.05, 0.02):
+            s = frac * min(la, lb)
+            c1 = v + s * (a - v) / la
+            c2 = v + s * (b - v) / lb
+            if space.segments_ok(np.stack([a, c1, c2]), np.stack([c1, c2, b])).all():
+                q = np.concatenate([p[:i], [c1, c2], p[i + 1 :]])
+                if coop(q) <= coop(p) + 1e-12:
+                    p = q
+                    done = True
+                    break
+        if not done:
+            return p, f"turn of {ang[i - 1]:.1f} deg at ({v[0]:.2f}, {v[1]:.2f}, {v[2]:.3f}) km cannot be cut within the free space"
+    ang = turn_angles_deg(p)
+    if (ang > max_turn_deg + 1e-9).any():
+        return p, f"turn limit {max_turn_deg} deg still exceeded after {rounds} corner cuts ({ang.max():.1f} deg)"
+    return p, ""
+
+
+def split_long(pts: np.ndarray, max_km: float) -> np.ndarray:
+    """Eq. (17): split each leg longer than L_max into equal collinear pieces."""
+    out = [pts[0]]
+    for a, b in zip(pts[:-1], pts[1:]):
+        L = float(np.linalg.norm(b - a))
+        n = max(1, int(np.ceil(L / max_km - 1e-9)))
+        for k in range(1, n + 1):
+            out.append(a + (b - a) * (k / n))
+    return np.array(out)
+
+
+def assemble(ends: Ends, mid: np.ndarray) -> np.ndarray:
+    """Start + (vertical take-off leg) + mid + (vertical landing leg) + goal."""
+    pieces = []
+    if ends.takeoff:
+        pieces.append(ends.start[None])
+    pieces.append(mid)
+    if ends.landing:
+        pieces.append(ends.goal[None])
+    return np.concatenate(pieces)
+
+
+def smooth_route(space: Space, scenario: Scenario, ends: Ends, core: np.ndarray, coop=None) -> tuple[np.ndarray, str]:
+    """Full path from the lattice route ``core`` (attach nodes included) between the fixed ends.
+
+    ``coop(path) -> shortfall`` (optional) scores a whole path's separation to the vehicles already
+    fixed; no smoothing step may make it worse."""
+    c = scenario.constraints
+    f = _no_coop if coop is None else (lambda mid: coop(assemble(ends, mid)))
+    mid = np.concatenate([[ends.top], core, [ends.approach]])
+    mid = shortcut(space, mid, f)
+    mid = relax(space, mid, coop=f)
+    mid, why = limit_turns(space, mid, c.max_turn_deg, coop=f)
+    path = assemble(ends, mid)
+    path = split_long(path, c.max_segment_km)
+    return path, why
+
+
+def check_path(space: Space, scenario: Scenario, ends: Ends, path: np.ndarray) -> list[str]:
+    """Every constraint of the final path, sampled every 10 m; returns the violations (empty = ok)."""
+    c = scenario.constraints
+    out = []
+    path = np.asarray(path, float)
+    if len(path) < 2:
+        return ["path has fewer than two points"]
+    if np.linalg.norm(path[0] - ends.start) > TOL_KM or np.linalg.norm(path[-1] - ends.goal) > TOL_KM:
+        out.append("path does not run from the start to the goal")
+    seg = np.linalg.norm(np.diff(path, axis=0), axis=1)
+    if (seg < 1e-6).any():
+        out.append(f"zero-length leg at vertex {int(np.argmax(seg < 1e-6)) + 1}")
+    if (seg > c.max_segment_km + 1e-9).any():
+        i = int(np.argmax(seg))
+        out.append(f"leg {i + 1} is {seg[i]:.3f} km, longer than max_segment_km {c.max_segment_km}")
+    # vertical take-off / landing legs are exempt from clearance and from the turn limit at their top
+    first = 1 if ends.takeoff else 0
+    last = len(path) - 2 if ends.landing else len(path) - 1
+    for i in range(len(path) - 1):
+        a, b = path[i], path[i + 1]
+        if i < first or i >= last:
+            if np.hypot(*(b - a)[:2]) > TOL_KM:
+                out.append(f"leg {i + 1}: take-off / landing leg is not vertical")
+            if max(a[2], b[2]) > space.z_max_km + TOL_KM:
+                out.append(f"leg {i + 1}: above z_max {space.z_max_km} km")
+            continue
+        n = max(2, int(np.ceil(np.linalg.norm(b - a) / SAMPLE_KM)) + 1)
+        pts = a + (b - a) * np.linspace(0, 1, n)[:, None]
+        m = space.margin_km(pts)
+        if (m < -TOL_KM).any():
+            j = int(np.argmin(m))
+            q = pts[j]
+            ground = float(space.ground_km(q[0], q[1]))
+            why = "in a no-fly zone or outside the airspace"
+            if q[2] > space.z_max_km + TOL_KM:
+                why = f"above z_max {space.z_max_km} km"
+            elif q[2] < ground + space.clearance_km - TOL_KM:
+                why = f"{1000 * (q[2] - ground):.1f} m above terrain, clearance is {1000 * space.clearance_km:.0f} m"
+            out.append(f"leg {i + 1} at ({q[0]:.3f}, {q[1]:.3f}, {q[2]:.3f}) km: {why}")
+    ang = turn_angles_deg(path)
+    for j, a in enumerate(ang):
+        v = j + 1  # vertex index
+        if (ends.takeoff and v == 1) or (ends.landing and v == len(path) - 2):
+            continue
+        if a > c.max_turn_deg + 1e-6:
+            out.append(f"turn of {a:.1f} deg at vertex {v}, limit {c.max_turn_deg} deg")
+    return out

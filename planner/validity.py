@@ -1,0 +1,81 @@
+"""Validity: is a point or a straight segment free?  (OMPL's "state validity checker".)
+
+Free means: inside the airspace's x/y bounds, at or below z_max, at or above terrain + clearance,
+and outside every no-fly cylinder.  Segments are checked on the continuous terrain by sampling
+along them (10 m by default), not only at their ends.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from .scenario import Scenario
+
+TOL_KM = 1e-6  # 1 mm: floating-point slack on every inequality
+SAMPLE_KM = 0.01  # the 10 m sampling of the final check
+
+
+class Space:
+    """The free airspace of a scenario; every method is vectorised over points."""
+
+    def __init__(self, scenario: Scenario):
+        self.scenario = scenario
+        self.terrain = scenario.terrain
+        a = scenario.airspace
+        self.x_km = a.x_km
+        self.y_km = a.y_km
+        self.z_max_km = a.z_max_km
+        self.clearance_km = scenario.constraints.clearance_km
+        nf = scenario.no_fly
+        self._nf = np.array([[z.x_km, z.y_km, z.radius_km, z.top_km] for z in nf], float).reshape(-1, 4)
+
+    def ground_km(self, x, y):
+        return self.terrain.height_km(x, y)
+
+    def margin_km(self, p: np.ndarray) -> np.ndarray:
+        """Signed distance-like margin (km) of points (..., 3): >= 0 is free.
+
+        The minimum of: height above terrain + clearance, depth below z_max, distance inside the
+        x/y bounds, and, per no-fly cylinder, the larger of horizontal distance outside its radius
+        and height above its top.
+        """
+        p = np.asarray(p, float)
+        x, y, z = p[..., 0], p[..., 1], p[..., 2]
+        m = z - (self.terrain.height_km(x, y) + self.clearance_km)
+        m = np.minimum(m, self.z_max_km - z)
+        m = np.minimum(m, np.minimum(x - self.x_km[0], self.x_km[1] - x))
+        m = np.minimum(m, np.minimum(y - self.y_km[0], self.y_km[1] - y))
+        for cx, cy, r, top in self._nf:
+            outside = np.hypot(x - cx, y - cy) - r
+            m = np.minimum(m, np.maximum(outside, z - top))
+        return m
+
+    def points_ok(self, p: np.ndarray) -> np.ndarray:
+        return self.margin_km(p) >= -TOL_KM
+
+    def segments_margin(self, a: np.ndarray, b: np.ndarray, step_km: float = SAMPLE_KM, chunk: int = 400_000) -> np.ndarray:
+        """Minimum margin (km) along each segment a[i] -> b[i], sampled at most ``step_km`` apart."""
+        a = np.atleast_2d(np.asarray(a, float))
+        b = np.atleast_2d(np.asarray(b, float))
+        a, b = np.broadcast_arrays(a, b)
+        n = len(a)
+        out = np.empty(n)
+        length = np.linalg.norm(b - a, axis=1)
+        counts = np.maximum(2, np.ceil(length / step_km).astype(int) + 1)
+        order = np.argsort(counts)
+        i = 0
+        while i < n:
+            # group segments of similar sample count so the padded block stays small
+            c = counts[order[i]]
+            j = i + 1
+            while j < n and counts[order[j]] <= max(c * 2, c + 8) and (j - i + 1) * counts[order[j]] <= chunk:
+                j += 1
+            idx = order[i:j]
+            k = counts[idx].max()
+            t = np.linspace(0.0, 1.0, k)
+            pts = a[idx, None, :] + (b[idx] - a[idx])[:, None, :] * t[None, :, None]
+            out[idx] = self.margin_km(pts).min(axis=1)
+            i = j
+        return out
+
+    def segments_ok(self, a, b, step_km: float = SAMPLE_KM) -> np.ndarray:
+        return self.segments_margin(a, b, step_km) >= -TOL_KM
