@@ -307,11 +307,14 @@ def plot_altitude_profiles(scenario, plan, path, **kw) -> str:
 # ----------------------------------------------------------------------------- convergence
 
 
-def fig_convergence(plan, *, title: str | None = None, bounds_km: Mapping[int, float] | None = None):
+def fig_convergence(plan, *, title: str | None = None, bounds_km: Mapping[int, float] | None = None,
+                    iterations_per_run: int | None = None):
     """Best route cost (km) after each iteration, one line per colony (figures 7 and 9).
 
     ``bounds_km`` (default: each vehicle's straight-line length |goal - start|) is drawn dotted
-    as the lower bound no route can beat.
+    as the lower bound no route can beat.  The planner appends a separation re-plan's
+    iterations to the colony's history (its best cost restarts, judged against the others'
+    final paths); given ``iterations_per_run`` (the scenario's Nc_max) each restart is marked.
     """
     fig, ax = plt.subplots(figsize=SIZE_WIDE, dpi=DPI, layout="constrained")
     colors = vehicle_colors(plan)
@@ -330,6 +333,10 @@ def fig_convergence(plan, *, title: str | None = None, bounds_km: Mapping[int, f
             ax.axhline(bounds_km[k], color=c, ls=":", lw=1.2)
     if bounds_km:
         ax.plot([], [], color="gray", ls=":", label="straight-line bound (per colour)")
+    longest = max((len(h) for h in plan.history.values()), default=0)
+    if iterations_per_run and longest > iterations_per_run:
+        for j, b in enumerate(range(iterations_per_run, longest, iterations_per_run)):
+            ax.axvline(b + 0.5, color="gray", ls="--", lw=1, label="separation re-plan starts" if j == 0 else None)
     ax.set_xlabel("iteration")
     ax.set_ylabel("best route cost so far (km)")
     ax.grid(True, alpha=0.3)
@@ -361,8 +368,11 @@ def fig_convergence_comparison(results: Mapping[str, object] | Sequence, *, titl
         ls, mk = next(styles), next(markers)
         for k, h in sorted(r.history.items()):
             h = np.asarray(h, dtype=float)
-            lab = f"{name}, colony {k}: {h[-1]:.2f} km" if len(h) else f"{name}, colony {k}"
+            lab = f"{name}, colony of UAV {k}" + (f": {h[-1]:.2f} km" if len(h) else "")
             ax.plot(np.arange(1, len(h) + 1), h, ls=ls, marker=mk, ms=4, lw=2, color=next(colours), label=lab)
+    bounds = sorted({round(v.straight_km, 6) for r in results.values() for v in r.vehicles})
+    for j, b in enumerate(bounds):
+        ax.axhline(b, color="gray", ls=":", lw=1.2, label="straight-line bound |goal - start|" if j == 0 else None)
     ax.set_xlabel("iteration")
     ax.set_ylabel("best route cost so far (km)")
     ax.grid(True, alpha=0.3)
@@ -390,45 +400,71 @@ def _check_track(sysid, tr) -> np.ndarray:
 def fig_tracks(scenario, plan, tracks: Mapping[int, np.ndarray], *, title: str | None = None):
     """Replayed (flown) tracks against the planned paths.
 
-    Left: top view (km), planned dashed, flown solid.  Right: altitude (km above datum) against
-    the distance flown (3D, km), planned dashed over the terrain under the planned path, flown
-    solid.  ``tracks`` maps sysid to an (N, 4) array ``t_s, x_km, y_km, z_km``.
+    Left: top view (km), each flown track a thick line in its UAV's colour, the planned path a
+    thin black dashed line over it.  Right, one panel per UAV: altitude (km above datum) against
+    the distance flown (3D, km) with the terrain under the flown track, the clearance line and
+    z_max.  ``tracks`` maps sysid to an (N, 4) array ``t_s, x_km, y_km, z_km``; vehicles of the
+    plan without a track show their plan only.
     """
     colors = vehicle_colors(plan)
-    fig, (ax, az) = plt.subplots(1, 2, figsize=(15.0, 7.0), dpi=DPI, layout="constrained",
-                                 gridspec_kw={"width_ratios": [1.0, 1.15]})
+    tr = {k: _check_track(k, a) for k, a in tracks.items()}
+    sysids = [v.sysid for v in plan.vehicles] + sorted(k for k in tr if k not in colors)
+    n = len(sysids)
+    fig = plt.figure(figsize=(15.0, 7.5), dpi=DPI, layout="constrained")
+    gs = fig.add_gridspec(n, 2, width_ratios=[1.0, 1.15])
+    ax = fig.add_subplot(gs[:, 0])
     _draw_top(ax, scenario, filled=False)
     zmax = scenario.airspace.z_max_km
-    for v in plan.vehicles:
-        c = colors[v.sysid]
-        p = np.asarray(v.path_km)
-        ax.plot(p[:, 0], p[:, 1], color=c, lw=1.6, ls="--", alpha=0.9)
-        _draw_start_goal(ax, p, c)
-        prof = altitude_profile(scenario, p)
-        az.fill_between(prof["s_km"], 0, prof["ground_km"], color=c, alpha=0.12)
-        az.plot(prof["s_km"], prof["z_km"], color=c, lw=1.6, ls="--")
-    for sysid, tr in sorted(tracks.items()):
-        a = _check_track(sysid, tr)
-        c = colors.get(sysid, "black")
-        ax.plot(a[:, 1], a[:, 2], color=c, lw=2.0, label=f"UAV {sysid}")
-        s = arc_lengths_km(a[:, 1:4])
-        az.plot(s, a[:, 3], color=c, lw=2.0, label=f"UAV {sysid}: {s[-1]:.2f} km flown in {a[-1, 0] - a[0, 0]:.0f} s")
-    style = [Line2D([], [], color="gray", ls="--", label="planned"), Line2D([], [], color="gray", ls="-", label="flown")]
+    clr = scenario.constraints.clearance_km
+    first = None
+    for row, k in enumerate(sysids):
+        c = colors.get(k, "black")
+        az = fig.add_subplot(gs[row, 1], sharex=first)
+        first = first or az
+        if k in tr:
+            a = tr[k]
+            ax.plot(a[:, 1], a[:, 2], color=c, lw=3.2, alpha=0.75, solid_capstyle="round", label=f"UAV {k}")
+            s = arc_lengths_km(a[:, 1:4])
+            g = np.asarray(scenario.terrain.height_km(a[:, 1], a[:, 2]), dtype=float)
+            az.fill_between(s, 0, g, color="tan", alpha=0.8)
+            az.plot(s, g + clr, color="saddlebrown", ls="--", lw=0.9)
+            az.plot(s, a[:, 3], color=c, lw=3.0, alpha=0.75)
+            agl = a[:, 3] - g
+            summary = f"UAV {k} flown: {s[-1]:.2f} km in {a[-1, 0] - a[0, 0]:.0f} s"
+            if k in colors:  # lowest point between the end of take-off and the start of the last leg
+                sv = arc_lengths_km(np.asarray(plan.vehicle(k).path_km))
+                inner = (s >= sv[1]) & (s <= sv[-2]) if len(sv) > 3 else np.ones_like(s, dtype=bool)
+                if inner.any():
+                    summary += f", lowest {int(round(1000 * agl[inner].min()))} m above terrain after take-off"
+        else:
+            summary = f"UAV {k}: no track"
+        if k in colors:
+            p = np.asarray(plan.vehicle(k).path_km)
+            ax.plot(p[:, 0], p[:, 1], color="black", lw=1.1, ls="--", zorder=5)
+            _draw_start_goal(ax, p, c)
+            ax.annotate(f"{k}", p[0, :2], xytext=(6, 4), textcoords="offset points", fontsize=10,
+                        fontweight="bold", zorder=7)
+            az.plot(arc_lengths_km(p), p[:, 2], color="black", lw=1.1, ls="--")
+        az.axhline(zmax, color="red", ls="-.", lw=1.1)
+        az.set_ylim(0, zmax * 1.08)
+        az.set_ylabel("alt. (km)")
+        az.grid(True, alpha=0.3)
+        az.set_title(summary, fontsize=9, loc="left", color=c, fontweight="bold")
+        if row < n - 1:
+            az.tick_params(labelbottom=False)
+        else:
+            az.set_xlabel("distance flown (km)")
+    style = [Line2D([], [], color="gray", lw=3.2, alpha=0.75, label="flown (UAV colour)"),
+             Line2D([], [], color="black", lw=1.1, ls="--", label="planned")]
     h, _ = ax.get_legend_handles_labels()
     ax.legend(handles=h + style + _start_goal_legend_handles(), loc="lower right", fontsize=8, framealpha=0.9)
     ax.set_title("top view")
-    az.axhline(zmax, color="red", ls="-.", lw=1.2)
-    h, _ = az.get_legend_handles_labels()
-    az.legend(handles=h + style + [
-        Line2D([], [], color="red", ls="-.", label=f"z_max = {zmax:g} km"),
-        Patch(color="gray", alpha=0.25, label="terrain under the planned path"),
-    ], loc="upper left", fontsize=8, framealpha=0.9)
-    az.set_xlabel("distance flown (km)")
-    az.set_ylabel("altitude above datum (km)")
-    az.set_ylim(0, zmax * 1.08)
-    az.grid(True, alpha=0.3)
-    az.set_title("altitude")
-    fig.suptitle(title or f"{plan.scenario}: replayed tracks (solid) against the plan (dashed)")
+    fig.legend(handles=style + [
+        Patch(color="tan", label="terrain under the flown track"),
+        Line2D([], [], color="saddlebrown", ls="--", lw=0.9, label=f"clearance line: terrain + {1000 * clr:.0f} m"),
+        Line2D([], [], color="red", ls="-.", lw=1.1, label=f"ceiling z_max = {zmax:g} km"),
+    ], loc="outside lower right", ncol=5, fontsize=8, frameon=False)
+    fig.suptitle(title or f"{plan.scenario}: replayed tracks against the plan (altitudes in km above datum)")
     return fig
 
 
@@ -542,7 +578,7 @@ def plot_plan(scenario, plan, out_dir) -> list[str]:
         plot_altitude_profiles(scenario, plan, j("altitude.png")),
     ]
     if plan.history:
-        out.append(plot_convergence(plan, j("convergence.png")))
+        out.append(plot_convergence(plan, j("convergence.png"), iterations_per_run=scenario.algorithm.iterations))
     if len(plan.vehicles) >= 2:
         out.append(plot_separation(scenario, plan, j("separation.png")))
     return out
