@@ -1,0 +1,149 @@
+"""The transport under the uploader: pymavlink connections, MAVLink 2, signing, bounded waits.
+
+This is the one place in ``gcs`` that selects MAVLink 2 (``MAVLINK20=1`` must be set before
+``pymavlink.mavutil`` is first imported, so every module that needs MAVLink imports it from
+here).  The protocol state machines in :mod:`gcs.uploader` never touch a socket: they see
+:class:`Link` objects, which only ``send`` a message, ``poll`` the messages that arrived and
+expose a ``fileno`` to wait on.  Tests substitute their own links and clock.
+"""
+from __future__ import annotations
+
+import os
+import select
+import time
+from pathlib import Path
+from typing import Iterable, Protocol
+
+os.environ["MAVLINK20"] = "1"
+
+from pymavlink import mavutil  # noqa: E402  (needs MAVLINK20 first)
+from pymavlink.dialects.v20 import common as mavlink2  # noqa: E402
+
+GCS_SYSID = 255
+GCS_COMPID = 190  # MAV_COMP_ID_MISSIONPLANNER
+SIGNING_KEY_BYTES = 32
+
+__all__ = [
+    "GCS_SYSID", "GCS_COMPID", "Link", "MavutilLink", "mavlink2", "mavutil",
+    "load_signing_key", "open_connection", "gcs_heartbeat", "wait_readable",
+]
+
+
+class Link(Protocol):
+    """What the uploader needs from a transport."""
+
+    def send(self, msg) -> None:
+        """Pack (and sign, if configured) one pymavlink message and send it."""
+
+    def poll(self) -> list:
+        """Every message received since the last call, without blocking."""
+
+    def fileno(self) -> int | None:
+        """A descriptor that becomes readable when a message arrives (None: poll often)."""
+
+
+def load_signing_key(key: bytes | str | os.PathLike | None) -> bytes | None:
+    """A 32-byte MAVLink 2 signing secret from raw bytes, a 64-digit hex string or a file.
+
+    A file may hold the 32 raw bytes or the hex text.  Anything else raises ``ValueError``
+    with a message saying what was expected.
+    """
+    if key is None:
+        return None
+    if isinstance(key, (bytes, bytearray)):
+        raw = bytes(key)
+        if len(raw) == SIGNING_KEY_BYTES:
+            return raw
+        try:
+            return load_signing_key(raw.decode("ascii"))
+        except (UnicodeDecodeError, ValueError):
+            raise ValueError(f"signing key must be {SIGNING_KEY_BYTES} bytes, got {len(raw)}")
+    text = os.fspath(key)
+    stripped = text.strip()
+    if len(stripped) == 2 * SIGNING_KEY_BYTES:
+        try:
+            return bytes.fromhex(stripped)
+        except ValueError:
+            pass
+    path = Path(text)
+    if path.is_file():
+        data = path.read_bytes()
+        if len(data) == SIGNING_KEY_BYTES:
+            return data
+        return load_signing_key(data.decode("ascii", errors="replace").strip())
+    raise ValueError(
+        f"signing key must be {SIGNING_KEY_BYTES} bytes as {2 * SIGNING_KEY_BYTES} hex digits "
+        f"or a file holding them; got {stripped[:16]!r}..."
+    )
+
+
+def open_connection(url: str, *, gcs_sysid: int = GCS_SYSID, gcs_compid: int = GCS_COMPID,
+                    signing_key=None):
+    """A pymavlink connection (e.g. ``udpout:127.0.0.1:14550``) speaking MAVLink 2 as the GCS.
+
+    With ``signing_key`` every outgoing message is signed and unsigned or wrongly signed
+    incoming messages are dropped by pymavlink.
+    """
+    conn = mavutil.mavlink_connection(url, source_system=gcs_sysid, source_component=gcs_compid)
+    setup_signing(conn, signing_key)
+    return conn
+
+
+def setup_signing(conn, signing_key) -> None:
+    """Sign outgoing messages of ``conn`` with the key (bytes, hex or file); no-op for None."""
+    key = load_signing_key(signing_key)
+    if key is not None:
+        conn.setup_signing(key, sign_outgoing=True, allow_unsigned_callback=None)
+
+
+class MavutilLink:
+    """A :class:`Link` over one pymavlink (mavutil) connection."""
+
+    def __init__(self, conn):
+        self.conn = conn
+
+    def send(self, msg) -> None:
+        self.conn.mav.send(msg)
+
+    def poll(self) -> list:
+        out = []
+        for _ in range(10000):  # bounded: never spin forever on a flood
+            try:
+                msg = self.conn.recv_msg()
+            except (ConnectionError, OSError):
+                break
+            if msg is None:
+                break
+            if msg.get_type() == "BAD_DATA":
+                continue
+            out.append(msg)
+        return out
+
+    def fileno(self) -> int | None:
+        port = getattr(self.conn, "port", None)
+        try:
+            return port.fileno() if port is not None else self.conn.fd
+        except (AttributeError, OSError, ValueError):
+            return None
+
+    def close(self) -> None:
+        self.conn.close()
+
+
+def gcs_heartbeat():
+    """Our HEARTBEAT: a ground station (MAV_TYPE_GCS), no autopilot, active."""
+    return mavlink2.MAVLink_heartbeat_message(
+        mavlink2.MAV_TYPE_GCS, mavlink2.MAV_AUTOPILOT_INVALID, 0, 0, mavlink2.MAV_STATE_ACTIVE, 3)
+
+
+def wait_readable(links: Iterable[Link], timeout_s: float) -> None:
+    """Block until one of the links has data or ``timeout_s`` seconds pass (bounded wait)."""
+    timeout_s = max(0.0, timeout_s)
+    fds = [fd for fd in (link.fileno() for link in links) if fd is not None]
+    if fds:
+        try:
+            select.select(fds, [], [], timeout_s)
+            return
+        except (OSError, ValueError):
+            pass
+    time.sleep(min(timeout_s, 0.005))

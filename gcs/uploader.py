@@ -1,0 +1,1070 @@
+"""Verified multi-vehicle mission upload over MAVLink (the ground side of the mission protocol).
+
+Layers, from pure to I/O:
+
+* :class:`UploadOp`, :class:`DownloadOp`, :class:`ClearOp`, :class:`SetCurrentOp`: one protocol
+  transfer with one vehicle, as a pure object.  ``start(now)``, ``on_message(msg, now)`` and
+  ``poll(now)`` return the messages to send; ``done`` / ``result`` / ``deadline`` tell the
+  rest.  Times are seconds of an injected monotonic clock.
+* :class:`VehicleJob`: everything the uploader does for one vehicle, also pure: discovery by
+  HEARTBEAT, download of the current mission (backup), upload, verification by download,
+  restore of the backup when a non-atomic vehicle was left with a failed upload.
+* :func:`run_jobs`: the receive loop.  Polls the links, demultiplexes by source system,
+  drops traffic addressed to another ground station, sends our HEARTBEAT at 1 Hz (first of
+  all, so a vehicle behind ``udpout`` learns our address), waits on the sockets with a bound.
+* :func:`upload_missions`, :func:`download_mission`, :func:`clear_mission`,
+  :func:`set_current_item`: the facade.
+
+Timeouts adapt to the measured round-trip time (RFC 6298 smoothed RTT, Karn's rule: only
+replies to first transmissions are sampled); retries are bounded both in count and in
+seconds without progress.
+"""
+from __future__ import annotations
+
+import enum
+import math
+import struct
+import time
+from dataclasses import dataclass, field, replace
+from typing import Callable, Iterable, Mapping, Sequence
+
+from .items import Mission, MissionItem
+from .link import (GCS_COMPID, GCS_SYSID, Link, MavutilLink, gcs_heartbeat, mavlink2,
+                   open_connection, setup_signing, wait_readable)
+
+__all__ = [
+    "UploadResult", "UploadSettings", "UploadReport", "DownloadReport", "OperationReport",
+    "RttEstimator", "UploadOp", "DownloadOp", "ClearOp", "SetCurrentOp", "VehicleJob",
+    "compare_items", "run_jobs", "upload_missions", "download_mission", "clear_mission",
+    "set_current_item",
+]
+
+MAV_AUTOPILOT_ARDUPILOTMEGA = 3
+MAV_AUTOPILOT_PX4 = 12
+MAV_AUTOPILOT_INVALID = 8
+
+# ArduPilot reports frames without the _INT suffix on download.
+ARDUPILOT_FRAME_ALIASES = {6: 3, 5: 0, 11: 10}
+
+
+class UploadResult(str, enum.Enum):
+    """The outcome of one operation with one vehicle."""
+
+    ACCEPTED = "accepted"
+    TIMEOUT = "timeout"
+    DENIED = "denied"
+    NO_SPACE = "no space"
+    UNSUPPORTED = "unsupported"
+    UNSUPPORTED_FRAME = "unsupported frame"
+    INVALID = "invalid"
+    INVALID_SEQUENCE = "invalid sequence"
+    PROTOCOL_ERROR = "protocol error"
+    NO_VEHICLE = "no vehicle"
+    VERIFY_FAILED = "verify failed"
+    CANCELLED = "cancelled"
+    ERROR = "error"
+
+    @property
+    def ok(self) -> bool:
+        return self is UploadResult.ACCEPTED
+
+
+def result_from_ack(ack_type: int) -> UploadResult:
+    """Map a MAV_MISSION_RESULT to our enum."""
+    if ack_type == 0:
+        return UploadResult.ACCEPTED
+    if ack_type == 2:
+        return UploadResult.UNSUPPORTED_FRAME
+    if ack_type == 3:
+        return UploadResult.UNSUPPORTED
+    if ack_type == 4:
+        return UploadResult.NO_SPACE
+    if 5 <= ack_type <= 12:
+        return UploadResult.INVALID
+    if ack_type == 13:
+        return UploadResult.INVALID_SEQUENCE
+    if ack_type == 14:
+        return UploadResult.DENIED
+    if ack_type == 15:
+        return UploadResult.CANCELLED
+    return UploadResult.ERROR
+
+
+@dataclass(frozen=True)
+class UploadSettings:
+    """Every tunable of the uploader, in seconds unless the name says otherwise.
+
+    ``rto_initial_s`` is the reply timeout before any RTT was measured (the MAVLink guide's
+    1500 ms); then ``srtt + 4 rttvar`` clamped to [``rto_min_s``, ``rto_max_s``], multiplied
+    by ``backoff`` per consecutive retry.  A transfer gives up after ``max_retries``
+    consecutive re-sends or ``stall_timeout_s`` without progress, whichever comes first.
+    """
+
+    discover_timeout_s: float = 5.0
+    rto_initial_s: float = 1.5
+    rto_min_s: float = 0.1
+    rto_max_s: float = 1.5
+    backoff: float = 1.5
+    max_retries: int = 12
+    min_retries: int = 4
+    stall_timeout_s: float = 6.0
+    upload_attempts: int = 3
+    no_space_retry_s: float = 8.0
+    no_space_backoff_s: float = 0.5
+    verify: bool = True
+    backup: bool = True
+    restore: bool = True
+    target_component: int = 1
+    heartbeat_period_s: float = 1.0
+    silent_after_s: float = 3.0
+    atomic: bool | None = None  # None: from the HEARTBEAT (PX4 atomic, others not)
+    ardupilot: bool | None = None  # None: from the HEARTBEAT autopilot field
+
+
+@dataclass(frozen=True)
+class UploadReport:
+    """What happened with one vehicle.  ``seconds`` is wall time from start to the end."""
+
+    sysid: int
+    result: UploadResult
+    message: str
+    retries: int
+    seconds: float
+    opaque_id: int = 0
+    items: int = 0
+    verified: bool = False
+    restored: bool | None = None  # None: no restore needed or possible; True/False: tried
+    previous: tuple[MissionItem, ...] | None = None
+    rtt_s: float | None = None
+    autopilot: int | None = None
+
+    @property
+    def ok(self) -> bool:
+        return self.result is UploadResult.ACCEPTED and self.verified
+
+
+@dataclass(frozen=True)
+class DownloadReport:
+    sysid: int
+    result: UploadResult
+    message: str
+    items: tuple[MissionItem, ...]
+    retries: int
+    seconds: float
+    opaque_id: int = 0
+
+
+@dataclass(frozen=True)
+class OperationReport:
+    sysid: int
+    result: UploadResult
+    message: str
+    retries: int
+    seconds: float
+
+
+class RttEstimator:
+    """Smoothed round-trip time (RFC 6298: alpha 1/8, beta 1/4), all values in seconds."""
+
+    def __init__(self, settings: UploadSettings):
+        self.s = settings
+        self.srtt: float | None = None
+        self.rttvar = 0.0
+
+    def sample(self, rtt_s: float) -> None:
+        rtt_s = max(0.0, rtt_s)
+        if self.srtt is None:
+            self.srtt, self.rttvar = rtt_s, rtt_s / 2
+        else:
+            self.rttvar = 0.75 * self.rttvar + 0.25 * abs(self.srtt - rtt_s)
+            self.srtt = 0.875 * self.srtt + 0.125 * rtt_s
+
+    def rto(self, retries: int = 0) -> float:
+        """Timeout before the next re-send, after ``retries`` consecutive re-sends."""
+        if self.srtt is None:
+            base = self.s.rto_initial_s
+        else:
+            base = min(self.s.rto_max_s, max(self.s.rto_min_s, self.srtt + 4 * self.rttvar))
+        return min(self.s.rto_max_s if self.srtt is not None else max(self.s.rto_max_s, base),
+                   base * self.s.backoff ** retries)
+
+
+def _src(msg) -> tuple[int, int]:
+    return msg.get_srcSystem(), msg.get_srcComponent()
+
+
+def _mtype(msg) -> int:
+    return int(getattr(msg, "mission_type", 0) or 0)
+
+
+class _Op:
+    """Shared bookkeeping of one transfer (pure: no I/O, no clock of its own)."""
+
+    name = "operation"
+
+    def __init__(self, sysid: int, settings: UploadSettings, rtt: RttEstimator | None = None,
+                 mission_type: int = 0):
+        self.sysid = sysid
+        self.s = settings
+        self.comp = settings.target_component
+        self.rtt = rtt or RttEstimator(settings)
+        self.mission_type = mission_type
+        self.done = False
+        self.result: UploadResult | None = None
+        self.message = ""
+        self.retries = 0  # total re-sends
+        self._consecutive = 0
+        self._sent_at = 0.0
+        self._sent_fresh = True  # Karn: may the next reply be sampled?
+        self._progress_at = 0.0
+        self.deadline = math.inf
+
+    def _finish(self, result: UploadResult, message: str) -> list:
+        self.done, self.result, self.message = True, result, message
+        self.deadline = math.inf
+        return []
+
+    def _arm(self, now: float, fresh: bool) -> None:
+        self._sent_at = now
+        self._sent_fresh = fresh
+        self.deadline = now + self.rtt.rto(self._consecutive)
+
+    def _progress(self, now: float) -> None:
+        if self._sent_fresh:
+            self.rtt.sample(now - self._sent_at)
+        self._consecutive = 0
+        self._progress_at = now
+
+    def _retry_allowed(self, now: float) -> bool:
+        """Bounded: at most ``max_retries`` re-sends in a row, and no more once
+        ``stall_timeout_s`` passed without progress (but at least ``min_retries`` re-sends)."""
+        if self._consecutive >= self.s.max_retries:
+            return False
+        return (now - self._progress_at < self.s.stall_timeout_s
+                or self._consecutive < self.s.min_retries)
+
+    def _retry(self, now: float) -> None:
+        self.retries += 1
+        self._consecutive += 1
+
+    def _mine(self, msg) -> bool:
+        sysid, comp = _src(msg)
+        return sysid == self.sysid and comp == self.comp and _mtype(msg) == self.mission_type
+
+    def start(self, now: float) -> list:
+        raise NotImplementedError
+
+    def on_message(self, msg, now: float) -> list:
+        raise NotImplementedError
+
+    def poll(self, now: float) -> list:
+        raise NotImplementedError
+
+
+class UploadOp(_Op):
+    """Upload ``items`` (seq 0..n-1) to one vehicle.
+
+    Accepted only with MISSION_ACK ACCEPTED after every seq was requested.  Every request
+    (MISSION_REQUEST or MISSION_REQUEST_INT, duplicates included) is answered with
+    MISSION_ITEM_INT; MISSION_COUNT is re-sent while no request comes; the last item is re-sent
+    after a stall; NO_SPACE before any request is retried for ``no_space_retry_s`` when the
+    vehicle may still be booting (``boot_retry``); INVALID_SEQUENCE is not terminal on
+    ArduPilot (``ardupilot``).
+    """
+
+    name = "upload"
+
+    def __init__(self, sysid, items: Sequence[MissionItem], settings: UploadSettings,
+                 rtt=None, mission_type: int = 0, boot_retry: bool = False,
+                 ardupilot: bool = False, progress: Callable[[int, int], None] | None = None):
+        super().__init__(sysid, settings, rtt, mission_type)
+        self.items = tuple(it if it.seq == i and it.mission_type == mission_type
+                           else replace(it, seq=i, mission_type=mission_type)
+                           for i, it in enumerate(items))
+        self.boot_retry = boot_retry
+        self.ardupilot = ardupilot
+        self.progress = progress
+        self.requested: set[int] = set()
+        self.highest = -1
+        self.last_sent: int | None = None
+        self.state = "idle"
+        self.opaque_id = 0
+        self.premature_ack = False
+        self.no_space_since: float | None = None
+        self.no_space_definitive = False
+
+    @property
+    def count(self) -> int:
+        return len(self.items)
+
+    def _count_msg(self):
+        return mavlink2.MAVLink_mission_count_message(self.sysid, self.comp, self.count,
+                                                      self.mission_type)
+
+    def _item_msg(self, seq: int):
+        it = self.items[seq]
+        return mavlink2.MAVLink_mission_item_int_message(
+            self.sysid, self.comp, it.seq, it.frame, it.command, it.current, it.autocontinue,
+            it.param1, it.param2, it.param3, it.param4, it.x, it.y, it.z, it.mission_type)
+
+    def start(self, now):
+        self.state = "count"
+        self._progress_at = now
+        self._arm(now, fresh=True)
+        return [self._count_msg()]
+
+    def on_message(self, msg, now):
+        if self.done or self.state == "idle" or not self._mine(msg):
+            return []
+        kind = msg.get_type()
+        if kind in ("MISSION_REQUEST_INT", "MISSION_REQUEST"):
+            if getattr(msg, "target_system", GCS_SYSID) == 0:
+                return []
+            seq = int(msg.seq)
+            if seq >= self.count:
+                return self._finish(UploadResult.PROTOCOL_ERROR,
+                                    f"vehicle requested seq {seq} of a {self.count}-item mission")
+            if self.state == "no_space_wait":
+                self.state = "items"
+            new = seq not in self.requested
+            if new and seq > self.highest:
+                if seq == self.highest + 1:
+                    self._progress(now)  # samples the RTT if the last item went out once
+                else:
+                    self._consecutive, self._progress_at = 0, now
+                self.highest = seq
+                self.requested.add(seq)
+                self.state = "items"
+                self.last_sent = seq
+                self._arm(now, fresh=True)
+                if self.progress:
+                    self.progress(seq, self.count)
+            else:
+                # A duplicate or an older request: answer it, keep the stall timer as it is.
+                self.requested.add(seq)
+                self.state = "items"
+            return [self._item_msg(seq)]
+        if kind == "MISSION_ACK":
+            if getattr(msg, "target_system", GCS_SYSID) == 0:
+                return []
+            ack = int(msg.type)
+            if ack == 0:
+                if len(self.requested) == self.count:
+                    self.opaque_id = int(getattr(msg, "opaque_id", 0) or 0)
+                    if self.progress:
+                        self.progress(self.count, self.count)
+                    return self._finish(UploadResult.ACCEPTED,
+                                        f"{self.count} items accepted")
+                # An ACCEPTED before every item was asked for: stale (a duplicate from an
+                # earlier transfer) or a broken vehicle.  Never success; keep going.
+                self.premature_ack = True
+                return []
+            res = result_from_ack(ack)
+            if res is UploadResult.INVALID_SEQUENCE and self.ardupilot:
+                return []  # ArduPilot: not terminal, it will re-request
+            if (res is UploadResult.NO_SPACE and not self.requested and self.boot_retry
+                    and not self.no_space_definitive):
+                if self.no_space_since is None:
+                    self.no_space_since = now
+                if now - self.no_space_since < self.s.no_space_retry_s:
+                    self.state = "no_space_wait"
+                    self.deadline = now + self.s.no_space_backoff_s
+                    return []
+            return self._finish(res, f"vehicle answered {res.value} (MAV_MISSION_RESULT {ack})")
+        if kind == "STATUSTEXT":
+            text = msg.text if isinstance(msg.text, str) else bytes(msg.text).decode("ascii", "replace")
+            if text.startswith("Only ") and "items are supported" in text:
+                try:
+                    n = int(text.split()[1])
+                except ValueError:
+                    return []
+                if n > 0:  # a real capacity, not a vehicle still booting
+                    self.no_space_definitive = True
+                    self.message = text
+        return []
+
+    def poll(self, now):
+        if self.done or now < self.deadline:
+            return []
+        if self.state == "no_space_wait":
+            self.retries += 1
+            self.state = "count"
+            self._progress_at = now
+            self._arm(now, fresh=False)
+            return [self._count_msg()]
+        if not self._retry_allowed(now):
+            if self.premature_ack:
+                return self._finish(UploadResult.PROTOCOL_ERROR,
+                                    "vehicle sent ACCEPTED before requesting every item")
+            if self.state == "count":
+                return self._finish(UploadResult.TIMEOUT,
+                                    f"no MISSION_REQUEST after {self._consecutive + 1} "
+                                    f"MISSION_COUNT")
+            return self._finish(UploadResult.TIMEOUT,
+                                f"stalled after {len(self.requested)}/{self.count} items "
+                                f"({self._consecutive} re-sends)")
+        self._retry(now)
+        if self.state == "count" or self.last_sent is None:
+            self._arm(now, fresh=False)
+            return [self._count_msg()]
+        self._arm(now, fresh=False)
+        return [self._item_msg(self.last_sent)]
+
+
+class DownloadOp(_Op):
+    """Download the mission of one vehicle: REQUEST_LIST, COUNT, REQUEST_INT each, final ACK.
+
+    Out-of-sequence and duplicate items are dropped; the expected seq is re-requested after a
+    timeout.  An empty mission (count 0) is a success with no items.
+    """
+
+    name = "download"
+
+    def __init__(self, sysid, settings, rtt=None, mission_type=0):
+        super().__init__(sysid, settings, rtt, mission_type)
+        self.count: int | None = None
+        self.items: list[MissionItem] = []
+        self.opaque_id = 0
+        self.state = "idle"
+
+    def _request_list(self):
+        return mavlink2.MAVLink_mission_request_list_message(self.sysid, self.comp,
+                                                             self.mission_type)
+
+    def _request(self, seq):
+        return mavlink2.MAVLink_mission_request_int_message(self.sysid, self.comp, seq,
+                                                            self.mission_type)
+
+    def ack(self):
+        return mavlink2.MAVLink_mission_ack_message(self.sysid, self.comp, 0, self.mission_type)
+
+    def start(self, now):
+        self.state = "list"
+        self._progress_at = now
+        self._arm(now, fresh=True)
+        return [self._request_list()]
+
+    def on_message(self, msg, now):
+        if self.done or self.state == "idle" or not self._mine(msg):
+            return []
+        kind = msg.get_type()
+        if kind == "MISSION_COUNT" and self.state == "list":
+            self._progress(now)
+            self.count = int(msg.count)
+            self.opaque_id = int(getattr(msg, "opaque_id", 0) or 0)
+            if self.count == 0:
+                self._finish(UploadResult.ACCEPTED, "vehicle has no mission")
+                return [self.ack()]
+            self.state = "items"
+            self._arm(now, fresh=True)
+            return [self._request(0)]
+        if kind in ("MISSION_ITEM_INT", "MISSION_ITEM") and self.state == "items":
+            seq = int(msg.seq)
+            if seq != len(self.items):
+                return []  # out of sequence or duplicate: dropped, re-requested on timeout
+            self._progress(now)
+            if kind == "MISSION_ITEM_INT":
+                item = MissionItem.from_message(msg)
+            else:  # float lat/lon in degrees: to degE7
+                item = MissionItem(seq, int(msg.frame), int(msg.command), int(msg.current),
+                                   int(msg.autocontinue), float(msg.param1), float(msg.param2),
+                                   float(msg.param3), float(msg.param4),
+                                   int(round(msg.x * 1e7)), int(round(msg.y * 1e7)),
+                                   float(msg.z), _mtype(msg))
+            self.items.append(item)
+            if len(self.items) == self.count:
+                self._finish(UploadResult.ACCEPTED, f"{self.count} items downloaded")
+                return [self.ack()]
+            self._arm(now, fresh=True)
+            return [self._request(len(self.items))]
+        if kind == "MISSION_ACK" and int(msg.type) != 0:
+            res = result_from_ack(int(msg.type))
+            return self._finish(res, f"vehicle answered {res.value} to the download")
+        return []
+
+    def poll(self, now):
+        if self.done or now < self.deadline:
+            return []
+        if not self._retry_allowed(now):
+            return self._finish(UploadResult.TIMEOUT,
+                                "no MISSION_COUNT" if self.state == "list" else
+                                f"download stalled at item {len(self.items)}/{self.count}")
+        self._retry(now)
+        self._arm(now, fresh=False)
+        return [self._request_list() if self.state == "list" else self._request(len(self.items))]
+
+
+class ClearOp(_Op):
+    """MISSION_CLEAR_ALL until a MISSION_ACK comes (re-sent on timeout, bounded)."""
+
+    name = "clear"
+
+    def start(self, now):
+        self._progress_at = now
+        self._arm(now, fresh=True)
+        self.state = "wait"
+        return [self._msg()]
+
+    def _msg(self):
+        return mavlink2.MAVLink_mission_clear_all_message(self.sysid, self.comp, self.mission_type)
+
+    def on_message(self, msg, now):
+        if self.done or not self._mine(msg) or msg.get_type() != "MISSION_ACK":
+            return []
+        if getattr(msg, "target_system", GCS_SYSID) == 0:
+            return []
+        self._progress(now)
+        res = result_from_ack(int(msg.type))
+        return self._finish(res, "mission cleared" if res.ok else f"clear: {res.value}")
+
+    def poll(self, now):
+        if self.done or now < self.deadline:
+            return []
+        if not self._retry_allowed(now):
+            return self._finish(UploadResult.TIMEOUT, "no MISSION_ACK to MISSION_CLEAR_ALL")
+        self._retry(now)
+        self._arm(now, fresh=False)
+        return [self._msg()]
+
+
+class SetCurrentOp(_Op):
+    """MISSION_SET_CURRENT(seq) until MISSION_CURRENT reports that seq."""
+
+    name = "set current"
+
+    def __init__(self, sysid, seq: int, settings, rtt=None):
+        super().__init__(sysid, settings, rtt, 0)
+        self.seq = seq
+
+    def _msg(self):
+        return mavlink2.MAVLink_mission_set_current_message(self.sysid, self.comp, self.seq)
+
+    def start(self, now):
+        self._progress_at = now
+        self._arm(now, fresh=True)
+        return [self._msg()]
+
+    def on_message(self, msg, now):
+        if self.done or _src(msg) != (self.sysid, self.comp):
+            return []
+        kind = msg.get_type()
+        if kind == "MISSION_CURRENT" and int(msg.seq) == self.seq:
+            self._progress(now)
+            return self._finish(UploadResult.ACCEPTED, f"current item is {self.seq}")
+        if kind == "MISSION_ACK" and int(msg.type) != 0 and _mtype(msg) == 0:
+            res = result_from_ack(int(msg.type))
+            return self._finish(res, f"set current {self.seq}: {res.value}")
+        return []
+
+    def poll(self, now):
+        if self.done or now < self.deadline:
+            return []
+        if not self._retry_allowed(now):
+            return self._finish(UploadResult.TIMEOUT, f"no MISSION_CURRENT {self.seq}")
+        self._retry(now)
+        self._arm(now, fresh=False)
+        return [self._msg()]
+
+
+def _f32(v: float) -> bytes:
+    if math.isnan(v):
+        return b"nan"
+    return struct.pack("<f", v)
+
+
+def compare_items(sent: Sequence[MissionItem], got: Sequence[MissionItem], *,
+                  ardupilot: bool = False) -> list[str]:
+    """Differences between an uploaded and a downloaded mission (empty list: equal).
+
+    Integers exactly, floats after rounding both to float32 (the wire type; NaN equals NaN).
+    With ``ardupilot``: seq 0 is the vehicle's home and not compared; frames 6/5/11 read back
+    as 3/0/10 count as equal; ``current`` is the vehicle's own state and not compared.
+    """
+    diffs = []
+    if len(sent) != len(got):
+        return [f"{len(got)} items downloaded, {len(sent)} uploaded"]
+    for i, (a, b) in enumerate(zip(sent, got)):
+        if ardupilot and i == 0:
+            continue
+        names = ["seq", "command", "autocontinue", "x", "y", "mission_type"]
+        if not ardupilot:
+            names.append("current")
+        for name in names:
+            if getattr(a, name) != getattr(b, name):
+                diffs.append(f"seq {i}: {name} {getattr(a, name)!r} != {getattr(b, name)!r}")
+        fa, fb = a.frame, b.frame
+        if ardupilot:
+            fa, fb = ARDUPILOT_FRAME_ALIASES.get(fa, fa), ARDUPILOT_FRAME_ALIASES.get(fb, fb)
+        if fa != fb:
+            diffs.append(f"seq {i}: frame {a.frame} != {b.frame}")
+        for name in ("param1", "param2", "param3", "param4", "z"):
+            if _f32(getattr(a, name)) != _f32(getattr(b, name)):
+                diffs.append(f"seq {i}: {name} {getattr(a, name)!r} != {getattr(b, name)!r}")
+    return diffs
+
+
+_RETRYABLE = {UploadResult.TIMEOUT, UploadResult.ERROR, UploadResult.INVALID_SEQUENCE,
+              UploadResult.PROTOCOL_ERROR, UploadResult.VERIFY_FAILED, UploadResult.CANCELLED}
+
+
+class VehicleJob:
+    """Everything for one vehicle, as a pure state machine (same interface as the ops).
+
+    ``kind`` is ``"upload"`` (discover, back up, upload, verify, restore on failure),
+    ``"download"``, ``"clear"`` or ``"set_current"``.  ``report`` is set when ``done``.
+    """
+
+    def __init__(self, sysid: int, settings: UploadSettings, *, kind: str = "upload",
+                 mission: Mission | None = None, seq: int = 0, mission_type: int = 0,
+                 progress: Callable[[int, int, int], None] | None = None):
+        self.sysid = sysid
+        self.s = settings
+        self.kind = kind
+        self.mission = mission
+        self.seq = seq
+        self.mission_type = mission.mission_type if mission is not None else mission_type
+        self.progress = progress
+        self.rtt = RttEstimator(settings)
+        self.op: _Op | None = None
+        self.phase = "discover"
+        self.done = False
+        self.report = None
+        self.deadline = math.inf
+        self.started_at = 0.0
+        self.last_heard = -math.inf
+        self.autopilot: int | None = None
+        self.retries = 0
+        self.attempts = 0
+        self.backup: tuple[MissionItem, ...] | None = None
+        self.backup_note = ""
+        self.upload_result: UploadOp | None = None
+        self.failure: tuple[UploadResult, str] | None = None
+        self.restored: bool | None = None
+        self.verified = False
+        self.downloaded: DownloadOp | None = None
+        self.last_upload: UploadOp | None = None
+        self.last_download_ack = None
+        self.touched = False  # did any upload attempt get past MISSION_COUNT?
+        self.backup_attempts = 0
+        self.verify_attempts = 1
+
+    # -- vehicle traits -------------------------------------------------------------------
+    @property
+    def ardupilot(self) -> bool:
+        if self.s.ardupilot is not None:
+            return self.s.ardupilot
+        return self.autopilot == MAV_AUTOPILOT_ARDUPILOTMEGA
+
+    @property
+    def atomic(self) -> bool:
+        if self.s.atomic is not None:
+            return self.s.atomic
+        return self.autopilot == MAV_AUTOPILOT_PX4
+
+    # -- driving --------------------------------------------------------------------------
+    def start(self, now: float) -> list:
+        self.started_at = now
+        self.deadline = now + self.s.discover_timeout_s
+        return []
+
+    def _elapsed(self, now):
+        return now - self.started_at
+
+    def _begin(self, op: _Op, phase: str, now: float) -> list:
+        self.op, self.phase = op, phase
+        out = op.start(now)
+        self.deadline = op.deadline
+        return out
+
+    def on_message(self, msg, now: float) -> list:
+        if self.done:
+            return []
+        if msg.get_srcSystem() != self.sysid:
+            return []
+        self.last_heard = now
+        kind = msg.get_type()
+        if kind == "HEARTBEAT":
+            if msg.get_srcComponent() == self.s.target_component \
+                    and int(msg.autopilot) != MAV_AUTOPILOT_INVALID:
+                self.autopilot = int(msg.autopilot)
+                if self.phase == "discover":
+                    return self._after_discovery(now)
+            return []
+        if self.op is None:
+            return []
+        out = list(self.op.on_message(msg, now))
+        if not out and not self.op.done:
+            out = self._answer_stray(msg)
+        return out + self._advance(now)
+
+    def _answer_stray(self, msg) -> list:
+        """Answer a late duplicate of an earlier transfer's traffic (harmless if unneeded)."""
+        kind = msg.get_type()
+        up = self.last_upload
+        if up is not None and up is not self.op and kind in ("MISSION_REQUEST_INT",
+                                                             "MISSION_REQUEST"):
+            if _mtype(msg) == up.mission_type and 0 <= int(msg.seq) < up.count \
+                    and getattr(msg, "target_system", GCS_SYSID) != 0:
+                return [up._item_msg(int(msg.seq))]
+        dl = self.last_download_ack
+        if dl is not None and dl is not self.op and kind == "MISSION_ITEM_INT" \
+                and _mtype(msg) == dl.mission_type and dl.count and int(msg.seq) == dl.count - 1:
+            return [dl.ack()]
+        return []
+
+    def poll(self, now: float) -> list:
+        if self.done:
+            return []
+        if self.phase == "discover":
+            if now >= self.deadline:
+                self._end(UploadResult.NO_VEHICLE,
+                          f"no HEARTBEAT from system {self.sysid} within "
+                          f"{self.s.discover_timeout_s:g} s", now)
+            return []
+        if self.op is None:
+            return []
+        out = list(self.op.poll(now))
+        return out + self._advance(now)
+
+    def _advance(self, now) -> list:
+        op = self.op
+        if op is None:
+            return []
+        if not op.done:
+            self.deadline = op.deadline
+            return []
+        self.retries += op.retries
+        return self._next(op, now)
+
+    # -- sequencing -----------------------------------------------------------------------
+    def _after_discovery(self, now) -> list:
+        s = self.s
+        if self.kind == "download":
+            return self._begin(DownloadOp(self.sysid, s, self.rtt, self.mission_type),
+                               "download", now)
+        if self.kind == "clear":
+            return self._begin(ClearOp(self.sysid, s, self.rtt, self.mission_type), "clear", now)
+        if self.kind == "set_current":
+            return self._begin(SetCurrentOp(self.sysid, self.seq, s, self.rtt), "set_current",
+                               now)
+        if s.backup:
+            return self._begin(DownloadOp(self.sysid, s, self.rtt, self.mission_type),
+                               "backup", now)
+        return self._start_upload(now)
+
+    def _upload_op(self, items) -> UploadOp:
+        prog = None
+        if self.progress is not None and items is self.mission.items:
+            sysid, cb = self.sysid, self.progress
+            prog = lambda done, total: cb(sysid, done, total)  # noqa: E731
+        op = UploadOp(self.sysid, items, self.s, self.rtt, self.mission_type,
+                      boot_retry=self.ardupilot, ardupilot=self.ardupilot, progress=prog)
+        self.last_upload = op
+        return op
+
+    def _start_upload(self, now) -> list:
+        self.attempts += 1
+        if self.attempts > 1:
+            self.retries += 1
+        return self._begin(self._upload_op(self.mission.items), "upload", now)
+
+    def _silent(self, now) -> bool:
+        return now - self.last_heard > self.s.silent_after_s
+
+    def _next(self, op: _Op, now) -> list:
+        phase = self.phase
+        if phase in ("download", "clear", "set_current"):
+            if isinstance(op, DownloadOp):
+                self.downloaded = op
+                self.last_download_ack = op
+            return self._end(op.result, op.message, now)
+        if phase == "backup":
+            assert isinstance(op, DownloadOp)
+            self.last_download_ack = op
+            if op.result.ok:
+                self.backup = tuple(op.items)
+            elif op.result is UploadResult.TIMEOUT:
+                self.backup_attempts += 1
+                if self.backup_attempts < self.s.upload_attempts and not self._silent(now):
+                    self.retries += 1
+                    return self._begin(DownloadOp(self.sysid, self.s, self.rtt,
+                                                  self.mission_type), "backup", now)
+                return self._end(UploadResult.TIMEOUT,
+                                 f"could not read the current mission first ({op.message}); "
+                                 f"nothing was changed", now)
+            else:
+                self.backup_note = f"no backup: vehicle answered {op.result.value}"
+            return self._start_upload(now)
+        if phase == "upload":
+            assert isinstance(op, UploadOp)
+            self.upload_result = op
+            self.touched = self.touched or bool(op.requested)
+            if op.result.ok:
+                if not self.s.verify:
+                    return self._end(UploadResult.ACCEPTED, op.message + " (not verified)", now)
+                return self._begin(DownloadOp(self.sysid, self.s, self.rtt, self.mission_type),
+                                   "verify", now)
+            return self._upload_failed(op.result, op.message, op, now)
+        if phase == "verify":
+            assert isinstance(op, DownloadOp)
+            self.last_download_ack = op
+            self.downloaded = op
+            if op.result.ok:
+                diffs = compare_items(self.mission.items, op.items, ardupilot=self.ardupilot)
+                if not diffs:
+                    self.verified = True
+                    how = (" (ArduPilot: seq 0 is home, frames read back without _INT)"
+                           if self.ardupilot else "")
+                    return self._end(UploadResult.ACCEPTED,
+                                     f"{len(self.mission)} items accepted and verified by "
+                                     f"download{how}", now)
+                return self._upload_failed(UploadResult.VERIFY_FAILED,
+                                           f"download differs: {'; '.join(diffs[:3])}", None, now)
+            if op.result is UploadResult.TIMEOUT and not self._silent(now) \
+                    and self.verify_attempts < self.s.upload_attempts:
+                self.verify_attempts += 1
+                self.retries += 1
+                return self._begin(DownloadOp(self.sysid, self.s, self.rtt, self.mission_type),
+                                   "verify", now)
+            return self._end(UploadResult.VERIFY_FAILED if op.result is not UploadResult.TIMEOUT
+                             else UploadResult.TIMEOUT,
+                             f"accepted but not verified: {op.message}", now)
+        if phase == "restore":
+            self.restored = bool(op.result.ok)
+            res, msg = self.failure
+            note = ("previous mission restored" if self.restored
+                    else f"restoring the previous mission failed ({op.message}); the vehicle "
+                         f"may hold a partial mission")
+            return self._end(res, f"{msg}; {note}", now)
+        return self._end(UploadResult.ERROR, f"internal: unknown phase {phase}", now)
+
+    def _upload_failed(self, result, message, op: UploadOp | None, now) -> list:
+        if result in _RETRYABLE and self.attempts < self.s.upload_attempts \
+                and not self._silent(now):
+            return self._start_upload(now)
+        self.failure = (result, message)
+        if not self.touched:
+            return self._end(result, message + "; the vehicle kept its previous mission", now)
+        if self.atomic:
+            return self._end(result, message + "; atomic vehicle: previous mission kept", now)
+        if not self.s.restore or self.backup is None:
+            why = self.backup_note or "no backup taken"
+            return self._end(result, message + f"; not restored ({why})", now)
+        if self._silent(now):
+            self.restored = False
+            return self._end(result, message + "; vehicle silent, previous mission not "
+                                               "restored: it may hold a partial mission", now)
+        if not self.backup:
+            return self._begin(ClearOp(self.sysid, self.s, self.rtt, self.mission_type),
+                               "restore", now)
+        return self._begin(self._upload_op(self.backup), "restore", now)
+
+    def _end(self, result: UploadResult, message: str, now: float) -> list:
+        self.done = True
+        self.deadline = math.inf
+        secs = self._elapsed(now)
+        if self.kind == "upload":
+            up = self.upload_result
+            self.report = UploadReport(
+                sysid=self.sysid, result=result, message=message, retries=self.retries,
+                seconds=secs, opaque_id=up.opaque_id if up is not None else 0,
+                items=len(self.mission), verified=self.verified, restored=self.restored,
+                previous=self.backup, rtt_s=self.rtt.srtt, autopilot=self.autopilot)
+        elif self.kind == "download":
+            dl = self.downloaded
+            self.report = DownloadReport(
+                self.sysid, result, message, tuple(dl.items) if dl and result.ok else (),
+                self.retries, secs, dl.opaque_id if dl else 0)
+        else:
+            self.report = OperationReport(self.sysid, result, message, self.retries, secs)
+        return []
+
+
+# ---------------------------------------------------------------------------------------------
+# The receive loop
+# ---------------------------------------------------------------------------------------------
+
+def _addressed_elsewhere(msg, gcs_sysid: int, gcs_compid: int) -> bool:
+    ts = getattr(msg, "target_system", None)
+    if ts is not None and ts not in (0, gcs_sysid):
+        return True
+    tc = getattr(msg, "target_component", None)
+    if ts not in (None, 0) and tc is not None and tc not in (0, gcs_compid):
+        return True
+    return False
+
+
+def run_jobs(links: Mapping[int, Link], jobs: Mapping[int, VehicleJob], *,
+             gcs_sysid: int = GCS_SYSID, gcs_compid: int = GCS_COMPID,
+             heartbeat_period_s: float = 1.0, clock: Callable[[], float] = time.monotonic,
+             wait: Callable[[Sequence[Link], float], None] = wait_readable,
+             max_seconds: float = 600.0) -> None:
+    """Drive ``jobs`` (by sysid) to completion over ``links`` (the link of each sysid).
+
+    All vehicles run in parallel; messages are routed by source system, and those addressed
+    to another ground station are dropped.  Our HEARTBEAT goes out on every link first and
+    then every ``heartbeat_period_s``.  ``max_seconds`` bounds the whole run.
+    """
+    unique: list[Link] = []
+    for link in links.values():
+        if all(link is not u for u in unique):
+            unique.append(link)
+    now = clock()
+    t_end = now + max_seconds
+    for link in unique:
+        link.send(gcs_heartbeat())
+    next_hb = now + heartbeat_period_s
+
+    def send(sysid, msgs):
+        for m in msgs:
+            links[sysid].send(m)
+
+    for sysid, job in jobs.items():
+        send(sysid, job.start(now))
+    while True:
+        now = clock()
+        if now >= next_hb:
+            for link in unique:
+                link.send(gcs_heartbeat())
+            next_hb = now + heartbeat_period_s
+        for link in unique:
+            for msg in link.poll():
+                if _addressed_elsewhere(msg, gcs_sysid, gcs_compid):
+                    continue
+                src = msg.get_srcSystem()
+                job = jobs.get(src)
+                if job is None or links[src] is not link:
+                    continue
+                send(src, job.on_message(msg, now))
+        now = clock()
+        for sysid, job in jobs.items():
+            send(sysid, job.poll(now))
+        if all(job.done for job in jobs.values()):
+            return
+        if now >= t_end:
+            for job in jobs.values():
+                if not job.done:
+                    job._end(UploadResult.TIMEOUT, f"gave up after {max_seconds:g} s", now)
+            return
+        nxt = min([next_hb] + [job.deadline for job in jobs.values()])
+        wait(unique, min(max(0.0, nxt - clock()), 0.05))
+
+
+# ---------------------------------------------------------------------------------------------
+# Facade
+# ---------------------------------------------------------------------------------------------
+
+class _Links:
+    """Turns the accepted forms of ``connection`` into one Link per sysid (and closes what
+    it opened)."""
+
+    def __init__(self, connection, sysids: Iterable[int], gcs_sysid, gcs_compid, signing_key):
+        self.opened: list[MavutilLink] = []
+        sysids = list(sysids)
+
+        def as_link(c):
+            if isinstance(c, str):
+                link = MavutilLink(open_connection(c, gcs_sysid=gcs_sysid, gcs_compid=gcs_compid,
+                                                   signing_key=signing_key))
+                self.opened.append(link)
+                return link
+            if hasattr(c, "poll") and hasattr(c, "send") and not hasattr(c, "mav"):
+                return c
+            setup_signing(c, signing_key)
+            return MavutilLink(c)
+
+        if isinstance(connection, Mapping):
+            missing = [s for s in sysids if s not in connection]
+            if missing:
+                raise ValueError(f"no connection given for system(s) {missing}")
+            made: dict[int, Link] = {}
+            cache: dict[int, Link] = {}
+            for s in sysids:
+                c = connection[s]
+                key = id(c) if not isinstance(c, str) else hash(c)
+                if key not in cache:
+                    cache[key] = as_link(c)
+                made[s] = cache[key]
+            self.by_sysid = made
+        elif isinstance(connection, (list, tuple)):
+            if len(connection) != len(sysids):
+                raise ValueError(f"{len(connection)} connections for {len(sysids)} vehicles")
+            self.by_sysid = {s: as_link(c) for s, c in zip(sysids, connection)}
+        else:
+            link = as_link(connection)
+            self.by_sysid = {s: link for s in sysids}
+
+    def close(self):
+        for link in self.opened:
+            link.close()
+
+
+def upload_missions(connection, missions: Mapping[int, Mission], *,
+                    settings: UploadSettings = UploadSettings(),
+                    gcs_sysid: int = GCS_SYSID, gcs_compid: int = GCS_COMPID,
+                    signing_key=None,
+                    progress: Callable[[int, int, int], None] | None = None,
+                    clock: Callable[[], float] = time.monotonic,
+                    max_seconds: float = 600.0) -> dict[int, UploadReport]:
+    """Upload each mission to its vehicle, all in parallel; one verified report per sysid.
+
+    ``connection``: a pymavlink connection or URL shared by all vehicles (routed by
+    target_system), or a dict ``{sysid: connection or URL}`` / a list in the order of
+    ``missions``.  ``signing_key``: 32 bytes, 64 hex digits or a key file; signs all
+    outgoing messages.  ``progress(sysid, items_done, items_total)`` is called as items are
+    taken.  A report is ``ok`` only when the vehicle ACKed ACCEPTED after requesting every seq
+    and a download then matched item by item.
+    """
+    sysids = list(missions)
+    for s, m in missions.items():
+        if m.sysid != s:
+            raise ValueError(f"mission for system {m.sysid} given under key {s}")
+    links = _Links(connection, sysids, gcs_sysid, gcs_compid, signing_key)
+    try:
+        jobs = {s: VehicleJob(s, settings, kind="upload", mission=missions[s], progress=progress)
+                for s in sysids}
+        run_jobs(links.by_sysid, jobs, gcs_sysid=gcs_sysid, gcs_compid=gcs_compid,
+                 heartbeat_period_s=settings.heartbeat_period_s, clock=clock,
+                 max_seconds=max_seconds)
+        return {s: jobs[s].report for s in sysids}
+    finally:
+        links.close()
+
+
+def _single(kind, connection, sysid, settings, gcs_sysid, gcs_compid, signing_key, clock,
+            **kw):
+    links = _Links(connection, [sysid], gcs_sysid, gcs_compid, signing_key)
+    try:
+        job = VehicleJob(sysid, settings, kind=kind, **kw)
+        run_jobs(links.by_sysid, {sysid: job}, gcs_sysid=gcs_sysid, gcs_compid=gcs_compid,
+                 heartbeat_period_s=settings.heartbeat_period_s, clock=clock)
+        return job.report
+    finally:
+        links.close()
+
+
+def download_mission(connection, sysid: int, *, mission_type: int = 0,
+                     settings: UploadSettings = UploadSettings(), gcs_sysid: int = GCS_SYSID,
+                     gcs_compid: int = GCS_COMPID, signing_key=None,
+                     clock: Callable[[], float] = time.monotonic) -> DownloadReport:
+    """Download the mission (or fence / rally with ``mission_type``) of one vehicle."""
+    return _single("download", connection, sysid, settings, gcs_sysid, gcs_compid, signing_key,
+                   clock, mission_type=mission_type)
+
+
+def clear_mission(connection, sysid: int, *, mission_type: int = 0,
+                  settings: UploadSettings = UploadSettings(), gcs_sysid: int = GCS_SYSID,
+                  gcs_compid: int = GCS_COMPID, signing_key=None,
+                  clock: Callable[[], float] = time.monotonic) -> OperationReport:
+    """MISSION_CLEAR_ALL on one vehicle; ACCEPTED when it ACKs so."""
+    return _single("clear", connection, sysid, settings, gcs_sysid, gcs_compid, signing_key,
+                   clock, mission_type=mission_type)
+
+
+def set_current_item(connection, sysid: int, seq: int, *,
+                     settings: UploadSettings = UploadSettings(), gcs_sysid: int = GCS_SYSID,
+                     gcs_compid: int = GCS_COMPID, signing_key=None,
+                     clock: Callable[[], float] = time.monotonic) -> OperationReport:
+    """Make ``seq`` the current mission item; ACCEPTED when MISSION_CURRENT reports it."""
+    return _single("set_current", connection, sysid, settings, gcs_sysid, gcs_compid,
+                   signing_key, clock, seq=seq)

@@ -1,0 +1,651 @@
+"""The uploader's protocol state machines, without sockets: an injected fake link and clock.
+
+Each op is fed vehicle messages (really packed and parsed by pymavlink, so headers carry the
+source system) and times in seconds; what it emits is inspected.  A small scripted vehicle
+(`FakeVehicle`) over a seeded lossy `FakeNet` drives the whole `VehicleJob` / `run_jobs` loop
+on virtual time.
+"""
+from __future__ import annotations
+
+import math
+import random
+
+import pytest
+
+from gcs.items import Mission, MissionItem
+from gcs.link import mavlink2
+from gcs.uploader import (ClearOp, DownloadOp, RttEstimator, SetCurrentOp, UploadOp,
+                          UploadResult, UploadSettings, VehicleJob, compare_items, run_jobs)
+
+S = UploadSettings()
+
+
+def wire(msg, sysid=1, comp=1):
+    """Pack ``msg`` as system ``sysid`` would and parse it back (a message with a header)."""
+    enc = mavlink2.MAVLink(None, srcSystem=sysid, srcComponent=comp)
+    buf = msg.pack(enc)
+    dec = mavlink2.MAVLink(None)
+    out = dec.parse_buffer(buf)
+    assert out and len(out) == 1
+    return out[0]
+
+
+def item(seq, lat=473977000, lon=85456000, alt=50.0, frame=6, cmd=16, p1=0.0):
+    return MissionItem(seq, frame, cmd, 0, 1, p1, 2.0, 0.0, math.nan, lat + seq, lon - seq,
+                       alt + seq * 0.1)
+
+
+def items(n):
+    return tuple(item(i) for i in range(n))
+
+
+def req(seq, int_=True, sysid=1, target=255, mtype=0):
+    cls = mavlink2.MAVLink_mission_request_int_message if int_ else \
+        mavlink2.MAVLink_mission_request_message
+    return wire(cls(target, 190, seq, mtype), sysid)
+
+
+def ack(t=0, sysid=1, target=255, mtype=0):
+    return wire(mavlink2.MAVLink_mission_ack_message(target, 190, t, mtype), sysid)
+
+
+def types(msgs):
+    return [m.get_type() for m in msgs]
+
+
+# ----------------------------------------------------------------------------- UploadOp ----
+
+def test_upload_happy_path_answers_both_request_kinds_and_needs_every_seq():
+    op = UploadOp(1, items(3), S)
+    out = op.start(0.0)
+    assert types(out) == ["MISSION_COUNT"] and out[0].count == 3
+    a = op.on_message(req(0, int_=False), 0.01)  # ArduPilot's MISSION_REQUEST
+    assert types(a) == ["MISSION_ITEM_INT"] and a[0].seq == 0
+    assert op.on_message(req(1), 0.02)[0].seq == 1
+    assert op.on_message(req(2), 0.03)[0].seq == 2
+    op.on_message(ack(0), 0.04)
+    assert op.done and op.result is UploadResult.ACCEPTED
+    assert op.rtt.srtt is not None and op.rtt.srtt == pytest.approx(0.01, abs=1e-6)
+
+
+def test_upload_sends_item_int_with_exact_fields():
+    it = item(0, p1=3.5)
+    op = UploadOp(7, [it], S)
+    op.start(0)
+    m = op.on_message(req(0, sysid=7), 0.1)[0]
+    assert (m.target_system, m.target_component) == (7, 1)
+    assert MissionItem.from_message(m).x == it.x and m.param1 == 3.5 and m.frame == 6
+
+
+def test_duplicates_are_answered_every_time():
+    op = UploadOp(1, items(3), S)
+    op.start(0)
+    op.on_message(req(0), 0.01)
+    op.on_message(req(1), 0.02)
+    dup = op.on_message(req(1), 0.03)
+    old = op.on_message(req(0), 0.04)
+    assert [m.seq for m in dup + old] == [1, 0]
+    assert not op.done
+
+
+def test_accepted_ack_before_every_seq_requested_is_never_success():
+    op = UploadOp(1, items(3), S)
+    op.start(0)
+    op.on_message(req(0), 0.01)
+    op.on_message(ack(0), 0.02)  # stale / lying ACK
+    assert not op.done
+    t = 0.02
+    while not op.done and t < 30:
+        t += 0.05
+        op.poll(t)
+    assert op.result is UploadResult.PROTOCOL_ERROR
+
+
+@pytest.mark.parametrize("code,result", [(14, UploadResult.DENIED), (4, UploadResult.NO_SPACE),
+                                         (2, UploadResult.UNSUPPORTED_FRAME),
+                                         (3, UploadResult.UNSUPPORTED), (1, UploadResult.ERROR),
+                                         (6, UploadResult.INVALID)])
+def test_error_ack_ends_transfer(code, result):
+    op = UploadOp(1, items(3), S)
+    op.start(0)
+    op.on_message(ack(code), 0.1)
+    assert op.done and op.result is result
+
+
+def test_invalid_sequence_not_terminal_on_ardupilot_but_terminal_otherwise():
+    ap = UploadOp(1, items(3), S, ardupilot=True)
+    ap.start(0)
+    ap.on_message(req(0), 0.01)
+    ap.on_message(ack(13), 0.02)
+    assert not ap.done
+    other = UploadOp(1, items(3), S)
+    other.start(0)
+    other.on_message(ack(13), 0.02)
+    assert other.result is UploadResult.INVALID_SEQUENCE
+
+
+def test_count_resent_when_no_request_then_timeout_bounded():
+    s = UploadSettings(max_retries=4, stall_timeout_s=100)
+    op = UploadOp(1, items(2), s)
+    op.start(0.0)
+    sent, t = [], 0.0
+    while not op.done:
+        t += 0.01
+        sent += op.poll(t)
+        assert t < 60
+    assert types(sent) == ["MISSION_COUNT"] * 4
+    assert op.result is UploadResult.TIMEOUT and op.retries == 4
+    assert "MISSION_COUNT" in op.message
+
+
+def test_stall_resends_last_requested_item_with_backoff():
+    op = UploadOp(1, items(5), S)
+    op.start(0.0)
+    op.on_message(req(0), 0.005)
+    op.on_message(req(1), 0.010)
+    times, t = [], 0.010
+    while len(times) < 3:
+        t += 0.001
+        out = op.poll(t)
+        if out:
+            assert out[0].get_type() == "MISSION_ITEM_INT" and out[0].seq == 1
+            times.append(t)
+    gaps = [times[0] - 0.010, times[1] - times[0], times[2] - times[1]]
+    assert gaps[0] == pytest.approx(S.rto_min_s, abs=0.002)
+    assert gaps[1] > gaps[0] and gaps[2] > gaps[1]  # backoff
+
+
+def test_stall_gives_up_within_stall_timeout():
+    s = UploadSettings(stall_timeout_s=2.0, max_retries=1000)
+    op = UploadOp(1, items(5), s)
+    op.start(0.0)
+    op.on_message(req(0), 0.01)
+    t = 0.01
+    while not op.done:
+        t += 0.01
+        op.poll(t)
+    assert op.result is UploadResult.TIMEOUT and t <= 0.01 + 2.0 + s.rto_max_s + 0.02
+
+
+def test_no_space_retried_in_boot_window_then_succeeds():
+    op = UploadOp(1, items(2), S, boot_retry=True, ardupilot=True)
+    op.start(0.0)
+    op.on_message(ack(4), 0.01)
+    assert not op.done
+    t, counts = 0.01, 0
+    while t < 2.0:  # still booting: every COUNT answered NO_SPACE
+        t += 0.01
+        n = types(op.poll(t)).count("MISSION_COUNT")
+        counts += n
+        if n:
+            op.on_message(ack(4), t + 0.001)
+        assert not op.done
+    assert counts >= 3
+    op.on_message(req(0), t)
+    op.on_message(req(1), t)
+    op.on_message(ack(0), t)
+    assert op.result is UploadResult.ACCEPTED and op.retries >= 2
+
+
+def test_no_space_boot_window_is_bounded():
+    s = UploadSettings(no_space_retry_s=1.0)
+    op = UploadOp(1, items(2), s, boot_retry=True)
+    op.start(0.0)
+    op.on_message(ack(4), 0.001)
+    t = 0.0
+    while not op.done:
+        t += 0.01
+        for m in op.poll(t):
+            if m.get_type() == "MISSION_COUNT":
+                op.on_message(ack(4), t + 0.001)
+        assert t < 5
+    assert op.result is UploadResult.NO_SPACE and 1.0 <= t <= 1.6
+
+
+def test_no_space_not_retried_on_non_booting_vehicle_or_real_capacity():
+    op = UploadOp(1, items(2), S, boot_retry=False)
+    op.start(0)
+    op.on_message(ack(4), 0.1)
+    assert op.result is UploadResult.NO_SPACE
+    op = UploadOp(1, items(2), S, boot_retry=True)
+    op.start(0)
+    op.on_message(wire(mavlink2.MAVLink_statustext_message(3, b"Only 1 items are supported")),
+                  0.05)
+    op.on_message(ack(4), 0.1)
+    assert op.result is UploadResult.NO_SPACE
+
+
+def test_wrong_target_and_wrong_source_ignored():
+    op = UploadOp(1, items(2), S)
+    op.start(0)
+    assert op.on_message(req(0, sysid=2), 0.01) == []          # another vehicle
+    assert op.on_message(req(0, mtype=1), 0.01) == []          # fence, not mission
+    assert op.on_message(ack(0, sysid=2), 0.01) == []
+    assert op.on_message(ack(14, sysid=2), 0.01) == [] and not op.done
+    assert op.on_message(wire(mavlink2.MAVLink_mission_request_int_message(255, 190, 0, 0),
+                              1, comp=42), 0.01) == []          # another component
+
+
+def test_request_beyond_count_is_protocol_error():
+    op = UploadOp(1, items(2), S)
+    op.start(0)
+    op.on_message(req(5), 0.01)
+    assert op.result is UploadResult.PROTOCOL_ERROR
+
+
+def test_reordered_requests_all_answered_and_progress_reported():
+    seen = []
+    op = UploadOp(1, items(4), S, progress=lambda d, n: seen.append((d, n)))
+    op.start(0)
+    for s in (0, 2, 1, 3):
+        assert op.on_message(req(s), 0.01)[0].seq == s
+    op.on_message(ack(0), 0.02)
+    assert op.result is UploadResult.ACCEPTED and seen[-1] == (4, 4)
+
+
+def test_rtt_estimator_adapts_and_clamps():
+    r = RttEstimator(S)
+    assert r.rto() == S.rto_initial_s
+    for _ in range(20):
+        r.sample(0.4)
+    assert 0.4 <= r.rto() < 0.6
+    assert r.rto(retries=10) == S.rto_max_s
+    r2 = RttEstimator(S)
+    r2.sample(0.0001)
+    assert r2.rto() == S.rto_min_s
+
+
+# --------------------------------------------------------------------------- DownloadOp ----
+
+def count_msg(n, sysid=1, mtype=0):
+    return wire(mavlink2.MAVLink_mission_count_message(255, 190, n, mtype), sysid)
+
+
+def item_msg(it, sysid=1):
+    return wire(it.to_message(mavlink2.MAVLink(None), 255, 190), sysid)
+
+
+def test_download_drops_out_of_sequence_and_rerequests():
+    its = items(3)
+    op = DownloadOp(1, S)
+    assert types(op.start(0)) == ["MISSION_REQUEST_LIST"]
+    out = op.on_message(count_msg(3), 0.01)
+    assert types(out) == ["MISSION_REQUEST_INT"] and out[0].seq == 0
+    assert op.on_message(item_msg(its[1]), 0.02) == []      # out of order: dropped
+    assert op.on_message(item_msg(its[0]), 0.03)[0].seq == 1
+    assert op.on_message(item_msg(its[0]), 0.04) == []      # duplicate
+    t, re = 0.04, []
+    while not re:
+        t += 0.01
+        re = op.poll(t)
+    assert re[0].get_type() == "MISSION_REQUEST_INT" and re[0].seq == 1
+    op.on_message(item_msg(its[1]), t)
+    fin = op.on_message(item_msg(its[2]), t)
+    assert types(fin) == ["MISSION_ACK"] and fin[0].type == 0
+    assert op.result is UploadResult.ACCEPTED and compare_items(its, op.items) == []
+
+
+def test_download_empty_and_error_and_timeout():
+    op = DownloadOp(1, S)
+    op.start(0)
+    assert types(op.on_message(count_msg(0), 0.1)) == ["MISSION_ACK"] and op.result.ok
+    op = DownloadOp(1, S)
+    op.start(0)
+    op.on_message(ack(3), 0.1)
+    assert op.result is UploadResult.UNSUPPORTED
+    op = DownloadOp(1, UploadSettings(max_retries=3))
+    op.start(0)
+    t = 0
+    while not op.done:
+        t += 0.05
+        op.poll(t)
+    assert op.result is UploadResult.TIMEOUT and op.retries == 3
+
+
+def test_download_converts_legacy_mission_item():
+    op = DownloadOp(1, S)
+    op.start(0)
+    op.on_message(count_msg(1), 0.01)
+    legacy = mavlink2.MAVLink_mission_item_message(255, 190, 0, 3, 16, 0, 1, 0, 0, 0, 0,
+                                                   47.3977, 8.5456, 30.0, 0)
+    op.on_message(wire(legacy), 0.02)
+    # float32 degrees resolve ~4e-6 deg near 47 deg: 38 degE7
+    assert abs(op.items[0].x - 473977000) <= 40 and abs(op.items[0].y - 85456000) <= 40
+
+
+def test_clear_and_set_current():
+    op = ClearOp(1, S)
+    assert types(op.start(0)) == ["MISSION_CLEAR_ALL"]
+    assert types(op.poll(2.0)) == ["MISSION_CLEAR_ALL"]
+    op.on_message(ack(0), 2.1)
+    assert op.result.ok and op.retries == 1
+    sc = SetCurrentOp(1, 2, S)
+    assert types(sc.start(0)) == ["MISSION_SET_CURRENT"]
+    sc.on_message(wire(mavlink2.MAVLink_mission_current_message(1)), 0.1)
+    assert not sc.done
+    sc.on_message(wire(mavlink2.MAVLink_mission_current_message(2)), 0.2)
+    assert sc.result.ok
+
+
+# ------------------------------------------------------------------------ compare_items ----
+
+def test_compare_exact_ints_float32_floats_and_ardupilot_rules():
+    a = items(3)
+    assert compare_items(a, a) == []
+    f32 = tuple(MissionItem(**{**it.__dict__, "z": float(__import__("numpy").float32(it.z))})
+                for it in a)
+    assert compare_items(a, f32) == []
+    off = a[:2] + (MissionItem(**{**a[2].__dict__, "x": a[2].x + 1}),)
+    assert any("x" in d for d in compare_items(a, off))
+    alt = a[:2] + (MissionItem(**{**a[2].__dict__, "z": a[2].z + 0.01}),)
+    assert compare_items(a, alt)
+    ap = (MissionItem(0, 0, 16, 1, 1, 0, 0, 0, 0, 1, 2, 3.0),) + tuple(
+        MissionItem(**{**it.__dict__, "frame": 3}) for it in a[1:])
+    assert compare_items(a, ap, ardupilot=True) == []
+    assert compare_items(a, ap) != []
+    assert compare_items(a, a[:2])
+
+
+# ------------------------------------------------------- a fake vehicle on virtual time ----
+
+class FakeClock:
+    def __init__(self):
+        self.t = 0.0
+
+    def __call__(self):
+        return self.t
+
+
+class FakeVehicle:
+    """A minimal scripted vehicle (vehicle side of the protocol) for the job tests."""
+
+    def __init__(self, sysid, net, autopilot=3, capacity=1000, ask_legacy=True,
+                 rerequest_s=1.0, cancel_s=8.0, boot_no_space_s=0.0, initial=()):
+        self.sysid, self.net, self.autopilot = sysid, net, autopilot
+        self.capacity, self.ask_legacy = capacity, ask_legacy
+        self.rerequest_s, self.cancel_s = rerequest_s, cancel_s
+        self.boot_until = boot_no_space_s
+        self.mav = mavlink2.MAVLink(None, srcSystem=sysid, srcComponent=1)
+        self.parser = mavlink2.MAVLink(None)
+        self.stored = list(initial)
+        self.rx = None  # (count, expected, items, last_time)
+        self.tx = None  # download in progress
+        self.next_hb = 0.0
+        self.silent = False
+        self.received_counts = 0
+        self.corrupt = False  # store a wrong altitude but ACK ACCEPTED
+
+    def out(self, msg):
+        if not self.silent:
+            self.net.to_gcs(msg.pack(self.mav))
+
+    def request(self, seq):
+        cls = (mavlink2.MAVLink_mission_request_message if self.ask_legacy
+               else mavlink2.MAVLink_mission_request_int_message)
+        self.out(cls(255, 190, seq, 0))
+
+    def receive(self, buf, now):
+        if self.silent:
+            return
+        for m in self.parser.parse_buffer(buf) or []:
+            if getattr(m, "target_system", self.sysid) not in (0, self.sysid):
+                continue
+            self.handle(m, now)
+
+    def handle(self, m, now):
+        k = m.get_type()
+        if k == "MISSION_COUNT":
+            self.received_counts += 1
+            if now < self.boot_until:
+                self.out(mavlink2.MAVLink_statustext_message(6, b"Only 0 items are supported"))
+                self.out(mavlink2.MAVLink_mission_ack_message(255, 190, 4, 0))
+                return
+            if m.count > self.capacity:
+                self.out(mavlink2.MAVLink_mission_ack_message(255, 190, 4, 0))
+                return
+            if m.count == 0:
+                self.stored = []
+                self.out(mavlink2.MAVLink_mission_ack_message(255, 190, 0, 0))
+                return
+            self.rx = [m.count, 0, [], now]
+            self.last_req = now
+            if self.autopilot == 3:
+                self.stored = []  # ArduPilot-like: not atomic
+            self.request(0)
+        elif k == "MISSION_ITEM_INT" and self.rx:
+            count, exp, got, last = self.rx
+            if m.seq != exp:  # drop and re-request
+                self.request(exp)
+                self.last_req = now
+                return
+            it = MissionItem.from_message(m)
+            if self.corrupt:
+                it = MissionItem(**{**it.__dict__, "z": it.z + 1.0})
+            got.append(it)
+            if self.autopilot == 3:
+                self.stored.append(it)
+            self.rx = [count, exp + 1, got, now]
+            self.last_req = now
+            if exp + 1 == count:
+                if self.autopilot != 3:
+                    self.stored = list(got)
+                self.rx = None
+                self.out(mavlink2.MAVLink_mission_ack_message(255, 190, 0, 0))
+            else:
+                self.request(exp + 1)
+        elif k == "MISSION_REQUEST_LIST":
+            self.out(mavlink2.MAVLink_mission_count_message(255, 190, len(self.stored), 0))
+        elif k == "MISSION_REQUEST_INT":
+            if 0 <= m.seq < len(self.stored):
+                it = self.stored[m.seq]
+                if self.autopilot == 3:
+                    it = MissionItem(**{**it.__dict__, "frame": {6: 3, 5: 0}.get(it.frame,
+                                                                                   it.frame)})
+                self.out(it.to_message(self.mav, 255, 190))
+        elif k == "MISSION_CLEAR_ALL":
+            self.stored = []
+            self.out(mavlink2.MAVLink_mission_ack_message(255, 190, 0, 0))
+
+    def tick(self, now):
+        if self.silent:
+            return
+        if now >= self.next_hb:
+            self.out(mavlink2.MAVLink_heartbeat_message(2, self.autopilot, 0, 0, 4, 3))
+            self.next_hb = now + 1.0
+        if self.rx:
+            count, exp, got, last = self.rx
+            if now - last > self.cancel_s:
+                self.rx = None
+                self.out(mavlink2.MAVLink_mission_ack_message(255, 190, 15, 0))
+            elif now - self.last_req >= self.rerequest_s:
+                self.request(exp)
+                self.last_req = now
+
+    def reboot(self, now):
+        """State lost, storage kept (as after a power cycle)."""
+        self.rx = None
+        self.next_hb = now + 0.5
+
+
+class FakeNet:
+    """Links between the GCS and fake vehicles on virtual time, seeded loss per direction."""
+
+    def __init__(self, clock, loss=0.0, seed=0, latency_s=0.002):
+        self.clock, self.loss, self.rng, self.latency = clock, loss, random.Random(seed), latency_s
+        self.vehicles = {}
+        self.inbox = []   # (time, bytes) to the GCS
+        self.outbox = []  # (time, bytes) to the vehicles
+        self.gcs_mav = mavlink2.MAVLink(None, srcSystem=255, srcComponent=190)
+        self.gcs_parser = mavlink2.MAVLink(None)
+        self.sent = []
+
+    def add(self, v):
+        self.vehicles[v.sysid] = v
+
+    def to_gcs(self, buf):
+        if self.rng.random() >= self.loss:
+            self.inbox.append((self.clock.t + self.latency, buf))
+
+    # Link interface (the GCS side)
+    def send(self, msg):
+        self.sent.append(msg.get_type())
+        buf = msg.pack(self.gcs_mav)
+        if self.rng.random() >= self.loss:
+            self.outbox.append((self.clock.t + self.latency, buf))
+
+    def poll(self):
+        now = self.clock.t
+        due = [b for t, b in self.inbox if t <= now]
+        self.inbox = [(t, b) for t, b in self.inbox if t > now]
+        out = []
+        for b in due:
+            out += self.gcs_parser.parse_buffer(b) or []
+        return out
+
+    def fileno(self):
+        return None
+
+    def wait(self, links, timeout_s):
+        """Advance virtual time to the next delivery, or by ``timeout_s``."""
+        pending = [t for t, _ in self.inbox + self.outbox]
+        target = self.clock.t + max(timeout_s, 0.001)
+        if pending:
+            target = min(target, max(min(pending), self.clock.t + 1e-4))
+        self.clock.t = target
+        now = self.clock.t
+        due = [b for t, b in self.outbox if t <= now]
+        self.outbox = [(t, b) for t, b in self.outbox if t > now]
+        for b in due:
+            for v in self.vehicles.values():
+                v.receive(b, now)
+        for v in self.vehicles.values():
+            v.tick(now)
+
+
+def run(net, missions, clock, settings=S, progress=None, hooks=None):
+    jobs = {s: VehicleJob(s, settings, mission=m, progress=progress) for s, m in missions.items()}
+    wait = net.wait
+    if hooks:
+        def wait(links, timeout_s):
+            net.wait(links, timeout_s)
+            for h in hooks:
+                h(clock.t)
+    run_jobs({s: net for s in missions}, jobs, clock=clock, wait=wait, max_seconds=300)
+    return {s: j.report for s, j in jobs.items()}
+
+
+def fleet(loss=0.0, seed=0, **kw):
+    clock = FakeClock()
+    net = FakeNet(clock, loss=loss, seed=seed)
+    vs = {s: FakeVehicle(s, net, **kw) for s in (1, 2, 3)}
+    for v in vs.values():
+        net.add(v)
+    return clock, net, vs
+
+
+def missions(n=20):
+    return {s: Mission(s, tuple(MissionItem(**{**it.__dict__, "x": it.x + s})
+                                for it in items(n))) for s in (1, 2, 3)}
+
+
+@pytest.mark.parametrize("autopilot", [3, 12, 0])
+def test_three_vehicles_in_parallel_verified(autopilot):
+    clock, net, vs = fleet(autopilot=autopilot)
+    ms = missions()
+    prog = []
+    reps = run(net, ms, clock, progress=lambda s, d, n: prog.append((s, d, n)))
+    for s, r in reps.items():
+        assert r.ok and r.result is UploadResult.ACCEPTED and r.verified, r
+        assert compare_items(ms[s].items, vs[s].stored, ardupilot=autopilot == 3) == []
+        assert (s, 20, 20) in prog
+    assert net.sent[0] == "HEARTBEAT"
+    assert clock.t < 2.0
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_lossy_link_30_percent_still_verified(seed):
+    clock, net, vs = fleet(loss=0.3, seed=seed)
+    ms = missions(30)
+    reps = run(net, ms, clock)
+    for s, r in reps.items():
+        assert r.ok, r
+        assert compare_items(ms[s].items, vs[s].stored, ardupilot=True) == []
+
+
+def test_no_vehicle_is_a_clear_failure_within_discover_timeout():
+    clock, net, vs = fleet()
+    vs[2].silent = True
+    reps = run(net, missions(), clock)
+    assert reps[2].result is UploadResult.NO_VEHICLE and reps[2].seconds <= 5.1
+    assert reps[1].ok and reps[3].ok
+
+
+def test_vehicle_gone_mid_upload_fails_within_10_s():
+    clock, net, vs = fleet()
+    state = {"n": 0}
+
+    def hook(now):
+        if vs[1].rx and vs[1].rx[1] >= 5:
+            vs[1].silent = True
+    reps = run(net, missions(50), clock, hooks=[hook])
+    r = reps[1]
+    assert r.result is UploadResult.TIMEOUT and r.seconds < 10 and not r.ok
+    assert "partial" in r.message
+
+
+def test_reboot_mid_upload_recovers():
+    clock, net, vs = fleet(autopilot=12, rerequest_s=0.25, cancel_s=5.0)
+    done = {"x": False}
+
+    def hook(now):
+        if not done["x"] and vs[2].rx and vs[2].rx[1] >= 10:
+            vs[2].reboot(now)
+            done["x"] = True
+    ms = missions(30)
+    reps = run(net, ms, clock, hooks=[hook])
+    assert done["x"] and reps[2].ok and reps[2].retries > 0
+    assert compare_items(ms[2].items, vs[2].stored) == []
+
+
+def test_boot_no_space_then_accepted():
+    clock, net, vs = fleet(boot_no_space_s=2.0)
+    reps = run(net, missions(), clock)
+    for r in reps.values():
+        assert r.ok and r.retries >= 2
+    assert vs[1].received_counts >= 3
+
+
+def test_capacity_no_space_reported_and_old_mission_kept():
+    old = items(3)
+    clock, net, vs = fleet(autopilot=0, capacity=10, initial=old)
+    reps = run(net, missions(20), clock)
+    r = reps[1]
+    assert r.result is UploadResult.NO_SPACE and not r.ok
+    assert compare_items(r.previous, old) == [] and compare_items(vs[1].stored, old) == []
+
+
+def test_wrong_but_accepted_is_caught_and_previous_restored():
+    old = tuple(MissionItem(**{**it.__dict__, "z": 99.0}) for it in items(4))
+    clock, net, vs = fleet(autopilot=3, initial=old)
+    vs[3].corrupt = True
+    reps = run(net, missions(10), clock, hooks=[lambda now: setattr(vs[3], "corrupt",
+                                                                       vs[3].corrupt)])
+    r = reps[3]
+    assert r.result is UploadResult.VERIFY_FAILED and not r.ok and not r.verified
+    # corrupt is still on while restoring, so the restore is checked by ACK only
+    assert r.restored is True and "restored" in r.message
+    assert len(vs[3].stored) == len(old)
+    assert reps[1].ok and reps[2].ok
+
+
+def test_messages_addressed_to_another_gcs_are_ignored():
+    clock, net, vs = fleet(autopilot=0)
+
+    class Other(FakeVehicle):
+        def request(self, seq):  # a vehicle talking to some other GCS (sysid 254)
+            self.out(mavlink2.MAVLink_mission_request_int_message(254, 190, seq, 0))
+    net.vehicles[1] = Other(1, net, autopilot=0)
+    reps = run(net, missions(5), clock, settings=UploadSettings(stall_timeout_s=1.0,
+                                                                upload_attempts=1))
+    assert reps[1].result is UploadResult.TIMEOUT
+    assert reps[2].ok and reps[3].ok
