@@ -1,0 +1,211 @@
+"""build_missions: the item sequence, frames, altitudes, geodesy and acceptance radius."""
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+import pymap3d
+import pytest
+from pymavlink import mavutil
+
+from gcs.items import Mission, MissionItem
+from gcs.mission import (
+    FRAMES, MissionError, build_missions, home_z_km, item_local_km, latlon_e7_to_local,
+    local_to_latlon_e7, mission_home, turn_radius_m,
+)
+
+from mission_helpers import climb_cruise_path, hand_plan, make_plan
+
+MAV = mavutil.mavlink
+
+
+def with_mission(scenario, **kw):
+    return scenario.replace(mission=dataclasses.replace(scenario.mission, **kw))
+
+
+def commands(m: Mission):
+    return [it.command for it in m.items]
+
+
+def test_ardupilot_sequence(s2, s2_plan):
+    ms = build_missions(s2_plan, s2)
+    assert list(ms) == [1, 2, 3]
+    for sysid, m in ms.items():
+        vp = s2_plan.vehicle(sysid)
+        n_wp = len(vp.path_km) - 2  # start and climb top are not waypoints
+        assert commands(m) == ([MAV.MAV_CMD_NAV_WAYPOINT, MAV.MAV_CMD_NAV_TAKEOFF, MAV.MAV_CMD_DO_CHANGE_SPEED]
+                               + [MAV.MAV_CMD_NAV_WAYPOINT] * n_wp + [MAV.MAV_CMD_NAV_LOITER_UNLIM])
+        assert [it.seq for it in m.items] == list(range(len(m)))
+        assert [it.current for it in m.items] == [1] + [0] * (len(m) - 1)
+        assert all(it.autocontinue == 1 and it.mission_type == 0 for it in m.items)
+        home = m.items[0]
+        assert home.frame == MAV.MAV_FRAME_GLOBAL_INT
+        # home altitude: AMSL of the vehicle's start
+        assert home.z == pytest.approx(s2.origin.alt_m + 1000 * vp.path_km[0][2], abs=1e-3)
+        assert m.items[1].frame == MAV.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT
+        assert m.items[2].frame == MAV.MAV_FRAME_MISSION
+        assert (m.items[2].x, m.items[2].y, m.items[2].z) == (0, 0, 0.0)
+
+
+def test_px4_has_no_home_item(s2, s2_plan):
+    ms = build_missions(s2_plan, with_mission(s2, firmware="px4"))
+    for sysid, m in ms.items():
+        assert m.items[0].command == MAV.MAV_CMD_NAV_TAKEOFF
+        assert m.items[0].current == 1
+        ap = build_missions(s2_plan, s2)[sysid]
+        assert len(m) == len(ap) - 1
+        # the same items, one seq earlier
+        assert [dataclasses.replace(it, seq=0, current=0) for it in m.items] == \
+               [dataclasses.replace(it, seq=0, current=0) for it in ap.items[1:]]
+
+
+def test_px4_refuses_terrain_frame(s2, s2_plan):
+    sc = with_mission(s2, firmware="px4", frame="terrain")
+    with pytest.raises(MissionError, match=r"vehicle 1: .*'terrain'.*PX4.*'relative' or 'amsl'") as e:
+        build_missions(s2_plan, sc)
+    assert e.value.limit == "frame"
+
+
+def test_speed_item_carries_plan_speed(s2, s2_plan):
+    ms = build_missions(s2_plan, s2)
+    for sysid, m in ms.items():
+        sp = m.items[2]
+        assert sp.command == MAV.MAV_CMD_DO_CHANGE_SPEED
+        assert sp.param1 == MAV.SPEED_TYPE_GROUNDSPEED
+        assert sp.param2 == pytest.approx(s2_plan.vehicle(sysid).speed_m_s, rel=1e-6)
+        assert sp.param3 == -1.0
+    # the speeds differ so that the arrivals coincide
+    arrivals = [s2_plan.vehicle(k).length_km * 1000 / ms[k].items[2].param2 for k in ms]
+    assert max(arrivals) - min(arrivals) < 0.01
+
+
+def test_acceptance_radius_is_turn_radius(s2, s2_plan):
+    ms = build_missions(s2_plan, s2)
+    for sysid, m in ms.items():
+        v = s2.vehicle(sysid)
+        r = s2_plan.vehicle(sysid).speed_m_s ** 2 / (9.80665 * math.tan(math.radians(v.max_bank_deg)))
+        wps = [it for it in m.items[1:] if it.command == MAV.MAV_CMD_NAV_WAYPOINT]
+        assert wps and all(it.param2 == pytest.approx(r, rel=1e-6) for it in wps)
+    assert turn_radius_m(20.0, 30.0) == pytest.approx(70.648, abs=1e-3)
+    assert turn_radius_m(28.0, 45.0) == pytest.approx(28.0 ** 2 / 9.80665, rel=1e-12)
+
+
+@pytest.mark.parametrize("frame", ["relative", "amsl", "terrain"])
+def test_altitude_frames(s2, s2_plan, frame):
+    sc = with_mission(s2, frame=frame)
+    ms = build_missions(s2_plan, sc)
+    for sysid, m in ms.items():
+        vp = s2_plan.vehicle(sysid)
+        p = np.asarray(vp.path_km)
+        home_z = p[0, 2]  # these paths take off at the start
+        assert home_z_km(vp, sc) == home_z
+        wps = [it for it in m.items[1:] if it.command == MAV.MAV_CMD_NAV_WAYPOINT]
+        for it, q in zip(wps, p[2:]):
+            assert it.frame == FRAMES[frame]
+            g = float(s2.terrain.height_km(q[0], q[1]))
+            want = {"relative": 1000 * (q[2] - home_z), "amsl": s2.origin.alt_m + 1000 * q[2],
+                    "terrain": 1000 * (q[2] - g)}[frame]
+            assert it.z == pytest.approx(want, abs=1e-3)
+            assert item_local_km(it, sc, home_z) == pytest.approx(tuple(q), abs=2e-5)
+
+
+def test_relative_frame_uses_each_vehicles_home(s2, s2_plan):
+    """Vehicle 2 starts 10 m above the datum: its relative altitudes are 10 m smaller than AMSL - 584."""
+    rel = build_missions(s2_plan, s2)[2]
+    amsl = build_missions(s2_plan, with_mission(s2, frame="amsl"))[2]
+    z2 = s2.vehicle(2).start_km[2]
+    assert z2 == 0.01
+    for a, b in zip(rel.items[3:], amsl.items[3:]):
+        assert a.z == pytest.approx(b.z - s2.origin.alt_m - 1000 * z2, abs=1e-3)
+    assert rel.items[0].z == pytest.approx(s2.origin.alt_m + 10.0, abs=1e-4)
+
+
+def test_takeoff_altitude_is_raised_to_takeoff_alt(s2, s2_plan):
+    ms = build_missions(s2_plan, with_mission(s2, takeoff_alt_m=150.0))
+    assert ms[1].items[1].command == MAV.MAV_CMD_NAV_TAKEOFF
+    assert ms[1].items[1].z == pytest.approx(150.0)
+    ms = build_missions(s2_plan, with_mission(s2, takeoff_alt_m=30.0))
+    top = s2_plan.vehicle(1).path_km[1][2] - s2_plan.vehicle(1).path_km[0][2]
+    assert ms[1].items[1].z == pytest.approx(1000 * top, abs=1e-3)  # the plan's climb top
+
+
+def test_geodesy_matches_pymap3d(s2):
+    xs = np.array([0.0, 20.0, 10.0, -3.5])
+    ys = np.array([0.0, 20.0, 5.0, 7.25])
+    lat, lon = local_to_latlon_e7(xs, ys, s2.origin)
+    la, lo, _ = pymap3d.enu2geodetic(xs * 1000, ys * 1000, 0, s2.origin.lat_deg, s2.origin.lon_deg, s2.origin.alt_m)
+    assert np.all(np.abs(lat - la * 1e7) <= 0.5) and np.all(np.abs(lon - lo * 1e7) <= 0.5)
+    assert (lat[0], lon[0]) == (-353632610, 1491652300)
+    x, y = latlon_e7_to_local(lat, lon, s2.origin)
+    assert np.max(np.abs(x - xs)) < 2e-5 and np.max(np.abs(y - ys)) < 2e-5  # 2 cm: the degE7 step
+    # 20 km north-east of Canberra is 0.18 deg north and 0.22 deg east
+    assert lat[1] / 1e7 == pytest.approx(-35.1828, abs=1e-4) and lon[1] / 1e7 == pytest.approx(149.3848, abs=1e-4)
+
+
+def test_longitude_wraps_at_antimeridian(s2):
+    o = dataclasses.replace(s2.origin, lon_deg=179.99)
+    lat, lon = local_to_latlon_e7(np.array([5.0]), np.array([0.0]), o)
+    assert -1800000000 <= lon[0] < -1799000000
+
+
+def test_end_land_and_none(s2, s2_plan):
+    land = build_missions(s2_plan, with_mission(s2, end="land"))[1]
+    assert land.items[-1].command == MAV.MAV_CMD_NAV_LAND
+    assert land.items[-2].command == MAV.MAV_CMD_NAV_WAYPOINT
+    assert (land.items[-1].x, land.items[-1].y) == (land.items[-2].x, land.items[-2].y)
+    goal = s2.vehicle(1).goal_km
+    g = float(s2.terrain.height_km(goal[0], goal[1]))
+    assert land.items[-1].z == pytest.approx(1000 * g, abs=1e-3)  # ground under the goal, relative to home (z 0)
+    none = build_missions(s2_plan, with_mission(s2, end="none"))[1]
+    assert none.items[-1].command == MAV.MAV_CMD_NAV_WAYPOINT
+    assert len(none) == len(land) - 1
+    loiter = build_missions(s2_plan, with_mission(s2, loiter_radius_m=120.0))[1]
+    assert loiter.items[-1].command == MAV.MAV_CMD_NAV_LOITER_UNLIM and loiter.items[-1].param3 == 120.0
+
+
+def test_landing_leg_becomes_nav_land(s2):
+    v = s2.vehicle(1)
+    p = climb_cruise_path(s2, v.start_km, v.goal_km)
+    gx, gy = p[-1, :2]
+    ground = float(s2.terrain.height_km(gx, gy))
+    p = np.vstack([p[:-1], [gx, gy, 0.5], [gx, gy, ground]])  # descend to 0.5 km, then land vertically
+    plan = make_plan(s2, {1: p})
+    sc = with_mission(s2.replace(vehicles=(v,)), end="land")
+    m = build_missions(plan, sc)[1]
+    assert m.items[-1].command == MAV.MAV_CMD_NAV_LAND
+    assert m.items[-1].z == pytest.approx(1000 * (ground - p[0, 2]), abs=1e-3)
+    assert item_local_km(m.items[-2], sc, p[0, 2])[2] == pytest.approx(0.5, abs=1e-6)
+    # loiter over the top of the descent leg instead
+    m = build_missions(plan, with_mission(sc, end="loiter"))[1]
+    assert m.items[-1].command == MAV.MAV_CMD_NAV_LOITER_UNLIM
+    assert m.items[-1].z == pytest.approx(m.items[-2].z)
+
+
+def test_airborne_start_has_no_takeoff(s2):
+    v = s2.vehicle(1)
+    p = climb_cruise_path(s2, v.start_km, v.goal_km)[2:]  # starts in the air at the first cruise point
+    plan = make_plan(s2, {1: p})
+    m = build_missions(plan, s2.replace(vehicles=(v,)))[1]
+    assert MAV.MAV_CMD_NAV_TAKEOFF not in commands(m)
+    assert commands(m)[:3] == [MAV.MAV_CMD_NAV_WAYPOINT, MAV.MAV_CMD_DO_CHANGE_SPEED, MAV.MAV_CMD_NAV_WAYPOINT]
+    # home is the ground under the airborne start
+    g = float(s2.terrain.height_km(p[0, 0], p[0, 1]))
+    assert m.items[0].z == pytest.approx(s2.origin.alt_m + 1000 * g, abs=1e-3)
+    assert mission_home(plan.vehicle(1), s2)[2] == m.items[0].z
+
+
+def test_items_survive_float32(s2, s2_plan):
+    for m in build_missions(s2_plan, s2).values():
+        for it in m.items:
+            for v in (it.param1, it.param2, it.param3, it.param4, it.z):
+                assert float(np.float32(v)) == v
+            assert isinstance(it.x, int) and isinstance(it.y, int)
+
+
+def test_all_three_scenarios_build(s2):
+    from mission_helpers import load
+    for name in ("paper_scenario1.toml", "paper_scenario2.toml"):
+        sc = load(name)
+        ms = build_missions(hand_plan(sc), sc)
+        assert set(ms) == {v.sysid for v in sc.vehicles}
