@@ -1,1 +1,22 @@
-"""A mock MAVLink vehicle endpoint: several vehicles, mission protocol, kinematic flight, faults."""
+"""sitl_mock: honest mock MAVLink 2 vehicles (ArduPilot- or PX4-like) for tests and demos.
+
+Imports only pymavlink (and pymap3d/numpy for flight geodesy), never ``planner`` or ``gcs``.
+
+    from sitl_mock import MockFleet
+    with MockFleet(sysids=(1, 2, 3), personality="px4") as fleet:
+        fleet.urls   # {sysid: "udpout:127.0.0.1:PORT"}; send something first (a HEARTBEAT)
+"""
+from ._mav import MissionAckOpaque, MissionCountOpaque, opaque_id_of
+from .faults import FaultSettings
+from .fleet import DEFAULT_HOME, MockFleet, default_home
+from .flight import FlightParams
+from .mission import FENCE, MISSION, RALLY, Item, MissionServer, mission_crc32
+from .personality import ARDUPILOT, PX4, Personality, get_personality
+from .vehicle import MockVehicle, TrackSample
+
+__all__ = [
+    "MockFleet", "FaultSettings", "FlightParams", "Item", "MissionServer", "MockVehicle",
+    "TrackSample", "Personality", "ARDUPILOT", "PX4", "get_personality", "MISSION", "FENCE",
+    "RALLY", "mission_crc32", "opaque_id_of", "MissionAckOpaque", "MissionCountOpaque",
+    "DEFAULT_HOME", "default_home",
+]

@@ -1,0 +1,102 @@
+"""``sitl-mock`` / ``python -m sitl_mock``: run mock vehicles until Ctrl-C.
+
+Only parses arguments and runs a :class:`~sitl_mock.MockFleet`; prints where it listens.
+"""
+from __future__ import annotations
+
+import argparse
+import signal
+import sys
+import threading
+
+from .fleet import MockFleet
+
+
+def _sysids(text: str) -> tuple[int, ...]:
+    try:
+        ids = tuple(int(t) for t in text.split(",") if t.strip())
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"--sysids wants comma-separated integers, got {text!r}")
+    if not ids or any(not 1 <= i <= 254 for i in ids) or len(set(ids)) != len(ids):
+        raise argparse.ArgumentTypeError(f"--sysids wants distinct IDs in 1..254, got {text!r}")
+    return ids
+
+
+def _prob(text: str) -> float:
+    v = float(text)
+    if not 0.0 <= v <= 1.0:
+        raise argparse.ArgumentTypeError(f"a probability in [0, 1] is needed, got {text}")
+    return v
+
+
+def build_parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(
+        prog="sitl-mock",
+        description="Mock MAVLink 2 vehicles on 127.0.0.1. A ground station connects with "
+                    "udpout:127.0.0.1:PORT and must send first (e.g. its HEARTBEAT).")
+    ap.add_argument("--sysids", type=_sysids, default=(1, 2, 3),
+                    help="comma-separated system IDs (default 1,2,3)")
+    ap.add_argument("--port", type=int, default=None,
+                    help="UDP port (router topology, default 14550) or base port with "
+                         "--port-per-vehicle (vehicle at base + sysid, default 14540); 0 = ephemeral")
+    ap.add_argument("--port-per-vehicle", action="store_true",
+                    help="one UDP port per vehicle instead of one shared router port")
+    ap.add_argument("--personality", choices=("ardupilot", "px4"), default="ardupilot")
+    ap.add_argument("--loss", type=_prob, default=0.0, help="packet loss per direction (0..1)")
+    ap.add_argument("--duplicate", type=_prob, default=0.0, help="duplication per direction")
+    ap.add_argument("--reorder", type=_prob, default=0.0, help="reordering per direction")
+    ap.add_argument("--latency-ms", type=float, default=0.0, help="one-way latency (ms)")
+    ap.add_argument("--jitter-ms", type=float, default=0.0, help="latency jitter +- (ms)")
+    ap.add_argument("--signing-key", default=None, help="32-byte MAVLink 2 signing key as 64 hex digits")
+    ap.add_argument("--capacity", type=int, default=1000, help="items per mission type")
+    ap.add_argument("--boot-no-space-s", type=float, default=0.0,
+                    help="ArduPilot: answer NO_SPACE for this many seconds after boot")
+    ap.add_argument("--speedup", type=float, default=1.0, help="simulated seconds per wall second")
+    ap.add_argument("--seed", type=int, default=0, help="seed of the fault generators")
+    return ap
+
+
+def main(argv=None) -> int:
+    """Entry point; returns the exit code (0 after Ctrl-C, 2 on bad arguments)."""
+    args = build_parser().parse_args(argv)
+    port = args.port if args.port is not None else (14540 if args.port_per_vehicle else 14550)
+    try:
+        fleet = MockFleet(sysids=args.sysids, personality=args.personality, port=port,
+                          port_per_vehicle=args.port_per_vehicle, capacity=args.capacity,
+                          signing_key=args.signing_key, boot_no_space_s=args.boot_no_space_s,
+                          speedup=args.speedup, seed=args.seed)
+        fleet.start()
+    except (ValueError, OSError) as exc:
+        print(f"sitl-mock: error: {exc}", file=sys.stderr)
+        return 2
+    try:
+        fleet.set_faults(None, "both", loss=args.loss, duplicate=args.duplicate,
+                         reorder=args.reorder, latency_ms=args.latency_ms,
+                         jitter_ms=args.jitter_ms)
+        print(fleet.describe(), flush=True)
+        extras = []
+        if args.signing_key:
+            extras.append("signing on")
+        if args.loss or args.duplicate or args.reorder or args.latency_ms:
+            extras.append(f"faults loss={args.loss} duplicate={args.duplicate} "
+                          f"reorder={args.reorder} latency={args.latency_ms}+-{args.jitter_ms} ms")
+        if extras:
+            print("; ".join(extras), flush=True)
+        print("running; Ctrl-C to stop", flush=True)
+        done = threading.Event()
+        signal.signal(signal.SIGTERM, lambda *_: done.set())
+        try:
+            while not done.wait(0.5):
+                if fleet.errors:
+                    print(fleet.errors[-1], file=sys.stderr)
+                    return 1
+        except KeyboardInterrupt:
+            pass
+    finally:
+        fleet.stop()
+    print("stopped", flush=True)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,409 @@
+"""MockFleet: several mock vehicles behind UDP sockets on 127.0.0.1, run by one thread.
+
+Topologies:
+
+* router (``port_per_vehicle=False``): one socket for all vehicles, as behind a telemetry
+  router.  Every vehicle sees every datagram and keeps only what is addressed to its sysid
+  (target_system 0 = broadcast), so messages are routed by target_system.
+* one port per vehicle (``port_per_vehicle=True``): vehicle ``sysid`` listens on
+  ``port + sysid`` (as SITL instances at 14540 + sysid), or on an ephemeral port when
+  ``port == 0``.
+
+The sockets are servers: a vehicle sends to every address that has sent a datagram to its
+socket (the ground station must send first, e.g. its HEARTBEAT, so ``udpout:127.0.0.1:PORT``
+works).  Only 127.0.0.1 is bound and only 127.0.0.1 peers are answered.
+
+Each vehicle has two :class:`~sitl_mock.faults.FaultyPipe` s, ``to_gcs`` and ``from_gcs``;
+in the router topology each vehicle's ``from_gcs`` faults apply to its own copy of the
+datagrams.
+"""
+from __future__ import annotations
+
+import selectors
+import socket
+import threading
+import time
+import traceback
+from collections.abc import Mapping
+from dataclasses import asdict
+
+import numpy as np
+import pymap3d
+
+from .faults import DIRECTIONS, FaultSettings, FaultyPipe
+from .flight import FlightParams
+from .mission import MISSION, Item
+from .personality import Personality, get_personality
+from .signing import parse_key
+from .vehicle import MockVehicle, TrackSample
+
+LOCALHOST = "127.0.0.1"
+#: Default home of vehicle 1 (deg, deg, m AMSL); vehicle k sits 20 m * (k - 1) east of it.
+DEFAULT_HOME = (47.397742, 8.545594, 488.0)
+PEER_TIMEOUT_S = 120.0
+MAX_PEERS = 16
+
+
+def default_home(sysid: int) -> tuple[float, float, float]:
+    """Home of vehicle ``sysid`` when none is given: 20 m per sysid east of DEFAULT_HOME."""
+    lat, lon, alt = pymap3d.enu2geodetic(20.0 * (sysid - 1), 0.0, 0.0, *DEFAULT_HOME)
+    return float(lat), float(lon), float(alt)
+
+
+class _Endpoint:
+    """One bound UDP socket and the ground-station addresses it has heard from."""
+
+    def __init__(self, port: int):
+        self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        self.sock.bind((LOCALHOST, port))
+        self.sock.setblocking(False)
+        self.port = self.sock.getsockname()[1]
+        self.peers: dict[tuple[str, int], float] = {}
+        self.vehicles: list[int] = []
+
+    def note_peer(self, addr, now: float) -> None:
+        self.peers[addr] = now
+        if len(self.peers) > MAX_PEERS:
+            oldest = min(self.peers, key=self.peers.get)
+            del self.peers[oldest]
+
+    def send(self, data: bytes, now: float) -> None:
+        for addr, seen in list(self.peers.items()):
+            if now - seen > PEER_TIMEOUT_S:
+                del self.peers[addr]
+                continue
+            try:
+                self.sock.sendto(data, addr)
+            except OSError:
+                pass
+
+
+class MockFleet:
+    """Mock MAVLink vehicles for tests and the ``sitl-mock`` command.
+
+    sysids: system IDs (component 1 each).  personality: ``"ardupilot"``, ``"px4"``, a
+    :class:`Personality`, or a mapping sysid -> one of those.  port: router port, or base port
+    with ``port_per_vehicle`` (vehicle at port + sysid); 0 = ephemeral.  capacity: items per
+    mission type.  signing_key: 32 bytes or 64 hex digits; with a key, unsigned, wrongly signed
+    and replayed messages are ignored and counted (:meth:`rejected`) and everything sent is
+    signed.  boot_no_space_s: ArduPilot's boot window in wall seconds (NO_SPACE until then).
+    speedup: simulated seconds per wall second for flight.  seed: seeds all fault RNGs.
+    homes: mapping sysid -> (lat_deg, lon_deg, alt_amsl_m).  flight: :class:`FlightParams`.
+    re_request_s / stall_s: override the personality's upload timers (wall s; tests shorten
+    them).  telemetry_on_request: override whether telemetry waits for REQUEST_DATA_STREAM /
+    SET_MESSAGE_INTERVAL (ArduPilot default True, PX4 False).  max_wall_rate_hz: wall-clock
+    cap of each telemetry stream.
+
+    Use as a context manager (or :meth:`start` / :meth:`stop`).  All methods are thread-safe.
+    """
+
+    def __init__(self, sysids=(1, 2, 3), personality="ardupilot", port: int = 0,
+                 port_per_vehicle: bool = False, capacity: int = 1000, signing_key=None,
+                 boot_no_space_s: float = 0.0, speedup: float = 1.0, seed: int = 0,
+                 homes: Mapping | None = None, flight: FlightParams | None = None,
+                 re_request_s: float | None = None, stall_s: float | None = None,
+                 telemetry_on_request: bool | None = None, max_wall_rate_hz: float = 25.0):
+        self.sysids = tuple(int(s) for s in sysids)
+        if not self.sysids or len(set(self.sysids)) != len(self.sysids):
+            raise ValueError(f"sysids must be distinct, got {sysids!r}")
+        for s in self.sysids:
+            if not 1 <= s <= 254:
+                raise ValueError(f"sysid {s} outside 1..254")
+        if speedup <= 0:
+            raise ValueError(f"speedup must be > 0, got {speedup!r}")
+        if capacity < 0:
+            raise ValueError(f"capacity must be >= 0, got {capacity!r}")
+        self.port_per_vehicle = bool(port_per_vehicle)
+        self._base_port = int(port)
+        self.capacity = int(capacity)
+        self.signing_key = parse_key(signing_key)
+        self.speedup = float(speedup)
+        self.seed = seed
+        self.flight = flight or FlightParams()
+        self.max_wall_rate_hz = max_wall_rate_hz
+        homes = dict(homes or {})
+        self._homes = {s: tuple(homes.get(s, default_home(s))) for s in self.sysids}
+        self.personalities: dict[int, Personality] = {}
+        for s in self.sysids:
+            p = personality.get(s, "ardupilot") if isinstance(personality, Mapping) else personality
+            p = get_personality(p) if isinstance(p, str) else p
+            self.personalities[s] = p.updated(re_request_s=re_request_s, stall_s=stall_s,
+                                              boot_no_space_s=boot_no_space_s,
+                                              telemetry_on_request=telemetry_on_request)
+        self._lock = threading.RLock()
+        self._thread: threading.Thread | None = None
+        self._stop = threading.Event()
+        self._endpoints: dict[int, _Endpoint] = {}
+        self._vehicles: dict[int, MockVehicle] = {}
+        self._pipes: dict[tuple[int, str], FaultyPipe] = {}
+        self.errors: list[str] = []
+
+    # --- life cycle ----------------------------------------------------------------------
+    def start(self) -> "MockFleet":
+        """Bind the sockets and start the vehicles' thread; returns self."""
+        if self._thread is not None:
+            return self
+        now = time.monotonic()
+        try:
+            if self.port_per_vehicle:
+                for s in self.sysids:
+                    ep = _Endpoint(self._base_port + s if self._base_port else 0)
+                    ep.vehicles.append(s)
+                    self._endpoints[s] = ep
+            else:
+                ep = _Endpoint(self._base_port)
+                ep.vehicles.extend(self.sysids)
+                for s in self.sysids:
+                    self._endpoints[s] = ep
+        except OSError:
+            self._close_sockets()
+            raise
+        for s in self.sysids:
+            ep = self._endpoints[s]
+            to_gcs = FaultyPipe(lambda d, ep=ep: ep.send(d, time.monotonic()),
+                                f"{self.seed}/{s}/to_gcs")
+            veh = MockVehicle(s, self.personalities[s], self.capacity, self._homes[s],
+                              self.speedup, self.signing_key, self.flight,
+                              lambda d, p=to_gcs: p.offer(d, time.monotonic()), now,
+                              self.max_wall_rate_hz)
+            from_gcs = FaultyPipe(lambda d, v=veh: v.receive(d, time.monotonic()),
+                                  f"{self.seed}/{s}/from_gcs")
+            self._vehicles[s] = veh
+            self._pipes[(s, "to_gcs")] = to_gcs
+            self._pipes[(s, "from_gcs")] = from_gcs
+        self._stop.clear()
+        self._thread = threading.Thread(target=self._run, name="sitl_mock", daemon=True)
+        self._thread.start()
+        return self
+
+    def stop(self) -> None:
+        """Stop the thread and close the sockets (idempotent)."""
+        if self._thread is not None:
+            self._stop.set()
+            self._thread.join(timeout=5.0)
+            self._thread = None
+        self._close_sockets()
+
+    def _close_sockets(self) -> None:
+        for ep in {id(e): e for e in self._endpoints.values()}.values():
+            try:
+                ep.sock.close()
+            except OSError:
+                pass
+
+    def __enter__(self) -> "MockFleet":
+        return self.start()
+
+    def __exit__(self, *exc) -> None:
+        self.stop()
+        if self.errors and exc[0] is None:
+            raise RuntimeError("sitl_mock thread failed:\n" + "\n".join(self.errors))
+
+    def _run(self) -> None:
+        sel = selectors.DefaultSelector()
+        eps = {id(e): e for e in self._endpoints.values()}.values()
+        for ep in eps:
+            sel.register(ep.sock, selectors.EVENT_READ, ep)
+        try:
+            while not self._stop.is_set():
+                timeout = 0.005
+                with self._lock:
+                    dues = [p.next_due() for p in self._pipes.values()]
+                dues = [d for d in dues if d is not None]
+                if dues:
+                    timeout = max(0.0, min(timeout, min(dues) - time.monotonic()))
+                ready = sel.select(timeout)
+                with self._lock:
+                    now = time.monotonic()
+                    try:
+                        for key, _ in ready:
+                            self._drain(key.data, now)
+                        for p in self._pipes.values():
+                            p.run_due(now)
+                        for v in self._vehicles.values():
+                            v.tick(now)
+                    except Exception:  # keep the vehicles alive, report at exit
+                        self.errors.append(traceback.format_exc())
+                        if len(self.errors) > 20:
+                            raise
+        finally:
+            sel.close()
+
+    def _drain(self, ep: _Endpoint, now: float) -> None:
+        while True:
+            try:
+                data, addr = ep.sock.recvfrom(65535)
+            except (BlockingIOError, InterruptedError):
+                return
+            except OSError:
+                return
+            if addr[0] != LOCALHOST:
+                continue
+            ep.note_peer(addr, now)
+            for s in ep.vehicles:
+                self._pipes[(s, "from_gcs")].offer(data, now)
+
+    # --- API -----------------------------------------------------------------------------
+    def _vehicle(self, sysid: int) -> MockVehicle:
+        try:
+            return self._vehicles[sysid]
+        except KeyError:
+            raise KeyError(f"no mock vehicle with sysid {sysid} (have {self.sysids}); "
+                           "is the fleet started?") from None
+
+    @property
+    def ports(self) -> dict[int, int]:
+        """{sysid: bound UDP port} (the same port for all in the router topology)."""
+        return {s: self._endpoints[s].port for s in self.sysids}
+
+    @property
+    def urls(self) -> dict[int, str]:
+        """{sysid: "udpout:127.0.0.1:PORT"}: the pymavlink connection string of each vehicle."""
+        return {s: f"udpout:{LOCALHOST}:{p}" for s, p in self.ports.items()}
+
+    def mission(self, sysid: int, mission_type: int = MISSION,
+                as_reported: bool = False) -> list[Item]:
+        """The stored items (:class:`~sitl_mock.mission.Item`, MISSION_ITEM_INT fields) of one
+        mission type, as received; ``as_reported`` gives them as a download reports them
+        (ArduPilot: item 0 = home, frames without _INT)."""
+        with self._lock:
+            ms = self._vehicle(sysid).mission
+            return ms.reported(mission_type) if as_reported else list(ms.store[mission_type])
+
+    def set_mission(self, sysid: int, items, mission_type: int = MISSION) -> None:
+        """Put items straight into storage (objects or dicts with MISSION_ITEM_INT fields)."""
+        conv = []
+        for i, it in enumerate(items):
+            d = it if isinstance(it, Mapping) else {k: getattr(it, k) for k in Item.__dataclass_fields__ if hasattr(it, k)}
+            d = dict(d)
+            d.setdefault("mission_type", mission_type)
+            d["seq"] = i
+            conv.append(Item(**{k: d[k] for k in Item.__dataclass_fields__}))
+        with self._lock:
+            self._vehicle(sysid).mission.store[mission_type] = conv
+
+    def opaque_id(self, sysid: int, mission_type: int = MISSION) -> int:
+        """The opaque_id the vehicle reports for a mission type (0 = not supported)."""
+        with self._lock:
+            return self._vehicle(sysid).mission.opaque_id(mission_type)
+
+    def set_faults(self, sysid: int | None = None, direction: str = "both", **settings) -> None:
+        """Change faults while running; ``sysid`` None = every vehicle.
+
+        direction: ``"both"``, ``"to_gcs"`` or ``"from_gcs"``.  settings: any of
+        loss, duplicate, reorder (probabilities), latency_ms, jitter_ms, reorder_hold_ms (ms),
+        silent (bool); fields not given keep their value.
+        """
+        dirs = DIRECTIONS if direction == "both" else (direction,)
+        if any(d not in DIRECTIONS for d in dirs):
+            raise ValueError(f"direction must be 'both', 'to_gcs' or 'from_gcs', got {direction!r}")
+        with self._lock:
+            for s in (self.sysids if sysid is None else (sysid,)):
+                self._vehicle(s)
+                for d in dirs:
+                    pipe = self._pipes[(s, d)]
+                    pipe.settings = pipe.settings.updated(**settings)
+
+    def clear_faults(self, sysid: int | None = None) -> None:
+        """Back to a perfect link (queued datagrams are still delivered)."""
+        with self._lock:
+            for s in (self.sysids if sysid is None else (sysid,)):
+                for d in DIRECTIONS:
+                    self._pipes[(s, d)].settings = FaultSettings()
+
+    def faults(self, sysid: int) -> dict[str, FaultSettings]:
+        """{direction: FaultSettings} of one vehicle."""
+        with self._lock:
+            return {d: self._pipes[(sysid, d)].settings for d in DIRECTIONS}
+
+    def reboot(self, sysid: int, downtime_s: float = 0.0) -> None:
+        """Reboot one vehicle now: transfers, arming, flight, streams and in-flight datagrams
+        are lost, stored missions kept; silent and deaf for ``downtime_s`` wall seconds."""
+        with self._lock:
+            now = time.monotonic()
+            self._vehicle(sysid).reboot(now, downtime_s)
+            for d in DIRECTIONS:
+                self._pipes[(sysid, d)].clear()
+
+    def rejected(self, sysid: int) -> dict[str, int]:
+        """Messages addressed to ``sysid`` that signing rejected:
+        {'unsigned': n, 'bad_signature': n, 'replay': n} (all 0 without a key)."""
+        with self._lock:
+            g = self._vehicle(sysid).guard
+            return dict(g.counts) if g else {"unsigned": 0, "bad_signature": 0, "replay": 0}
+
+    def stats(self, sysid: int) -> dict:
+        """Counters: mission transfers, pipe datagrams per direction, messages handled."""
+        with self._lock:
+            v = self._vehicle(sysid)
+            return {"mission": asdict(v.mission.stats),
+                    "to_gcs": asdict(self._pipes[(sysid, "to_gcs")].stats),
+                    "from_gcs": asdict(self._pipes[(sysid, "from_gcs")].stats),
+                    "received": v.received, "ignored_other_target": v.ignored_other_target}
+
+    def state(self, sysid: int) -> dict:
+        """A snapshot: armed, mode, current seq, lat/lon (deg), alt_amsl_m, rel_alt_m,
+        speed_mps, time_boot_ms, airborne, mission_complete, uploading."""
+        with self._lock:
+            v = self._vehicle(sysid)
+            lat, lon, alt = v.flight.geodetic()
+            return {"armed": v.armed, "mode": v.mode, "seq": v.mission.current_seq,
+                    "lat": lat, "lon": lon, "alt_amsl_m": alt, "rel_alt_m": alt - v.home[2],
+                    "speed_mps": v.flight.speed_mps, "time_boot_ms": v.time_boot_ms(),
+                    "airborne": v.flight.airborne, "mission_complete": v.flight.complete,
+                    "uploading": v.mission.uploading, "home": v.home}
+
+    def set_home(self, sysid: int, lat_deg: float, lon_deg: float, alt_amsl_m: float) -> None:
+        """Move a vehicle's home (and, on the ground, the vehicle) to the given position."""
+        with self._lock:
+            self._homes[sysid] = (lat_deg, lon_deg, alt_amsl_m)
+            self._vehicle(sysid).set_home((lat_deg, lon_deg, alt_amsl_m))
+
+    def track(self, sysid: int) -> list[TrackSample]:
+        """The flown track since boot, one sample per simulated flight step while moving
+        (plus one at boot / home change): see :class:`~sitl_mock.vehicle.TrackSample`."""
+        with self._lock:
+            raw = list(self._vehicle(sysid).track_samples)
+        if not raw:
+            return []
+        out = []
+        # convert per home (home can change on the ground), vectorised with pymap3d
+        i = 0
+        while i < len(raw):
+            j = i
+            while j < len(raw) and raw[j][10] == raw[i][10]:
+                j += 1
+            chunk = raw[i:j]
+            e = np.array([r[1] for r in chunk])
+            n = np.array([r[2] for r in chunk])
+            u = np.array([r[3] for r in chunk])
+            home = chunk[0][10]
+            lat, lon, h = pymap3d.enu2geodetic(e, n, u, *home)
+            for k, r in enumerate(chunk):
+                out.append(TrackSample(r[0], float(lat[k]), float(lon[k]), float(h[k]),
+                                       float(h[k]) - home[2], r[4], r[5], r[6], r[7], r[8], r[9]))
+            i = j
+        return out
+
+    def sim_time_s(self, sysid: int) -> float:
+        """Simulated seconds since the vehicle booted."""
+        with self._lock:
+            return self._vehicle(sysid).sim_s
+
+    def vehicle(self, sysid: int) -> MockVehicle:
+        """The :class:`MockVehicle` itself (hold no reference across threads without care)."""
+        return self._vehicle(sysid)
+
+    def describe(self) -> str:
+        """One line per listening socket: where a ground station connects."""
+        lines = []
+        seen = set()
+        for s in self.sysids:
+            ep = self._endpoints[s]
+            if id(ep) in seen:
+                continue
+            seen.add(id(ep))
+            names = ", ".join(f"{v} ({self.personalities[v].name})" for v in ep.vehicles)
+            lines.append(f"udp {LOCALHOST}:{ep.port}  vehicles {names}  "
+                         f"connect with udpout:{LOCALHOST}:{ep.port}")
+        return "\n".join(lines)

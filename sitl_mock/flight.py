@@ -1,0 +1,336 @@
+"""Kinematic flight of one mock vehicle through its stored mission, in simulated time.
+
+State is kept in local east/north/up metres around the vehicle's home (pymap3d's WGS84
+tangent plane, so converting a waypoint to local metres and the flown position back gives the
+same latitude, longitude and altitude).  One :meth:`Flight.step` advances ``dt`` simulated
+seconds:
+
+* heading psi (rad, clockwise from north) turns toward the desired course at most at the
+  coordinated-turn rate  omega = g tan(phi_max) / v  (g = 9.80665 m/s^2, phi_max the bank limit,
+  v the horizontal speed in m/s);
+* position  e += v sin(psi) dt,  n += v cos(psi) dt;
+* altitude  u += clip(u_target - u, -sink_rate dt, +climb_rate dt);
+* a waypoint is reached within its acceptance radius (param2, or the default) or once past the
+  line through it perpendicular to the leg (as ArduPlane does, so a waypoint inside the turning
+  circle is not orbited forever).
+
+Mission items: NAV_TAKEOFF climbs vertically at the climb-rate limit to its altitude (a VTOL /
+multirotor-like take-off), then legs fly at the speed of the last DO_CHANGE_SPEED (param2 m/s)
+or the cruise speed; NAV_WAYPOINT (param1 hold s, param2 acceptance m), NAV_LOITER_UNLIM /
+LOITER_TIME (param1 s) / LOITER_TURNS (param1 turns) orbit at param3 metres (sign: + clockwise;
+0 -> default radius, never tighter than the turning radius v^2 / (g tan phi_max)), NAV_LAND flies
+to the point and descends at the sink-rate limit, then disarms; NAV_RETURN_TO_LAUNCH flies home
+and loiters; DO_JUMP (param1 seq, param2 repeats) and DO_SET_HOME act at once.  After the last
+item the vehicle loiters where it is.  Terrain frames are flown as relative to home (the mock has
+no terrain model).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import pymap3d
+
+from ._mav import mavlink2 as m
+
+G_MPS2 = 9.80665
+
+ABSOLUTE_FRAMES = {m.MAV_FRAME_GLOBAL, m.MAV_FRAME_GLOBAL_INT}
+RELATIVE_FRAMES = {m.MAV_FRAME_GLOBAL_RELATIVE_ALT, m.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT,
+                   m.MAV_FRAME_GLOBAL_TERRAIN_ALT, m.MAV_FRAME_GLOBAL_TERRAIN_ALT_INT}
+LOITERS = {m.MAV_CMD_NAV_LOITER_UNLIM, m.MAV_CMD_NAV_LOITER_TIME, m.MAV_CMD_NAV_LOITER_TURNS}
+
+
+@dataclass(frozen=True)
+class FlightParams:
+    """Performance limits of a mock vehicle (SI units).
+
+    cruise_speed_mps: horizontal speed until a DO_CHANGE_SPEED; max_bank_deg: bank limit phi_max;
+    climb_rate_mps / sink_rate_mps: vertical speed limits; acceptance_radius_m: used when an
+    item's param2 is 0; loiter_radius_m: used when a loiter's param3 is 0; step_s: simulated
+    integration step.
+    """
+
+    cruise_speed_mps: float = 15.0
+    max_bank_deg: float = 30.0
+    climb_rate_mps: float = 5.0
+    sink_rate_mps: float = 3.0
+    acceptance_radius_m: float = 10.0
+    loiter_radius_m: float = 60.0
+    step_s: float = 0.1
+
+    def turn_rate_rad_s(self, speed_mps: float) -> float:
+        """omega = g tan(phi_max) / v in rad/s (v floored at 1 m/s)."""
+        return G_MPS2 * math.tan(math.radians(self.max_bank_deg)) / max(speed_mps, 1.0)
+
+    def turn_radius_m(self, speed_mps: float) -> float:
+        """R = v^2 / (g tan(phi_max)) in metres."""
+        return speed_mps ** 2 / (G_MPS2 * math.tan(math.radians(self.max_bank_deg)))
+
+
+@dataclass
+class Event:
+    """Something telemetry must report: kind ``reached`` (seq), ``current`` (seq), ``landed``."""
+
+    kind: str
+    seq: int = -1
+
+
+def _wrap(a: float) -> float:
+    return (a + math.pi) % (2 * math.pi) - math.pi
+
+
+@dataclass
+class Flight:
+    """Position, attitude and mission progress of one vehicle.
+
+    home: (lat_deg, lon_deg, alt_amsl_m).  e, n, u: metres east, north, up of home.
+    heading_rad: clockwise from north.  speed_mps: horizontal.  vz_mps: up positive.
+    """
+
+    params: FlightParams
+    home: tuple[float, float, float]
+    e: float = 0.0
+    n: float = 0.0
+    u: float = 0.0
+    heading_rad: float = 0.0
+    speed_mps: float = 0.0
+    vz_mps: float = 0.0
+    airborne: bool = False
+    active: bool = False  # flying the mission (armed, AUTO)
+    complete: bool = False
+    landed_after_mission: bool = False
+    items: list = field(default_factory=list)
+    seq: int = 0
+    commanded_speed_mps: float | None = None
+    _hold_left_s: float | None = None
+    _orbit: tuple | None = None  # (ce, cn, radius, clockwise, u_target, seconds_left or None)
+    _leg_from: tuple[float, float] | None = None
+    _jumps: dict = field(default_factory=dict)
+    _landing: bool = False
+
+    # --- geodesy -------------------------------------------------------------------------
+    def to_local(self, lat_deg: float, lon_deg: float, alt_amsl_m: float) -> tuple[float, float, float]:
+        """Geodetic (deg, deg, m AMSL) -> local (e, n, u) metres around home."""
+        e, n, u = pymap3d.geodetic2enu(lat_deg, lon_deg, alt_amsl_m, *self.home)
+        return float(e), float(n), float(u)
+
+    def geodetic(self) -> tuple[float, float, float]:
+        """The current position as (lat_deg, lon_deg, alt_amsl_m)."""
+        lat, lon, h = pymap3d.enu2geodetic(self.e, self.n, self.u, *self.home)
+        return float(lat), float(lon), float(h)
+
+    def item_target(self, it) -> tuple[float, float, float]:
+        """Local (e, n, u) of a mission item; lat = lon = 0 means "here"."""
+        if it.frame in ABSOLUTE_FRAMES:
+            alt = it.z
+        else:
+            alt = self.home[2] + it.z
+        if it.x == 0 and it.y == 0:
+            lat, lon, _ = self.geodetic()
+        else:
+            lat, lon = it.x * 1e-7, it.y * 1e-7
+        return self.to_local(lat, lon, alt)
+
+    # --- control -------------------------------------------------------------------------
+    def start(self, items, first_seq: int) -> list[Event]:
+        """Begin flying ``items`` (stored Item objects) at ``first_seq``."""
+        self.items = list(items)
+        self.active = True
+        self.complete = False
+        self._jumps = {}
+        self._orbit = None
+        self._hold_left_s = None
+        self._landing = False
+        self._leg_from = (self.e, self.n)
+        return self._enter(first_seq)
+
+    def stop(self) -> None:
+        """Stop following the mission (disarm or mode change); on the ground speed drops to 0."""
+        self.active = False
+        if not self.airborne:
+            self.speed_mps = 0.0
+            self.vz_mps = 0.0
+
+    def set_seq(self, seq: int) -> list[Event]:
+        """Jump to item ``seq`` (MISSION_SET_CURRENT while flying)."""
+        self._orbit = None
+        self._hold_left_s = None
+        self._landing = False
+        self._leg_from = (self.e, self.n)
+        self.complete = False
+        return self._enter(seq)
+
+    def _cruise(self) -> float:
+        return self.commanded_speed_mps or self.params.cruise_speed_mps
+
+    def _enter(self, seq: int) -> list[Event]:
+        """Make ``seq`` current, executing DO items on the way; returns events."""
+        events = []
+        guard = 0
+        while True:
+            guard += 1
+            if seq >= len(self.items) or guard > 10 * max(1, len(self.items)) + 10:
+                self.seq = min(seq, max(len(self.items) - 1, 0))
+                self._finish_mission()
+                events.append(Event("current", self.seq))
+                return events
+            it = self.items[seq]
+            cmd = it.command
+            if cmd == m.MAV_CMD_DO_CHANGE_SPEED:
+                if it.param2 > 0:
+                    self.commanded_speed_mps = float(it.param2)
+                seq += 1
+                continue
+            if cmd == m.MAV_CMD_DO_SET_HOME:
+                seq += 1
+                continue
+            if cmd == m.MAV_CMD_DO_JUMP:
+                left = self._jumps.setdefault(seq, int(it.param2))
+                if left != 0:  # -1 repeats forever
+                    if left > 0:
+                        self._jumps[seq] = left - 1
+                    seq = int(it.param1)
+                else:
+                    seq += 1
+                continue
+            self.seq = seq
+            events.append(Event("current", seq))
+            return events
+
+    def _finish_mission(self) -> None:
+        self.complete = True
+        if self.airborne:
+            r = max(self.params.loiter_radius_m, 1.05 * self.params.turn_radius_m(self._cruise()))
+            ce = self.e - r * math.cos(self.heading_rad)
+            cn = self.n + r * math.sin(self.heading_rad)
+            self._orbit = (ce, cn, r, True, self.u, None)
+
+    def _advance(self, events: list[Event]) -> None:
+        events.append(Event("reached", self.seq))
+        self._leg_from = (self.e, self.n)
+        self._orbit = None
+        self._hold_left_s = None
+        events.extend(self._enter(self.seq + 1))
+
+    # --- physics -------------------------------------------------------------------------
+    def _steer(self, course_rad: float, dt: float) -> None:
+        w = self.params.turn_rate_rad_s(self.speed_mps)
+        err = _wrap(course_rad - self.heading_rad)
+        self.heading_rad = _wrap(self.heading_rad + max(-w * dt, min(w * dt, err)))
+
+    def _climb(self, u_target: float, dt: float) -> None:
+        du = max(-self.params.sink_rate_mps * dt, min(self.params.climb_rate_mps * dt,
+                                                      u_target - self.u))
+        self.u += du
+        self.vz_mps = du / dt
+
+    def _move(self, dt: float) -> None:
+        self.e += self.speed_mps * math.sin(self.heading_rad) * dt
+        self.n += self.speed_mps * math.cos(self.heading_rad) * dt
+
+    def _fly_orbit(self, dt: float) -> None:
+        ce, cn, r, cw, ut, _ = self._orbit
+        pe, pn = self.e - ce, self.n - cn
+        d = math.hypot(pe, pn) or 1e-6
+        te, tn = (pn / d, -pe / d) if cw else (-pn / d, pe / d)
+        k = 2.0 * (d - r) / r
+        de, dn = te - k * pe / d, tn - k * pn / d
+        self.speed_mps = self._cruise()
+        self._steer(math.atan2(de, dn), dt)
+        self._climb(ut, dt)
+        self._move(dt)
+
+    def step(self, dt: float) -> list[Event]:
+        """Advance ``dt`` simulated seconds; returns the events (reached, current, landed)."""
+        events: list[Event] = []
+        if not self.active:
+            if self.airborne:  # not following the mission but still in the air: keep orbiting
+                if self._orbit is None:
+                    self._finish_mission()
+                    self.complete = False
+                self._fly_orbit(dt)
+            return events
+        if self.complete:
+            if self._orbit is not None:
+                self._fly_orbit(dt)
+            return events
+        it = self.items[self.seq]
+        cmd = it.command
+        if cmd == m.MAV_CMD_NAV_TAKEOFF:
+            _, _, ut = self.item_target(it)
+            self.speed_mps = 0.0 if not self.airborne else self.speed_mps
+            self.airborne = True
+            self._climb(ut, dt)
+            if self.speed_mps:
+                self._move(dt)
+            if self.u >= ut - 0.5:
+                self._advance(events)
+            return events
+        if cmd == m.MAV_CMD_NAV_RETURN_TO_LAUNCH:
+            te, tn, tu = 0.0, 0.0, self.u
+        else:
+            te, tn, tu = self.item_target(it)
+        if self._orbit is not None:
+            self._fly_orbit(dt)
+            ce, cn, r, cw, ut, left = self._orbit
+            if left is not None:
+                left -= dt
+                self._orbit = (ce, cn, r, cw, ut, left)
+                if left <= 0:
+                    self._advance(events)
+            return events
+        if self._landing:
+            self.speed_mps = 0.0
+            self._climb(tu, dt)
+            if self.u <= tu + 0.1:
+                self.u = tu
+                self.vz_mps = 0.0
+                self.airborne = False
+                self.active = False
+                self.complete = True
+                self.landed_after_mission = True
+                self._landing = False
+                events.append(Event("reached", self.seq))
+                events.append(Event("landed", self.seq))
+            return events
+        # fly toward (te, tn)
+        self.airborne = True
+        self.speed_mps = self._cruise()
+        de, dn = te - self.e, tn - self.n
+        self._steer(math.atan2(de, dn), dt)
+        self._climb(tu, dt)
+        self._move(dt)
+        dist = math.hypot(te - self.e, tn - self.n)
+        radius = it.param2 if (cmd == m.MAV_CMD_NAV_WAYPOINT and it.param2 > 0) \
+            else self.params.acceptance_radius_m
+        fe, fn = self._leg_from if self._leg_from else (self.e, self.n)
+        le, ln = te - fe, tn - fn
+        passed = (le * (self.e - te) + ln * (self.n - tn)) > 0 and math.hypot(le, ln) > radius
+        if dist > radius and not passed:
+            return events
+        if cmd == m.MAV_CMD_NAV_LAND:
+            self._landing = True
+            return events
+        if cmd in LOITERS or (cmd == m.MAV_CMD_NAV_WAYPOINT and it.param1 > 0) \
+                or cmd == m.MAV_CMD_NAV_RETURN_TO_LAUNCH:
+            v = self._cruise()
+            rmin = 1.05 * self.params.turn_radius_m(v)
+            p3 = it.param3 if cmd in LOITERS else 0.0
+            r = max(abs(p3) or self.params.loiter_radius_m, rmin)
+            cw = p3 >= 0
+            if cmd == m.MAV_CMD_NAV_LOITER_TIME:
+                left = float(it.param1)
+            elif cmd == m.MAV_CMD_NAV_LOITER_TURNS:
+                left = float(it.param1) * 2 * math.pi * r / v
+            elif cmd == m.MAV_CMD_NAV_WAYPOINT:
+                left = float(it.param1)
+            else:
+                left = None  # LOITER_UNLIM and RTL: for ever
+            if left is None:
+                events.append(Event("reached", self.seq))
+                self.complete = True
+            self._orbit = (te, tn, r, cw, tu, left)
+            return events
+        self._advance(events)
+        return events

@@ -1,0 +1,446 @@
+"""One mock vehicle: MAVLink in, MAVLink out, mission storage, commands, flight and telemetry.
+
+A :class:`MockVehicle` knows nothing of sockets.  The fleet hands it received datagrams
+(:meth:`MockVehicle.receive`) and calls :meth:`MockVehicle.tick` with the wall clock; it sends
+by calling ``emit(bytes)`` with each framed (and, with a key, signed) MAVLink 2 packet.
+
+Clocks: ``now`` arguments are wall seconds (monotonic).  Protocol timers (re-request, stall,
+boot window, heartbeat at 1 Hz) run on wall time.  Flight runs on simulated time
+``sim_s = (now - boot) * speedup``, integrated in fixed ``FlightParams.step_s`` steps; every
+telemetry message carries ``time_boot_ms = sim_s * 1000`` of the state it reports, so positions
+and times in the telemetry are consistent at any speed-up.  Telemetry rates are in simulated
+time (GLOBAL_POSITION_INT 4 Hz, MISSION_CURRENT 1 Hz by default, changeable with
+MAV_CMD_SET_MESSAGE_INTERVAL), capped at ``max_wall_rate_hz`` of wall time.
+"""
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+from typing import Callable
+
+from ._mav import MAVLink, mavlink2 as m, signing_timestamp_now
+from .flight import Flight, FlightParams
+from .mission import MISSION, Item, MissionServer
+from .personality import Personality
+from .signing import SigningGuard
+
+MSG_POS = m.MAVLINK_MSG_ID_GLOBAL_POSITION_INT
+MSG_CUR = m.MAVLINK_MSG_ID_MISSION_CURRENT
+DEFAULT_RATES_HZ = {MSG_POS: 4.0, MSG_CUR: 1.0}
+
+CAPABILITIES = (m.MAV_PROTOCOL_CAPABILITY_MISSION_INT | m.MAV_PROTOCOL_CAPABILITY_MAVLINK2
+                | m.MAV_PROTOCOL_CAPABILITY_MISSION_FENCE | m.MAV_PROTOCOL_CAPABILITY_MISSION_RALLY
+                | m.MAV_PROTOCOL_CAPABILITY_COMMAND_INT)
+FORCE_DISARM_MAGIC = 21196
+
+
+@dataclass(frozen=True)
+class TrackSample:
+    """One flown state.  time_s: simulated seconds since boot (= time_boot_ms / 1000);
+    lat/lon in degrees, altitudes in metres (AMSL and above home), speed m/s (horizontal),
+    heading degrees clockwise from north, climb m/s (up), seq the current item, armed, mode."""
+
+    time_s: float
+    lat: float
+    lon: float
+    alt_amsl_m: float
+    rel_alt_m: float
+    speed_mps: float
+    heading_deg: float
+    climb_mps: float
+    seq: int
+    armed: bool
+    mode: str
+
+
+class _Writer:
+    def __init__(self, emit):
+        self.emit = emit
+
+    def write(self, buf: bytes) -> None:
+        self.emit(bytes(buf))
+
+
+class MockVehicle:
+    """A vehicle with system ID ``sysid`` (component 1).
+
+    personality: ArduPilot or PX4 wire behaviour; capacity: items per mission type;
+    home: (lat_deg, lon_deg, alt_amsl_m); speedup: simulated seconds per wall second;
+    signing_key: 32 bytes or None; flight: performance limits; emit: sends one packet;
+    max_wall_rate_hz: cap on each telemetry stream's wall-clock rate.
+    """
+
+    def __init__(self, sysid: int, personality: Personality, capacity: int,
+                 home: tuple[float, float, float], speedup: float, signing_key: bytes | None,
+                 flight: FlightParams, emit: Callable[[bytes], None], now: float,
+                 max_wall_rate_hz: float = 25.0):
+        self.sysid = sysid
+        self.p = personality
+        self.speedup = float(speedup)
+        self.flight_params = flight
+        self.max_wall_rate_hz = max_wall_rate_hz
+        self.home = tuple(float(v) for v in home)
+        self.tx = MAVLink(_Writer(emit), srcSystem=sysid, srcComponent=1)
+        self.rx = MAVLink(None)
+        self.rx.robust_parsing = True
+        self.guard = SigningGuard(signing_key) if signing_key else None
+        if signing_key:
+            self.tx.signing.secret_key = signing_key
+            self.tx.signing.sign_outgoing = True
+            self.tx.signing.link_id = 0
+            self.tx.signing.timestamp = signing_timestamp_now(time.time())
+        self.mission = MissionServer(personality, capacity, self.send, self._home_int,
+                                     self.statustext, self._on_mission_change,
+                                     self._on_set_current)
+        self.track_samples: list[tuple] = []
+        self.ignored_other_target = 0
+        self.received = 0
+        self._down_until: float | None = None
+        self._boot(now)
+
+    # --- life cycle ----------------------------------------------------------------------
+    def _boot(self, now: float) -> None:
+        self.boot_wall = now
+        self.sim_s = 0.0
+        self.armed = False
+        self.mode = "MANUAL" if self.p.name == "ardupilot" else "READY"
+        self.flight = Flight(self.flight_params, self.home)
+        self._flown_items = None
+        self.mission.reboot(now)
+        self.rates_hz = dict(DEFAULT_RATES_HZ)
+        self.streaming = not self.p.telemetry_on_request
+        self._next_hb = now
+        self._next_sim = {k: 0.0 for k in self.rates_hz}
+        self._next_wall = {k: now for k in self.rates_hz}
+        self.track_samples = []
+        self._record()
+
+    def reboot(self, now: float, downtime_s: float = 0.0) -> None:
+        """Lose all volatile state (transfers, arming, flight, streams); stored missions stay.
+
+        For ``downtime_s`` wall seconds the vehicle neither sends nor receives."""
+        self._down_until = now + downtime_s
+        self.rx = MAVLink(None)
+        self.rx.robust_parsing = True
+        self._boot(now + downtime_s)
+
+    @property
+    def down(self) -> bool:
+        """True while rebooting."""
+        return self._down_until is not None
+
+    # --- sending -------------------------------------------------------------------------
+    def send(self, msg) -> None:
+        """Frame (and sign) one message with our sysid/compid and emit it, unless rebooting."""
+        if self._down_until is not None:
+            return
+        self.tx.send(msg)
+
+    def statustext(self, severity: int, text: str) -> None:
+        """Send a STATUSTEXT (text cut to 50 characters)."""
+        self.send(m.MAVLink_statustext_message(severity, text.encode()[:50]))
+
+    def _home_int(self) -> tuple[int, int, float]:
+        return round(self.home[0] * 1e7), round(self.home[1] * 1e7), self.home[2]
+
+    def time_boot_ms(self) -> int:
+        """Simulated milliseconds since boot of the current flight state."""
+        return int(round(self.sim_s * 1000.0))
+
+    def heartbeat(self):
+        """The HEARTBEAT message of the current state (fixed wing; armed flag; custom mode)."""
+        base = m.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED
+        if self.armed:
+            base |= m.MAV_MODE_FLAG_SAFETY_ARMED
+        if self.mode == "AUTO":
+            base |= m.MAV_MODE_FLAG_AUTO_ENABLED | m.MAV_MODE_FLAG_GUIDED_ENABLED \
+                | m.MAV_MODE_FLAG_STABILIZE_ENABLED
+        status = m.MAV_STATE_ACTIVE if self.armed else m.MAV_STATE_STANDBY
+        return m.MAVLink_heartbeat_message(m.MAV_TYPE_FIXED_WING, self.p.autopilot, base,
+                                           self.p.custom_mode(self.mode), status, 3)
+
+    def autopilot_version(self):
+        """AUTOPILOT_VERSION with MISSION_INT, MAVLINK2, FENCE, RALLY and COMMAND_INT."""
+        ver = (4 << 24 | 6 << 16 | 0 << 8 | 255) if self.p.name == "ardupilot" \
+            else (1 << 24 | 15 << 16 | 0 << 8 | 255)
+        return m.MAVLink_autopilot_version_message(
+            CAPABILITIES, ver, 0, 0, 0, [0] * 8, [0] * 8, [0] * 8, 0x1209, 0x5741,
+            0x4D4F434B00000000 | self.sysid, [0] * 18)
+
+    def global_position_int(self):
+        """GLOBAL_POSITION_INT of the current flight state (degE7, mm, cm/s NED, cdeg)."""
+        f = self.flight
+        lat, lon, alt = f.geodetic()
+        vn = f.speed_mps * math.cos(f.heading_rad)
+        ve = f.speed_mps * math.sin(f.heading_rad)
+        hdg = int(round(math.degrees(f.heading_rad) * 100)) % 36000
+        return m.MAVLink_global_position_int_message(
+            self.time_boot_ms(), round(lat * 1e7), round(lon * 1e7), round(alt * 1000),
+            round((alt - self.home[2]) * 1000), round(vn * 100), round(ve * 100),
+            round(-f.vz_mps * 100), hdg)
+
+    def mission_current(self):
+        """MISSION_CURRENT: seq, total items, mission_state, mission_mode."""
+        n = len(self.mission.store[MISSION])
+        if n == 0:
+            state = m.MISSION_STATE_NO_MISSION
+        elif self.flight.complete and self.flight.items:
+            state = m.MISSION_STATE_COMPLETE
+        elif self.flight.active:
+            state = m.MISSION_STATE_ACTIVE
+        elif self.flight.items:
+            state = m.MISSION_STATE_PAUSED
+        else:
+            state = m.MISSION_STATE_NOT_STARTED
+        return m.MAVLink_mission_current_message(self.mission.current_seq, n, state,
+                                                 1 if self.mode == "AUTO" else 0)
+
+    def home_position(self):
+        """HOME_POSITION (degE7, mm AMSL)."""
+        lat, lon, alt = self._home_int()
+        return m.MAVLink_home_position_message(lat, lon, round(alt * 1000), 0, 0, 0,
+                                               [1, 0, 0, 0], 0, 0, 0, 0)
+
+    # --- receiving -----------------------------------------------------------------------
+    def receive(self, data: bytes, now: float) -> None:
+        """Handle one datagram from the ground side (after the from_gcs faults)."""
+        if self._down_until is not None:
+            return
+        msgs = self.rx.parse_buffer(data) or []
+        for msg in msgs:
+            if msg.get_type() == "BAD_DATA":
+                continue
+            tgt = getattr(msg, "target_system", None)
+            addressed = tgt is None or tgt in (0, self.sysid)
+            tcomp = getattr(msg, "target_component", None)
+            if addressed and tcomp is not None and tcomp not in (0, 1):
+                addressed = False
+            if self.guard is not None and not self.guard.judge(msg, count=addressed):
+                continue
+            if not addressed:
+                self.ignored_other_target += 1
+                continue
+            if msg.get_srcSystem() == self.sysid:
+                continue
+            self.received += 1
+            self._dispatch(msg, now)
+
+    def _dispatch(self, msg, now: float) -> None:
+        src = (msg.get_srcSystem(), msg.get_srcComponent())
+        if self.mission.handle(msg, src, now):
+            return
+        t = msg.get_type()
+        if t == "COMMAND_LONG":
+            self._command(src, msg.command, [msg.param1, msg.param2, msg.param3, msg.param4,
+                                             msg.param5, msg.param6, msg.param7], now)
+        elif t == "COMMAND_INT":
+            glob = msg.frame not in (m.MAV_FRAME_MISSION,)
+            p5 = msg.x * 1e-7 if glob else float(msg.x)
+            p6 = msg.y * 1e-7 if glob else float(msg.y)
+            self._command(src, msg.command, [msg.param1, msg.param2, msg.param3, msg.param4,
+                                             p5, p6, msg.z], now)
+        elif t == "REQUEST_DATA_STREAM":
+            if msg.start_stop:
+                self.streaming = True
+                if msg.req_message_rate > 0:
+                    for k in self.rates_hz:
+                        self.rates_hz[k] = float(msg.req_message_rate)
+            else:
+                self.streaming = False
+        elif t == "SET_MODE":
+            name = self.p.mode_name(int(msg.custom_mode))
+            if name is not None:
+                self._set_mode(name)
+
+    def _ack(self, src, command: int, result: int) -> None:
+        self.send(m.MAVLink_command_ack_message(command, result, 0, 0, src[0], src[1]))
+
+    def _command(self, src, cmd: int, p: list, now: float) -> None:
+        A = m.MAV_RESULT_ACCEPTED
+        if cmd == m.MAV_CMD_COMPONENT_ARM_DISARM:
+            if p[0] >= 0.5:
+                self.armed = True
+                self._ack(src, cmd, A)
+                if self.mode == "AUTO":
+                    self._start_mission(None)
+            else:
+                if self.flight.airborne and int(p[1]) != FORCE_DISARM_MAGIC:
+                    self._ack(src, cmd, m.MAV_RESULT_DENIED)
+                    return
+                self.armed = False
+                self.flight.stop()
+                self.flight.airborne = False
+                self.flight.speed_mps = 0.0
+                self._ack(src, cmd, A)
+        elif cmd == m.MAV_CMD_MISSION_START:
+            if not self.armed or not self.mission.store[MISSION]:
+                self._ack(src, cmd, m.MAV_RESULT_DENIED)
+                return
+            self._ack(src, cmd, A)
+            self.mode = "AUTO"
+            first = int(p[0])
+            self._start_mission(first if first > 0 else self._first_nav_seq())
+        elif cmd == m.MAV_CMD_DO_SET_MODE:
+            name = self.p.mode_from_command(p[0], p[1], p[2])
+            if name is None:
+                self._ack(src, cmd, m.MAV_RESULT_DENIED)
+                return
+            self._ack(src, cmd, A)
+            self._set_mode(name)
+        elif cmd == m.MAV_CMD_REQUEST_MESSAGE:
+            mid = int(p[0])
+            out = {m.MAVLINK_MSG_ID_AUTOPILOT_VERSION: self.autopilot_version,
+                   m.MAVLINK_MSG_ID_HOME_POSITION: self.home_position,
+                   MSG_POS: self.global_position_int, MSG_CUR: self.mission_current,
+                   m.MAVLINK_MSG_ID_HEARTBEAT: self.heartbeat}.get(mid)
+            if out is None:
+                self._ack(src, cmd, m.MAV_RESULT_UNSUPPORTED)
+                return
+            self._ack(src, cmd, A)
+            self.send(out())
+        elif cmd == m.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES:
+            self._ack(src, cmd, A)
+            self.send(self.autopilot_version())
+        elif cmd == m.MAV_CMD_SET_MESSAGE_INTERVAL:
+            mid, us = int(p[0]), p[1]
+            if mid not in self.rates_hz:
+                self._ack(src, cmd, m.MAV_RESULT_UNSUPPORTED)
+                return
+            if us < 0:
+                self.rates_hz[mid] = 0.0
+            elif us == 0:
+                self.rates_hz[mid] = DEFAULT_RATES_HZ[mid]
+            else:
+                self.rates_hz[mid] = 1e6 / us
+            self.streaming = True
+            self._ack(src, cmd, A)
+        elif cmd == m.MAV_CMD_DO_SET_MISSION_CURRENT:
+            ok = self.mission.set_current(int(p[0]))
+            self._ack(src, cmd, A if ok else m.MAV_RESULT_DENIED)
+        elif cmd == m.MAV_CMD_DO_SET_HOME:
+            if self.flight.airborne:
+                self._ack(src, cmd, m.MAV_RESULT_DENIED)
+                return
+            if p[0] >= 0.5:
+                lat, lon, alt = self.flight.geodetic()
+            else:
+                lat, lon, alt = p[4], p[5], p[6]
+            self.set_home((lat, lon, alt))
+            self._ack(src, cmd, A)
+        elif cmd == m.MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN:
+            if self.armed or int(p[0]) != 1:
+                self._ack(src, cmd, m.MAV_RESULT_DENIED)
+                return
+            self._ack(src, cmd, A)
+            self.reboot(now, 0.5)
+        else:
+            self._ack(src, cmd, m.MAV_RESULT_UNSUPPORTED)
+
+    # --- flight glue ---------------------------------------------------------------------
+    def set_home(self, home: tuple[float, float, float]) -> None:
+        """Move home (deg, deg, m AMSL); on the ground the vehicle moves there too."""
+        self.home = tuple(float(v) for v in home)
+        if not self.flight.airborne:
+            self.flight = Flight(self.flight_params, self.home)
+        self._record()
+
+    def _first_nav_seq(self) -> int:
+        return 1 if (self.p.seq0_is_home and len(self.mission.store[MISSION]) > 1) else 0
+
+    def _start_mission(self, first: int | None) -> None:
+        items = self.mission.store[MISSION]
+        if not items or not self.armed:
+            return
+        if first is None:
+            first = self.mission.current_seq
+            if first == 0:
+                first = self._first_nav_seq()
+        events = self.flight.start(items, first)
+        self._flown_items = self.flight.items
+        self._handle_events(events)
+
+    def _set_mode(self, name: str) -> None:
+        prev = self.mode
+        self.mode = name
+        if name == "AUTO":
+            if self.armed and (prev != "AUTO" or not self.flight.active):
+                self._start_mission(None)
+            return
+        self.flight.stop()
+        if not self.armed:
+            return
+        here_lat, here_lon, _ = self.flight.geodetic()
+        if name == "RTL":
+            rtl = Item(0, m.MAV_FRAME_MISSION, m.MAV_CMD_NAV_RETURN_TO_LAUNCH, 0, 1, 0, 0, 0, 0,
+                       0, 0, 0.0)
+            self.flight.start([rtl], 0)
+        elif name == "LAND" and self.flight.airborne:
+            land = Item(0, m.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT, m.MAV_CMD_NAV_LAND, 0, 1, 0, 0,
+                        0, 0, round(here_lat * 1e7), round(here_lon * 1e7), 0.0)
+            self.flight.start([land], 0)
+
+    def _on_mission_change(self, mission_type: int) -> None:
+        if mission_type == MISSION and self.flight.active and self.mode == "AUTO" \
+                and self.flight.items is self._flown_items:
+            new = list(self.mission.store[MISSION])
+            if new and self.flight.seq < len(new):
+                self.flight.items = self._flown_items = new
+
+    def _on_set_current(self, seq: int) -> None:
+        if self.flight.active and self.mode == "AUTO":
+            self._handle_events(self.flight.set_seq(seq))
+        self.send(self.mission_current())
+
+    def _handle_events(self, events) -> None:
+        on_stored = self.flight.items is self._flown_items
+        for ev in events:
+            if ev.kind == "current" and on_stored:
+                if ev.seq != self.mission.current_seq:
+                    self.mission.current_seq = ev.seq
+                    if self.streaming:
+                        self.send(self.mission_current())
+            elif ev.kind == "reached" and on_stored:
+                self.send(m.MAVLink_mission_item_reached_message(ev.seq))
+            elif ev.kind == "landed":
+                self.armed = False
+                self.statustext(m.MAV_SEVERITY_INFO, "Landed, disarmed")
+
+    def _record(self) -> None:
+        f = self.flight
+        self.track_samples.append((self.sim_s, f.e, f.n, f.u, f.speed_mps,
+                                   math.degrees(f.heading_rad) % 360.0, f.vz_mps,
+                                   self.mission.current_seq, self.armed, self.mode, self.home))
+
+    # --- time ----------------------------------------------------------------------------
+    def tick(self, now: float) -> None:
+        """Advance protocol timers, simulated flight and telemetry to wall time ``now``."""
+        if self._down_until is not None:
+            if now < self._down_until:
+                return
+            self._down_until = None
+        self.mission.tick(now)
+        target = max(0.0, (now - self.boot_wall) * self.speedup)
+        dt = self.flight_params.step_s
+        steps = 0
+        while self.sim_s + dt <= target + 1e-9 and steps < 100_000:
+            moving = self.flight.active or self.flight.airborne
+            self.sim_s += dt
+            steps += 1
+            if moving:
+                self._handle_events(self.flight.step(dt))
+                self._record()
+            self._telemetry(now)
+        if now >= self._next_hb:
+            self.send(self.heartbeat())
+            self._next_hb = max(self._next_hb + 1.0, now + 0.5)
+
+    def _telemetry(self, now: float) -> None:
+        if not self.streaming:
+            return
+        for mid, hz in self.rates_hz.items():
+            if hz <= 0 or self.sim_s + 1e-9 < self._next_sim[mid] or now < self._next_wall[mid]:
+                continue
+            self._next_sim[mid] = self.sim_s + 1.0 / hz
+            self._next_wall[mid] = now + 1.0 / self.max_wall_rate_hz
+            self.send(self.global_position_int() if mid == MSG_POS else self.mission_current())
