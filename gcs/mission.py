@@ -58,6 +58,7 @@ FRAMES = {
     "terrain": MAV.MAV_FRAME_GLOBAL_TERRAIN_ALT_INT,
 }
 
+_SEGMENT_SLACK_KM = 5e-5  # 5 cm: the degE7 rounding (about 1 cm) of the items' positions
 _LAT_E7_MAX = 900_000_000
 _LON_E7_MAX = 1_800_000_000
 
@@ -401,7 +402,7 @@ def _check(steps, items, vp, vehicle, scenario, sample_m, tolerance_m) -> list[M
         if length <= 1e-9:
             fail(b, "segment", f"{leg} has zero length (the items coincide)")
             continue
-        if length > cons.max_segment_km + 1e-6:
+        if length > cons.max_segment_km + _SEGMENT_SLACK_KM:
             fail(b, "segment", f"{leg} is {length:.3f} km long, more than max_segment_km = {cons.max_segment_km} "
                  "(eq. 17)")
         horiz_m = 1000.0 * math.hypot(*(pb[:2] - pa[:2]))
