@@ -5,14 +5,17 @@ with :func:`pymap3d.enu2geodetic` around the scenario's origin (lat, lon, alt_m)
 
 Two readings of the local z are offered (``vertical=``):
 
-* ``"enu"`` (default): z is the *up* axis of the tangent plane at the origin, so
+* ``"datum"`` (default): z is height above the origin's level, the project's convention (the
+  terrain model, ``planner.terrain.hgt_to_local_grid`` and ``gcs.mission``):
+  ``alt = alt0 + 1000 z`` and latitude/longitude are those of the map point (x, y), i.e.
+  ``enu2geodetic(1000 x, 1000 y, 0, ...)``.  So the GeoJSON shows exactly where the uploaded
+  missions put the vehicles.  :func:`geodetic_to_local` inverts it (``geodetic2enu`` on the
+  ENU plane, found by fixed-point steps).
+* ``"enu"``: z is the *up* axis of the tangent plane at the origin, so
   ``alt = h`` of ``enu2geodetic(1000 x, 1000 y, 1000 z, lat0, lon0, alt0)`` and
-  :func:`pymap3d.geodetic2enu` gives back x, y, z exactly.  The tangent plane rises above the
-  curved Earth, by about r^2 / (2 R): 8 m at 10 km from the origin, 31 m at 20 km.
-* ``"datum"``: z is height above the origin's level (how terrain heights are measured, and how
-  a relative-altitude mission flies): ``alt = alt0 + 1000 z``, and latitude/longitude are those
-  of the map point (x, y), i.e. ``enu2geodetic(1000 x, 1000 y, 0, ...)`` as the terrain lookup
-  of SRTM tiles does.
+  :func:`pymap3d.geodetic2enu` alone gives back x, y, z.  The tangent plane rises above the
+  curved Earth by about r^2 / (2 R): 8 m at 10 km from the origin, 31 m at 20 km, so these
+  altitudes are higher than what a vehicle flying the mission reaches.
 
 The origin's ``alt_m`` is AMSL; as everywhere in this project the geoid-ellipsoid separation is
 not modelled, so the altitude is "AMSL" in the same sense as the origin's.
@@ -25,12 +28,12 @@ import os
 import numpy as np
 import pymap3d
 
-VERTICAL = ("enu", "datum")
+VERTICAL = ("datum", "enu")
 _DEG_DIGITS = 10  # 1e-10 deg is ~0.01 mm
 _ALT_DIGITS = 4  # 0.1 mm
 
 
-def local_to_geodetic(points_km, origin, vertical: str = "enu") -> np.ndarray:
+def local_to_geodetic(points_km, origin, vertical: str = "datum") -> np.ndarray:
     """(N, 3) local x, y, z (km) -> (N, 3) longitude (deg), latitude (deg), altitude (m)."""
     if vertical not in VERTICAL:
         raise ValueError(f"vertical must be one of {VERTICAL}, got {vertical!r}")
@@ -46,6 +49,23 @@ def local_to_geodetic(points_km, origin, vertical: str = "enu") -> np.ndarray:
     return np.stack([np.asarray(lon, float), np.asarray(lat, float), np.asarray(alt, float)], axis=-1)
 
 
+def geodetic_to_local(coords, origin, vertical: str = "datum") -> np.ndarray:
+    """Inverse of :func:`local_to_geodetic`: (N, 3) lon (deg), lat (deg), alt (m) -> local km."""
+    if vertical not in VERTICAL:
+        raise ValueError(f"vertical must be one of {VERTICAL}, got {vertical!r}")
+    c = np.atleast_2d(np.asarray(coords, dtype=float))
+    lon, lat, alt = c[:, 0], c[:, 1], c[:, 2]
+    o = origin
+    if vertical == "enu":
+        e, n, u = pymap3d.geodetic2enu(lat, lon, alt, o.lat_deg, o.lon_deg, o.alt_m)
+        return np.stack([np.asarray(e), np.asarray(n), np.asarray(u)], axis=-1) / 1000.0
+    h = np.full_like(lat, o.alt_m)
+    for _ in range(3):  # the height of the ENU plane (up = 0) above this lat/lon
+        e, n, u = pymap3d.geodetic2enu(lat, lon, h, o.lat_deg, o.lon_deg, o.alt_m)
+        h = h - np.asarray(u)
+    return np.stack([np.asarray(e) / 1000.0, np.asarray(n) / 1000.0, (alt - o.alt_m) / 1000.0], axis=-1)
+
+
 def _positions(points_km, origin, vertical) -> list[list[float]]:
     g = local_to_geodetic(points_km, origin, vertical)
     return [[round(float(lo), _DEG_DIGITS), round(float(la), _DEG_DIGITS), round(float(a), _ALT_DIGITS)] for lo, la, a in g]
@@ -56,7 +76,7 @@ def _num(x):
     return x if np.isfinite(x) else None
 
 
-def plan_to_geojson(plan, scenario, *, vertical: str = "enu") -> dict:
+def plan_to_geojson(plan, scenario, *, vertical: str = "datum") -> dict:
     """A GeoJSON FeatureCollection of the plan.
 
     Per vehicle: a ``LineString`` of its path (``role = "path"``, with ``sysid``, ``length_km``,
@@ -101,7 +121,7 @@ def plan_to_geojson(plan, scenario, *, vertical: str = "enu") -> dict:
     }
 
 
-def write_geojson(plan, scenario, path, *, vertical: str = "enu") -> str:
+def write_geojson(plan, scenario, path, *, vertical: str = "datum") -> str:
     """Write :func:`plan_to_geojson` to ``path`` (atomically: temp file, then rename); returns it."""
     path = os.fspath(path)
     d = os.path.dirname(path)

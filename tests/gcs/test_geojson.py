@@ -12,7 +12,7 @@ from hypothesis import strategies as st
 
 from planner import Origin, PlanResult, VehiclePlan, load_scenario
 
-from gcs.geojson import local_to_geodetic, plan_to_geojson, write_geojson
+from gcs.geojson import geodetic_to_local, local_to_geodetic, plan_to_geojson, write_geojson
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -33,12 +33,6 @@ def plan(scenario):
         vps.append(VehiclePlan(v.sysid, p, L, float(np.linalg.norm(np.subtract(v.goal_km, v.start_km))), 20.0,
                                L * 50.0))
     return PlanResult(scenario.name, "mmaco-de", True, "hand-built", tuple(vps), 2, 0.5, 0.1, 0.0, {}, 25, 0.1)
-
-
-def to_local_km(coords, o: Origin) -> np.ndarray:
-    c = np.asarray(coords, dtype=float)
-    e, n, u = pymap3d.geodetic2enu(c[:, 1], c[:, 0], c[:, 2], o.lat_deg, o.lon_deg, o.alt_m)
-    return np.stack([e, n, u], axis=-1) / 1000.0
 
 
 def is_position(p):
@@ -75,9 +69,18 @@ def test_path_properties(plan, scenario):
         assert pr["best_colony"] == (v.sysid == 2)
 
 
-def test_coordinates_round_trip_to_local_km_within_1mm(plan, scenario):
-    doc = plan_to_geojson(plan, scenario)
+@pytest.mark.parametrize("vertical", ["datum", "enu"])
+def test_coordinates_round_trip_to_local_km_within_1mm(plan, scenario, vertical):
+    doc = plan_to_geojson(plan, scenario, vertical=vertical)
     o = scenario.origin
+
+    def to_local_km(coords, o):
+        if vertical == "enu":  # plain geodetic2enu inverts the ENU reading
+            c = np.asarray(coords, dtype=float)
+            e, n, u = pymap3d.geodetic2enu(c[:, 1], c[:, 0], c[:, 2], o.lat_deg, o.lon_deg, o.alt_m)
+            return np.stack([e, n, u], axis=-1) / 1000.0
+        return geodetic_to_local(coords, o, "datum")
+
     paths = [f for f in doc["features"] if f["properties"]["role"] == "path"]
     for f, v in zip(paths, plan.vehicles):
         back = to_local_km(f["geometry"]["coordinates"], o)
@@ -89,9 +92,10 @@ def test_coordinates_round_trip_to_local_km_within_1mm(plan, scenario):
             assert np.max(np.abs(to_local_km([f["geometry"]["coordinates"]], o)[0] - want)) < 1e-6
 
 
-def test_origin_maps_to_origin_and_axes_point_the_right_way(scenario):
+@pytest.mark.parametrize("vertical", ["datum", "enu"])
+def test_origin_maps_to_origin_and_axes_point_the_right_way(scenario, vertical):
     o = scenario.origin
-    g = local_to_geodetic([[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1]], o)
+    g = local_to_geodetic([[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1]], o, vertical)
     assert g[0] == pytest.approx([o.lon_deg, o.lat_deg, o.alt_m], abs=1e-9)
     assert g[1, 0] > o.lon_deg and g[1, 1] == pytest.approx(o.lat_deg, abs=1e-6)  # x is east
     assert g[2, 1] > o.lat_deg and g[2, 0] == pytest.approx(o.lon_deg, abs=1e-9)  # y is north
@@ -102,8 +106,8 @@ def test_origin_maps_to_origin_and_axes_point_the_right_way(scenario):
 
 def test_datum_reading_keeps_altitude_above_origin_level(plan, scenario):
     o = scenario.origin
-    enu = plan_to_geojson(plan, scenario)
-    lev = plan_to_geojson(plan, scenario, vertical="datum")
+    enu = plan_to_geojson(plan, scenario, vertical="enu")
+    lev = plan_to_geojson(plan, scenario)
     assert lev["vertical"] == "datum" and enu["vertical"] == "enu"
     for fe, fl, v in zip(enu["features"][::3], lev["features"][::3], plan.vehicles):
         ce, cl = np.array(fe["geometry"]["coordinates"]), np.array(fl["geometry"]["coordinates"])
@@ -119,9 +123,25 @@ def test_datum_reading_keeps_altitude_above_origin_level(plan, scenario):
 @given(st.floats(-50, 50), st.floats(-50, 50), st.floats(-0.5, 10), st.floats(-60, 60), st.floats(-179, 179))
 def test_round_trip_anywhere(x, y, z, lat, lon):
     o = Origin(lat, lon, 100.0)
-    g = local_to_geodetic([[x, y, z]], o)
-    rounded = [[round(float(a), 10) for a in g[0, :2]] + [round(float(g[0, 2]), 4)]]
-    assert np.max(np.abs(to_local_km(rounded, o)[0] - [x, y, z])) < 1e-6
+    for vertical in ("datum", "enu"):
+        g = local_to_geodetic([[x, y, z]], o, vertical)
+        rounded = [[round(float(a), 10) for a in g[0, :2]] + [round(float(g[0, 2]), 4)]]
+        assert np.max(np.abs(geodetic_to_local(rounded, o, vertical)[0] - [x, y, z])) < 1e-6
+    e, n, u = pymap3d.geodetic2enu(g[0, 1], g[0, 0], g[0, 2], lat, lon, 100.0)  # "enu" is plain ENU
+    assert np.max(np.abs(np.array([e, n, u]) / 1000.0 - [x, y, z])) < 1e-6
+
+
+def test_default_agrees_with_the_missions_the_vehicles_fly(plan, scenario):
+    from gcs.mission import local_to_latlon_e7
+
+    doc = plan_to_geojson(plan, scenario)
+    paths = [f for f in doc["features"] if f["properties"]["role"] == "path"]
+    for f, v in zip(paths, plan.vehicles):
+        c = np.array(f["geometry"]["coordinates"])
+        lat_e7, lon_e7 = local_to_latlon_e7(v.path_km[:, 0], v.path_km[:, 1], scenario.origin)
+        np.testing.assert_allclose(c[:, 1] * 1e7, lat_e7, atol=0.51)  # same point to the degE7 step
+        np.testing.assert_allclose(c[:, 0] * 1e7, lon_e7, atol=0.51)
+        np.testing.assert_allclose(c[:, 2], scenario.origin.alt_m + 1000.0 * v.path_km[:, 2], atol=1e-3)
 
 
 def test_write_geojson(plan, scenario, tmp_path):
