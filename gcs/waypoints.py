@@ -179,7 +179,9 @@ def parse_waypoints(text: str, source="<waypoints>", sysid: int = 0) -> Mission:
                 v = float(f[k])
             except ValueError:
                 raise WaypointsFileError(source, n, f"{name} {f[k]!r} is not a number") from None
-            if not math.isfinite(v) or not math.isfinite(np.float32(v)):
+            with np.errstate(over="ignore"):
+                v32 = np.float32(v)
+            if not math.isfinite(v) or not math.isfinite(v32):
                 raise WaypointsFileError(source, n, f"{name} {f[k]!r} is not finite (as float32)")
             floats.append(_f32(v))
         e7 = []
