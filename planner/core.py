@@ -105,23 +105,31 @@ def plan(scenario: Scenario, *, rng=None, callback=None) -> PlanResult:
         reasons.append(why)
     weight = algo.separation_weight
     repairs = 0
-    while True:
+    while repairs < algo.max_repairs:
         speeds, arrivals, spread = equal_arrival_speeds(scenario, paths)
-        conflict = separation_conflict(scenario, paths, speeds)
-        if conflict is None or repairs >= algo.max_repairs or V < 2:
+        conflict = separation_conflict(scenario, paths, speeds) if V > 1 else None
+        broken = [k for k in range(V) if reasons[k] or check_path(space, scenario, ends[k], paths[k])]
+        if conflict is None and not broken:
             break
         repairs += 1
-        weight *= 4.0
-        k = max(conflict[0], conflict[1])  # the later vehicle (higher index) gives way
-        others = {j: (paths[j], speeds[j]) for j in range(V) if j != k}
+        if broken:
+            k = broken[-1]  # a path that breaks a flight limit: walk again for that vehicle
+        else:
+            weight *= 4.0
+            # the later vehicle gives way first; if that was not enough, the earlier one tries
+            k = max(conflict[0], conflict[1]) if repairs % 2 == 1 else min(conflict[0], conflict[1])
+        others = {j: (paths[j], None) for j in range(V) if j != k}
         ids = [i for i, c in enumerate(colonies) if c.vehicle == k]
+        keep = [(c.best_cost, c.best_route, c.best_len) for c in (colonies[i] for i in ids)]
         for i in ids:  # the re-plan judges routes against the others' final paths
             colonies[i].best_cost = math.inf
             colonies[i].best_route = None
             colonies[i].best_len = math.inf
-        nit += ctx.iterate(ids, algo.iterations, obstacles=others, weight=weight, callback=None)
+        nit += ctx.iterate(ids, algo.iterations, obstacles=others if V > 1 else {}, weight=weight, callback=None)
         if ctx.vehicle_best(k) is None:
-            break
+            for i, kp in zip(ids, keep):
+                colonies[i].best_cost, colonies[i].best_route, colonies[i].best_len = kp
+            continue
         paths[k], reasons[k] = _path_for(ctx, space, ends, k, others=[paths[j] for j in range(V) if j != k])
 
     speeds, arrivals, spread = equal_arrival_speeds(scenario, paths)
@@ -155,7 +163,7 @@ def plan(scenario: Scenario, *, rng=None, callback=None) -> PlanResult:
         if spread > 1e-6:
             msg += f"; arrival spread {spread:.1f} s (speed limits do not allow equal arrival)"
         if repairs:
-            msg += f"; {repairs} separation re-plan{'s' if repairs > 1 else ''}"
+            msg += f"; {repairs} re-plan{'s' if repairs > 1 else ''} to resolve conflicts"
     else:
         msg = violations[0] + (f" (+{len(violations) - 1} more)" if len(violations) > 1 else "")
     return PlanResult(
@@ -321,8 +329,10 @@ def shortfall_fn(scenario: Scenario, others, n: int = 800):
     Positions are compared at equal fractions of flight time; with equal arrival times and
     constant speeds that is equal fractions of path length, so no speeds are needed."""
     c = scenario.constraints
-    f = (np.arange(n) + 0.5) / n
-    need = np.where(f <= c.final_phase_fraction, c.safe_distance_km, c.final_safe_distance_km)
+    # include both sides of T_lm so the step of d_ss(t) is sampled exactly where it bites
+    f = np.unique(np.concatenate([np.linspace(0.0, 1.0, n), [c.final_phase_fraction]]))
+    need = np.where(f <= c.final_phase_fraction + 1e-9, c.safe_distance_km, c.final_safe_distance_km)
+    n = len(f)
     fixed = [_at_fractions(np.asarray(p, float), f) for p in others]
 
     def shortfall(path):

@@ -127,36 +127,88 @@ def relax(space: Space, pts: np.ndarray, sweeps: int = 30, coop=_no_coop) -> np.
     return p
 
 
-def limit_turns(space: Space, pts: np.ndarray, max_turn_deg: float, rounds: int = 12, coop=_no_coop) -> tuple[np.ndarray, str]:
-    """Cut every corner that turns more than ``max_turn_deg`` (18) with a chord; a chord that is not
-    free is tried shorter.  Returns the path and "" or the reason it could not be fixed.  The first
-    and last vertices are the path's fixed ends (no turn there)."""
+def limit_turns(space: Space, pts: np.ndarray, max_turn_deg: float, rounds: int = 60, coop=_no_coop) -> tuple[np.ndarray, str]:
+    """Bring every corner within ``max_turn_deg`` (18): cut it with a chord (tried shorter when the
+    chord is not free), or else pull the vertex toward its neighbours' midpoint.  No step may leave
+    the free space or worsen ``coop``.  Returns the path and "" or the reason it could not be fixed.
+    The first and last vertices are the path's fixed ends (no turn there)."""
     p = pts.copy()
+    stuck = set()
     for _ in range(rounds):
         ang = turn_angles_deg(p)
-        bad = np.nonzero(ang > max_turn_deg + 1e-9)[0]
-        if len(bad) == 0:
+        bad = [int(b) + 1 for b in np.nonzero(ang > max_turn_deg + 1e-9)[0]]
+        todo = [i for i in bad if tuple(np.round(p[i], 9)) not in stuck]
+        if not bad:
             return p, ""
-        i = int(bad[0]) + 1
+        if not todo:
+            break
+        i = todo[0]
         a, v, b = p[i - 1], p[i], p[i + 1]
         la, lb = np.linalg.norm(a - v), np.linalg.norm(b - v)
-        done = False
+        base = coop(p)
+        new = None
         for frac in (0.45, 0.3, 0.2, 0.1, 0.05, 0.02):
-            s = frac * min(la, lb)
-            c1 = v + s * (a - v) / la
-            c2 = v + s * (b - v) / lb
+            s_ = frac * min(la, lb)
+            c1 = v + s_ * (a - v) / la
+            c2 = v + s_ * (b - v) / lb
             if space.segments_ok(np.stack([a, c1, c2]), np.stack([c1, c2, b])).all():
                 q = np.concatenate([p[:i], [c1, c2], p[i + 1 :]])
-                if coop(q) <= coop(p) + 1e-12:
-                    p = q
-                    done = True
+                if coop(q) <= base + 1e-12:
+                    new = q
                     break
-        if not done:
-            return p, f"turn of {ang[i - 1]:.1f} deg at ({v[0]:.2f}, {v[1]:.2f}, {v[2]:.3f}) km cannot be cut within the free space"
+        if new is None:
+            mid = 0.5 * (a + b)
+            for lam in (0.5, 0.25, 0.1):
+                c = v + lam * (mid - v)
+                if space.segments_ok(np.stack([a, c]), np.stack([c, b])).all():
+                    q = p.copy()
+                    q[i] = c
+                    if coop(q) <= base + 1e-12:
+                        new = q
+                        break
+        if new is None:
+            stuck.add(tuple(np.round(v, 9)))
+        else:
+            p = new
     ang = turn_angles_deg(p)
     if (ang > max_turn_deg + 1e-9).any():
-        return p, f"turn limit {max_turn_deg} deg still exceeded after {rounds} corner cuts ({ang.max():.1f} deg)"
+        j = int(np.argmax(ang)) + 1
+        v = p[j]
+        return p, (f"turn of {ang[j - 1]:.1f} deg at ({v[0]:.2f}, {v[1]:.2f}, {v[2]:.3f}) km cannot be brought "
+                   f"within {max_turn_deg} deg inside the free space")
     return p, ""
+
+
+def push_apart(space: Space, pts: np.ndarray, coop, rounds: int = 12) -> np.ndarray:
+    """Lower a remaining separation shortfall by moving single vertices (first splitting legs so
+    there are vertices to move): each vertex tries steps along +-x, +-y, +-z and keeps a step that
+    keeps its legs free and strictly lowers ``coop``.  Stops at zero shortfall."""
+    p = split_long(pts, 1.0)
+    score = coop(p)
+    dirs = np.array([[1, 0, 0], [-1, 0, 0], [0, 1, 0], [0, -1, 0], [0, 0, 1], [0, 0, -1]], float)
+    for step in (0.4, 0.2, 0.1, 0.05) * (rounds // 4):
+        if score <= 0:
+            break
+        improved = False
+        for i in range(1, len(p) - 1):
+            best = None
+            for d in dirs:
+                c = p[i] + step * d
+                if not space.segments_ok(np.stack([p[i - 1], c]), np.stack([c, p[i + 1]])).all():
+                    continue
+                q = p.copy()
+                q[i] = c
+                sq = coop(q)
+                if sq < score - 1e-12 and (best is None or sq < best[0]):
+                    best = (sq, q)
+            if best is not None:
+                score, p = best
+                improved = True
+            if score <= 0:
+                break
+        if not improved and step <= 0.05:
+            break
+    return p
 
 
 def split_long(pts: np.ndarray, max_km: float) -> np.ndarray:
@@ -191,7 +243,13 @@ def smooth_route(space: Space, scenario: Scenario, ends: Ends, core: np.ndarray,
     mid = np.concatenate([[ends.top], core, [ends.approach]])
     mid = shortcut(space, mid, f)
     mid = relax(space, mid, coop=f)
+    if f(mid) > 0:
+        mid = relax(space, push_apart(space, mid, f), coop=f)
     mid, why = limit_turns(space, mid, c.max_turn_deg, coop=f)
+    if why and coop is not None:
+        # flight limits come first: cut the corners even at the cost of separation, which the
+        # caller checks in time and repairs by re-planning
+        mid, why = limit_turns(space, mid, c.max_turn_deg)
     path = assemble(ends, mid)
     path = split_long(path, c.max_segment_km)
     return path, why

@@ -102,7 +102,7 @@ class Algorithm:
     seed: int = 0
     colonies_per_vehicle: int = 0
     separation_weight: float = 10.0
-    max_repairs: int = 3
+    max_repairs: int = 4
 
 
 @dataclass(frozen=True)
@@ -327,7 +327,7 @@ def scenario_from_dict(doc: dict, source: str = "<scenario>") -> Scenario:
         seed=r.get(al, "seed", w, int, default=0, lo=0, hi=2**63 - 1),
         colonies_per_vehicle=r.get(al, "colonies_per_vehicle", w, int, default=0, lo=0, hi=16),
         separation_weight=r.get(al, "separation_weight", w, float, default=10.0, lo=0),
-        max_repairs=r.get(al, "max_repairs", w, int, default=3, lo=0, hi=20),
+        max_repairs=r.get(al, "max_repairs", w, int, default=4, lo=0, hi=20),
     )
 
     m = r.table(doc, "mission", required=False)

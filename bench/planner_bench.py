@@ -1,0 +1,92 @@
+"""Planner benchmark: ACO vs MMACO vs MMACO-DE on the paper's scenarios and low_ceiling.
+
+For each scenario and algorithm, ``--seeds`` runs (default 10): mean and best final path length
+per vehicle, mean length / straight-line bound, plans that failed, constraint violations found by
+an independent re-check of every returned path (must be 0), and wall seconds per plan.  The
+paper's reported lengths are printed beside ours.  Run: ``python bench/planner_bench.py``.
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import statistics
+import sys
+import time
+
+import numpy as np
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+sys.path.insert(0, os.path.dirname(HERE))
+
+import planner  # noqa: E402
+from planner.core import separation_summary  # noqa: E402
+from planner.postprocess import check_path, vehicle_ends  # noqa: E402
+from planner.validity import Space  # noqa: E402
+
+SCENARIOS = ["paper_scenario1.toml", "paper_scenario2.toml", "low_ceiling.toml"]
+ALGOS = ["aco", "mmaco", "mmaco-de"]
+# the paper's Table 2/3 (km); note 25.122 is below the straight-line bound of its own endpoints
+PAPER = {
+    ("paper_scenario1.toml", "aco"): {1: 29.121},
+    ("paper_scenario1.toml", "mmaco-de"): {1: 25.122},
+    ("paper_scenario2.toml", "mmaco-de"): {1: 30.124, 2: 27.221, 3: 23.54},
+}
+
+
+def recheck(scenario, result) -> int:
+    """Violations found by re-running every check on the returned paths (independent of plan())."""
+    space = Space(scenario)
+    n = 0
+    for v, vp in zip(scenario.vehicles, result.vehicles):
+        n += len(check_path(space, scenario, vehicle_ends(space, v), vp.path_km))
+    if len(result.vehicles) > 1:
+        _, margin, conflict = separation_summary(scenario, [v.path_km for v in result.vehicles],
+                                                 [v.speed_m_s for v in result.vehicles])
+        n += conflict is not None
+    return n
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--seeds", type=int, default=10)
+    ap.add_argument("--scenarios", nargs="*", default=SCENARIOS)
+    a = ap.parse_args(argv)
+    mdir = os.path.join(os.path.dirname(HERE), "missions")
+    print(f"{'scenario':22} {'algorithm':9} {'uav':>3} {'mean km':>8} {'best km':>8} {'bound km':>8} "
+          f"{'mean/bound':>10} {'paper km':>8} {'failed':>6} {'viol':>4} {'s/plan':>7}")
+    summary = {}
+    for sc_name in a.scenarios:
+        sc0 = planner.load_scenario(os.path.join(mdir, sc_name))
+        for alg in ALGOS:
+            sc = sc0.replace(algorithm=dict(name=alg))
+            lengths = {v.sysid: [] for v in sc.vehicles}
+            secs, failed, viol = [], 0, 0
+            for seed in range(a.seeds):
+                t = time.perf_counter()
+                r = planner.plan(sc, rng=seed)
+                secs.append(time.perf_counter() - t)
+                if not r.success:
+                    failed += 1
+                    continue
+                viol += recheck(sc, r)
+                for v in r.vehicles:
+                    lengths[v.sysid].append(v.length_km)
+            for v in sc.vehicles:
+                L = lengths[v.sysid]
+                bound = float(np.linalg.norm(np.subtract(v.goal_km, v.start_km)))
+                mean = statistics.fmean(L) if L else float("nan")
+                best = min(L) if L else float("nan")
+                paper = PAPER.get((sc_name, alg), {}).get(v.sysid)
+                summary[(sc_name, alg, v.sysid)] = mean
+                print(f"{sc_name:22} {alg:9} {v.sysid:>3} {mean:8.3f} {best:8.3f} {bound:8.3f} {mean / bound:10.4f} "
+                      f"{paper if paper else '':>8} {failed:>6} {viol:>4} {statistics.fmean(secs):7.2f}")
+    print()
+    print("MMACO-DE mean length vs classical ACO (ratio < 1 is shorter):")
+    for sc_name in a.scenarios:
+        sc0 = planner.load_scenario(os.path.join(mdir, sc_name))
+        r = [summary[(sc_name, "mmaco-de", v.sysid)] / summary[(sc_name, "aco", v.sysid)] for v in sc0.vehicles]
+        print(f"  {sc_name:22} " + "  ".join(f"UAV {v.sysid}: {x:.4f}" for v, x in zip(sc0.vehicles, r)))
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,229 @@
+"""plan(): constraints always kept, failures reported, same seed same plan, plan.json round trip."""
+import math
+import os
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings, strategies as st
+
+import planner
+from planner.core import equal_arrival_speeds, separation_summary
+from planner.postprocess import check_path, turn_angles_deg, vehicle_ends
+from planner.validity import Space
+
+
+@pytest.fixture(scope="module")
+def scenario2():
+    return planner.load_scenario(os.path.join(os.path.dirname(__file__), "..", "..", "missions", "paper_scenario2.toml"))
+
+
+@pytest.fixture(scope="module")
+def plan2(scenario2):
+    return planner.plan(scenario2)
+
+
+def dense_violations(sc, vp):
+    """An independent check: sample every 5 m, compare with the terrain, ceiling and turn limit."""
+    p = np.asarray(vp.path_km)
+    v = sc.vehicle(vp.sysid)
+    bad = []
+    c = sc.constraints
+    for i, (a, b) in enumerate(zip(p[:-1], p[1:])):
+        n = int(np.ceil(np.linalg.norm(b - a) / 0.005)) + 1
+        q = a + (b - a) * np.linspace(0, 1, n)[:, None]
+        ground = sc.terrain.height_km(q[:, 0], q[:, 1])
+        vertical = np.hypot(*(b - a)[:2]) < 1e-9
+        if not vertical and (q[:, 2] < ground + c.clearance_km - 1e-5).any():
+            bad.append(f"leg {i} under clearance")
+        if (q[:, 2] > sc.airspace.z_max_km + 1e-9).any():
+            bad.append(f"leg {i} over z_max")
+        for z in sc.no_fly:
+            inside = (np.hypot(q[:, 0] - z.x_km, q[:, 1] - z.y_km) < z.radius_km - 1e-6) & (q[:, 2] < z.top_km - 1e-6)
+            if inside.any():
+                bad.append(f"leg {i} in a no-fly zone")
+        if np.linalg.norm(b - a) > c.max_segment_km + 1e-9:
+            bad.append(f"leg {i} too long")
+    ang = turn_angles_deg(p)
+    seg = np.diff(p, axis=0)
+    for j, a in enumerate(ang):
+        exempt = np.hypot(*seg[j][:2]) < 1e-9 or np.hypot(*seg[j + 1][:2]) < 1e-9  # take-off / landing corner
+        if not exempt and a > c.max_turn_deg + 1e-6:
+            bad.append(f"turn {a:.1f} at vertex {j + 1}")
+    assert np.allclose(p[0], v.start_km) and np.allclose(p[-1], v.goal_km)
+    return bad
+
+
+def test_paper_scenario2_plans_cooperatively(scenario2, plan2):
+    r = plan2
+    assert r.success, r.message
+    assert [v.sysid for v in r.vehicles] == [1, 2, 3]
+    for vp in r.vehicles:
+        assert dense_violations(scenario2, vp) == []
+        assert vp.straight_km <= vp.length_km < 1.05 * vp.straight_km
+        v = scenario2.vehicle(vp.sysid)
+        assert v.min_speed_m_s <= vp.speed_m_s <= v.max_speed_m_s
+        assert vp.arrival_s == pytest.approx(vp.length_km * 1000 / vp.speed_m_s)
+    arr = [v.arrival_s for v in r.vehicles]
+    assert max(arr) - min(arr) < 1e-6  # equal arrival is within the speed limits here
+    # separation d_ss(t) holds in time, re-checked independently of plan()
+    dmin, margin, conflict = separation_summary(scenario2, [v.path_km for v in r.vehicles], [v.speed_m_s for v in r.vehicles])
+    assert conflict is None and margin >= -1e-9
+    assert r.min_separation_km == pytest.approx(dmin)
+    assert r.best_sysid in (1, 2, 3)
+    best = min(r.vehicles, key=lambda v: v.length_km / v.straight_km)
+    assert r.best_sysid == best.sysid
+    for sysid, h in r.history.items():
+        assert len(h) >= scenario2.algorithm.iterations
+        assert all(b <= a + 1e-9 for a, b in zip(h[: scenario2.algorithm.iterations], h[1 : scenario2.algorithm.iterations]))
+
+
+def test_takeoff_leg_is_vertical_through_clearance(scenario2, plan2):
+    p = plan2.vehicle(1).path_km
+    assert np.allclose(p[0], [0, 0, 0])
+    assert np.allclose(p[1][:2], [0, 0]) and p[1][2] == pytest.approx(0.1, abs=1e-3)
+
+
+def test_same_seed_same_plan(scenario2, plan2):
+    again = planner.plan(scenario2)
+    for a, b in zip(plan2.vehicles, again.vehicles):
+        np.testing.assert_array_equal(a.path_km, b.path_km)
+    assert plan2.history == again.history
+    gen = planner.plan(scenario2, rng=np.random.default_rng(scenario2.algorithm.seed))
+    for a, b in zip(plan2.vehicles, gen.vehicles):
+        np.testing.assert_array_equal(a.path_km, b.path_km)
+
+
+def test_other_seed_other_search(scenario2, plan2):
+    other = planner.plan(scenario2, rng=12345)
+    assert other.history != plan2.history
+
+
+def test_plan_json_round_trip(tmp_path, plan2):
+    f = tmp_path / "plan.json"
+    plan2.save(f)
+    import json
+
+    d = json.loads(f.read_text())
+    for key in ("scenario", "best_sysid", "min_separation_km", "seconds", "vehicles"):
+        assert key in d
+    assert set(d["vehicles"][0]) >= {"sysid", "path_km", "length_km", "straight_km", "speed_m_s", "arrival_s"}
+    back = planner.PlanResult.load(f)
+    assert back.best_sysid == plan2.best_sysid and back.scenario == plan2.scenario
+    for a, b in zip(plan2.vehicles, back.vehicles):
+        np.testing.assert_array_equal(a.path_km, b.path_km)
+        assert a.speed_m_s == b.speed_m_s
+
+
+def test_plan_json_bad_file(tmp_path):
+    f = tmp_path / "plan.json"
+    f.write_text('{"scenario": "x"}')
+    with pytest.raises(ValueError, match="missing key 'vehicles'"):
+        planner.PlanResult.load(f)
+
+
+@pytest.mark.parametrize("name", ["aco", "mmaco"])
+def test_baselines_plan_scenario1(name):
+    sc = planner.load_scenario(os.path.join(os.path.dirname(__file__), "..", "..", "missions", "paper_scenario1.toml"))
+    r = planner.plan(sc.replace(algorithm=dict(name=name)))
+    assert r.success, r.message
+    assert dense_violations(sc, r.vehicles[0]) == []
+
+
+def test_callback_sees_every_iteration_and_can_stop(tmp_path, small_toml):
+    p = tmp_path / "s.toml"
+    p.write_text(small_toml())
+    sc = planner.load_scenario(p)
+    seen = []
+    r = planner.plan(sc, callback=lambda it, best: seen.append((it, dict(best))) or it == 2)
+    assert [i for i, _ in seen] == [0, 1, 2]
+    assert r.success and r.nit == 3
+
+
+def test_no_fly_zone_is_avoided(tmp_path, small_toml):
+    p = tmp_path / "s.toml"
+    p.write_text(small_toml("[[no_fly]]\nx_km = 2.0\ny_km = 2.0\nradius_km = 0.8\ntop_km = 1.0"))
+    sc = planner.load_scenario(p)
+    r = planner.plan(sc)
+    assert r.success, r.message
+    assert dense_violations(sc, r.vehicles[0]) == []
+
+
+def test_infeasible_goal_walled_in(tmp_path, small_toml):
+    # a no-fly cylinder up to the ceiling around the goal: no route exists
+    p = tmp_path / "s.toml"
+    p.write_text(small_toml("[[no_fly]]\nx_km = 4.5\ny_km = 4.5\nradius_km = 1.2\ntop_km = 1.0").replace(
+        "goal_km = [6.0, 6.0, 0.5]", "goal_km = [4.5, 4.5, 0.5]"))
+    sc = planner.load_scenario(p)
+    r = planner.plan(sc)
+    assert not r.success
+    assert "UAV 1" in r.message and "goal" in r.message
+
+
+def test_infeasible_ridge_above_ceiling(tmp_path, small_toml):
+    # a ridge across the whole airspace, higher than the ceiling: no route exists
+    p = tmp_path / "s.toml"
+    p.write_text(small_toml().replace("height_km = 0.6, sx_km = 1.0, sy_km = 1.0", "height_km = 0.8, sx_km = 0.3, sy_km = 100.0")
+                 .replace("goal_km = [6.0, 6.0, 0.5]", "goal_km = [6.0, 6.0, 0.3]").replace("z_max_km = 1.0", "z_max_km = 0.6"))
+    sc = planner.load_scenario(p)
+    r = planner.plan(sc)
+    assert not r.success
+    assert "no free route" in r.message and "UAV 1" in r.message
+
+
+def test_tight_turn_limit_is_met_with_more_corners(tmp_path, small_toml):
+    p = tmp_path / "s.toml"
+    p.write_text(small_toml().replace("max_turn_deg = 60.0", "max_turn_deg = 10.0"))
+    sc = planner.load_scenario(p)
+    r = planner.plan(sc)
+    assert r.success, r.message
+    assert dense_violations(sc, r.vehicles[0]) == []
+
+
+def test_equal_arrival_speed_spread_reported(scenario2):
+    # one path far longer than the speed limits can absorb: the spread is minimised and reported
+    short = np.array([[0, 0, 0], [10, 0, 0.0]])
+    long = np.array([[0, 0, 0], [30, 0, 0.0]])
+    sc = scenario2
+    v, arr, spread = equal_arrival_speeds(sc, [short, long, short])
+    assert v[1] == sc.vehicles[1].max_speed_m_s and v[0] == sc.vehicles[0].min_speed_m_s
+    assert spread == pytest.approx(30000 / 28 - 10000 / 14)
+
+
+peak = st.fixed_dictionaries({
+    "x_km": st.floats(0.5, 5.5), "y_km": st.floats(0.5, 5.5), "height_km": st.floats(0.05, 0.7),
+    "sx_km": st.floats(0.4, 2.0), "sy_km": st.floats(0.4, 2.0),
+})
+
+
+@settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(peaks=st.lists(peak, min_size=1, max_size=4), seed=st.integers(0, 2**31), turn=st.sampled_from([45.0, 60.0, 90.0]),
+       zmax=st.sampled_from([0.9, 1.2]))
+def test_property_paths_keep_every_constraint(peaks, seed, turn, zmax):
+    doc = {
+        "name": "random", "origin": {"lat_deg": 0.0, "lon_deg": 0.0, "alt_m": 0.0},
+        "airspace": {"x_km": [0.0, 6.0], "y_km": [0.0, 6.0], "z_max_km": zmax},
+        "terrain": {"kind": "peaks", "peaks": peaks},
+        "constraints": {"clearance_km": 0.1, "max_turn_deg": turn, "max_segment_km": 1.0,
+                        "safe_distance_km": 0.5, "final_safe_distance_km": 0.2},
+        "algorithm": {"ants": 6, "iterations": 5, "grid_km": 0.5, "grid_z_km": 0.2, "seed": seed},
+        "vehicle": [
+            {"sysid": 1, "start_km": [0.0, 0.0, 0.8], "goal_km": [6.0, 6.0, 0.8], "cruise_speed_m_s": 20.0,
+             "min_speed_m_s": 12.0, "max_speed_m_s": 30.0},
+            {"sysid": 2, "start_km": [0.0, 6.0, 0.8], "goal_km": [6.0, 0.0, 0.8], "cruise_speed_m_s": 20.0,
+             "min_speed_m_s": 12.0, "max_speed_m_s": 30.0},
+        ],
+    }
+    try:
+        sc = planner.scenario_from_dict(doc)
+    except planner.ScenarioError:
+        return  # a start or goal inside a peak: validation already refuses it
+    r = planner.plan(sc)
+    if not r.success:
+        assert r.message  # a failure always says why
+        return
+    space = Space(sc)
+    for vp, v in zip(r.vehicles, sc.vehicles):
+        assert dense_violations(sc, vp) == []
+        assert check_path(space, sc, vehicle_ends(space, v), vp.path_km) == []
+    _, margin, conflict = separation_summary(sc, [v.path_km for v in r.vehicles], [v.speed_m_s for v in r.vehicles])
+    assert conflict is None
