@@ -51,6 +51,16 @@ _QGC_ALT_MODE = {
     MAV.MAV_FRAME_GLOBAL_INT: 2,
     MAV.MAV_FRAME_GLOBAL_TERRAIN_ALT_INT: 4,
 }
+
+
+def _known(enum: str) -> frozenset[int]:
+    """The values of a pymavlink enum, without its ``*_ENUM_END`` sentinel."""
+    return frozenset(k for k, e in MAV.enums[enum].items() if not e.name.endswith("_ENUM_END"))
+
+
+KNOWN_FRAMES = _known("MAV_FRAME")
+KNOWN_COMMANDS = _known("MAV_CMD")
+
 _FIRMWARE_TYPE = {"ardupilot": MAV.MAV_AUTOPILOT_ARDUPILOTMEGA, "px4": MAV.MAV_AUTOPILOT_PX4}
 
 
@@ -155,8 +165,8 @@ def parse_waypoints(text: str, source="<waypoints>", sysid: int = 0) -> Mission:
     if not lines or lines[0].strip() != HEADER:
         got = lines[0].strip()[:40] if lines else ""
         raise WaypointsFileError(source, 1, f"header must be {HEADER!r}, got {got!r}")
-    frames = MAV.enums["MAV_FRAME"]
-    commands = MAV.enums["MAV_CMD"]
+    frames = KNOWN_FRAMES
+    commands = KNOWN_COMMANDS
     items = []
     for n, line in enumerate(lines[1:], start=2):
         s = line.strip()
@@ -329,9 +339,9 @@ def read_plan(path, sysid: int | None = None) -> tuple[Mission, tuple[int, int, 
             if key not in d:
                 bad(f"{w}: missing {key!r}")
         cmd, frame, params = d["command"], d["frame"], d["params"]
-        if not isinstance(cmd, int) or cmd not in MAV.enums["MAV_CMD"]:
+        if not isinstance(cmd, int) or cmd not in KNOWN_COMMANDS:
             bad(f"{w}: unknown command {cmd!r}")
-        if not isinstance(frame, int) or frame not in MAV.enums["MAV_FRAME"]:
+        if not isinstance(frame, int) or frame not in KNOWN_FRAMES:
             bad(f"{w}: unknown frame {frame!r}")
         if not (isinstance(params, list) and len(params) == 7 and all(p is None or _is_num(p) for p in params)):
             bad(f"{w}: params must be 7 numbers or null")
