@@ -506,10 +506,12 @@ def export_missions(plan: PlanResult, scenario: Scenario, out_dir, **build_kw) -
     return written
 
 
-def export_scenario(scenario_path, out_dir, *, plan: PlanResult | None = None, **build_kw) -> list[str]:
+def export_scenario(scenario_path, out_dir, *, plan: PlanResult | None = None, save_plan: bool = True,
+                    **build_kw) -> list[str]:
     """Load a scenario TOML, plan it with ``planner.plan`` (unless ``plan`` is given), export its files.
 
-    This regenerates the golden files:
+    Writes ``uav<sysid>.waypoints``, ``uav<sysid>.plan`` and (``save_plan``) the ``plan.json`` they
+    came from.  This regenerates the golden files of paper scenario 2:
     ``export_scenario("missions/paper_scenario2.toml", "missions/paper_scenario2")``.
     """
     import planner
@@ -517,4 +519,9 @@ def export_scenario(scenario_path, out_dir, *, plan: PlanResult | None = None, *
     scenario = planner.load_scenario(scenario_path)
     if plan is None:
         plan = planner.plan(scenario)
-    return export_missions(plan, scenario, out_dir, **build_kw)
+    written = export_missions(plan, scenario, out_dir, **build_kw)
+    if save_plan:
+        path = os.path.join(out_dir, "plan.json")
+        plan.save(path)
+        written.append(path)
+    return written

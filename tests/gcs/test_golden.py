@@ -1,0 +1,64 @@
+"""Golden files of paper scenario 2: ``missions/paper_scenario2/uav<sysid>.waypoints`` and ``.plan``,
+exported from ``planner.plan`` of ``missions/paper_scenario2.toml`` (its ``plan.json`` stored beside them).
+
+Regenerate after an intended change of the planner or the encoding:
+``python -c "from gcs.mission import export_scenario; export_scenario('missions/paper_scenario2.toml', 'missions/paper_scenario2')"``
+"""
+from __future__ import annotations
+
+import os
+
+import pytest
+from pymavlink import mavwp
+
+import planner
+from gcs.mission import build_missions, export_missions, export_scenario
+from gcs.waypoints import read_plan, read_waypoints
+from planner.result import PlanResult
+
+from mission_helpers import MISSIONS
+
+GOLDEN = MISSIONS / "paper_scenario2"
+SCENARIO = MISSIONS / "paper_scenario2.toml"
+FILES = [f"uav{k}.{ext}" for k in (1, 2, 3) for ext in ("waypoints", "plan")]
+REGEN = ("regenerate with: python -c \"from gcs.mission import export_scenario; "
+         "export_scenario('missions/paper_scenario2.toml', 'missions/paper_scenario2')\"")
+
+
+def _same(out_dir):
+    for name in FILES:
+        want = (GOLDEN / name).read_bytes()
+        got = (out_dir / name).read_bytes()
+        assert got == want, f"{name} differs from the golden file; {REGEN}"
+
+
+def test_golden_files_from_stored_plan(tmp_path):
+    """The encoding alone: the stored plan.json exports byte for byte to the golden files."""
+    scenario = planner.load_scenario(SCENARIO)
+    plan = PlanResult.load(GOLDEN / "plan.json")
+    written = export_missions(plan, scenario, tmp_path)
+    assert sorted(os.path.basename(p) for p in written) == sorted(FILES)
+    _same(tmp_path)
+
+
+def test_golden_files_from_planner(tmp_path):
+    """Planning scenario 2 again and exporting it gives the golden files (the whole chain)."""
+    export_scenario(SCENARIO, tmp_path)
+    _same(tmp_path)
+
+
+@pytest.mark.parametrize("sysid", [1, 2, 3])
+def test_golden_files_read_back(sysid):
+    scenario = planner.load_scenario(SCENARIO)
+    plan = PlanResult.load(GOLDEN / "plan.json")
+    m = build_missions(plan, scenario)[sysid]
+    assert read_waypoints(GOLDEN / f"uav{sysid}.waypoints") == m
+    back, home = read_plan(GOLDEN / f"uav{sysid}.plan")
+    assert back == m and home == (m.items[0].x, m.items[0].y, m.items[0].z)
+    loader = mavwp.MAVWPLoader()
+    assert loader.load(str(GOLDEN / f"uav{sysid}.waypoints")) == len(m)
+    # the golden mission: home, take-off, speed, waypoints, the goal, loiter
+    cmds = [it.command for it in m.items]
+    assert cmds[:3] == [16, 22, 178] and cmds[-1] == 17 and set(cmds[3:-1]) == {16}
+    goal = scenario.vehicle(sysid).goal_km
+    assert abs(m.items[-1].z - 1000 * (goal[2] - scenario.vehicle(sysid).start_km[2])) < 1e-3
