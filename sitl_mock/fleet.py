@@ -46,8 +46,8 @@ MAX_PEERS = 16
 
 def default_home(sysid: int) -> tuple[float, float, float]:
     """Home of vehicle ``sysid`` when none is given: 20 m per sysid east of DEFAULT_HOME."""
-    lat, lon, alt = pymap3d.enu2geodetic(20.0 * (sysid - 1), 0.0, 0.0, *DEFAULT_HOME)
-    return float(lat), float(lon), float(alt)
+    lat, lon, _ = pymap3d.enu2geodetic(20.0 * (sysid - 1), 0.0, 0.0, *DEFAULT_HOME)
+    return float(lat), float(lon), DEFAULT_HOME[2]
 
 
 class _Endpoint:

@@ -201,7 +201,8 @@ class MissionServer:
 
     def reported(self, mission_type: int = MISSION) -> list[Item]:
         """The items as a download reports them (ArduPilot: item 0 = home, frames without
-        the _INT suffix; an empty ArduPilot mission still reports home)."""
+        the _INT suffix; an empty ArduPilot mission still reports home); ``current`` is 1 on
+        the current item only."""
         items = list(self.store[mission_type])
         if mission_type == MISSION and self.p.seq0_is_home:
             lat, lon, alt = self._home()
@@ -210,7 +211,8 @@ class MissionServer:
             items = [home] + items[1:]
         if self.p.report_non_int_frames:
             items = [replace(it, frame=NON_INT_FRAME.get(it.frame, it.frame)) for it in items]
-        return items
+        cur = self.current_seq if mission_type == MISSION else -1
+        return [replace(it, current=int(it.seq == cur)) for it in items]
 
     # --- sending -------------------------------------------------------------------------
     def _ack(self, src, result: int, mission_type: int, opaque_id: int = 0) -> None:
@@ -376,7 +378,7 @@ class MissionServer:
             self._ack(src, m.MAV_MISSION_INVALID_SEQUENCE, mt)
             return
         it = items[seq]
-        cur = 1 if (mt == MISSION and seq == self.current_seq) else 0
+        cur = it.current
         if msg.get_msgId() == m.MAVLINK_MSG_ID_MISSION_REQUEST:
             if it.frame in GLOBAL_FRAMES | TERRAIN_FRAMES:
                 x, y = it.x * 1e-7, it.y * 1e-7
