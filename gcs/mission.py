@@ -41,14 +41,16 @@ from dataclasses import dataclass
 
 import numpy as np
 import pymap3d
-from pymavlink import mavutil
+# the v20 dialect module directly, not mavutil: importing mavutil first would fix its wire
+# protocol before gcs.link selects MAVLink 2 (the enums are the same in every dialect)
+from pymavlink.dialects.v20 import common as mavlink2
 
 from planner.result import PlanResult, VehiclePlan
 from planner.scenario import Scenario, Vehicle
 
 from .items import Mission, MissionItem
 
-MAV = mavutil.mavlink
+MAV = mavlink2
 G_M_S2 = 9.80665  # standard gravity, m/s^2
 
 #: ``[mission] frame`` -> the MAV_FRAME of the positional items

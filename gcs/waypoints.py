@@ -31,11 +31,13 @@ import re
 from decimal import ROUND_HALF_EVEN, Decimal, InvalidOperation
 
 import numpy as np
-from pymavlink import mavutil
+# the v20 dialect module directly, not mavutil: importing mavutil first would fix its wire
+# protocol before gcs.link selects MAVLink 2 (the enums are the same in every dialect)
+from pymavlink.dialects.v20 import common as mavlink2
 
 from .items import Mission, MissionItem
 
-MAV = mavutil.mavlink
+MAV = mavlink2
 HEADER = "QGC WPL 110"
 
 _TO_PLAIN = {

@@ -59,3 +59,19 @@ def hand_plan(scenario, **kw) -> PlanResult:
     """One climb-cruise path per vehicle of ``scenario``."""
     return make_plan(scenario, {v.sysid: climb_cruise_path(scenario, v.start_km, v.goal_km, **kw)
                                 for v in scenario.vehicles})
+
+
+def mavwp_loader(monkeypatch):
+    """A ``mavwp.MAVWPLoader`` whose view of MAVLink 2 matches the dialect mavutil has loaded.
+
+    pymavlink's loader reads ``MAVLINK20`` from the environment each time but its message class
+    from the dialect loaded at mavutil's import; another module setting ``MAVLINK20`` afterwards
+    (gcs.link does, by design) makes the two disagree.  MAVProxy never sees that mix.
+    """
+    from pymavlink import mavutil, mavwp
+
+    if float(mavutil.mavlink.WIRE_PROTOCOL_VERSION) >= 2:
+        monkeypatch.setenv("MAVLINK20", "1")
+    else:
+        monkeypatch.delenv("MAVLINK20", raising=False)
+    return mavwp.MAVWPLoader()

@@ -9,14 +9,13 @@ from __future__ import annotations
 import os
 
 import pytest
-from pymavlink import mavwp
 
 import planner
 from gcs.mission import build_missions, export_missions, export_scenario
 from gcs.waypoints import read_plan, read_waypoints
 from planner.result import PlanResult
 
-from mission_helpers import MISSIONS
+from mission_helpers import MISSIONS, mavwp_loader
 
 GOLDEN = MISSIONS / "paper_scenario2"
 SCENARIO = MISSIONS / "paper_scenario2.toml"
@@ -48,14 +47,14 @@ def test_golden_files_from_planner(tmp_path):
 
 
 @pytest.mark.parametrize("sysid", [1, 2, 3])
-def test_golden_files_read_back(sysid):
+def test_golden_files_read_back(sysid, monkeypatch):
     scenario = planner.load_scenario(SCENARIO)
     plan = PlanResult.load(GOLDEN / "plan.json")
     m = build_missions(plan, scenario)[sysid]
     assert read_waypoints(GOLDEN / f"uav{sysid}.waypoints") == m
     back, home = read_plan(GOLDEN / f"uav{sysid}.plan")
     assert back == m and home == (m.items[0].x, m.items[0].y, m.items[0].z)
-    loader = mavwp.MAVWPLoader()
+    loader = mavwp_loader(monkeypatch)
     assert loader.load(str(GOLDEN / f"uav{sysid}.waypoints")) == len(m)
     # the golden mission: home, take-off, speed, waypoints, the goal, loiter
     cmds = [it.command for it in m.items]

@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pymap3d
 import pytest
-from pymavlink import mavutil
+from pymavlink.dialects.v20 import common as mavlink2
 
 from gcs.items import Mission, MissionItem
 from gcs.mission import (
@@ -17,7 +17,7 @@ from gcs.mission import (
 
 from mission_helpers import climb_cruise_path, hand_plan, make_plan
 
-MAV = mavutil.mavlink
+MAV = mavlink2
 
 
 def with_mission(scenario, **kw):

@@ -9,7 +9,6 @@ from pathlib import Path
 import numpy as np
 from hypothesis import HealthCheck, assume, event, given, settings
 from hypothesis import strategies as st
-from pymavlink import mavutil
 from pymavlink.dialects.v20 import common as mav2
 
 from gcs.items import Mission, MissionItem
@@ -20,7 +19,7 @@ from gcs.waypoints import (
 
 from mission_helpers import load, make_plan
 
-MAV = mavutil.mavlink
+MAV = mav2
 # a Mission carries MISSION_ITEM_INT frames: the plain global frames (0, 3, 10) are file-only
 ITEM_FRAMES = sorted(KNOWN_FRAMES - {MAV.MAV_FRAME_GLOBAL, MAV.MAV_FRAME_GLOBAL_RELATIVE_ALT,
                                       MAV.MAV_FRAME_GLOBAL_TERRAIN_ALT})
@@ -163,7 +162,10 @@ def test_random_plans_build_or_fail_cleanly(pts, speed, frame, firmware):
     vp = plan.vehicle(1)
     hz = home_z_km(vp, sc)
     wps = [it for it in m.items[1 if firmware == "ardupilot" else 0:] if it.command == MAV.MAV_CMD_NAV_WAYPOINT]
-    assert len(wps) == len(path)  # airborne start: every path point is a waypoint
+    # airborne start: every path point is a waypoint, but a final vertical landing leg's ground point
+    landing = (np.hypot(*(path[-1, :2] - path[-2, :2])) <= 1e-6
+               and path[-1, 2] <= float(sc.terrain.height_km(*path[-1, :2])) + sc.constraints.clearance_km + 5e-4)
+    assert len(wps) == len(path) - (1 if landing else 0)
     for it in wps:
         x, y, z = item_local_km(it, sc, hz)
         assert z <= sc.airspace.z_max_km + 5e-4

@@ -6,7 +6,6 @@ import math
 
 import numpy as np
 import pytest
-from pymavlink import mavutil, mavwp
 from pymavlink.dialects.v20 import common as mav2
 
 from gcs.items import Mission, MissionItem
@@ -16,7 +15,9 @@ from gcs.waypoints import (
     read_plan, read_waypoints, waypoints_text, write_plan, write_waypoints,
 )
 
-MAV = mavutil.mavlink
+from mission_helpers import mavwp_loader
+
+MAV = mav2
 
 
 @pytest.fixture(scope="module")
@@ -78,12 +79,12 @@ def test_file_round_trip_other_frames(s2, s2_plan, tmp_path, frame):
         assert read_waypoints(p) == m
 
 
-def test_mavwp_loader_reads_our_files(missions, tmp_path):
+def test_mavwp_loader_reads_our_files(missions, tmp_path, monkeypatch):
     """pymavlink's own loader (what MAVProxy `wp load` uses) yields the same items."""
     for sysid, m in missions.items():
         p = tmp_path / f"uav{sysid}.waypoints"
         write_waypoints(m, p)
-        loader = mavwp.MAVWPLoader()
+        loader = mavwp_loader(monkeypatch)
         assert loader.load(str(p)) == len(m)
         for it, w in zip(m.items, loader.wpoints):
             assert (w.seq, w.current, w.frame, w.command, w.autocontinue) == \
