@@ -168,7 +168,7 @@ class _Step:
     pos_km: tuple[float, float, float] | None  # local x, y, z (km) of a positional item
 
 
-def build_missions(plan: PlanResult, scenario: Scenario, *, sample_m: float = 20.0,
+def build_missions(plan: PlanResult, scenario: Scenario, *, sample_m: float = 10.0,
                    tolerance_m: float = 0.5, allow_failed: bool = False) -> dict[int, Mission]:
     """One checked :class:`Mission` per vehicle of ``plan``, keyed by sysid (the plan's order).
 
@@ -195,7 +195,7 @@ def build_missions(plan: PlanResult, scenario: Scenario, *, sample_m: float = 20
     return out
 
 
-def build_mission(vp: VehiclePlan, vehicle: Vehicle, scenario: Scenario, *, sample_m: float = 20.0,
+def build_mission(vp: VehiclePlan, vehicle: Vehicle, scenario: Scenario, *, sample_m: float = 10.0,
                   tolerance_m: float = 0.5) -> Mission:
     """The checked mission of one vehicle (see :func:`build_missions` and the module docstring)."""
     steps = _steps(vp, vehicle, scenario, tolerance_m)

@@ -41,8 +41,23 @@ def test_golden_files_from_stored_plan(tmp_path):
 
 
 def test_golden_files_from_planner(tmp_path):
-    """Planning scenario 2 again and exporting it gives the golden files (the whole chain)."""
-    export_scenario(SCENARIO, tmp_path)
+    """Planning scenario 2 again and exporting it gives the golden files (the whole chain).
+
+    Fails when the planner's output changed since the golden files were made: if that change is
+    intended, regenerate them (the command is in the failure message) and review the diff.
+    """
+    import numpy as np
+
+    written = export_scenario(SCENARIO, tmp_path)
+    fresh = PlanResult.load(tmp_path / "plan.json")
+    stored = PlanResult.load(GOLDEN / "plan.json")
+    for v in stored.vehicles:
+        f = fresh.vehicle(v.sysid)
+        same = np.shape(f.path_km) == np.shape(v.path_km) and np.array_equal(f.path_km, v.path_km)
+        assert same and f.speed_m_s == v.speed_m_s, (
+            f"planner.plan of scenario 2 changed for vehicle {v.sysid} since the golden files were made "
+            f"(length {v.length_km:.3f} -> {f.length_km:.3f} km); {REGEN}")
+    assert len(written) == len(FILES) + 1
     _same(tmp_path)
 
 

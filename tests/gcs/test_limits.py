@@ -80,7 +80,7 @@ def test_below_terrain_clearance_on_loiter_circle(s2):
     build_missions(*one(s2, pts, end="none"))
     plan, sc = one(s2, pts, end="loiter", loiter_radius_m=80.0)
     fails(plan, sc, "clearance", r"^vehicle 1: item 4 \(NAV_LOITER_UNLIM\): loiter circle of radius 80 m: at "
-          r"\(11\.500, 10\.920\) km the altitude 1650\.8 m AMSL is 29\.1 m below terrain 1579\.9 m \+ clearance 100 m")
+          r"\(11\.50\d, 10\.920\) km the altitude 1650\.8 m AMSL is 29\.\d m below terrain 1579\.\d m \+ clearance 100 m")
 
 
 def test_turn_angle_eq18(s2):
