@@ -441,6 +441,8 @@ class MockVehicle:
         for mid, hz in self.rates_hz.items():
             if hz <= 0 or self.sim_s + 1e-9 < self._next_sim[mid] or now < self._next_wall[mid]:
                 continue
-            self._next_sim[mid] = self.sim_s + 1.0 / hz
+            period = 1.0 / hz
+            nxt = self._next_sim[mid] + period  # keep the average rate despite step quantisation
+            self._next_sim[mid] = nxt if nxt > self.sim_s else self.sim_s + period
             self._next_wall[mid] = now + 1.0 / self.max_wall_rate_hz
             self.send(self.global_position_int() if mid == MSG_POS else self.mission_current())
