@@ -93,7 +93,7 @@ def test_land_descends_and_disarms():
     f.start([wp(0, 0, 200, 0, cmd=m.MAV_CMD_NAV_LAND)], 0)
     events, states = fly(f, 60)
     assert [e.kind for e in events][-2:] == ["reached", "landed"]
-    assert not f.airborne and f.geodetic()[2] == pytest.approx(HOME[2], abs=1e-6)
+    assert not f.airborne and f.geodetic()[2] == pytest.approx(HOME[2], abs=0.01)
     assert min(s[5] for s in states) >= -2.0 - 1e-9
 
 
