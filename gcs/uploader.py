@@ -102,7 +102,7 @@ class UploadSettings:
 
     discover_timeout_s: float = 5.0
     rto_initial_s: float = 1.5
-    rto_min_s: float = 0.1
+    rto_min_s: float = 0.03
     rto_max_s: float = 1.5
     backoff: float = 1.5
     max_retries: int = 12
@@ -187,6 +187,35 @@ class RttEstimator:
             base = min(self.s.rto_max_s, max(self.s.rto_min_s, self.srtt + 4 * self.rttvar))
         return min(self.s.rto_max_s if self.srtt is not None else max(self.s.rto_max_s, base),
                    base * self.s.backoff ** retries)
+
+
+_OPAQUE_OFFSET = {"MISSION_ACK": 4, "MISSION_COUNT": 5}  # payload byte of the uint32 extension
+
+
+def opaque_id_of(msg) -> int:
+    """The ``opaque_id`` extension of MISSION_ACK / MISSION_COUNT (0: absent or unsupported).
+
+    pymavlink 2.4's common dialect predates the field, so it is read from the raw payload
+    (MAVLink 2 truncates trailing zero bytes: missing bytes are zeros).
+    """
+    val = getattr(msg, "opaque_id", None)
+    if val is not None:
+        return int(val)
+    off = _OPAQUE_OFFSET.get(msg.get_type())
+    try:
+        buf = bytes(msg.get_msgbuf())
+    except (AttributeError, TypeError):
+        return 0
+    if off is None or len(buf) < 10 or buf[0] != 0xFD:
+        return 0
+    payload = buf[10:10 + buf[1]]
+    raw = (payload[off:off + 4] + b"\0\0\0\0")[:4]
+    return struct.unpack("<I", raw)[0]
+
+
+def request_heartbeat(sysid: int, comp: int):
+    """MAV_CMD_REQUEST_MESSAGE(HEARTBEAT): prompts a vehicle to identify itself at once."""
+    return mavlink2.MAVLink_command_long_message(sysid, comp, 512, 0, 0, 0, 0, 0, 0, 0, 0)
 
 
 def _src(msg) -> tuple[int, int]:
@@ -350,7 +379,7 @@ class UploadOp(_Op):
             ack = int(msg.type)
             if ack == 0:
                 if len(self.requested) == self.count:
-                    self.opaque_id = int(getattr(msg, "opaque_id", 0) or 0)
+                    self.opaque_id = opaque_id_of(msg)
                     if self.progress:
                         self.progress(self.count, self.count)
                     return self._finish(UploadResult.ACCEPTED,
@@ -451,7 +480,7 @@ class DownloadOp(_Op):
         if kind == "MISSION_COUNT" and self.state == "list":
             self._progress(now)
             self.count = int(msg.count)
-            self.opaque_id = int(getattr(msg, "opaque_id", 0) or 0)
+            self.opaque_id = opaque_id_of(msg)
             if self.count == 0:
                 self._finish(UploadResult.ACCEPTED, "vehicle has no mission")
                 return [self.ack()]
@@ -573,12 +602,14 @@ def _f32(v: float) -> bytes:
 
 
 def compare_items(sent: Sequence[MissionItem], got: Sequence[MissionItem], *,
-                  ardupilot: bool = False) -> list[str]:
+                  ardupilot: bool = False, compare_current: bool = False) -> list[str]:
     """Differences between an uploaded and a downloaded mission (empty list: equal).
 
     Integers exactly, floats after rounding both to float32 (the wire type; NaN equals NaN).
+    ``current`` is compared only with ``compare_current``: on download a vehicle reports its
+    own current item there (PX4 and the mock mark seq 0), not what was uploaded.
     With ``ardupilot``: seq 0 is the vehicle's home and not compared; frames 6/5/11 read back
-    as 3/0/10 count as equal; ``current`` is the vehicle's own state and not compared.
+    as 3/0/10 count as equal.
     """
     diffs = []
     if len(sent) != len(got):
@@ -587,7 +618,7 @@ def compare_items(sent: Sequence[MissionItem], got: Sequence[MissionItem], *,
         if ardupilot and i == 0:
             continue
         names = ["seq", "command", "autocontinue", "x", "y", "mission_type"]
-        if not ardupilot:
+        if compare_current:
             names.append("current")
         for name in names:
             if getattr(a, name) != getattr(b, name):
@@ -665,7 +696,7 @@ class VehicleJob:
     def start(self, now: float) -> list:
         self.started_at = now
         self.deadline = now + self.s.discover_timeout_s
-        return []
+        return [request_heartbeat(self.sysid, self.s.target_component)]
 
     def _elapsed(self, now):
         return now - self.started_at

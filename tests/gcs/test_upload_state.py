@@ -335,6 +335,9 @@ def test_compare_exact_ints_float32_floats_and_ardupilot_rules():
     f32 = tuple(MissionItem(**{**it.__dict__, "z": float(__import__("numpy").float32(it.z))})
                 for it in a)
     assert compare_items(a, f32) == []
+    assert compare_items(a, a[:1] + (MissionItem(**{**a[1].__dict__, "current": 1}),) + a[2:]) == []
+    assert compare_items(a, a[:1] + (MissionItem(**{**a[1].__dict__, "current": 1}),) + a[2:],
+                         compare_current=True)
     off = a[:2] + (MissionItem(**{**a[2].__dict__, "x": a[2].x + 1}),)
     assert any("x" in d for d in compare_items(a, off))
     alt = a[:2] + (MissionItem(**{**a[2].__dict__, "z": a[2].z + 0.01}),)
