@@ -110,6 +110,22 @@ class GroundSide:
                 return None
             self._fill(min(left, 0.05))
 
+    def seen(self, types, timeout: float = 2.0, src: int | None = None, cond=None):
+        """Like :meth:`recv` but also searches everything already received (``log``), so a
+        message consumed while waiting for something else is still found."""
+        if isinstance(types, str):
+            types = [types]
+        deadline = time.monotonic() + timeout
+        while True:
+            for msg in self.log:
+                if msg.get_type() in types and (src is None or msg.get_srcSystem() == src) \
+                        and (cond is None or cond(msg)):
+                    return msg
+            left = deadline - time.monotonic()
+            if left <= 0:
+                return None
+            self._fill(min(left, 0.05))
+
     def drain(self) -> None:
         """Forget everything received so far."""
         self._fill(0.0)
