@@ -19,7 +19,7 @@ import numpy as np
 from . import colony as col
 from .cooperation import arc_lengths_km, positions_at, required_separation_km
 from .lattice import Lattice, build_lattice
-from .postprocess import Ends, check_path, path_length_km, smooth_route, vehicle_ends
+from .postprocess import Ends, altitude_offset, check_path, path_length_km, smooth_route, vehicle_ends
 from .result import PlanResult, VehiclePlan
 from .scenario import Scenario
 from .validity import Space
@@ -112,6 +112,9 @@ def plan(scenario: Scenario, *, rng=None, callback=None) -> PlanResult:
         if conflict is None and not broken:
             break
         repairs += 1
+        if not broken and (_try_altitude_offset(space, scenario, ends, paths, conflict)
+                           or _try_local_push(space, scenario, ends, paths, conflict)):
+            continue
         if broken:
             k = broken[-1]  # a path that breaks a flight limit: walk again for that vehicle
         else:
@@ -297,7 +300,11 @@ def _sample_routes(pos, w: col.Walks, f: np.ndarray) -> np.ndarray:
     cum = np.concatenate([np.zeros((len(P), 1)), np.cumsum(seg, axis=1)], axis=1)
     total = cum[:, -1:]
     s = f[None, :] * total  # (A, F)
-    j = np.clip((cum[:, None, :] <= s[:, :, None]).sum(axis=2) - 1, 0, cum.shape[1] - 2)  # (A, F)
+    # one searchsorted over all rows: offset each row so the rows stay sorted end to end
+    off = (np.arange(len(P)) * (float(total.max()) + 1.0))[:, None]
+    flat = (cum + off).ravel()
+    pos_idx = np.searchsorted(flat, (s + off).ravel(), side="right").reshape(s.shape)
+    j = np.clip(pos_idx - np.arange(len(P))[:, None] * cum.shape[1] - 1, 0, cum.shape[1] - 2)
     r = np.arange(len(P))[:, None]
     c0 = cum[r, j]
     c1 = cum[r, j + 1]
@@ -330,22 +337,90 @@ def shortfall_fn(scenario: Scenario, others, n: int = 800):
     constant speeds that is equal fractions of path length, so no speeds are needed."""
     c = scenario.constraints
     # include both sides of T_lm so the step of d_ss(t) is sampled exactly where it bites
-    f = np.unique(np.concatenate([np.linspace(0.0, 1.0, n), [c.final_phase_fraction]]))
+    # denser near the end too: the UAVs converge on their goals there
+    f = np.unique(np.concatenate([np.linspace(0.0, 1.0, n), np.linspace(0.97, 1.0, n // 8), [c.final_phase_fraction]]))
     need = np.where(f <= c.final_phase_fraction + 1e-9, c.safe_distance_km, c.final_safe_distance_km)
-    n = len(f)
+    wgt = np.gradient(f)  # quadrature weights for the uneven samples
     fixed = [_at_fractions(np.asarray(p, float), f) for p in others]
 
-    def shortfall(path):
+    def per_sample(path):
         q = _at_fractions(path, f)
-        L = path_length_km(path)
-        return float(sum(np.maximum(0.0, need - np.linalg.norm(q - o, axis=1)).sum() for o in fixed) * L / n)
+        return sum(np.maximum(0.0, need - np.linalg.norm(q - o, axis=1)) for o in fixed)
 
+    def shortfall(path):
+        ps = per_sample(path)
+        return float((np.where(ps > 1e-9, ps, 0.0) * wgt).sum() * path_length_km(path))
+
+    def region(path):
+        """(first, last) fraction of flight where the separation falls short."""
+        bad = np.nonzero(per_sample(path) > 1e-9)[0]
+        return (float(f[bad[0]]), float(f[bad[-1]])) if len(bad) else (1.0, 0.0)
+
+    shortfall.region = region
     return shortfall
 
 
 def _at_fractions(path, f):
     s = arc_lengths_km(path)
     return np.stack([np.interp(f * s[-1], s, path[:, d]) for d in range(3)], axis=-1)
+
+
+def _try_altitude_offset(space, scenario, ends, paths, conflict) -> bool:
+    """Resolve a separation conflict by climbing or descending one of the two UAVs over the conflict
+    window (eq. 1 is a 3D distance).  Tries the later UAV first, small offsets first; keeps the first
+    change after which that UAV conflicts with nobody.  Returns True if it changed a path."""
+    a, b = conflict[0], conflict[1]
+    for k in (max(a, b), min(a, b)):
+        others = [paths[j] for j in range(len(paths)) if j != k]
+        sf = shortfall_fn(scenario, others)
+        lo, hi = sf.region(paths[k])
+        if lo > hi:  # the breach falls between samples: take its time from the check
+            _, arr, _ = equal_arrival_speeds(scenario, paths)
+            fc = min(1.0, conflict[2] / float(arr.max()))
+            lo, hi = max(0.0, fc - 0.03), min(1.0, fc + 0.01)
+        for dz in (0.15, -0.15, 0.3, -0.3, 0.5, -0.5, 0.7, 0.9):
+            q = altitude_offset(space, scenario, ends[k], paths[k], lo, hi, dz)
+            if q is None or sf(q) > 0:
+                continue
+            trial = list(paths)
+            trial[k] = q
+            speeds, _, _ = equal_arrival_speeds(scenario, trial)
+            c = separation_conflict(scenario, trial, speeds)
+            if c is None or k not in c[:2]:  # k now clear of everyone; other pairs are next
+                paths[k] = q
+                return True
+    return False
+
+
+def _try_local_push(space, scenario, ends, paths, conflict) -> bool:
+    """Resolve a conflict by moving single vertices of one of the two UAVs' paths (push_apart) until
+    it is clear of everyone, keeping every flight limit.  Returns True if it changed a path."""
+    from .postprocess import assemble, limit_turns, push_apart, relax, split_long
+
+    a, b = conflict[0], conflict[1]
+    for k in (max(a, b), min(a, b)):
+        e = ends[k]
+        sf = shortfall_fn(scenario, [paths[j] for j in range(len(paths)) if j != k])
+        p = paths[k]
+        mid = p[(1 if e.takeoff else 0): len(p) - (1 if e.landing else 0)]
+
+        def f(m, e=e, sf=sf):
+            return sf(assemble(e, m))
+
+        f.region = lambda m, e=e, sf=sf: sf.region(assemble(e, m))
+        mid = relax(space, push_apart(space, mid, f, rounds=16), coop=f)
+        mid, why = limit_turns(space, mid, scenario.constraints.max_turn_deg, coop=f)
+        q = split_long(assemble(e, mid), scenario.constraints.max_segment_km)
+        if why or f(mid) > 0 or check_path(space, scenario, e, q):
+            continue
+        trial = list(paths)
+        trial[k] = q
+        speeds, _, _ = equal_arrival_speeds(scenario, trial)
+        c = separation_conflict(scenario, trial, speeds)
+        if c is None or k not in c[:2]:
+            paths[k] = q
+            return True
+    return False
 
 
 def equal_arrival_speeds(scenario: Scenario, paths) -> tuple[np.ndarray, np.ndarray, float]:

@@ -190,7 +190,11 @@ def push_apart(space: Space, pts: np.ndarray, coop, rounds: int = 12) -> np.ndar
         if score <= 0:
             break
         improved = False
+        frac = arc_fraction(p)
+        lo, hi = getattr(coop, "region", lambda q: (0.0, 1.0))(p)
         for i in range(1, len(p) - 1):
+            if not (lo - 0.1 <= frac[i] <= hi + 0.1):
+                continue  # only vertices near the conflict can help
             best = None
             for d in dirs:
                 c = p[i] + step * d
@@ -209,6 +213,46 @@ def push_apart(space: Space, pts: np.ndarray, coop, rounds: int = 12) -> np.ndar
         if not improved and step <= 0.05:
             break
     return p
+
+
+def altitude_offset(space: Space, scenario: Scenario, ends: Ends, path: np.ndarray, lo: float, hi: float, dz_km: float,
+                    ramp: float = 0.08) -> np.ndarray | None:
+    """The path with its altitude raised (or lowered) by ``dz_km`` over the fractions [lo, hi] of its
+    length, ramping linearly over ``ramp`` on each side (never past the fixed ends); None if the
+    result leaves the free space or breaks the turn or segment limits.  Vertical separation is the
+    cheapest way out of a converging conflict: it costs little length and keeps the ground track."""
+    p = np.asarray(path, float)
+    first = 1 if ends.takeoff else 0
+    last = len(p) - 2 if ends.landing else len(p) - 1
+    f = arc_fraction(p)
+    a = max(lo - ramp, f[first] + 1e-6)
+    b = min(hi + ramp, f[last] - 1e-6)
+    lo, hi = max(lo, a), min(hi, b)
+    if not a < b:
+        return None
+    # add vertices at the ramp's break points so the bump is exactly piecewise linear
+    s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(p, axis=0), axis=1))])
+    L = s[-1]
+    breaks = sorted({a, lo, hi, b})
+    extra = [x for x in breaks if not np.isclose(f, x, atol=1e-9).any()]
+    if extra:
+        sn = np.union1d(s, np.array(extra) * L)
+        p = np.stack([np.interp(sn, s, p[:, d]) for d in range(3)], axis=-1)
+        f = sn / L
+    w = np.interp(f, [0.0, a, lo, hi, b, 1.0], [0.0, 0.0, 1.0, 1.0, 0.0, 0.0]) if lo < hi else np.interp(
+        f, [0.0, a, 0.5 * (a + b), b, 1.0], [0.0, 0.0, 1.0, 0.0, 0.0])
+    q = p.copy()
+    q[:, 2] += dz_km * w
+    q = q[np.concatenate([[True], np.linalg.norm(np.diff(q, axis=0), axis=1) > 1e-9])]
+    if check_path(space, scenario, ends, q):
+        return None
+    return q
+
+
+def arc_fraction(p: np.ndarray) -> np.ndarray:
+    """Fraction (0..1) of the path length at each vertex."""
+    s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(p, axis=0), axis=1))])
+    return s / s[-1] if s[-1] > 0 else s
 
 
 def split_long(pts: np.ndarray, max_km: float) -> np.ndarray:
@@ -239,7 +283,17 @@ def smooth_route(space: Space, scenario: Scenario, ends: Ends, core: np.ndarray,
     ``coop(path) -> shortfall`` (optional) scores a whole path's separation to the vehicles already
     fixed; no smoothing step may make it worse."""
     c = scenario.constraints
-    f = _no_coop if coop is None else (lambda mid: coop(assemble(ends, mid)))
+    if coop is None:
+        f = _no_coop
+    else:
+        def f(mid):
+            return coop(assemble(ends, mid))
+
+        def region(mid):
+            # conflict fractions of the full path, mapped onto mid's fractions (close enough)
+            return coop.region(assemble(ends, mid)) if hasattr(coop, "region") else (0.0, 1.0)
+
+        f.region = region
     mid = np.concatenate([[ends.top], core, [ends.approach]])
     mid = shortcut(space, mid, f)
     mid = relax(space, mid, coop=f)
