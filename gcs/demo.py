@@ -1,0 +1,179 @@
+"""The demo: the whole job on mock vehicles, in-process, in well under a minute.
+
+Paper scenario 2 (``missions/paper_scenario2.toml``) is planned, its pictures drawn, its missions
+exported (``.waypoints``, ``.plan``, GeoJSON) and read back from the ``.waypoints`` files, uploaded
+to three mock vehicles (``sitl_mock``, verified by download), flown at a speed-up, and the flown
+tracks checked (:mod:`gcs.replay`).  Everything lands in one folder, with ``summary.md`` (for a
+person) and ``summary.json`` (for a script).
+"""
+from __future__ import annotations
+
+import json
+import math
+import os
+import time
+from pathlib import Path
+
+from .workflow import InputError
+
+DEMO_SCENARIO = "paper_scenario2.toml"
+
+
+def find_demo_scenario(explicit=None) -> str:
+    """The demo's scenario: ``explicit`` if given, else ``missions/paper_scenario2.toml`` next to
+    the installed package (the repository checkout), else under the working directory."""
+    if explicit is not None:
+        if not Path(explicit).is_file():
+            raise InputError(f"{explicit}: no such file")
+        return str(explicit)
+    here = Path(__file__).resolve().parent.parent / "missions" / DEMO_SCENARIO
+    cwd = Path.cwd() / "missions" / DEMO_SCENARIO
+    for p in (here, cwd):
+        if p.is_file():
+            return str(p)
+    raise InputError(f"demo scenario {DEMO_SCENARIO} not found (looked in {here.parent} and {cwd.parent}); "
+                     "run from the repository checkout or give --scenario FILE")
+
+
+def run_demo(scenario_path, out_dir, *, speedup: float = 200.0, plan_step=None, on_stage=None) -> dict:
+    """Run the demo into ``out_dir``; returns the summary (also written as summary.json / .md).
+
+    ``plan_step(scenario) -> PlanResult`` (default ``planner.plan``) lets a caller show progress;
+    ``on_stage(name, **info)`` is told ``planned``, ``exported``, ``uploaded``, ``flying`` (may
+    return a flight progress callback) and ``flown``.  ``summary["ok"]`` says whether every step
+    and check passed; on failure ``summary["error"]`` and ``summary["exit_code"]`` (1 check,
+    3 vehicle) say why.
+    """
+    import planner
+
+    from .plots import plot_plan
+    from .replay import ReplayOutcome, Tolerances, start_mock_fleet, replay
+    from .uploader import upload_missions
+    from .workflow import export, load_missions, load_scenario, save_plan
+
+    stage = on_stage or (lambda name, **info: None)
+    t0 = time.monotonic()
+    timings = {}
+    os.makedirs(out_dir, exist_ok=True)
+    scenario = load_scenario(scenario_path)
+    summary = {"scenario": scenario.name, "scenario_path": str(scenario_path), "out_dir": str(out_dir),
+               "speedup": speedup, "ok": False, "pictures": [], "files": []}
+
+    def finish(error=None, code=0):
+        summary["ok"] = error is None
+        if error:
+            summary["error"], summary["exit_code"] = error, code
+        summary["seconds"] = time.monotonic() - t0
+        summary["timings_s"] = timings
+        summary["summary_file"] = _write_summary(summary, out_dir)
+        return summary
+
+    t = time.monotonic()
+    plan = plan_step(scenario) if plan_step else planner.plan(scenario)
+    timings["plan"] = time.monotonic() - t
+    summary["files"].append(save_plan(plan, os.path.join(out_dir, "plan.json"), scenario))
+    summary["plan"] = {"success": plan.success, "message": plan.message, "best_sysid": plan.best_sysid,
+                       "min_separation_km": _num(plan.min_separation_km),
+                       "arrival_spread_s": _num(plan.arrival_spread_s), "seconds": plan.seconds,
+                       "vehicles": [{"sysid": v.sysid, "length_km": v.length_km, "straight_km": v.straight_km,
+                                     "ratio": v.efficiency, "speed_m_s": v.speed_m_s, "arrival_s": v.arrival_s}
+                                    for v in plan.vehicles]}
+    stage("planned", plan=plan, scenario=scenario)
+    if not plan.success:
+        return finish(f"plan failed: {plan.message}", 1)
+    t = time.monotonic()
+    summary["pictures"] += plot_plan(scenario, plan, out_dir)
+    timings["plan_pictures"] = time.monotonic() - t
+
+    from .mission import MissionError
+
+    mdir = os.path.join(out_dir, "missions")
+    try:
+        built, files = export(plan, scenario, mdir)
+    except MissionError as e:
+        return finish(f"mission check failed: {e}", 1)
+    summary["files"] += files
+    missions = load_missions([mdir])  # fly what was written: the files round-trip
+    if missions != built:
+        return finish("the exported .waypoints files do not read back as the built missions", 1)
+    stage("exported", files=files, dir=mdir)
+
+    fleet = start_mock_fleet(scenario, list(missions), speedup=speedup)
+    try:
+        url = fleet.urls[next(iter(missions))]
+        summary["vehicles"] = fleet.describe()
+        t = time.monotonic()
+        reports = upload_missions(url, missions)
+        timings["upload"] = time.monotonic() - t
+        summary["uploads"] = [{"sysid": s, "result": r.result.value, "verified": r.verified, "items": r.items,
+                               "retries": r.retries, "seconds": r.seconds, "message": r.message}
+                              for s, r in reports.items()]
+        stage("uploaded", reports=reports)
+        bad = [f"UAV {s}: {r.result.value}: {r.message}" for s, r in reports.items() if not r.ok]
+        if bad:
+            return finish("upload failed: " + "; ".join(bad), 3)
+        stored_ok = all(len(fleet.mission(s)) == len(m) for s, m in missions.items())
+        if not stored_ok:
+            return finish("a mock vehicle does not hold the uploaded mission", 1)
+        progress = stage("flying", plan=plan)
+        t = time.monotonic()
+        try:
+            res = replay(scenario, plan, missions, url, out_dir, speedup=speedup, tol=Tolerances(),
+                         progress=progress)
+        finally:
+            stage("flown")
+        timings["flight_and_checks"] = time.monotonic() - t
+    finally:
+        fleet.stop()
+    outcome = ReplayOutcome(reports, res)
+    summary["replay"] = res.to_dict()
+    summary["pictures"] += [f for f in res.files if f.endswith(".png")]
+    summary["files"] += [f for f in res.files if not f.endswith(".png")]
+    if not outcome.ok:
+        failed = [c for c in res.checks if not c.ok]
+        return finish("replay check failed: " + "; ".join(f"{c.name}: {c.detail}" for c in failed)
+                      if failed else "; ".join(res.messages) or "replay failed", 1)
+    return finish()
+
+
+def _num(x):
+    return None if x is None or not math.isfinite(x) else float(x)
+
+
+def _write_summary(summary: dict, out_dir) -> str:
+    with open(os.path.join(out_dir, "summary.json"), "w") as f:
+        json.dump(summary, f, indent=1)
+        f.write("\n")
+    L = [f"# Demo: {summary['scenario']}", "",
+         f"Result: **{'passed' if summary['ok'] else 'FAILED'}** in {summary.get('seconds', 0):.1f} s "
+         f"(mock flight at {summary['speedup']:g}x speed-up).", ""]
+    if summary.get("error"):
+        L += [f"Error: {summary['error']}", ""]
+    p = summary.get("plan")
+    if p:
+        L += [f"## Plan", "", p["message"], "",
+              "| UAV | length km | straight km | ratio | speed m/s | arrival s |", "|---|---|---|---|---|---|"]
+        L += [f"| {v['sysid']} | {v['length_km']:.3f} | {v['straight_km']:.3f} | {v['ratio']:.4f} | "
+              f"{v['speed_m_s']:.2f} | {v['arrival_s']:.1f} |" for v in p["vehicles"]]
+        ms = p["min_separation_km"]
+        L += ["", f"Minimum planned separation {ms:.3f} km; best colony: UAV {p['best_sysid']}." if ms is not None
+              else f"Best colony: UAV {p['best_sysid']}.", ""]
+    if summary.get("uploads"):
+        L += ["## Upload (verified by download)", "", "| UAV | result | verified | items | retries | s |",
+              "|---|---|---|---|---|---|"]
+        L += [f"| {u['sysid']} | {u['result']} | {'yes' if u['verified'] else 'no'} | {u['items']} | "
+              f"{u['retries']} | {u['seconds']:.2f} |" for u in summary["uploads"]]
+        L.append("")
+    r = summary.get("replay")
+    if r:
+        L += ["## Replay checks of the flown tracks", ""]
+        L += [f"- {c['name']}: {'ok' if c['ok'] else 'FAILED'}: {c['detail']}" for c in r["checks"]]
+        L.append("")
+    if summary["pictures"]:
+        L += ["## Pictures", ""] + [f"- {os.path.relpath(x, out_dir)}" for x in summary["pictures"]] + [""]
+    if summary["files"]:
+        L += ["## Files", ""] + [f"- {os.path.relpath(x, out_dir)}" for x in summary["files"]] + [""]
+    path = os.path.join(out_dir, "summary.md")
+    with open(path, "w") as f:
+        f.write("\n".join(L))
+    return path

@@ -1,0 +1,223 @@
+"""The steps the ``gcs`` command strings together, as library functions (no printing, no exit codes).
+
+* :func:`load_inputs`: a scenario TOML, a ``plan.json`` or a folder holding ``plan.json`` ->
+  (scenario, plan or None, folder of mission files or None).
+* :func:`run_plan`: plan a scenario (``planner.plan``) with an optional algorithm / seed override.
+* :func:`save_plan`: ``plan.json`` with the scenario's path recorded beside the plan's own keys
+  (``scenario_path``, absolute), so ``gcs export plan.json`` and ``gcs replay DIR`` find it.
+  ``PlanResult.load`` ignores the extra key.
+* :func:`export`: the checked missions (``gcs.mission.build_missions``) written as
+  ``uav<sysid>.waypoints``, ``uav<sysid>.plan`` and/or ``plan.geojson``; nothing is written
+  unless every vehicle's mission passes its limit checks.
+* :func:`load_missions`: mission files (``.waypoints`` or ``.plan``) or a folder of them ->
+  {sysid: Mission}, the sysid from ``uav<N>`` in each file name.
+"""
+from __future__ import annotations
+
+import json
+import os
+import re
+from pathlib import Path
+
+import planner
+from planner import PlanResult, Scenario, ScenarioError
+
+from .items import Mission
+from .mission import build_missions, mission_home
+
+FORMATS = ("waypoints", "plan", "geojson")
+PLAN_FILE = "plan.json"
+
+
+class InputError(ValueError):
+    """Bad input the user can fix: a missing or unreadable file, a wrong option value."""
+
+
+def load_scenario(path) -> Scenario:
+    """``planner.load_scenario`` with a missing file reported as :class:`InputError`."""
+    p = Path(path)
+    if not p.exists():
+        raise InputError(f"{path}: no such file")
+    if p.is_dir():
+        raise InputError(f"{path}: is a folder, expected a scenario .toml file")
+    return planner.load_scenario(p)
+
+
+def load_plan(path) -> tuple[PlanResult, str | None]:
+    """(plan, the scenario path recorded in it or None); a malformed file is :class:`InputError`."""
+    try:
+        plan = PlanResult.load(path)
+    except ValueError as e:
+        raise InputError(str(e)) from None
+    try:
+        with open(path) as f:
+            recorded = json.load(f).get("scenario_path")
+    except (OSError, ValueError, AttributeError):
+        recorded = None
+    return plan, recorded
+
+
+def load_inputs(arg, scenario_path=None) -> tuple[Scenario, PlanResult | None, str | None]:
+    """Resolve ``SCENARIO | plan.json | DIR`` (see the module docstring).
+
+    ``scenario_path`` (``--scenario``) overrides the path recorded in ``plan.json``.  For a
+    folder, the folder itself is returned as the place of its mission files.
+    """
+    p = Path(arg)
+    if not p.exists():
+        raise InputError(f"{arg}: no such file or folder")
+    folder = None
+    if p.is_dir():
+        folder = str(p)
+        p = p / PLAN_FILE
+        if not p.exists():
+            raise InputError(f"{arg}: folder has no {PLAN_FILE} (write one with 'gcs plan SCENARIO --out {arg}')")
+    if p.suffix.lower() == ".toml":
+        return load_scenario(p), None, folder
+    plan, recorded = load_plan(p)
+    sp = scenario_path or recorded
+    if sp is None:
+        raise InputError(f"{p}: no scenario recorded in it; give the scenario with --scenario FILE")
+    if scenario_path is None and not Path(sp).exists():
+        rel = p.parent / Path(sp).name
+        if rel.exists():
+            sp = str(rel)
+        else:
+            raise InputError(f"{p}: its scenario {sp} does not exist; give it with --scenario FILE")
+    scenario = load_scenario(sp)
+    if plan.scenario != scenario.name:
+        raise InputError(f"{p}: plan is of scenario {plan.scenario!r} but {sp} is {scenario.name!r}")
+    return scenario, plan, folder
+
+
+def with_overrides(scenario: Scenario, algorithm: str | None = None, seed: int | None = None) -> Scenario:
+    """The scenario with ``[algorithm] name`` and/or ``seed`` replaced (validated)."""
+    from planner.scenario import ALGORITHMS
+
+    changes = {}
+    if algorithm is not None:
+        if algorithm not in ALGORITHMS:
+            raise InputError(f"--algorithm must be one of {', '.join(ALGORITHMS)}, got {algorithm!r}")
+        changes["name"] = algorithm
+    if seed is not None:
+        if seed < 0:
+            raise InputError(f"--seed must be >= 0, got {seed}")
+        changes["seed"] = int(seed)
+    return scenario.replace(algorithm=changes) if changes else scenario
+
+
+def run_plan(scenario: Scenario, *, callback=None) -> PlanResult:
+    """``planner.plan(scenario, callback=callback)`` (the seed is the scenario's)."""
+    return planner.plan(scenario, callback=callback)
+
+
+def save_plan(plan: PlanResult, path, scenario: Scenario) -> str:
+    """Write ``plan.json`` (atomically) with ``scenario_path`` = the scenario's absolute path."""
+    d = plan.to_dict()
+    if scenario.source:
+        d["scenario_path"] = os.path.abspath(scenario.source)
+    path = os.fspath(path)
+    os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
+    tmp = path + ".tmp"
+    with open(tmp, "w") as f:
+        json.dump(d, f, indent=1)
+        f.write("\n")
+    os.replace(tmp, path)
+    return path
+
+
+def parse_formats(text: str) -> list[str]:
+    """``"waypoints,plan"`` -> ["waypoints", "plan"]; unknown names are :class:`InputError`."""
+    out = [f.strip().lower() for f in text.split(",") if f.strip()]
+    bad = [f for f in out if f not in FORMATS]
+    if bad or not out:
+        raise InputError(f"--format takes a comma-separated list of {', '.join(FORMATS)}; got {text!r}")
+    return list(dict.fromkeys(out))
+
+
+def export(plan: PlanResult, scenario: Scenario, out_dir, formats=FORMATS) -> tuple[dict[int, Mission], list[str]]:
+    """Build the checked missions and write the requested formats; returns (missions, paths).
+
+    Raises :class:`gcs.mission.MissionError` (a limit) before anything is written.
+    """
+    from .geojson import write_geojson
+    from .waypoints import write_plan, write_waypoints
+
+    missions = build_missions(plan, scenario)
+    os.makedirs(out_dir, exist_ok=True)
+    written = []
+    for sysid, m in missions.items():
+        vp = plan.vehicle(sysid)
+        if "waypoints" in formats:
+            p = os.path.join(out_dir, f"uav{sysid}.waypoints")
+            write_waypoints(m, p)
+            written.append(p)
+        if "plan" in formats:
+            p = os.path.join(out_dir, f"uav{sysid}.plan")
+            write_plan(m, p, firmware=scenario.mission.firmware, home=mission_home(vp, scenario),
+                       cruise_speed_m_s=vp.speed_m_s)
+            written.append(p)
+    if "geojson" in formats:
+        written.append(write_geojson(plan, scenario, os.path.join(out_dir, "plan.geojson")))
+    return missions, written
+
+
+_MISSION_EXT = (".waypoints", ".plan")
+
+
+def mission_files(paths) -> list[str]:
+    """Expand FILES|DIR: a folder gives its ``*.waypoints`` (else its ``*.plan``) files."""
+    out = []
+    for a in paths:
+        p = Path(a)
+        if p.is_dir():
+            wps = sorted(p.glob("*.waypoints")) or sorted(p.glob("*.plan"))
+            if not wps:
+                raise InputError(f"{a}: folder has no .waypoints or .plan files")
+            out += [str(x) for x in wps]
+        elif p.exists():
+            if p.suffix.lower() not in _MISSION_EXT:
+                raise InputError(f"{a}: not a mission file (expected .waypoints or .plan)")
+            out.append(str(p))
+        else:
+            raise InputError(f"{a}: no such file or folder")
+    return out
+
+
+def load_missions(paths) -> dict[int, Mission]:
+    """{sysid: Mission} from FILES|DIR (sysid from ``uav<N>`` in the name; sorted by sysid).
+
+    Raises :class:`InputError` for a missing file, a name without a sysid or two files for one
+    sysid, and :class:`gcs.waypoints.WaypointsFileError` (line number) for a malformed file.
+    """
+    from .waypoints import read_plan, read_waypoints
+
+    out: dict[int, Mission] = {}
+    for f in mission_files(paths):
+        m = re.search(r"uav(\d+)", os.path.basename(f))
+        if not m or not 1 <= int(m.group(1)) <= 254:
+            raise InputError(f"{f}: cannot tell the vehicle: name mission files uav<sysid>.waypoints")
+        sysid = int(m.group(1))
+        if sysid in out:
+            raise InputError(f"{f}: a second mission for vehicle {sysid}")
+        if f.lower().endswith(".plan"):
+            out[sysid] = read_plan(f, sysid=sysid)[0]
+        else:
+            out[sysid] = read_waypoints(f, sysid=sysid)
+    return dict(sorted(out.items()))
+
+
+def connection_arg(urls: list[str], sysids) -> str | list[str]:
+    """One URL for all vehicles, or one per vehicle in sysid order (else :class:`InputError`)."""
+    sysids = list(sysids)
+    if len(urls) == 1:
+        return urls[0]
+    if len(urls) != len(sysids):
+        raise InputError(f"{len(urls)} --connect URLs for {len(sysids)} vehicles ({', '.join(map(str, sysids))}): "
+                         "give one URL, or one per vehicle in sysid order")
+    return list(urls)
+
+
+__all__ = ["FORMATS", "InputError", "ScenarioError", "connection_arg", "export", "load_inputs",
+           "load_missions", "load_plan", "load_scenario", "mission_files", "parse_formats", "run_plan",
+           "save_plan", "with_overrides"]
