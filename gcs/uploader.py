@@ -104,7 +104,7 @@ class UploadSettings:
     rto_initial_s: float = 1.5
     rto_min_s: float = 0.03
     rto_max_s: float = 1.5
-    backoff: float = 1.5
+    backoff: float = 1.25
     max_retries: int = 12
     min_retries: int = 4
     stall_timeout_s: float = 6.0
@@ -259,7 +259,9 @@ class _Op:
         self.deadline = now + self.rtt.rto(self._consecutive)
 
     def _progress(self, now: float) -> None:
-        if self._sent_fresh:
+        # Karn's rule, except while nothing was measured yet: then the time since the last
+        # (re-)send is better than the 1.5 s default.
+        if self._sent_fresh or self.rtt.srtt is None:
             self.rtt.sample(now - self._sent_at)
         self._consecutive = 0
         self._progress_at = now
@@ -506,7 +508,9 @@ class DownloadOp(_Op):
                 return [self.ack()]
             self._arm(now, fresh=True)
             return [self._request(len(self.items))]
-        if kind == "MISSION_ACK" and int(msg.type) != 0:
+        if kind == "MISSION_ACK" and int(msg.type) != 0 and self.state == "list":
+            # Only an answer to REQUEST_LIST ends a download; once items flow, an error ACK is
+            # a late duplicate from an earlier transfer (re-requests are bounded anyway).
             res = result_from_ack(int(msg.type))
             return self._finish(res, f"vehicle answered {res.value} to the download")
         return []
@@ -719,6 +723,9 @@ class VehicleJob:
                     and int(msg.autopilot) != MAV_AUTOPILOT_INVALID:
                 self.autopilot = int(msg.autopilot)
                 if self.phase == "discover":
+                    # We asked for this HEARTBEAT at start: a first (upper-bound) RTT sample.
+                    if now - self.started_at < self.s.rto_initial_s and self.rtt.srtt is None:
+                        self.rtt.sample(now - self.started_at)
                     return self._after_discovery(now)
             return []
         if self.op is None:
@@ -851,7 +858,7 @@ class VehicleJob:
                                      f"download{how}", now)
                 return self._upload_failed(UploadResult.VERIFY_FAILED,
                                            f"download differs: {'; '.join(diffs[:3])}", None, now)
-            if op.result is UploadResult.TIMEOUT and not self._silent(now) \
+            if op.result in _RETRYABLE and not self._silent(now) \
                     and self.verify_attempts < self.s.upload_attempts:
                 self.verify_attempts += 1
                 self.retries += 1
