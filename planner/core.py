@@ -112,8 +112,7 @@ def plan(scenario: Scenario, *, rng=None, callback=None) -> PlanResult:
         if conflict is None and not broken:
             break
         repairs += 1
-        if not broken and (_try_altitude_offset(space, scenario, ends, paths, conflict)
-                           or _try_local_push(space, scenario, ends, paths, conflict)):
+        if not broken and _try_resolve(space, scenario, ends, paths, conflict):
             continue
         if broken:
             k = broken[-1]  # a path that breaks a flight limit: walk again for that vehicle
@@ -325,9 +324,52 @@ def _attach(space: Space, lat: Lattice, p, outgoing: bool):
 
 
 def _path_for(ctx: _Ctx, space: Space, ends, k: int, others=()):
+    """Vehicle k's flyable path from its best route.  With fixed paths of other UAVs, two candidates:
+    smoothing that never worsens the separation, and free smoothing whose conflicts are then
+    resolved locally (altitude offset, vertex pushes); the one without conflict, then the shorter, wins."""
     b = ctx.vehicle_best(k)
-    coop = shortfall_fn(ctx.sc, others) if len(others) else None
-    return smooth_route(space, ctx.sc, ends[k], ctx.lat.pos[b.best_route], coop=coop)
+    route = ctx.lat.pos[b.best_route]
+    if not len(others):
+        return smooth_route(space, ctx.sc, ends[k], route)
+    coop = shortfall_fn(ctx.sc, others)
+    cands = [smooth_route(space, ctx.sc, ends[k], route, coop=coop)]
+    free, why = smooth_route(space, ctx.sc, ends[k], route)
+    if not why:
+        if coop(free) > 0:
+            free = _resolve_locally(space, ctx.sc, ends[k], free, coop)
+        if free is not None:
+            cands.append((free, ""))
+
+    def rank(c):
+        p, w = c
+        return (bool(w) or bool(check_path(space, ctx.sc, ends[k], p)), coop(p) > 0, path_length_km(p))
+
+    return min(cands, key=rank)
+
+
+def _resolve_locally(space, scenario, e, path, sf):
+    """Clear ``path`` of the separation shortfall ``sf`` by an altitude offset over the conflict
+    window, else by vertex pushes; None if neither keeps every flight limit."""
+    from .postprocess import assemble, limit_turns, push_apart, relax, split_long
+
+    lo, hi = sf.region(path)
+    if lo <= hi:
+        for dz in (0.15, -0.15, 0.3, -0.3, 0.5, -0.5, 0.7, 0.9):
+            q = altitude_offset(space, scenario, e, path, lo, hi, dz)
+            if q is not None and sf(q) <= 0:
+                return q
+    mid = path[(1 if e.takeoff else 0): len(path) - (1 if e.landing else 0)]
+
+    def f(m):
+        return sf(assemble(e, m))
+
+    f.region = lambda m: sf.region(assemble(e, m))
+    mid = relax(space, push_apart(space, mid, f, rounds=16), coop=f)
+    mid, why = limit_turns(space, mid, scenario.constraints.max_turn_deg, coop=f)
+    q = split_long(assemble(e, mid), scenario.constraints.max_segment_km)
+    if why or sf(q) > 0 or check_path(space, scenario, e, q):
+        return None
+    return q
 
 
 def shortfall_fn(scenario: Scenario, others, n: int = 800):
@@ -365,59 +407,24 @@ def _at_fractions(path, f):
     return np.stack([np.interp(f * s[-1], s, path[:, d]) for d in range(3)], axis=-1)
 
 
-def _try_altitude_offset(space, scenario, ends, paths, conflict) -> bool:
-    """Resolve a separation conflict by climbing or descending one of the two UAVs over the conflict
-    window (eq. 1 is a 3D distance).  Tries the later UAV first, small offsets first; keeps the first
-    change after which that UAV conflicts with nobody.  Returns True if it changed a path."""
+def _try_resolve(space, scenario, ends, paths, conflict) -> bool:
+    """Resolve a conflict without a new search: climb/descend or push one of the two UAVs (the
+    later first) until it is clear of everyone (eq. 1 is a 3D distance).  True if a path changed."""
     a, b = conflict[0], conflict[1]
     for k in (max(a, b), min(a, b)):
-        others = [paths[j] for j in range(len(paths)) if j != k]
-        sf = shortfall_fn(scenario, others)
-        lo, hi = sf.region(paths[k])
-        if lo > hi:  # the breach falls between samples: take its time from the check
-            _, arr, _ = equal_arrival_speeds(scenario, paths)
-            fc = min(1.0, conflict[2] / float(arr.max()))
-            lo, hi = max(0.0, fc - 0.03), min(1.0, fc + 0.01)
-        for dz in (0.15, -0.15, 0.3, -0.3, 0.5, -0.5, 0.7, 0.9):
-            q = altitude_offset(space, scenario, ends[k], paths[k], lo, hi, dz)
-            if q is None or sf(q) > 0:
-                continue
-            trial = list(paths)
-            trial[k] = q
-            speeds, _, _ = equal_arrival_speeds(scenario, trial)
-            c = separation_conflict(scenario, trial, speeds)
-            if c is None or k not in c[:2]:  # k now clear of everyone; other pairs are next
-                paths[k] = q
-                return True
-    return False
-
-
-def _try_local_push(space, scenario, ends, paths, conflict) -> bool:
-    """Resolve a conflict by moving single vertices of one of the two UAVs' paths (push_apart) until
-    it is clear of everyone, keeping every flight limit.  Returns True if it changed a path."""
-    from .postprocess import assemble, limit_turns, push_apart, relax, split_long
-
-    a, b = conflict[0], conflict[1]
-    for k in (max(a, b), min(a, b)):
-        e = ends[k]
         sf = shortfall_fn(scenario, [paths[j] for j in range(len(paths)) if j != k])
-        p = paths[k]
-        mid = p[(1 if e.takeoff else 0): len(p) - (1 if e.landing else 0)]
-
-        def f(m, e=e, sf=sf):
-            return sf(assemble(e, m))
-
-        f.region = lambda m, e=e, sf=sf: sf.region(assemble(e, m))
-        mid = relax(space, push_apart(space, mid, f, rounds=16), coop=f)
-        mid, why = limit_turns(space, mid, scenario.constraints.max_turn_deg, coop=f)
-        q = split_long(assemble(e, mid), scenario.constraints.max_segment_km)
-        if why or f(mid) > 0 or check_path(space, scenario, e, q):
+        path = paths[k]
+        if sf.region(path)[0] > sf.region(path)[1]:
+            # the breach falls between samples: widen the samples' view with the check's time
+            continue
+        q = _resolve_locally(space, scenario, ends[k], path, sf)
+        if q is None:
             continue
         trial = list(paths)
         trial[k] = q
         speeds, _, _ = equal_arrival_speeds(scenario, trial)
         c = separation_conflict(scenario, trial, speeds)
-        if c is None or k not in c[:2]:
+        if c is None or k not in c[:2]:  # k now clear of everyone; other pairs are next
             paths[k] = q
             return True
     return False

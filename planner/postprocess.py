@@ -227,9 +227,13 @@ def altitude_offset(space: Space, scenario: Scenario, ends: Ends, path: np.ndarr
     f = arc_fraction(p)
     a = max(lo - ramp, f[first] + 1e-6)
     b = min(hi + ramp, f[last] - 1e-6)
-    lo, hi = max(lo, a), min(hi, b)
     if not a < b:
         return None
+    # keep a ramp on both sides, shorter where the window reaches a fixed end
+    half = 0.5 * min(ramp, b - a)
+    lo, hi = max(lo, a + half), min(hi, b - half)
+    if hi < lo:
+        lo = hi = 0.5 * (a + b)
     # add vertices at the ramp's break points so the bump is exactly piecewise linear
     s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(p, axis=0), axis=1))])
     L = s[-1]
@@ -239,8 +243,7 @@ def altitude_offset(space: Space, scenario: Scenario, ends: Ends, path: np.ndarr
         sn = np.union1d(s, np.array(extra) * L)
         p = np.stack([np.interp(sn, s, p[:, d]) for d in range(3)], axis=-1)
         f = sn / L
-    w = np.interp(f, [0.0, a, lo, hi, b, 1.0], [0.0, 0.0, 1.0, 1.0, 0.0, 0.0]) if lo < hi else np.interp(
-        f, [0.0, a, 0.5 * (a + b), b, 1.0], [0.0, 0.0, 1.0, 0.0, 0.0])
+    w = np.interp(f, [0.0, a, lo, hi, b, 1.0], [0.0, 0.0, 1.0, 1.0, 0.0, 0.0])
     q = p.copy()
     q[:, 2] += dz_km * w
     q = q[np.concatenate([[True], np.linalg.norm(np.diff(q, axis=0), axis=1) > 1e-9])]
@@ -297,6 +300,15 @@ def smooth_route(space: Space, scenario: Scenario, ends: Ends, core: np.ndarray,
     mid = np.concatenate([[ends.top], core, [ends.approach]])
     mid = shortcut(space, mid, f)
     mid = relax(space, mid, coop=f)
+    if f(mid) > 0 and coop is not None and hasattr(coop, "region"):
+        # climbing or descending over the conflict costs less length than a detour: try it first
+        full = assemble(ends, mid)
+        lo, hi = coop.region(full)
+        for dz in (0.15, -0.15, 0.3, -0.3, 0.5, -0.5, 0.7, 0.9):
+            q = altitude_offset(space, scenario, ends, full, lo, hi, dz) if lo <= hi else None
+            if q is not None and coop(q) <= 0:
+                mid = q[(1 if ends.takeoff else 0): len(q) - (1 if ends.landing else 0)]
+                break
     if f(mid) > 0:
         mid = relax(space, push_apart(space, mid, f), coop=f)
     mid, why = limit_turns(space, mid, c.max_turn_deg, coop=f)
