@@ -53,7 +53,7 @@ def main(argv=None):
     a = ap.parse_args(argv)
     mdir = os.path.join(os.path.dirname(HERE), "missions")
     print(f"{'scenario':22} {'algorithm':9} {'uav':>3} {'mean km':>8} {'best km':>8} {'bound km':>8} "
-          f"{'mean/bound':>10} {'paper km':>8} {'failed':>6} {'viol':>4} {'s/plan':>7}")
+          f"{'mean/bound':>10} {'paper km':>8} {'failed':>6} {'viol':>4} {'s/plan':>7} {'max s':>6}")
     summary = {}
     for sc_name in a.scenarios:
         sc0 = planner.load_scenario(os.path.join(mdir, sc_name))
@@ -79,13 +79,20 @@ def main(argv=None):
                 paper = PAPER.get((sc_name, alg), {}).get(v.sysid)
                 summary[(sc_name, alg, v.sysid)] = mean
                 print(f"{sc_name:22} {alg:9} {v.sysid:>3} {mean:8.3f} {best:8.3f} {bound:8.3f} {mean / bound:10.4f} "
-                      f"{paper if paper else '':>8} {failed:>6} {viol:>4} {statistics.fmean(secs):7.2f}")
+                      f"{paper if paper else '':>8} {failed:>6} {viol:>4} {statistics.fmean(secs):7.2f} {max(secs):6.2f}")
+            if len(sc.vehicles) > 1:
+                tot = [sum(x) for x in zip(*lengths.values())]
+                bound = sum(float(np.linalg.norm(np.subtract(v.goal_km, v.start_km))) for v in sc.vehicles)
+                summary[(sc_name, alg, "all")] = statistics.fmean(tot) if tot else float("nan")
+                print(f"{sc_name:22} {alg:9} {'all':>3} {summary[(sc_name, alg, 'all')]:8.3f} "
+                      f"{min(tot) if tot else float('nan'):8.3f} {bound:8.3f} {summary[(sc_name, alg, 'all')] / bound:10.4f}")
     print()
     print("MMACO-DE mean length vs classical ACO (ratio < 1 is shorter):")
     for sc_name in a.scenarios:
         sc0 = planner.load_scenario(os.path.join(mdir, sc_name))
-        r = [summary[(sc_name, "mmaco-de", v.sysid)] / summary[(sc_name, "aco", v.sysid)] for v in sc0.vehicles]
-        print(f"  {sc_name:22} " + "  ".join(f"UAV {v.sysid}: {x:.4f}" for v, x in zip(sc0.vehicles, r)))
+        keys = [v.sysid for v in sc0.vehicles] + (["all"] if len(sc0.vehicles) > 1 else [])
+        r = [summary[(sc_name, "mmaco-de", k)] / summary[(sc_name, "aco", k)] for k in keys]
+        print(f"  {sc_name:22} " + "  ".join(f"{'UAV ' + str(k) if k != 'all' else 'fleet'}: {x:.4f}" for k, x in zip(keys, r)))
 
 
 if __name__ == "__main__":
