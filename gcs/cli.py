@@ -260,8 +260,11 @@ def cmd_download(args, out: _Out) -> int:
     from .uploader import UploadSettings, download_mission
     from .waypoints import write_waypoints
 
+    from .workflow import check_url
+
     key = _signing_key(args)
-    conn = args.connect if len(args.connect) > 1 else args.connect[0]
+    conn = [check_url(u) for u in args.connect]
+    conn = conn if len(conn) > 1 else conn[0]
     sysids = _sysids(args, conn, key)
     from .workflow import connection_arg
 
@@ -297,8 +300,11 @@ def cmd_clear(args, out: _Out) -> int:
     from .uploader import UploadSettings, clear_mission
     from .workflow import connection_arg
 
+    from .workflow import check_url
+
     key = _signing_key(args)
-    conn0 = args.connect if len(args.connect) > 1 else args.connect[0]
+    conn0 = [check_url(u) for u in args.connect]
+    conn0 = conn0 if len(conn0) > 1 else conn0[0]
     sysids = _sysids(args, conn0, key)
     conn = connection_arg(args.connect, sysids)
     settings = UploadSettings(discover_timeout_s=args.timeout)
@@ -612,6 +618,8 @@ def _classify(e: BaseException) -> tuple[int, str] | None:
         return EXIT_CHECK, f"mission check failed: {e}"
     if isinstance(e, ControlError):
         return EXIT_VEHICLE, str(e)
+    if isinstance(e, ModuleNotFoundError) and e.name == "serial":
+        return EXIT_VEHICLE, "serial links need the pyserial package (pip install pyserial)"
     if isinstance(e, (ConnectionError, TimeoutError)):
         return EXIT_VEHICLE, f"connection failed: {e}"
     if isinstance(e, FileNotFoundError):

@@ -207,9 +207,32 @@ def load_missions(paths) -> dict[int, Mission]:
     return dict(sorted(out.items()))
 
 
+_NET = ("udp", "udpin", "udpout", "udpbcast", "tcp", "tcpin")
+
+
+def check_url(url: str) -> str:
+    """A pymavlink connection string checked for shape: ``udpout:HOST:PORT`` (udp, udpin,
+    udpbcast, tcp, tcpin alike) or a serial device ``/dev/ttyUSB0[,BAUD]`` / ``COM3[,BAUD]``."""
+    proto, sep, rest = url.partition(":")
+    if sep and proto.lower() in _NET:
+        host, sep2, port = rest.rpartition(":")
+        if not sep2 or not port.isdigit() or not 0 < int(port) < 65536:
+            raise InputError(f"--connect {url}: expected {proto}:HOST:PORT with a port 1-65535, "
+                             "e.g. udpout:127.0.0.1:14550")
+        return url
+    dev, _, baud = url.partition(",")
+    if baud and not baud.isdigit():
+        raise InputError(f"--connect {url}: baud rate {baud!r} is not a number (e.g. /dev/ttyUSB0,57600)")
+    if not dev or (":" in dev and not re.match(r"^[A-Za-z]:\\", dev)):
+        raise InputError(f"--connect {url}: not a connection string (udpout:HOST:PORT, tcp:HOST:PORT, "
+                         "or a serial device such as /dev/ttyUSB0,57600)")
+    return url
+
+
 def connection_arg(urls: list[str], sysids) -> str | list[str]:
     """One URL for all vehicles, or one per vehicle in sysid order (else :class:`InputError`)."""
     sysids = list(sysids)
+    urls = [check_url(u) for u in urls]
     if len(urls) == 1:
         return urls[0]
     if len(urls) != len(sysids):

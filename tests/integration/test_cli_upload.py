@@ -1,0 +1,186 @@
+"""gcs upload / download / clear / fly end to end against mock vehicles on 127.0.0.1."""
+from __future__ import annotations
+
+import json
+import shutil
+import time
+
+import pytest
+
+from gcs.waypoints import read_waypoints
+from sitl_mock import MockFleet
+
+from cli_helpers import SCENARIO2, error_line, run, run_json, run_subprocess
+
+KEY = "42" * 32
+
+
+@pytest.fixture(scope="module")
+def mission_dir(tmp_path_factory):
+    """paper scenario 2 exported by ``gcs export`` (uav1..3 .waypoints and .plan)."""
+    from gcs.cli import main
+
+    out = tmp_path_factory.mktemp("missions")
+    assert main(["export", str(SCENARIO2), "--format", "waypoints,plan", "--out", str(out), "--quiet"]) == 0
+    return out
+
+
+def _stored(fleet, sysid):
+    return fleet.mission(sysid)
+
+
+def test_upload_dir_download_clear(mission_dir, tmp_path, capsys):
+    with MockFleet(sysids=(1, 2, 3)) as fleet:
+        url = fleet.urls[1]
+        code, doc, err = run_json(capsys, "upload", mission_dir, "--connect", url)
+        assert code == 0, err
+        assert [v["sysid"] for v in doc["vehicles"]] == [1, 2, 3]
+        assert all(v["result"] == "accepted" and v["verified"] for v in doc["vehicles"])
+        for s in (1, 2, 3):
+            sent = read_waypoints(mission_dir / f"uav{s}.waypoints")
+            got = _stored(fleet, s)
+            assert len(got) == len(sent)
+            assert [(i.command, i.x, i.y) for i in got] == [(i.command, i.x, i.y) for i in sent.items]
+
+        code, out, err = run(capsys, "download", "--connect", url, "--out", tmp_path)  # sysids discovered
+        assert code == 0, err
+        assert "accepted" in out
+        for s in (1, 2, 3):
+            a = read_waypoints(tmp_path / f"uav{s}.waypoints")
+            b = read_waypoints(mission_dir / f"uav{s}.waypoints")
+            # ArduPilot reports its own home as item 0 (the mock's default home), the rest as uploaded
+            assert a.items[1:] == b.items[1:]
+
+        code, out, err = run(capsys, "clear", "--connect", url, "--sysid", "2,3")
+        assert code == 0, err
+        assert out.count("mission cleared") == 2
+        assert len(_stored(fleet, 1)) == len(read_waypoints(mission_dir / "uav1.waypoints"))
+        assert len(_stored(fleet, 2)) <= 1 and len(_stored(fleet, 3)) <= 1  # ArduPilot keeps home
+
+
+def test_upload_plan_files_one_port_per_vehicle_with_signing(mission_dir, capsys):
+    with MockFleet(sysids=(1, 2), port_per_vehicle=True, signing_key=KEY, personality="px4") as fleet:
+        files = [mission_dir / "uav1.plan", mission_dir / "uav2.plan"]
+        code, out, err = run(capsys, "upload", *files, "--connect", fleet.urls[1], "--connect", fleet.urls[2],
+                             "--signing-key", KEY)
+        assert code == 0, err
+        assert out.count("accepted") >= 2
+        assert fleet.rejected(1)["unsigned"] == 0
+        assert len(fleet.mission(2)) > 0
+
+
+def test_upload_wrong_signing_key_is_refused(mission_dir, tmp_path, capsys):
+    keyfile = tmp_path / "key"
+    keyfile.write_text("17" * 32)
+    with MockFleet(sysids=(1,), signing_key=KEY) as fleet:
+        t = time.monotonic()
+        code, out, err = run(capsys, "upload", mission_dir / "uav1.waypoints", "--connect", fleet.urls[1],
+                             "--signing-key", keyfile, "--timeout", "1")
+        assert time.monotonic() - t < 15
+        assert code == 3
+        assert error_line(err) == ("gcs upload: error: upload failed: UAV 1: no vehicle: no HEARTBEAT from "
+                                   "system 1 within 1 s")
+        assert fleet.mission(1) == []
+        assert fleet.rejected(1)["bad_signature"] > 0
+
+
+def test_bad_signing_key(mission_dir, capsys):
+    code, out, err = run(capsys, "upload", mission_dir, "--connect", "udpout:127.0.0.1:9", "--signing-key", "abc")
+    assert code == 2
+    assert error_line(err).startswith("gcs upload: error: --signing-key: signing key must be 32 bytes")
+
+
+def test_upload_unreachable_vehicle_is_bounded(mission_dir, capsys):
+    t = time.monotonic()
+    with MockFleet(sysids=(1,)) as fleet:  # the port of a fleet that has just stopped: nobody listens
+        url = fleet.urls[1]
+    code, doc, err = run_json(capsys, "upload", mission_dir / "uav1.waypoints", "--connect", url, "--timeout", "1")
+    assert time.monotonic() - t < 10
+    assert code == 3
+    assert error_line(err) == "gcs upload: error: upload failed: UAV 1: no vehicle: no HEARTBEAT from system 1 within 1 s"
+    assert doc["exit_code"] == 3 and doc["vehicles"][0]["result"] == "no vehicle"
+
+
+def test_upload_rejected_capacity_too_small_keeps_previous(mission_dir, capsys):
+    with MockFleet(sysids=(1, 2, 3), capacity=10) as fleet:
+        old = [{"seq": 0, "frame": 0, "command": 16, "current": 1, "autocontinue": 1, "param1": 0, "param2": 0,
+                "param3": 0, "param4": 0, "x": -353632610, "y": 1491652300, "z": 584.0, "mission_type": 0}]
+        fleet.set_mission(2, old)
+        code, out, err = run(capsys, "upload", mission_dir / "uav2.waypoints", "--connect", fleet.urls[2])
+        assert code == 3
+        assert error_line(err) == ("gcs upload: error: upload failed: UAV 2: no space: vehicle answered no space "
+                                   "(MAV_MISSION_RESULT 4); the vehicle kept its previous mission")
+        assert "no space" in out
+        assert len(fleet.mission(2)) == 1 and fleet.mission(2)[0].x == -353632610
+
+
+def test_upload_bad_input(mission_dir, tmp_path, capsys):
+    code, out, err = run(capsys, "upload", tmp_path / "none", "--connect", "udpout:127.0.0.1:9")
+    assert code == 2
+    assert error_line(err) == f"gcs upload: error: {tmp_path / 'none'}: no such file or folder"
+    bad = tmp_path / "uav1.waypoints"
+    bad.write_text("QGC WPL 110\n0\t1\t0\t16\t0\t0\t0\t0\tnope\t149.1\t584\t1\n")
+    code, out, err = run(capsys, "upload", bad, "--connect", "udpout:127.0.0.1:9")
+    assert code == 2
+    assert error_line(err).startswith(f"gcs upload: error: {bad}:2: ")
+    code, out, err = run(capsys, "upload", mission_dir, "--connect", "udpout:127.0.0.1:9",
+                         "--connect", "udpout:127.0.0.1:10")
+    assert code == 2
+    assert error_line(err) == ("gcs upload: error: 2 --connect URLs for 3 vehicles (1, 2, 3): give one URL, "
+                               "or one per vehicle in sysid order")
+    code, out, err = run(capsys, "upload", mission_dir, "--connect", "udpout:localhost")
+    assert code == 2
+    assert error_line(err) == ("gcs upload: error: --connect udpout:localhost: expected udpout:HOST:PORT with a "
+                               "port 1-65535, e.g. udpout:127.0.0.1:14550")
+    code, out, err = run(capsys, "upload", mission_dir)
+    assert code == 2
+    assert error_line(err) == ("gcs upload: error: the following arguments are required: --connect "
+                               "(see 'gcs upload --help')")
+
+
+def test_download_clear_nobody_there(capsys):
+    with MockFleet(sysids=(1,)) as fleet:
+        url = fleet.urls[1]
+    t = time.monotonic()
+    code, out, err = run(capsys, "download", "--connect", url, "--timeout", "0.5")
+    assert code == 3
+    assert error_line(err) == f"gcs download: error: no vehicle heard on {url} within 0.5 s"
+    code, out, err = run(capsys, "clear", "--connect", url, "--sysid", "4", "--timeout", "0.5")
+    assert code == 3
+    assert error_line(err) == "gcs clear: error: clear failed: UAV 4: no vehicle: no HEARTBEAT from system 4 within 0.5 s"
+    assert time.monotonic() - t < 10
+
+
+def test_fly_plans_exports_uploads(tmp_path, capsys):
+    with MockFleet(sysids=(1, 2, 3)) as fleet:
+        code, doc, err = run_json(capsys, "fly", SCENARIO2, "--connect", fleet.urls[1], "--out", tmp_path)
+        assert code == 0, err
+        assert doc["plan"]["success"] and all(v["verified"] for v in doc["vehicles"])
+        for s in (1, 2, 3):
+            assert len(fleet.mission(s)) == len(read_waypoints(tmp_path / f"uav{s}.waypoints"))
+        assert (tmp_path / "plan.json").exists() and (tmp_path / "plan.geojson").exists()
+
+
+def test_fly_stops_before_upload_when_a_check_fails(tmp_path, capsys):
+    """A turn limit the mission builder cannot meet (bank 5 deg: turn radius ~1 km) stops fly before upload."""
+    sc = tmp_path / "wide_turns.toml"
+    sc.write_text(SCENARIO2.read_text().replace("max_bank_deg = 30.0", "max_bank_deg = 5.0"))
+    with MockFleet(sysids=(1, 2, 3)) as fleet:
+        code, out, err = run(capsys, "fly", sc, "--connect", fleet.urls[1], "--out", tmp_path / "o")
+        assert code == 1
+        line = error_line(err)
+        assert line.startswith("gcs fly: error: mission check failed, nothing uploaded: vehicle ")
+        assert "turn radius" in line
+        assert all(fleet.mission(s) == [] for s in (1, 2, 3))
+        assert fleet.stats(1)["received"] == 0
+
+
+def test_fly_via_subprocess_unreachable(tmp_path):
+    with MockFleet(sysids=(1,)) as fleet:
+        url = fleet.urls[1]
+    r = run_subprocess("fly", SCENARIO2, "--connect", url, "--out", tmp_path, "--timeout", "1", "--quiet")
+    assert r.returncode == 3
+    assert error_line(r.stderr) == ("gcs fly: error: upload failed: UAV 1: no vehicle: no HEARTBEAT from system 1 "
+                                    "within 1 s; UAV 2: no vehicle: no HEARTBEAT from system 2 within 1 s; UAV 3: "
+                                    "no vehicle: no HEARTBEAT from system 3 within 1 s")
+    assert "UAV" in r.stdout  # the plan table was printed before the upload was tried
