@@ -343,7 +343,7 @@ class MockFleet:
 
     def state(self, sysid: int) -> dict:
         """A snapshot: armed, mode, current seq, lat/lon (deg), alt_amsl_m, rel_alt_m,
-        speed_mps, time_boot_ms, airborne, mission_complete, uploading."""
+        speed_mps, time_boot_ms, airborne, mission_complete, uploading, home, down."""
         with self._lock:
             v = self._vehicle(sysid)
             lat, lon, alt = v.flight.geodetic()
@@ -351,7 +351,7 @@ class MockFleet:
                     "lat": lat, "lon": lon, "alt_amsl_m": alt, "rel_alt_m": alt - v.home[2],
                     "speed_mps": v.flight.speed_mps, "time_boot_ms": v.time_boot_ms(),
                     "airborne": v.flight.airborne, "mission_complete": v.flight.complete,
-                    "uploading": v.mission.uploading, "home": v.home}
+                    "uploading": v.mission.uploading, "home": v.home, "down": v.down}
 
     def set_home(self, sysid: int, lat_deg: float, lon_deg: float, alt_amsl_m: float) -> None:
         """Move a vehicle's home (and, on the ground, the vehicle) to the given position."""

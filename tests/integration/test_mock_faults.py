@@ -112,7 +112,7 @@ def test_reboot_command_over_mavlink():
         assert gs.wait_heartbeat(1)
         ack = gs.command(1, m.MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN, 1)
         assert ack.result == m.MAV_RESULT_ACCEPTED
-        assert fleet.vehicle(1).down
+        assert fleet.state(1)["down"]
         assert gs.wait_heartbeat(1, timeout=3) is not None
 
 
