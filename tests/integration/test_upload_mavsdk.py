@@ -65,7 +65,7 @@ def test_three_mavsdk_vehicles_behind_one_lossy_port_20_percent():
     with mavsdk_vehicles((1, 2, 3)) as vs:
         with LossyProxy([v.port for v in vs.values()], loss_up=0.2, loss_down=0.2,
                         seed=4) as px:
-            ms = {s: mission(s, 5) for s in vs}
+            ms = {s: mission(s, 8) for s in vs}
             reps = upload_missions(px.url, ms)
             assert px.counts["dropped"] > 0
             assert_received(vs, ms, reps)
