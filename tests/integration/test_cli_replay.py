@@ -1,0 +1,145 @@
+"""gcs replay end to end: mock vehicles flown at a speed-up, tracks recorded and checked; checks that
+fail on deliberately bad missions (under the terrain, vehicles that break separation)."""
+from __future__ import annotations
+
+import csv
+import json
+import shutil
+import time
+
+import numpy as np
+import pytest
+
+from gcs.items import Mission
+from gcs.waypoints import read_waypoints, write_waypoints
+from sitl_mock import MockFleet
+
+from cli_helpers import error_line, run, run_json, small_plan_dir
+
+SPEEDUP = 300
+
+
+@pytest.fixture(scope="module")
+def planned_dir(tmp_path_factory):
+    """A folder with a small scenario, its hand-made plan.json and the exported uav<N>.waypoints."""
+    return small_plan_dir(tmp_path_factory.mktemp("replay"))
+
+
+def _copy(src, dst):
+    dst.mkdir()
+    for p in src.iterdir():
+        shutil.copy(p, dst / p.name)
+    return dst
+
+
+def test_replay_connect_to_running_vehicles(planned_dir, tmp_path, capsys):
+    d = _copy(planned_dir, tmp_path / "d")
+    with MockFleet(sysids=(1, 2, 3), speedup=SPEEDUP, max_wall_rate_hz=200) as fleet:
+        t = time.monotonic()
+        code, doc, err = run_json(capsys, "replay", d, "--connect", fleet.urls[1], "--speedup", SPEEDUP)
+        wall = time.monotonic() - t
+        assert code == 0, (err, doc)
+        # the mock was told its home and flew the mission to the end
+        assert fleet.state(2)["armed"] and fleet.state(2)["seq"] >= len(read_waypoints(d / "uav2.waypoints")) - 2
+    assert wall < 15
+    checks = {c["name"]: c for c in doc["replay"]["checks"]}
+    assert set(checks) == {"terrain_clearance", "z_max", "separation", "arrival_spread", "path_deviation"}
+    assert all(c["ok"] for c in checks.values())
+    assert checks["terrain_clearance"]["value"] >= 90.0
+    plan = json.loads((d / "plan.json").read_text())
+    for v in plan["vehicles"]:
+        rows = list(csv.reader(open(d / f"track_uav{v['sysid']}.csv")))
+        assert rows[0] == ["t_s", "x_km", "y_km", "z_km", "lat_deg", "lon_deg", "alt_amsl_m", "rel_alt_m"]
+        a = np.array(rows[1:], dtype=float)
+        assert len(a) > 100 and np.all(np.diff(a[:, 0]) >= 0)
+        assert a[0, 1:4] == pytest.approx(v["path_km"][0], abs=0.02)  # starts where the plan starts
+        arr = doc["replay"]["arrivals_s"][str(v["sysid"])]
+        # the flight takes the planned time, plus the take-off climbed at 5 m/s instead of the planned speed
+        assert v["arrival_s"] < arr < v["arrival_s"] + 100 / 5.0
+    assert (d / "replay_tracks.png").exists() and (d / "replay_separation.png").exists()
+
+
+def test_replay_under_terrain_fails_with_numbers(planned_dir, tmp_path, capsys):
+    """UAV 3's waypoints edited to 150 m above its home: it flies into the 250 m hill on its route."""
+    d = _copy(planned_dir, tmp_path / "d")
+    m = read_waypoints(d / "uav3.waypoints")
+    low = tuple(it if it.command != 16 or it.seq == 0 else type(it)(**{**it.__dict__, "z": 150.0})
+                for it in m.items)
+    write_waypoints(Mission(3, low), d / "uav3.waypoints")
+    code, doc, err = run_json(capsys, "replay", d, "--sitl", "--speedup", SPEEDUP)
+    assert code == 1
+    line = error_line(err)
+    assert line.startswith("gcs replay: error: replay check failed: terrain_clearance: lowest -")
+    checks = {c["name"]: c for c in doc["replay"]["checks"]}
+    assert not checks["terrain_clearance"]["ok"] and checks["terrain_clearance"]["value"] < 0
+    assert "UAV 3" in checks["terrain_clearance"]["detail"]
+    assert not checks["path_deviation"]["ok"] and "UAV 3" in checks["path_deviation"]["detail"]
+    assert checks["z_max"]["ok"] and checks["separation"]["ok"]
+    assert doc["uploads"][2]["verified"]  # the bad mission was uploaded as written, then caught in flight
+
+
+def test_replay_separation_broken_fails(planned_dir, tmp_path, capsys):
+    """A plan edited so UAV 1 and UAV 2 cross in an X at the same time and height: the mission builder
+    does not judge separation (it is the plan's and the replay's job), the replay catches it."""
+    doc = json.loads((planned_dir / "plan.json").read_text())
+    v1, v2 = doc["vehicles"][0]["path_km"], doc["vehicles"][1]["path_km"]
+    y1, y2 = v1[0][1], v2[0][1]
+    for path, a, b in ((v1, y1, y2), (v2, y2, y1)):
+        for i, p in enumerate(path[2:], start=2):
+            f = (p[0] - path[1][0]) / (path[-1][0] - path[1][0])
+            p[1] = a + f * (b - a)
+    d = tmp_path / "d"
+    d.mkdir()
+    (d / "plan.json").write_text(json.dumps(doc))
+    code, out, err = run(capsys, "export", d / "plan.json", "--format", "waypoints", "--out", d)
+    assert code == 0, err
+    code, doc, err = run_json(capsys, "replay", d, "--sitl", "--speedup", SPEEDUP)
+    assert code == 1
+    line = error_line(err)
+    assert line.startswith("gcs replay: error: replay check failed: ")
+    assert "separation: closest to d_ss: UAV 1 and UAV 2 0.0" in line
+    checks = {c["name"]: c for c in doc["replay"]["checks"]}
+    sep = checks["separation"]
+    assert not sep["ok"] and sep["value"] < -0.8  # they pass within 200 m where D = 1 km is required
+    assert sep["limit"] == pytest.approx(-0.025)
+    assert checks["terrain_clearance"]["ok"] and checks["z_max"]["ok"]
+    # the edited paths are longer than the plan's speeds were chosen for: they arrive late, UAV 3 does not
+    assert not checks["arrival_spread"]["ok"]
+
+
+def test_replay_plan_json_builds_missions(planned_dir, tmp_path, capsys):
+    """A plan.json (not a folder): the missions are built from the plan; outputs go to --out."""
+    code, out, err = run(capsys, "replay", planned_dir / "plan.json", "--sitl", "--speedup", SPEEDUP,
+                         "--out", tmp_path)
+    assert code == 0, err
+    assert "arrival_spread: ok" in out and "path_deviation: ok" in out
+    assert sorted(p.name for p in tmp_path.glob("track_uav*.csv")) == ["track_uav1.csv", "track_uav2.csv",
+                                                                     "track_uav3.csv"]
+
+
+def test_replay_tolerances_are_applied(planned_dir, tmp_path, capsys):
+    """The arrival check compares against the plan: with no slack the 15 s take-off climb fails it."""
+    code, doc, err = run_json(capsys, "replay", planned_dir / "plan.json", "--sitl", "--speedup", SPEEDUP,
+                              "--out", tmp_path, "--spread-tolerance-s", "0", "--alt-tolerance-m", "0")
+    arr = {c["name"]: c for c in doc["replay"]["checks"]}["arrival_spread"]
+    assert arr["limit"] == 0.0
+    assert code == (0 if arr["ok"] else 1)
+    assert arr["value"] < 2.0  # the three climb alike, so they still arrive together
+
+
+def test_replay_bad_input_and_unreachable(planned_dir, tmp_path, capsys):
+    code, out, err = run(capsys, "replay", planned_dir)
+    assert code == 2
+    assert error_line(err) == ("gcs replay: error: give --connect URL (vehicles or SITL) or --sitl "
+                               "(mock vehicles in-process)")
+    code, out, err = run(capsys, "replay", planned_dir, "--sitl", "--speedup", "0")
+    assert code == 2 and error_line(err) == "gcs replay: error: --speedup must be > 0, got 0"
+    with MockFleet(sysids=(1,)) as fleet:
+        url = fleet.urls[1]
+    t = time.monotonic()
+    code, out, err = run(capsys, "replay", planned_dir, "--connect", url, "--timeout", "1", "--out", tmp_path)
+    assert time.monotonic() - t < 15
+    assert code == 3
+    assert error_line(err).startswith("gcs replay: error: upload failed, nothing flown: UAV 1: no vehicle: "
+                                      "no HEARTBEAT from system 1 within 1 s")
+    assert not list(tmp_path.glob("track_*.csv"))
