@@ -364,13 +364,15 @@ class ReplayOutcome:
 
 def start_mock_fleet(scenario, sysids, *, speedup: float, **kw):
     """A started :class:`sitl_mock.MockFleet` (router topology, ephemeral port on 127.0.0.1) of
-    the scenario's firmware personality, flying with the scenario's slowest bank limit and the
-    vehicles' climb limit, telemetry capped at 200 Hz wall (so a sped-up flight is well sampled)."""
+    the scenario's firmware personality, flying with the scenario's smallest bank limit and the
+    vehicles' climb limit (``max_climb_m_s``, also used as the sink limit), telemetry capped at
+    200 Hz wall (so a sped-up flight is well sampled)."""
     from sitl_mock import FlightParams, MockFleet
 
     vs = [scenario.vehicle(s) for s in sysids]
     flight = FlightParams(max_bank_deg=min(v.max_bank_deg for v in vs),
                           climb_rate_mps=min(v.max_climb_m_s for v in vs),
+                          sink_rate_mps=min(v.max_climb_m_s for v in vs),
                           cruise_speed_mps=min(v.cruise_speed_m_s for v in vs))
     kw.setdefault("max_wall_rate_hz", 200.0)
     return MockFleet(sysids=tuple(sysids), personality=scenario.mission.firmware, speedup=speedup,
