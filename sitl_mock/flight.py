@@ -108,6 +108,7 @@ class Flight:
     _leg_from: tuple[float, float] | None = None
     _jumps: dict = field(default_factory=dict)
     _landing: bool = False
+    _targets: dict = field(default_factory=dict)
 
     # --- geodesy -------------------------------------------------------------------------
     def to_local(self, lat_deg: float, lon_deg: float, alt_amsl_m: float) -> tuple[float, float, float]:
@@ -121,7 +122,18 @@ class Flight:
         return float(lat), float(lon), float(h)
 
     def item_target(self, it) -> tuple[float, float, float]:
-        """Local (e, n, u) of a mission item; lat = lon = 0 means "here"."""
+        """Local (e, n, u) of a mission item; lat = lon = 0 means "here" (where the vehicle
+        was when the item became current).  Cached per item while it is being flown."""
+        key = id(it)
+        hit = self._targets.get(key)
+        if hit is not None:
+            return hit
+        if len(self._targets) > 64:
+            self._targets.clear()
+        self._targets[key] = self._item_target(it)
+        return self._targets[key]
+
+    def _item_target(self, it) -> tuple[float, float, float]:
         if it.frame in ABSOLUTE_FRAMES:
             alt = it.z
         else:
@@ -136,6 +148,7 @@ class Flight:
     def start(self, items, first_seq: int) -> list[Event]:
         """Begin flying ``items`` (stored Item objects) at ``first_seq``."""
         self.items = list(items)
+        self._targets = {}
         self.active = True
         self.complete = False
         self._jumps = {}
@@ -195,6 +208,7 @@ class Flight:
                     seq += 1
                 continue
             self.seq = seq
+            self._targets = {}
             events.append(Event("current", seq))
             return events
 

@@ -31,7 +31,7 @@ def test_duplication_and_reordering_do_not_corrupt_the_mission():
     with MockFleet(sysids=(1,), personality="px4", seed=5) as fleet, \
             GroundSide(fleet.ports[1]) as gs:
         fleet.set_faults(1, "both", duplicate=0.3, reorder=0.3, latency_ms=2, jitter_ms=2)
-        assert gs.wait_heartbeat(1)
+        gs.hello()
         items = waypoints(40)
         ack, _, _ = gs.upload(1, items, timeout=20)
         assert ack.type == m.MAV_MISSION_ACCEPTED
@@ -46,7 +46,7 @@ def test_duplication_and_reordering_do_not_corrupt_the_mission():
 
 def test_latency_with_jitter_shows_in_round_trip_time():
     with MockFleet(sysids=(1,), personality="px4") as fleet, GroundSide(fleet.ports[1]) as gs:
-        assert gs.wait_heartbeat(1)
+        gs.hello()
         fleet.set_faults(1, "both", latency_ms=50, jitter_ms=10)
         rtts = []
         for _ in range(5):
@@ -60,7 +60,7 @@ def test_latency_with_jitter_shows_in_round_trip_time():
 
 def test_silent_to_gcs_then_back():
     with MockFleet(sysids=(1,)) as fleet, GroundSide(fleet.ports[1]) as gs:
-        assert gs.wait_heartbeat(1)
+        gs.hello()
         fleet.set_faults(1, "to_gcs", silent=True)
         gs.drain()
         before = fleet.stats(1)["received"]
@@ -73,7 +73,7 @@ def test_silent_to_gcs_then_back():
 
 def test_silent_from_gcs_vehicle_is_deaf_but_talks():
     with MockFleet(sysids=(1,), personality="px4") as fleet, GroundSide(fleet.ports[1]) as gs:
-        assert gs.wait_heartbeat(1)
+        gs.hello()
         fleet.set_faults(1, "from_gcs", silent=True)
         assert gs.command(1, m.MAV_CMD_REQUEST_MESSAGE, 148, timeout=0.6) is None
         assert gs.recv("HEARTBEAT", timeout=1.5, src=1) is not None
@@ -86,7 +86,7 @@ def test_silent_from_gcs_vehicle_is_deaf_but_talks():
 def test_reboot_mid_transfer_loses_transfer_keeps_old_mission(personality):
     with MockFleet(sysids=(1,), personality=personality, re_request_s=5.0) as fleet, \
             GroundSide(fleet.ports[1]) as gs:
-        assert gs.wait_heartbeat(1)
+        gs.hello()
         old = waypoints(3, alt_m=100)
         assert gs.upload(1, old)[0].type == m.MAV_MISSION_ACCEPTED
         new = waypoints(4, alt_m=10)
@@ -109,7 +109,7 @@ def test_reboot_mid_transfer_loses_transfer_keeps_old_mission(personality):
 
 def test_reboot_command_over_mavlink():
     with MockFleet(sysids=(1,), personality="px4") as fleet, GroundSide(fleet.ports[1]) as gs:
-        assert gs.wait_heartbeat(1)
+        gs.hello()
         ack = gs.command(1, m.MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN, 1)
         assert ack.result == m.MAV_RESULT_ACCEPTED
         assert fleet.state(1)["down"]
@@ -119,7 +119,7 @@ def test_reboot_command_over_mavlink():
 def test_re_request_on_silence_then_cancel_after_stall_over_udp():
     with MockFleet(sysids=(1,), personality="px4", re_request_s=0.1, stall_s=0.6) as fleet, \
             GroundSide(fleet.ports[1]) as gs:
-        assert gs.wait_heartbeat(1)
+        gs.hello()
         t0 = time.monotonic()
         gs.send(m.MAVLink_mission_count_message(1, 1, 5, 0))
         reqs = []

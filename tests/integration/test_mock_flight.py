@@ -38,9 +38,9 @@ def local(lat_e7, lon_e7):
 @pytest.mark.parametrize("personality", ["ardupilot", "px4"])
 def test_short_mission_flown_with_speedup(personality):
     params = FlightParams(cruise_speed_mps=15.0, max_bank_deg=35.0, climb_rate_mps=5.0)
-    with MockFleet(sysids=(1,), personality=personality, speedup=40.0, homes={1: HOME},
+    with MockFleet(sysids=(1,), personality=personality, speedup=80.0, homes={1: HOME},
                    flight=params) as fleet, GroundSide(fleet.ports[1]) as gs:
-        assert gs.wait_heartbeat(1)
+        gs.hello()
         items = short_mission()
         assert gs.upload(1, items)[0].type == m.MAV_MISSION_ACCEPTED
         # ArduPilot streams nothing until asked; ask for 4 Hz position (simulated time)
@@ -82,7 +82,7 @@ def test_short_mission_flown_with_speedup(personality):
         tb = [p.time_boot_ms for p in positions]
         assert all(b > a for a, b in zip(tb, tb[1:]))
         sim_elapsed = (tb[-1] - tb[0]) / 1000.0
-        assert sim_elapsed > 20 * wall * 0.5  # really sped up (40x nominal)
+        assert sim_elapsed > 20 * wall  # really sped up (80x nominal)
         for a, b in zip(positions, positions[1:]):
             ea, na = local(a.lat, a.lon)
             eb, nb = local(b.lat, b.lon)
@@ -108,7 +108,7 @@ def test_short_mission_flown_with_speedup(personality):
 def test_ardupilot_streams_telemetry_only_when_asked():
     with MockFleet(sysids=(1,), personality="ardupilot") as fleet, \
             GroundSide(fleet.ports[1]) as gs:
-        assert gs.wait_heartbeat(1)
+        gs.hello()
         assert gs.recv("GLOBAL_POSITION_INT", timeout=1.0, src=1) is None
         gs.send(m.MAVLink_request_data_stream_message(1, 1, m.MAV_DATA_STREAM_ALL, 4, 1))
         pos = gs.recv("GLOBAL_POSITION_INT", timeout=2.0, src=1)
@@ -118,16 +118,16 @@ def test_ardupilot_streams_telemetry_only_when_asked():
 
 def test_px4_streams_telemetry_by_default():
     with MockFleet(sysids=(1,), personality="px4") as fleet, GroundSide(fleet.ports[1]) as gs:
-        assert gs.wait_heartbeat(1)
+        gs.hello()
         assert gs.recv("GLOBAL_POSITION_INT", timeout=2.0, src=1) is not None
         assert gs.recv("MISSION_CURRENT", timeout=2.0, src=1) is not None
 
 
 def test_mode_changes_arming_rules_and_loiter_end():
     params = FlightParams(cruise_speed_mps=15.0, loiter_radius_m=80.0)
-    with MockFleet(sysids=(3,), personality="ardupilot", speedup=30.0, homes={3: HOME},
+    with MockFleet(sysids=(3,), personality="ardupilot", speedup=80.0, homes={3: HOME},
                    flight=params) as fleet, GroundSide(fleet.ports[3]) as gs:
-        assert gs.wait_heartbeat(3)
+        gs.hello()
         items = [wp(0, 0, 0, 0), wp(1, 0, 0, 40, cmd=m.MAV_CMD_NAV_TAKEOFF),
                  wp(2, 0, 300, 40, cmd=m.MAV_CMD_NAV_LOITER_UNLIM, p3=100.0)]
         assert gs.upload(3, items)[0].type == m.MAV_MISSION_ACCEPTED
@@ -159,7 +159,7 @@ def test_mode_changes_arming_rules_and_loiter_end():
 
 def test_px4_mode_numbers_and_unknown_command():
     with MockFleet(sysids=(1,), personality="px4") as fleet, GroundSide(fleet.ports[1]) as gs:
-        assert gs.wait_heartbeat(1)
+        gs.hello()
         ack = gs.command(1, m.MAV_CMD_DO_SET_MODE, 1, 4, 3)  # AUTO.LOITER
         assert ack.result == m.MAV_RESULT_ACCEPTED and fleet.state(1)["mode"] == "LOITER"
         hb = gs.recv("HEARTBEAT", timeout=2, src=1, cond=lambda h: h.custom_mode == (4 << 16 | 3 << 24))

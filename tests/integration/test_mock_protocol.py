@@ -72,7 +72,7 @@ def test_three_vehicles_upload_download_round_trip(personality, per_vehicle):
 def test_request_type_used_during_upload(personality):
     with MockFleet(sysids=(1,), personality=personality) as fleet, \
             GroundSide(fleet.ports[1]) as gs:
-        assert gs.wait_heartbeat(1)
+        gs.hello()
         gs.send(m.MAVLink_mission_count_message(1, 1, 2, 0))
         req = gs.recv(["MISSION_REQUEST", "MISSION_REQUEST_INT"], timeout=2, src=1)
         assert req.get_msgId() == (40 if personality == "ardupilot" else 51)
@@ -81,7 +81,7 @@ def test_request_type_used_during_upload(personality):
 @pytest.mark.parametrize("command", ["request_message", "request_capabilities"])
 def test_autopilot_version_with_mission_int_on_request(command):
     with MockFleet(sysids=(4, 7), personality="px4") as fleet, GroundSide(fleet.ports[7]) as gs:
-        assert gs.wait_heartbeat(7)
+        gs.hello()
         if command == "request_message":
             ack = gs.command(7, m.MAV_CMD_REQUEST_MESSAGE, m.MAVLINK_MSG_ID_AUTOPILOT_VERSION)
         else:
@@ -112,7 +112,7 @@ def test_heartbeat_at_1_hz_from_each_vehicle():
 def test_router_routes_by_target_system():
     with MockFleet(sysids=(1, 2, 3), personality="px4") as fleet, \
             GroundSide(fleet.ports[1]) as gs:
-        assert gs.wait_heartbeat(2)
+        gs.hello()
         gs.drain()
         gs.send(m.MAVLink_mission_request_list_message(2, 1, 0))
         cnt = gs.recv("MISSION_COUNT", timeout=2)
@@ -129,7 +129,8 @@ def test_replies_go_to_the_asking_ground_station_only_by_address():
     with MockFleet(sysids=(1,), personality="px4") as fleet, \
             GroundSide(fleet.ports[1], sysid=255) as a, \
             GroundSide(fleet.ports[1], sysid=254) as b:
-        assert a.wait_heartbeat(1) and b.wait_heartbeat(1)
+        a.hello()
+        b.hello()
         a.send(m.MAVLink_mission_request_list_message(1, 1, 0))
         cnt_a = a.recv("MISSION_COUNT", timeout=2)
         assert cnt_a.target_system == 255
@@ -142,7 +143,8 @@ def test_second_concurrent_uploader_denied_over_udp():
     with MockFleet(sysids=(1,), personality="px4") as fleet, \
             GroundSide(fleet.ports[1], sysid=255) as a, \
             GroundSide(fleet.ports[1], sysid=254) as b:
-        assert a.wait_heartbeat(1) and b.wait_heartbeat(1)
+        a.hello()
+        b.hello()
         a.send(m.MAVLink_mission_count_message(1, 1, 3, 0))
         assert a.recv("MISSION_REQUEST_INT", timeout=2, src=1) is not None
         b.send(m.MAVLink_mission_count_message(1, 1, 2, 0))
@@ -155,7 +157,7 @@ def test_second_concurrent_uploader_denied_over_udp():
 def test_capacity_no_space_and_unsupported_over_udp():
     with MockFleet(sysids=(1,), personality="px4", capacity=5) as fleet, \
             GroundSide(fleet.ports[1]) as gs:
-        assert gs.wait_heartbeat(1)
+        gs.hello()
         ack, _, _ = gs.upload(1, waypoints(6))
         assert ack.type == m.MAV_MISSION_NO_SPACE
         terrain = waypoints(2, frame=m.MAV_FRAME_GLOBAL_TERRAIN_ALT_INT)
@@ -167,7 +169,7 @@ def test_capacity_no_space_and_unsupported_over_udp():
 def test_ardupilot_boot_window_no_space_then_accepted():
     with MockFleet(sysids=(1,), personality="ardupilot", boot_no_space_s=1.0) as fleet, \
             GroundSide(fleet.ports[1]) as gs:
-        assert gs.wait_heartbeat(1)
+        gs.hello()
         ack, _, _ = gs.upload(1, waypoints(3))
         assert ack.type == m.MAV_MISSION_NO_SPACE
         texts = [x.text for x in gs.log if x.get_type() == "STATUSTEXT"]
@@ -183,7 +185,7 @@ def test_ardupilot_boot_window_no_space_then_accepted():
 
 def test_clear_and_set_current_over_udp():
     with MockFleet(sysids=(1,), personality="px4") as fleet, GroundSide(fleet.ports[1]) as gs:
-        assert gs.wait_heartbeat(1)
+        gs.hello()
         assert gs.upload(1, waypoints(4))[0].type == m.MAV_MISSION_ACCEPTED
         assert gs.upload(1, waypoints(2, mission_type=2), mission_type=2)[0].type == 0
         gs.send(m.MAVLink_mission_set_current_message(1, 1, 3))

@@ -52,7 +52,7 @@ def test_unsigned_and_wrong_key_are_ignored_and_counted(kind):
 def test_replayed_messages_are_ignored_and_counted():
     with MockFleet(sysids=(1,), personality="px4", signing_key=KEY) as fleet, \
             GroundSide(fleet.ports[1], signing_key=KEY) as gs:
-        assert gs.wait_heartbeat(1)
+        gs.hello()
         ack = gs.command(1, m.MAV_CMD_REQUEST_MESSAGE, 148, retries=1)
         assert ack is not None and ack.result == m.MAV_RESULT_ACCEPTED
         captured = gs.sent[-1]
