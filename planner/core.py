@@ -19,7 +19,7 @@ import numpy as np
 from . import colony as col
 from .cooperation import arc_lengths_km, positions_at, required_separation_km
 from .lattice import Lattice, build_lattice
-from .postprocess import Ends, altitude_offset, check_path, path_length_km, smooth_route, vehicle_ends
+from .postprocess import Ends, altitude_offset, check_path, path_length_km, smooth_route, vehicle_ends, vehicle_space
 from .result import PlanResult, VehiclePlan
 from .scenario import Scenario
 from .validity import Space
@@ -56,13 +56,13 @@ def plan(scenario: Scenario, *, rng=None, callback=None) -> PlanResult:
     ) else (gen, gen)
 
     space = Space(scenario)
-    lat = build_lattice(space, algo.grid_km, algo.grid_z_km)
     V = len(scenario.vehicles)
     ends = [vehicle_ends(space, v) for v in scenario.vehicles]
+    lat = build_lattice(space, algo.grid_km, algo.grid_z_km, max_slope=min(e.max_slope for e in ends))
     attach = []
     for v, e in zip(scenario.vehicles, ends):
-        s = _attach(space, lat, e.top, outgoing=True)
-        g = _attach(space, lat, e.approach, outgoing=False)
+        s = _attach(vehicle_space(space, e), lat, e.top, outgoing=True)
+        g = _attach(vehicle_space(space, e), lat, e.approach, outgoing=False)
         if s is None or g is None:
             which = "start" if s is None else "goal"
             return _failure(scenario, t0, seed_used, f"UAV {v.sysid}: its {which} cannot be connected to the free airspace "
@@ -352,6 +352,7 @@ def _resolve_locally(space, scenario, e, path, sf):
     window, else by vertex pushes; None if neither keeps every flight limit."""
     from .postprocess import assemble, limit_turns, push_apart, relax, split_long
 
+    space = vehicle_space(space, e)
     lo, hi = sf.region(path)
     if lo <= hi:
         for dz in (0.15, -0.15, 0.3, -0.3, 0.5, -0.5, 0.7, 0.9):
@@ -365,7 +366,7 @@ def _resolve_locally(space, scenario, e, path, sf):
 
     f.region = lambda m: sf.region(assemble(e, m))
     mid = relax(space, push_apart(space, mid, f, rounds=16), coop=f)
-    mid, why = limit_turns(space, mid, scenario.constraints.max_turn_deg, coop=f)
+    mid, why = limit_turns(space, mid, scenario.constraints.max_turn_deg, coop=f, radius_km=e.turn_radius_km)
     q = split_long(assemble(e, mid), scenario.constraints.max_segment_km)
     if why or sf(q) > 0 or check_path(space, scenario, e, q):
         return None

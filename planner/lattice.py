@@ -7,7 +7,7 @@ straight segment between its nodes is free on the continuous terrain: a coarse p
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from itertools import product
 
 import numpy as np
@@ -15,17 +15,38 @@ import numpy as np
 from .validity import SAMPLE_KM, TOL_KM, Space
 
 OFFSETS = np.array([d for d in product((-1, 0, 1), repeat=3) if d != (0, 0, 0)], dtype=int)  # (26, 3)
+
+
+def neighbour_offsets(grid_km: float, grid_z_km: float, max_slope: float) -> np.ndarray:
+    """Lattice moves: the 26-neighbourhood without moves steeper than ``max_slope``; when that
+    leaves no climbing move, primitive "knight" moves up to R = 2, 3 cells sideways per cell up
+    are added (smallest R that can climb), so the lattice still reaches every altitude."""
+    from math import gcd
+
+    for R in (1, 2, 3):
+        rng = range(-R, R + 1)
+        offs = [d for d in product(rng, rng, (-1, 0, 1)) if d != (0, 0, 0)
+                and gcd(gcd(abs(d[0]), abs(d[1])), abs(d[2])) == 1]
+        o = np.array(offs, dtype=int)
+        hor = np.hypot(o[:, 0] * grid_km, o[:, 1] * grid_km)
+        ok = np.abs(o[:, 2] * grid_z_km) <= max_slope * hor + 1e-12
+        if R > 1:  # beyond the 26-neighbourhood only the climbing moves are needed
+            ok &= (np.abs(o[:, 2]) == 1) | (np.abs(o[:, :2]).max(axis=1) <= 1)
+        if (ok & (o[:, 2] != 0)).any() or not np.isfinite(max_slope):
+            return o[ok]
+    return o[ok]
 NODE_MARGIN_KM = 0.002  # nodes keep 2 m above the clearance surface so edges leaving them can pass
 
 
 @dataclass(frozen=True, eq=False)
 class Lattice:
-    """``pos[n]`` node positions (km); ``nbr[n, k]`` neighbour via OFFSETS[k] or -1; ``edge_km[k]``."""
+    """``pos[n]`` node positions (km); ``nbr[n, k]`` neighbour via ``offsets[k]`` or -1; ``edge_km[k]``."""
 
     pos: np.ndarray
     nbr: np.ndarray
     edge_km: np.ndarray
     shape: tuple[int, int, int]
+    offsets: np.ndarray = field(default_factory=lambda: OFFSETS.copy())
 
     @property
     def n(self) -> int:
@@ -40,7 +61,9 @@ class Lattice:
         return idx[o]
 
 
-def build_lattice(space: Space, grid_km: float, grid_z_km: float) -> Lattice:
+def build_lattice(space: Space, grid_km: float, grid_z_km: float, max_slope: float = np.inf) -> Lattice:
+    """Free nodes and free edges; edges steeper than ``max_slope`` (|dz| / horizontal) are dropped,
+    so every lattice route can be flown within the UAVs' climb limits."""
     xs = np.arange(space.x_km[0], space.x_km[1] + 1e-9, grid_km)
     ys = np.arange(space.y_km[0], space.y_km[1] + 1e-9, grid_km)
     zs = np.arange(grid_z_km, space.z_max_km + 1e-9, grid_z_km)
@@ -56,15 +79,16 @@ def build_lattice(space: Space, grid_km: float, grid_z_km: float) -> Lattice:
     pos = pos_all[free]
     ijk = np.stack(np.unravel_index(np.nonzero(free)[0], (nx, ny, nz)), axis=1)
     n = len(pos)
-    nbr = np.full((n, len(OFFSETS)), -1, dtype=int)
+    offs = neighbour_offsets(grid_km, grid_z_km, max_slope)
+    nbr = np.full((n, len(offs)), -1, dtype=int)
     step = np.array([grid_km, grid_km, grid_z_km])
-    edge_km = np.linalg.norm(OFFSETS * step, axis=1)
+    edge_km = np.linalg.norm(offs * step, axis=1)
     dims = np.array([nx, ny, nz])
-    # check each undirected edge once (13 of the 26 offsets), then mirror
-    half = [k for k, d in enumerate(OFFSETS) if tuple(d) > (0, 0, 0)]
-    opposite = {k: int(np.nonzero((OFFSETS == -OFFSETS[k]).all(axis=1))[0][0]) for k in range(len(OFFSETS))}
+    # check each undirected edge once (half of the offsets), then mirror
+    half = [k for k, d in enumerate(offs) if tuple(d) > (0, 0, 0)]
+    opposite = {k: int(np.nonzero((offs == -offs[k]).all(axis=1))[0][0]) for k in range(len(offs))}
     for k in half:
-        t = ijk + OFFSETS[k]
+        t = ijk + offs[k]
         inb = ((t >= 0) & (t < dims)).all(axis=1)
         src = np.nonzero(inb)[0]
         flat = np.ravel_multi_index(tuple(t[src].T), (nx, ny, nz))
@@ -82,4 +106,4 @@ def build_lattice(space: Space, grid_km: float, grid_z_km: float) -> Lattice:
         s, d = src[ok], dst[ok]
         nbr[s, k] = d
         nbr[d, opposite[k]] = s
-    return Lattice(pos, nbr, edge_km, (nx, ny, nz))
+    return Lattice(pos, nbr, edge_km, (nx, ny, nz), offs)

@@ -20,15 +20,22 @@ from .scenario import Scenario, Vehicle
 from .validity import SAMPLE_KM, TOL_KM, Space
 
 
+G_M_S2 = 9.80665
+
+
 @dataclass(frozen=True)
 class Ends:
     """Fixed ends of a vehicle's path: start S, top of climb T (== S when airborne), approach point
-    G' above the goal (== G when airborne) and goal G, all km."""
+    G' above the goal (== G when airborne) and goal G, all km; and the vehicle's own geometric
+    limits: ``max_slope`` (|dz| / horizontal distance, from its climb rate at its top speed) and
+    ``turn_radius_km`` (v_max^2 / (g tan bank))."""
 
     start: np.ndarray
     top: np.ndarray
     approach: np.ndarray
     goal: np.ndarray
+    max_slope: float = np.inf
+    turn_radius_km: float = 0.0
 
     @property
     def takeoff(self) -> bool:
@@ -47,7 +54,53 @@ def vehicle_ends(space: Space, v: Vehicle) -> Ends:
     gg = float(space.ground_km(G[0], G[1])) + c
     T = np.array([S[0], S[1], gs]) if S[2] < gs - TOL_KM else S.copy()
     Ga = np.array([G[0], G[1], gg]) if G[2] < gg - TOL_KM else G.copy()
-    return Ends(S, T, Ga, G)
+    slope = v.max_climb_m_s / v.max_speed_m_s
+    radius = v.max_speed_m_s**2 / (G_M_S2 * np.tan(np.radians(v.max_bank_deg))) / 1000.0
+    return Ends(S, T, Ga, G, slope, radius)
+
+
+def slopes(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """|dz| / horizontal distance of each leg a[i] -> b[i] (inf for a vertical leg)."""
+    d = np.atleast_2d(b) - np.atleast_2d(a)
+    h = np.hypot(d[:, 0], d[:, 1])
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.where(h > 1e-12, np.abs(d[:, 2]) / np.maximum(h, 1e-12), np.where(np.abs(d[:, 2]) > 1e-12, np.inf, 0.0))
+
+
+class VehicleSpace:
+    """A Space seen by one vehicle: a leg is free only if it is also no steeper than the vehicle
+    can climb or sink (climb rate / top speed; conservative for any commanded speed)."""
+
+    def __init__(self, space: Space, max_slope: float):
+        self.space = space
+        self.max_slope = max_slope
+
+    def segments_ok(self, a, b, step_km: float = SAMPLE_KM):
+        a, b = np.broadcast_arrays(np.atleast_2d(a), np.atleast_2d(b))
+        return (slopes(a, b) <= self.max_slope + 1e-9) & self.space.segments_ok(a, b, step_km)
+
+    def __getattr__(self, name):
+        return getattr(self.space, name)
+
+
+def vehicle_space(space, ends: Ends):
+    if isinstance(space, VehicleSpace):
+        return space
+    return VehicleSpace(space, ends.max_slope)
+
+
+def fillet_shortfalls_km(path: np.ndarray, radius_km: float, exempt=()) -> np.ndarray:
+    """For each leg: the length the turns at its two ends need (r tan(theta/2) each, a coordinated
+    turn of radius r) minus the leg's length; > 0 means the turns do not fit.  Corners in
+    ``exempt`` (vertex indices) need nothing (take-off / landing corners)."""
+    p = np.asarray(path, float)
+    seg = np.linalg.norm(np.diff(p, axis=0), axis=1)
+    ang = np.radians(turn_angles_deg(p)) if len(p) > 2 else np.zeros(0)
+    need_v = np.zeros(len(p))
+    need_v[1:-1] = radius_km * np.tan(np.minimum(ang, np.radians(179.0)) / 2.0)
+    for v in exempt:
+        need_v[v] = 0.0
+    return need_v[:-1] + need_v[1:] - seg
 
 
 def path_length_km(path: np.ndarray) -> float:
@@ -127,7 +180,8 @@ def relax(space: Space, pts: np.ndarray, sweeps: int = 30, coop=_no_coop) -> np.
     return p
 
 
-def limit_turns(space: Space, pts: np.ndarray, max_turn_deg: float, rounds: int = 60, coop=_no_coop) -> tuple[np.ndarray, str]:
+def limit_turns(space: Space, pts: np.ndarray, max_turn_deg: float, rounds: int = 60, coop=_no_coop,
+                radius_km: float = 0.0) -> tuple[np.ndarray, str]:
     """Bring every corner within ``max_turn_deg`` (18): cut it with a chord (tried shorter when the
     chord is not free), or else pull the vertex toward its neighbours' midpoint.  No step may leave
     the free space or worsen ``coop``.  Returns the path and "" or the reason it could not be fixed.
@@ -151,6 +205,8 @@ def limit_turns(space: Space, pts: np.ndarray, max_turn_deg: float, rounds: int 
             s_ = frac * min(la, lb)
             c1 = v + s_ * (a - v) / la
             c2 = v + s_ * (b - v) / lb
+            if np.linalg.norm(c2 - c1) < 2.0 * radius_km * np.tan(np.radians(ang[i - 1]) / 4.0):
+                break  # shorter chords leave no room for the two new turns
             if space.segments_ok(np.stack([a, c1, c2]), np.stack([c1, c2, b])).all():
                 q = np.concatenate([p[:i], [c1, c2], p[i + 1 :]])
                 if coop(q) <= base + 1e-12:
@@ -225,6 +281,9 @@ def altitude_offset(space: Space, scenario: Scenario, ends: Ends, path: np.ndarr
     first = 1 if ends.takeoff else 0
     last = len(p) - 2 if ends.landing else len(p) - 1
     f = arc_fraction(p)
+    if np.isfinite(ends.max_slope) and ends.max_slope > 0:
+        # the ramp must be long enough for the vehicle to climb dz within its climb limit
+        ramp = max(ramp, 1.1 * abs(dz_km) / ends.max_slope / path_length_km(p))
     a = max(lo - ramp, f[first] + 1e-6)
     b = min(hi + ramp, f[last] - 1e-6)
     if not a < b:
@@ -286,6 +345,7 @@ def smooth_route(space: Space, scenario: Scenario, ends: Ends, core: np.ndarray,
     ``coop(path) -> shortfall`` (optional) scores a whole path's separation to the vehicles already
     fixed; no smoothing step may make it worse."""
     c = scenario.constraints
+    space = vehicle_space(space, ends)
     if coop is None:
         f = _no_coop
     else:
@@ -311,11 +371,11 @@ def smooth_route(space: Space, scenario: Scenario, ends: Ends, core: np.ndarray,
                 break
     if f(mid) > 0:
         mid = relax(space, push_apart(space, mid, f), coop=f)
-    mid, why = limit_turns(space, mid, c.max_turn_deg, coop=f)
+    mid, why = limit_turns(space, mid, c.max_turn_deg, coop=f, radius_km=ends.turn_radius_km)
     if why and coop is not None:
         # flight limits come first: cut the corners even at the cost of separation, which the
         # caller checks in time and repairs by re-planning
-        mid, why = limit_turns(space, mid, c.max_turn_deg)
+        mid, why = limit_turns(space, mid, c.max_turn_deg, radius_km=ends.turn_radius_km)
     path = assemble(ends, mid)
     path = split_long(path, c.max_segment_km)
     return path, why
@@ -360,11 +420,22 @@ def check_path(space: Space, scenario: Scenario, ends: Ends, path: np.ndarray) -
             elif q[2] < ground + space.clearance_km - TOL_KM:
                 why = f"{1000 * (q[2] - ground):.1f} m above terrain, clearance is {1000 * space.clearance_km:.0f} m"
             out.append(f"leg {i + 1} at ({q[0]:.3f}, {q[1]:.3f}, {q[2]:.3f}) km: {why}")
+    sl = slopes(path[first:last], path[first + 1 : last + 1])
+    for i in np.nonzero(sl > ends.max_slope + 1e-6)[0]:
+        out.append(f"leg {first + i + 1} climbs or sinks at {np.degrees(np.arctan(sl[i])):.1f} deg; the vehicle's climb "
+                   f"limit allows {np.degrees(np.arctan(ends.max_slope)):.1f} deg at its top speed")
     ang = turn_angles_deg(path)
+    exempt = []
     for j, a in enumerate(ang):
         v = j + 1  # vertex index
         if (ends.takeoff and v == 1) or (ends.landing and v == len(path) - 2):
+            exempt.append(v)
             continue
         if a > c.max_turn_deg + 1e-6:
             out.append(f"turn of {a:.1f} deg at vertex {v}, limit {c.max_turn_deg} deg")
+    if ends.turn_radius_km > 0:
+        short = fillet_shortfalls_km(path, ends.turn_radius_km, exempt)
+        for i in np.nonzero(short > 1e-6)[0][:3]:
+            out.append(f"leg {i + 1} is {1000 * seg[i]:.0f} m long; the turns at its ends need "
+                       f"{1000 * (seg[i] + short[i]):.0f} m at turn radius {1000 * ends.turn_radius_km:.0f} m")
     return out

@@ -45,10 +45,20 @@ def dense_violations(sc, vp):
             bad.append(f"leg {i} too long")
     ang = turn_angles_deg(p)
     seg = np.diff(p, axis=0)
+    hor = np.hypot(seg[:, 0], seg[:, 1])
+    radius = v.max_speed_m_s**2 / (9.80665 * np.tan(np.radians(v.max_bank_deg))) / 1000.0
+    need = np.zeros(len(p))
     for j, a in enumerate(ang):
-        exempt = np.hypot(*seg[j][:2]) < 1e-9 or np.hypot(*seg[j + 1][:2]) < 1e-9  # take-off / landing corner
+        exempt = hor[j] < 1e-9 or hor[j + 1] < 1e-9  # take-off / landing corner
         if not exempt and a > c.max_turn_deg + 1e-6:
             bad.append(f"turn {a:.1f} at vertex {j + 1}")
+        if not exempt:
+            need[j + 1] = radius * np.tan(np.radians(a) / 2)
+    for i in range(len(seg)):
+        if hor[i] > 1e-9 and abs(seg[i, 2]) / hor[i] > v.max_climb_m_s / v.max_speed_m_s + 1e-6:
+            bad.append(f"leg {i} steeper than the climb limit")
+        if need[i] + need[i + 1] > np.linalg.norm(seg[i]) + 1e-6:
+            bad.append(f"leg {i} too short for its turns")
     assert np.allclose(p[0], v.start_km) and np.allclose(p[-1], v.goal_km)
     return bad
 
