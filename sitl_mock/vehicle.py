@@ -82,8 +82,6 @@ class MockVehicle:
         self.max_wall_rate_hz = max_wall_rate_hz
         self.home = tuple(float(v) for v in home)
         self.tx = MAVLink(_Writer(emit), srcSystem=sysid, srcComponent=1)
-        self.rx = MAVLink(None)
-        self.rx.robust_parsing = True
         self.guard = SigningGuard(signing_key) if signing_key else None
         if signing_key:
             self.tx.signing.secret_key = signing_key
@@ -121,8 +119,6 @@ class MockVehicle:
 
         For ``downtime_s`` wall seconds the vehicle neither sends nor receives."""
         self._down_until = now + downtime_s
-        self.rx = MAVLink(None)
-        self.rx.robust_parsing = True
         self._boot(now + downtime_s)
 
     @property
@@ -207,7 +203,10 @@ class MockVehicle:
         """Handle one datagram from the ground side (after the from_gcs faults)."""
         if self._down_until is not None:
             return
-        msgs = self.rx.parse_buffer(data) or []
+        # UDP: a frame never spans datagrams, so a truncated frame must not eat the next one
+        rx = MAVLink(None)
+        rx.robust_parsing = True
+        msgs = rx.parse_buffer(data) or []
         for msg in msgs:
             if msg.get_type() == "BAD_DATA":
                 continue
