@@ -318,3 +318,20 @@ def test_gcs_cancel_ends_upload():
     h.feed(count(3))
     h.feed(m.MAVLink_mission_ack_message(1, 1, m.MAV_MISSION_OPERATION_CANCELLED, 0))
     assert not h.ms.uploading
+
+
+def test_legacy_mission_item_with_float_degrees_is_stored_as_degE7():
+    h = Harness(ARDUPILOT)
+    h.feed(count(1))
+    h.take()
+    h.feed(m.MAVLink_mission_item_message(1, 1, 0, 6, 16, 0, 1, 0, 0, 0, 0, 47.3977420,
+                                          8.5455940, 30.0, 0))
+    assert acks(h.take())[-1].type == m.MAV_MISSION_ACCEPTED
+    it = h.ms.store[0][0]
+    assert (it.x, it.y, it.z) == (473977420, 85455940, 30.0)
+
+
+def test_unknown_mission_type_unsupported():
+    h = Harness(PX4)
+    h.feed(count(2, 7))
+    assert h.take()[0].type == m.MAV_MISSION_UNSUPPORTED

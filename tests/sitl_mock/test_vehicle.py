@@ -104,3 +104,23 @@ def test_silent_while_rebooting():
     assert link.take() == [] and v.down
     v.tick(2.0)
     assert not v.down and link.take("HEARTBEAT")
+
+
+def test_command_int_set_home_and_arm_rules():
+    v, link = make()
+    lat, lon = 47.40, 8.55
+    v.receive(link.pack(m.MAVLink_command_int_message(
+        7, 1, m.MAV_FRAME_GLOBAL_INT, m.MAV_CMD_DO_SET_HOME, 0, 0, 0, 0, 0, 0,
+        round(lat * 1e7), round(lon * 1e7), 500.0)), 0.0)
+    (ack,) = link.take("COMMAND_ACK")
+    assert ack.command == m.MAV_CMD_DO_SET_HOME and ack.result == m.MAV_RESULT_ACCEPTED
+    assert v.home == pytest.approx((lat, lon, 500.0))
+    assert v.flight.geodetic() == pytest.approx((lat, lon, 500.0))  # on the ground: moved too
+    # MISSION_START needs arming and a mission
+    v.receive(link.pack(m.MAVLink_command_long_message(7, 1, 300, 0, 0, 0, 0, 0, 0, 0, 0)), 0.0)
+    assert link.take("COMMAND_ACK")[0].result == m.MAV_RESULT_DENIED
+    # reboot is refused while armed
+    v.receive(link.pack(m.MAVLink_command_long_message(7, 1, 400, 0, 1, 0, 0, 0, 0, 0, 0)), 0.0)
+    v.receive(link.pack(m.MAVLink_command_long_message(7, 1, 246, 0, 1, 0, 0, 0, 0, 0, 0)), 0.0)
+    assert [a.result for a in link.take("COMMAND_ACK")] == [m.MAV_RESULT_ACCEPTED,
+                                                            m.MAV_RESULT_DENIED]
