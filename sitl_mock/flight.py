@@ -99,11 +99,10 @@ class Flight:
     airborne: bool = False
     active: bool = False  # flying the mission (armed, AUTO)
     complete: bool = False
-    landed_after_mission: bool = False
+    landed: bool = False  # touched down at the end of a NAV_LAND
     items: list = field(default_factory=list)
     seq: int = 0
     commanded_speed_mps: float | None = None
-    _hold_left_s: float | None = None
     _orbit: tuple | None = None  # (ce, cn, radius, clockwise, u_target, seconds_left or None)
     _leg_from: tuple[float, float] | None = None
     _jumps: dict = field(default_factory=dict)
@@ -149,11 +148,11 @@ class Flight:
         """Begin flying ``items`` (stored Item objects) at ``first_seq``."""
         self.items = list(items)
         self._targets = {}
+        self.landed = False
         self.active = True
         self.complete = False
         self._jumps = {}
         self._orbit = None
-        self._hold_left_s = None
         self._landing = False
         self._leg_from = (self.e, self.n)
         return self._enter(first_seq)
@@ -168,7 +167,6 @@ class Flight:
     def set_seq(self, seq: int) -> list[Event]:
         """Jump to item ``seq`` (MISSION_SET_CURRENT while flying)."""
         self._orbit = None
-        self._hold_left_s = None
         self._landing = False
         self._leg_from = (self.e, self.n)
         self.complete = False
@@ -224,7 +222,6 @@ class Flight:
         events.append(Event("reached", self.seq))
         self._leg_from = (self.e, self.n)
         self._orbit = None
-        self._hold_left_s = None
         events.extend(self._enter(self.seq + 1))
 
     # --- physics -------------------------------------------------------------------------
@@ -303,7 +300,7 @@ class Flight:
                 self.airborne = False
                 self.active = False
                 self.complete = True
-                self.landed_after_mission = True
+                self.landed = True
                 self._landing = False
                 events.append(Event("reached", self.seq))
                 events.append(Event("landed", self.seq))
