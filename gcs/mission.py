@@ -408,6 +408,13 @@ def _check(steps, items, vp, vehicle, scenario, sample_m, tolerance_m) -> list[M
             fail(b, "segment", f"{leg} is {length:.3f} km long, more than max_segment_km = {cons.max_segment_km} "
                  "(eq. 17)")
         horiz_m = 1000.0 * math.hypot(*(pb[:2] - pa[:2]))
+        climb_m = 1000.0 * abs(float(pb[2] - pa[2]))
+        if horiz_m > 1e-6 and math.isfinite(speed) and speed > 0:
+            # at the commanded ground speed the vehicle must climb or sink this leg within its limit
+            rate = climb_m / horiz_m * speed
+            if rate > vehicle.max_climb_m_s + 1e-6:
+                fail(b, "climb", f"{leg} climbs or sinks {climb_m:.0f} m over {horiz_m:.0f} m: {rate:.1f} m/s at "
+                     f"{speed:.1f} m/s, more than max_climb_m_s = {vehicle.max_climb_m_s}")
         n = max(2, int(math.ceil(horiz_m / sample_m)) + 1)
         t = np.linspace(0.0, 1.0, n)
         xs = pa[0] + t * (pb[0] - pa[0])

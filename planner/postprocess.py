@@ -205,7 +205,7 @@ def limit_turns(space: Space, pts: np.ndarray, max_turn_deg: float, rounds: int 
             s_ = frac * min(la, lb)
             c1 = v + s_ * (a - v) / la
             c2 = v + s_ * (b - v) / lb
-            if np.linalg.norm(c2 - c1) < 2.0 * radius_km * np.tan(np.radians(ang[i - 1]) / 4.0):
+            if np.linalg.norm(c2 - c1) < max(radius_km, 2.0 * radius_km * np.tan(np.radians(ang[i - 1]) / 4.0)):
                 break  # shorter chords leave no room for the two new turns
             if space.segments_ok(np.stack([a, c1, c2]), np.stack([c1, c2, b])).all():
                 q = np.concatenate([p[:i], [c1, c2], p[i + 1 :]])
@@ -438,4 +438,10 @@ def check_path(space: Space, scenario: Scenario, ends: Ends, path: np.ndarray) -
         for i in np.nonzero(short > 1e-6)[0][:3]:
             out.append(f"leg {i + 1} is {1000 * seg[i]:.0f} m long; the turns at its ends need "
                        f"{1000 * (seg[i] + short[i]):.0f} m at turn radius {1000 * ends.turn_radius_km:.0f} m")
+        # a leg no longer than the acceptance radius (= turn radius) would be skipped in flight
+        for i in range(first, last):
+            if 1e-6 < seg[i] <= ends.turn_radius_km:
+                out.append(f"leg {i + 1} is {1000 * seg[i]:.0f} m long, not longer than the turn radius "
+                           f"{1000 * ends.turn_radius_km:.0f} m (the waypoint would be skipped)")
+                break
     return out

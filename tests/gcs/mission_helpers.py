@@ -18,7 +18,7 @@ def load(name: str) -> planner.Scenario:
     return planner.load_scenario(MISSIONS / name)
 
 
-def climb_cruise_path(scenario, start, goal, cruise_km=1.3, leg_km=1.4, climb_km=0.35):
+def climb_cruise_path(scenario, start, goal, cruise_km=1.3, leg_km=1.4, climb_km=0.2):
     """Take-off at ``start``, vertical climb to terrain + clearance, then straight (in x, y) to
     ``goal`` in legs of about ``leg_km``, climbing at most ``climb_km`` per leg up to ``cruise_km``
     and descending to the goal's altitude over the last legs."""

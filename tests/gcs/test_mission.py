@@ -169,13 +169,13 @@ def test_landing_leg_becomes_nav_land(s2):
     p = climb_cruise_path(s2, v.start_km, v.goal_km)
     gx, gy = p[-1, :2]
     ground = float(s2.terrain.height_km(gx, gy))
-    p = np.vstack([p[:-1], [gx, gy, 0.5], [gx, gy, ground]])  # descend to 0.5 km, then land vertically
+    p = np.vstack([p[:-1], [gx, gy, 0.9], [gx, gy, ground]])  # descend to 0.9 km, then land vertically
     plan = make_plan(s2, {1: p})
     sc = with_mission(s2.replace(vehicles=(v,)), end="land")
     m = build_missions(plan, sc)[1]
     assert m.items[-1].command == MAV.MAV_CMD_NAV_LAND
     assert m.items[-1].z == pytest.approx(1000 * (ground - p[0, 2]), abs=1e-3)
-    assert item_local_km(m.items[-2], sc, p[0, 2])[2] == pytest.approx(0.5, abs=1e-6)
+    assert item_local_km(m.items[-2], sc, p[0, 2])[2] == pytest.approx(0.9, abs=1e-6)
     # loiter over the top of the descent leg instead
     m = build_missions(plan, with_mission(sc, end="loiter"))[1]
     assert m.items[-1].command == MAV.MAV_CMD_NAV_LOITER_UNLIM
