@@ -156,7 +156,8 @@ class _Reader:
         self.path = path
 
     def fail(self, where: str, msg: str):
-        raise ScenarioError(f"{self.path}: {where}: {msg}")
+        sep = " " if msg.startswith("= ") else ": "  # "key = value is ..." reads as one phrase
+        raise ScenarioError(f"{self.path}: {where}{sep}{msg}")
 
     def table(self, doc, key, where="", required=True):
         name = f"[{key}]" if not where else f"{where}.{key}"

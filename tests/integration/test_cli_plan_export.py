@@ -64,7 +64,7 @@ def test_plan_bad_scenario_names_key_and_range(tmp_path, capsys):
     bad.write_text(SCENARIO2.read_text().replace("clearance_km = 0.1 ", "clearance_km = -0.1 "))
     code, out, err = run(capsys, "plan", bad)
     assert code == 2
-    assert error_line(err) == (f"gcs plan: error: {bad}: [constraints] clearance_km: = -0.1 is out of range "
+    assert error_line(err) == (f"gcs plan: error: {bad}: [constraints] clearance_km = -0.1 is out of range "
                                "(valid: [0, 2.0))")
 
 
