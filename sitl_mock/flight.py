@@ -9,7 +9,9 @@ seconds:
   coordinated-turn rate  omega = g tan(phi_max) / v  (g = 9.80665 m/s^2, phi_max the bank limit,
   v the horizontal speed in m/s);
 * position  e += v sin(psi) dt,  n += v cos(psi) dt;
-* altitude  u += clip(u_target - u, -sink_rate dt, +climb_rate dt);
+* altitude  u += clip(u_target - u, -sink_rate dt, +climb_rate dt), where on a waypoint leg
+  u_target slides linearly from the leg's start altitude to the waypoint's with the horizontal
+  progress along the leg (as ArduPlane's altitude slope and a multirotor's straight 3D leg do);
 * a waypoint is reached within its acceptance radius (param2, or the default) or once past the
   line through it perpendicular to the leg (as ArduPlane does, so a waypoint inside the turning
   circle is not orbited forever).
@@ -155,6 +157,7 @@ class Flight:
         self._orbit = None
         self._landing = False
         self._leg_from = (self.e, self.n)
+        self._leg_from_u = self.u
         return self._enter(first_seq)
 
     def stop(self) -> None:
@@ -169,6 +172,7 @@ class Flight:
         self._orbit = None
         self._landing = False
         self._leg_from = (self.e, self.n)
+        self._leg_from_u = self.u
         self.complete = False
         return self._enter(seq)
 
@@ -221,8 +225,21 @@ class Flight:
     def _advance(self, events: list[Event]) -> None:
         events.append(Event("reached", self.seq))
         self._leg_from = (self.e, self.n)
+        self._leg_from_u = self.u
         self._orbit = None
         events.extend(self._enter(self.seq + 1))
+
+    def _slope_target(self, te: float, tn: float, tu: float) -> float:
+        """Altitude target (m) on the leg toward (te, tn, tu): linear in horizontal progress."""
+        if not self._leg_from or getattr(self, "_leg_from_u", None) is None:
+            return tu
+        fe, fn = self._leg_from
+        total = math.hypot(te - fe, tn - fn)
+        if total < 1e-6:
+            return tu
+        left = math.hypot(te - self.e, tn - self.n)
+        frac = min(1.0, max(0.0, 1.0 - left / total))
+        return self._leg_from_u + frac * (tu - self._leg_from_u)
 
     # --- physics -------------------------------------------------------------------------
     def _steer(self, course_rad: float, dt: float) -> None:
@@ -310,7 +327,7 @@ class Flight:
         self.speed_mps = self._cruise()
         de, dn = te - self.e, tn - self.n
         self._steer(math.atan2(de, dn), dt)
-        self._climb(tu, dt)
+        self._climb(self._slope_target(te, tn, tu), dt)
         self._move(dt)
         dist = math.hypot(te - self.e, tn - self.n)
         radius = it.param2 if (cmd == m.MAV_CMD_NAV_WAYPOINT and it.param2 > 0) \

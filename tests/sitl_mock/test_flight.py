@@ -131,3 +131,36 @@ def test_geodesy_round_trip_of_absolute_and_relative_frames():
     it_rel = wp(0, 1500, -800, 50.0, frame=m.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT)
     f.e, f.n, f.u = f.item_target(it_rel)
     assert f.geodetic()[2] == pytest.approx(HOME[2] + 50.0, abs=1e-6)
+
+
+def test_altitude_follows_the_leg_linearly_not_a_staircase():
+    """Between two waypoints 2 km apart and 100 m apart in height the altitude rises in step with
+    the horizontal progress (a straight 3D leg), not at full climb rate and then level."""
+    import math
+
+    from pymavlink.dialects.v20 import common as m
+
+    from sitl_mock.flight import Flight, FlightParams
+    from sitl_mock.mission import Item
+
+    home = (-35.0, 149.0, 500.0)
+    f = Flight(FlightParams(cruise_speed_mps=20.0, climb_rate_mps=5.0), home)
+
+    def wp(seq, n_m, alt):
+        lat = home[0] + n_m / 111_320.0
+        return Item(seq, m.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT, m.MAV_CMD_NAV_WAYPOINT, 0, 1, 0, 30, 0, 0,
+                    int(round(lat * 1e7)), int(round(home[1] * 1e7)), alt, 0)
+
+    items = [Item(0, m.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT, m.MAV_CMD_NAV_TAKEOFF, 0, 1, 0, 0, 0, 0,
+                  int(home[0] * 1e7), int(home[1] * 1e7), 100.0, 0), wp(1, 1000, 100.0), wp(2, 3000, 200.0)]
+    f.start(items, 0)
+    samples = []
+    for _ in range(4000):
+        f.step(0.1)
+        if f.seq == 2:
+            samples.append((f.n, f.u))
+        if f.complete or f.seq > 2:
+            break
+    mid = [u for n, u in samples if abs(n - 2000.0) < 15.0]
+    assert mid, "never crossed the middle of the leg"
+    assert math.isclose(mid[0], 150.0, abs_tol=8.0)  # halfway along, halfway up
