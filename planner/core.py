@@ -26,6 +26,7 @@ from .validity import Space
 
 N_FRACTIONS = 48  # samples along a route for the cooperation penalty
 SEPARATION_DT_S = 0.25  # time step of the separation check (0.25 s is < 10 m at 40 m/s)
+SEPARATION_TOL_KM = 1e-6  # 1 mm of floating-point slack (goals may sit exactly d apart)
 
 
 @dataclass
@@ -148,8 +149,8 @@ def plan(scenario: Scenario, *, rng=None, callback=None) -> PlanResult:
     if conflict is not None:
         a, b, t, d, need = conflict
         violations.append(
-            f"UAV {scenario.vehicles[a].sysid} and UAV {scenario.vehicles[b].sysid} are {d:.3f} km apart at "
-            f"t = {t:.1f} s; d_ss requires {need:.3f} km (after {repairs} re-plans)"
+            f"UAV {scenario.vehicles[a].sysid} and UAV {scenario.vehicles[b].sysid} are {1000 * d:.1f} m apart at "
+            f"t = {t:.1f} s; d_ss requires {1000 * need:.1f} m (after {repairs} re-plans)"
         )
 
     vplans = []
@@ -392,11 +393,11 @@ def shortfall_fn(scenario: Scenario, others, n: int = 800):
 
     def shortfall(path):
         ps = per_sample(path)
-        return float((np.where(ps > 1e-9, ps, 0.0) * wgt).sum() * path_length_km(path))
+        return float((np.where(ps > SEPARATION_TOL_KM, ps, 0.0) * wgt).sum() * path_length_km(path))
 
     def region(path):
         """(first, last) fraction of flight where the separation falls short."""
-        bad = np.nonzero(per_sample(path) > 1e-9)[0]
+        bad = np.nonzero(per_sample(path) > SEPARATION_TOL_KM)[0]
         return (float(f[bad[0]]), float(f[bad[-1]])) if len(bad) else (1.0, 0.0)
 
     shortfall.region = region
@@ -474,7 +475,7 @@ def separation_conflict(scenario: Scenario, paths, speeds):
     for a, b, t, d, need in _separations(scenario, paths, speeds):
         short = need - d
         i = int(np.argmax(short))
-        if short[i] > 1e-9 and (worst is None or short[i] > worst[4] - worst[3]):
+        if short[i] > SEPARATION_TOL_KM and (worst is None or short[i] > worst[4] - worst[3]):
             worst = (a, b, float(t[i]), float(d[i]), float(need[i]))
     return worst
 

@@ -77,7 +77,7 @@ def test_paper_scenario2_plans_cooperatively(scenario2, plan2):
     assert max(arr) - min(arr) < 1e-6  # equal arrival is within the speed limits here
     # separation d_ss(t) holds in time, re-checked independently of plan()
     dmin, margin, conflict = separation_summary(scenario2, [v.path_km for v in r.vehicles], [v.speed_m_s for v in r.vehicles])
-    assert conflict is None and margin >= -1e-9
+    assert conflict is None and margin >= -1e-6  # 1 mm floating-point slack
     assert r.min_separation_km == pytest.approx(dmin)
     assert r.best_sysid in (1, 2, 3)
     best = min(r.vehicles, key=lambda v: v.length_km / v.straight_km)
