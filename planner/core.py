@@ -382,7 +382,8 @@ def shortfall_fn(scenario: Scenario, others, n: int = 800):
     c = scenario.constraints
     # include both sides of T_lm so the step of d_ss(t) is sampled exactly where it bites
     # denser near the end too: the UAVs converge on their goals there
-    f = np.unique(np.concatenate([np.linspace(0.0, 1.0, n), np.linspace(0.97, 1.0, n // 8), [c.final_phase_fraction]]))
+    f = np.unique(np.concatenate([np.linspace(0.0, 1.0, n), np.linspace(0.97, 1.0, n // 8),
+                                  np.linspace(0.995, 1.0, 50), [c.final_phase_fraction]]))
     need = np.where(f <= c.final_phase_fraction + 1e-9, c.safe_distance_km, c.final_safe_distance_km)
     wgt = np.gradient(f)  # quadrature weights for the uneven samples
     fixed = [_at_fractions(np.asarray(p, float), f) for p in others]
