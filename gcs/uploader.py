@@ -98,6 +98,14 @@ class UploadSettings:
     1500 ms); then ``srtt + 4 rttvar`` clamped to [``rto_min_s``, ``rto_max_s``], multiplied
     by ``backoff`` per consecutive retry.  A transfer gives up after ``max_retries``
     consecutive re-sends or ``stall_timeout_s`` without progress, whichever comes first.
+    A mid-mission item is re-sent unasked ``fast_resends`` times at that timeout, then at
+    least ``slow_resend_s`` apart (the vehicle's own re-request should come first).
+    After ``final_resends`` unanswered re-sends of the last item the attempt ends.
+    A failed upload is retried up to ``upload_attempts`` times in all, plus up to
+    ``final_ack_attempts`` more for attempts where every item was taken and only the final
+    MISSION_ACK never came.  A download whose ``download_restart_after`` re-requests in a row
+    went unanswered starts over with MISSION_REQUEST_LIST (at most ``download_restarts``
+    times): the vehicle may have timed out its side.
     """
 
     discover_timeout_s: float = 5.0
@@ -109,6 +117,12 @@ class UploadSettings:
     min_retries: int = 4
     stall_timeout_s: float = 6.0
     upload_attempts: int = 3
+    final_ack_attempts: int = 4
+    fast_resends: int = 2
+    final_resends: int = 6
+    slow_resend_s: float = 1.0
+    download_restart_after: int = 8
+    download_restarts: int = 3
     no_space_retry_s: float = 8.0
     no_space_backoff_s: float = 0.5
     verify: bool = True
@@ -170,14 +184,29 @@ class RttEstimator:
         self.s = settings
         self.srtt: float | None = None
         self.rttvar = 0.0
+        self.provisional = False  # srtt so far only from upper-bound samples
 
-    def sample(self, rtt_s: float) -> None:
+    def sample(self, rtt_s: float, upper_bound: bool = False) -> None:
+        """One measurement.  ``upper_bound``: the reply may have been sent on the vehicle's own
+        retry timer (e.g. a MISSION_COUNT MAVSDK re-sends every 0.5 s after ours was lost, or
+        a periodic HEARTBEAT), so the true RTT is at most ``rtt_s``: such a sample may lower
+        the estimate but never raise it.  The first clean sample replaces an estimate made
+        only of upper bounds."""
         rtt_s = max(0.0, rtt_s)
         if self.srtt is None:
-            self.srtt, self.rttvar = rtt_s, rtt_s / 2
-        else:
-            self.rttvar = 0.75 * self.rttvar + 0.25 * abs(self.srtt - rtt_s)
-            self.srtt = 0.875 * self.srtt + 0.125 * rtt_s
+            self.srtt, self.rttvar, self.provisional = rtt_s, rtt_s / 2, upper_bound
+            return
+        if upper_bound:
+            if rtt_s >= self.srtt:
+                return
+            if self.provisional:
+                self.srtt, self.rttvar = rtt_s, rtt_s / 2
+                return
+        elif self.provisional:
+            self.srtt, self.rttvar, self.provisional = rtt_s, rtt_s / 2, False
+            return
+        self.rttvar = 0.75 * self.rttvar + 0.25 * abs(self.srtt - rtt_s)
+        self.srtt = 0.875 * self.srtt + 0.125 * rtt_s
 
     def rto(self, retries: int = 0) -> float:
         """Timeout before the next re-send, after ``retries`` consecutive re-sends."""
@@ -258,11 +287,13 @@ class _Op:
         self._sent_fresh = fresh
         self.deadline = now + self.rtt.rto(self._consecutive)
 
-    def _progress(self, now: float) -> None:
+    def _progress(self, now: float, upper_bound: bool = False) -> None:
         # Karn's rule, except while nothing was measured yet: then the time since the last
-        # (re-)send is better than the 1.5 s default.
-        if self._sent_fresh or self.rtt.srtt is None:
-            self.rtt.sample(now - self._sent_at)
+        # (re-)send is an upper bound, better than the 1.5 s default.
+        if self._sent_fresh:
+            self.rtt.sample(now - self._sent_at, upper_bound)
+        elif self.rtt.srtt is None:
+            self.rtt.sample(now - self._sent_at, upper_bound=True)
         self._consecutive = 0
         self._progress_at = now
 
@@ -360,7 +391,9 @@ class UploadOp(_Op):
             new = seq not in self.requested
             if new and seq > self.highest:
                 if seq == self.highest + 1:
-                    self._progress(now)  # samples the RTT if the last item went out once
+                    # Samples the RTT if the last item went out once; the first request may
+                    # come on the vehicle's retry timer (ours or its request lost): a bound.
+                    self._progress(now, upper_bound=self.highest < 0)
                 else:
                     self._consecutive, self._progress_at = 0, now
                 self.highest = seq
@@ -372,8 +405,12 @@ class UploadOp(_Op):
                     self.progress(seq, self.count)
             else:
                 # A duplicate or an older request: answer it, keep the stall timer as it is.
+                # The vehicle re-requested on its own timer, so the reply to this answer is no
+                # clean RTT sample (Karn's rule for the vehicle's retransmissions).
                 self.requested.add(seq)
                 self.state = "items"
+                if seq == self.highest:
+                    self._sent_at, self._sent_fresh = now, False
             return [self._item_msg(seq)]
         if kind == "MISSION_ACK":
             if getattr(msg, "target_system", GCS_SYSID) == 0:
@@ -423,6 +460,13 @@ class UploadOp(_Op):
             self._progress_at = now
             self._arm(now, fresh=False)
             return [self._count_msg()]
+        if (self.state == "items" and len(self.requested) == self.count
+                and self._consecutive >= self.s.final_resends and not self.premature_ack):
+            # Every item was taken and the last one re-sent unanswered: the final ACK was
+            # lost and this vehicle does not repeat it (MAVSDK).  A new attempt is faster.
+            return self._finish(UploadResult.TIMEOUT,
+                                f"stalled after {self.count}/{self.count} items: no final "
+                                f"MISSION_ACK after {self._consecutive} re-sends of the last")
         if not self._retry_allowed(now):
             if self.premature_ack:
                 return self._finish(UploadResult.PROTOCOL_ERROR,
@@ -439,6 +483,13 @@ class UploadOp(_Op):
             self._arm(now, fresh=False)
             return [self._count_msg()]
         self._arm(now, fresh=False)
+        if self.last_sent < self.count - 1 and self._consecutive >= self.s.fast_resends:
+            # Still no request for the next item: more likely that request was lost than
+            # our copies.  A vehicle that drops the duplicate and restarts its own re-request
+            # timer on every item it receives (MAVSDK: 0.5 s) would never re-request while
+            # we keep re-sending quickly, so give it room.  (The last item has no such risk:
+            # either it is still wanted or the transfer is over.)
+            self.deadline = max(self.deadline, now + self.s.slow_resend_s)
         return [self._item_msg(self.last_sent)]
 
 
@@ -457,6 +508,7 @@ class DownloadOp(_Op):
         self.items: list[MissionItem] = []
         self.opaque_id = 0
         self.state = "idle"
+        self.restarts = 0
 
     def _request_list(self):
         return mavlink2.MAVLink_mission_request_list_message(self.sysid, self.comp,
@@ -480,15 +532,18 @@ class DownloadOp(_Op):
             return []
         kind = msg.get_type()
         if kind == "MISSION_COUNT" and self.state == "list":
-            self._progress(now)
-            self.count = int(msg.count)
-            self.opaque_id = opaque_id_of(msg)
-            if self.count == 0:
-                self._finish(UploadResult.ACCEPTED, "vehicle has no mission")
-                return [self.ack()]
-            self.state = "items"
-            self._arm(now, fresh=True)
-            return [self._request(0)]
+            # The vehicle re-sends MISSION_COUNT on its own timer when ours was lost: a bound.
+            self._progress(now, upper_bound=True)
+            return self._take_count(msg, now)
+        if kind == "MISSION_COUNT" and self.state == "items":
+            if int(msg.count) != self.count:
+                return self._take_count(msg, now)  # the mission changed: start over
+            if not self.items:
+                # Still re-sent: our first MISSION_REQUEST_INT was lost.  Ask again now
+                # rather than at our timeout (the vehicle's own retries are limited).
+                self._arm(now, fresh=False)
+                return [self._request(0)]
+            return []  # a late duplicate
         if kind in ("MISSION_ITEM_INT", "MISSION_ITEM") and self.state == "items":
             seq = int(msg.seq)
             if seq != len(self.items):
@@ -508,20 +563,45 @@ class DownloadOp(_Op):
                 return [self.ack()]
             self._arm(now, fresh=True)
             return [self._request(len(self.items))]
-        if kind == "MISSION_ACK" and int(msg.type) != 0 and self.state == "list":
-            # Only an answer to REQUEST_LIST ends a download; once items flow, an error ACK is
-            # a late duplicate from an earlier transfer (re-requests are bounded anyway).
+        if kind == "MISSION_ACK" and int(msg.type) != 0 and self.state == "list" \
+                and self.restarts == 0:
+            # Only an answer to the first REQUEST_LIST ends a download; once items flow (or
+            # after a restart), an error ACK is a late duplicate from an earlier transfer
+            # (re-requests are bounded anyway).
             res = result_from_ack(int(msg.type))
             return self._finish(res, f"vehicle answered {res.value} to the download")
         return []
 
+    def _take_count(self, msg, now) -> list:
+        self.count = int(msg.count)
+        self.opaque_id = opaque_id_of(msg)
+        self.items = []
+        if self.count == 0:
+            self._finish(UploadResult.ACCEPTED, "vehicle has no mission")
+            return [self.ack()]
+        self.state = "items"
+        self._arm(now, fresh=True)
+        return [self._request(0)]
+
     def poll(self, now):
         if self.done or now < self.deadline:
             return []
+        if (self.state == "items" and self._consecutive >= self.s.download_restart_after
+                and self.restarts < self.s.download_restarts):
+            # Nothing answers the re-requests: the vehicle may have timed out its side of the
+            # transfer (MAVSDK gives up after 5 x 0.5 s, or after 5 copies of one item, and
+            # then ignores MISSION_REQUEST_INT).  Start over with MISSION_REQUEST_LIST.
+            self.restarts += 1
+            self._retry(now)
+            self._consecutive = 0
+            self.state = "list"
+            self._arm(now, fresh=False)
+            return [self._request_list()]
         if not self._retry_allowed(now):
             return self._finish(UploadResult.TIMEOUT,
                                 "no MISSION_COUNT" if self.state == "list" else
-                                f"download stalled at item {len(self.items)}/{self.count}")
+                                f"download stalled at item {len(self.items)}/{self.count}"
+                                + (f" after {self.restarts} restarts" if self.restarts else ""))
         self._retry(now)
         self._arm(now, fresh=False)
         return [self._request_list() if self.state == "list" else self._request(len(self.items))]
@@ -682,6 +762,7 @@ class VehicleJob:
         self.touched = False  # did any upload attempt get past MISSION_COUNT?
         self.backup_attempts = 0
         self.verify_attempts = 1
+        self.ack_lost = 0  # upload attempts that ended with every item taken but no ACK
 
     # -- vehicle traits -------------------------------------------------------------------
     @property
@@ -724,8 +805,10 @@ class VehicleJob:
                 self.autopilot = int(msg.autopilot)
                 if self.phase == "discover":
                     # We asked for this HEARTBEAT at start: a first (upper-bound) RTT sample.
+                    # An upper bound only: a vehicle that does not answer the request (MAVSDK)
+                    # is heard on its 1 Hz HEARTBEAT instead.
                     if now - self.started_at < self.s.rto_initial_s and self.rtt.srtt is None:
-                        self.rtt.sample(now - self.started_at)
+                        self.rtt.sample(now - self.started_at, upper_bound=True)
                     return self._after_discovery(now)
             return []
         if self.op is None:
@@ -747,6 +830,13 @@ class VehicleJob:
         dl = self.last_download_ack
         if dl is not None and dl is not self.op and kind == "MISSION_ITEM_INT" \
                 and _mtype(msg) == dl.mission_type and dl.count and int(msg.seq) == dl.count - 1:
+            return [dl.ack()]
+        if dl is not None and dl.done and not isinstance(self.op, DownloadOp) \
+                and kind == "MISSION_COUNT" and _mtype(msg) == dl.mission_type \
+                and int(msg.count) == dl.count:
+            # The vehicle re-sends the MISSION_COUNT of a download we finished: our final ACK
+            # was lost and it is still waiting (MAVSDK: busy for 2.5 s, holding back our
+            # upload).  ACK again.
             return [dl.ack()]
         return []
 
@@ -877,8 +967,14 @@ class VehicleJob:
         return self._end(UploadResult.ERROR, f"internal: unknown phase {phase}", now)
 
     def _upload_failed(self, result, message, op: UploadOp | None, now) -> list:
-        if result in _RETRYABLE and self.attempts < self.s.upload_attempts \
-                and not self._silent(now):
+        if (op is not None and result is UploadResult.TIMEOUT and op.count
+                and len(op.requested) == op.count):
+            # Every item was taken, only the final MISSION_ACK is missing: lost on the way
+            # (MAVSDK sends it once and answers no re-sent item after it).  Only a new
+            # upload can get one; these attempts have their own budget.
+            self.ack_lost += 1
+        budget = self.s.upload_attempts + min(self.ack_lost, self.s.final_ack_attempts)
+        if result in _RETRYABLE and self.attempts < budget and not self._silent(now):
             return self._start_upload(now)
         self.failure = (result, message)
         if not self.touched:
