@@ -255,6 +255,63 @@ def test_rtt_estimator_adapts_and_clamps():
     assert r2.rto() == S.rto_min_s
 
 
+def test_rtt_upper_bound_samples_only_lower_the_estimate():
+    r = RttEstimator(S)
+    r.sample(1.0, upper_bound=True)  # e.g. discovery answered by a periodic 1 Hz HEARTBEAT
+    assert r.provisional
+    r.sample(0.002)  # the first clean sample replaces it
+    assert r.srtt == pytest.approx(0.002) and not r.provisional
+    r.sample(0.5, upper_bound=True)  # a MISSION_COUNT the vehicle re-sent on its 0.5 s timer
+    assert r.srtt == pytest.approx(0.002) and r.rto() == S.rto_min_s
+    r.sample(0.001, upper_bound=True)  # a lower bound still informs
+    assert r.srtt < 0.002
+
+
+def test_vehicle_rerequest_is_not_sampled():
+    """Item 1 lost, the vehicle re-requests it on its own 0.5 s timer: the request for item 2
+    must not yield a 0.5 s RTT sample (Karn's rule for the vehicle's retransmissions)."""
+    op = UploadOp(1, items(4), S)
+    op.start(0.0)
+    op.on_message(req(0), 0.001)
+    op.on_message(req(1), 0.002)
+    srtt = op.rtt.srtt
+    op.on_message(req(1), 0.502)
+    op.on_message(req(2), 0.503)
+    assert op.rtt.srtt == pytest.approx(srtt)
+
+
+def test_mid_mission_resends_leave_room_for_the_vehicle():
+    """MAVSDK drops a duplicate item but restarts its own re-request timer on each: after
+    ``fast_resends`` quick re-sends, the next come at least ``slow_resend_s`` apart."""
+    op = UploadOp(1, items(5), S)
+    op.start(0.0)
+    op.on_message(req(0), 0.001)
+    op.on_message(req(1), 0.002)
+    times, t = [], 0.002
+    while len(times) < 4:
+        t += 0.001
+        if op.poll(t):
+            times.append(t)
+    gaps = [b - a for a, b in zip([0.002] + times, times)]
+    assert all(g < 0.2 for g in gaps[:S.fast_resends])
+    assert all(g >= S.slow_resend_s - 0.002 for g in gaps[S.fast_resends:])
+    assert not op.done
+
+
+def test_lost_final_ack_ends_the_attempt_after_final_resends():
+    op = UploadOp(1, items(2), S)
+    op.start(0.0)
+    op.on_message(req(0), 0.001)
+    op.on_message(req(1), 0.002)
+    t, sent = 0.002, 0
+    while not op.done:
+        t += 0.001
+        sent += len(op.poll(t))
+        assert t < 2.0
+    assert op.result is UploadResult.TIMEOUT and sent == S.final_resends
+    assert "final MISSION_ACK" in op.message
+
+
 # --------------------------------------------------------------------------- DownloadOp ----
 
 def count_msg(n, sysid=1, mtype=0):
@@ -300,6 +357,59 @@ def test_download_empty_and_error_and_timeout():
         t += 0.05
         op.poll(t)
     assert op.result is UploadResult.TIMEOUT and op.retries == 3
+
+
+def test_download_restarts_when_the_vehicle_gave_up_its_side():
+    """MAVSDK's server gives up a download (5 x 0.5 s, or 5 copies of one item) and then
+    ignores MISSION_REQUEST_INT: after ``download_restart_after`` unanswered re-requests the
+    download starts over with MISSION_REQUEST_LIST and completes."""
+    its = items(3)
+    op = DownloadOp(1, S)
+    op.start(0)
+    op.on_message(count_msg(3), 0.001)
+    op.on_message(item_msg(its[0]), 0.002)
+    t, rereq = 0.002, 0
+    while True:
+        t += 0.001
+        out = op.poll(t)
+        if out and out[0].get_type() == "MISSION_REQUEST_LIST":
+            break
+        rereq += sum(1 for m in out if m.get_type() == "MISSION_REQUEST_INT")
+        assert t < 5 and not op.done
+    assert rereq == S.download_restart_after and op.restarts == 1
+    assert op.on_message(ack(1), t) == [] and not op.done  # a stale error ACK: ignored
+    assert op.on_message(count_msg(3), t + 0.001)[0].seq == 0  # from the start
+    for it in its:
+        out = op.on_message(item_msg(it), t + 0.002)
+    assert types(out) == ["MISSION_ACK"] and op.result.ok
+    assert compare_items(its, op.items) == []
+
+
+def test_download_restarts_are_bounded():
+    op = DownloadOp(1, S)
+    op.start(0)
+    op.on_message(count_msg(3), 0.001)
+    t = 0.001
+    while not op.done:
+        t += 0.005
+        for m in op.poll(t):
+            if m.get_type() == "MISSION_REQUEST_LIST":
+                op.on_message(count_msg(3), t)  # the COUNT comes, the items never do
+        assert t < 60
+    assert op.result is UploadResult.TIMEOUT and op.restarts == S.download_restarts
+
+
+def test_download_duplicate_count_rerequests_first_item_at_once():
+    its = items(2)
+    op = DownloadOp(1, S)
+    op.start(0)
+    assert op.on_message(count_msg(2), 0.001)[0].seq == 0
+    again = op.on_message(count_msg(2), 0.5)  # re-sent: our request was lost
+    assert types(again) == ["MISSION_REQUEST_INT"] and again[0].seq == 0
+    op.on_message(item_msg(its[0]), 0.501)
+    assert op.on_message(count_msg(2), 0.502) == []  # late duplicate once items flow
+    assert types(op.on_message(item_msg(its[1]), 0.503)) == ["MISSION_ACK"]
+    assert op.result.ok
 
 
 def test_download_converts_legacy_mission_item():
