@@ -98,8 +98,9 @@ class UploadSettings:
     1500 ms); then ``srtt + 4 rttvar`` clamped to [``rto_min_s``, ``rto_max_s``], multiplied
     by ``backoff`` per consecutive retry.  A transfer gives up after ``max_retries``
     consecutive re-sends or ``stall_timeout_s`` without progress, whichever comes first.
-    A mid-mission item is re-sent unasked ``fast_resends`` times at that timeout, then at
-    least ``slow_resend_s`` apart (the vehicle's own re-request should come first).
+    A mid-mission item is re-sent unasked ``fast_resends`` times at that timeout, then
+    ``slow_resends`` times at least ``slow_resend_s`` apart (the vehicle's own re-request
+    should come first); then the attempt ends (the vehicle forgot the transfer).
     After ``final_resends`` unanswered re-sends of the last item the attempt ends.
     A failed upload is retried up to ``upload_attempts`` times in all, plus up to
     ``final_ack_attempts`` more for attempts where every item was taken and only the final
@@ -119,8 +120,9 @@ class UploadSettings:
     upload_attempts: int = 3
     final_ack_attempts: int = 4
     fast_resends: int = 2
+    slow_resends: int = 6
     final_resends: int = 6
-    slow_resend_s: float = 1.0
+    slow_resend_s: float = 0.75
     download_restart_after: int = 8
     download_restarts: int = 3
     no_space_retry_s: float = 8.0
@@ -467,6 +469,17 @@ class UploadOp(_Op):
             return self._finish(UploadResult.TIMEOUT,
                                 f"stalled after {self.count}/{self.count} items: no final "
                                 f"MISSION_ACK after {self._consecutive} re-sends of the last")
+        if (self.state == "items" and self.last_sent is not None
+                and self.last_sent < self.count - 1
+                and self._consecutive >= self.s.fast_resends + self.s.slow_resends):
+            # Neither our copies nor the vehicle's own timer moved it on: it has most likely
+            # forgotten the transfer (rebooted, cancelled).  A new attempt is faster.
+            if self.premature_ack:
+                return self._finish(UploadResult.PROTOCOL_ERROR,
+                                    "vehicle sent ACCEPTED before requesting every item")
+            return self._finish(UploadResult.TIMEOUT,
+                                f"stalled after {len(self.requested)}/{self.count} items "
+                                f"({self._consecutive} re-sends)")
         if not self._retry_allowed(now):
             if self.premature_ack:
                 return self._finish(UploadResult.PROTOCOL_ERROR,
@@ -490,6 +503,7 @@ class UploadOp(_Op):
             # we keep re-sending quickly, so give it room.  (The last item has no such risk:
             # either it is still wanted or the transfer is over.)
             self.deadline = max(self.deadline, now + self.s.slow_resend_s)
+            # (the vehicle's timer plus a reply must fit in the gap)
         return [self._item_msg(self.last_sent)]
 
 

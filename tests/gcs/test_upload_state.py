@@ -296,6 +296,13 @@ def test_mid_mission_resends_leave_room_for_the_vehicle():
     assert all(g < 0.2 for g in gaps[:S.fast_resends])
     assert all(g >= S.slow_resend_s - 0.002 for g in gaps[S.fast_resends:])
     assert not op.done
+    while not op.done:  # a vehicle that forgot the transfer: the attempt ends, bounded
+        t += 0.001
+        if op.poll(t):
+            times.append(t)
+        assert t < 10
+    assert op.result is UploadResult.TIMEOUT
+    assert len(times) == S.fast_resends + S.slow_resends
 
 
 def test_lost_final_ack_ends_the_attempt_after_final_resends():
