@@ -16,7 +16,7 @@ MockFleet = sitl_mock.MockFleet
 pytestmark = pytest.mark.timeout(60)
 SYSIDS = (1, 2, 3)
 KEY = bytes(range(1, 33))
-QUICK_FAIL = UploadSettings(discover_timeout_s=2.0, stall_timeout_s=1.0, min_retries=2,
+QUICK_FAIL = UploadSettings(discover_timeout_s=1.0, stall_timeout_s=1.0, min_retries=2,
                             upload_attempts=1)
 
 
