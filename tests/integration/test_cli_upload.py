@@ -162,15 +162,15 @@ def test_fly_plans_exports_uploads(tmp_path, capsys):
 
 
 def test_fly_stops_before_upload_when_a_check_fails(tmp_path, capsys):
-    """A turn limit the mission builder cannot meet (bank 5 deg: turn radius ~1 km) stops fly before upload."""
-    sc = tmp_path / "wide_turns.toml"
-    sc.write_text(SCENARIO2.read_text().replace("max_bank_deg = 30.0", "max_bank_deg = 5.0"))
+    """A limit only the mission builder knows (at most 10 items; the plan needs more) stops fly before upload."""
+    sc = tmp_path / "few_items.toml"
+    sc.write_text(SCENARIO2.read_text().replace("takeoff_alt_m = 100.0", "takeoff_alt_m = 100.0\nmax_items = 10"))
     with MockFleet(sysids=(1, 2, 3)) as fleet:
         code, out, err = run(capsys, "fly", sc, "--connect", fleet.urls[1], "--out", tmp_path / "o")
         assert code == 1
         line = error_line(err)
         assert line.startswith("gcs fly: error: mission check failed, nothing uploaded: vehicle ")
-        assert "turn radius" in line
+        assert "more than [mission] max_items = 10" in line
         assert all(fleet.mission(s) == [] for s in (1, 2, 3))
         assert fleet.stats(1)["received"] == 0
 
