@@ -203,16 +203,26 @@ class MissionServer:
         """The items as a download reports them (ArduPilot: item 0 = home, frames without
         the _INT suffix; an empty ArduPilot mission still reports home); ``current`` is 1 on
         the current item only."""
-        items = list(self.store[mission_type])
-        if mission_type == MISSION and self.p.seq0_is_home:
+        return [self.reported_item(mission_type, i) for i in range(self.reported_count(mission_type))]
+
+    def reported_count(self, mission_type: int = MISSION) -> int:
+        """How many items a download reports (ArduPilot always reports at least its home)."""
+        n = len(self.store[mission_type])
+        return max(n, 1) if mission_type == MISSION and self.p.seq0_is_home else n
+
+    def reported_item(self, mission_type: int, seq: int) -> Item:
+        """Item ``seq`` as a download reports it (see :meth:`reported`); one item is built per
+        request, so a download costs O(n), not O(n^2)."""
+        if mission_type == MISSION and self.p.seq0_is_home and seq == 0:
             lat, lon, alt = self._home()
-            home = Item(0, m.MAV_FRAME_GLOBAL, m.MAV_CMD_NAV_WAYPOINT, 0, 1, 0.0, 0.0, 0.0, 0.0,
-                        int(lat), int(lon), float(alt), MISSION)
-            items = [home] + items[1:]
+            it = Item(0, m.MAV_FRAME_GLOBAL, m.MAV_CMD_NAV_WAYPOINT, 0, 1, 0.0, 0.0, 0.0, 0.0,
+                      int(lat), int(lon), float(alt), MISSION)
+        else:
+            it = self.store[mission_type][seq]
         if self.p.report_non_int_frames:
-            items = [replace(it, frame=NON_INT_FRAME.get(it.frame, it.frame)) for it in items]
+            it = replace(it, frame=NON_INT_FRAME.get(it.frame, it.frame))
         cur = self.current_seq if mission_type == MISSION else -1
-        return [replace(it, current=int(it.seq == cur)) for it in items]
+        return replace(it, current=int(it.seq == cur))
 
     # --- sending -------------------------------------------------------------------------
     def _ack(self, src, result: int, mission_type: int, opaque_id: int = 0) -> None:
@@ -364,7 +374,7 @@ class MissionServer:
             self._ack(src, m.MAV_MISSION_UNSUPPORTED, mt)
             return
         self.stats.downloads += 1
-        self._send(MissionCountOpaque(src[0], src[1], len(self.reported(mt)), mt,
+        self._send(MissionCountOpaque(src[0], src[1], self.reported_count(mt), mt,
                                       self.opaque_id(mt)))
 
     def _on_request(self, msg, src) -> None:
@@ -372,12 +382,11 @@ class MissionServer:
         if mt not in MISSION_TYPES:
             self._ack(src, m.MAV_MISSION_UNSUPPORTED, mt)
             return
-        items = self.reported(mt)
         seq = int(msg.seq)
-        if not 0 <= seq < len(items):
+        if not 0 <= seq < self.reported_count(mt):
             self._ack(src, m.MAV_MISSION_INVALID_SEQUENCE, mt)
             return
-        it = items[seq]
+        it = self.reported_item(mt, seq)
         cur = it.current
         if msg.get_msgId() == m.MAVLINK_MSG_ID_MISSION_REQUEST:
             if it.frame in GLOBAL_FRAMES | TERRAIN_FRAMES:
