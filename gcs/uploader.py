@@ -578,10 +578,11 @@ class DownloadOp(_Op):
             self._arm(now, fresh=True)
             return [self._request(len(self.items))]
         if kind == "MISSION_ACK" and int(msg.type) != 0 and self.state == "list" \
-                and self.restarts == 0:
+                and self.restarts == 0 and int(msg.type) != mavlink2.MAV_MISSION_INVALID_SEQUENCE:
             # Only an answer to the first REQUEST_LIST ends a download; once items flow (or
             # after a restart), an error ACK is a late duplicate from an earlier transfer
-            # (re-requests are bounded anyway).
+            # (re-requests are bounded anyway).  INVALID_SEQUENCE never answers a REQUEST_LIST:
+            # it is ArduPilot's late NAK of an out-of-order item of the upload just before.
             res = result_from_ack(int(msg.type))
             return self._finish(res, f"vehicle answered {res.value} to the download")
         return []

@@ -769,3 +769,17 @@ def test_messages_addressed_to_another_gcs_are_ignored():
                                                                 upload_attempts=1))
     assert reps[1].result is UploadResult.TIMEOUT
     assert reps[2].ok and reps[3].ok
+
+
+def test_late_invalid_sequence_nak_does_not_end_a_download():
+    """ArduPilot NAKs an out-of-order upload item with INVALID_SEQUENCE; reordered on the link, that
+    NAK can reach us after the upload ended and the verifying download began.  It never answers a
+    MISSION_REQUEST_LIST, so the download must go on and finish (seen in CI with 30 % reordering)."""
+    its = items(2)
+    op = DownloadOp(1, S)
+    op.start(0)
+    assert op.on_message(ack(13), 0.01) == [] and not op.done
+    op.on_message(count_msg(2), 0.02)
+    op.on_message(item_msg(its[0]), 0.03)
+    fin = op.on_message(item_msg(its[1]), 0.04)
+    assert types(fin) == ["MISSION_ACK"] and op.result is UploadResult.ACCEPTED
