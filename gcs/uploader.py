@@ -119,7 +119,7 @@ class UploadSettings:
     stall_timeout_s: float = 6.0
     upload_attempts: int = 3
     final_ack_attempts: int = 4
-    fast_resends: int = 2
+    fast_resends: int = 4
     slow_resends: int = 6
     final_resends: int = 6
     slow_resend_s: float = 0.75
