@@ -123,7 +123,7 @@ def _print_plan(out: _Out, plan, scenario) -> None:
     if plan.vehicles:
         out.print(_table(_plan_rows(plan), ["UAV", "length km", "straight km", "ratio", "arrival s", "speed m/s"]))
         out.print(f"min separation {_f(plan.min_separation_km, '.3f')} km "
-                  f"(margin over d_ss {_f(plan.min_separation_margin_km * 1000 if math.isfinite(plan.min_separation_margin_km) else None, '+.0f')} m); "
+                  f"(margin over d_ss {_f(_metres(plan.min_separation_margin_km), '+.0f')} m); "
                   f"arrival spread {_f(plan.arrival_spread_s, '.1f')} s; best colony: UAV {plan.best_sysid}")
     for v in plan.violations[1:]:
         out.print(f"  also: {v}")
@@ -631,6 +631,14 @@ def _classify(e: BaseException) -> tuple[int, str] | None:
     if isinstance(e, ValueError):  # library argument checks (e.g. connections vs vehicles)
         return EXIT_INPUT, str(e)
     return None
+
+
+def _metres(km):
+    """km -> m for display; None when not finite; float noise under 1 mm shows as 0, not -0."""
+    if km is None or not math.isfinite(km):
+        return None
+    m = 1000.0 * km
+    return 0.0 if abs(m) < 1e-3 else m
 
 
 def main(argv=None) -> int:
