@@ -21,6 +21,7 @@ seconds without progress.
 """
 from __future__ import annotations
 
+import abc
 import enum
 import math
 import struct
@@ -257,7 +258,7 @@ def _mtype(msg) -> int:
     return int(getattr(msg, "mission_type", 0) or 0)
 
 
-class _Op:
+class _Op(abc.ABC):
     """Shared bookkeeping of one transfer (pure: no I/O, no clock of its own)."""
 
     name = "operation"
@@ -315,14 +316,17 @@ class _Op:
         sysid, comp = _src(msg)
         return sysid == self.sysid and comp == self.comp and _mtype(msg) == self.mission_type
 
+    @abc.abstractmethod
     def start(self, now: float) -> list:
-        raise NotImplementedError
+        """The first messages to send (time ``now`` in s)."""
 
+    @abc.abstractmethod
     def on_message(self, msg, now: float) -> list:
-        raise NotImplementedError
+        """Feed one received message; returns the messages to send."""
 
+    @abc.abstractmethod
     def poll(self, now: float) -> list:
-        raise NotImplementedError
+        """Advance the clock to ``now``; returns re-sends due by then."""
 
 
 class UploadOp(_Op):
