@@ -255,20 +255,23 @@ def cmd_upload(args, out: _Out) -> int:
     return EXIT_OK
 
 
+def _vehicle_links(args):
+    """(signing key, sysids, connection or one per vehicle) for download / clear: the --connect
+    strings checked, the vehicles given by --sysid or heard within --timeout."""
+    from .workflow import check_url, connection_arg
+
+    key = _signing_key(args)
+    urls = [check_url(u) for u in args.connect]
+    sysids = _sysids(args, urls if len(urls) > 1 else urls[0], key)
+    return key, sysids, connection_arg(args.connect, sysids)
+
+
 def cmd_download(args, out: _Out) -> int:
     from .items import Mission
     from .uploader import UploadSettings, download_mission
     from .waypoints import write_waypoints
 
-    from .workflow import check_url
-
-    key = _signing_key(args)
-    conn = [check_url(u) for u in args.connect]
-    conn = conn if len(conn) > 1 else conn[0]
-    sysids = _sysids(args, conn, key)
-    from .workflow import connection_arg
-
-    conn = connection_arg(args.connect, sysids)
+    key, sysids, conn = _vehicle_links(args)
     settings = UploadSettings(discover_timeout_s=args.timeout)
     rows, docs, files, bad = [], [], [], []
     os.makedirs(args.out, exist_ok=True)
@@ -298,15 +301,8 @@ def cmd_download(args, out: _Out) -> int:
 
 def cmd_clear(args, out: _Out) -> int:
     from .uploader import UploadSettings, clear_mission
-    from .workflow import connection_arg
 
-    from .workflow import check_url
-
-    key = _signing_key(args)
-    conn0 = [check_url(u) for u in args.connect]
-    conn0 = conn0 if len(conn0) > 1 else conn0[0]
-    sysids = _sysids(args, conn0, key)
-    conn = connection_arg(args.connect, sysids)
+    key, sysids, conn = _vehicle_links(args)
     settings = UploadSettings(discover_timeout_s=args.timeout)
     rows, docs, bad = [], [], []
     for i, s in enumerate(sysids):
