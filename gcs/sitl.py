@@ -238,3 +238,27 @@ class SitlFleet:
 
     def __exit__(self, *exc) -> None:
         self.stop()
+
+
+def plan_homes(plan, scenario) -> dict[int, tuple[float, float, float, float]]:
+    """Where each planned vehicle's SITL must boot: {sysid: (lat deg, lon deg, alt m AMSL,
+    heading deg)}, the mission's home (item 0) and the heading of the first horizontal leg
+    (a plane takes off along its heading)."""
+    import math
+
+    import numpy as np
+
+    from .mission import mission_home
+
+    out = {}
+    for vp in plan.vehicles:
+        lat_e7, lon_e7, alt = mission_home(vp, scenario)
+        p = np.asarray(vp.path_km, float)
+        d = p[1:, :2] - p[0, :2]
+        far = np.flatnonzero(np.hypot(d[:, 0], d[:, 1]) > 1e-3)
+        hdg = 0.0
+        if far.size:
+            dx, dy = d[far[0]]
+            hdg = math.degrees(math.atan2(dx, dy)) % 360.0  # x east, y north: compass bearing
+        out[vp.sysid] = (lat_e7 / 1e7, lon_e7 / 1e7, float(alt), round(hdg, 1))
+    return out
