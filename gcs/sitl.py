@@ -14,6 +14,7 @@ reason.
 """
 from __future__ import annotations
 
+import fcntl
 import os
 import shutil
 import socket
@@ -181,16 +182,20 @@ class SitlFleet:
         self.vehicles: list[SitlVehicle] = []
 
     def start(self) -> "SitlFleet":
-        instances = free_instances(len(self.sysids))
-        try:
-            for kind, sysid, home, inst in zip(self.kinds, self.sysids, self.homes, instances):
-                self.vehicles.append(self._spawn(kind, sysid, tuple(home), inst))
-            deadline = time.monotonic() + self.start_timeout_s
-            for v in self.vehicles:
-                _wait_listening(v, deadline)
-        except BaseException:
-            self.stop()
-            raise
+        # One fleet at a time picks instance numbers and binds them: two test runs starting
+        # together must not both take -I0.
+        with open(os.path.join(tempfile.gettempdir(), "gcs-sitl-instances.lock"), "w") as lock:
+            fcntl.flock(lock, fcntl.LOCK_EX)
+            instances = free_instances(len(self.sysids))
+            try:
+                for kind, sysid, home, inst in zip(self.kinds, self.sysids, self.homes, instances):
+                    self.vehicles.append(self._spawn(kind, sysid, tuple(home), inst))
+                deadline = time.monotonic() + self.start_timeout_s
+                for v in self.vehicles:
+                    _wait_listening(v, deadline)
+            except BaseException:
+                self.stop()
+                raise
         return self
 
     def _spawn(self, kind, sysid, home, inst) -> SitlVehicle:
