@@ -10,17 +10,25 @@ Geodesy (pymap3d, WGS84): local x east / y north (km) -> latitude/longitude with
 datum, as in the planner and the terrain model: ``AMSL_m = origin.alt_m + 1000 z_km``.  This is
 the same convention ``planner.terrain.hgt_to_local_grid`` uses to put SRTM heights on the grid.
 
-The item sequence of one vehicle (``[mission]`` table of the scenario):
+The item sequence of one vehicle (``[mission]`` table of the scenario, ``[[vehicle]] type``):
 
 ====  ==========================  =============================================================
 seq   command                     contents
 ====  ==========================  =============================================================
 0     NAV_WAYPOINT (home)         ArduPilot only; frame GLOBAL_INT, altitude AMSL of the home
-..    NAV_TAKEOFF                 only when the path starts with a take-off (vertical climb)
-..    DO_CHANGE_SPEED             param1 = ground speed type, param2 = the plan's speed (m/s)
+..    NAV_TAKEOFF                 only when the path starts with a take-off.  Copter: vertical
+                                  climb (param1 0).  Plane: param1 = ``takeoff_pitch_deg``; it
+                                  climbs out along its heading (the first leg's), so the climb
+                                  at ``max_climb_m_s`` must end on the first leg
+..    DO_CHANGE_SPEED             param2 = the plan's speed (m/s); param1 = SPEED_TYPE_AIRSPEED
+                                  for a plane (ArduPlane takes a ground speed only as a minimum),
+                                  SPEED_TYPE_GROUNDSPEED for a copter
 ..    NAV_WAYPOINT x N            the path's points, param2 = acceptance radius = turn radius
 ..    (the last NAV_WAYPOINT)     the goal
-..    NAV_LOITER_UNLIM / NAV_LAND ``end = "loiter"`` / ``"land"``; nothing for ``"none"``
+..    NAV_LOITER_UNLIM / NAV_LAND ``end = "loiter"``: plane circles at radius param3 =
+                                  max(``loiter_radius_m``, its turn radius), copter hovers (0);
+                                  ``"land"``: NAV_LAND; ``"none"``: nothing (a copter hovers at
+                                  the goal, ArduPlane flies home: RTL at the end of a mission)
 ====  ==========================  =============================================================
 
 Home and the relative frame: a vehicle's *home* is its start point when the path starts with a
@@ -251,14 +259,18 @@ def _steps(vp: VehiclePlan, vehicle: Vehicle, scenario: Scenario, tolerance_m: f
     if ms.firmware == "ardupilot":
         steps.append(_Step("home", MAV.MAV_CMD_NAV_WAYPOINT, MAV.MAV_FRAME_GLOBAL_INT, (0.0, 0.0, 0.0, 0.0),
                            (p[0, 0], p[0, 1], home_z)))
+    plane = vehicle.type == "plane"
     if takeoff:
         top = max(float(p[1, 2]), home_z + ms.takeoff_alt_m / 1000.0)
-        # param1: minimum pitch (deg); 0 leaves it to the firmware's take-off settings
-        steps.append(_Step("takeoff", MAV.MAV_CMD_NAV_TAKEOFF, frame, (0.0, 0.0, 0.0, 0.0), (p[0, 0], p[0, 1], top)))
-    # param1 speed type (ground speed: the plan's speed is a ground speed), param2 m/s, param3
-    # throttle -1 = no change, param4 0 = absolute speed
+        # param1: minimum pitch (deg) of a plane's climb-out; a copter climbs vertically
+        pitch = ms.takeoff_pitch_deg if plane else 0.0
+        steps.append(_Step("takeoff", MAV.MAV_CMD_NAV_TAKEOFF, frame, (pitch, 0.0, 0.0, 0.0), (p[0, 0], p[0, 1], top)))
+    # param1 speed type, param2 m/s, param3 throttle -1 = no change, param4 0 = absolute speed.
+    # ArduPlane flies an airspeed (a ground speed only sets its minimum); in still air the plan's
+    # ground speed is that airspeed.  ArduCopter takes the ground speed.
+    kind = MAV.SPEED_TYPE_AIRSPEED if plane else MAV.SPEED_TYPE_GROUNDSPEED
     steps.append(_Step("speed", MAV.MAV_CMD_DO_CHANGE_SPEED, MAV.MAV_FRAME_MISSION,
-                       (float(MAV.SPEED_TYPE_GROUNDSPEED), float(vp.speed_m_s), -1.0, 0.0), None))
+                       (float(kind), float(vp.speed_m_s), -1.0, 0.0), None))
     speed = float(vp.speed_m_s)
     accept = turn_radius_m(speed, vehicle.max_bank_deg) if math.isfinite(speed) and speed > 0 else 0.0
     for q in p[first:last + 1]:
@@ -266,8 +278,10 @@ def _steps(vp: VehiclePlan, vehicle: Vehicle, scenario: Scenario, tolerance_m: f
         steps.append(_Step("waypoint", MAV.MAV_CMD_NAV_WAYPOINT, frame, (0.0, accept, 0.0, 0.0), tuple(q)))
     goal = p[last]
     if ms.end == "loiter":
-        # param3: radius m (positive: clockwise)
-        steps.append(_Step("loiter", MAV.MAV_CMD_NAV_LOITER_UNLIM, frame, (0.0, 0.0, ms.loiter_radius_m, 0.0),
+        # param3: radius m (positive: clockwise); a plane cannot circle tighter than its turn
+        # radius, a copter hovers on the spot
+        radius = float(math.ceil(max(ms.loiter_radius_m, accept))) if plane else 0.0
+        steps.append(_Step("loiter", MAV.MAV_CMD_NAV_LOITER_UNLIM, frame, (0.0, 0.0, radius, 0.0),
                            tuple(goal)))
     elif ms.end == "land":
         if landing:
@@ -412,9 +426,11 @@ def _check(steps, items, vp, vehicle, scenario, sample_m, tolerance_m) -> list[M
         if horiz_m > 1e-6 and math.isfinite(speed) and speed > 0:
             # at the commanded ground speed the vehicle must climb or sink this leg within its limit
             rate = climb_m / horiz_m * speed
-            if rate > vehicle.max_climb_m_s + 1e-6:
-                fail(b, "climb", f"{leg} climbs or sinks {climb_m:.0f} m over {horiz_m:.0f} m: {rate:.1f} m/s at "
-                     f"{speed:.1f} m/s, more than max_climb_m_s = {vehicle.max_climb_m_s}")
+            up = pb[2] >= pa[2]
+            lim, key = (vehicle.max_climb_m_s, "max_climb_m_s") if up else (vehicle.max_descent_m_s, "max_descent_m_s")
+            if rate > lim + 1e-6:
+                fail(b, "climb", f"{leg} {'climbs' if up else 'sinks'} {climb_m:.0f} m over {horiz_m:.0f} m: "
+                     f"{rate:.1f} m/s at {speed:.1f} m/s, more than {key} = {lim}")
         n = max(2, int(math.ceil(horiz_m / sample_m)) + 1)
         t = np.linspace(0.0, 1.0, n)
         xs = pa[0] + t * (pb[0] - pa[0])
@@ -428,18 +444,23 @@ def _check(steps, items, vp, vehicle, scenario, sample_m, tolerance_m) -> list[M
             zs = pa[2] + t * (pb[2] - pa[2])
         _profile(fail, b, leg, xs, ys, zs, g, zmax, cons.clearance_km, tol_km, amsl, t * length)
 
+    to = next((it.seq for s, it in zip(steps, items) if s.kind == "takeoff"), None)
+    if vehicle.type == "plane" and to is not None:
+        _check_climb_out(fail, to, pos, chain, home_z, vehicle, scenario, speed, radius, tol_km, amsl)
+
     # the loiter circle
-    if ms.end == "loiter" and ms.loiter_radius_m > 0:
-        lo = next(it.seq for s, it in zip(steps, items) if s.kind == "loiter")
+    lo = next((it.seq for s, it in zip(steps, items) if s.kind == "loiter"), None)
+    loiter_m = items[lo].param3 if lo is not None else 0.0
+    if lo is not None and loiter_m > 0:
         cx, cy, cz = pos[lo]
-        r_km = ms.loiter_radius_m / 1000.0
-        n = max(36, int(math.ceil(2 * math.pi * ms.loiter_radius_m / sample_m)))
+        r_km = loiter_m / 1000.0
+        n = max(36, int(math.ceil(2 * math.pi * loiter_m / sample_m)))
         ang = np.linspace(0.0, 2 * math.pi, n, endpoint=False)
         xs = cx + r_km * np.sin(ang)
         ys = cy + r_km * np.cos(ang)
         g = np.asarray(scenario.terrain.height_km(xs, ys), float)
         zs = g + items[lo].z / 1000.0 if items[lo].frame == MAV.MAV_FRAME_GLOBAL_TERRAIN_ALT_INT else np.full(n, cz)
-        _profile(fail, lo, f"loiter circle of radius {ms.loiter_radius_m:.0f} m", xs, ys, zs, g, zmax,
+        _profile(fail, lo, f"loiter circle of radius {loiter_m:.0f} m", xs, ys, zs, g, zmax,
                  cons.clearance_km, tol_km, amsl, None)
 
     # turns (eq. 18) and whether the turn radius fits the legs; the take-off top is exempt (its
@@ -471,6 +492,36 @@ def _check(steps, items, vp, vehicle, scenario, sample_m, tolerance_m) -> list[M
             fail(b, "turn_radius", f"leg item {a} -> {b} is {length_m:.1f} m long, not longer than the acceptance "
                  f"radius = turn radius {radius:.1f} m (speed {speed:.1f} m/s, max_bank_deg = {vehicle.max_bank_deg})")
     return probs
+
+
+def _check_climb_out(fail, to, pos, chain, home_z, vehicle, scenario, speed, radius, tol_km, amsl):
+    """A plane's take-off (item ``to``): it climbs along its heading (the first leg's) at
+    ``max_climb_m_s`` and the plan's speed (m/s), so the climb must end, with room for a turn of
+    ``radius`` m, within the first leg, and stay above the terrain on the way up."""
+    nxt = next((c for c in chain if c != to), None)
+    if nxt is None or not (math.isfinite(speed) and speed > 0):
+        return
+    home = np.array([pos[to][0], pos[to][1], home_z])
+    climb_m = 1000.0 * float(pos[to][2] - home[2])
+    need_m = max(climb_m, 0.0) / vehicle.max_climb_m_s * speed
+    d = pos[nxt][:2] - pos[to][:2]
+    leg_m = 1000.0 * float(np.hypot(*d))
+    if need_m + radius > leg_m + 1e-6:
+        fail(to, "takeoff", f"a plane climbs out along its first leg: {climb_m:.0f} m at max_climb_m_s = "
+             f"{vehicle.max_climb_m_s} and {speed:.1f} m/s takes {need_m:.0f} m + turn radius {radius:.0f} m, "
+             f"but the first leg (to item {nxt}) is {leg_m:.0f} m long")
+        return
+    n = max(2, int(math.ceil(need_m / 10.0)) + 1)
+    t = np.linspace(0.0, 1.0, n)
+    u = d / max(np.hypot(*d), 1e-12)
+    xs = pos[to][0] + u[0] * t * need_m / 1000.0
+    ys = pos[to][1] + u[1] * t * need_m / 1000.0
+    zs = home[2] + t * climb_m / 1000.0
+    g = np.asarray(scenario.terrain.height_km(xs, ys), float)
+    j = int(np.argmax(g - zs))
+    if g[j] - zs[j] > tol_km:
+        fail(to, "takeoff", f"the climb-out along the first leg meets the terrain {1000 * t[j] * need_m / 1000:.0f} m "
+             f"from the start: altitude {amsl(zs[j]):.1f} m AMSL under terrain {amsl(g[j]):.1f} m")
 
 
 def _profile(fail, seq, what, xs, ys, zs, g, zmax, clr, tol_km, amsl, along_km):

@@ -59,7 +59,7 @@ def plan(scenario: Scenario, *, rng=None, callback=None) -> PlanResult:
     space = Space(scenario)
     V = len(scenario.vehicles)
     ends = [vehicle_ends(space, v) for v in scenario.vehicles]
-    lat = build_lattice(space, algo.grid_km, algo.grid_z_km, max_slope=min(e.max_slope for e in ends))
+    lat = build_lattice(space, algo.grid_km, algo.grid_z_km, max_slope=min(e.min_slope for e in ends))
     attach = []
     for v, e in zip(scenario.vehicles, ends):
         s = _attach(vehicle_space(space, e), lat, e.top, outgoing=True)

@@ -27,7 +27,8 @@ G_M_S2 = 9.80665
 class Ends:
     """Fixed ends of a vehicle's path: start S, top of climb T (== S when airborne), approach point
     G' above the goal (== G when airborne) and goal G, all km; and the vehicle's own geometric
-    limits: ``max_slope`` (|dz| / horizontal distance, from its climb rate at its top speed) and
+    limits: ``max_slope`` (dz / horizontal distance of a climb, from its climb rate at its top
+    speed), ``max_descent_slope`` (the same for a descent, from its descent rate) and
     ``turn_radius_km`` (v_max^2 / (g tan bank))."""
 
     start: np.ndarray
@@ -36,6 +37,12 @@ class Ends:
     goal: np.ndarray
     max_slope: float = np.inf
     turn_radius_km: float = 0.0
+    max_descent_slope: float = np.inf
+
+    @property
+    def min_slope(self) -> float:
+        """The smaller of the climb and descent slopes (a leg flown either way keeps both)."""
+        return min(self.max_slope, self.max_descent_slope)
 
     @property
     def takeoff(self) -> bool:
@@ -55,8 +62,9 @@ def vehicle_ends(space: Space, v: Vehicle) -> Ends:
     T = np.array([S[0], S[1], gs]) if S[2] < gs - TOL_KM else S.copy()
     Ga = np.array([G[0], G[1], gg]) if G[2] < gg - TOL_KM else G.copy()
     slope = v.max_climb_m_s / v.max_speed_m_s
+    down = v.max_descent_m_s / v.max_speed_m_s
     radius = v.max_speed_m_s**2 / (G_M_S2 * np.tan(np.radians(v.max_bank_deg))) / 1000.0
-    return Ends(S, T, Ga, G, slope, radius)
+    return Ends(S, T, Ga, G, slope, radius, down)
 
 
 def slopes(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -67,17 +75,26 @@ def slopes(a: np.ndarray, b: np.ndarray) -> np.ndarray:
         return np.where(h > 1e-12, np.abs(d[:, 2]) / np.maximum(h, 1e-12), np.where(np.abs(d[:, 2]) > 1e-12, np.inf, 0.0))
 
 
+def slope_limits(a: np.ndarray, b: np.ndarray, climb: float, descent: float) -> np.ndarray:
+    """The slope limit of each leg a[i] -> b[i]: ``climb`` where it rises, ``descent`` where it sinks."""
+    dz = (np.atleast_2d(b) - np.atleast_2d(a))[:, 2]
+    return np.where(dz < 0, descent, climb)
+
+
 class VehicleSpace:
     """A Space seen by one vehicle: a leg is free only if it is also no steeper than the vehicle
-    can climb or sink (climb rate / top speed; conservative for any commanded speed)."""
+    can climb (climb rate / top speed) or sink (descent rate / top speed), in its direction of
+    flight; conservative for any commanded speed."""
 
-    def __init__(self, space: Space, max_slope: float):
+    def __init__(self, space: Space, max_slope: float, max_descent_slope: float | None = None):
         self.space = space
         self.max_slope = max_slope
+        self.max_descent_slope = max_slope if max_descent_slope is None else max_descent_slope
 
     def segments_ok(self, a, b, step_km: float = SAMPLE_KM):
         a, b = np.broadcast_arrays(np.atleast_2d(a), np.atleast_2d(b))
-        return (slopes(a, b) <= self.max_slope + 1e-9) & self.space.segments_ok(a, b, step_km)
+        lim = slope_limits(a, b, self.max_slope, self.max_descent_slope)
+        return (slopes(a, b) <= lim + 1e-9) & self.space.segments_ok(a, b, step_km)
 
     def __getattr__(self, name):
         return getattr(self.space, name)
@@ -86,7 +103,7 @@ class VehicleSpace:
 def vehicle_space(space, ends: Ends):
     if isinstance(space, VehicleSpace):
         return space
-    return VehicleSpace(space, ends.max_slope)
+    return VehicleSpace(space, ends.max_slope, ends.max_descent_slope)
 
 
 def fillet_shortfalls_km(path: np.ndarray, radius_km: float, exempt=()) -> np.ndarray:
@@ -281,9 +298,9 @@ def altitude_offset(space: Space, scenario: Scenario, ends: Ends, path: np.ndarr
     first = 1 if ends.takeoff else 0
     last = len(p) - 2 if ends.landing else len(p) - 1
     f = arc_fraction(p)
-    if np.isfinite(ends.max_slope) and ends.max_slope > 0:
-        # the ramp must be long enough for the vehicle to climb dz within its climb limit
-        ramp = max(ramp, 1.1 * abs(dz_km) / ends.max_slope / path_length_km(p))
+    if np.isfinite(ends.min_slope) and ends.min_slope > 0:
+        # the ramp (up, then down) must be long enough to climb and sink dz within the limits
+        ramp = max(ramp, 1.1 * abs(dz_km) / ends.min_slope / path_length_km(p))
     a = max(lo - ramp, f[first] + 1e-6)
     b = min(hi + ramp, f[last] - 1e-6)
     if not a < b:
@@ -420,10 +437,14 @@ def check_path(space: Space, scenario: Scenario, ends: Ends, path: np.ndarray) -
             elif q[2] < ground + space.clearance_km - TOL_KM:
                 why = f"{1000 * (q[2] - ground):.1f} m above terrain, clearance is {1000 * space.clearance_km:.0f} m"
             out.append(f"leg {i + 1} at ({q[0]:.3f}, {q[1]:.3f}, {q[2]:.3f}) km: {why}")
-    sl = slopes(path[first:last], path[first + 1 : last + 1])
-    for i in np.nonzero(sl > ends.max_slope + 1e-6)[0]:
-        out.append(f"leg {first + i + 1} climbs or sinks at {np.degrees(np.arctan(sl[i])):.1f} deg; the vehicle's climb "
-                   f"limit allows {np.degrees(np.arctan(ends.max_slope)):.1f} deg at its top speed")
+    a, b = path[first:last], path[first + 1 : last + 1]
+    sl = slopes(a, b)
+    lim = slope_limits(a, b, ends.max_slope, ends.max_descent_slope) if len(a) else sl
+    for i in np.nonzero(sl > lim + 1e-6)[0]:
+        what = "sinks" if b[i][2] < a[i][2] else "climbs"
+        which = "descent" if what == "sinks" else "climb"
+        out.append(f"leg {first + i + 1} {what} at {np.degrees(np.arctan(sl[i])):.1f} deg; the vehicle's {which} "
+                   f"limit allows {np.degrees(np.arctan(lim[i])):.1f} deg at its top speed")
     ang = turn_angles_deg(path)
     exempt = []
     for j, a in enumerate(ang):

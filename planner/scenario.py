@@ -19,6 +19,7 @@ ALGORITHMS = ("mmaco-de", "mmaco", "aco")
 FIRMWARES = ("ardupilot", "px4")
 FRAMES = ("relative", "amsl", "terrain")
 ENDS = ("loiter", "land", "none")
+VEHICLE_TYPES = ("plane", "copter")
 
 
 class ScenarioError(ValueError):
@@ -43,7 +44,9 @@ class Airspace:
 
 @dataclass(frozen=True)
 class Vehicle:
-    """One UAV: MAVLink system id, start and goal (km), speed limits (m/s), bank limit (deg)."""
+    """One UAV: MAVLink system id, start and goal (km), speed limits (m/s), bank limit (deg),
+    climb and descent limits (m/s), and its ``type``: "plane" (fixed wing: take-off climb-out,
+    loiter at the end) or "copter" (multirotor: vertical take-off, hover or land at the end)."""
 
     sysid: int
     start_km: tuple[float, float, float]
@@ -53,6 +56,8 @@ class Vehicle:
     max_speed_m_s: float
     max_bank_deg: float = 30.0
     max_climb_m_s: float = 5.0
+    max_descent_m_s: float = 5.0
+    type: str = "plane"
 
 
 @dataclass(frozen=True)
@@ -107,7 +112,8 @@ class Algorithm:
 
 @dataclass(frozen=True)
 class MissionSettings:
-    """How paths become MAVLink missions (see gcs.mission): firmware, altitude frame, end item."""
+    """How paths become MAVLink missions (see gcs.mission): firmware, altitude frame, end item,
+    take-off altitude (m) and, for planes, the take-off pitch (deg, NAV_TAKEOFF param1)."""
 
     firmware: str = "ardupilot"
     frame: str = "relative"
@@ -115,6 +121,7 @@ class MissionSettings:
     takeoff_alt_m: float = 30.0
     max_items: int = 700
     loiter_radius_m: float = 80.0
+    takeoff_pitch_deg: float = 15.0
 
 
 @dataclass(frozen=True, eq=False)
@@ -340,6 +347,7 @@ def scenario_from_dict(doc: dict, source: str = "<scenario>") -> Scenario:
         takeoff_alt_m=r.get(m, "takeoff_alt_m", w, float, default=30.0, lo=1, hi=1000),
         max_items=r.get(m, "max_items", w, int, default=700, lo=3, hi=65535),
         loiter_radius_m=r.get(m, "loiter_radius_m", w, float, default=80.0, lo=0),
+        takeoff_pitch_deg=r.get(m, "takeoff_pitch_deg", w, float, default=15.0, lo=0, hi=45),
     )
     if ms.firmware == "px4" and ms.frame == "terrain":
         r.fail(f"{w} frame", "'terrain' (MAV_FRAME_GLOBAL_TERRAIN_ALT_INT) is not supported by PX4; use 'relative' or 'amsl'")
@@ -446,7 +454,9 @@ def _vehicles(r: _Reader, doc, airspace: Airspace, terrain, cons: Constraints):
             r.fail(f"{w} cruise_speed_m_s", f"= {cruise} must lie in [min_speed_m_s, max_speed_m_s] = [{vmin}, {vmax}]")
         bank = r.get(v, "max_bank_deg", w, float, default=30.0, lo=0, hi=80, lo_open=True)
         climb = r.get(v, "max_climb_m_s", w, float, default=5.0, lo=0, hi=50, lo_open=True)
+        descent = r.get(v, "max_descent_m_s", w, float, default=climb, lo=0, hi=50, lo_open=True)
+        kind = r.get(v, "type", w, str, default="plane", choices=VEHICLE_TYPES)
         if math.dist(pts["start_km"], pts["goal_km"]) < 1e-6:
             r.fail(f"{w} goal_km", "is the same point as start_km")
-        out.append(Vehicle(sysid, pts["start_km"], pts["goal_km"], cruise, vmin, vmax, bank, climb))
+        out.append(Vehicle(sysid, pts["start_km"], pts["goal_km"], cruise, vmin, vmax, bank, climb, descent, kind))
     return out

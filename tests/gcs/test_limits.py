@@ -190,5 +190,5 @@ def test_climb_rate_limit(s2):
     """300 m up over 1 km at 20 m/s is 6 m/s, more than max_climb_m_s = 5; 200 m (4 m/s) is fine."""
     build_missions(*one(s2, [(2, 2, 1.0), (3, 2, 1.2)], speed=20.0))
     plan, sc = one(s2, [(2, 2, 1.0), (3, 2, 1.3)], speed=20.0)
-    fails(plan, sc, "climb", r"^vehicle 1: item 3 \(NAV_WAYPOINT\): leg item 2 -> 3 climbs or sinks 300 m over 1000 m: "
+    fails(plan, sc, "climb", r"^vehicle 1: item 3 \(NAV_WAYPOINT\): leg item 2 -> 3 climbs 300 m over 1000 m: "
           r"6\.0 m/s at 20\.0 m/s, more than max_climb_m_s = 5\.0")

@@ -72,7 +72,9 @@ def test_speed_item_carries_plan_speed(s2, s2_plan):
     for sysid, m in ms.items():
         sp = m.items[2]
         assert sp.command == MAV.MAV_CMD_DO_CHANGE_SPEED
-        assert sp.param1 == MAV.SPEED_TYPE_GROUNDSPEED
+        # scenario 2 flies planes: ArduPlane takes a ground speed only as a minimum, so the
+        # plan's speed (still air) is commanded as the airspeed
+        assert sp.param1 == MAV.SPEED_TYPE_AIRSPEED
         assert sp.param2 == pytest.approx(s2_plan.vehicle(sysid).speed_m_s, rel=1e-6)
         assert sp.param3 == -1.0
     # the speeds differ so that the arrivals coincide
