@@ -24,8 +24,9 @@ GCS_COMPID = 190  # MAV_COMP_ID_MISSIONPLANNER
 SIGNING_KEY_BYTES = 32
 
 __all__ = [
-    "GCS_SYSID", "GCS_COMPID", "Link", "MavutilLink", "mavlink2", "mavutil",
-    "load_signing_key", "open_connection", "gcs_heartbeat", "wait_readable",
+    "GCS_SYSID", "GCS_COMPID", "Link", "MavutilLink", "SignatureReject", "mavlink2", "mavutil",
+    "load_signing_key", "open_connection", "gcs_heartbeat", "wait_readable", "frame_signed",
+    "setup_signing_message",
 ]
 
 
@@ -96,6 +97,42 @@ def setup_signing(conn, signing_key) -> None:
         conn.setup_signing(key, sign_outgoing=True, allow_unsigned_callback=None)
 
 
+def frame_signed(buf) -> bool:
+    """Whether a raw MAVLink frame carries a signature (MAVLink 2 incompat flag 0x01)."""
+    return len(buf) >= 10 and buf[0] == 0xFD and bool(buf[2] & mavlink2.MAVLINK_IFLAG_SIGNED)
+
+
+class SignatureReject:
+    """A frame our parser dropped for its signature: ``signed`` with a signature that does not
+    verify with our key, or unsigned while we require signing.  Looks like a message to the
+    uploader (``get_type() == "SIGNATURE_REJECT"``) so it can name the problem."""
+
+    def __init__(self, buf):
+        self.signed = frame_signed(buf)
+        self.sysid = buf[5] if len(buf) > 7 else 0
+        self.compid = buf[6] if len(buf) > 7 else 0
+        self.msgid = (buf[7] | buf[8] << 8 | buf[9] << 16) if len(buf) >= 10 else -1
+
+    def get_type(self) -> str:
+        return "SIGNATURE_REJECT"
+
+    def get_srcSystem(self) -> int:
+        return self.sysid
+
+    def get_srcComponent(self) -> int:
+        return self.compid
+
+
+def setup_signing_message(target_system: int, key: bytes, timestamp_10us: int | None = None,
+                          target_component: int = 1):
+    """SETUP_SIGNING installing ``key`` (32 bytes) on a vehicle; ``timestamp_10us``: MAVLink
+    signing time (10 us units since 2015-01-01 00:00 UTC), default now."""
+    if timestamp_10us is None:
+        timestamp_10us = int((time.time() - 1420070400) * 100_000)
+    return mavlink2.MAVLink_setup_signing_message(target_system, target_component, list(key),
+                                                  timestamp_10us)
+
+
 class MavutilLink:
     """A :class:`Link` over one pymavlink (mavutil) connection."""
 
@@ -115,6 +152,8 @@ class MavutilLink:
             if msg is None:
                 break
             if msg.get_type() == "BAD_DATA":
+                if "signature" in str(getattr(msg, "reason", "")):
+                    out.append(SignatureReject(bytes(msg.data)))
                 continue
             out.append(msg)
         return out

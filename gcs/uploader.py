@@ -30,11 +30,12 @@ from dataclasses import dataclass, field, replace
 from typing import Callable, Iterable, Mapping, Sequence
 
 from .items import Mission, MissionItem
-from .link import (GCS_COMPID, GCS_SYSID, Link, MavutilLink, gcs_heartbeat, mavlink2,
-                   open_connection, setup_signing, wait_readable)
+from .link import (GCS_COMPID, GCS_SYSID, Link, MavutilLink, frame_signed, gcs_heartbeat,
+                   mavlink2, open_connection, setup_signing, wait_readable)
+from .verify import Difference, Firmware, compare_exact, compare_mission, summary
 
 __all__ = [
-    "UploadResult", "UploadSettings", "UploadReport", "DownloadReport", "OperationReport",
+    "UploadResult", "Holds", "UploadSettings", "UploadReport", "DownloadReport", "OperationReport",
     "RttEstimator", "UploadOp", "DownloadOp", "ClearOp", "SetCurrentOp", "VehicleJob",
     "compare_items", "run_jobs", "upload_missions", "download_mission", "clear_mission",
     "set_current_item",
@@ -46,6 +47,12 @@ MAV_AUTOPILOT_INVALID = 8
 
 # ArduPilot reports frames without the _INT suffix on download.
 ARDUPILOT_FRAME_ALIASES = {6: 3, 5: 0, 11: 10}
+
+# Messages that only come as an answer to us (a vehicle that ignores us sends none of them).
+_ANSWERS = frozenset({"MISSION_COUNT", "MISSION_REQUEST", "MISSION_REQUEST_INT", "MISSION_ACK",
+                      "MISSION_ITEM_INT", "MISSION_ITEM", "COMMAND_ACK", "HOME_POSITION"})
+SIGNING_GRACE_S = 1.0  # after the first rejected frame, time for a frame that verifies
+UNANSWERED_SIGNED_S = 2.0  # a signing vehicle silent to our unsigned requests this long
 
 
 class UploadResult(str, enum.Enum):
@@ -63,6 +70,7 @@ class UploadResult(str, enum.Enum):
     NO_VEHICLE = "no vehicle"
     VERIFY_FAILED = "verify failed"
     CANCELLED = "cancelled"
+    SIGNING = "signing error"
     ERROR = "error"
 
     @property
@@ -138,6 +146,20 @@ class UploadSettings:
     ardupilot: bool | None = None  # None: from the HEARTBEAT autopilot field
 
 
+class Holds(str, enum.Enum):
+    """What a vehicle holds after an upload (``verified``: confirmed by a download)."""
+
+    NEW_VERIFIED = "new mission (verified)"
+    NEW_UNVERIFIED = "new mission? (accepted, not verified)"
+    PREVIOUS_KEPT = "previous mission (kept)"
+    PREVIOUS_VERIFIED = "previous mission (kept, verified)"
+    PREVIOUS_RESTORED = "previous mission (restored, verified)"
+    PREVIOUS_RESTORED_UNVERIFIED = "previous mission? (restored, not verified)"
+    NOTHING = "no mission"
+    PARTIAL = "partial or wrong mission"
+    UNKNOWN = "unknown (may be partial)"
+
+
 @dataclass(frozen=True)
 class UploadReport:
     """What happened with one vehicle.  ``seconds`` is wall time from start to the end."""
@@ -154,6 +176,9 @@ class UploadReport:
     previous: tuple[MissionItem, ...] | None = None
     rtt_s: float | None = None
     autopilot: int | None = None
+    holds: Holds = Holds.UNKNOWN
+    differences: tuple[str, ...] = ()  # every difference of the last failed verification
+    vehicle_type: int | None = None  # HEARTBEAT type (MAV_TYPE)
 
     @property
     def ok(self) -> bool:
@@ -169,6 +194,7 @@ class DownloadReport:
     retries: int
     seconds: float
     opaque_id: int = 0
+    home: MissionItem | None = None  # ArduPilot's HOME_POSITION when it reported 0 items
 
 
 @dataclass(frozen=True)
@@ -698,42 +724,68 @@ class SetCurrentOp(_Op):
         return [self._msg()]
 
 
-def _f32(v: float) -> bytes:
-    if math.isnan(v):
-        return b"nan"
-    return struct.pack("<f", v)
+class HomeOp(_Op):
+    """Ask for HOME_POSITION (MAV_CMD_REQUEST_MESSAGE, then the older MAV_CMD_GET_HOME_POSITION
+    on alternate re-sends) until it comes; ``home`` is then item 0 as ArduPilot reports it
+    (MAV_FRAME_GLOBAL, NAV_WAYPOINT, altitude in m AMSL)."""
+
+    name = "home"
+
+    def __init__(self, sysid, settings, rtt=None):
+        super().__init__(sysid, settings, rtt, 0)
+        self.home: MissionItem | None = None
+
+    def _msg(self):
+        if self.retries % 2:
+            return mavlink2.MAVLink_command_long_message(
+                self.sysid, self.comp, mavlink2.MAV_CMD_GET_HOME_POSITION, 0, 0, 0, 0, 0, 0, 0, 0)
+        return mavlink2.MAVLink_command_long_message(
+            self.sysid, self.comp, mavlink2.MAV_CMD_REQUEST_MESSAGE, 0,
+            mavlink2.MAVLINK_MSG_ID_HOME_POSITION, 0, 0, 0, 0, 0, 0)
+
+    def start(self, now):
+        self._progress_at = now
+        self._arm(now, fresh=True)
+        return [self._msg()]
+
+    def on_message(self, msg, now):
+        if self.done or _src(msg) != (self.sysid, self.comp) or msg.get_type() != "HOME_POSITION":
+            return []
+        self._progress(now)
+        self.home = MissionItem(0, mavlink2.MAV_FRAME_GLOBAL, mavlink2.MAV_CMD_NAV_WAYPOINT, 0, 1,
+                                0.0, 0.0, 0.0, 0.0, int(msg.latitude), int(msg.longitude),
+                                int(msg.altitude) / 1000.0)
+        return self._finish(UploadResult.ACCEPTED, "home position received")
+
+    def poll(self, now):
+        if self.done or now < self.deadline:
+            return []
+        if self._consecutive >= self.s.min_retries:
+            return self._finish(UploadResult.TIMEOUT, "no HOME_POSITION")
+        self._retry(now)
+        self._arm(now, fresh=False)
+        return [self._msg()]
 
 
 def compare_items(sent: Sequence[MissionItem], got: Sequence[MissionItem], *,
                   ardupilot: bool = False, compare_current: bool = False) -> list[str]:
-    """Differences between an uploaded and a downloaded mission (empty list: equal).
-
-    Integers exactly, floats after rounding both to float32 (the wire type; NaN equals NaN).
-    ``current`` is compared only with ``compare_current``: on download a vehicle reports its
-    own current item there (PX4 and the mock mark seq 0), not what was uploaded.
-    With ``ardupilot``: seq 0 is the vehicle's home and not compared; frames 6/5/11 read back
-    as 3/0/10 count as equal.
-    """
+    """Differences between an uploaded and a downloaded mission (empty list: equal), strictly:
+    every field exact after float32 rounding (``current`` only with ``compare_current``).
+    With ``ardupilot``: seq 0 is the vehicle's home and not compared, frames 6/5/11 read back
+    as 3/0/10 count as equal.  Verification uses :func:`gcs.verify.compare_mission`, which
+    knows what each firmware keeps; this is the strict test oracle."""
+    if not ardupilot:
+        return [str(d) for d in compare_exact(sent, got, compare_current=compare_current)]
     diffs = []
     if len(sent) != len(got):
         return [f"{len(got)} items downloaded, {len(sent)} uploaded"]
     for i, (a, b) in enumerate(zip(sent, got)):
-        if ardupilot and i == 0:
+        if i == 0:
             continue
-        names = ["seq", "command", "autocontinue", "x", "y", "mission_type"]
-        if compare_current:
-            names.append("current")
-        for name in names:
-            if getattr(a, name) != getattr(b, name):
-                diffs.append(f"seq {i}: {name} {getattr(a, name)!r} != {getattr(b, name)!r}")
-        fa, fb = a.frame, b.frame
-        if ardupilot:
-            fa, fb = ARDUPILOT_FRAME_ALIASES.get(fa, fa), ARDUPILOT_FRAME_ALIASES.get(fb, fb)
-        if fa != fb:
-            diffs.append(f"seq {i}: frame {a.frame} != {b.frame}")
-        for name in ("param1", "param2", "param3", "param4", "z"):
-            if _f32(getattr(a, name)) != _f32(getattr(b, name)):
-                diffs.append(f"seq {i}: {name} {getattr(a, name)!r} != {getattr(b, name)!r}")
+        a = replace(a, seq=0, frame=ARDUPILOT_FRAME_ALIASES.get(a.frame, a.frame))
+        b = replace(b, seq=0, frame=ARDUPILOT_FRAME_ALIASES.get(b.frame, b.frame))
+        diffs += [str(replace(d, seq=i)) for d in compare_exact([a], [b],
+                                                               compare_current=compare_current)]
     return diffs
 
 
@@ -750,8 +802,10 @@ class VehicleJob:
 
     def __init__(self, sysid: int, settings: UploadSettings, *, kind: str = "upload",
                  mission: Mission | None = None, seq: int = 0, mission_type: int = 0,
-                 progress: Callable[[int, int, int], None] | None = None):
+                 progress: Callable[[int, int, int], None] | None = None,
+                 signing: bool = False):
         self.sysid = sysid
+        self.signing = signing  # do we sign (and require signatures)?
         self.s = settings
         self.kind = kind
         self.mission = mission
@@ -767,6 +821,15 @@ class VehicleJob:
         self.started_at = 0.0
         self.last_heard = -math.inf
         self.autopilot: int | None = None
+        self.vehicle_type: int | None = None
+        self.vehicle_signs = False  # its HEARTBEATs carry a signature
+        self.answered = False  # any answer to our requests (not just periodic traffic)
+        self.discovered_at: float | None = None
+        self.sig_rejects = {True: 0, False: 0}  # frames dropped: signed (bad key) / unsigned
+        self.sig_first: float | None = None
+        self.holds = Holds.UNKNOWN
+        self.differences: tuple[str, ...] = ()
+        self.home: MissionItem | None = None
         self.retries = 0
         self.attempts = 0
         self.backup: tuple[MissionItem, ...] | None = None
@@ -789,6 +852,16 @@ class VehicleJob:
         if self.s.ardupilot is not None:
             return self.s.ardupilot
         return self.autopilot == MAV_AUTOPILOT_ARDUPILOTMEGA
+
+    @property
+    def firmware(self) -> Firmware:
+        """Autopilot and vehicle type for :mod:`gcs.verify` (settings may force ArduPilot)."""
+        ap = self.autopilot
+        if self.s.ardupilot is True:
+            ap = MAV_AUTOPILOT_ARDUPILOTMEGA
+        elif self.s.ardupilot is False and ap == MAV_AUTOPILOT_ARDUPILOTMEGA:
+            ap = None
+        return Firmware(ap, self.vehicle_type)
 
     @property
     def atomic(self) -> bool:
@@ -816,13 +889,28 @@ class VehicleJob:
             return []
         if msg.get_srcSystem() != self.sysid:
             return []
-        self.last_heard = now
         kind = msg.get_type()
+        if kind == "SIGNATURE_REJECT":
+            self.sig_rejects[bool(msg.signed)] += 1
+            if self.sig_first is None:
+                self.sig_first = now
+            if self.phase == "discover":
+                self.deadline = min(self.deadline, now + SIGNING_GRACE_S)
+            return []
+        self.last_heard = now
+        if kind in _ANSWERS:
+            self.answered = True
         if kind == "HEARTBEAT":
             if msg.get_srcComponent() == self.s.target_component \
                     and int(msg.autopilot) != MAV_AUTOPILOT_INVALID:
                 self.autopilot = int(msg.autopilot)
+                self.vehicle_type = int(msg.type)
+                try:
+                    self.vehicle_signs = frame_signed(bytes(msg.get_msgbuf()))
+                except (AttributeError, TypeError):
+                    self.vehicle_signs = False
                 if self.phase == "discover":
+                    self.discovered_at = now
                     # We asked for this HEARTBEAT at start: a first (upper-bound) RTT sample.
                     # An upper bound only: a vehicle that does not answer the request (MAVSDK)
                     # is heard on its 1 Hz HEARTBEAT instead.
@@ -864,14 +952,34 @@ class VehicleJob:
             return []
         if self.phase == "discover":
             if now >= self.deadline:
-                self._end(UploadResult.NO_VEHICLE,
-                          f"no HEARTBEAT from system {self.sysid} within "
-                          f"{self.s.discover_timeout_s:g} s", now)
+                self._end(*self._not_discovered(), now)
             return []
         if self.op is None:
             return []
+        if (self.vehicle_signs and not self.signing and not self.answered
+                and self.discovered_at is not None
+                and now - self.discovered_at >= UNANSWERED_SIGNED_S):
+            self.op.done = True
+            self.holds = Holds.PREVIOUS_KEPT if self.kind == "upload" else self.holds
+            return self._end(UploadResult.SIGNING,
+                             f"system {self.sysid} signs its messages and ignores our unsigned "
+                             f"ones on this port: give its key with --signing-key", now)
         out = list(self.op.poll(now))
         return out + self._advance(now)
+
+    def _not_discovered(self) -> tuple[UploadResult, str]:
+        """Why discovery failed: named signing problems, else no HEARTBEAT."""
+        bad, unsigned = self.sig_rejects[True], self.sig_rejects[False]
+        if bad:
+            return (UploadResult.SIGNING,
+                    f"bad signature: the vehicle signs with another key (the signed frames of "
+                    f"system {self.sysid} do not verify with our key)")
+        if unsigned:
+            return (UploadResult.SIGNING,
+                    f"system {self.sysid} does not sign its messages: it has no signing key set "
+                    f"up; drop --signing-key or install the key with 'gcs setup-signing'")
+        return (UploadResult.NO_VEHICLE,
+                f"no HEARTBEAT from system {self.sysid} within {self.s.discover_timeout_s:g} s")
 
     def _advance(self, now) -> list:
         op = self.op
@@ -920,72 +1028,128 @@ class VehicleJob:
 
     def _next(self, op: _Op, now) -> list:
         phase = self.phase
+        if phase == "download" and isinstance(op, DownloadOp):
+            self.downloaded = op
+            self.last_download_ack = op
+            if op.result.ok and not op.items and self.ardupilot:
+                # A cleared ArduPilot reports 0 items, not even its home (item 0 of a file).
+                return self._begin(HomeOp(self.sysid, self.s, self.rtt), "home", now)
+            return self._end(op.result, op.message, now)
+        if phase == "home":
+            assert isinstance(op, HomeOp)
+            self.home = op.home
+            dl = self.downloaded
+            note = "" if op.home else f" ({op.message}: the file has no home line)"
+            return self._end(dl.result, dl.message + note, now)
         if phase in ("download", "clear", "set_current"):
-            if isinstance(op, DownloadOp):
-                self.downloaded = op
-                self.last_download_ack = op
             return self._end(op.result, op.message, now)
         if phase == "backup":
-            assert isinstance(op, DownloadOp)
-            self.last_download_ack = op
-            if op.result.ok:
-                self.backup = tuple(op.items)
-            elif op.result is UploadResult.TIMEOUT:
-                self.backup_attempts += 1
-                if self.backup_attempts < self.s.upload_attempts and not self._silent(now):
-                    self.retries += 1
-                    return self._begin(DownloadOp(self.sysid, self.s, self.rtt,
-                                                  self.mission_type), "backup", now)
-                return self._end(UploadResult.TIMEOUT,
-                                 f"could not read the current mission first ({op.message}); "
-                                 f"nothing was changed", now)
-            else:
-                self.backup_note = f"no backup: vehicle answered {op.result.value}"
-            return self._start_upload(now)
+            return self._after_backup(op, now)
         if phase == "upload":
             assert isinstance(op, UploadOp)
             self.upload_result = op
             self.touched = self.touched or bool(op.requested)
             if op.result.ok:
                 if not self.s.verify:
+                    self.holds = Holds.NEW_UNVERIFIED
                     return self._end(UploadResult.ACCEPTED, op.message + " (not verified)", now)
-                return self._begin(DownloadOp(self.sysid, self.s, self.rtt, self.mission_type),
-                                   "verify", now)
+                return self._begin(self._download(), "verify", now)
             return self._upload_failed(op.result, op.message, op, now)
         if phase == "verify":
+            return self._after_verify(op, now)
+        if phase == "inspect":
             assert isinstance(op, DownloadOp)
             self.last_download_ack = op
-            self.downloaded = op
-            if op.result.ok:
-                diffs = compare_items(self.mission.items, op.items, ardupilot=self.ardupilot)
-                if not diffs:
-                    self.verified = True
-                    how = (" (ArduPilot: seq 0 is home, frames read back without _INT)"
-                           if self.ardupilot else "")
-                    return self._end(UploadResult.ACCEPTED,
-                                     f"{len(self.mission)} items accepted and verified by "
-                                     f"download{how}", now)
-                return self._upload_failed(UploadResult.VERIFY_FAILED,
-                                           f"download differs: {'; '.join(diffs[:3])}", None, now)
-            if op.result in _RETRYABLE and not self._silent(now) \
-                    and self.verify_attempts < self.s.upload_attempts:
-                self.verify_attempts += 1
-                self.retries += 1
-                return self._begin(DownloadOp(self.sysid, self.s, self.rtt, self.mission_type),
-                                   "verify", now)
-            return self._end(UploadResult.VERIFY_FAILED if op.result is not UploadResult.TIMEOUT
-                             else UploadResult.TIMEOUT,
-                             f"accepted but not verified: {op.message}", now)
+            return self._decide(tuple(op.items) if op.result.ok else None, now)
         if phase == "restore":
             self.restored = bool(op.result.ok)
-            res, msg = self.failure
-            note = ("previous mission restored" if self.restored
-                    else f"restoring the previous mission failed ({op.message}); the vehicle "
-                         f"may hold a partial mission")
-            return self._end(res, f"{msg}; {note}", now)
+            if not self.restored:
+                self.holds = Holds.UNKNOWN
+                return self._fail(f"restoring the previous mission failed ({op.message}); "
+                                  f"the vehicle may hold a partial mission", now)
+            return self._begin(self._download(), "restore_check", now)
+        if phase == "restore_check":
+            assert isinstance(op, DownloadOp)
+            self.last_download_ack = op
+            if not op.result.ok:
+                self.holds = Holds.PREVIOUS_RESTORED_UNVERIFIED
+                return self._fail(f"previous mission restored (not verified: {op.message})", now)
+            if self._is_backup(op.items):
+                self.holds = Holds.NOTHING if not self.backup else Holds.PREVIOUS_RESTORED
+                return self._fail("previous mission restored and verified by download"
+                                  + (" (it had no mission)" if not self.backup else ""), now)
+            self.holds = Holds.PARTIAL
+            return self._fail("previous mission restored but the download differs: "
+                              + summary(compare_mission(self.backup, op.items, self.firmware)),
+                              now)
         return self._end(UploadResult.ERROR, f"internal: unknown phase {phase}", now)
 
-    def _upload_failed(self, result, message, op: UploadOp | None, now) -> list:
+    def _download(self) -> DownloadOp:
+        return DownloadOp(self.sysid, self.s, self.rtt, self.mission_type)
+
+    def _after_backup(self, op, now) -> list:
+        assert isinstance(op, DownloadOp)
+        self.last_download_ack = op
+        if op.result.ok:
+            self.backup = tuple(op.items)
+        elif op.result is UploadResult.TIMEOUT:
+            self.backup_attempts += 1
+            if self.backup_attempts < self.s.upload_attempts and not self._silent(now):
+                self.retries += 1
+                return self._begin(self._download(), "backup", now)
+            self.holds = Holds.PREVIOUS_KEPT
+            return self._end(UploadResult.TIMEOUT,
+                             f"could not read the current mission first ({op.message}); "
+                             f"nothing was changed", now)
+        else:
+            self.backup_note = f"no backup: vehicle answered {op.result.value}"
+        return self._start_upload(now)
+
+    def _after_verify(self, op, now) -> list:
+        assert isinstance(op, DownloadOp)
+        self.last_download_ack = op
+        self.downloaded = op
+        if op.result.ok:
+            diffs = compare_mission(self.mission.items, op.items, self.firmware)
+            if not diffs:
+                return self._verified(now, "")
+            self.differences = tuple(str(d) for d in diffs)
+            return self._upload_failed(UploadResult.VERIFY_FAILED,
+                                       f"download differs: {summary(diffs)}", None, now,
+                                       held=tuple(op.items))
+        if op.result in _RETRYABLE and not self._silent(now) \
+                and self.verify_attempts < self.s.upload_attempts:
+            self.verify_attempts += 1
+            self.retries += 1
+            return self._begin(self._download(), "verify", now)
+        # Accepted, so never wiped: it most likely holds the new mission, unconfirmed.
+        self.holds = Holds.NEW_UNVERIFIED
+        return self._end(UploadResult.VERIFY_FAILED if op.result is not UploadResult.TIMEOUT
+                         else UploadResult.TIMEOUT,
+                         f"accepted but not verified: {op.message}", now)
+
+    def _verified(self, now, how: str) -> list:
+        self.verified = True
+        n = len(self.mission)
+        if n == 0:
+            self.holds = Holds.NOTHING
+            return self._end(UploadResult.ACCEPTED, "0 items: the vehicle's mission was cleared "
+                             "(verified by download)" + how, now)
+        self.holds = Holds.NEW_VERIFIED
+        fw = self.firmware
+        rules = (f" ({fw.name}: seq 0 is its home, items compared as it stores them)"
+                 if fw.ardupilot else "")
+        return self._end(UploadResult.ACCEPTED,
+                         f"{n} items accepted and verified by download{how}{rules}", now)
+
+    def _is_backup(self, items) -> bool:
+        return self.backup is not None and not compare_mission(self.backup, items, self.firmware)
+
+    def _fail(self, note: str, now) -> list:
+        res, msg = self.failure
+        return self._end(res, f"{msg}; {note}", now)
+
+    def _upload_failed(self, result, message, op: UploadOp | None, now, held=None) -> list:
         if (op is not None and result is UploadResult.TIMEOUT and op.count
                 and len(op.requested) == op.count):
             # Every item was taken, only the final MISSION_ACK is missing: lost on the way
@@ -996,23 +1160,44 @@ class VehicleJob:
         if result in _RETRYABLE and self.attempts < budget and not self._silent(now):
             return self._start_upload(now)
         self.failure = (result, message)
-        if not self.touched:
-            return self._end(result, message + "; the vehicle kept its previous mission", now)
+        if not self.touched and held is None:
+            self.holds = Holds.NOTHING if self.backup == () else Holds.PREVIOUS_KEPT
+            return self._fail("the vehicle kept its previous mission", now)
         if self.atomic:
-            return self._end(result, message + "; atomic vehicle: previous mission kept", now)
-        if not self.s.restore or self.backup is None:
-            why = self.backup_note or "no backup taken"
-            return self._end(result, message + f"; not restored ({why})", now)
+            self.holds = Holds.NOTHING if self.backup == () else Holds.PREVIOUS_KEPT
+            return self._fail("atomic vehicle: previous mission kept", now)
         if self._silent(now):
             self.restored = False
-            return self._end(result, message + "; vehicle silent, previous mission not "
-                                               "restored: it may hold a partial mission", now)
+            self.holds = Holds.UNKNOWN
+            return self._fail("vehicle silent, previous mission not restored: it may hold a "
+                              "partial mission", now)
+        if held is None:
+            # What does it hold now?  A lost final ACK may hide a complete, correct mission.
+            return self._begin(self._download(), "inspect", now)
+        return self._decide(held, now)
+
+    def _decide(self, held, now) -> list:
+        """After a failed upload: keep what is right, restore only a partial or wrong mission.
+        ``held``: what a download found (None: the download failed)."""
+        if held is not None and not compare_mission(self.mission.items, held, self.firmware):
+            res, msg = self.failure
+            return self._verified(now, f" (after: {res.value}: {msg})")
+        if held is not None and self._is_backup(held):
+            self.holds = Holds.NOTHING if not self.backup else Holds.PREVIOUS_VERIFIED
+            return self._fail("the vehicle still holds its previous mission (checked by "
+                              "download)", now)
+        if not self.s.restore or self.backup is None:
+            why = self.backup_note or "no backup taken"
+            self.holds = Holds.PARTIAL if held is not None else Holds.UNKNOWN
+            return self._fail(f"not restored ({why})", now)
         if not self.backup:
             return self._begin(ClearOp(self.sysid, self.s, self.rtt, self.mission_type),
                                "restore", now)
         return self._begin(self._upload_op(self.backup), "restore", now)
 
     def _end(self, result: UploadResult, message: str, now: float) -> list:
+        if self.phase == "discover" and self.kind == "upload":
+            self.holds = Holds.PREVIOUS_KEPT  # nothing was sent that changes a mission
         self.done = True
         self.deadline = math.inf
         secs = self._elapsed(now)
@@ -1022,12 +1207,13 @@ class VehicleJob:
                 sysid=self.sysid, result=result, message=message, retries=self.retries,
                 seconds=secs, opaque_id=up.opaque_id if up is not None else 0,
                 items=len(self.mission), verified=self.verified, restored=self.restored,
-                previous=self.backup, rtt_s=self.rtt.srtt, autopilot=self.autopilot)
+                previous=self.backup, rtt_s=self.rtt.srtt, autopilot=self.autopilot,
+                holds=self.holds, differences=self.differences, vehicle_type=self.vehicle_type)
         elif self.kind == "download":
             dl = self.downloaded
             self.report = DownloadReport(
                 self.sysid, result, message, tuple(dl.items) if dl and result.ok else (),
-                self.retries, secs, dl.opaque_id if dl else 0)
+                self.retries, secs, dl.opaque_id if dl else 0, home=self.home)
         else:
             self.report = OperationReport(self.sysid, result, message, self.retries, secs)
         return []
@@ -1174,7 +1360,8 @@ def upload_missions(connection, missions: Mapping[int, Mission], *,
             raise ValueError(f"mission for system {m.sysid} given under key {s}")
     links = _Links(connection, sysids, gcs_sysid, gcs_compid, signing_key)
     try:
-        jobs = {s: VehicleJob(s, settings, kind="upload", mission=missions[s], progress=progress)
+        jobs = {s: VehicleJob(s, settings, kind="upload", mission=missions[s], progress=progress,
+                              signing=signing_key is not None)
                 for s in sysids}
         run_jobs(links.by_sysid, jobs, gcs_sysid=gcs_sysid, gcs_compid=gcs_compid,
                  heartbeat_period_s=settings.heartbeat_period_s, clock=clock,
@@ -1188,7 +1375,7 @@ def _single(kind, connection, sysid, settings, gcs_sysid, gcs_compid, signing_ke
             **kw):
     links = _Links(connection, [sysid], gcs_sysid, gcs_compid, signing_key)
     try:
-        job = VehicleJob(sysid, settings, kind=kind, **kw)
+        job = VehicleJob(sysid, settings, kind=kind, signing=signing_key is not None, **kw)
         run_jobs(links.by_sysid, {sysid: job}, gcs_sysid=gcs_sysid, gcs_compid=gcs_compid,
                  heartbeat_period_s=settings.heartbeat_period_s, clock=clock)
         return job.report

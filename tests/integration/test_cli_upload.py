@@ -73,13 +73,13 @@ def test_upload_wrong_signing_key_is_refused(mission_dir, tmp_path, capsys):
     keyfile = tmp_path / "key"
     keyfile.write_text("17" * 32)
     with MockFleet(sysids=(1,), signing_key=KEY) as fleet:
-        t = time.monotonic()
         code, out, err = run(capsys, "upload", mission_dir / "uav1.waypoints", "--connect", fleet.urls[1],
-                             "--signing-key", keyfile, "--timeout", "1")
-        assert time.monotonic() - t < 15
+                             "--signing-key", keyfile)
         assert code == 3
-        assert error_line(err) == ("gcs upload: error: upload failed: UAV 1: no vehicle: no HEARTBEAT from "
-                                   "system 1 within 1 s")
+        # named as a signing problem, not as a missing vehicle
+        assert error_line(err) == ("gcs upload: error: upload failed: UAV 1: signing error: bad signature: the "
+                                   "vehicle signs with another key (the signed frames of system 1 do not verify "
+                                   "with our key)")
         assert fleet.mission(1) == []
         assert fleet.rejected(1)["bad_signature"] > 0
 

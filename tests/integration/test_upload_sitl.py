@@ -8,7 +8,7 @@ import time
 import pytest
 
 from gcs.items import Mission, MissionItem
-from gcs.uploader import UploadResult, UploadSettings, compare_items, upload_missions
+from gcs.uploader import Holds, UploadResult, UploadSettings, compare_items, upload_missions
 
 sitl_mock = pytest.importorskip("sitl_mock")
 MockFleet = sitl_mock.MockFleet
@@ -119,7 +119,9 @@ def test_failed_upload_on_non_atomic_vehicle_restores_the_old_mission():
         reps = upload_missions(connection(f, False), new)
         r = reps[1]
         assert r.result is UploadResult.UNSUPPORTED and not r.ok
-        assert r.restored is True and "restored" in r.message
+        # restored if the refused upload left items behind, else found unchanged by download
+        assert r.holds in (Holds.PREVIOUS_RESTORED, Holds.PREVIOUS_VERIFIED), r
+        assert ("restored" if r.restored else "still holds its previous mission") in r.message
         assert compare_items(old[1].items, fleet_items(f, 1), ardupilot=True) == []
         assert reps[2].ok
 
@@ -161,7 +163,9 @@ def test_signed_upload_accepted_and_unsigned_or_wrong_key_rejected():
             reps = upload_missions(connection(f, False), other, signing_key=key,
                                    settings=QUICK_FAIL)
             for s in SYSIDS:
-                assert not reps[s].ok and reps[s].result in (UploadResult.NO_VEHICLE,
-                                                             UploadResult.TIMEOUT)
+                assert not reps[s].ok and reps[s].result is UploadResult.SIGNING, reps[s]
+                assert ("bad signature: the vehicle signs with another key" in reps[s].message
+                        if key else "--signing-key" in reps[s].message)
+                assert reps[s].holds is Holds.PREVIOUS_KEPT
                 assert f.rejected(s)[counter] > before[s][counter]
                 assert compare_items(ms[s].items, f.mission(s)) == []  # unchanged
