@@ -204,6 +204,29 @@ def _sysids(args, connection, key) -> list[int]:
     return found
 
 
+def _limit_step(out: _Out, args, connection, missions, scenario, key) -> None:
+    """Read every vehicle's type and limits and refuse (exit 1, nothing uploaded) a mission it
+    cannot fly as planned; ``--set-params`` writes the parameters instead, ``--no-limit-check``
+    skips it (vehicles that do not answer parameters)."""
+    if getattr(args, "no_limit_check", False):
+        out.doc["limits"] = "skipped"
+        out.print("vehicle limit check skipped (--no-limit-check)")
+        return
+    from .workflow import check_limits
+
+    problems, infos = check_limits(connection, missions, scenario, set_params=args.set_params,
+                                   signing_key=key, timeout_s=args.timeout)
+    out.doc["limits"] = {"problems": [str(p) for p in problems],
+                         "vehicles": {str(s): {"mav_type": i.mav_type, "params": i.params} for s, i in infos.items()}}
+    if problems:
+        for p in problems:
+            out.print(str(p))
+        raise _Fail(EXIT_CHECK, "check failed, nothing uploaded: " + "; ".join(str(p) for p in problems)
+                    + " (--set-params writes the parameters a plan needs; --no-limit-check skips this check)")
+    out.print(f"vehicle limits fit the missions ({len(infos)} vehicles"
+              + (", parameters set" if args.set_params else "") + ")")
+
+
 # ------------------------------------------------------------------------------------ commands
 
 def cmd_plan(args, out: _Out) -> int:
@@ -243,9 +266,12 @@ def cmd_export(args, out: _Out) -> int:
 def cmd_upload(args, out: _Out) -> int:
     from .workflow import connection_arg, load_missions
 
+    from .workflow import scenario_of
+
     missions = load_missions(args.files)
     key = _signing_key(args)
     conn = connection_arg(args.connect, missions)
+    _limit_step(out, args, conn, missions, scenario_of(args.files), key)
     reports = _upload_step(out, conn, missions, key, args.timeout)
     out.doc.update(ok=all(r.ok for r in reports.values()), vehicles=_upload_doc(reports))
     _print_uploads(out, reports)
@@ -341,6 +367,7 @@ def cmd_fly(args, out: _Out) -> int:
         raise _Fail(EXIT_CHECK, f"mission check failed, nothing uploaded: {e}") from None
     files += written
     out.print(f"wrote {len(files)} files to {out_dir}/")
+    _limit_step(out, args, conn, missions, scenario, key)
     reports = _upload_step(out, conn, missions, key, args.timeout)
     out.doc.update(ok=all(r.ok for r in reports.values()), vehicles=_upload_doc(reports), files=files)
     _print_uploads(out, reports)
@@ -435,6 +462,7 @@ def cmd_replay(args, out: _Out) -> int:
         from .workflow import connection_arg
 
         conn = connection_arg(args.connect, missions)
+        _limit_step(out, args, conn, missions, scenario, key)
     bars, progress = _flight_bars(out, plan)
     tol = Tolerances(alt_m=args.alt_tolerance_m, separation_km=args.separation_tolerance_m / 1000.0,
                      spread_s=args.spread_tolerance_s, deviation_m=args.deviation_tolerance_m)
@@ -528,6 +556,15 @@ def build_parser() -> argparse.ArgumentParser:
         sp.add_argument("--timeout", type=float, default=5.0, metavar="S",
                         help="seconds to wait for each vehicle's heartbeat (default 5)")
 
+    def limits(sp):
+        g = sp.add_mutually_exclusive_group()
+        g.add_argument("--set-params", action="store_true",
+                       help="write the vehicle parameters the missions need (WPNAV_SPEED_UP, ANGLE_MAX, "
+                            "AIRSPEED_MAX, ROLL_LIMIT_DEG, TECS_CLMB_MAX...) instead of refusing them")
+        g.add_argument("--no-limit-check", action="store_true",
+                       help="upload without reading the vehicles' type and limits (vehicles that do not "
+                            "answer parameters)")
+
     sp = sub.add_parser("plan", help="plan a scenario: table, plan.json and pictures")
     sp.add_argument("scenario", metavar="SCENARIO", help="scenario .toml")
     sp.add_argument("--out", metavar="DIR", help="output folder (default out/<scenario name>)")
@@ -547,6 +584,7 @@ def build_parser() -> argparse.ArgumentParser:
     sp = sub.add_parser("upload", help="upload mission files, verified by download")
     sp.add_argument("files", nargs="+", metavar="FILES|DIR", help="uav<sysid>.waypoints / .plan files or a folder")
     link(sp)
+    limits(sp)
     common(sp)
     sp.set_defaults(func=cmd_upload)
 
@@ -566,6 +604,7 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--out", metavar="DIR", help="output folder (default out/<scenario name>)")
     planning(sp)
     link(sp)
+    limits(sp)
     common(sp)
     sp.set_defaults(func=cmd_fly)
 
@@ -584,6 +623,7 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--deviation-tolerance-m", type=float, default=60.0,
                     help="distance from the planned path allowed beyond the acceptance radius (default 60)")
     link(sp, required=False)
+    limits(sp)
     common(sp)
     sp.set_defaults(func=cmd_replay)
 

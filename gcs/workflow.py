@@ -11,6 +11,9 @@
   unless every vehicle's mission passes its limit checks.
 * :func:`load_missions`: mission files (``.waypoints`` or ``.plan``) or a folder of them ->
   {sysid: Mission}, the sysid from ``uav<N>`` in each file name.
+* :func:`check_limits`: the vehicles' types and limits (HEARTBEAT, parameters) against their
+  missions before an upload (``gcs.vehicle_limits``); :func:`scenario_of` finds the scenario
+  (vehicle types) of a folder of mission files.
 """
 from __future__ import annotations
 
@@ -207,6 +210,30 @@ def load_missions(paths) -> dict[int, Mission]:
     return dict(sorted(out.items()))
 
 
+def scenario_of(paths) -> Scenario | None:
+    """The scenario behind mission files, when they are one folder whose ``plan.json`` records
+    it (``gcs plan`` / ``gcs fly`` write that); None otherwise (never raises)."""
+    if len(paths) != 1 or not Path(paths[0]).is_dir():
+        return None
+    try:
+        return load_inputs(paths[0])[0]
+    except (InputError, ScenarioError, OSError, ValueError):
+        return None
+
+
+def check_limits(connection, missions: dict[int, Mission], scenario: Scenario | None = None, *,
+                 set_params: bool = False, signing_key=None, timeout_s: float = 5.0):
+    """(problems, {sysid: VehicleInfo}): every vehicle's type and limits read over MAVLink and
+    compared with its mission (``gcs.vehicle_limits.check_vehicles``); with ``set_params`` the
+    parameters that make it fit are written first.  Nothing is uploaded here."""
+    from .vehicle_limits import check_vehicles
+
+    infos: dict = {}
+    problems = check_vehicles(connection, missions, scenario, set_params=set_params, signing_key=signing_key,
+                              timeout_s=timeout_s, infos=infos)
+    return problems, infos
+
+
 _NET = ("udp", "udpin", "udpout", "udpbcast", "tcp", "tcpin")
 
 
@@ -241,6 +268,6 @@ def connection_arg(urls: list[str], sysids) -> str | list[str]:
     return list(urls)
 
 
-__all__ = ["FORMATS", "InputError", "ScenarioError", "connection_arg", "export", "load_inputs",
+__all__ = ["FORMATS", "InputError", "ScenarioError", "check_limits", "connection_arg", "export", "load_inputs",
            "load_missions", "load_plan", "load_scenario", "mission_files", "parse_formats", "run_plan",
-           "save_plan", "with_overrides"]
+           "save_plan", "scenario_of", "with_overrides"]
