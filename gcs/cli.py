@@ -1,4 +1,4 @@
-"""The ``gcs`` command: plan, export, upload, download, clear, fly, replay, demo.
+"""The ``gcs`` command: plan, export, upload, download, clear, fly, replay, sitl, demo.
 
 Each subcommand parses its arguments, calls library functions (``planner``, ``gcs.workflow``,
 ``gcs.uploader``, ``gcs.replay``, ``gcs.demo``) and turns their results into a printed table
@@ -216,15 +216,23 @@ def _limit_step(out: _Out, args, connection, missions, scenario, key) -> None:
 
     problems, infos = check_limits(connection, missions, scenario, set_params=args.set_params,
                                    signing_key=key, timeout_s=args.timeout)
+    from .vehicle_limits import unchecked
+
     out.doc["limits"] = {"problems": [str(p) for p in problems],
-                         "vehicles": {str(s): {"mav_type": i.mav_type, "params": i.params} for s, i in infos.items()}}
+                         "vehicles": {str(s): {"mav_type": i.mav_type, "autopilot": i.autopilot, "params": i.params,
+                                               "unchecked": unchecked(i)} for s, i in infos.items()}}
+    for s, i in infos.items():
+        if unchecked(i):
+            out.print(f"UAV {s}: {unchecked(i)}")
     if problems:
         for p in problems:
             out.print(str(p))
         raise _Fail(EXIT_CHECK, "check failed, nothing uploaded: " + "; ".join(str(p) for p in problems)
                     + " (--set-params writes the parameters a plan needs; --no-limit-check skips this check)")
-    out.print(f"vehicle limits fit the missions ({len(infos)} vehicles"
-              + (", parameters set" if args.set_params else "") + ")")
+    n = sum(1 for i in infos.values() if not unchecked(i))
+    if n:
+        out.print(f"vehicle limits fit the missions ({n} vehicle{'s' if n > 1 else ''} checked"
+                  + (", parameters set" if args.set_params else "") + ")")
 
 
 # ------------------------------------------------------------------------------------ commands
@@ -452,6 +460,8 @@ def cmd_replay(args, out: _Out) -> int:
         raise _Fail(EXIT_INPUT, "give --connect URL (vehicles or SITL) or --sitl (mock vehicles in-process)")
     if args.speedup <= 0:
         raise _Fail(EXIT_INPUT, f"--speedup must be > 0, got {args.speedup:g}")
+    if args.time_limit_s is not None and not args.time_limit_s > 0:
+        raise _Fail(EXIT_INPUT, f"--time-limit-s must be > 0 (simulated seconds), got {args.time_limit_s:g}")
     key = _signing_key(args)
     try:
         scenario, plan, missions, out_dir = _replay_inputs(out, args)
@@ -470,7 +480,8 @@ def cmd_replay(args, out: _Out) -> int:
         outcome = upload_and_replay(scenario, plan, missions, out_dir, connection=conn, sitl=args.sitl,
                                     speedup=args.speedup, signing_key=key, tol=tol,
                                     upload_settings=UploadSettings(discover_timeout_s=args.timeout),
-                                    flight_progress=progress)
+                                    flight_progress=progress, time_limit_s=args.time_limit_s,
+                                    sitl_hint=_sitl_hint(args, scenario))
     finally:
         for b in bars.values():
             b.close()
@@ -482,9 +493,64 @@ def cmd_replay(args, out: _Out) -> int:
     _print_replay(out, outcome)
     out.print(f"wrote {len(outcome.result.files)} files to {out_dir}/")
     failed = [c for c in outcome.result.checks if not c.ok]
-    if failed:
-        raise _Fail(EXIT_CHECK, "replay check failed: " + "; ".join(f"{c.name}: {c.detail}" for c in failed))
+    if failed or outcome.result.messages:
+        raise _Fail(EXIT_CHECK, "replay check failed: " + "; ".join(
+            outcome.result.messages + [f"{c.name}: {c.detail}" for c in failed]))
     return EXIT_OK
+
+
+def _sitl_hint(args, scenario) -> str:
+    """The ``gcs sitl`` command that boots this replay's vehicles at their missions' homes."""
+    kinds = sorted({v.type for v in scenario.vehicles})
+    kind = kinds[0] if len(kinds) == 1 else "plane"
+    return f"gcs sitl {args.input} --vehicle {kind} --speedup {args.speedup:g}"
+
+
+def cmd_sitl(args, out: _Out) -> int:
+    """Start real ArduPilot SITL vehicles at the homes of a scenario's or plan's missions and run
+    until Ctrl-C."""
+    from .sitl import SitlError, SitlFleet, find_build, plan_homes
+    from .workflow import load_inputs
+
+    if args.speedup <= 0:
+        raise _Fail(EXIT_INPUT, f"--speedup must be > 0, got {args.speedup:g}")
+    build, why = find_build(args.vehicle, args.sitl_dir)
+    if build is None:
+        raise _Fail(EXIT_INPUT, why)
+    scenario, plan, _ = load_inputs(args.input, args.scenario)
+    if plan is None:
+        plan = _plan_step(out, scenario)
+        if not plan.success:
+            raise _Fail(EXIT_CHECK, f"plan failed, no home to start SITL at: {plan.message}")
+    homes = plan_homes(plan, scenario)
+    sysids = sorted(homes)
+    try:
+        fleet = SitlFleet(args.vehicle, sysids, homes=[homes[s] for s in sysids], speedup=args.speedup,
+                          folder=args.sitl_dir).start()
+    except SitlError as e:
+        raise _Fail(EXIT_VEHICLE, str(e)) from None
+    try:
+        rows = [[v.sysid, args.vehicle, v.instance, f"{v.home[0]:.7f},{v.home[1]:.7f},{v.home[2]:.2f},{v.home[3]:.0f}",
+                 v.url, v.serial_url(1)] for v in fleet.vehicles]
+        out.doc.update(ok=True, vehicles=[{"sysid": r[0], "kind": r[1], "instance": r[2], "home": r[3],
+                                           "url": r[4], "serial1": r[5]} for r in rows])
+        out.print(_table(rows, ["UAV", "type", "-I", "home (--home)", "connect", "SERIAL1"]))
+        connects = " ".join(f"--connect {v.url}" for v in fleet.vehicles)
+        out.print(f"fly it with:  gcs replay {args.input} {connects} --speedup {args.speedup:g}")
+        out.print(f"SITL {args.vehicle} x{len(sysids)} at {args.speedup:g}x running; Ctrl-C stops it")
+        if out.json:
+            print(json.dumps(out.doc), flush=True)
+            out.json = False  # printed already; main() must not print it again
+        while all(v.alive() for v in fleet.vehicles):
+            time.sleep(0.5)
+        dead = [v for v in fleet.vehicles if not v.alive()]
+        raise _Fail(EXIT_VEHICLE, f"SITL sysid {dead[0].sysid} exited (code {dead[0].proc.returncode}): "
+                    + dead[0].log_tail(2).replace("\n", " | "))
+    except KeyboardInterrupt:
+        out.print("stopping SITL")
+        return EXIT_OK
+    finally:
+        fleet.stop()
 
 
 def cmd_demo(args, out: _Out) -> int:
@@ -622,10 +688,26 @@ def build_parser() -> argparse.ArgumentParser:
                     help="arrival spread allowed beyond the plan's (default 15)")
     sp.add_argument("--deviation-tolerance-m", type=float, default=60.0,
                     help="distance from the planned path allowed beyond the acceptance radius (default 60)")
+    sp.add_argument("--time-limit-s", type=float, metavar="S",
+                    help="simulated (vehicle) seconds each vehicle may take from its start to its goal "
+                         "(default: 1.5 x (the plan's duration + take-off climb) + 120, extended for a slower "
+                         "vehicle still making progress); the wall-clock bound is it / the measured speed-up")
     link(sp, required=False)
     limits(sp)
     common(sp)
     sp.set_defaults(func=cmd_replay)
+
+    sp = sub.add_parser("sitl", help="start real ArduPilot SITL vehicles at a scenario's or plan's homes "
+                        "(until Ctrl-C) and print the replay command")
+    sp.add_argument("input", metavar="SCENARIO|plan.json|DIR")
+    sp.add_argument("--vehicle", choices=("copter", "plane"), default="plane", help="default plane")
+    sp.add_argument("--speedup", type=float, default=10.0, help="SITL --speedup (default 10)")
+    sp.add_argument("--sitl-dir", metavar="DIR",
+                    help="folder with arducopter / arduplane and copter.parm / plane.parm "
+                         "(default $ARDUPILOT_SITL_DIR, else ../shared/ardupilot)")
+    sp.add_argument("--scenario", metavar="FILE", help="scenario of a plan.json (default: the one recorded in it)")
+    common(sp)
+    sp.set_defaults(func=cmd_sitl)
 
     sp = sub.add_parser("demo", help="the whole job on mock vehicles: paper scenario 2 planned, exported, "
                         "uploaded, verified, replayed and checked")

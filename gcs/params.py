@@ -49,6 +49,8 @@ class _Reader:
 
     def start_params(self) -> None:
         self.asked = True
+        if self.info.autopilot != MAV.MAV_AUTOPILOT_ARDUPILOTMEGA:
+            return  # ArduPilot's names only: nothing to ask another autopilot
         kind = self.info.kind
         for logical, names in (PARAMS.get(kind) or {}).items():
             for pid, scale in names:

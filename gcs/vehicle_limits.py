@@ -57,7 +57,7 @@ PARAMS = {
               "TECS_CLMB_MAX": [("TECS_CLMB_MAX", 1.0)], "TECS_SINK_MAX": [("TECS_SINK_MAX", 1.0)]},
 }
 OPTIONAL = {"PSC_ANGLE_MAX", "AIRSPEED_CRUISE"}
-OPTIONAL_GRACE_S = 1.0  # how long an optional parameter may lag the required ones
+OPTIONAL_GRACE_S = 0.5  # how long an optional parameter may lag the required ones (one re-ask)
 #: the valid range of the parameters ``set_params`` writes (ArduPilot's @Range, in their units)
 RANGES = {"WPNAV_SPEED": (10, 2000), "WPNAV_SPEED_UP": (10, 1000), "WPNAV_SPEED_DN": (10, 500),
           "ANGLE_MAX": (1000, 8000), "PSC_ANGLE_MAX": (0, 45), "AIRSPEED_MAX": (5, 100),
@@ -199,6 +199,19 @@ def mission_needs(mission: Mission, kind: str | None = None) -> Needs:
 # the check
 
 
+def unchecked(info: VehicleInfo) -> str:
+    """Why the vehicle's limits are not checked ("" when they are): not heard (the upload then
+    reports it, with its own diagnosis: no vehicle, signing), or not ArduPilot (no PX4 limit
+    table here)."""
+    if info.mav_type is None:
+        return "no HEARTBEAT: not checked (the upload reports the vehicle)"
+    if info.autopilot != MAV.MAV_AUTOPILOT_ARDUPILOTMEGA:
+        name = MAV.enums["MAV_AUTOPILOT"][info.autopilot].name if info.autopilot in MAV.enums["MAV_AUTOPILOT"] \
+            else str(info.autopilot)
+        return f"autopilot {name}: its limits are not checked (ArduPilot parameters only)"
+    return ""
+
+
 def _copter_angle(info: VehicleInfo) -> tuple[str, float, str]:
     """(parameter, lean limit deg, value as the vehicle holds it) that bounds a copter's speed."""
     psc = info.params.get("PSC_ANGLE_MAX", 0.0)
@@ -211,8 +224,8 @@ def _copter_angle(info: VehicleInfo) -> tuple[str, float, str]:
 def check_fit(info: VehicleInfo, needs: Needs) -> list[Problem]:
     """Every limit of ``info`` that ``needs`` exceeds (empty: the vehicle can fly it as planned)."""
     s, out = info.sysid, []
-    if info.mav_type is None:
-        return [Problem(s, "HEARTBEAT", "no HEARTBEAT from the vehicle: its type and limits are unknown")]
+    if unchecked(info):
+        return []
     kind = info.kind
     tname = MAV.enums["MAV_TYPE"][info.mav_type].name if info.mav_type in MAV.enums["MAV_TYPE"] else str(info.mav_type)
     if kind is None:
@@ -356,5 +369,5 @@ def check_vehicles(connection, missions: Mapping[int, Mission], scenario=None, *
     return problems
 
 
-__all__ = ["Needs", "Problem", "VehicleInfo", "check_fit", "check_vehicles", "copter_angle_for_speed",
+__all__ = ["Needs", "Problem", "VehicleInfo", "check_fit", "unchecked", "check_vehicles", "copter_angle_for_speed",
            "copter_speed_at_angle", "mission_needs", "param_changes"]

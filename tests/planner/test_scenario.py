@@ -162,3 +162,80 @@ def test_hgt_wrong_name(tmp_path, small_toml):
         'kind = "grid"\nfile = "dem.hgt"',
     )
     assert "N47E008" in _err(tmp_path, text)
+
+
+def test_vehicle_type_defaults_to_plane(tmp_path, small_toml):
+    s = load_scenario(_write(tmp_path, small_toml()))
+    assert s.vehicles[0].type == "plane"
+    s = load_scenario(_write(tmp_path, small_toml('type = "copter"')))
+    assert s.vehicles[0].type == "copter"
+
+
+def test_vehicle_type_unknown_names_file_key_and_choices(tmp_path, small_toml):
+    path = _write(tmp_path, small_toml('type = "heli"'))
+    with pytest.raises(ScenarioError) as e:
+        load_scenario(path)
+    assert str(e.value) == f"{path}: [[vehicle]] sysid 1 type: must be one of 'plane', 'copter', got 'heli'"
+    assert "must be a string" in _err(tmp_path, small_toml("type = 2"))
+
+
+def test_descent_limit_defaults_to_climb_limit(tmp_path, small_toml):
+    v = load_scenario(_write(tmp_path, small_toml("max_climb_m_s = 3.0"))).vehicles[0]
+    assert v.max_climb_m_s == 3.0 and v.max_descent_m_s == 3.0
+    v = load_scenario(_write(tmp_path, small_toml("max_climb_m_s = 3.0\nmax_descent_m_s = 1.5"))).vehicles[0]
+    assert v.max_descent_m_s == 1.5
+    msg = _err(tmp_path, small_toml("max_descent_m_s = 0"))
+    assert msg.endswith("[[vehicle]] sysid 1 max_descent_m_s = 0.0 is out of range (valid: (0, 50])")
+
+
+def test_takeoff_pitch_range(tmp_path, small_toml):
+    s = load_scenario(_write(tmp_path, small_toml()))
+    assert s.mission.takeoff_pitch_deg == 15.0
+    msg = _err(tmp_path, small_toml("[mission]\ntakeoff_pitch_deg = 60"))
+    assert "[mission] takeoff_pitch_deg = 60.0 is out of range (valid: [0, 45])" in msg
+
+
+def test_copter_scenario_is_the_paper_scenario_for_copters(missions_dir):
+    paper = load_scenario(os.path.join(missions_dir, "paper_scenario2.toml"))
+    cop = load_scenario(os.path.join(missions_dir, "paper_scenario2_copter.toml"))
+    assert [v.type for v in paper.vehicles] == ["plane"] * 3 and [v.type for v in cop.vehicles] == ["copter"] * 3
+    assert cop.terrain == paper.terrain and cop.constraints == paper.constraints
+    assert cop.airspace == paper.airspace and cop.origin == paper.origin and cop.no_fly == paper.no_fly
+    for a, b in zip(paper.vehicles, cop.vehicles):
+        assert (a.sysid, a.start_km, a.goal_km) == (b.sysid, b.start_km, b.goal_km)
+        # within a default ArduCopter: WPNAV_SPEED_UP 2.5, WPNAV_SPEED_DN 1.5 m/s, ~11 m/s at ANGLE_MAX 30
+        assert b.max_speed_m_s <= 10.0 and b.max_climb_m_s < 2.5 and b.max_descent_m_s < 1.5
+
+
+def test_planner_keeps_the_descent_limit(missions_dir):
+    """Every leg of the copter plan climbs and sinks within its own limit at the commanded speed
+    (rise / run x speed, computed here from the path)."""
+    sc = load_scenario(os.path.join(missions_dir, "paper_scenario2_copter.toml"))
+    res = planner.plan(sc)
+    assert res.success, res.message
+    for vp in res.vehicles:
+        v = sc.vehicle(vp.sysid)
+        p = np.asarray(vp.path_km)
+        d = np.diff(p, axis=0)
+        run = np.hypot(d[:, 0], d[:, 1])
+        flown = run > 1e-6  # the vertical take-off leg is flown at the climb rate itself
+        rate = d[flown, 2] / run[flown] * vp.speed_m_s
+        assert rate.max() <= v.max_climb_m_s + 1e-6
+        assert -rate.min() <= v.max_descent_m_s + 1e-6
+
+
+def test_check_path_names_the_descent_limit():
+    from planner.postprocess import Ends, check_path
+    from planner.validity import Space
+
+    sc = load_scenario(os.path.join(ROOT_MISSIONS, "paper_scenario2_copter.toml"))
+    space = Space(sc)
+    a, b = np.array([2.0, 18.0, 1.3]), np.array([3.0, 18.0, 1.1])  # 200 m down over 1 km
+    ends = Ends(a, a, b, b, max_slope=0.22, max_descent_slope=0.13)
+    why = check_path(space, sc, ends, np.array([a, b]))
+    assert any("sinks at 11.3 deg; the vehicle's descent limit allows 7.4 deg" in w for w in why), why
+    ends = Ends(b, b, a, a, max_slope=0.22, max_descent_slope=0.13)  # the same leg climbed: fine
+    assert not any("climbs" in w for w in check_path(space, sc, ends, np.array([b, a])))
+
+
+ROOT_MISSIONS = os.path.join(os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)))), "missions")
