@@ -33,7 +33,8 @@ import pymap3d
 from .faults import DIRECTIONS, FaultSettings, FaultyPipe
 from .flight import FlightParams
 from .mission import MISSION, Item
-from .personality import Personality, get_personality
+from .params import ParamServer
+from .personality import Personality, get_personality, with_vehicle
 from .signing import parse_key
 from .vehicle import MockVehicle, TrackSample
 
@@ -86,9 +87,16 @@ class MockFleet:
     with ``port_per_vehicle`` (vehicle at port + sysid); 0 = ephemeral.  capacity: items per
     mission type.  signing_key: 32 bytes or 64 hex digits; with a key, unsigned, wrongly signed
     and replayed messages are ignored and counted (:meth:`rejected`) and everything sent is
-    signed.  boot_no_space_s: ArduPilot's boot window in wall seconds (NO_SPACE until then).
+    signed.  boot_no_space_s: ArduPilot's boot window in simulated seconds after the first
+    client message (NO_SPACE until then; None = the personality's, 1.6 s for ArduPilot; 0 = off).
     speedup: simulated seconds per wall second for flight.  seed: seeds all fault RNGs.
-    homes: mapping sysid -> (lat_deg, lon_deg, alt_amsl_m).  flight: :class:`FlightParams`.
+    homes: mapping sysid -> (lat_deg, lon_deg, alt_amsl_m).  flight: :class:`FlightParams`
+    (None: an ArduPilot vehicle flies within the limits of its parameters, PX4 the defaults).
+    vehicle: ArduPilot vehicle type, "plane" (default) or "copter", or a mapping sysid -> type.
+    params: ArduPilot parameter values at boot, {name: value} for all vehicles or a mapping
+    sysid -> {name: value} (names and units of :mod:`sitl_mock.params`).  ready_s / home_set_s:
+    ArduPilot, simulated seconds after the first client message until arming is allowed (real
+    SITL: about 40 s) / home is set.
     re_request_s / stall_s: override the personality's upload timers (wall s; tests shorten
     them).  telemetry_on_request: override whether telemetry waits for REQUEST_DATA_STREAM /
     SET_MESSAGE_INTERVAL (ArduPilot default True, PX4 False).  max_wall_rate_hz: wall-clock
@@ -99,10 +107,12 @@ class MockFleet:
 
     def __init__(self, sysids=(1, 2, 3), personality="ardupilot", port: int = 0,
                  port_per_vehicle: bool = False, capacity: int = 1000, signing_key=None,
-                 boot_no_space_s: float = 0.0, speedup: float = 1.0, seed: int = 0,
+                 boot_no_space_s: float | None = None, speedup: float = 1.0, seed: int = 0,
                  homes: Mapping | None = None, flight: FlightParams | None = None,
                  re_request_s: float | None = None, stall_s: float | None = None,
-                 telemetry_on_request: bool | None = None, max_wall_rate_hz: float = 25.0):
+                 telemetry_on_request: bool | None = None, max_wall_rate_hz: float = 25.0,
+                 vehicle="plane", params: Mapping | None = None, ready_s: float = 0.0,
+                 home_set_s: float = 0.0):
         self.sysids = tuple(int(s) for s in sysids)
         if not self.sysids or len(set(self.sysids)) != len(self.sysids):
             raise ValueError(f"sysids must be distinct, got {sysids!r}")
@@ -119,7 +129,13 @@ class MockFleet:
         self.signing_key = parse_key(signing_key)
         self.speedup = float(speedup)
         self.seed = seed
-        self.flight = flight or FlightParams()
+        self.flight = flight
+        self.ready_s, self.home_set_s = float(ready_s), float(home_set_s)
+        params = dict(params or {})
+        if params and all(isinstance(k, int) for k in params):
+            self.params = {s: dict(params.get(s, {})) for s in self.sysids}
+        else:
+            self.params = {s: dict(params) for s in self.sysids}
         self.max_wall_rate_hz = max_wall_rate_hz
         homes = dict(homes or {})
         self._homes = {s: tuple(homes.get(s, default_home(s))) for s in self.sysids}
@@ -127,9 +143,17 @@ class MockFleet:
         for s in self.sysids:
             p = personality.get(s, "ardupilot") if isinstance(personality, Mapping) else personality
             p = get_personality(p) if isinstance(p, str) else p
+            kind = vehicle.get(s, "plane") if isinstance(vehicle, Mapping) else vehicle
+            p = with_vehicle(p, kind) if p.is_ardupilot or kind != "plane" else p
             self.personalities[s] = p.updated(re_request_s=re_request_s, stall_s=stall_s,
                                               boot_no_space_s=boot_no_space_s,
                                               telemetry_on_request=telemetry_on_request)
+        for s in self.sysids:  # unknown parameter names fail here, not in the thread
+            if self.params[s]:
+                if not self.personalities[s].is_ardupilot:
+                    raise ValueError(f"vehicle {s}: parameters are served by ArduPilot mock "
+                                     "vehicles only")
+                ParamServer(self.personalities[s].vehicle, s, lambda msg: None, self.params[s])
         self._lock = threading.RLock()
         self._thread: threading.Thread | None = None
         self._stop = threading.Event()
@@ -165,7 +189,8 @@ class MockFleet:
             veh = MockVehicle(s, self.personalities[s], self.capacity, self._homes[s],
                               self.speedup, self.signing_key, self.flight,
                               lambda d, p=to_gcs: p.offer(d, time.monotonic()), now,
-                              self.max_wall_rate_hz)
+                              self.max_wall_rate_hz, params=self.params[s] or None,
+                              ready_s=self.ready_s, home_set_s=self.home_set_s)
             from_gcs = FaultyPipe(lambda d, v=veh: v.receive(d, time.monotonic()),
                                   f"{self.seed}/{s}/from_gcs")
             self._vehicles[s] = veh
@@ -265,7 +290,7 @@ class MockFleet:
                 as_reported: bool = False) -> list[Item]:
         """The stored items (:class:`~sitl_mock.mission.Item`, MISSION_ITEM_INT fields) of one
         mission type, as received; ``as_reported`` gives them as a download reports them
-        (ArduPilot: item 0 = home, frames without _INT)."""
+        (ArduPilot: item 0 = home, the rest in the form ArduPilot stores, frames without _INT)."""
         with self._lock:
             ms = self._vehicle(sysid).mission
             return ms.reported(mission_type) if as_reported else list(ms.store[mission_type])
@@ -403,7 +428,11 @@ class MockFleet:
             if id(ep) in seen:
                 continue
             seen.add(id(ep))
-            names = ", ".join(f"{v} ({self.personalities[v].name})" for v in ep.vehicles)
+            names = ", ".join(f"{v} ({_label(self.personalities[v])})" for v in ep.vehicles)
             lines.append(f"udp {LOCALHOST}:{ep.port}  vehicles {names}  "
                          f"connect with udpout:{LOCALHOST}:{ep.port}")
         return "\n".join(lines)
+
+
+def _label(p: Personality) -> str:
+    return f"ardupilot {p.vehicle}" if p.is_ardupilot else p.name

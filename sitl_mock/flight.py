@@ -60,14 +60,74 @@ class FlightParams:
     acceptance_radius_m: float = 10.0
     loiter_radius_m: float = 60.0
     step_s: float = 0.1
+    #: "generic" (the kinematics above, any speed asked), "plane" (ArduPlane-like) or "copter"
+    #: (ArduCopter-like); see :func:`ardupilot_flight`.
+    kind: str = "generic"
+    min_speed_mps: float = 0.0
+    max_speed_mps: float = math.inf
+    #: plane: L1 navigation's turn-rate cap pi / (NAVL1_PERIOD * NAVL1_DAMPING), rad/s
+    turn_rate_cap_rad_s: float = math.inf
+    #: plane: climb-out rate of a take-off (m/s); 0 = climb_rate_mps
+    takeoff_climb_mps: float = 0.0
+    #: copter: final descent rate of a landing below 10 m (m/s); 0 = sink_rate_mps
+    land_speed_mps: float = 0.0
 
     def turn_rate_rad_s(self, speed_mps: float) -> float:
-        """omega = g tan(phi_max) / v in rad/s (v floored at 1 m/s)."""
-        return G_MPS2 * math.tan(math.radians(self.max_bank_deg)) / max(speed_mps, 1.0)
+        """omega = min(g tan(phi_max) / v, the L1 cap) in rad/s (v floored at 1 m/s)."""
+        w = G_MPS2 * math.tan(math.radians(self.max_bank_deg)) / max(speed_mps, 1.0)
+        return min(w, self.turn_rate_cap_rad_s)
 
     def turn_radius_m(self, speed_mps: float) -> float:
-        """R = v^2 / (g tan(phi_max)) in metres."""
-        return speed_mps ** 2 / (G_MPS2 * math.tan(math.radians(self.max_bank_deg)))
+        """R = max(v^2 / (g tan(phi_max)), v / L1 cap) in metres."""
+        r = speed_mps ** 2 / (G_MPS2 * math.tan(math.radians(self.max_bank_deg)))
+        if math.isfinite(self.turn_rate_cap_rad_s):
+            r = max(r, speed_mps / self.turn_rate_cap_rad_s)
+        return r
+
+
+#: ArduCopter top horizontal speed (m/s) against ANGLE_MAX (deg), flown on this repository's
+#: SITL with default parameters and DO_CHANGE_SPEED 20-25 m/s (GLOBAL_POSITION_INT).
+COPTER_TOP_SPEED = ((30.0, 11.0), (45.0, 16.9), (60.0, 18.6))
+
+
+def copter_top_speed_mps(angle_max_deg: float) -> float:
+    """Top speed (m/s) at a lean limit (deg): the measured table, linear between its points,
+    scaled by sqrt(tan) outside it (drag ~ v^2)."""
+    pts = COPTER_TOP_SPEED
+    a = float(angle_max_deg)
+    if a <= pts[0][0] or a >= pts[-1][0]:
+        ref_a, ref_v = pts[0] if a <= pts[0][0] else pts[-1]
+        a = min(max(a, 1.0), 80.0)
+        return ref_v * math.sqrt(math.tan(math.radians(a)) / math.tan(math.radians(ref_a)))
+    for (a0, v0), (a1, v1) in zip(pts, pts[1:]):
+        if a0 <= a <= a1:
+            return v0 + (v1 - v0) * (a - a0) / (a1 - a0)
+    return pts[-1][1]
+
+
+def ardupilot_flight(vehicle: str, params, step_s: float = 0.1) -> FlightParams:
+    """Flight limits of an ArduPilot ``vehicle`` ("copter" / "plane") from its parameters
+    (``params[name]`` in ArduPilot's units, see :mod:`sitl_mock.params`)."""
+    if vehicle == "copter":
+        top = copter_top_speed_mps(params["ANGLE_MAX"] / 100.0)
+        return FlightParams(
+            cruise_speed_mps=min(params["WPNAV_SPEED"] / 100.0, top), max_bank_deg=80.0,
+            climb_rate_mps=params["WPNAV_SPEED_UP"] / 100.0,
+            sink_rate_mps=params["WPNAV_SPEED_DN"] / 100.0,
+            acceptance_radius_m=max(params["WPNAV_RADIUS"] / 100.0, 0.05), loiter_radius_m=10.0,
+            step_s=step_s, kind="copter", max_speed_mps=top,
+            land_speed_mps=params["LAND_SPEED"] / 100.0)
+    lo, hi = params["AIRSPEED_MIN"], params["AIRSPEED_MAX"]
+    cruise = min(max(params["AIRSPEED_CRUISE"], lo), hi)
+    l1 = params["NAVL1_PERIOD"] * params["NAVL1_DAMPING"]
+    return FlightParams(
+        cruise_speed_mps=cruise, max_bank_deg=params["ROLL_LIMIT_DEG"],
+        climb_rate_mps=params["TECS_CLMB_MAX"], sink_rate_mps=params["TECS_SINK_MAX"],
+        acceptance_radius_m=max(params["WP_RADIUS"], 1.0),
+        loiter_radius_m=max(abs(params["WP_LOITER_RAD"]), 1.0), step_s=step_s, kind="plane",
+        min_speed_mps=lo, max_speed_mps=hi,
+        turn_rate_cap_rad_s=math.pi / l1 if l1 > 0 else math.inf,
+        takeoff_climb_mps=cruise * math.sin(math.radians(params["PTCH_LIM_MAX_DEG"])))
 
 
 @dataclass
@@ -177,7 +237,8 @@ class Flight:
         return self._enter(seq)
 
     def _cruise(self) -> float:
-        return self.commanded_speed_mps or self.params.cruise_speed_mps
+        v = self.commanded_speed_mps or self.params.cruise_speed_mps
+        return min(max(v, self.params.min_speed_mps), self.params.max_speed_mps)
 
     def _enter(self, seq: int) -> list[Event]:
         """Make ``seq`` current, executing DO items on the way; returns events."""
@@ -193,8 +254,8 @@ class Flight:
             it = self.items[seq]
             cmd = it.command
             if cmd == m.MAV_CMD_DO_CHANGE_SPEED:
-                if it.param2 > 0:
-                    self.commanded_speed_mps = float(it.param2)
+                self._change_speed(it)
+                events.append(Event("do", seq))
                 seq += 1
                 continue
             if cmd == m.MAV_CMD_DO_SET_HOME:
@@ -214,9 +275,29 @@ class Flight:
             events.append(Event("current", seq))
             return events
 
+    def _change_speed(self, it) -> None:
+        """DO_CHANGE_SPEED: generic takes param2 as is; a copter up to its top speed; a plane
+        an airspeed (param1 0) only within [min, max] (else ignored, as ArduPlane does), a
+        ground speed (param1 1) as a minimum, clamped to the airspeed limits."""
+        v = float(it.param2)
+        if v <= 0:
+            return
+        p = self.params
+        if p.kind == "copter":
+            self.commanded_speed_mps = min(v, p.max_speed_mps)
+        elif p.kind == "plane":
+            if int(it.param1) == m.SPEED_TYPE_GROUNDSPEED:
+                self.commanded_speed_mps = min(max(v, p.cruise_speed_mps), p.max_speed_mps)
+            elif p.min_speed_mps <= v <= p.max_speed_mps:
+                self.commanded_speed_mps = v
+        else:
+            self.commanded_speed_mps = v
+
     def _finish_mission(self) -> None:
         self.complete = True
-        if self.airborne:
+        if self.airborne and self.params.kind == "copter":
+            self._orbit = (self.e, self.n, 0.0, True, self.u, None)  # hover where it is
+        elif self.airborne:
             r = max(self.params.loiter_radius_m, 1.05 * self.params.turn_radius_m(self._cruise()))
             ce = self.e - r * math.cos(self.heading_rad)
             cn = self.n + r * math.sin(self.heading_rad)
@@ -259,6 +340,11 @@ class Flight:
 
     def _fly_orbit(self, dt: float) -> None:
         ce, cn, r, cw, ut, _ = self._orbit
+        if r <= 0:  # copter hover: hold the point
+            self.speed_mps = 0.0
+            self.e, self.n = ce, cn
+            self._climb(ut, dt)
+            return
         pe, pn = self.e - ce, self.n - cn
         d = math.hypot(pe, pn) or 1e-6
         te, tn = (pn / d, -pe / d) if cw else (-pn / d, pe / d)
@@ -269,12 +355,27 @@ class Flight:
         self._climb(ut, dt)
         self._move(dt)
 
+    def _copter_leg(self, de: float, dn: float, tu: float) -> None:
+        """A copter points straight at the waypoint and slows down so that its climb or descent
+        limit keeps it on the straight 3-D leg."""
+        self.heading_rad = math.atan2(de, dn) if (de or dn) else self.heading_rad
+        fe, fn = self._leg_from if self._leg_from else (self.e, self.n)
+        fu = getattr(self, "_leg_from_u", None)
+        if fu is None:
+            return
+        h = math.hypot(de + self.e - fe, dn + self.n - fn)
+        dz = tu - fu
+        if h < 1e-6 or abs(dz) < 1e-6:
+            return
+        rate = self.params.climb_rate_mps if dz > 0 else self.params.sink_rate_mps
+        self.speed_mps = min(self.speed_mps, rate * h / abs(dz))
+
     def step(self, dt: float) -> list[Event]:
         """Advance ``dt`` simulated seconds; returns the events (reached, current, landed)."""
         events: list[Event] = []
         if not self.active:
             if self.airborne:  # not following the mission but still in the air: keep orbiting
-                if self._orbit is None:
+                if self._orbit is None or (self.params.kind == "copter" and self._orbit[2] > 0):
                     self._finish_mission()
                     self.complete = False
                 self._fly_orbit(dt)
@@ -289,7 +390,14 @@ class Flight:
             _, _, ut = self.item_target(it)
             self.speed_mps = 0.0 if not self.airborne else self.speed_mps
             self.airborne = True
-            self._climb(ut, dt)
+            if self.params.kind == "plane":  # climb-out along the heading at cruise speed
+                self.speed_mps = self._cruise()
+                rate = self.params.takeoff_climb_mps or self.params.climb_rate_mps
+                du = max(0.0, min(rate * dt, ut - self.u))
+                self.u += du
+                self.vz_mps = du / dt
+            else:
+                self._climb(ut, dt)
             if self.speed_mps:
                 self._move(dt)
             if self.u >= ut - 0.5:
@@ -310,7 +418,13 @@ class Flight:
             return events
         if self._landing:
             self.speed_mps = 0.0
-            self._climb(tu, dt)
+            if self.params.kind == "copter" and self.params.land_speed_mps > 0 \
+                    and self.u - tu < 10.0:
+                du = max(-self.params.land_speed_mps * dt, tu - self.u)
+                self.u += du
+                self.vz_mps = du / dt
+            else:
+                self._climb(tu, dt)
             if self.u <= tu + 0.1:
                 self.u = tu
                 self.vz_mps = 0.0
@@ -326,7 +440,10 @@ class Flight:
         self.airborne = True
         self.speed_mps = self._cruise()
         de, dn = te - self.e, tn - self.n
-        self._steer(math.atan2(de, dn), dt)
+        if self.params.kind == "copter":
+            self._copter_leg(de, dn, tu)
+        else:
+            self._steer(math.atan2(de, dn), dt)
         self._climb(self._slope_target(te, tn, tu), dt)
         self._move(dt)
         dist = math.hypot(te - self.e, tn - self.n)
@@ -355,7 +472,9 @@ class Flight:
                 left = float(it.param1)
             else:
                 left = None  # LOITER_UNLIM and RTL: for ever
-            if left is None:
+            if self.params.kind == "copter" and cmd != m.MAV_CMD_NAV_LOITER_TURNS:
+                r = 0.0  # a copter holds the point
+            if left is None and self.params.kind == "generic":
                 events.append(Event("reached", self.seq))
                 self.complete = True
             self._orbit = (te, tn, r, cw, tu, left)

@@ -12,7 +12,11 @@ Protocol (MAVLink mission microservice, vehicle side):
   any other seq is dropped (ArduPilot also answers MISSION_ACK INVALID_SEQUENCE, not terminal)
   and the expected one requested again; silence for ``re_request_s`` re-requests, silence for
   ``stall_s`` cancels (MISSION_ACK OPERATION_CANCELLED); after the last item MISSION_ACK
-  ACCEPTED.  A re-sent last item after the end gets the final ACK again (the first may be lost).
+  ACCEPTED.  A re-sent item after the end gets the final ACK again on PX4, MISSION_ACK
+  MAV_MISSION_ERROR on ArduPilot (no transfer open any more, as the real one answers).
+* ArduPilot stores items in its own form (:func:`ardupilot_stored`), reports home as item 0 and
+  0 items after MISSION_CLEAR_ALL; for ``boot_no_space_s`` after the first client it answers
+  MISSION_COUNT with NO_SPACE ("Only 0 items are supported"), then briefly not at all.
 * errors end the transfer with an error ACK: NO_SPACE (count above capacity, or ArduPilot's boot
   window), DENIED (another ground station is uploading), UNSUPPORTED_FRAME, UNSUPPORTED
   (command), INVALID (item of another mission_type).  An atomic vehicle (PX4) keeps its previous
@@ -106,6 +110,75 @@ class Item:
                    int(getattr(msg, "mission_type", mission_type)))
 
 
+def _int16(v: float) -> float:
+    return float(max(-32768, min(32767, int(v)))) if v == v else 0.0
+
+
+def _clip_u8(v: float) -> int:
+    return max(0, min(255, int(v))) if v == v else 0
+
+
+def _alt_cm(z: float) -> float:
+    """Altitude as ArduPilot stores a location: whole centimetres (float32 z * 100 truncated
+    toward zero), read back in metres."""
+    return int(float(_f32(z)) * 100.0) / 100.0 if z == z else 0.0
+
+
+def _f32(v: float) -> float:
+    return struct.unpack("<f", struct.pack("<f", v))[0]
+
+
+def ardupilot_stored(it: "Item", vehicle: str) -> "Item":
+    """``it`` as ArduPilot stores it and a download reads it back (measured on SITL, as in
+    AP_Mission's 15-byte storage): frames without _INT (frame 0 for commands without a
+    location), altitudes in whole cm, per-command parameters kept in their stored width:
+
+    * NAV_WAYPOINT: Copter keeps param1 (hold, whole s), drops param2..4; Plane keeps param2
+      (acceptance) and param3 (pass-by) as whole metres 0..255, drops param1 and param4;
+    * LOITER_UNLIM: param3 radius as whole metres (sign = direction); LOITER_TURNS: whole turns and
+      radius 0..255 m; LOITER_TIME: param1 whole s, param3 only its direction (+-1);
+    * NAV_LAND: param4 reads back 1; DO_CHANGE_SPEED: param1..3 kept, param4 0; DO_JUMP: param1/2
+      as int16; RTL: nothing.
+    """
+    c = it.command
+    p = [it.param1, it.param2, it.param3, it.param4]
+    location = c not in (m.MAV_CMD_DO_CHANGE_SPEED, m.MAV_CMD_DO_JUMP,
+                         m.MAV_CMD_NAV_RETURN_TO_LAUNCH)
+    if c == m.MAV_CMD_NAV_WAYPOINT:
+        if vehicle == "copter":
+            p = [float(max(0, min(65535, int(p[0])))) if p[0] == p[0] else 0.0, 0.0, 0.0, 0.0]
+        else:
+            p = [0.0, float(_clip_u8(p[1])), float(_clip_u8(p[2])), 0.0]
+    elif c == m.MAV_CMD_NAV_TAKEOFF:
+        p = [_int16(p[0]), 0.0, 0.0, 0.0]
+    elif c == m.MAV_CMD_NAV_LOITER_UNLIM:
+        r = min(65535, int(abs(p[2]))) if p[2] == p[2] else 0
+        p = [0.0, 0.0, float(-r if p[2] < 0 else r), 0.0]
+    elif c == m.MAV_CMD_NAV_LOITER_TURNS:
+        r = min(255, int(abs(p[2]))) if p[2] == p[2] else 0
+        p = [float(_clip_u8(p[0])), 0.0, float(-r if p[2] < 0 else r), 1.0 if p[3] > 0 else 0.0]
+    elif c == m.MAV_CMD_NAV_LOITER_TIME:
+        p = [float(max(0, min(65535, int(p[0])))) if p[0] == p[0] else 0.0, 0.0,
+             -1.0 if p[2] < 0 else 1.0, 1.0 if p[3] > 0 else 0.0]
+    elif c == m.MAV_CMD_NAV_LAND:
+        p = [_int16(p[0]), 0.0, 0.0, 1.0]
+    elif c == m.MAV_CMD_DO_CHANGE_SPEED:
+        p = [_int16(p[0]), _f32(p[1]), _f32(p[2]), 0.0]
+    elif c == m.MAV_CMD_DO_JUMP:
+        p = [_int16(p[0]), _int16(p[1]), 0.0, 0.0]
+    elif c == m.MAV_CMD_DO_SET_HOME:
+        p = [_int16(p[0]), 0.0, 0.0, 0.0]
+    elif c == m.MAV_CMD_NAV_RETURN_TO_LAUNCH:
+        p = [0.0, 0.0, 0.0, 0.0]
+    frame = NON_INT_FRAME.get(it.frame, it.frame) if location else m.MAV_FRAME_GLOBAL
+    if location:
+        x, y, z = it.x, it.y, _alt_cm(it.z)
+    else:
+        x, y, z = 0, 0, 0.0
+    return replace(it, frame=frame, param1=_f32(p[0]), param2=_f32(p[1]), param3=_f32(p[2]),
+                   param4=_f32(p[3]), x=x, y=y, z=_f32(z), autocontinue=1)
+
+
 def mission_crc32(items) -> int:
     """CRC32 over the canonical packing of ``items`` (never 0, which means "no id")."""
     crc = 0
@@ -177,6 +250,12 @@ class MissionServer:
         self.store: dict[int, list[Item]] = {t: [] for t in MISSION_TYPES}
         self.current_seq = 0
         self.boot_s = 0.0
+        #: wall seconds until which MISSION_COUNT gets NO_SPACE / no answer (ArduPilot boot)
+        self.no_space_until = self.silent_until = float("-inf")
+        self.home_valid = not personality.seq0_is_home  # ArduPilot: set once the GPS has home
+        self.home_stored = False  # ArduPilot: home written as item 0 (count 1 when empty)
+        #: ArduPilot vehicle type whose storage rules apply (None: stored as received)
+        self.normalise_for = personality.vehicle if personality.is_ardupilot else None
         self._upload: _Upload | None = None
         self._done: _Done | None = None
         self.stats = TransferStats()
@@ -193,6 +272,12 @@ class MissionServer:
         self._done = None
         self.boot_s = now_s
 
+    def open_boot_window(self, now_s: float, no_space_s: float, silent_s: float) -> None:
+        """From ``now_s`` (wall s): NO_SPACE to MISSION_COUNT for ``no_space_s``, then no
+        answer for ``silent_s`` (ArduPilot just after boot)."""
+        self.no_space_until = now_s + no_space_s
+        self.silent_until = self.no_space_until + silent_s
+
     def opaque_id(self, mission_type: int) -> int:
         """The opaque_id reported for the stored mission (CRC32 on PX4, 0 on ArduPilot)."""
         if not self.p.crc_opaque_id:
@@ -206,23 +291,44 @@ class MissionServer:
         return [self.reported_item(mission_type, i) for i in range(self.reported_count(mission_type))]
 
     def reported_count(self, mission_type: int = MISSION) -> int:
-        """How many items a download reports (ArduPilot always reports at least its home)."""
+        """How many items a download reports.  ArduPilot: item 0 is home, so a mission of n
+        uploaded items reports n; an empty mission reports 1 (home) once home has been written,
+        0 after MISSION_CLEAR_ALL and at boot before home is set (as the real one)."""
         n = len(self.store[mission_type])
-        return max(n, 1) if mission_type == MISSION and self.p.seq0_is_home else n
+        if mission_type == MISSION and self.p.seq0_is_home and n == 0:
+            return 1 if self.home_stored else 0
+        return n
 
     def reported_item(self, mission_type: int, seq: int) -> Item:
         """Item ``seq`` as a download reports it (see :meth:`reported`); one item is built per
-        request, so a download costs O(n), not O(n^2)."""
+        request, so a download costs O(n), not O(n^2).  ArduPilot: item 0 is the vehicle's own
+        home (zeros before home is set), frame 0, current 0."""
         if mission_type == MISSION and self.p.seq0_is_home and seq == 0:
-            lat, lon, alt = self._home()
+            lat, lon, alt = self._home() if self.home_valid else (0, 0, 0.0)
             it = Item(0, m.MAV_FRAME_GLOBAL, m.MAV_CMD_NAV_WAYPOINT, 0, 1, 0.0, 0.0, 0.0, 0.0,
-                      int(lat), int(lon), float(alt), MISSION)
+                      int(lat), int(lon), _f32(_alt_cm(float(alt))), MISSION)
         else:
             it = self.store[mission_type][seq]
+            if self.normalise_for and mission_type == MISSION:
+                it = ardupilot_stored(it, self.normalise_for)
         if self.p.report_non_int_frames:
             it = replace(it, frame=NON_INT_FRAME.get(it.frame, it.frame))
         cur = self.current_seq if mission_type == MISSION else -1
+        if self.p.seq0_is_home and cur == 0:
+            cur = -1
         return replace(it, current=int(it.seq == cur))
+
+    def flown(self) -> list[Item]:
+        """The stored mission as the vehicle flies it (ArduPilot: in its stored form)."""
+        st = self.store[MISSION]
+        if not self.normalise_for:
+            return st
+        return [ardupilot_stored(it, self.normalise_for) for it in st]
+
+    def write_home(self) -> None:
+        """Home was set (GPS fix, arming, DO_SET_HOME): ArduPilot writes it as item 0."""
+        self.home_valid = True
+        self.home_stored = True
 
     # --- sending -------------------------------------------------------------------------
     def _ack(self, src, result: int, mission_type: int, opaque_id: int = 0) -> None:
@@ -296,8 +402,9 @@ class MissionServer:
             return
         self._upload = None  # the same ground station starting again restarts the upload
         self._done = None
-        booting = self.p.boot_no_space_s > 0 and now_s - self.boot_s < self.p.boot_no_space_s
-        cap = 0 if booting else self.capacity
+        if self.no_space_until <= now_s < self.silent_until:
+            return  # ArduPilot just after its boot window: briefly no answer at all
+        cap = 0 if now_s < self.no_space_until else self.capacity
         if count > cap:
             if self.p.name == "ardupilot":
                 self._statustext(m.MAV_SEVERITY_WARNING, f"Only {cap} items are supported")
@@ -337,7 +444,10 @@ class MissionServer:
         if up is None:
             d = self._done
             if d is not None and d.src == src and d.mission_type == mt and now_s <= d.until_s:
-                self._ack(src, d.result, mt, d.opaque_id)  # our final ACK was lost
+                if self.p.seq0_is_home:  # ArduPilot: no transfer open, so an error
+                    self._ack(src, m.MAV_MISSION_ERROR, mt)
+                else:
+                    self._ack(src, d.result, mt, d.opaque_id)  # our final ACK was lost
             return
         if up.src != src:
             return
@@ -388,6 +498,8 @@ class MissionServer:
             return
         it = self.reported_item(mt, seq)
         cur = it.current
+        if msg.get_msgId() == m.MAVLINK_MSG_ID_MISSION_REQUEST and self.p.is_ardupilot:
+            self._statustext(m.MAV_SEVERITY_WARNING, "got MISSION_REQUEST; use MISSION_REQUEST_INT!")
         if msg.get_msgId() == m.MAVLINK_MSG_ID_MISSION_REQUEST:
             if it.frame in GLOBAL_FRAMES | TERRAIN_FRAMES:
                 x, y = it.x * 1e-7, it.y * 1e-7
@@ -409,6 +521,7 @@ class MissionServer:
             self._on_change(t)
         if MISSION in types:
             self.current_seq = 0
+            self.home_stored = False
 
     def _on_clear(self, msg, src) -> None:
         mt = int(getattr(msg, "mission_type", MISSION))

@@ -12,6 +12,11 @@ from ._mav import mavlink2 as m
 # ArduPlane custom modes (heartbeat custom_mode).
 AP_MODES = {"MANUAL": 0, "CIRCLE": 1, "STABILIZE": 2, "FBWA": 5, "AUTO": 10, "RTL": 11,
             "LOITER": 12, "TAKEOFF": 13, "GUIDED": 15, "QLAND": 20}
+# ArduCopter custom modes.
+COPTER_MODES = {"STABILIZE": 0, "ALT_HOLD": 2, "AUTO": 3, "GUIDED": 4, "LOITER": 5, "RTL": 6,
+                "CIRCLE": 7, "LAND": 9}
+#: Vehicle types an ArduPilot mock can be: HEARTBEAT type and custom modes of each.
+VEHICLE_TYPES = ("plane", "copter")
 
 # PX4 custom_mode = main_mode << 16 | sub_mode << 24 (px4_custom_mode.h).
 PX4_MAIN = {"MANUAL": 1, "ALTCTL": 2, "POSCTL": 3, "AUTO": 4, "ACRO": 5, "OFFBOARD": 6,
@@ -41,10 +46,14 @@ class Personality:
         INVALID_SEQUENCE, which does not end the transfer (ArduPilot), before re-requesting.
     terrain_frames: MAV_FRAME_GLOBAL_TERRAIN_ALT(_INT) accepted (ArduPilot) or refused with
         UNSUPPORTED_FRAME (PX4).
-    boot_no_space_s: wall seconds after boot during which MISSION_COUNT is answered with
-        NO_SPACE and STATUSTEXT "Only 0 items are supported" (ArduPilot; 0 disables).
+    boot_no_space_s: simulated seconds after the first client's first message during which
+        MISSION_COUNT is answered with NO_SPACE and STATUSTEXT "Only 0 items are supported",
+        followed by ``boot_silent_s`` in which it is not answered at all (ArduPilot, measured on
+        SITL: 1.5-2.4 s; 0 disables).
     telemetry_on_request: position / mission telemetry is streamed only after the ground station
-        asks (REQUEST_DATA_STREAM or MAV_CMD_SET_MESSAGE_INTERVAL), as ArduPilot does.
+        asks (REQUEST_DATA_STREAM or MAV_CMD_SET_MESSAGE_INTERVAL), as ArduCopter does (ArduPlane
+        streams at 1 Hz from boot: its MAVn_* stream rates default to 1).
+    vehicle: "plane" (fixed wing, ArduPlane modes) or "copter" (quadrotor, ArduCopter modes).
     """
 
     name: str
@@ -59,7 +68,24 @@ class Personality:
     nak_invalid_sequence: bool
     terrain_frames: bool
     boot_no_space_s: float = 0.0
+    boot_silent_s: float = 0.5
     telemetry_on_request: bool = False
+    vehicle: str = "plane"
+
+    @property
+    def is_ardupilot(self) -> bool:
+        """True for the ArduPilot family (Plane or Copter)."""
+        return self.name == "ardupilot"
+
+    @property
+    def mav_type(self) -> int:
+        """HEARTBEAT type: MAV_TYPE_QUADROTOR for an ArduCopter, else MAV_TYPE_FIXED_WING."""
+        if self.is_ardupilot and self.vehicle == "copter":
+            return m.MAV_TYPE_QUADROTOR
+        return m.MAV_TYPE_FIXED_WING
+
+    def _ap_modes(self) -> dict:
+        return COPTER_MODES if self.vehicle == "copter" else AP_MODES
 
     def updated(self, **changes) -> "Personality":
         """A copy with ``changes`` applied."""
@@ -69,6 +95,8 @@ class Personality:
     def custom_mode(self, name: str) -> int:
         """custom_mode value of the named mode (AUTO, LOITER, RTL, LAND, GUIDED, TAKEOFF, MANUAL)."""
         if self.name == "ardupilot":
+            if self.vehicle == "copter":
+                return COPTER_MODES[name]
             return AP_MODES["QLAND" if name == "LAND" else name]
         if name in PX4_AUTO_SUB:
             return px4_custom_mode(PX4_MAIN["AUTO"], PX4_AUTO_SUB[name])
@@ -79,7 +107,7 @@ class Personality:
     def mode_name(self, custom_mode: int) -> str | None:
         """The mode name of a custom_mode value, or None if this autopilot has no such mode."""
         if self.name == "ardupilot":
-            for k, v in AP_MODES.items():
+            for k, v in self._ap_modes().items():
                 if v == custom_mode:
                     return "LAND" if k == "QLAND" else k
             return None
@@ -106,7 +134,7 @@ ARDUPILOT = Personality(
     name="ardupilot", autopilot=m.MAV_AUTOPILOT_ARDUPILOTMEGA, re_request_s=1.0, stall_s=8.0,
     request_msg_id=m.MAVLINK_MSG_ID_MISSION_REQUEST, seq0_is_home=True,
     report_non_int_frames=True, atomic=False, crc_opaque_id=False, nak_invalid_sequence=True,
-    terrain_frames=True, boot_no_space_s=0.0, telemetry_on_request=True)
+    terrain_frames=True, boot_no_space_s=1.6, telemetry_on_request=False, vehicle="plane")
 
 PX4 = Personality(
     name="px4", autopilot=m.MAV_AUTOPILOT_PX4, re_request_s=0.25, stall_s=5.0,
@@ -117,10 +145,26 @@ PX4 = Personality(
 PERSONALITIES = {"ardupilot": ARDUPILOT, "px4": PX4}
 
 
-def get_personality(name: str) -> Personality:
-    """The named personality (``ardupilot`` or ``px4``); a clear ValueError otherwise."""
+def get_personality(name: str, vehicle: str | None = None) -> Personality:
+    """The named personality (``ardupilot`` or ``px4``), for ArduPilot of ``vehicle`` type
+    ("plane", the default, or "copter"); a clear ValueError otherwise."""
     try:
-        return PERSONALITIES[name.lower()]
+        p = PERSONALITIES[name.lower()]
     except KeyError:
         raise ValueError(f"unknown personality {name!r}; choose one of "
                          f"{', '.join(PERSONALITIES)}") from None
+    return with_vehicle(p, vehicle)
+
+
+def with_vehicle(p: Personality, vehicle: str | None) -> Personality:
+    """``p`` as a ``vehicle`` ("plane" / "copter"); ArduCopter asks for telemetry first,
+    ArduPlane streams from boot.  None keeps ``p``; PX4 only flies as today's fixed wing."""
+    if vehicle is None:
+        return p
+    if vehicle not in VEHICLE_TYPES:
+        raise ValueError(f"unknown vehicle type {vehicle!r}; choose plane or copter")
+    if not p.is_ardupilot:
+        if vehicle != "plane":
+            raise ValueError("vehicle type copter is for the ardupilot personality only")
+        return p
+    return replace(p, vehicle=vehicle, telemetry_on_request=(vehicle == "copter"))

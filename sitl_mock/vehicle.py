@@ -19,15 +19,19 @@ import time
 from dataclasses import dataclass
 from typing import Callable
 
+from . import ardupilot as ap
 from ._mav import MAVLink, mavlink2 as m, signing_timestamp_now
-from .flight import Flight, FlightParams
+from .flight import Flight, FlightParams, ardupilot_flight
 from .mission import MISSION, Item, MissionServer
+from .params import ParamServer
 from .personality import Personality
 from .signing import SigningGuard
 
 MSG_POS = m.MAVLINK_MSG_ID_GLOBAL_POSITION_INT
 MSG_CUR = m.MAVLINK_MSG_ID_MISSION_CURRENT
 DEFAULT_RATES_HZ = {MSG_POS: 4.0, MSG_CUR: 1.0}
+#: ArduPlane's stream rates from boot (MAVn_POSITION / MAVn_EXT_STAT default 1 Hz).
+PLANE_RATES_HZ = {MSG_POS: 1.0, MSG_CUR: 1.0}
 
 CAPABILITIES = (m.MAV_PROTOCOL_CAPABILITY_MISSION_INT | m.MAV_PROTOCOL_CAPABILITY_MAVLINK2
                 | m.MAV_PROTOCOL_CAPABILITY_MISSION_FENCE | m.MAV_PROTOCOL_CAPABILITY_MISSION_RALLY
@@ -54,6 +58,11 @@ class TrackSample:
     mode: str
 
 
+def _signed(msg) -> bool:
+    hdr = getattr(msg, "_header", None)
+    return bool(hdr is not None and hdr.incompat_flags & m.MAVLINK_IFLAG_SIGNED)
+
+
 class _Writer:
     def __init__(self, emit):
         self.emit = emit
@@ -67,17 +76,33 @@ class MockVehicle:
 
     personality: ArduPilot or PX4 wire behaviour; capacity: items per mission type;
     home: (lat_deg, lon_deg, alt_amsl_m); speedup: simulated seconds per wall second;
-    signing_key: 32 bytes or None; flight: performance limits; emit: sends one packet;
-    max_wall_rate_hz: cap on each telemetry stream's wall-clock rate.
+    signing_key: 32 bytes or None; flight: performance limits (None: from an ArduPilot
+    vehicle's parameters, else :class:`FlightParams` defaults); emit: sends one packet;
+    max_wall_rate_hz: cap on each telemetry stream's wall-clock rate; params: ArduPilot
+    parameter values at boot {name: value}; ready_s: ArduPilot, simulated seconds after the
+    first client until the GPS / EKF allow arming; home_set_s: ArduPilot, simulated seconds
+    after the first client until home is set (item 0, count 1 of an empty mission).
     """
 
     def __init__(self, sysid: int, personality: Personality, capacity: int,
                  home: tuple[float, float, float], speedup: float, signing_key: bytes | None,
-                 flight: FlightParams, emit: Callable[[bytes], None], now: float,
-                 max_wall_rate_hz: float = 25.0):
+                 flight: FlightParams | None, emit: Callable[[bytes], None], now: float,
+                 max_wall_rate_hz: float = 25.0, params=None, ready_s: float = 0.0,
+                 home_set_s: float = 0.0):
         self.sysid = sysid
         self.p = personality
         self.speedup = float(speedup)
+        self.ready_s, self.home_set_s = float(ready_s), float(home_set_s)
+        self.params = None
+        if personality.is_ardupilot:
+            self.params = ParamServer(personality.vehicle, sysid, self.send, params,
+                                      self._on_param)
+        elif params:
+            raise ValueError("parameters are served by ArduPilot mock vehicles only")
+        self._derive_flight = flight is None and self.params is not None
+        if flight is None:
+            flight = ardupilot_flight(personality.vehicle, self.params) if self.params \
+                else FlightParams()
         self.flight_params = flight
         self.max_wall_rate_hz = max_wall_rate_hz
         self.home = tuple(float(v) for v in home)
@@ -88,6 +113,7 @@ class MockVehicle:
             self.tx.signing.sign_outgoing = True
             self.tx.signing.link_id = 0
             self.tx.signing.timestamp = signing_timestamp_now(time.time())
+        self.unsigned_port0 = False  # after SETUP_SIGNING the first port still takes unsigned
         self.mission = MissionServer(personality, capacity, self.send, self._home_int,
                                      self.statustext, self._on_mission_change,
                                      self._on_set_current)
@@ -102,11 +128,16 @@ class MockVehicle:
         self.boot_wall = now
         self.sim_s = 0.0
         self.armed = False
-        self.mode = "MANUAL" if self.p.name == "ardupilot" else "READY"
+        self.contact_sim_s: float | None = None  # simulated time of the first client message
+        if self.p.is_ardupilot:
+            self.mode = "STABILIZE" if self.p.vehicle == "copter" else "MANUAL"
+        else:
+            self.mode = "READY"
         self.flight = Flight(self.flight_params, self.home)
         self._flown_items = None
         self.mission.reboot(now)
-        self.rates_hz = dict(DEFAULT_RATES_HZ)
+        plane = self.p.is_ardupilot and self.p.vehicle == "plane"
+        self.rates_hz = dict(PLANE_RATES_HZ if plane else DEFAULT_RATES_HZ)
         self.streaming = not self.p.telemetry_on_request
         self._next_hb = now
         self._next_sim = {k: 0.0 for k in self.rates_hz}
@@ -128,9 +159,13 @@ class MockVehicle:
 
     # --- sending -------------------------------------------------------------------------
     def send(self, msg) -> None:
-        """Frame (and sign) one message with our sysid/compid and emit it, unless rebooting."""
+        """Frame (and sign) one message with our sysid/compid and emit it, unless rebooting.
+        The signing timestamp follows the clock (never behind it), as a real vehicle's does."""
         if self._down_until is not None:
             return
+        if self.tx.signing.sign_outgoing:
+            self.tx.signing.timestamp = max(self.tx.signing.timestamp,
+                                            signing_timestamp_now(time.time()))
         self.tx.send(msg)
 
     def statustext(self, severity: int, text: str) -> None:
@@ -146,14 +181,17 @@ class MockVehicle:
 
     def heartbeat(self):
         """The HEARTBEAT message of the current state (fixed wing; armed flag; custom mode)."""
-        base = m.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED
-        if self.armed:
-            base |= m.MAV_MODE_FLAG_SAFETY_ARMED
-        if self.mode == "AUTO":
-            base |= m.MAV_MODE_FLAG_AUTO_ENABLED | m.MAV_MODE_FLAG_GUIDED_ENABLED \
-                | m.MAV_MODE_FLAG_STABILIZE_ENABLED
+        if self.p.is_ardupilot:
+            base = ap.base_mode(self.armed)
+        else:
+            base = m.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED
+            if self.armed:
+                base |= m.MAV_MODE_FLAG_SAFETY_ARMED
+            if self.mode == "AUTO":
+                base |= m.MAV_MODE_FLAG_AUTO_ENABLED | m.MAV_MODE_FLAG_GUIDED_ENABLED \
+                    | m.MAV_MODE_FLAG_STABILIZE_ENABLED
         status = m.MAV_STATE_ACTIVE if self.armed else m.MAV_STATE_STANDBY
-        return m.MAVLink_heartbeat_message(m.MAV_TYPE_FIXED_WING, self.p.autopilot, base,
+        return m.MAVLink_heartbeat_message(self.p.mav_type, self.p.autopilot, base,
                                            self.p.custom_mode(self.mode), status, 3)
 
     def autopilot_version(self):
@@ -179,6 +217,7 @@ class MockVehicle:
     def mission_current(self):
         """MISSION_CURRENT: seq, total items, mission_state, mission_mode."""
         n = len(self.mission.store[MISSION])
+        total = ap.mission_total(n) if self.p.is_ardupilot else n
         if n == 0:
             state = m.MISSION_STATE_NO_MISSION
         elif self.flight.complete and self.flight.items:
@@ -189,7 +228,7 @@ class MockVehicle:
             state = m.MISSION_STATE_PAUSED
         else:
             state = m.MISSION_STATE_NOT_STARTED
-        return m.MAVLink_mission_current_message(self.mission.current_seq, n, state,
+        return m.MAVLink_mission_current_message(self.mission.current_seq, total, state,
                                                  1 if self.mode == "AUTO" else 0)
 
     def home_position(self):
@@ -199,10 +238,13 @@ class MockVehicle:
                                                [1, 0, 0, 0], 0, 0, 0, 0)
 
     # --- receiving -----------------------------------------------------------------------
-    def receive(self, data: bytes, now: float) -> None:
-        """Handle one datagram from the ground side (after the from_gcs faults)."""
+    def receive(self, data: bytes, now: float, port: int = 0) -> None:
+        """Handle one datagram from the ground side (after the from_gcs faults); ``port`` 0 is
+        the first port (SERIAL0-like), others are further ports (SERIAL1-like)."""
         if self._down_until is not None:
             return
+        if self.contact_sim_s is None:
+            self._first_contact(now)
         # UDP: a frame never spans datagrams, so a truncated frame must not eat the next one
         rx = MAVLink(None)
         rx.robust_parsing = True
@@ -215,7 +257,9 @@ class MockVehicle:
             tcomp = getattr(msg, "target_component", None)
             if addressed and tcomp is not None and tcomp not in (0, 1):
                 addressed = False
-            if self.guard is not None and not self.guard.judge(msg, count=addressed):
+            if self.guard is not None and not (self.unsigned_port0 and port == 0
+                                               and not _signed(msg)) \
+                    and not self.guard.judge(msg, count=addressed):
                 continue
             if not addressed:
                 self.ignored_other_target += 1
@@ -225,11 +269,55 @@ class MockVehicle:
             self.received += 1
             self._dispatch(msg, now)
 
+    def _first_contact(self, now: float) -> None:
+        """The first client message: ArduPilot SITL boots then, so its boot window starts."""
+        self.contact_sim_s = self.sim_s
+        if self.p.is_ardupilot and self.p.boot_no_space_s > 0:
+            self.mission.open_boot_window(now, self.p.boot_no_space_s / self.speedup,
+                                          self.p.boot_silent_s / self.speedup)
+
+    def _since_contact(self) -> float:
+        return -1.0 if self.contact_sim_s is None else self.sim_s - self.contact_sim_s
+
+    @property
+    def ready(self) -> bool:
+        """ArduPilot: the simulated GPS / EKF allow arming (``ready_s`` after first contact)."""
+        return not self.p.is_ardupilot or self._since_contact() >= self.ready_s
+
+    def _on_param(self, name: str, value: float) -> None:
+        if self._derive_flight:
+            self.flight_params = ardupilot_flight(self.p.vehicle, self.params,
+                                                  self.flight_params.step_s)
+            self.flight.params = self.flight_params
+        if name == "MAV_SYSID":
+            pass  # as on the real one, takes effect after a reboot (not modelled)
+
+    def _setup_signing(self, msg) -> None:
+        """SETUP_SIGNING: install the key (all zeros removes it); the first port still takes
+        unsigned messages, as ArduPilot's channel 0 does."""
+        key = bytes(msg.secret_key)
+        if not any(key):
+            self.guard = None
+            self.tx.signing.sign_outgoing = False
+            return
+        self.guard = SigningGuard(key)
+        self.unsigned_port0 = True
+        self.tx.signing.secret_key = key
+        self.tx.signing.sign_outgoing = True
+        self.tx.signing.link_id = 0
+        self.tx.signing.timestamp = max(int(msg.initial_timestamp),
+                                        signing_timestamp_now(time.time()))
+
     def _dispatch(self, msg, now: float) -> None:
         src = (msg.get_srcSystem(), msg.get_srcComponent())
         if self.mission.handle(msg, src, now):
             return
+        if self.params is not None and self.params.handle(msg):
+            return
         t = msg.get_type()
+        if t == "SETUP_SIGNING" and self.p.is_ardupilot:
+            self._setup_signing(msg)
+            return
         if t == "COMMAND_LONG":
             self._command(src, msg.command, [msg.param1, msg.param2, msg.param3, msg.param4,
                                              msg.param5, msg.param6, msg.param7], now)
@@ -259,9 +347,17 @@ class MockVehicle:
         A = m.MAV_RESULT_ACCEPTED
         if cmd == m.MAV_CMD_COMPONENT_ARM_DISARM:
             if p[0] >= 0.5:
+                why = ap.arm_refusal(self.p.vehicle, self.mode, self.ready) \
+                    if self.p.is_ardupilot and not self.armed else None
+                if why is not None:
+                    self.statustext(m.MAV_SEVERITY_CRITICAL, why)
+                    self._ack(src, cmd, m.MAV_RESULT_FAILED)
+                    return
                 self.armed = True
                 self._ack(src, cmd, A)
-                if self.mode == "AUTO":
+                if self.p.is_ardupilot:
+                    self.mission.write_home()
+                if self.mode == "AUTO" and not self._copter:
                     self._start_mission(None)
             else:
                 if self.flight.airborne and int(p[1]) != FORCE_DISARM_MAGIC:
@@ -282,6 +378,10 @@ class MockVehicle:
             self._start_mission(first if first > 0 else self._first_nav_seq())
         elif cmd == m.MAV_CMD_DO_SET_MODE:
             name = self.p.mode_from_command(p[0], p[1], p[2])
+            if name is not None and ap.mode_refusal(self.p.vehicle, name, self.ready) \
+                    and self.p.is_ardupilot:
+                self._ack(src, cmd, m.MAV_RESULT_FAILED)
+                return
             if name is None:
                 self._ack(src, cmd, m.MAV_RESULT_DENIED)
                 return
@@ -342,13 +442,15 @@ class MockVehicle:
         self.home = tuple(float(v) for v in home)
         if not self.flight.airborne:
             self.flight = Flight(self.flight_params, self.home)
+        if self.p.is_ardupilot and self.contact_sim_s is not None:
+            self.mission.write_home()
         self._record()
 
     def _first_nav_seq(self) -> int:
         return 1 if (self.p.seq0_is_home and len(self.mission.store[MISSION]) > 1) else 0
 
     def _start_mission(self, first: int | None) -> None:
-        items = self.mission.store[MISSION]
+        items = self.mission.flown()
         if not items or not self.armed:
             return
         if first is None:
@@ -359,10 +461,17 @@ class MockVehicle:
         self._flown_items = self.flight.items
         self._handle_events(events)
 
+    @property
+    def _copter(self) -> bool:
+        return self.p.is_ardupilot and self.p.vehicle == "copter"
+
     def _set_mode(self, name: str) -> None:
         prev = self.mode
         self.mode = name
         if name == "AUTO":
+            # a copter on the ground waits for MISSION_START (its throttle is at zero)
+            if self._copter and not self.flight.airborne:
+                return
             if self.armed and (prev != "AUTO" or not self.flight.active):
                 self._start_mission(None)
             return
@@ -382,7 +491,7 @@ class MockVehicle:
     def _on_mission_change(self, mission_type: int) -> None:
         if mission_type == MISSION and self.flight.active and self.mode == "AUTO" \
                 and self.flight.items is self._flown_items:
-            new = list(self.mission.store[MISSION])
+            new = list(self.mission.flown())
             if new and self.flight.seq < len(new):
                 self.flight.items = self._flown_items = new
 
@@ -399,11 +508,22 @@ class MockVehicle:
                     self.mission.current_seq = ev.seq
                     if self.streaming:
                         self.send(self.mission_current())
-            elif ev.kind == "reached" and on_stored:
-                self.send(m.MAVLink_mission_item_reached_message(ev.seq))
+            elif ev.kind in ("reached", "do") and on_stored:
+                if self._reached_sent(ev):
+                    self.send(m.MAVLink_mission_item_reached_message(ev.seq))
             elif ev.kind == "landed":
                 self.armed = False
                 self.statustext(m.MAV_SEVERITY_INFO, "Landed, disarmed")
+
+    def _reached_sent(self, ev) -> bool:
+        """ArduPilot reports executed DO_CHANGE_SPEED items but not the take-off; PX4 reports
+        nav items only."""
+        items = self.flight.items
+        cmd = items[ev.seq].command if 0 <= ev.seq < len(items) else None
+        if self.p.is_ardupilot:
+            return cmd != m.MAV_CMD_NAV_TAKEOFF and (ev.kind == "reached"
+                                                     or cmd == m.MAV_CMD_DO_CHANGE_SPEED)
+        return ev.kind == "reached"
 
     def _record(self) -> None:
         f = self.flight
@@ -419,6 +539,10 @@ class MockVehicle:
                 return
             self._down_until = None
         self.mission.tick(now)
+        if not self.mission.home_valid and 0 <= self.home_set_s <= self._since_contact():
+            self.mission.write_home()  # the simulated GPS has set home
+        if self.params is not None:
+            self.params.set_local("MIS_TOTAL", self.mission.reported_count(MISSION))
         target = max(0.0, (now - self.boot_wall) * self.speedup)
         dt = self.flight_params.step_s
         steps = 0

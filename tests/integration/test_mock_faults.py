@@ -10,14 +10,17 @@ from sitl_mock.testing import GroundSide, waypoints
 
 @pytest.mark.parametrize("personality", ["ardupilot", "px4"])
 def test_twenty_percent_loss_each_way_on_one_vehicle(personality):
-    with MockFleet(sysids=(1, 2, 3), personality=personality, seed=3,
+    with MockFleet(boot_no_space_s=0, sysids=(1, 2, 3), personality=personality, seed=3,
                    re_request_s=0.3) as fleet, GroundSide(fleet.ports[1]) as gs:
         fleet.set_faults(2, "both", loss=0.2)
         assert gs.wait_heartbeat(1) and gs.wait_heartbeat(2, timeout=6)
         for sysid in (1, 2, 3):
             items = waypoints(20, alt_m=sysid * 10)
             ack, requested, _ = gs.upload(sysid, items, timeout=20, resend_s=0.1)
-            assert ack is not None and ack.type == m.MAV_MISSION_ACCEPTED, sysid
+            # ArduPilot answers a re-sent last item (its final ACK lost) with MISSION_ERROR
+            late = personality == "ardupilot" and ack is not None \
+                and ack.type == m.MAV_MISSION_ERROR and fleet.stats(sysid)["mission"]["uploads_accepted"] >= 1
+            assert ack is not None and (ack.type == m.MAV_MISSION_ACCEPTED or late), sysid
             assert requested == set(range(20))
             assert fleet.mission(sysid) == items
         st = fleet.stats(2)
@@ -28,7 +31,7 @@ def test_twenty_percent_loss_each_way_on_one_vehicle(personality):
 
 
 def test_duplication_and_reordering_do_not_corrupt_the_mission():
-    with MockFleet(sysids=(1,), personality="px4", seed=5) as fleet, \
+    with MockFleet(boot_no_space_s=0, sysids=(1,), personality="px4", seed=5) as fleet, \
             GroundSide(fleet.ports[1]) as gs:
         fleet.set_faults(1, "both", duplicate=0.3, reorder=0.3, latency_ms=2, jitter_ms=2)
         gs.hello()
@@ -45,7 +48,7 @@ def test_duplication_and_reordering_do_not_corrupt_the_mission():
 
 
 def test_latency_with_jitter_shows_in_round_trip_time():
-    with MockFleet(sysids=(1,), personality="px4") as fleet, GroundSide(fleet.ports[1]) as gs:
+    with MockFleet(boot_no_space_s=0, sysids=(1,), personality="px4") as fleet, GroundSide(fleet.ports[1]) as gs:
         gs.hello()
         fleet.set_faults(1, "both", latency_ms=50, jitter_ms=10)
         rtts = []
@@ -59,7 +62,7 @@ def test_latency_with_jitter_shows_in_round_trip_time():
 
 
 def test_silent_to_gcs_then_back():
-    with MockFleet(sysids=(1,)) as fleet, GroundSide(fleet.ports[1]) as gs:
+    with MockFleet(boot_no_space_s=0, sysids=(1,)) as fleet, GroundSide(fleet.ports[1]) as gs:
         gs.hello()
         fleet.set_faults(1, "to_gcs", silent=True)
         gs.drain()
@@ -72,7 +75,7 @@ def test_silent_to_gcs_then_back():
 
 
 def test_silent_from_gcs_vehicle_is_deaf_but_talks():
-    with MockFleet(sysids=(1,), personality="px4") as fleet, GroundSide(fleet.ports[1]) as gs:
+    with MockFleet(boot_no_space_s=0, sysids=(1,), personality="px4") as fleet, GroundSide(fleet.ports[1]) as gs:
         gs.hello()
         fleet.set_faults(1, "from_gcs", silent=True)
         assert gs.command(1, m.MAV_CMD_REQUEST_MESSAGE, 148, timeout=0.6) is None
@@ -84,7 +87,7 @@ def test_silent_from_gcs_vehicle_is_deaf_but_talks():
 
 @pytest.mark.parametrize("personality", ["ardupilot", "px4"])
 def test_reboot_mid_transfer_loses_transfer_keeps_old_mission(personality):
-    with MockFleet(sysids=(1,), personality=personality, re_request_s=5.0) as fleet, \
+    with MockFleet(boot_no_space_s=0, sysids=(1,), personality=personality, re_request_s=5.0) as fleet, \
             GroundSide(fleet.ports[1]) as gs:
         gs.hello()
         old = waypoints(3, alt_m=100)
@@ -108,7 +111,7 @@ def test_reboot_mid_transfer_loses_transfer_keeps_old_mission(personality):
 
 
 def test_reboot_command_over_mavlink():
-    with MockFleet(sysids=(1,), personality="px4") as fleet, GroundSide(fleet.ports[1]) as gs:
+    with MockFleet(boot_no_space_s=0, sysids=(1,), personality="px4") as fleet, GroundSide(fleet.ports[1]) as gs:
         gs.hello()
         ack = gs.command(1, m.MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN, 1)
         assert ack.result == m.MAV_RESULT_ACCEPTED
@@ -117,7 +120,7 @@ def test_reboot_command_over_mavlink():
 
 
 def test_re_request_on_silence_then_cancel_after_stall_over_udp():
-    with MockFleet(sysids=(1,), personality="px4", re_request_s=0.1, stall_s=0.6) as fleet, \
+    with MockFleet(boot_no_space_s=0, sysids=(1,), personality="px4", re_request_s=0.1, stall_s=0.6) as fleet, \
             GroundSide(fleet.ports[1]) as gs:
         gs.hello()
         t0 = time.monotonic()

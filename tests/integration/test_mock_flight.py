@@ -38,7 +38,7 @@ def local(lat_e7, lon_e7):
 @pytest.mark.parametrize("personality", ["ardupilot", "px4"])
 def test_short_mission_flown_with_speedup(personality):
     params = FlightParams(cruise_speed_mps=15.0, max_bank_deg=35.0, climb_rate_mps=5.0)
-    with MockFleet(sysids=(1,), personality=personality, speedup=80.0, homes={1: HOME},
+    with MockFleet(boot_no_space_s=0, sysids=(1,), personality=personality, speedup=80.0, homes={1: HOME},
                    flight=params) as fleet, GroundSide(fleet.ports[1]) as gs:
         gs.hello()
         items = short_mission()
@@ -70,8 +70,9 @@ def test_short_mission_flown_with_speedup(personality):
                 landed = True
         wall = time.monotonic() - t0
         assert landed
-        first = 1 if personality == "ardupilot" else 0
-        nav = [s for s in range(first, 7) if s != 2]
+        # ArduPilot (as measured on SITL): no MISSION_ITEM_REACHED for the take-off (1), one
+        # for the DO_CHANGE_SPEED (2); PX4: every nav item, DO items not
+        nav = list(range(2, 7)) if personality == "ardupilot" else [0, 1, 3, 4, 5, 6]
         assert reached == nav
         assert currents == sorted(currents) and currents[-1] == 6
         armed = [bool(h.base_mode & m.MAV_MODE_FLAG_SAFETY_ARMED) for h in heartbeats]
@@ -106,7 +107,9 @@ def test_short_mission_flown_with_speedup(personality):
 
 
 def test_ardupilot_streams_telemetry_only_when_asked():
-    with MockFleet(sysids=(1,), personality="ardupilot") as fleet, \
+    # ArduCopter waits for a request; ArduPlane streams at 1 Hz from boot (its MAVn_* defaults)
+    with MockFleet(boot_no_space_s=0, sysids=(1,), personality="ardupilot",
+                   vehicle="copter") as fleet, \
             GroundSide(fleet.ports[1]) as gs:
         gs.hello()
         assert gs.recv("GLOBAL_POSITION_INT", timeout=1.0, src=1) is None
@@ -117,7 +120,7 @@ def test_ardupilot_streams_telemetry_only_when_asked():
 
 
 def test_px4_streams_telemetry_by_default():
-    with MockFleet(sysids=(1,), personality="px4") as fleet, GroundSide(fleet.ports[1]) as gs:
+    with MockFleet(boot_no_space_s=0, sysids=(1,), personality="px4") as fleet, GroundSide(fleet.ports[1]) as gs:
         gs.hello()
         assert gs.recv("GLOBAL_POSITION_INT", timeout=2.0, src=1) is not None
         assert gs.recv("MISSION_CURRENT", timeout=2.0, src=1) is not None
@@ -125,7 +128,7 @@ def test_px4_streams_telemetry_by_default():
 
 def test_mode_changes_arming_rules_and_loiter_end():
     params = FlightParams(cruise_speed_mps=15.0, loiter_radius_m=80.0)
-    with MockFleet(sysids=(3,), personality="ardupilot", speedup=80.0, homes={3: HOME},
+    with MockFleet(boot_no_space_s=0, sysids=(3,), personality="ardupilot", speedup=80.0, homes={3: HOME},
                    flight=params) as fleet, GroundSide(fleet.ports[3]) as gs:
         gs.hello()
         items = [wp(0, 0, 0, 0), wp(1, 0, 0, 40, cmd=m.MAV_CMD_NAV_TAKEOFF),
@@ -158,7 +161,7 @@ def test_mode_changes_arming_rules_and_loiter_end():
 
 
 def test_px4_mode_numbers_and_unknown_command():
-    with MockFleet(sysids=(1,), personality="px4") as fleet, GroundSide(fleet.ports[1]) as gs:
+    with MockFleet(boot_no_space_s=0, sysids=(1,), personality="px4") as fleet, GroundSide(fleet.ports[1]) as gs:
         gs.hello()
         ack = gs.command(1, m.MAV_CMD_DO_SET_MODE, 1, 4, 3)  # AUTO.LOITER
         assert ack.result == m.MAV_RESULT_ACCEPTED and fleet.state(1)["mode"] == "LOITER"

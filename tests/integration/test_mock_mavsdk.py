@@ -60,7 +60,7 @@ def gcs():
 @pytest.mark.parametrize("loss", [0.0, 0.2])
 def test_mavsdk_uploads_and_downloads(gcs, personality, loss):
     # ArduPilot re-requests every ~1 s; 0.3 s here keeps the lossy case short
-    with MockFleet(sysids=(1,), personality=personality, seed=11,
+    with MockFleet(boot_no_space_s=0, sysids=(1,), personality=personality, seed=11,
                    re_request_s=0.3 if personality == "ardupilot" else None) as fleet:
         mr = gcs(fleet.ports[1])
         fleet.set_faults(1, "both", loss=loss)
@@ -84,7 +84,7 @@ def test_mavsdk_uploads_and_downloads(gcs, personality, loss):
 
 
 def test_mavsdk_sees_no_space_as_an_error(gcs):
-    with MockFleet(sysids=(1,), personality="px4", capacity=3) as fleet:
+    with MockFleet(boot_no_space_s=0, sysids=(1,), personality="px4", capacity=3) as fleet:
         mr = gcs(fleet.ports[1])
         with pytest.raises(MissionRawError):
             mr.upload_mission(to_mavsdk(waypoints(4)))

@@ -16,13 +16,15 @@ def as_reported(items, personality, home_int, current_seq=0):
     current=1)."""
     out = []
     for it in items:
-        d = {**it.as_dict(), "current": int(it.seq == current_seq)}
+        cur = int(it.seq == current_seq and (personality != "ardupilot" or it.seq > 0))
+        d = {**it.as_dict(), "current": cur}
         if personality == "ardupilot":
             d["frame"] = {5: 0, 6: 3, 11: 10}.get(it.frame, it.frame)
         out.append(it.__class__(**d))
     if personality == "ardupilot":
         lat, lon, alt = home_int
-        out[0] = out[0].__class__(0, 0, 16, int(current_seq == 0), 1, 0.0, 0.0, 0.0, 0.0,
+        # item 0: the vehicle's own home with current 0, as real ArduPilot reports it
+        out[0] = out[0].__class__(0, 0, 16, 0, 1, 0.0, 0.0, 0.0, 0.0,
                                   lat, lon, alt, 0)
     return out
 
@@ -35,7 +37,7 @@ def home_int(fleet, sysid):
 @pytest.mark.parametrize("personality", PERSONALITIES)
 @pytest.mark.parametrize("per_vehicle", [False, True], ids=["router", "port-per-vehicle"])
 def test_three_vehicles_upload_download_round_trip(personality, per_vehicle):
-    with MockFleet(sysids=(1, 2, 3), personality=personality,
+    with MockFleet(boot_no_space_s=0, sysids=(1, 2, 3), personality=personality,
                    port_per_vehicle=per_vehicle) as fleet:
         ports = fleet.ports
         assert len(set(ports.values())) == (3 if per_vehicle else 1)
@@ -70,7 +72,7 @@ def test_three_vehicles_upload_download_round_trip(personality, per_vehicle):
 
 @pytest.mark.parametrize("personality", PERSONALITIES)
 def test_request_type_used_during_upload(personality):
-    with MockFleet(sysids=(1,), personality=personality) as fleet, \
+    with MockFleet(boot_no_space_s=0, sysids=(1,), personality=personality) as fleet, \
             GroundSide(fleet.ports[1]) as gs:
         gs.hello()
         gs.send(m.MAVLink_mission_count_message(1, 1, 2, 0))
@@ -80,7 +82,7 @@ def test_request_type_used_during_upload(personality):
 
 @pytest.mark.parametrize("command", ["request_message", "request_capabilities"])
 def test_autopilot_version_with_mission_int_on_request(command):
-    with MockFleet(sysids=(4, 7), personality="px4") as fleet, GroundSide(fleet.ports[7]) as gs:
+    with MockFleet(boot_no_space_s=0, sysids=(4, 7), personality="px4") as fleet, GroundSide(fleet.ports[7]) as gs:
         gs.hello()
         if command == "request_message":
             ack = gs.command(7, m.MAV_CMD_REQUEST_MESSAGE, m.MAVLINK_MSG_ID_AUTOPILOT_VERSION)
@@ -94,7 +96,7 @@ def test_autopilot_version_with_mission_int_on_request(command):
 
 
 def test_heartbeat_at_1_hz_from_each_vehicle():
-    with MockFleet(sysids=(1, 2)) as fleet, GroundSide(fleet.ports[1]) as gs:
+    with MockFleet(boot_no_space_s=0, sysids=(1, 2)) as fleet, GroundSide(fleet.ports[1]) as gs:
         assert gs.wait_heartbeat(1) and gs.wait_heartbeat(2)
         gs.drain()
         times = {1: [], 2: []}
@@ -110,7 +112,7 @@ def test_heartbeat_at_1_hz_from_each_vehicle():
 
 
 def test_router_routes_by_target_system():
-    with MockFleet(sysids=(1, 2, 3), personality="px4") as fleet, \
+    with MockFleet(boot_no_space_s=0, sysids=(1, 2, 3), personality="px4") as fleet, \
             GroundSide(fleet.ports[1]) as gs:
         gs.hello()
         gs.drain()
@@ -126,7 +128,7 @@ def test_router_routes_by_target_system():
 
 
 def test_replies_go_to_the_asking_ground_station_only_by_address():
-    with MockFleet(sysids=(1,), personality="px4") as fleet, \
+    with MockFleet(boot_no_space_s=0, sysids=(1,), personality="px4") as fleet, \
             GroundSide(fleet.ports[1], sysid=255) as a, \
             GroundSide(fleet.ports[1], sysid=254) as b:
         a.hello()
@@ -140,7 +142,7 @@ def test_replies_go_to_the_asking_ground_station_only_by_address():
 
 
 def test_second_concurrent_uploader_denied_over_udp():
-    with MockFleet(sysids=(1,), personality="px4") as fleet, \
+    with MockFleet(boot_no_space_s=0, sysids=(1,), personality="px4") as fleet, \
             GroundSide(fleet.ports[1], sysid=255) as a, \
             GroundSide(fleet.ports[1], sysid=254) as b:
         a.hello()
@@ -155,7 +157,7 @@ def test_second_concurrent_uploader_denied_over_udp():
 
 
 def test_capacity_no_space_and_unsupported_over_udp():
-    with MockFleet(sysids=(1,), personality="px4", capacity=5) as fleet, \
+    with MockFleet(boot_no_space_s=0, sysids=(1,), personality="px4", capacity=5) as fleet, \
             GroundSide(fleet.ports[1]) as gs:
         gs.hello()
         ack, _, _ = gs.upload(1, waypoints(6))
@@ -184,7 +186,7 @@ def test_ardupilot_boot_window_no_space_then_accepted():
 
 
 def test_clear_and_set_current_over_udp():
-    with MockFleet(sysids=(1,), personality="px4") as fleet, GroundSide(fleet.ports[1]) as gs:
+    with MockFleet(boot_no_space_s=0, sysids=(1,), personality="px4") as fleet, GroundSide(fleet.ports[1]) as gs:
         gs.hello()
         assert gs.upload(1, waypoints(4))[0].type == m.MAV_MISSION_ACCEPTED
         assert gs.upload(1, waypoints(2, mission_type=2), mission_type=2)[0].type == 0
@@ -208,7 +210,7 @@ def test_fixed_base_port_per_vehicle_is_base_plus_sysid():
     if base > 65000:
         base -= 1000
     try:
-        fleet = MockFleet(sysids=(1, 2), port=base, port_per_vehicle=True).start()
+        fleet = MockFleet(boot_no_space_s=0, sysids=(1, 2), port=base, port_per_vehicle=True).start()
     except OSError:
         pytest.skip("port range taken")
     try:

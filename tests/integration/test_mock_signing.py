@@ -14,7 +14,7 @@ OTHER = bytes(range(1, 33))
 
 
 def test_signed_ground_station_uploads_and_vehicle_signs_replies():
-    with MockFleet(sysids=(1, 2), personality="px4", signing_key=KEY.hex()) as fleet, \
+    with MockFleet(boot_no_space_s=0, sysids=(1, 2), personality="px4", signing_key=KEY.hex()) as fleet, \
             GroundSide(fleet.ports[1], signing_key=KEY) as gs:
         hb = gs.wait_heartbeat(2)
         assert hb is not None and is_signed(hb)
@@ -32,7 +32,7 @@ def test_signed_ground_station_uploads_and_vehicle_signs_replies():
 @pytest.mark.parametrize("kind", ["unsigned", "bad_signature"])
 def test_unsigned_and_wrong_key_are_ignored_and_counted(kind):
     key = None if kind == "unsigned" else OTHER
-    with MockFleet(sysids=(1, 2, 3), personality="px4", signing_key=KEY) as fleet, \
+    with MockFleet(boot_no_space_s=0, sysids=(1, 2, 3), personality="px4", signing_key=KEY) as fleet, \
             GroundSide(fleet.ports[1], signing_key=key) as gs:
         gs.hello()  # broadcast: rejected by each vehicle
         gs.send(m.MAVLink_command_long_message(2, 1, m.MAV_CMD_REQUEST_MESSAGE, 0, 148,
@@ -50,7 +50,7 @@ def test_unsigned_and_wrong_key_are_ignored_and_counted(kind):
 
 
 def test_replayed_messages_are_ignored_and_counted():
-    with MockFleet(sysids=(1,), personality="px4", signing_key=KEY) as fleet, \
+    with MockFleet(boot_no_space_s=0, sysids=(1,), personality="px4", signing_key=KEY) as fleet, \
             GroundSide(fleet.ports[1], signing_key=KEY) as gs:
         gs.hello()
         ack = gs.command(1, m.MAV_CMD_REQUEST_MESSAGE, 148, retries=1)
@@ -64,7 +64,7 @@ def test_replayed_messages_are_ignored_and_counted():
 
 
 def test_old_timestamp_on_a_new_stream_is_a_replay():
-    with MockFleet(sysids=(1,), personality="px4", signing_key=KEY) as fleet, \
+    with MockFleet(boot_no_space_s=0, sysids=(1,), personality="px4", signing_key=KEY) as fleet, \
             GroundSide(fleet.ports[1], signing_key=KEY, link_id=7) as gs:
         gs.mav.signing.timestamp -= 100 * 100_000  # 100 s in the past (units of 10 us)
         gs.send(m.MAVLink_command_long_message(1, 1, m.MAV_CMD_REQUEST_MESSAGE, 0, 148,

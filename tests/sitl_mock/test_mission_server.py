@@ -129,14 +129,18 @@ def test_no_space_above_capacity():
     assert h.take()[0].get_type() == "MISSION_REQUEST_INT"
 
 
-def test_ardupilot_boot_window_no_space_with_statustext_then_accepts():
-    h = Harness(ARDUPILOT.updated(boot_no_space_s=2.0))
+def test_ardupilot_boot_window_no_space_with_statustext_then_silence_then_accepts():
+    h = Harness(ARDUPILOT)
     h.ms.reboot(0.0)
+    h.ms.open_boot_window(0.0, 2.0, 0.5)  # the vehicle opens it at its first client message
     h.feed(count(3))
     (ack,) = h.take()
     assert ack.type == m.MAV_MISSION_NO_SPACE
     assert h.texts == ["Only 0 items are supported"]
     h.advance(2.0)
+    h.feed(count(3))
+    assert h.take() == []  # briefly no answer at all, as the real one after its window
+    h.advance(0.5)
     upload_all(h, waypoints(3))
     assert acks(h.take())[-1].type == m.MAV_MISSION_ACCEPTED
 
@@ -212,6 +216,7 @@ def test_download_ardupilot_reports_home_as_seq0_and_non_int_frames():
     h.feed(m.MAVLink_mission_request_list_message(1, 1, 0))
     (cnt,) = h.take()
     assert cnt.get_type() == "MISSION_COUNT" and cnt.count == 3 and cnt.opaque_id == 0
+    h.ms.write_home()  # the vehicle's GPS has set home
     got = []
     for s in range(3):
         h.feed(m.MAVLink_mission_request_int_message(1, 1, s, 0))
@@ -221,10 +226,17 @@ def test_download_ardupilot_reports_home_as_seq0_and_non_int_frames():
     assert [(g.x, g.y, g.z) for g in got[1:]] == [(i.x, i.y, i.z) for i in items[1:]]
 
 
-def test_download_empty_ardupilot_mission_still_reports_home():
+def test_download_empty_ardupilot_mission_reports_home_only_once_set_and_0_after_clear():
     h = Harness(ARDUPILOT)
     h.feed(m.MAVLink_mission_request_list_message(1, 1, 0))
+    assert h.take()[0].count == 0  # at boot, before home is set (as real SITL)
+    h.ms.write_home()
+    h.feed(m.MAVLink_mission_request_list_message(1, 1, 0))
     assert h.take()[0].count == 1
+    h.feed(m.MAVLink_mission_clear_all_message(1, 1, 0))
+    h.take()
+    h.feed(m.MAVLink_mission_request_list_message(1, 1, 0))
+    assert h.take()[0].count == 0
 
 
 def test_download_px4_as_stored_with_opaque_id_and_legacy_request():

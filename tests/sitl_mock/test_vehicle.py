@@ -3,6 +3,7 @@ import pytest
 
 from sitl_mock import ARDUPILOT, PX4, FlightParams, MockVehicle
 from sitl_mock._mav import MAVLink, mavlink2 as m
+from sitl_mock.personality import with_vehicle
 
 HOME = (47.397742, 8.545594, 488.0)
 
@@ -79,7 +80,7 @@ def test_wall_rate_cap():
 
 
 def test_ardupilot_quiet_until_streams_requested_then_reboot_forgets():
-    v, link = make(pers=ARDUPILOT)
+    v, link = make(pers=with_vehicle(ARDUPILOT, "copter"))  # ArduPlane streams from boot
     for i in range(300):
         v.tick(i * 0.01)
     assert link.take("GLOBAL_POSITION_INT") == []
