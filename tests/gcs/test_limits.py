@@ -186,6 +186,19 @@ def test_nothing_is_written_when_a_check_fails(s2, s2_plan, tmp_path):
         f"uav{k}.{ext}" for k in (1, 2, 3) for ext in ("waypoints", "plan"))
 
 
+def test_descent_rate_limit(s2):
+    """200 m down over 1 km at 20 m/s is 4 m/s: within max_climb_m_s = 5 but not within
+    max_descent_m_s = 3 (a copter descends slower than it climbs); climbing it is fine."""
+    down = [(2, 2, 1.2), (3, 2, 1.0)]
+    build_missions(*one(s2, down, speed=20.0))
+    plan, sc = one(s2, down, speed=20.0)
+    sc = sc.replace(vehicles=(dataclasses.replace(sc.vehicle(1), max_descent_m_s=3.0),))
+    fails(plan, sc, "climb", r"^vehicle 1: item 3 \(NAV_WAYPOINT\): leg item 2 -> 3 sinks 200 m over 1000 m: "
+          r"4\.0 m/s at 20\.0 m/s, more than max_descent_m_s = 3\.0")
+    up, _ = one(s2, down[::-1], speed=20.0)
+    build_missions(up, sc)
+
+
 def test_climb_rate_limit(s2):
     """300 m up over 1 km at 20 m/s is 6 m/s, more than max_climb_m_s = 5; 200 m (4 m/s) is fine."""
     build_missions(*one(s2, [(2, 2, 1.0), (3, 2, 1.2)], speed=20.0))

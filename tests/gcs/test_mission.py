@@ -211,3 +211,82 @@ def test_all_three_scenarios_build(s2):
         sc = load(name)
         ms = build_missions(hand_plan(sc), sc)
         assert set(ms) == {v.sysid for v in sc.vehicles}
+
+
+# --------------------------------------------------------------------------------------------
+# missions per vehicle type, read back with pymavlink's own loader (an independent reader)
+
+
+def as_copters(scenario, **mission):
+    sc = scenario.replace(vehicles=tuple(dataclasses.replace(v, type="copter") for v in scenario.vehicles))
+    return with_mission(sc, **mission) if mission else sc
+
+
+def mavwp_items(m: Mission, tmp_path, monkeypatch):
+    """The mission written as .waypoints and loaded by pymavlink's MAVWPLoader: its items."""
+    from gcs.waypoints import write_waypoints
+
+    from mission_helpers import mavwp_loader
+
+    path = tmp_path / f"uav{m.sysid}.waypoints"
+    write_waypoints(m, path)
+    loader = mavwp_loader(monkeypatch)
+    assert loader.load(str(path)) == len(m)
+    return [loader.wp(i) for i in range(loader.count())]
+
+
+def test_plane_mission_take_off_pitch_airspeed_and_loiter_radius(s2, s2_plan, tmp_path, monkeypatch):
+    for sysid, m in build_missions(s2_plan, s2).items():
+        wps = mavwp_items(m, tmp_path, monkeypatch)
+        speed = s2_plan.vehicle(sysid).speed_m_s
+        to, sp, end = wps[1], wps[2], wps[-1]
+        assert to.command == MAV.MAV_CMD_NAV_TAKEOFF and to.param1 == s2.mission.takeoff_pitch_deg == 15.0
+        assert sp.command == MAV.MAV_CMD_DO_CHANGE_SPEED and sp.param1 == MAV.SPEED_TYPE_AIRSPEED
+        assert sp.param2 == pytest.approx(speed, rel=1e-6)
+        # the circle is no tighter than the turn at the vehicle's bank limit: v^2 / (g tan 30 deg)
+        r_turn = speed ** 2 / (9.80665 * math.tan(math.radians(30.0)))
+        assert end.command == MAV.MAV_CMD_NAV_LOITER_UNLIM
+        assert end.param3 == max(s2.mission.loiter_radius_m, math.ceil(r_turn))
+        assert (end.x, end.y, end.z) == (wps[-2].x, wps[-2].y, wps[-2].z)
+
+
+def test_copter_mission_vertical_take_off_ground_speed_and_hover(s2, s2_plan, tmp_path, monkeypatch):
+    sc = as_copters(s2)
+    for sysid, m in build_missions(s2_plan, sc).items():
+        wps = mavwp_items(m, tmp_path, monkeypatch)
+        home, to, sp, end = wps[0], wps[1], wps[2], wps[-1]
+        assert to.command == MAV.MAV_CMD_NAV_TAKEOFF and to.param1 == 0.0
+        assert (to.x, to.y) == (home.x, home.y)  # straight up from home
+        assert sp.param1 == MAV.SPEED_TYPE_GROUNDSPEED
+        assert sp.param2 == pytest.approx(s2_plan.vehicle(sysid).speed_m_s, rel=1e-6)
+        assert end.command == MAV.MAV_CMD_NAV_LOITER_UNLIM and end.param3 == 0.0  # hover on the spot
+
+
+def test_copter_end_none_hovers_at_the_goal_and_land_lands(s2, s2_plan, tmp_path, monkeypatch):
+    m = build_missions(s2_plan, as_copters(s2, end="none"))[1]
+    wps = mavwp_items(m, tmp_path, monkeypatch)
+    assert wps[-1].command == MAV.MAV_CMD_NAV_WAYPOINT
+    goal = s2.vehicle(1).goal_km
+    assert wps[-1].z == pytest.approx(1000 * (goal[2] - s2.vehicle(1).start_km[2]), abs=1e-3)
+    m = build_missions(s2_plan, as_copters(s2, end="land"))[1]
+    wps = mavwp_items(m, tmp_path, monkeypatch)
+    assert wps[-1].command == MAV.MAV_CMD_NAV_LAND
+    assert (wps[-1].x, wps[-1].y) == (wps[-2].x, wps[-2].y)
+
+
+def test_plane_climb_out_must_end_on_the_first_leg(s2):
+    """A plane climbs along its heading: 100 m at max_climb_m_s = 5 and 20 m/s take 400 m (+ the
+    70.6 m turn radius), longer than a 300 m first leg.  A copter climbs vertically: no limit."""
+    v = s2.vehicle(1)
+    sc = s2.replace(vehicles=(v,))
+    p = [(0, 0, 0), (0, 0, 0.1), (0.3, 0, 0.1), (1.5, 0, 0.1), (3.0, 0, 0.1)]
+    plan = make_plan(sc, {1: np.array(p, float)}, speeds={1: 20.0})
+    with pytest.raises(MissionError) as e:
+        build_missions(plan, sc)
+    assert e.value.limit == "takeoff" and e.value.seq == 1
+    assert str(e.value).startswith("vehicle 1: item 1 (NAV_TAKEOFF): a plane climbs out along its first leg: 100 m "
+                                   "at max_climb_m_s = 5.0 and 20.0 m/s takes 400 m + turn radius 71 m, but the "
+                                   "first leg (to item 3) is 300 m long")
+    build_missions(plan, as_copters(sc))
+    p[2] = (0.6, 0, 0.1)  # 400 + 71 m fit in 600 m
+    build_missions(make_plan(sc, {1: np.array(p, float)}, speeds={1: 20.0}), sc)
