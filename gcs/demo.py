@@ -47,7 +47,7 @@ def run_demo(scenario_path, out_dir, *, speedup: float = 200.0, plan_step=None, 
     import planner
 
     from .plots import plot_plan
-    from .replay import ReplayOutcome, Tolerances, start_mock_fleet, replay
+    from .replay import ReplayOutcome, Tolerances, mock_homes, replay, start_mock_fleet
     from .uploader import upload_missions
     from .workflow import export, load_missions, load_scenario, save_plan
 
@@ -98,7 +98,7 @@ def run_demo(scenario_path, out_dir, *, speedup: float = 200.0, plan_step=None, 
         return finish("the exported .waypoints files do not read back as the built missions", 1)
     stage("exported", files=files, dir=mdir)
 
-    fleet = start_mock_fleet(scenario, list(missions), speedup=speedup)
+    fleet = start_mock_fleet(scenario, list(missions), speedup=speedup, homes=mock_homes(plan, scenario))
     try:
         url = fleet.urls[next(iter(missions))]
         summary["vehicles"] = fleet.describe()

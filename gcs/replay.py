@@ -1,31 +1,14 @@
 """Replay: fly the missions (mock SITL in-process or real vehicles), record the tracks, check them.
 
 :func:`replay` uploads the missions (verified, :func:`gcs.uploader.upload_missions`), flies them
-(:func:`gcs.control.fly_missions`: set home, arm, MISSION_START, follow the telemetry), turns
-each vehicle's GLOBAL_POSITION_INT stream into a track in the scenario's local frame, writes the
-tracks as CSV and checks what was flown (:func:`check_tracks`):
-
-========================  ===================================================================
-check                     passes when
-========================  ===================================================================
-``terrain_clearance``     z - terrain(x, y) >= clearance - alt_tolerance at every sample,
-                          except in the vertical take-off / landing column at a ground start
-                          or goal (horizontal distance < ``column_km``, below the column top)
-``z_max``                 z <= z_max + alt_tolerance at every sample
-``separation``            every pair's distance >= d_ss(t) - separation_tolerance from t = 0
-                          to the latest flown arrival; d_ss of eq. (2) on the plan's schedule
-                          (D until final_phase_fraction * T, d after, T the latest planned
-                          arrival); tracks interpolated on a 0.5 s grid
-``arrival_spread``        every vehicle reached its goal, and max - min arrival time <=
-                          the plan's spread + spread_tolerance
-``path_deviation``        distance of every sample up to the vehicle's arrival (after it, the
-                          end item is flown) from the planned 3D path <= the largest
-                          acceptance radius of the vehicle's waypoints (the turn radius: corners
-                          are cut by at most that) + deviation_tolerance
-========================  ===================================================================
+(:func:`gcs.control.fly_missions`: home checked, telemetry asked for, armable awaited, the
+vehicles started together by type, their telemetry followed), turns each vehicle's
+GLOBAL_POSITION_INT stream into a track in the scenario's local frame, writes the tracks as CSV
+and checks what was flown (:func:`gcs.track_checks.check_tracks`: separation, arrival spread,
+clearance, ceiling, path deviation).
 
 Track times: each vehicle's time (``time_boot_ms``, simulated seconds on a sped-up mock or
-SITL) minus the time of its first sample after MISSION_START, so t = 0 is the start of each
+SITL) minus its time when its start (MISSION_START / arming) was acknowledged, so t = 0 is the start of each
 vehicle's mission, as in the plan.  Local coordinates: x, y from latitude/longitude
 (:func:`gcs.mission.latlon_e7_to_local`), z = (altitude AMSL - origin altitude) / 1000, the
 project's convention.
@@ -33,50 +16,19 @@ project's convention.
 from __future__ import annotations
 
 import csv
-import itertools
 import math
 import os
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from planner.cooperation import required_separation_km
-
 from .control import FlightLog, fly_missions
 from .items import Mission
 from .mission import latlon_e7_to_local
+from .track_checks import (Check, Tolerances, arrival_time, check_tracks,  # noqa: F401  (re-exported)
+                           distance_to_path_km)
 
 TRACK_COLUMNS = ("t_s", "x_km", "y_km", "z_km", "lat_deg", "lon_deg", "alt_amsl_m", "rel_alt_m")
-
-
-@dataclass(frozen=True)
-class Tolerances:
-    """Slack of the replay checks (flight is not the plan: corners are cut, climbs are limited)."""
-
-    alt_m: float = 10.0
-    separation_km: float = 0.025
-    spread_s: float = 15.0
-    deviation_m: float = 60.0
-    column_km: float = 0.06
-
-
-@dataclass(frozen=True)
-class Check:
-    """One replay check: ``value`` against ``limit`` (``unit``), ``detail`` says where."""
-
-    name: str
-    ok: bool
-    value: float
-    limit: float
-    unit: str
-    detail: str
-
-    def line(self) -> str:
-        return f"{self.name}: {'ok' if self.ok else 'FAILED'}: {self.detail}"
-
-    def to_dict(self) -> dict:
-        return {"name": self.name, "ok": self.ok, "value": _num(self.value), "limit": _num(self.limit),
-                "unit": self.unit, "detail": self.detail}
 
 
 @dataclass
@@ -89,6 +41,8 @@ class ReplayResult:
     files: list[str] = field(default_factory=list)
     wall_s: float = 0.0
     messages: list[str] = field(default_factory=list)
+    speedup: float | None = None  # the slowest vehicle's measured vehicle s per wall s
+    time_limit_s: float | None = None
 
     @property
     def ok(self) -> bool:
@@ -98,7 +52,8 @@ class ReplayResult:
         return {"ok": self.ok, "checks": [c.to_dict() for c in self.checks],
                 "arrivals_s": {str(k): _num(v) for k, v in self.arrivals.items()},
                 "samples": {str(k): int(len(v)) for k, v in self.tracks.items()},
-                "files": self.files, "wall_s": self.wall_s, "messages": self.messages}
+                "files": self.files, "wall_s": self.wall_s, "messages": self.messages,
+                "speedup": self.speedup, "time_limit_s": self.time_limit_s}
 
 
 def _num(x):
@@ -142,199 +97,61 @@ def read_track_csv(path) -> np.ndarray:
     return a[:, :4]
 
 
-def arrival_time(track: np.ndarray, goal_km, radius_km: float) -> float | None:
-    """Time (s) of the first sample within ``radius_km`` (horizontally) of the goal, linearly
-    interpolated to the crossing of that circle; None when never inside it."""
-    if len(track) == 0:
-        return None
-    d = np.hypot(track[:, 1] - goal_km[0], track[:, 2] - goal_km[1])
-    inside = np.nonzero(d <= radius_km)[0]
-    if len(inside) == 0:
-        return None
-    i = int(inside[0])
-    if i == 0:
-        return float(track[0, 0])
-    d0, d1 = d[i - 1], d[i]
-    f = (d0 - radius_km) / (d0 - d1) if d0 != d1 else 1.0
-    return float(track[i - 1, 0] + f * (track[i, 0] - track[i - 1, 0]))
-
-
-def distance_to_path_km(points: np.ndarray, path: np.ndarray) -> np.ndarray:
-    """Distance (km) of each point (M, 3) to the 3D polyline ``path`` (N, 3)."""
-    p = np.asarray(points, float)[:, None, :]
-    a = np.asarray(path, float)[None, :-1, :]
-    b = np.asarray(path, float)[None, 1:, :]
-    ab = b - a
-    L2 = np.maximum(np.sum(ab * ab, axis=-1), 1e-18)
-    u = np.clip(np.sum((p - a) * ab, axis=-1) / L2, 0.0, 1.0)
-    q = a + u[..., None] * ab
-    return np.min(np.linalg.norm(p - q, axis=-1), axis=1)
-
-
-# ----------------------------------------------------------------------------------- checks
-
-def _column_mask(track, path, scenario, tol: Tolerances) -> np.ndarray:
-    """Samples inside a vertical take-off / landing column of the planned path."""
-    mask = np.zeros(len(track), bool)
-    for a, b in ((0, 1), (-1, -2)):
-        p0, p1 = path[a], path[b]
-        if np.hypot(*(p1[:2] - p0[:2])) < 1e-6:  # a vertical first / last leg
-            top = max(p0[2], p1[2]) + tol.alt_m / 1000.0
-            near = np.hypot(track[:, 1] - p0[0], track[:, 2] - p0[1]) < tol.column_km
-            mask |= near & (track[:, 3] <= top)
-    return mask
-
-
-def check_tracks(scenario, plan, missions: dict[int, Mission], tracks: dict[int, np.ndarray],
-                 tol: Tolerances = Tolerances()) -> tuple[list[Check], dict[int, float | None]]:
-    """The five checks of the module docstring on flown ``tracks``; returns (checks, arrivals)."""
-    cons = scenario.constraints
-    checks: list[Check] = []
-    vps = {vp.sysid: vp for vp in plan.vehicles}
-
-    # terrain clearance and z_max
-    worst_clr = (math.inf, None, None)
-    worst_top = (-math.inf, None, None)
-    for s, tr in tracks.items():
-        if len(tr) == 0:
-            continue
-        ground = np.asarray(scenario.terrain.height_km(tr[:, 1], tr[:, 2]), float)
-        above = (tr[:, 3] - ground) * 1000.0
-        above[_column_mask(tr, np.asarray(vps[s].path_km), scenario, tol)] = math.inf
-        i = int(np.argmin(above))
-        if above[i] < worst_clr[0]:
-            worst_clr = (float(above[i]), s, tr[i])
-        j = int(np.argmax(tr[:, 3]))
-        if tr[j, 3] > worst_top[0]:
-            worst_top = (float(tr[j, 3]), s, tr[j])
-    need = 1000.0 * cons.clearance_km - tol.alt_m
-    v, s, p = worst_clr
-    if s is not None:
-        checks.append(Check("terrain_clearance", v >= need, v, need, "m",
-                            f"lowest {v:.1f} m above terrain (UAV {s} at t = {p[0]:.1f} s, x = {p[1]:.3f} km, "
-                            f"y = {p[2]:.3f} km); required >= {need:.1f} m (clearance "
-                            f"{1000 * cons.clearance_km:.0f} m - {tol.alt_m:g} m tolerance)"))
-    zlim = scenario.airspace.z_max_km + tol.alt_m / 1000.0
-    v, s, p = worst_top
-    if s is not None:
-        checks.append(Check("z_max", v <= zlim, v, zlim, "km",
-                            f"highest {v:.3f} km (UAV {s} at t = {p[0]:.1f} s); required <= {zlim:.3f} km "
-                            f"(z_max {scenario.airspace.z_max_km:g} km + {tol.alt_m:g} m tolerance)"))
-
-    # arrivals
-    arrivals: dict[int, float | None] = {}
-    for s, tr in tracks.items():
-        goal = np.asarray(vps[s].path_km)[-1]
-        arrivals[s] = arrival_time(tr, goal, _goal_radius_km(missions.get(s)))
-    missing = [s for s, a in arrivals.items() if a is None]
-    got = [a for a in arrivals.values() if a is not None]
-    planned_spread = plan.arrival_spread_s if math.isfinite(plan.arrival_spread_s) else 0.0
-    lim = planned_spread + tol.spread_s
-    if missing:
-        checks.append(Check("arrival_spread", False, math.inf, lim, "s",
-                            f"UAV {', '.join(map(str, missing))} never reached its goal"))
-    elif got:
-        spread = max(got) - min(got)
-        arr = ", ".join(f"UAV {s} {a:.1f} s" for s, a in arrivals.items())
-        planned = ", ".join(f"{vp.arrival_s:.1f}" for vp in plan.vehicles)
-        checks.append(Check("arrival_spread", spread <= lim, spread, lim, "s",
-                            f"spread {spread:.1f} s ({arr}; planned {planned} s); required <= {lim:.1f} s "
-                            f"(planned spread {planned_spread:.1f} s + {tol.spread_s:g} s)"))
-
-    # separation against d_ss(t)
-    ids = sorted(s for s, tr in tracks.items() if len(tr) >= 2)
-    if len(ids) >= 2:
-        T = max(vp.arrival_s for vp in plan.vehicles)  # d_ss(t) is the plan's schedule (eq. 2)
-        t_end = max(got) if got else max(float(tracks[s][-1, 0]) for s in ids)
-        t = np.arange(0.0, t_end + 1e-9, 0.5)
-        need_t = required_separation_km(t, T, cons.safe_distance_km, cons.final_safe_distance_km,
-                                        cons.final_phase_fraction)
-        pos = {s: np.stack([np.interp(t, tracks[s][:, 0], tracks[s][:, j]) for j in (1, 2, 3)], axis=-1)
-               for s in ids}
-        worst = (math.inf, None)
-        dmin = math.inf
-        for a, b in itertools.combinations(ids, 2):
-            d = np.linalg.norm(pos[a] - pos[b], axis=1)
-            m = d - need_t
-            i = int(np.argmin(m))
-            dmin = min(dmin, float(d.min()))
-            if m[i] < worst[0]:
-                worst = (float(m[i]), (a, b, float(t[i]), float(d[i]), float(need_t[i])))
-        margin, (a, b, ti, di, ni) = worst
-        checks.append(Check("separation", margin >= -tol.separation_km, margin, -tol.separation_km, "km",
-                            f"closest to d_ss: UAV {a} and UAV {b} {di:.3f} km apart at t = {ti:.1f} s where "
-                            f"d_ss = {ni:.3f} km (margin {1000 * margin:+.0f} m, tolerance "
-                            f"{1000 * tol.separation_km:g} m); min distance {dmin:.3f} km"))
-
-    # deviation from the planned path
-    worst = (-math.inf, None)
-    for s, tr in tracks.items():
-        if len(tr) == 0:
-            continue
-        arr = arrivals.get(s)
-        if arr is not None:
-            tr = tr[tr[:, 0] <= arr]  # after the goal the vehicle flies its end item (loiter / land)
-        if len(tr) == 0:
-            continue
-        dev = distance_to_path_km(tr[:, 1:4], np.asarray(vps[s].path_km)) * 1000.0
-        allow = _max_acceptance_m(missions.get(s)) + tol.deviation_m
-        i = int(np.argmax(dev - allow))
-        if dev[i] - allow > worst[0]:
-            worst = (float(dev[i] - allow), (s, float(dev[i]), allow, float(tr[i, 0])))
-    if worst[1] is not None:
-        ex, (s, dv, allow, ti) = worst
-        checks.append(Check("path_deviation", ex <= 0, dv, allow, "m",
-                            f"largest {dv:.0f} m from the planned path (UAV {s} at t = {ti:.1f} s); allowed "
-                            f"{allow:.0f} m (acceptance radius + {tol.deviation_m:g} m)"))
-    return checks, arrivals
-
-
-def _goal_radius_km(mission: Mission | None) -> float:
-    if mission is None:
-        return 0.05
-    wps = [it for it in mission.items if it.command == 16 and it.seq > 0]
-    r = wps[-1].param2 if wps else 0.0
-    return max(r, 10.0) / 1000.0
-
-
-def _max_acceptance_m(mission: Mission | None) -> float:
-    if mission is None:
-        return 0.0
-    return max([it.param2 for it in mission.items if it.command == 16 and it.seq > 0] + [0.0])
-
-
 # ----------------------------------------------------------------------------------- replay
+
+def flight_time_limit_s(plan, scenario, missions: dict[int, Mission]) -> float:
+    """Vehicle seconds a flight may take from its start to its goal before it is called late.
+
+    1.5 x (the plan's latest arrival + the take-off climb at the vehicles' climb limit) + 120 s:
+    a real vehicle accelerates, climbs at its own rate and turns wider than the plan's corners.
+    In flight, :mod:`gcs.vehicle_run` extends it for a vehicle that is slower than planned but
+    still making progress (1.25 x its projected arrival at its measured mean speed).
+    """
+    horizon = max(vp.arrival_s for vp in plan.vehicles)
+    climb = 0.0
+    for s in missions:
+        v = scenario.vehicle(s)
+        climb = max(climb, scenario.mission.takeoff_alt_m / max(v.max_climb_m_s, 0.1))
+    return 1.5 * (horizon + climb) + 120.0
+
 
 def replay(scenario, plan, missions: dict[int, Mission], connection, out_dir, *, speedup: float = 1.0,
            signing_key=None, tol: Tolerances = Tolerances(), rate_hz: float = 4.0,
-           timeout_s: float | None = None, progress=None, pictures: bool = True) -> ReplayResult:
+           time_limit_s: float | None = None, sitl_hint: str | None = None, progress=None,
+           pictures: bool = True) -> ReplayResult:
     """Fly already-uploaded ``missions`` over ``connection`` and check the flown tracks.
 
     Writes ``track_uav<sysid>.csv``, ``replay_tracks.png`` and ``replay_separation.png`` into
-    ``out_dir``.  ``speedup`` (simulated seconds per wall second of the vehicles) only sets the
-    wall-clock bound: ``timeout_s`` defaults to (1.5 x the latest planned arrival + 120 s) /
-    speedup + 20 s.  Raises :class:`gcs.control.ControlError` when a vehicle cannot be flown.
+    ``out_dir``.  Each vehicle must be at its mission's home (:func:`gcs.sitl.plan_homes`; else
+    :class:`gcs.control.HomeMismatch` naming ``sitl_hint``).  ``time_limit_s``: vehicle seconds
+    from start to goal (None: :func:`flight_time_limit_s`, extended in flight for a slow but
+    progressing vehicle; given: a hard limit); the wall-clock bound is it divided by the
+    measured speed-up (``speedup``: the expected one until measured).  Raises
+    :class:`gcs.control.ControlError` when a vehicle cannot be flown.
     """
     import time
 
-    from .mission import mission_home
+    from .control import FlightSettings
+    from .sitl import plan_homes
 
     t_wall = time.monotonic()
-    horizon = max(vp.arrival_s for vp in plan.vehicles)
-    if timeout_s is None:
-        timeout_s = (1.5 * horizon + 120.0) / speedup + 20.0
-    homes = {s: mission_home(plan.vehicle(s), scenario) for s in missions}
-    logs = fly_missions(connection, missions, homes=homes, rate_hz=rate_hz, timeout_s=timeout_s,
-                        signing_key=signing_key, progress=progress)
+    homes = plan_homes(plan, scenario)
+    limit = time_limit_s if time_limit_s is not None else flight_time_limit_s(plan, scenario, missions)
+    st = FlightSettings(rate_hz=rate_hz, time_limit_s=limit, speedup=speedup,
+                        adaptive_limit=time_limit_s is None)
+    logs = fly_missions(connection, missions, homes={s: homes[s] for s in missions}, settings=st,
+                        signing_key=signing_key, sitl_hint=sitl_hint, progress=progress)
     os.makedirs(out_dir, exist_ok=True)
-    tracks, files, msgs = {}, [], []
+    tracks, files, msgs, takeoff = {}, [], [], {}
     for s, log in logs.items():
         tr, raw = log_to_track(log, scenario)
         tracks[s] = tr
+        if log.takeoff_end_s is not None and log.start_s is not None:
+            takeoff[s] = log.takeoff_end_s - log.start_s
         files.append(write_track_csv(os.path.join(out_dir, f"track_uav{s}.csv"), tr, raw))
         if log.message:
             msgs.append(log.message)
-    checks, arrivals = check_tracks(scenario, plan, missions, tracks, tol)
+    checks, arrivals = check_tracks(scenario, plan, missions, tracks, tol, takeoff_end_s=takeoff)
     if pictures and any(len(t) for t in tracks.values()):
         from .plots import plot_separation, plot_tracks
 
@@ -343,7 +160,9 @@ def replay(scenario, plan, missions: dict[int, Mission], connection, out_dir, *,
         if len(plan.vehicles) >= 2:
             files.append(plot_separation(scenario, plan, os.path.join(out_dir, "replay_separation.png"),
                                          tracks=nonempty))
-    return ReplayResult(tracks, arrivals, checks, files, time.monotonic() - t_wall, msgs)
+    speed = [lg.speedup for lg in logs.values() if lg.speedup]
+    return ReplayResult(tracks, arrivals, checks, files, time.monotonic() - t_wall, msgs,
+                        speedup=min(speed) if speed else None, time_limit_s=limit)
 
 
 @dataclass
@@ -362,11 +181,20 @@ class ReplayOutcome:
         return self.uploaded and self.result is not None and self.result.ok
 
 
+def mock_homes(plan, scenario) -> dict[int, tuple[float, float, float]]:
+    """{sysid: (lat deg, lon deg, alt m AMSL)}: each planned vehicle's mission home, where a mock
+    vehicle boots (as a SITL must, :func:`gcs.sitl.plan_homes`)."""
+    from .sitl import plan_homes
+
+    return {s: h[:3] for s, h in plan_homes(plan, scenario).items()}
+
+
 def start_mock_fleet(scenario, sysids, *, speedup: float, **kw):
     """A started :class:`sitl_mock.MockFleet` (router topology, ephemeral port on 127.0.0.1) of
     the scenario's firmware personality, flying with the scenario's smallest bank limit and the
     vehicles' climb limit (``max_climb_m_s``, also used as the sink limit), telemetry capped at
-    200 Hz wall (so a sped-up flight is well sampled)."""
+    200 Hz wall (so a sped-up flight is well sampled).  Pass ``homes=mock_homes(plan, scenario)``
+    so the vehicles boot at their missions' homes."""
     from sitl_mock import FlightParams, MockFleet
 
     vs = [scenario.vehicle(s) for s in sysids]
@@ -382,7 +210,8 @@ def start_mock_fleet(scenario, sysids, *, speedup: float, **kw):
 def upload_and_replay(scenario, plan, missions: dict[int, Mission], out_dir, *, connection=None,
                       sitl: bool = False, speedup: float = 100.0, signing_key=None,
                       tol: Tolerances = Tolerances(), upload_settings=None, upload_progress=None,
-                      flight_progress=None, timeout_s: float | None = None) -> ReplayOutcome:
+                      flight_progress=None, time_limit_s: float | None = None,
+                      sitl_hint: str | None = None) -> ReplayOutcome:
     """Upload (verified) and replay ``missions``; ``sitl`` starts mock vehicles in-process.
 
     With ``sitl`` the mock fleet runs at ``speedup`` and ``connection`` is ignored.  When an
@@ -394,7 +223,8 @@ def upload_and_replay(scenario, plan, missions: dict[int, Mission], out_dir, *, 
     fleet = None
     try:
         if sitl:
-            fleet = start_mock_fleet(scenario, list(missions), speedup=speedup, signing_key=signing_key)
+            fleet = start_mock_fleet(scenario, list(missions), speedup=speedup, signing_key=signing_key,
+                                     homes=mock_homes(plan, scenario))
             connection = fleet.urls[next(iter(missions))]
         conn = connection if isinstance(connection, str) or len(connection) > 1 else connection[0]
         reports = upload_missions(conn, missions, settings=settings, signing_key=signing_key,
@@ -402,7 +232,7 @@ def upload_and_replay(scenario, plan, missions: dict[int, Mission], out_dir, *, 
         if not all(r.ok for r in reports.values()):
             return ReplayOutcome(reports, None)
         res = replay(scenario, plan, missions, conn, out_dir, speedup=speedup, signing_key=signing_key,
-                     tol=tol, timeout_s=timeout_s, progress=flight_progress)
+                     tol=tol, time_limit_s=time_limit_s, sitl_hint=sitl_hint, progress=flight_progress)
         return ReplayOutcome(reports, res)
     finally:
         if fleet is not None:

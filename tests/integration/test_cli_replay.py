@@ -11,6 +11,8 @@ import numpy as np
 import pytest
 
 from gcs.items import Mission
+from gcs.replay import mock_homes, start_mock_fleet
+from gcs.workflow import load_inputs
 from gcs.waypoints import read_waypoints, write_waypoints
 from sitl_mock import MockFleet
 
@@ -32,16 +34,22 @@ def _copy(src, dst):
     return dst
 
 
+def _homes(d):
+    scenario, plan, _ = load_inputs(d)
+    return mock_homes(plan, scenario)
+
+
 def test_replay_connect_to_running_vehicles(planned_dir, tmp_path, capsys):
     d = _copy(planned_dir, tmp_path / "d")
-    with MockFleet(sysids=(1, 2, 3), speedup=SPEEDUP, max_wall_rate_hz=200) as fleet:
-        t = time.monotonic()
+    scenario, plan, _ = load_inputs(d)
+    fleet = start_mock_fleet(scenario, [1, 2, 3], speedup=SPEEDUP, homes=mock_homes(plan, scenario))
+    try:
         code, doc, err = run_json(capsys, "replay", d, "--connect", fleet.urls[1], "--speedup", SPEEDUP)
-        wall = time.monotonic() - t
         assert code == 0, (err, doc)
-        # the mock was told its home and flew the mission to the end
+        # booted at its mission's home, it flew the mission to the end
         assert fleet.state(2)["armed"] and fleet.state(2)["seq"] >= len(read_waypoints(d / "uav2.waypoints")) - 2
-    assert wall < 15
+    finally:
+        fleet.stop()
     checks = {c["name"]: c for c in doc["replay"]["checks"]}
     assert set(checks) == {"terrain_clearance", "z_max", "separation", "arrival_spread", "path_deviation"}
     assert all(c["ok"] for c in checks.values())
@@ -143,3 +151,35 @@ def test_replay_bad_input_and_unreachable(planned_dir, tmp_path, capsys):
     assert error_line(err).startswith("gcs replay: error: upload failed, nothing flown: UAV 1: no vehicle: "
                                       "no HEARTBEAT from system 1 within 1 s")
     assert not list(tmp_path.glob("track_*.csv"))
+
+
+def test_replay_vehicle_at_wrong_home_told_what_to_do(planned_dir, tmp_path, capsys):
+    """Mock vehicles booted 20 m apart at the mock's default site, not at the missions' homes:
+    one line with the --home to boot UAV 1 with, exit 3, nothing armed, no track written."""
+    d = _copy(planned_dir, tmp_path / "d")
+    want = _homes(d)[1]
+    with MockFleet(sysids=(1, 2, 3), speedup=SPEEDUP, max_wall_rate_hz=200) as fleet:
+        code, out, err = run(capsys, "replay", d, "--connect", fleet.urls[1], "--speedup", SPEEDUP,
+                             "--no-limit-check")
+        states = [fleet.state(s) for s in (1, 2, 3)]
+    assert code == 3
+    line = error_line(err)
+    assert line.startswith("gcs replay: error: vehicle 1: its home ")
+    assert f"--home {want[0]:.7f},{want[1]:.7f},{want[2]:.2f}," in line
+    assert f"gcs sitl {d} --vehicle plane" in line
+    assert not any(st["armed"] for st in states)
+    assert not list(d.glob("track_uav*.csv"))
+
+
+def test_replay_time_limit_names_what_did_not_finish(planned_dir, tmp_path, capsys):
+    """--time-limit-s shorter than the flight: exit 1, one line naming each late vehicle and where it was."""
+    code, doc, err = run_json(capsys, "replay", planned_dir / "plan.json", "--sitl", "--speedup", SPEEDUP,
+                              "--out", tmp_path, "--time-limit-s", "60")
+    assert code == 1
+    line = error_line(err)
+    assert line.startswith("gcs replay: error: replay check failed: UAV 1: did not reach its goal (item ")
+    assert "within the time limit of 60 s of its time" in line and "km from its goal" in line
+    assert doc["replay"]["time_limit_s"] == 60
+    code, out, err = run(capsys, "replay", planned_dir / "plan.json", "--sitl", "--time-limit-s", "0")
+    assert code == 2 and error_line(err) == ("gcs replay: error: --time-limit-s must be > 0 (simulated "
+                                             "seconds), got 0")

@@ -1,0 +1,248 @@
+"""The five checks of a replayed flight (:func:`check_tracks`) on tracks in the scenario's frame.
+
+========================  ===================================================================
+check                     passes when
+========================  ===================================================================
+``terrain_clearance``     z - terrain(x, y) >= clearance - alt_tolerance at every sample,
+                          except in the vertical take-off / landing column at a ground start
+                          or goal (horizontal distance < ``column_km``, below the column top)
+``z_max``                 z <= z_max + alt_tolerance at every sample
+``separation``            every pair's distance >= d_ss(t) - separation_tolerance from t = 0
+                          to the latest flown arrival; d_ss of eq. (2) on the plan's schedule
+                          (D until final_phase_fraction * T, d after, T the latest planned
+                          arrival); tracks interpolated on a 0.5 s grid
+``arrival_spread``        every vehicle reached its goal, and max - min arrival time <=
+                          the plan's spread + spread_tolerance
+``path_deviation``        distance of every sample up to the vehicle's arrival (after it, the
+                          end item is flown) from the planned 3D path <= the largest
+                          acceptance radius of the vehicle's waypoints (the turn radius: corners
+                          are cut by at most that) + deviation_tolerance
+========================  ===================================================================
+
+Real vehicles are not the plan: the :class:`Tolerances` and the phases exempted (a take-off leg,
+what is flown after the goal) are explained where they are applied.
+"""
+from __future__ import annotations
+
+import itertools
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from planner.cooperation import required_separation_km
+
+from .items import Mission
+
+
+@dataclass(frozen=True)
+class Tolerances:
+    """Slack of the replay checks (flight is not the plan: corners are cut, climbs are limited)."""
+
+    alt_m: float = 10.0
+    separation_km: float = 0.025
+    spread_s: float = 15.0
+    deviation_m: float = 60.0
+    column_km: float = 0.06
+
+
+@dataclass(frozen=True)
+class Check:
+    """One replay check: ``value`` against ``limit`` (``unit``), ``detail`` says where."""
+
+    name: str
+    ok: bool
+    value: float
+    limit: float
+    unit: str
+    detail: str
+
+    def line(self) -> str:
+        return f"{self.name}: {'ok' if self.ok else 'FAILED'}: {self.detail}"
+
+    def to_dict(self) -> dict:
+        return {"name": self.name, "ok": self.ok, "value": _num(self.value), "limit": _num(self.limit),
+                "unit": self.unit, "detail": self.detail}
+
+
+def _num(x):
+    return None if x is None or not math.isfinite(x) else float(x)
+
+
+def arrival_time(track: np.ndarray, goal_km, radius_km: float) -> float | None:
+    """Time (s) of the first sample within ``radius_km`` (horizontally) of the goal, linearly
+    interpolated to the crossing of that circle; None when never inside it."""
+    if len(track) == 0:
+        return None
+    d = np.hypot(track[:, 1] - goal_km[0], track[:, 2] - goal_km[1])
+    inside = np.nonzero(d <= radius_km)[0]
+    if len(inside) == 0:
+        return None
+    i = int(inside[0])
+    if i == 0:
+        return float(track[0, 0])
+    d0, d1 = d[i - 1], d[i]
+    f = (d0 - radius_km) / (d0 - d1) if d0 != d1 else 1.0
+    return float(track[i - 1, 0] + f * (track[i, 0] - track[i - 1, 0]))
+
+
+def distance_to_path_km(points: np.ndarray, path: np.ndarray) -> np.ndarray:
+    """Distance (km) of each point (M, 3) to the 3D polyline ``path`` (N, 3)."""
+    p = np.asarray(points, float)[:, None, :]
+    a = np.asarray(path, float)[None, :-1, :]
+    b = np.asarray(path, float)[None, 1:, :]
+    ab = b - a
+    L2 = np.maximum(np.sum(ab * ab, axis=-1), 1e-18)
+    u = np.clip(np.sum((p - a) * ab, axis=-1) / L2, 0.0, 1.0)
+    q = a + u[..., None] * ab
+    return np.min(np.linalg.norm(p - q, axis=-1), axis=1)
+
+
+# ----------------------------------------------------------------------------------- checks
+
+def _column_mask(track, path, scenario, tol: Tolerances) -> np.ndarray:
+    """Samples inside a vertical take-off / landing column of the planned path."""
+    mask = np.zeros(len(track), bool)
+    for a, b in ((0, 1), (-1, -2)):
+        p0, p1 = path[a], path[b]
+        if np.hypot(*(p1[:2] - p0[:2])) < 1e-6:  # a vertical first / last leg
+            top = max(p0[2], p1[2]) + tol.alt_m / 1000.0
+            near = np.hypot(track[:, 1] - p0[0], track[:, 2] - p0[1]) < tol.column_km
+            mask |= near & (track[:, 3] <= top)
+    return mask
+
+
+def check_tracks(scenario, plan, missions: dict[int, Mission], tracks: dict[int, np.ndarray],
+                 tol: Tolerances = Tolerances(), takeoff_end_s: dict[int, float] | None = None
+                 ) -> tuple[list[Check], dict[int, float | None]]:
+    """The five checks of the module docstring on flown ``tracks``; returns (checks, arrivals).
+
+    ``takeoff_end_s``: {sysid: track time (s) when the vehicle left its NAV_TAKEOFF item}.  Until
+    then it flies its own take-off (a plane's climb-out along its heading, not the plan's vertical
+    column): the scenario's clearance does not apply to take-off legs, so those samples are
+    exempt from terrain_clearance and path_deviation as the vertical column is (z_max and
+    separation still apply).
+    """
+    takeoff_end_s = takeoff_end_s or {}
+    cons = scenario.constraints
+    checks: list[Check] = []
+    vps = {vp.sysid: vp for vp in plan.vehicles}
+
+    # terrain clearance and z_max
+    worst_clr = (math.inf, None, None)
+    worst_top = (-math.inf, None, None)
+    for s, tr in tracks.items():
+        if len(tr) == 0:
+            continue
+        ground = np.asarray(scenario.terrain.height_km(tr[:, 1], tr[:, 2]), float)
+        above = (tr[:, 3] - ground) * 1000.0
+        above[_column_mask(tr, np.asarray(vps[s].path_km), scenario, tol)] = math.inf
+        if s in takeoff_end_s:
+            above[tr[:, 0] <= takeoff_end_s[s]] = math.inf
+        i = int(np.argmin(above))
+        if above[i] < worst_clr[0]:
+            worst_clr = (float(above[i]), s, tr[i])
+        j = int(np.argmax(tr[:, 3]))
+        if tr[j, 3] > worst_top[0]:
+            worst_top = (float(tr[j, 3]), s, tr[j])
+    need = 1000.0 * cons.clearance_km - tol.alt_m
+    v, s, p = worst_clr
+    if s is not None:
+        checks.append(Check("terrain_clearance", v >= need, v, need, "m",
+                            f"lowest {v:.1f} m above terrain (UAV {s} at t = {p[0]:.1f} s, x = {p[1]:.3f} km, "
+                            f"y = {p[2]:.3f} km); required >= {need:.1f} m (clearance "
+                            f"{1000 * cons.clearance_km:.0f} m - {tol.alt_m:g} m tolerance)"))
+    zlim = scenario.airspace.z_max_km + tol.alt_m / 1000.0
+    v, s, p = worst_top
+    if s is not None:
+        checks.append(Check("z_max", v <= zlim, v, zlim, "km",
+                            f"highest {v:.3f} km (UAV {s} at t = {p[0]:.1f} s); required <= {zlim:.3f} km "
+                            f"(z_max {scenario.airspace.z_max_km:g} km + {tol.alt_m:g} m tolerance)"))
+
+    # arrivals
+    arrivals: dict[int, float | None] = {}
+    for s, tr in tracks.items():
+        goal = np.asarray(vps[s].path_km)[-1]
+        arrivals[s] = arrival_time(tr, goal, _goal_radius_km(missions.get(s)))
+    missing = [s for s, a in arrivals.items() if a is None]
+    got = [a for a in arrivals.values() if a is not None]
+    planned_spread = plan.arrival_spread_s if math.isfinite(plan.arrival_spread_s) else 0.0
+    lim = planned_spread + tol.spread_s
+    if missing:
+        checks.append(Check("arrival_spread", False, math.inf, lim, "s",
+                            f"UAV {', '.join(map(str, missing))} never reached its goal"))
+    elif got:
+        spread = max(got) - min(got)
+        arr = ", ".join(f"UAV {s} {a:.1f} s" for s, a in arrivals.items())
+        planned = ", ".join(f"{vp.arrival_s:.1f}" for vp in plan.vehicles)
+        checks.append(Check("arrival_spread", spread <= lim, spread, lim, "s",
+                            f"spread {spread:.1f} s ({arr}; planned {planned} s); required <= {lim:.1f} s "
+                            f"(planned spread {planned_spread:.1f} s + {tol.spread_s:g} s)"))
+
+    # separation against d_ss(t)
+    ids = sorted(s for s, tr in tracks.items() if len(tr) >= 2)
+    if len(ids) >= 2:
+        T = max(vp.arrival_s for vp in plan.vehicles)  # d_ss(t) is the plan's schedule (eq. 2)
+        t_end = max(got) if got else max(float(tracks[s][-1, 0]) for s in ids)
+        t = np.arange(0.0, t_end + 1e-9, 0.5)
+        need_t = required_separation_km(t, T, cons.safe_distance_km, cons.final_safe_distance_km,
+                                        cons.final_phase_fraction)
+        pos = {s: np.stack([np.interp(t, tracks[s][:, 0], tracks[s][:, j]) for j in (1, 2, 3)], axis=-1)
+               for s in ids}
+        worst = (math.inf, None)
+        dmin = math.inf
+        for a, b in itertools.combinations(ids, 2):
+            d = np.linalg.norm(pos[a] - pos[b], axis=1)
+            m = d - need_t
+            i = int(np.argmin(m))
+            dmin = min(dmin, float(d.min()))
+            if m[i] < worst[0]:
+                worst = (float(m[i]), (a, b, float(t[i]), float(d[i]), float(need_t[i])))
+        margin, (a, b, ti, di, ni) = worst
+        checks.append(Check("separation", margin >= -tol.separation_km, margin, -tol.separation_km, "km",
+                            f"closest to d_ss: UAV {a} and UAV {b} {di:.3f} km apart at t = {ti:.1f} s where "
+                            f"d_ss = {ni:.3f} km (margin {1000 * margin:+.0f} m, tolerance "
+                            f"{1000 * tol.separation_km:g} m); min distance {dmin:.3f} km"))
+
+    # deviation from the planned path
+    worst = (-math.inf, None)
+    for s, tr in tracks.items():
+        if len(tr) == 0:
+            continue
+        arr = arrivals.get(s)
+        if arr is not None:
+            tr = tr[tr[:, 0] <= arr]  # after the goal the vehicle flies its end item (loiter / land)
+        if s in takeoff_end_s:
+            # a plane climbs out along its runway heading to its take-off altitude, which the plan
+            # models as the vertical column at its start; the legs are checked from there on
+            tr = tr[tr[:, 0] > takeoff_end_s[s]]
+        if len(tr) == 0:
+            continue
+        dev = distance_to_path_km(tr[:, 1:4], np.asarray(vps[s].path_km)) * 1000.0
+        allow = _max_acceptance_m(missions.get(s)) + tol.deviation_m
+        i = int(np.argmax(dev - allow))
+        if dev[i] - allow > worst[0]:
+            worst = (float(dev[i] - allow), (s, float(dev[i]), allow, float(tr[i, 0])))
+    if worst[1] is not None:
+        ex, (s, dv, allow, ti) = worst
+        checks.append(Check("path_deviation", ex <= 0, dv, allow, "m",
+                            f"largest {dv:.0f} m from the planned path (UAV {s} at t = {ti:.1f} s); allowed "
+                            f"{allow:.0f} m (acceptance radius + {tol.deviation_m:g} m)"
+                            + ("; take-off climb-outs not counted" if takeoff_end_s else "")))
+    return checks, arrivals
+
+
+def _goal_radius_km(mission: Mission | None) -> float:
+    if mission is None:
+        return 0.05
+    wps = [it for it in mission.items if it.command == 16 and it.seq > 0]
+    r = wps[-1].param2 if wps else 0.0
+    return max(r, 10.0) / 1000.0
+
+
+def _max_acceptance_m(mission: Mission | None) -> float:
+    if mission is None:
+        return 0.0
+    return max([it.param2 for it in mission.items if it.command == 16 and it.seq > 0] + [0.0])
+
+

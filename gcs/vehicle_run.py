@@ -1,0 +1,437 @@
+"""One vehicle's way through a replay flight: hello, telemetry, ready, start, flying (see
+:mod:`gcs.control`, which runs one :class:`VehicleRun` per vehicle in its receive loop).
+
+Everything here is driven by ``on_message(msg, now)`` and ``poll(now)`` (messages to send);
+``now`` is wall-clock seconds, vehicle times are ``time_boot_ms`` / 1000.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+from .items import Mission
+from .link import mavlink2, mavutil
+
+MAV = mavutil.mavlink
+CMD_RETRY_S = 0.5  # wall seconds between repeats of an unanswered command
+CMD_ATTEMPTS = 6
+START_ATTEMPTS = 3
+HOME_REQUEST_S = 1.0  # wall seconds between HOME_POSITION requests until one comes
+TELEMETRY_LOSS_S = 10.0  # wall seconds without GLOBAL_POSITION_INT that end a vehicle's run
+COPTER_TYPES = {MAV.MAV_TYPE_QUADROTOR, MAV.MAV_TYPE_HEXAROTOR, MAV.MAV_TYPE_OCTOROTOR,
+                MAV.MAV_TYPE_TRICOPTER, MAV.MAV_TYPE_COAXIAL, MAV.MAV_TYPE_HELICOPTER,
+                MAV.MAV_TYPE_DODECAROTOR, MAV.MAV_TYPE_DECAROTOR}
+STREAMS = ("MISSION_CURRENT", "SYS_STATUS", "GPS_RAW_INT", "EKF_STATUS_REPORT", "HOME_POSITION")
+PREARM = MAV.MAV_SYS_STATUS_PREARM_CHECK
+EKF_NEEDED = MAV.EKF_ATTITUDE | MAV.EKF_VELOCITY_HORIZ | MAV.EKF_POS_HORIZ_ABS
+
+
+class ControlError(RuntimeError):
+    """A vehicle that cannot be flown (no heartbeat, a command denied or unanswered)."""
+
+    def __init__(self, message: str, sysid: int | None = None, unreachable: bool = False):
+        super().__init__(message)
+        self.sysid = sysid
+        self.unreachable = unreachable
+
+
+class HomeMismatch(ControlError):
+    """A vehicle whose home is not its mission's home; nothing was flown."""
+
+
+@dataclass(frozen=True)
+class FlightSettings:
+    """Tunables of a flight, in seconds of the vehicles' own time unless the comment says wall."""
+
+    rate_hz: float = 4.0             # GLOBAL_POSITION_INT rate asked for (vehicle time)
+    tail_s: float = 10.0             # recorded after the goal
+    time_limit_s: float = 600.0      # from each vehicle's start to its goal
+    ready_timeout_s: float = 300.0   # from the first position to armable (GPS / EKF settle)
+    speedup: float = 1.0             # expected vehicle s per wall s, until one is measured
+    discover_timeout_s: float = 5.0  # wall: for each vehicle's first HEARTBEAT
+    home_tolerance_m: float = 5.0    # SITL boots within centimetres of --home
+    wall_slack_s: float = 30.0       # wall: added to the wall-clock bounds derived from the above
+    adaptive_limit: bool = False     # extend time_limit_s for a slow vehicle still making progress
+
+
+@dataclass
+class FlightLog:
+    """What one vehicle reported while flying.
+
+    ``samples``: GLOBAL_POSITION_INT as (time_s, lat_e7, lon_e7, alt_amsl_m, rel_alt_m), in the
+    order received.  ``reached``: {seq: time_s of the last position before the
+    MISSION_ITEM_REACHED}.  ``start_s``: the vehicle's time of the last position received before
+    its start was acknowledged (None: no position yet).  ``takeoff_end_s``: its time when it
+    left its NAV_TAKEOFF item (None: none, or never left).  ``kind``: "copter", "plane" or
+    "other" (HEARTBEAT).  ``speedup``: vehicle seconds per wall second measured in flight.
+    """
+
+    sysid: int
+    goal_seq: int
+    takeoff_seq: int = -1
+    kind: str = "other"
+    samples: list[tuple[float, int, int, float, float]] = field(default_factory=list)
+    reached: dict[int, float] = field(default_factory=dict)
+    current_seq: int = -1
+    start_s: float | None = None
+    takeoff_end_s: float | None = None
+    started_wall: float | None = None
+    finished_wall: float | None = None
+    speedup: float | None = None
+    message: str = ""
+
+    @property
+    def last_time_s(self) -> float | None:
+        return self.samples[-1][0] if self.samples else None
+
+    @property
+    def arrived(self) -> bool:
+        return self.goal_seq in self.reached or self.current_seq > self.goal_seq
+
+
+def goal_seq(mission: Mission) -> int:
+    """The seq of the mission's last NAV_WAYPOINT (the goal), -1 when there is none."""
+    seqs = [it.seq for it in mission.items if it.command == MAV.MAV_CMD_NAV_WAYPOINT]
+    return max(seqs) if len(seqs) > 1 or (seqs and seqs[0] != 0) else -1
+
+
+def takeoff_seq(mission: Mission) -> int:
+    """The seq of the mission's NAV_TAKEOFF, -1 when there is none."""
+    return next((it.seq for it in mission.items if it.command == MAV.MAV_CMD_NAV_TAKEOFF), -1)
+
+
+def vehicle_kind(heartbeat) -> str:
+    """"copter", "plane" or "other" from a HEARTBEAT's MAV_TYPE."""
+    if heartbeat.type == MAV.MAV_TYPE_FIXED_WING:
+        return "plane"
+    return "copter" if heartbeat.type in COPTER_TYPES else "other"
+
+
+def home_distance_m(a, b) -> tuple[float, float]:
+    """(horizontal m, vertical m) between two (lat deg, lon deg, alt m) points (equirectangular:
+    centimetre-exact over the few kilometres of a home mismatch)."""
+    r = 6378137.0
+    dn = math.radians(b[0] - a[0]) * r
+    de = math.radians(b[1] - a[1]) * r * math.cos(math.radians(0.5 * (a[0] + b[0])))
+    return math.hypot(dn, de), abs(b[2] - a[2])
+
+
+class _Cmd:
+    """One COMMAND_LONG waiting for its ACK; ``optional``: a refusal is no failure."""
+
+    def __init__(self, sysid, command, params, what, optional=False):
+        self.sysid, self.command, self.params, self.what = sysid, command, list(params), what
+        self.optional = optional
+        self.attempts = 0
+        self.next_s = 0.0
+
+    def message(self):
+        p = self.params + [0.0] * (7 - len(self.params))
+        return mavlink2.MAVLink_command_long_message(self.sysid, 1, self.command,
+                                                     min(self.attempts, 255), *p)
+
+
+def _mode_cmd(sysid, hb, name) -> _Cmd:
+    mode = mavutil.mode_mapping_byname(hb.type)[name]
+    return _Cmd(sysid, MAV.MAV_CMD_DO_SET_MODE, [MAV.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, mode],
+                f"mode {name}")
+
+
+def start_sequence(sysid: int, heartbeat) -> tuple[list[_Cmd], list[_Cmd]]:
+    """(commands before the common start, the start itself) for a vehicle by its HEARTBEAT.
+
+    Observed on ArduPilot SITL 4.7: Copter refuses to arm in AUTO and, armed in GUIDED on the
+    ground, disarms after DISARM_DELAY (10 s of its time), so GUIDED first, then arm, AUTO and
+    MISSION_START back to back at the common start.  Plane arms in AUTO and launches on its
+    NAV_TAKEOFF by itself.  Other autopilots (and the mock): arm, MISSION_START.
+    """
+    arm = _Cmd(sysid, MAV.MAV_CMD_COMPONENT_ARM_DISARM, [1], "arm")
+    go = _Cmd(sysid, MAV.MAV_CMD_MISSION_START, [0, 0], "mission start")
+    if heartbeat.autopilot == MAV.MAV_AUTOPILOT_ARDUPILOTMEGA:
+        kind = vehicle_kind(heartbeat)
+        if kind == "copter":
+            return [_mode_cmd(sysid, heartbeat, "GUIDED")], [arm, _mode_cmd(sysid, heartbeat, "AUTO"), go]
+        if kind == "plane":
+            return [_mode_cmd(sysid, heartbeat, "AUTO")], [arm]
+    return [], [arm, go]
+
+
+def _result_name(result: int) -> str:
+    e = MAV.enums["MAV_RESULT"].get(result)
+    return e.name.removeprefix("MAV_RESULT_") if e is not None else str(result)
+
+
+class VehicleRun:
+    """The state machine of one vehicle: hello -> setup -> ready -> pre -> hold -> starting ->
+    flying -> done.  ``poll`` raises :class:`ControlError` for a vehicle that cannot be flown."""
+
+    def __init__(self, sysid: int, mission: Mission, home, st: FlightSettings, hint: str | None,
+                 url: str):
+        self.sysid, self.st, self.hint, self.url = sysid, st, hint, url
+        self.home = home  # (lat, lon, alt m AMSL, heading) the vehicle must have, or None
+        self.log = FlightLog(sysid, goal_seq(mission), takeoff_seq(mission))
+        g = [it for it in mission.items if it.seq == self.log.goal_seq]
+        self.goal_e7 = (g[0].x, g[0].y) if g else None
+        nav = (MAV.MAV_CMD_NAV_WAYPOINT, MAV.MAV_CMD_NAV_TAKEOFF)
+        self.route = [(it.seq, it.x, it.y) for it in mission.items
+                      if it.command in nav and 0 < it.seq <= self.log.goal_seq and (it.x or it.y)]
+        self.phase = "hello"
+        self.hb = None
+        self.queue: list[_Cmd] = []
+        self.final: list[_Cmd] = []
+        self.expect: set[str] = set()
+        self.last: dict[str, object] = {}
+        self.arm_text = ""
+        self.t0 = None
+        self.phase_wall = 0.0
+        self.ready_t0_s: float | None = None
+        self.next_home_req = 0.0
+        self.sample_wall = None
+        self.start_attempts = 0
+        self.start_ack_wall = None
+        self.tail_until_s: float | None = None
+        self.done = False
+
+    @property
+    def waiting_for_start(self) -> bool:
+        return self.phase == "hold"
+
+    def fail(self, text: str, unreachable: bool = False):
+        raise ControlError(f"vehicle {self.sysid}: {text}", self.sysid, unreachable=unreachable)
+
+    # -------------------------------------------------------------------------- receiving
+    def on_message(self, msg, now: float, progress=None) -> None:
+        t = msg.get_type()
+        log = self.log
+        if t == "HEARTBEAT":
+            if msg.type == MAV.MAV_TYPE_GCS or msg.autopilot == MAV.MAV_AUTOPILOT_INVALID:
+                return
+            self.hb = msg
+            if self.phase == "flying":
+                self._check_still_started(msg, now)
+        elif t == "COMMAND_ACK":
+            self._on_ack(msg, now)
+        elif t == "STATUSTEXT":
+            text = msg.text.rstrip("\x00")
+            if text.startswith(("PreArm:", "Arm:")):
+                self.arm_text = text
+        elif t == "GLOBAL_POSITION_INT":
+            ts = msg.time_boot_ms / 1000.0
+            if log.samples and ts < log.samples[-1][0]:
+                return  # reordered or from before a reboot: keep the track monotonic
+            log.samples.append((ts, int(msg.lat), int(msg.lon), msg.alt / 1000.0, msg.relative_alt / 1000.0))
+            self.sample_wall = now
+            if self.tail_until_s is not None and ts >= self.tail_until_s:
+                self.done = True
+            if progress is not None and log.started_wall is not None:
+                progress(self.sysid, log)
+        elif t == "MISSION_CURRENT":
+            if log.started_wall is not None:
+                seq = int(msg.seq)
+                if 0 <= log.takeoff_seq < seq and log.takeoff_end_s is None:
+                    log.takeoff_end_s = log.last_time_s
+                log.current_seq = max(log.current_seq, seq)
+                self._check_arrival()
+        elif t == "MISSION_ITEM_REACHED":
+            if log.started_wall is not None:
+                log.reached.setdefault(int(msg.seq), log.last_time_s if log.last_time_s is not None else 0.0)
+                self._check_arrival()
+        if t in STREAMS or t == "GLOBAL_POSITION_INT":
+            self.last[t] = msg
+
+    def _on_ack(self, msg, now: float) -> None:
+        if not self.queue or msg.command != self.queue[0].command or self.queue[0].attempts == 0:
+            return
+        c = self.queue[0]
+        if msg.result == MAV.MAV_RESULT_IN_PROGRESS:
+            c.next_s = now + 5 * CMD_RETRY_S
+            return
+        if msg.result != MAV.MAV_RESULT_ACCEPTED and not c.optional:
+            why = f": {self.arm_text}" if c.what == "arm" and self.arm_text else ""
+            self.fail(f"{c.what} refused ({_result_name(msg.result)}){why}")
+        if msg.result == MAV.MAV_RESULT_ACCEPTED and c.command == MAV.MAV_CMD_SET_MESSAGE_INTERVAL:
+            name = MAV.mavlink_map[int(c.params[0])].msgname
+            self.expect.add(name)
+        self.queue.pop(0)
+        if not self.queue and self.phase == "starting":
+            self.log.start_s = self.log.last_time_s
+            self.log.started_wall = self.start_ack_wall = now
+            self.phase = "flying"
+
+    def _check_arrival(self) -> None:
+        if self.tail_until_s is None and self.log.arrived and self.log.goal_seq >= 0:
+            self.tail_until_s = (self.log.last_time_s or 0.0) + self.st.tail_s
+
+    def _check_still_started(self, hb, now: float) -> None:
+        """A vehicle seen disarmed on the ground soon after its start never left: start again."""
+        armed = bool(hb.base_mode & MAV.MAV_MODE_FLAG_SAFETY_ARMED)
+        rel = self.log.samples[-1][4] if self.log.samples else 0.0
+        if armed or self.log.arrived or rel > 2.0 or now - self.start_ack_wall < 0.05:
+            return
+        if self.start_attempts >= START_ATTEMPTS:
+            why = f" ({self.arm_text})" if self.arm_text else ""
+            self.fail(f"disarmed on the ground after {self.start_attempts} starts{why}")
+        self.log.started_wall = None
+        self.release(now)
+
+    # -------------------------------------------------------------------------- sending
+    def release(self, now: float) -> None:
+        """The common start: send this vehicle's start commands now."""
+        self.queue = list(start_sequence(self.sysid, self.hb)[1])
+        self.start_attempts += 1
+        self.phase = "starting"
+
+    def poll(self, now: float) -> list:
+        if self.t0 is None:
+            self.t0 = self.phase_wall = now
+        if self.done:
+            return []
+        getattr(self, f"_phase_{self.phase}")(now)
+        out = []
+        if self.queue and now >= self.queue[0].next_s:
+            c = self.queue[0]
+            if c.attempts >= CMD_ATTEMPTS:
+                self.fail(f"no COMMAND_ACK to {c.what} after {CMD_ATTEMPTS} attempts", unreachable=True)
+            out.append(c.message())
+            c.attempts += 1
+            c.next_s = now + CMD_RETRY_S
+        if self.phase == "ready" and now >= self.next_home_req and "HOME_POSITION" not in self.last:
+            out.append(mavlink2.MAVLink_command_long_message(
+                self.sysid, 1, MAV.MAV_CMD_REQUEST_MESSAGE, 0, MAV.MAVLINK_MSG_ID_HOME_POSITION, 0, 0, 0, 0, 0, 0))
+            self.next_home_req = now + HOME_REQUEST_S
+        return out
+
+    def _goto(self, phase: str, now: float) -> None:
+        self.phase, self.phase_wall = phase, now
+
+    def _phase_hello(self, now: float) -> None:
+        if self.hb is None:
+            if now - self.t0 > self.st.discover_timeout_s:
+                self.fail(f"no HEARTBEAT within {self.st.discover_timeout_s:g} s on {self.url}", unreachable=True)
+            return
+        self.log.kind = vehicle_kind(self.hb)
+        us = 1e6 / self.st.rate_hz
+        self.queue = [_Cmd(self.sysid, MAV.MAV_CMD_SET_MESSAGE_INTERVAL,
+                           [MAV.MAVLINK_MSG_ID_GLOBAL_POSITION_INT, us], "telemetry interval")]
+        self.queue += [_Cmd(self.sysid, MAV.MAV_CMD_SET_MESSAGE_INTERVAL,
+                            [getattr(MAV, f"MAVLINK_MSG_ID_{n}"), 1e6], f"{n} interval", optional=True)
+                       for n in STREAMS]
+        self._goto("setup", now)
+
+    def _phase_setup(self, now: float) -> None:
+        if not self.queue:
+            self._goto("ready", now)
+
+    def _not_ready(self) -> str | None:
+        """Why the vehicle cannot arm yet, None when it can (by what it reports)."""
+        if not self.log.samples:
+            return "no GLOBAL_POSITION_INT"
+        missing = [n for n in sorted(self.expect) if n not in self.last]
+        if missing:
+            return "no " + ", ".join(missing) + " yet"
+        ss = self.last.get("SYS_STATUS")
+        if ss is not None and ss.onboard_control_sensors_present & PREARM \
+                and not ss.onboard_control_sensors_health & PREARM:
+            return self.arm_text or "pre-arm checks failing (SYS_STATUS)"
+        g = self.last.get("GPS_RAW_INT")
+        if g is not None and g.fix_type < MAV.GPS_FIX_TYPE_3D_FIX:
+            return f"no 3D GPS fix (GPS_RAW_INT fix_type {g.fix_type})"
+        e = self.last.get("EKF_STATUS_REPORT")
+        if e is not None and e.flags & EKF_NEEDED != EKF_NEEDED:
+            return f"EKF not ready (EKF_STATUS_REPORT flags 0x{e.flags:x})"
+        return None
+
+    def _phase_ready(self, now: float) -> None:
+        h = self.last.get("HOME_POSITION")
+        if h is not None and self.home is not None:
+            self._check_home(h)
+        why = "no HOME_POSITION (home not set yet)" if h is None else self._not_ready()
+        if why is None:
+            self.queue = list(start_sequence(self.sysid, self.hb)[0])
+            self._goto("pre", now)
+            return
+        if self.log.samples and self.ready_t0_s is None:
+            self.ready_t0_s, self.ready_t0_wall = self.log.samples[0][0], now
+        waited = self.log.samples[-1][0] - self.ready_t0_s if self.log.samples else 0.0
+        rate = self.st.speedup
+        if self.ready_t0_s is not None and now - self.ready_t0_wall > 2.0 and waited > 0:
+            rate = waited / (now - self.ready_t0_wall)  # the simulation's measured speed-up
+        wall_cap = self.st.ready_timeout_s / max(rate, 1e-3) + self.st.wall_slack_s
+        if waited > self.st.ready_timeout_s or now - self.phase_wall > wall_cap:
+            self.fail(f"not armable after {waited:.0f} s of its time ({now - self.phase_wall:.0f} s wall): {why}")
+        if self.sample_wall is None and now - self.phase_wall > TELEMETRY_LOSS_S:
+            self.fail(f"no GLOBAL_POSITION_INT within {TELEMETRY_LOSS_S:g} s of asking for it")
+
+    def _check_home(self, h) -> None:
+        got = (h.latitude / 1e7, h.longitude / 1e7, h.altitude / 1000.0)
+        want = tuple(self.home[:3])
+        dh, dv = home_distance_m(got, want)
+        if dh <= self.st.home_tolerance_m and dv <= self.st.home_tolerance_m:
+            return
+        hdg = self.home[3] if len(self.home) > 3 else 0.0
+        fix = f"start its SITL with --home {want[0]:.7f},{want[1]:.7f},{want[2]:.2f},{hdg:.0f}"
+        if self.hint:
+            fix += f" (or run: {self.hint})"
+        raise HomeMismatch(
+            f"vehicle {self.sysid}: its home {got[0]:.7f},{got[1]:.7f},{got[2]:.1f} m is {dh:.0f} m "
+            f"(horizontally; {dv:.1f} m vertically) from its mission's home; nothing flown: {fix}",
+            self.sysid)
+
+    def _phase_pre(self, now: float) -> None:
+        if not self.queue:
+            self._goto("hold", now)
+
+    def _phase_hold(self, now: float) -> None:
+        pass
+
+    def _phase_starting(self, now: float) -> None:
+        pass
+
+    def _phase_flying(self, now: float) -> None:
+        log = self.log
+        if self.sample_wall is not None and now - self.sample_wall > TELEMETRY_LOSS_S:
+            self._stop(f"no GLOBAL_POSITION_INT for {now - self.sample_wall:.0f} s wall", now)
+            return
+        flown = (log.last_time_s or 0.0) - (log.start_s if log.start_s is not None else log.last_time_s or 0.0)
+        wall = now - log.started_wall
+        if wall > 2.0 and flown > 0:
+            log.speedup = flown / wall
+        rate = log.speedup or self.st.speedup
+        limit = self.st.time_limit_s
+        if self.st.adaptive_limit:
+            limit = max(limit, 1.25 * self._projected_s(flown))
+        if self.tail_until_s is None and (flown > limit or wall > limit / max(rate, 1e-3) + self.st.wall_slack_s):
+            self._stop(f"did not reach its goal (item {log.goal_seq}) within the time limit of {limit:.0f} s of "
+                       f"its time ({flown:.0f} s flown, {wall:.0f} s wall at {rate:.1f}x); {self._where()}", now)
+
+    def _remaining_m(self) -> tuple[float, float]:
+        """(horizontal metres left to the goal along the route, the route's whole length)."""
+        if not self.log.samples or not self.route:
+            return math.inf, math.inf
+        pts = [(la / 1e7, lo / 1e7, 0.0) for _, la, lo in self.route]
+        legs = [home_distance_m(a, b)[0] for a, b in zip(pts, pts[1:])]
+        _, lat, lon, _, _ = self.log.samples[0]
+        total = home_distance_m((lat / 1e7, lon / 1e7, 0.0), pts[0])[0] + sum(legs)
+        _, lat, lon, _, _ = self.log.samples[-1]
+        i = next((k for k, (seq, _, _) in enumerate(self.route) if seq >= self.log.current_seq), len(pts) - 1)
+        return home_distance_m((lat / 1e7, lon / 1e7, 0.0), pts[i])[0] + sum(legs[i:]), total
+
+    def _projected_s(self, flown: float) -> float:
+        """Its own time from start to goal at its mean speed so far (0 until it has made progress)."""
+        left, total = self._remaining_m()
+        done = total - left
+        if not math.isfinite(left) or flown <= 0 or done <= 0.05 * total:
+            return 0.0
+        return flown + left * flown / done
+
+    def _where(self) -> str:
+        log = self.log
+        if not log.samples or self.goal_e7 is None:
+            return f"at item {log.current_seq}"
+        _, lat, lon, _, rel = log.samples[-1]
+        d, _ = home_distance_m((lat / 1e7, lon / 1e7, 0.0), (self.goal_e7[0] / 1e7, self.goal_e7[1] / 1e7, 0.0))
+        return f"at item {log.current_seq}, {d / 1000:.2f} km from its goal, {rel:.0f} m above home"
+
+    def _stop(self, text: str, now: float) -> None:
+        self.log.message = f"UAV {self.sysid}: {text}"
+        self.done = True
