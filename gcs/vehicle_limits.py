@@ -146,11 +146,11 @@ class VehicleInfo:
 
 
 def _distance_m(a, b) -> float:
-    """Horizontal distance (m) between two items' degE7 positions (equirectangular; legs < 10 km)."""
-    lat = math.radians((a.x + b.x) / 2e7)
-    dn = math.radians((b.x - a.x) / 1e7) * 6371008.8
-    de = math.radians((b.y - a.y) / 1e7) * 6371008.8 * math.cos(lat)
-    return math.hypot(dn, de)
+    """Horizontal distance (m) between two items' degE7 positions (WGS84, east/north of ``a``)."""
+    import pymap3d
+
+    e, n, _ = pymap3d.geodetic2enu(b.x / 1e7, b.y / 1e7, 0.0, a.x / 1e7, a.y / 1e7, 0.0)
+    return math.hypot(float(e), float(n))
 
 
 _NAV = {MAV.MAV_CMD_NAV_WAYPOINT, MAV.MAV_CMD_NAV_TAKEOFF, MAV.MAV_CMD_NAV_LOITER_UNLIM,
@@ -280,7 +280,7 @@ def _raised(name: str, need: float, sysid: int, unit: str, step: float) -> tuple
     if need > hi:
         return None, Problem(sysid, name, f"{name} cannot hold {need:g} {unit}: its valid range is {lo:g} .. {hi:g} "
                              f"{unit}", hi, need)
-    want = max(lo, math.ceil(need * MARGIN / step - 1e-9) * step)
+    want = max(lo, math.ceil(need * MARGIN / step - 0.01) * step)  # 1 % of a step: noise of the need
     return round(min(want, hi), 3), None
 
 
