@@ -1,8 +1,11 @@
-"""Golden files of paper scenario 2: ``missions/paper_scenario2/uav<sysid>.waypoints`` and ``.plan``,
-exported from ``planner.plan`` of ``missions/paper_scenario2.toml`` (its ``plan.json`` stored beside them).
+"""Golden files of paper scenario 2: ``missions/paper_scenario2/uav<sysid>.waypoints`` and ``.plan``
+(planes, the paper's speeds) and ``missions/paper_scenario2_copter/`` (copters, a default
+ArduCopter's limits), exported from ``planner.plan`` of their scenario TOML (its ``plan.json``
+stored beside them).
 
 Regenerate after an intended change of the planner or the encoding:
 ``python -c "from gcs.mission import export_scenario; export_scenario('missions/paper_scenario2.toml', 'missions/paper_scenario2')"``
+(and the same for ``paper_scenario2_copter``).
 """
 from __future__ import annotations
 
@@ -22,13 +25,15 @@ SCENARIO = MISSIONS / "paper_scenario2.toml"
 FILES = [f"uav{k}.{ext}" for k in (1, 2, 3) for ext in ("waypoints", "plan")]
 REGEN = ("regenerate with: python -c \"from gcs.mission import export_scenario; "
          "export_scenario('missions/paper_scenario2.toml', 'missions/paper_scenario2')\"")
+COPTER_GOLDEN = MISSIONS / "paper_scenario2_copter"
+COPTER_SCENARIO = MISSIONS / "paper_scenario2_copter.toml"
 
 
-def _same(out_dir):
+def _same(out_dir, golden=GOLDEN):
     for name in FILES:
-        want = (GOLDEN / name).read_bytes()
+        want = (golden / name).read_bytes()
         got = (out_dir / name).read_bytes()
-        assert got == want, f"{name} differs from the golden file; {REGEN}"
+        assert got == want, f"{name} differs from the golden file; {REGEN.replace('paper_scenario2', golden.name)}"
 
 
 def test_golden_files_from_stored_plan(tmp_path):
@@ -76,3 +81,30 @@ def test_golden_files_read_back(sysid, monkeypatch):
     assert cmds[:3] == [16, 22, 178] and cmds[-1] == 17 and set(cmds[3:-1]) == {16}
     goal = scenario.vehicle(sysid).goal_km
     assert abs(m.items[-1].z - 1000 * (goal[2] - scenario.vehicle(sysid).start_km[2])) < 1e-3
+
+
+def test_copter_golden_files_from_planner(tmp_path):
+    """The copter scenario planned and exported again gives its golden files byte for byte."""
+    export_scenario(COPTER_SCENARIO, tmp_path)
+    _same(tmp_path, COPTER_GOLDEN)
+    scenario = planner.load_scenario(COPTER_SCENARIO)
+    export_missions(PlanResult.load(COPTER_GOLDEN / "plan.json"), scenario, tmp_path / "stored")
+    _same(tmp_path / "stored", COPTER_GOLDEN)
+
+
+@pytest.mark.parametrize("sysid", [1, 2, 3])
+def test_copter_golden_files_read_back(sysid, monkeypatch):
+    """Copter missions: vertical take-off (param1 0), ground speed within a default ArduCopter's
+    ~11 m/s, waypoints, hover at the goal (LOITER_UNLIM radius 0); pymavlink's loader reads them."""
+    from pymavlink.dialects.v20 import common as MAV
+
+    loader = mavwp_loader(monkeypatch)
+    path = COPTER_GOLDEN / f"uav{sysid}.waypoints"
+    n = loader.load(str(path))
+    wps = [loader.wp(i) for i in range(n)]
+    assert [w.command for w in wps[:3]] == [16, 22, 178] and wps[-1].command == 17
+    assert set(w.command for w in wps[3:-1]) == {16}
+    assert wps[1].param1 == 0 and wps[2].param1 == MAV.SPEED_TYPE_GROUNDSPEED and wps[2].param2 <= 10.0
+    assert wps[-1].param3 == 0
+    assert read_waypoints(path) == build_missions(PlanResult.load(COPTER_GOLDEN / "plan.json"),
+                                                  planner.load_scenario(COPTER_SCENARIO))[sysid]
