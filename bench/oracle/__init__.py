@@ -1,0 +1,9 @@
+"""An oracle independent of ``planner/``: a dense path checker and a reference optimum.
+
+Nothing here imports ``planner``; it reads only a scenario's data (airspace, terrain peaks or
+height grid, no-fly cylinders, vehicles, constraints), as the attributes of a ``Scenario``
+object.  Tests import it with ``bench/`` on ``sys.path`` (``from oracle import checker``).
+"""
+from .checker import FreeSpace, Violation, check_path, check_plan, separation
+
+__all__ = ["FreeSpace", "Violation", "check_path", "check_plan", "separation"]

@@ -1,0 +1,285 @@
+"""Dense, independent check of planned paths (written apart from ``planner/``).
+
+Units: km for positions and lengths (x east, y north, z up above the datum), m/s, degrees, s.
+The terrain is evaluated here from the scenario's own description (the Gaussian peaks formula
+or the height grid, bilinear with the edge value held), not by the scenario's terrain object.
+
+Checks of one path (:func:`check_path`): ends, clearance above the terrain (every 5 m plus a
+local refine around the lowest sample), ceiling and airspace box (exact: both are linear along
+a leg), no-fly cylinders (exact segment-cylinder test), segment lengths (eq. 17), turns (eq. 18),
+climb / descent rate at the vehicle's top speed, and the turn-radius fit of each leg.  Separation
+(:func:`separation`) is exact in continuous time: between the times where either vehicle passes a
+vertex, or d_ss(t) steps, relative motion is linear, so the distance minimum is closed-form.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.optimize import minimize_scalar
+
+TOL_KM = 1e-5  # 1 cm of slack on every distance inequality
+STEP_KM = 0.005  # dense clearance sampling: every 5 m
+G = 9.80665
+
+
+@dataclass(frozen=True)
+class Violation:
+    """One broken constraint: ``kind`` (clearance, ceiling, box, no_fly, segment, turn, slope,
+    fillet, ends, degenerate, separation), the leg or vertex index, the amount and a message."""
+
+    kind: str
+    index: int
+    amount: float
+    message: str
+
+    def __str__(self):
+        return self.message
+
+
+class FreeSpace:
+    """The scenario's free airspace, evaluated by this module's own code (vectorised, km)."""
+
+    def __init__(self, scenario):
+        a = scenario.airspace
+        self.x = tuple(a.x_km)
+        self.y = tuple(a.y_km)
+        self.z_max = float(a.z_max_km)
+        self.clearance = float(scenario.constraints.clearance_km)
+        t = scenario.terrain
+        if hasattr(t, "peaks"):
+            self._peaks = np.array([[p.x_km, p.y_km, p.height_km, p.sx_km, p.sy_km] for p in t.peaks], float).reshape(-1, 5)
+            self._grid = None
+        else:
+            self._peaks = None
+            self._grid = (np.asarray(t.heights_km, float), float(t.x0_km), float(t.y0_km), float(t.cell_km))
+        self.cyl = np.array([[z.x_km, z.y_km, z.radius_km, z.top_km] for z in scenario.no_fly], float).reshape(-1, 4)
+
+    def ground(self, x, y):
+        """Terrain height (km above datum) at (x, y) km; arrays broadcast."""
+        x, y = np.broadcast_arrays(np.asarray(x, float), np.asarray(y, float))
+        if self._peaks is not None:
+            z = np.zeros(x.shape)
+            for x0, y0, h, sx, sy in self._peaks:
+                z += h * np.exp(-((x - x0) / sx) ** 2 - ((y - y0) / sy) ** 2)
+            return z
+        h, x0, y0, cell = self._grid
+        ny, nx = h.shape
+        u = np.clip((x - x0) / cell, 0, nx - 1)
+        v = np.clip((y - y0) / cell, 0, ny - 1)
+        i = np.minimum(np.floor(u).astype(int), nx - 2)
+        j = np.minimum(np.floor(v).astype(int), ny - 2)
+        fu, fv = u - i, v - j
+        return (h[j, i] * (1 - fu) * (1 - fv) + h[j, i + 1] * fu * (1 - fv)
+                + h[j + 1, i] * (1 - fu) * fv + h[j + 1, i + 1] * fu * fv)
+
+    def clearance_margin(self, p):
+        """Height above terrain + clearance (km) of points (..., 3)."""
+        p = np.asarray(p, float)
+        return p[..., 2] - self.ground(p[..., 0], p[..., 1]) - self.clearance
+
+    def margin(self, p, box=True):
+        """Min over all constraints of a point (km, >= 0 is free): clearance, ceiling, box (unless
+        ``box=False``: starts and goals may sit on its faces), cylinders."""
+        p = np.asarray(p, float)
+        x, y, z = p[..., 0], p[..., 1], p[..., 2]
+        m = np.minimum(self.clearance_margin(p), self.z_max - z)
+        if box:
+            m = np.minimum(m, np.minimum(np.minimum(x - self.x[0], self.x[1] - x), np.minimum(y - self.y[0], self.y[1] - y)))
+        for cx, cy, r, top in self.cyl:
+            m = np.minimum(m, np.maximum(np.hypot(x - cx, y - cy) - r, z - top))
+        return m
+
+    def leg_clearance_min(self, a, b, step_km=STEP_KM):
+        """(min clearance margin km, its parameter t in [0, 1]) along a -> b: dense, then refined."""
+        a, b = np.asarray(a, float), np.asarray(b, float)
+        L = float(np.linalg.norm(b - a))
+        n = max(2, int(math.ceil(L / step_km)) + 1)
+        t = np.linspace(0.0, 1.0, n)
+        m = self.clearance_margin(a + (b - a) * t[:, None])
+        k = int(np.argmin(m))
+        lo, hi = t[max(k - 1, 0)], t[min(k + 1, n - 1)]
+        if hi > lo:
+            r = minimize_scalar(lambda s: float(self.clearance_margin(a + (b - a) * s)), bounds=(lo, hi),
+                                method="bounded", options={"xatol": 1e-7})
+            if r.fun < m[k]:
+                return float(r.fun), float(r.x)
+        return float(m[k]), float(t[k])
+
+    def leg_in_cylinder(self, a, b, cyl):
+        """Depth (km) of the exact deepest intrusion of segment a -> b into one cylinder (> 0 inside)."""
+        cx, cy, r, top = cyl
+        a, b = np.asarray(a, float), np.asarray(b, float)
+        dz = b[2] - a[2]
+        # parameter interval where the segment is below the cylinder's top
+        if abs(dz) < 1e-15:
+            if a[2] >= top:
+                return -math.inf
+            t0, t1 = 0.0, 1.0
+        else:
+            tc = (top - a[2]) / dz
+            t0, t1 = (0.0, min(1.0, tc)) if dz > 0 else (max(0.0, tc), 1.0)
+            if t1 <= t0:
+                return -math.inf
+        d = b[:2] - a[:2]
+        c = np.array([cx, cy]) - a[:2]
+        dd = float(d @ d)
+        ts = min(max(float(c @ d) / dd, t0), t1) if dd > 0 else t0
+        return r - float(np.hypot(*(a[:2] + d * ts - [cx, cy])))
+
+
+def _ends(space: FreeSpace, v):
+    """(start, goal, vertical take-off?, vertical landing?) as the scenario describes them."""
+    S, Gp = np.asarray(v.start_km, float), np.asarray(v.goal_km, float)
+    return S, Gp, S[2] < space.ground(S[0], S[1]) + space.clearance - TOL_KM, Gp[2] < space.ground(Gp[0], Gp[1]) + space.clearance - TOL_KM
+
+
+def turn_angles_deg(path):
+    """Angle (deg) between consecutive legs at each interior vertex (eq. 18)."""
+    d = np.diff(np.asarray(path, float), axis=0)
+    a, b = d[:-1], d[1:]
+    c = np.einsum("ij,ij->i", a, b) / np.maximum(np.linalg.norm(a, axis=1) * np.linalg.norm(b, axis=1), 1e-300)
+    return np.degrees(np.arccos(np.clip(c, -1.0, 1.0)))
+
+
+def check_path(scenario, vehicle, path, *, skip=()) -> list[Violation]:
+    """Every single-vehicle constraint of ``path`` ((N, 3) km) for ``vehicle``; [] when it is clean.
+
+    A vertical first (last) leg from a start (to a goal) under terrain + clearance is the take-off
+    (landing) leg: exempt from clearance, and the turn at its top is exempt from eq. (18).
+    ``skip`` names kinds not to check (e.g. ``("turn", "fillet")`` for a turn-free reference).
+    """
+    sp = FreeSpace(scenario)
+    c = scenario.constraints
+    p = np.asarray(path, float)
+    out: list[Violation] = []
+    if p.ndim != 2 or p.shape[1] != 3 or len(p) < 2:
+        return [Violation("ends", 0, math.inf, "path is not a list of at least two 3-D points")]
+    S, Gp, takeoff, landing = _ends(sp, vehicle)
+    if np.linalg.norm(p[0] - S) > 1e-6 or np.linalg.norm(p[-1] - Gp) > 1e-6:
+        out.append(Violation("ends", 0, math.inf, "path does not run from the vehicle's start to its goal"))
+    seg = np.diff(p, axis=0)
+    L = np.linalg.norm(seg, axis=1)
+    hor = np.hypot(seg[:, 0], seg[:, 1])
+    vertical_end = np.zeros(len(seg), bool)
+    vertical_end[0] |= takeoff and hor[0] < 1e-9
+    vertical_end[-1] |= landing and hor[-1] < 1e-9
+    for i, (a, b) in enumerate(zip(p[:-1], p[1:])):
+        if L[i] < 1e-9:
+            out.append(Violation("degenerate", i, 0.0, f"leg {i}: zero length"))
+            continue
+        if L[i] > c.max_segment_km + 1e-9:
+            out.append(Violation("segment", i, L[i] - c.max_segment_km, f"leg {i}: {L[i]:.3f} km > L_max {c.max_segment_km} km (eq. 17)"))
+        top = max(a[2], b[2])
+        if top > sp.z_max + TOL_KM:
+            out.append(Violation("ceiling", i, top - sp.z_max, f"leg {i}: reaches {top:.4f} km, above z_max {sp.z_max} km"))
+        lo = min(min(a[0], b[0]) - sp.x[0], sp.x[1] - max(a[0], b[0]), min(a[1], b[1]) - sp.y[0], sp.y[1] - max(a[1], b[1]))
+        if lo < -TOL_KM:
+            out.append(Violation("box", i, -lo, f"leg {i}: leaves the airspace box by {1000 * -lo:.1f} m"))
+        for k, cyl in enumerate(sp.cyl):
+            depth = sp.leg_in_cylinder(a, b, cyl)
+            if depth > TOL_KM:
+                out.append(Violation("no_fly", i, depth, f"leg {i}: {1000 * depth:.1f} m inside no-fly cylinder #{k + 1}"))
+        if not vertical_end[i]:
+            m, t = sp.leg_clearance_min(a, b)
+            if m < -TOL_KM:
+                q = a + (b - a) * t
+                out.append(Violation("clearance", i, -m, f"leg {i} at ({q[0]:.3f}, {q[1]:.3f}, {q[2]:.3f}) km: "
+                                                          f"{1000 * -m:.1f} m under terrain + clearance"))
+            rate_lim = vehicle.max_climb_m_s if b[2] > a[2] else vehicle.max_descent_m_s
+            rate = vehicle.max_speed_m_s * abs(b[2] - a[2]) / L[i]
+            if rate > rate_lim + 1e-6:
+                what = "climbs" if b[2] > a[2] else "sinks"
+                out.append(Violation("slope", i, rate - rate_lim, f"leg {i} {what} at {rate:.2f} m/s at top speed "
+                                                                   f"{vehicle.max_speed_m_s} m/s; limit {rate_lim} m/s"))
+    ang = turn_angles_deg(p) if len(p) > 2 else np.zeros(0)
+    radius = vehicle.max_speed_m_s ** 2 / (G * math.tan(math.radians(vehicle.max_bank_deg))) / 1000.0
+    need = np.zeros(len(p))
+    for j, th in enumerate(ang):
+        if vertical_end[j] or vertical_end[j + 1]:
+            continue  # the corner of a take-off / landing leg
+        if th > c.max_turn_deg + 1e-6:
+            out.append(Violation("turn", j + 1, th - c.max_turn_deg, f"turn of {th:.1f} deg at vertex {j + 1}, limit {c.max_turn_deg} deg (eq. 18)"))
+        need[j + 1] = radius * math.tan(math.radians(min(th, 179.0)) / 2)
+    for i in range(len(seg)):
+        short = need[i] + need[i + 1] - L[i]
+        if short > 1e-6:
+            out.append(Violation("fillet", i, short, f"leg {i}: {1000 * L[i]:.0f} m, its turns need {1000 * (L[i] + short):.0f} m "
+                                                     f"at turn radius {1000 * radius:.0f} m"))
+    return [v for v in out if v.kind not in skip]
+
+
+def _pos(path, speed_m_s, t):
+    s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(path, axis=0), axis=1))])
+    d = np.clip(np.asarray(t, float) * speed_m_s / 1000.0, 0.0, s[-1])
+    return np.stack([np.interp(d, s, path[:, k]) for k in range(3)], axis=-1), s
+
+
+def separation(scenario, paths, speeds):
+    """Exact continuous-time separation of every pair at constant speeds (eqs. 1-2).
+
+    Each vehicle flies its path at ``speeds[k]`` m/s from t = 0 and holds at its goal after
+    arriving; T is the last arrival, d_ss(t) = D for t <= final_phase_fraction * T, d after.
+    Returns (min distance km, min of distance - d_ss km, list of (i, j, t_s, dist_km, need_km)
+    breaches, the worst per pair).
+    """
+    c = scenario.constraints
+    paths = [np.asarray(p, float) for p in paths]
+    lens = [float(np.linalg.norm(np.diff(p, axis=0), axis=1).sum()) for p in paths]
+    arr = [1000.0 * L / v for L, v in zip(lens, speeds)]
+    T = max(arr) if arr else 0.0
+    t_lm = c.final_phase_fraction * T
+    dmin, mmin, breaches = math.inf, math.inf, []
+    for i in range(len(paths)):
+        for j in range(i + 1, len(paths)):
+            knots = [0.0, t_lm, T, arr[i], arr[j]]
+            for k, v in ((i, speeds[i]), (j, speeds[j])):
+                s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(paths[k], axis=0), axis=1))])
+                knots.extend(1000.0 * s / v)
+            t = np.unique(np.clip(knots, 0.0, T))
+            pa, _ = _pos(paths[i], speeds[i], t)
+            pb, _ = _pos(paths[j], speeds[j], t)
+            r0, r1 = (pa - pb)[:-1], (pa - pb)[1:]
+            dv = r1 - r0
+            den = np.einsum("ij,ij->i", dv, dv)
+            u = np.where(den > 0, np.clip(-np.einsum("ij,ij->i", r0, dv) / np.where(den > 0, den, 1.0), 0.0, 1.0), 0.0)
+            dist = np.linalg.norm(r0 + dv * u[:, None], axis=1)
+            tm = t[:-1] + u * (t[1:] - t[:-1])
+            # the interval ending at T_lm belongs to D (t <= T_lm), the one starting there to d
+            need = np.where(t[:-1] < t_lm - 1e-9, c.safe_distance_km, c.final_safe_distance_km)
+            # the end points too (the minimum may sit on a knot shared by two intervals)
+            dk = np.linalg.norm(pa - pb, axis=1)
+            needk = np.where(t <= t_lm + 1e-9, c.safe_distance_km, c.final_safe_distance_km)
+            dmin = min(dmin, float(dist.min()), float(dk.min()))
+            marg = np.concatenate([dist - need, dk - needk])
+            tt = np.concatenate([tm, t])
+            dd = np.concatenate([dist, dk])
+            nn = np.concatenate([need, needk])
+            w = int(np.argmin(marg))
+            mmin = min(mmin, float(marg[w]))
+            if marg[w] < -TOL_KM:
+                breaches.append((i, j, float(tt[w]), float(dd[w]), float(nn[w])))
+    return dmin, mmin, breaches
+
+
+def check_plan(scenario, result, *, skip=()) -> list[str]:
+    """Every violation of a returned plan (paths and separation), as messages naming the UAV."""
+    out = []
+    vs = {v.sysid: v for v in scenario.vehicles}
+    if len(result.vehicles) != len(scenario.vehicles):
+        out.append(f"plan has {len(result.vehicles)} paths for {len(scenario.vehicles)} vehicles")
+    for vp in result.vehicles:
+        v = vs.get(vp.sysid)
+        if v is None:
+            out.append(f"UAV {vp.sysid}: not in the scenario")
+            continue
+        out.extend(f"UAV {vp.sysid}: {x}" for x in check_path(scenario, v, vp.path_km, skip=skip))
+        if not v.min_speed_m_s - 1e-9 <= vp.speed_m_s <= v.max_speed_m_s + 1e-9:
+            out.append(f"UAV {vp.sysid}: speed {vp.speed_m_s:.2f} m/s outside [{v.min_speed_m_s}, {v.max_speed_m_s}]")
+    if len(result.vehicles) > 1 and "separation" not in skip:
+        ids = [vp.sysid for vp in result.vehicles]
+        _, _, br = separation(scenario, [vp.path_km for vp in result.vehicles], [vp.speed_m_s for vp in result.vehicles])
+        out.extend(f"UAVs {ids[i]} and {ids[j]}: {1000 * d:.0f} m apart at t = {t:.1f} s, d_ss = {1000 * n:.0f} m"
+                   for i, j, t, d, n in br)
+    return out
