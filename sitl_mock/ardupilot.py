@@ -43,7 +43,8 @@ def arm_refusal(vehicle: str, mode: str, ready: bool) -> str | None:
 
 
 def mode_refusal(vehicle: str, mode: str, ready: bool) -> bool:
-    """True when a Copter may not enter ``mode`` yet (no position estimate)."""
+    """True when an armed Copter may not enter ``mode`` yet (no position estimate; disarmed
+    it may, as the real one accepts AUTO at boot)."""
     return vehicle == "copter" and mode in COPTER_NEEDS_POSITION and not ready
 
 

@@ -61,6 +61,7 @@ class _Endpoint:
         self.port = self.sock.getsockname()[1]
         self.peers: dict[tuple[str, int], float] = {}
         self.vehicles: list[int] = []
+        self.port_index = 0  # 0: the vehicle's first port; n: its SERIALn-like port
 
     def note_peer(self, addr, now: float) -> None:
         self.peers[addr] = now
@@ -96,7 +97,9 @@ class MockFleet:
     params: ArduPilot parameter values at boot, {name: value} for all vehicles or a mapping
     sysid -> {name: value} (names and units of :mod:`sitl_mock.params`).  ready_s / home_set_s:
     ArduPilot, simulated seconds after the first client message until arming is allowed (real
-    SITL: about 40 s) / home is set.
+    SITL: about 40 s) / home is set.  serial_ports: further UDP ports per vehicle (like SITL's
+    SERIAL1, SERIAL2: :meth:`serial_url`); after SETUP_SIGNING they require signed messages,
+    while the first port still takes unsigned ones (no faults are applied on them).
     re_request_s / stall_s: override the personality's upload timers (wall s; tests shorten
     them).  telemetry_on_request: override whether telemetry waits for REQUEST_DATA_STREAM /
     SET_MESSAGE_INTERVAL (ArduPilot default True, PX4 False).  max_wall_rate_hz: wall-clock
@@ -112,7 +115,7 @@ class MockFleet:
                  re_request_s: float | None = None, stall_s: float | None = None,
                  telemetry_on_request: bool | None = None, max_wall_rate_hz: float = 25.0,
                  vehicle="plane", params: Mapping | None = None, ready_s: float = 0.0,
-                 home_set_s: float = 0.0):
+                 home_set_s: float = 0.0, serial_ports: int = 0):
         self.sysids = tuple(int(s) for s in sysids)
         if not self.sysids or len(set(self.sysids)) != len(self.sysids):
             raise ValueError(f"sysids must be distinct, got {sysids!r}")
@@ -158,6 +161,8 @@ class MockFleet:
         self._thread: threading.Thread | None = None
         self._stop = threading.Event()
         self._endpoints: dict[int, _Endpoint] = {}
+        self.serial_ports = int(serial_ports)
+        self._serial: dict[tuple[int, int], _Endpoint] = {}
         self._vehicles: dict[int, MockVehicle] = {}
         self._pipes: dict[tuple[int, str], FaultyPipe] = {}
         self.errors: list[str] = []
@@ -179,12 +184,19 @@ class MockFleet:
                 ep.vehicles.extend(self.sysids)
                 for s in self.sysids:
                     self._endpoints[s] = ep
+            for s in self.sysids:
+                for n in range(1, self.serial_ports + 1):
+                    sep = _Endpoint(0)
+                    sep.vehicles.append(s)
+                    sep.port_index = n
+                    self._serial[(s, n)] = sep
         except OSError:
             self._close_sockets()
             raise
         for s in self.sysids:
-            ep = self._endpoints[s]
-            to_gcs = FaultyPipe(lambda d, ep=ep: ep.send(d, time.monotonic()),
+            eps = [self._endpoints[s]] + [self._serial[(s, n)]
+                                          for n in range(1, self.serial_ports + 1)]
+            to_gcs = FaultyPipe(lambda d, eps=eps: [e.send(d, time.monotonic()) for e in eps],
                                 f"{self.seed}/{s}/to_gcs")
             veh = MockVehicle(s, self.personalities[s], self.capacity, self._homes[s],
                               self.speedup, self.signing_key, self.flight,
@@ -209,8 +221,12 @@ class MockFleet:
             self._thread = None
         self._close_sockets()
 
+    def _all_endpoints(self):
+        eps = list(self._endpoints.values()) + list(self._serial.values())
+        return {id(e): e for e in eps}.values()
+
     def _close_sockets(self) -> None:
-        for ep in {id(e): e for e in self._endpoints.values()}.values():
+        for ep in self._all_endpoints():
             try:
                 ep.sock.close()
             except OSError:
@@ -226,8 +242,7 @@ class MockFleet:
 
     def _run(self) -> None:
         sel = selectors.DefaultSelector()
-        eps = {id(e): e for e in self._endpoints.values()}.values()
-        for ep in eps:
+        for ep in self._all_endpoints():
             sel.register(ep.sock, selectors.EVENT_READ, ep)
         try:
             while not self._stop.is_set():
@@ -266,7 +281,10 @@ class MockFleet:
                 continue
             ep.note_peer(addr, now)
             for s in ep.vehicles:
-                self._pipes[(s, "from_gcs")].offer(data, now)
+                if ep.port_index:
+                    self._vehicles[s].receive(data, now, port=ep.port_index)
+                else:
+                    self._pipes[(s, "from_gcs")].offer(data, now)
 
     # --- API -----------------------------------------------------------------------------
     def _vehicle(self, sysid: int) -> MockVehicle:
@@ -280,6 +298,14 @@ class MockFleet:
     def ports(self) -> dict[int, int]:
         """{sysid: bound UDP port} (the same port for all in the router topology)."""
         return {s: self._endpoints[s].port for s in self.sysids}
+
+    def serial_url(self, sysid: int, n: int = 1) -> str:
+        """``udpout:`` string of vehicle ``sysid``'s further port ``n`` (1..serial_ports)."""
+        try:
+            return f"udpout:{LOCALHOST}:{self._serial[(sysid, n)].port}"
+        except KeyError:
+            raise KeyError(f"vehicle {sysid} has no serial port {n} (serial_ports="
+                           f"{self.serial_ports})") from None
 
     @property
     def urls(self) -> dict[int, str]:

@@ -29,9 +29,10 @@ from .signing import SigningGuard
 
 MSG_POS = m.MAVLINK_MSG_ID_GLOBAL_POSITION_INT
 MSG_CUR = m.MAVLINK_MSG_ID_MISSION_CURRENT
-DEFAULT_RATES_HZ = {MSG_POS: 4.0, MSG_CUR: 1.0}
-#: ArduPlane's stream rates from boot (MAVn_POSITION / MAVn_EXT_STAT default 1 Hz).
-PLANE_RATES_HZ = {MSG_POS: 1.0, MSG_CUR: 1.0}
+MSG_HUD = m.MAVLINK_MSG_ID_VFR_HUD
+DEFAULT_RATES_HZ = {MSG_POS: 4.0, MSG_CUR: 1.0, MSG_HUD: 0.0}
+#: ArduPlane's stream rates from boot (MAVn_POSITION / EXT_STAT / EXTRA2 default 1 Hz).
+PLANE_RATES_HZ = {MSG_POS: 1.0, MSG_CUR: 1.0, MSG_HUD: 1.0}
 
 CAPABILITIES = (m.MAV_PROTOCOL_CAPABILITY_MISSION_INT | m.MAV_PROTOCOL_CAPABILITY_MAVLINK2
                 | m.MAV_PROTOCOL_CAPABILITY_MISSION_FENCE | m.MAV_PROTOCOL_CAPABILITY_MISSION_RALLY
@@ -214,6 +215,15 @@ class MockVehicle:
             round((alt - self.home[2]) * 1000), round(vn * 100), round(ve * 100),
             round(-f.vz_mps * 100), hdg)
 
+    def vfr_hud(self):
+        """VFR_HUD: speeds m/s (the mock has no wind: airspeed = ground speed), heading deg,
+        altitude m AMSL, climb m/s."""
+        f = self.flight
+        _, _, alt = f.geodetic()
+        hdg = int(round(math.degrees(f.heading_rad))) % 360
+        thr = 0 if not self.armed else 50
+        return m.MAVLink_vfr_hud_message(f.speed_mps, f.speed_mps, hdg, thr, alt, f.vz_mps)
+
     def mission_current(self):
         """MISSION_CURRENT: seq, total items, mission_state, mission_mode."""
         n = len(self.mission.store[MISSION])
@@ -378,8 +388,8 @@ class MockVehicle:
             self._start_mission(first if first > 0 else self._first_nav_seq())
         elif cmd == m.MAV_CMD_DO_SET_MODE:
             name = self.p.mode_from_command(p[0], p[1], p[2])
-            if name is not None and ap.mode_refusal(self.p.vehicle, name, self.ready) \
-                    and self.p.is_ardupilot:
+            if name is not None and self.p.is_ardupilot and self.armed \
+                    and ap.mode_refusal(self.p.vehicle, name, self.ready):
                 self._ack(src, cmd, m.MAV_RESULT_FAILED)
                 return
             if name is None:
@@ -392,11 +402,14 @@ class MockVehicle:
             out = {m.MAVLINK_MSG_ID_AUTOPILOT_VERSION: self.autopilot_version,
                    m.MAVLINK_MSG_ID_HOME_POSITION: self.home_position,
                    MSG_POS: self.global_position_int, MSG_CUR: self.mission_current,
+                   MSG_HUD: self.vfr_hud,
                    m.MAVLINK_MSG_ID_HEARTBEAT: self.heartbeat}.get(mid)
             if out is None:
                 self._ack(src, cmd, m.MAV_RESULT_UNSUPPORTED)
                 return
             self._ack(src, cmd, A)
+            if mid == m.MAVLINK_MSG_ID_HOME_POSITION and not self.mission.home_valid:
+                return  # as ArduPilot: no HOME_POSITION before home is set
             self.send(out())
         elif cmd == m.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES:
             self._ack(src, cmd, A)
@@ -409,7 +422,7 @@ class MockVehicle:
             if us < 0:
                 self.rates_hz[mid] = 0.0
             elif us == 0:
-                self.rates_hz[mid] = DEFAULT_RATES_HZ[mid]
+                self.rates_hz[mid] = DEFAULT_RATES_HZ[mid] or 1.0
             else:
                 self.rates_hz[mid] = 1e6 / us
             self.streaming = True
@@ -568,4 +581,5 @@ class MockVehicle:
             nxt = self._next_sim[mid] + period  # keep the average rate despite step quantisation
             self._next_sim[mid] = nxt if nxt > self.sim_s else self.sim_s + period
             self._next_wall[mid] = now + 1.0 / self.max_wall_rate_hz
-            self.send(self.global_position_int() if mid == MSG_POS else self.mission_current())
+            self.send(self.global_position_int() if mid == MSG_POS else
+                      self.vfr_hud() if mid == MSG_HUD else self.mission_current())

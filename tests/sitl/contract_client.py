@@ -9,6 +9,8 @@ from __future__ import annotations
 import os
 import time
 
+import pytest
+
 os.environ.setdefault("MAVLINK20", "1")
 
 from pymavlink import mavutil  # noqa: E402
@@ -69,15 +71,25 @@ class ContractClient:
         return self.recv("HEARTBEAT", timeout, lambda h: h.get_srcComponent() == 1)
 
     def drain(self, seconds: float) -> list:
-        """Everything our vehicle sends during ``seconds`` (for "is X sent?" checks)."""
-        out = []
-        end = time.monotonic() + seconds
+        """Everything our vehicle sends during ``seconds`` wall (for "is X sent?" checks)."""
+        start = len(self.seen)
+        self.recv(["__nothing__"], seconds)
+        return self.seen[start:]
+
+    def texts(self) -> list[str]:
+        """The STATUSTEXTs received so far."""
+        return [x.text for x in self.seen if x.get_type() == "STATUSTEXT"]
+
+    def wait_ready(self, timeout: float = 30.0) -> None:
+        """Wait until the vehicle takes missions (after ArduPilot's boot window): a one-item
+        upload is retried until accepted; the stored mission is then cleared."""
+        end = time.monotonic() + timeout
         while time.monotonic() < end:
-            msg = self.recv(["__none__"], min(0.5, end - time.monotonic()))
-            if msg is None:
-                pass
-        out.extend(self.seen)
-        return out
+            ack, _ = self.upload([item(0, M.MAV_CMD_NAV_WAYPOINT, M.MAV_FRAME_GLOBAL_INT)], 1.5)
+            if ack is not None and ack.type == M.MAV_MISSION_ACCEPTED:
+                self.clear()
+                return
+        raise TimeoutError(f"{self.url}: never accepted a mission")
 
     # --- parameters --------------------------------------------------------------------
     def param_read(self, name: str | None = None, index: int = -1, timeout: float = 3.0,
@@ -227,3 +239,78 @@ def item(seq, cmd, frame=M.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT, p=(0.0, 0.0, 0.0, 
          lat=0.0, lon=0.0, alt=0.0, current=0):
     """A MISSION_ITEM_INT field tuple (lat / lon degrees -> degE7, alt metres)."""
     return (seq, frame, cmd, current, 1, *p, round(lat * 1e7), round(lon * 1e7), float(alt))
+
+
+# --- backends ------------------------------------------------------------------------------
+BACKENDS = ("mock-copter", "sitl-copter", "mock-plane", "sitl-plane")
+CMAC = (-35.3632621, 149.1652374, 584.0)
+
+
+class MockBackend:
+    """A started sitl_mock fleet shaped like a SITL fleet (one port per vehicle, CMAC homes)."""
+
+    sitl = False
+
+    def __init__(self, kind: str, sysids=(1, 2, 3), **kw):
+        from sitl_mock import MockFleet
+
+        self.kind = kind
+        kw.setdefault("speedup", 10.0)
+        self.fleet = MockFleet(sysids=tuple(sysids), personality="ardupilot", vehicle=kind,
+                               port_per_vehicle=True, homes={s: CMAC for s in sysids},
+                               **kw).start()
+        self.urls = [self.fleet.urls[s] for s in sysids]
+
+    def serial_url(self, sysid: int, n: int = 1) -> str:
+        return self.fleet.serial_url(sysid, n)
+
+    def stop(self) -> None:
+        self.fleet.stop()
+
+
+class SitlBackend:
+    """A started gcs.sitl.SitlFleet."""
+
+    sitl = True
+
+    def __init__(self, kind: str, fleet):
+        self.kind, self.fleet = kind, fleet
+        self.urls = fleet.urls
+
+    def serial_url(self, sysid: int, n: int = 1) -> str:
+        return self.fleet.by_sysid(sysid).serial_url(n)
+
+    def stop(self) -> None:
+        self.fleet.stop()
+
+
+@pytest.fixture(params=BACKENDS)
+def backend(request):
+    """Each backend in turn: a fresh mock fleet (3 vehicles) or the shared SITL fleet of the
+    kind (``copters`` / ``planes``, skipped with the reason where SITL is absent)."""
+    source, kind = request.param.split("-")
+    if source == "sitl":
+        yield SitlBackend(kind, request.getfixturevalue("copters" if kind == "copter" else "planes"))
+        return
+    b = MockBackend(kind, serial_ports=1)
+    yield b
+    b.stop()
+
+
+@pytest.fixture
+def fresh(sitl_fleet):
+    """A factory: ``fresh("sitl-plane")`` / ``fresh("mock-copter", **MockFleet options)`` gives
+    a newly booted one-vehicle backend (sysid 1 at CMAC), stopped after the test."""
+    made = []
+
+    def make(name: str, **mock_kw):
+        source, kind = name.split("-")
+        if source == "sitl":
+            return SitlBackend(kind, sitl_fleet(kind, sysids=(1,), speedup=10.0))
+        b = MockBackend(kind, sysids=(1,), **mock_kw)
+        made.append(b)
+        return b
+
+    yield make
+    for b in made:
+        b.stop()
