@@ -2,8 +2,8 @@
 
 For each scenario and algorithm, ``--seeds`` runs (default 10): mean and best final path length
 per vehicle, mean length / straight-line bound, plans that failed, constraint violations found by
-an independent re-check of every returned path (must be 0), and wall seconds per plan.  The
-paper's reported lengths are printed beside ours.  Run: ``python bench/planner_bench.py``.
+the independent checker bench/oracle/checker.py in every returned plan (must be 0), and wall
+seconds per plan.  The paper's reported lengths are printed beside ours.  Run: ``python bench/planner_bench.py``.
 """
 from __future__ import annotations
 
@@ -17,11 +17,10 @@ import numpy as np
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, os.path.dirname(HERE))
+sys.path.insert(0, HERE)  # bench/oracle, the independent checker
 
 import planner  # noqa: E402
-from planner.core import separation_summary  # noqa: E402
-from planner.postprocess import check_path, vehicle_ends  # noqa: E402
-from planner.validity import Space  # noqa: E402
+from oracle import checker  # noqa: E402
 
 SCENARIOS = ["paper_scenario1.toml", "paper_scenario2.toml", "low_ceiling.toml"]
 ALGOS = ["aco", "mmaco", "mmaco-de"]
@@ -34,16 +33,8 @@ PAPER = {
 
 
 def recheck(scenario, result) -> int:
-    """Violations found by re-running every check on the returned paths (independent of plan())."""
-    space = Space(scenario)
-    n = 0
-    for v, vp in zip(scenario.vehicles, result.vehicles):
-        n += len(check_path(space, scenario, vehicle_ends(space, v), vp.path_km))
-    if len(result.vehicles) > 1:
-        _, margin, conflict = separation_summary(scenario, [v.path_km for v in result.vehicles],
-                                                 [v.speed_m_s for v in result.vehicles])
-        n += conflict is not None
-    return n
+    """Violations of a returned plan found by bench/oracle/checker.py (no code shared with plan())."""
+    return len(checker.check_plan(scenario, result))
 
 
 def main(argv=None):

@@ -7,10 +7,12 @@
    ``scipy.sparse.csgraph.dijkstra``.
 2. Shortcutting: from each vertex, the farthest later vertex reachable by a free straight leg
    (sampled every 20 m with 0.5 m of margin, rates within limits).
-3. Polish: legs split to ``<= 2, 1, 0.5 km`` in turn, then a red-black relaxation moves each
-   interior vertex toward the midpoint of its neighbours as far as stays free (bisection), a
-   feasible descent on the length of the interior vertices; then ``scipy.optimize.minimize_scalar``
-   is not needed: every accepted move is checked, so the result stays feasible.
+3. Polish: legs split to <= 2, 1, then 0.5 km; a red-black relaxation moves each interior vertex
+   toward the midpoint of its neighbours, projected onto the free side of the nearest limit (out
+   of a cylinder, off a flank higher than the ceiling, lifted over the terrain), as far as both
+   its legs stay free (bisection): a feasible descent on the length.  [choice] Not
+   ``scipy.optimize`` with penalties: a penalised optimum sits slightly inside the limits and
+   would need repair; here every accepted move is checked, so the polished path stays feasible.
 4. The result is verified by :func:`oracle.checker.check_path` (clearance, ceiling, box, no-fly,
    eq. 17 and the rate limits).  Turns (eq. 18) are *not* imposed; whether the reference keeps
    them is reported (``turns_ok``).  Separation is ignored (one vehicle alone).

@@ -1,15 +1,19 @@
 """plan(): constraints always kept, failures reported, same seed same plan, plan.json round trip."""
 import math
 import os
+import sys
 
 import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings, strategies as st
 
 import planner
-from planner.core import equal_arrival_speeds, separation_summary
-from planner.postprocess import check_path, turn_angles_deg, vehicle_ends
+from planner.core import equal_arrival_speeds
+from planner.postprocess import check_path, vehicle_ends
 from planner.validity import Space
+
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "bench"))
+from oracle import checker  # noqa: E402
 
 
 @pytest.fixture(scope="module")
@@ -23,44 +27,9 @@ def plan2(scenario2):
 
 
 def dense_violations(sc, vp):
-    """An independent check: sample every 5 m, compare with the terrain, ceiling and turn limit."""
-    p = np.asarray(vp.path_km)
-    v = sc.vehicle(vp.sysid)
-    bad = []
-    c = sc.constraints
-    for i, (a, b) in enumerate(zip(p[:-1], p[1:])):
-        n = int(np.ceil(np.linalg.norm(b - a) / 0.005)) + 1
-        q = a + (b - a) * np.linspace(0, 1, n)[:, None]
-        ground = sc.terrain.height_km(q[:, 0], q[:, 1])
-        vertical = np.hypot(*(b - a)[:2]) < 1e-9
-        if not vertical and (q[:, 2] < ground + c.clearance_km - 1e-5).any():
-            bad.append(f"leg {i} under clearance")
-        if (q[:, 2] > sc.airspace.z_max_km + 1e-9).any():
-            bad.append(f"leg {i} over z_max")
-        for z in sc.no_fly:
-            inside = (np.hypot(q[:, 0] - z.x_km, q[:, 1] - z.y_km) < z.radius_km - 1e-6) & (q[:, 2] < z.top_km - 1e-6)
-            if inside.any():
-                bad.append(f"leg {i} in a no-fly zone")
-        if np.linalg.norm(b - a) > c.max_segment_km + 1e-9:
-            bad.append(f"leg {i} too long")
-    ang = turn_angles_deg(p)
-    seg = np.diff(p, axis=0)
-    hor = np.hypot(seg[:, 0], seg[:, 1])
-    radius = v.max_speed_m_s**2 / (9.80665 * np.tan(np.radians(v.max_bank_deg))) / 1000.0
-    need = np.zeros(len(p))
-    for j, a in enumerate(ang):
-        exempt = hor[j] < 1e-9 or hor[j + 1] < 1e-9  # take-off / landing corner
-        if not exempt and a > c.max_turn_deg + 1e-6:
-            bad.append(f"turn {a:.1f} at vertex {j + 1}")
-        if not exempt:
-            need[j + 1] = radius * np.tan(np.radians(a) / 2)
-    for i in range(len(seg)):
-        if hor[i] > 1e-9 and abs(seg[i, 2]) / hor[i] > v.max_climb_m_s / v.max_speed_m_s + 1e-6:
-            bad.append(f"leg {i} steeper than the climb limit")
-        if need[i] + need[i + 1] > np.linalg.norm(seg[i]) + 1e-6:
-            bad.append(f"leg {i} too short for its turns")
-    assert np.allclose(p[0], v.start_km) and np.allclose(p[-1], v.goal_km)
-    return bad
+    """An independent check (bench/oracle/checker.py, no planner code): clearance every 5 m with a
+    refine, ceiling, box, exact no-fly, eqs. 17-18, climb rate, turn-radius fit, the ends."""
+    return [str(x) for x in checker.check_path(sc, sc.vehicle(vp.sysid), vp.path_km)]
 
 
 def test_paper_scenario2_plans_cooperatively(scenario2, plan2):
@@ -75,10 +44,11 @@ def test_paper_scenario2_plans_cooperatively(scenario2, plan2):
         assert vp.arrival_s == pytest.approx(vp.length_km * 1000 / vp.speed_m_s)
     arr = [v.arrival_s for v in r.vehicles]
     assert max(arr) - min(arr) < 1e-6  # equal arrival is within the speed limits here
-    # separation d_ss(t) holds in time, re-checked independently of plan()
-    dmin, margin, conflict = separation_summary(scenario2, [v.path_km for v in r.vehicles], [v.speed_m_s for v in r.vehicles])
-    assert conflict is None and margin >= -1e-6  # 1 mm floating-point slack
-    assert r.min_separation_km == pytest.approx(dmin)
+    # separation d_ss(t) holds in continuous time, re-checked by the oracle (exact per linear piece)
+    dmin, margin, breaches = checker.separation(scenario2, [v.path_km for v in r.vehicles], [v.speed_m_s for v in r.vehicles])
+    assert breaches == [] and margin >= -1e-5  # 1 cm slack
+    # the planner samples every 0.25 s: its minimum is never below the exact one, and close to it
+    assert dmin - 1e-9 <= r.min_separation_km <= dmin + 0.005
     assert r.best_sysid in (1, 2, 3)
     best = min(r.vehicles, key=lambda v: v.length_km / v.straight_km)
     assert r.best_sysid == best.sysid
@@ -235,5 +205,4 @@ def test_property_paths_keep_every_constraint(peaks, seed, turn, zmax):
     for vp, v in zip(r.vehicles, sc.vehicles):
         assert dense_violations(sc, vp) == []
         assert check_path(space, sc, vehicle_ends(space, v), vp.path_km) == []
-    _, margin, conflict = separation_summary(sc, [v.path_km for v in r.vehicles], [v.speed_m_s for v in r.vehicles])
-    assert conflict is None
+    assert checker.separation(sc, [v.path_km for v in r.vehicles], [v.speed_m_s for v in r.vehicles])[2] == []
