@@ -12,7 +12,7 @@ Protocol as the real firmware answers it (observed):
   at that index with its index; an unknown name or index gets no answer at all.
 * PARAM_REQUEST_LIST -> every parameter once, in index order, with its index and the count.
 * PARAM_SET of a known name -> PARAM_VALUE echo (index 65535); integer types are rounded and
-  clamped to their type's range; an unknown name gets no answer.
+  truncated and clamped to their type's range; an unknown name gets no answer.
 
 PX4 vehicles have no table here (the PX4 mock does not serve parameters).
 """
@@ -43,7 +43,7 @@ COPTER_PARAMS = (
     ("LAND_SPEED", 50, I16),             # cm/s final descent
     ("LAND_SPEED_HIGH", 0, I16), ("RTL_ALT", 1500, I32), ("RTL_SPEED", 0, I16),
     ("WP_YAW_BEHAVIOR", 2, I8), ("WP_NAVALT_MIN", 0, F32), ("AUTO_OPTIONS", 0, I32),
-    ("ARMING_CHECK", 1, I32), ("ARMING_REQUIRE", 1, I8), ("FS_GCS_ENABLE", 0, I8),
+    ("ARMING_CHECK", 1, I32), ("FS_GCS_ENABLE", 0, I8),
     ("MIS_TOTAL", 0, I16), ("MIS_RESTART", 0, I8), ("MIS_OPTIONS", 0, I16),
 )
 PLANE_PARAMS = (
@@ -71,10 +71,11 @@ TABLES = {"copter": COPTER_PARAMS, "plane": PLANE_PARAMS}
 
 
 def coerce(value: float, ptype: int) -> float:
-    """``value`` as a parameter of ``ptype`` holds it (integers rounded and clamped)."""
+    """``value`` as a parameter of ``ptype`` holds it (integers truncated toward zero and
+    clamped, as measured on SITL: ANGLE_MAX 4500.7 -> 4500)."""
     if ptype in _RANGE:
         lo, hi = _RANGE[ptype]
-        return float(min(hi, max(lo, round(value))))
+        return float(min(hi, max(lo, int(value))))  # truncated, as ArduPilot stores it
     return float(value)
 
 

@@ -127,6 +127,8 @@ class ContractClient:
             if msg is None:
                 break
             total = msg.param_count
+            if msg.param_index >= total:  # an echo of an earlier read by name
+                continue
             got[msg.param_index] = msg
             if len(got) >= total:
                 break
