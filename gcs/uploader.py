@@ -546,8 +546,9 @@ class DownloadOp(_Op):
 
     name = "download"
 
-    def __init__(self, sysid, settings, rtt=None, mission_type=0):
+    def __init__(self, sysid, settings, rtt=None, mission_type=0, late_naks=frozenset()):
         super().__init__(sysid, settings, rtt, mission_type)
+        self.late_naks = frozenset(late_naks) | {mavlink2.MAV_MISSION_INVALID_SEQUENCE}
         self.count: int | None = None
         self.items: list[MissionItem] = []
         self.opaque_id = 0
@@ -608,11 +609,12 @@ class DownloadOp(_Op):
             self._arm(now, fresh=True)
             return [self._request(len(self.items))]
         if kind == "MISSION_ACK" and int(msg.type) != 0 and self.state == "list" \
-                and self.restarts == 0 and int(msg.type) != mavlink2.MAV_MISSION_INVALID_SEQUENCE:
+                and self.restarts == 0 and int(msg.type) not in self.late_naks:
             # Only an answer to the first REQUEST_LIST ends a download; once items flow (or
             # after a restart), an error ACK is a late duplicate from an earlier transfer
             # (re-requests are bounded anyway).  INVALID_SEQUENCE never answers a REQUEST_LIST:
-            # it is ArduPilot's late NAK of an out-of-order item of the upload just before.
+            # it is ArduPilot's late NAK of an out-of-order item of the upload just before, as
+            # MAV_MISSION_ERROR is of an item re-sent after its final ACK (``late_naks``).
             res = result_from_ack(int(msg.type))
             return self._finish(res, f"vehicle answered {res.value} to the download")
         return []
@@ -929,8 +931,9 @@ class VehicleJob:
         """Answer a late duplicate of an earlier transfer's traffic (harmless if unneeded)."""
         kind = msg.get_type()
         up = self.last_upload
-        if up is not None and up is not self.op and kind in ("MISSION_REQUEST_INT",
-                                                             "MISSION_REQUEST"):
+        if up is not None and up is not self.op and up.result is not UploadResult.ACCEPTED \
+                and kind in ("MISSION_REQUEST_INT", "MISSION_REQUEST"):
+            # (after the final ACK a re-sent item only draws ArduPilot's MAV_MISSION_ERROR)
             if _mtype(msg) == up.mission_type and 0 <= int(msg.seq) < up.count \
                     and getattr(msg, "target_system", GCS_SYSID) != 0:
                 return [up._item_msg(int(msg.seq))]
@@ -1085,7 +1088,9 @@ class VehicleJob:
         return self._end(UploadResult.ERROR, f"internal: unknown phase {phase}", now)
 
     def _download(self) -> DownloadOp:
-        return DownloadOp(self.sysid, self.s, self.rtt, self.mission_type)
+        naks = ({mavlink2.MAV_MISSION_ERROR} if self.ardupilot and self.last_upload is not None
+                else ())
+        return DownloadOp(self.sysid, self.s, self.rtt, self.mission_type, late_naks=naks)
 
     def _after_backup(self, op, now) -> list:
         assert isinstance(op, DownloadOp)

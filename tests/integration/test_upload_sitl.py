@@ -10,6 +10,8 @@ import pytest
 from gcs.items import Mission, MissionItem
 from gcs.uploader import Holds, UploadResult, UploadSettings, compare_items, upload_missions
 
+from firmware_oracle import ardupilot_diffs
+
 sitl_mock = pytest.importorskip("sitl_mock")
 MockFleet = sitl_mock.MockFleet
 
@@ -42,7 +44,10 @@ def assert_stored(fleet, personality, missions, reports):
     for s, m in missions.items():
         r = reports[s]
         assert r.ok and r.verified and r.result is UploadResult.ACCEPTED, r
-        assert compare_items(m.items, fleet.mission(s), ardupilot=personality == "ardupilot") == []
+        if personality == "ardupilot":  # stored in its own form (the mock as the real one)
+            assert ardupilot_diffs(m.items, fleet.mission(s)) == []
+        else:
+            assert compare_items(m.items, fleet.mission(s)) == []
 
 
 @pytest.mark.parametrize("personality", ["ardupilot", "px4"])
@@ -122,7 +127,7 @@ def test_failed_upload_on_non_atomic_vehicle_restores_the_old_mission():
         # restored if the refused upload left items behind, else found unchanged by download
         assert r.holds in (Holds.PREVIOUS_RESTORED, Holds.PREVIOUS_VERIFIED), r
         assert ("restored" if r.restored else "still holds its previous mission") in r.message
-        assert compare_items(old[1].items, fleet_items(f, 1), ardupilot=True) == []
+        assert ardupilot_diffs(old[1].items, fleet_items(f, 1)) == []
         assert reps[2].ok
 
 
