@@ -155,20 +155,21 @@ def _upload_step(out: _Out, connection, missions, signing_key, timeout_s):
 def _upload_doc(reports) -> list[dict]:
     return [{"sysid": s, "result": r.result.value, "ok": r.ok, "verified": r.verified, "items": r.items,
              "retries": r.retries, "seconds": r.seconds, "opaque_id": r.opaque_id, "restored": r.restored,
+             "holds": r.holds.value, "differences": list(r.differences),
              "message": r.message} for s, r in reports.items()]
 
 
 def _print_uploads(out: _Out, reports) -> None:
-    rows = [[s, r.result.value, "yes" if r.verified else "no", r.items, r.retries, f"{r.seconds:.2f}", r.message]
-            for s, r in reports.items()]
-    out.print(_table(rows, ["UAV", "result", "verified", "items", "retries", "s", "message"]))
+    rows = [[s, r.result.value, "yes" if r.verified else "no", r.items, r.retries, f"{r.seconds:.2f}", r.holds.value,
+             r.message] for s, r in reports.items()]
+    out.print(_table(rows, ["UAV", "result", "verified", "items", "retries", "s", "vehicle holds", "message"]))
 
 
 def _upload_failure(reports) -> str | None:
     bad = [r for r in reports.values() if not r.ok]
     if not bad:
         return None
-    return "; ".join(f"UAV {r.sysid}: {r.result.value}: {r.message}" for r in bad)
+    return "; ".join(f"UAV {r.sysid}: {r.result.value}: {r.message} [holds: {r.holds.value}]" for r in bad)
 
 
 def _signing_key(args):
@@ -319,15 +320,19 @@ def cmd_download(args, out: _Out) -> int:
         path = None
         if r.result.ok:
             path = os.path.join(args.out, f"uav{s}.waypoints")
-            write_waypoints(Mission(s, tuple(r.items)), path)
+            # A cleared ArduPilot reports 0 items: the file still gets its home line (item 0),
+            # so Mission Planner / mavwp read it.
+            items = tuple(r.items) or ((r.home,) if r.home is not None else ())
+            write_waypoints(Mission(s, items), path)
             files.append(path)
         else:
             bad.append(f"UAV {s}: {r.result.value}: {r.message}")
-        rows.append([s, r.result.value, len(r.items), r.retries, f"{r.seconds:.2f}", path or "-"])
+        rows.append([s, r.result.value, len(r.items), r.retries, f"{r.seconds:.2f}", path or "-", r.message])
         docs.append({"sysid": s, "result": r.result.value, "items": len(r.items), "retries": r.retries,
-                     "seconds": r.seconds, "opaque_id": r.opaque_id, "file": path, "message": r.message})
+                     "seconds": r.seconds, "opaque_id": r.opaque_id, "file": path, "message": r.message,
+                     "home_line": bool(r.items) or r.home is not None})
     out.doc.update(ok=not bad, vehicles=docs, files=files)
-    out.print(_table(rows, ["UAV", "result", "items", "retries", "s", "file"]))
+    out.print(_table(rows, ["UAV", "result", "items", "retries", "s", "file", "message"]))
     if bad:
         raise _Fail(EXIT_VEHICLE, "download failed: " + "; ".join(bad))
     return EXIT_OK
@@ -351,6 +356,39 @@ def cmd_clear(args, out: _Out) -> int:
     out.print(_table(rows, ["UAV", "result", "retries", "s", "message"]))
     if bad:
         raise _Fail(EXIT_VEHICLE, "clear failed: " + "; ".join(bad))
+    return EXIT_OK
+
+
+def cmd_setup_signing(args, out: _Out) -> int:
+    from .link import load_signing_key
+    from .signing_setup import setup_signing_on_vehicle
+    from .uploader import UploadSettings
+    from .workflow import check_url, connection_arg
+
+    new_key = _signing_key(args)
+    if new_key is None:
+        raise _Fail(EXIT_INPUT, "--signing-key: give the key to install (64 hex digits or a file)")
+    try:
+        current = load_signing_key(args.current_key) if args.current_key else None
+    except ValueError as e:
+        raise _Fail(EXIT_INPUT, f"--current-key: {e}") from None
+    urls = [check_url(u) for u in args.connect]
+    sysids = _sysids(args, urls if len(urls) > 1 else urls[0], current)
+    conn = connection_arg(args.connect, sysids)
+    settings = UploadSettings(discover_timeout_s=args.timeout)
+    rows, docs, bad = [], [], []
+    for i, s in enumerate(sysids):
+        c = conn if isinstance(conn, str) else conn[i]
+        r = setup_signing_on_vehicle(c, s, new_key, signing_key=current, settings=settings)
+        if not r.result.ok:
+            bad.append(f"UAV {s}: {r.result.value}: {r.message}")
+        rows.append([s, r.result.value, r.retries, f"{r.seconds:.2f}", r.message])
+        docs.append({"sysid": s, "result": r.result.value, "retries": r.retries, "seconds": r.seconds,
+                     "message": r.message})
+    out.doc.update(ok=not bad, vehicles=docs)
+    out.print(_table(rows, ["UAV", "result", "retries", "s", "message"]))
+    if bad:
+        raise _Fail(EXIT_VEHICLE, "setup-signing failed: " + "; ".join(bad))
     return EXIT_OK
 
 
@@ -664,6 +702,17 @@ def build_parser() -> argparse.ArgumentParser:
         link(sp)
         common(sp)
         sp.set_defaults(func=func)
+
+    sp = sub.add_parser("setup-signing", help="install a MAVLink 2 signing key on vehicles (SETUP_SIGNING)",
+                        description="Send SETUP_SIGNING with --signing-key to each vehicle and confirm it by a "
+                        "HEARTBEAT signed with that key.  Send it on a port that accepts unsigned traffic "
+                        "(ArduPilot's SERIAL0), or give the key the port needs now with --current-key.")
+    sp.add_argument("--sysid", action="append", metavar="N[,N...]",
+                    help="vehicle system ids (default: every vehicle heard within --timeout)")
+    sp.add_argument("--current-key", metavar="HEX|FILE", help="key to talk with now (default: unsigned)")
+    link(sp)
+    common(sp)
+    sp.set_defaults(func=cmd_setup_signing)
 
     sp = sub.add_parser("fly", help="plan, check, export and upload to every vehicle in one step")
     sp.add_argument("scenario", metavar="SCENARIO")

@@ -108,6 +108,7 @@ class SignatureReject:
     uploader (``get_type() == "SIGNATURE_REJECT"``) so it can name the problem."""
 
     def __init__(self, buf):
+        self.buf = bytes(buf)
         self.signed = frame_signed(buf)
         self.sysid = buf[5] if len(buf) > 7 else 0
         self.compid = buf[6] if len(buf) > 7 else 0

@@ -805,8 +805,9 @@ class VehicleJob:
     def __init__(self, sysid: int, settings: UploadSettings, *, kind: str = "upload",
                  mission: Mission | None = None, seq: int = 0, mission_type: int = 0,
                  progress: Callable[[int, int, int], None] | None = None,
-                 signing: bool = False):
+                 signing: bool = False, op_factory: Callable[["VehicleJob"], "_Op"] | None = None):
         self.sysid = sysid
+        self.op_factory = op_factory  # kind "op": this one operation after discovery
         self.signing = signing  # do we sign (and require signatures)?
         self.s = settings
         self.kind = kind
@@ -898,7 +899,9 @@ class VehicleJob:
                 self.sig_first = now
             if self.phase == "discover":
                 self.deadline = min(self.deadline, now + SIGNING_GRACE_S)
-            return []
+                return []
+            # an operation may expect frames signed with another key (signing set-up)
+            return self.op.on_message(msg, now) + self._advance(now) if self.op else []
         self.last_heard = now
         if kind in _ANSWERS:
             self.answered = True
@@ -1005,6 +1008,8 @@ class VehicleJob:
         if self.kind == "set_current":
             return self._begin(SetCurrentOp(self.sysid, self.seq, s, self.rtt), "set_current",
                                now)
+        if self.kind == "op" and self.op_factory is not None:
+            return self._begin(self.op_factory(self), "op", now)
         if s.backup:
             return self._begin(DownloadOp(self.sysid, s, self.rtt, self.mission_type),
                                "backup", now)
@@ -1044,7 +1049,7 @@ class VehicleJob:
             dl = self.downloaded
             note = "" if op.home else f" ({op.message}: the file has no home line)"
             return self._end(dl.result, dl.message + note, now)
-        if phase in ("download", "clear", "set_current"):
+        if phase in ("download", "clear", "set_current", "op"):
             return self._end(op.result, op.message, now)
         if phase == "backup":
             return self._after_backup(op, now)
