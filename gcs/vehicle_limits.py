@@ -21,7 +21,7 @@ Limits (ArduPilot parameter names and units, read off ArduCopter / ArduPlane 4.7
 * Copter: ``WPNAV_SPEED_UP`` / ``WPNAV_SPEED_DN`` (cm/s) bound the climb and descent on a leg
   (the copter slows down along it); the horizontal speed is bounded by the lean angle
   (``ANGLE_MAX`` cdeg, or ``PSC_ANGLE_MAX`` deg when > 0): :func:`copter_speed_at_angle`, measured
-  on ArduCopter SITL's default quad (11 m/s at 30 deg, 16 at 45, 19.5 at 60).  A DO_CHANGE_SPEED
+  on ArduCopter SITL's default quad (10.3 m/s at 30 deg, 15.2 at 45, 18.6 at 60).  A DO_CHANGE_SPEED
   overrides ``WPNAV_SPEED`` (cm/s), which is read and raised by ``set_params`` but not a limit.
 * Plane: ``AIRSPEED_MIN`` .. ``AIRSPEED_MAX`` (m/s; ArduPlane ignores a DO_CHANGE_SPEED airspeed
   outside it), ``ROLL_LIMIT_DEG`` (bank), ``TECS_CLMB_MAX`` / ``TECS_SINK_MAX`` (m/s);
@@ -64,8 +64,9 @@ RANGES = {"WPNAV_SPEED": (10, 2000), "WPNAV_SPEED_UP": (10, 1000), "WPNAV_SPEED_
           "ROLL_LIMIT_DEG": (0, 90), "TECS_CLMB_MAX": (0.1, 20), "TECS_SINK_MAX": (0, 20)}
 MARGIN = 1.1  # set_params leaves 10 % above the need
 
-# ArduCopter SITL's default quad: top speed (m/s) at a lean-angle limit (deg), measured
-_ANGLE_SPEED = ((30.0, 11.0), (45.0, 16.0), (60.0, 19.5))
+# ArduCopter SITL's default quad (4.7.0-dev, ../shared/ardupilot): top ground speed (m/s) at an
+# ANGLE_MAX (deg), measured in AUTO on a 6 km level leg with DO_CHANGE_SPEED 25 m/s
+_ANGLE_SPEED = ((30.0, 10.3), (45.0, 15.2), (60.0, 18.6))
 
 
 def copter_speed_at_angle(angle_deg: float) -> float:

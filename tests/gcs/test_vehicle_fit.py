@@ -70,12 +70,12 @@ def test_needs_of_a_mission():
 
 
 def test_copter_speed_from_the_lean_angle():
-    assert [copter_speed_at_angle(a) for a in (30, 45, 60)] == [11.0, 16.0, 19.5]
-    assert copter_speed_at_angle(20) == pytest.approx(11.0 * math.sqrt(math.tan(math.radians(20)) /
+    assert [copter_speed_at_angle(a) for a in (30, 45, 60)] == [10.3, 15.2, 18.6]  # measured on SITL
+    assert copter_speed_at_angle(20) == pytest.approx(10.3 * math.sqrt(math.tan(math.radians(20)) /
                                                                        math.tan(math.radians(30))))
-    assert copter_speed_at_angle(70) == 19.5
-    assert copter_angle_for_speed(16.0) == pytest.approx(45.0, abs=1e-6)
-    assert copter_angle_for_speed(19.6) is None
+    assert copter_speed_at_angle(70) == 18.6
+    assert copter_angle_for_speed(15.2) == pytest.approx(45.0, abs=1e-6)
+    assert copter_angle_for_speed(18.7) is None
 
 
 # --------------------------------------------------------------------------------------------
@@ -93,7 +93,7 @@ def test_copter_refusals_name_the_parameter():
     assert got == {
         "WPNAV_SPEED_UP": "UAV 2: WPNAV_SPEED_UP = 250 cm/s (2.5 m/s) but the plan climbs at 4.1 m/s (leg item 3 -> 4)",
         "WPNAV_SPEED_DN": "UAV 2: WPNAV_SPEED_DN = 150 cm/s (1.5 m/s) but the plan descends at 2.0 m/s",
-        "ANGLE_MAX": "UAV 2: ANGLE_MAX = 3000 cdeg (30 deg) allows about 11.0 m/s but the plan flies 12.0 m/s",
+        "ANGLE_MAX": "UAV 2: ANGLE_MAX = 3000 cdeg (30 deg) allows about 10.3 m/s but the plan flies 12.0 m/s",
     }
     # a position-controller lean limit overrides ANGLE_MAX
     got = check_fit(copter(ANGLE_MAX=4500.0, PSC_ANGLE_MAX=30.0), Needs(2, "copter", 12.0))
@@ -133,16 +133,16 @@ def test_missing_parameters_are_problems():
 
 
 def test_param_changes_raise_with_margin_and_refuse_what_no_range_holds():
-    ch, left = param_changes(copter(), Needs(2, "copter", 15.0, 4.1, 2.0))
+    ch, left = param_changes(copter(), Needs(2, "copter", 14.0, 4.1, 2.0))
     assert left == []
     assert ch["WPNAV_SPEED_UP"] == 460.0 and ch["WPNAV_SPEED_DN"] == 220.0  # 410 and 200 cm/s + 10 %
-    assert ch["WPNAV_SPEED"] == 1500.0
-    assert copter_speed_at_angle(ch["ANGLE_MAX"] / 100) >= 15.0 * 1.1
+    assert ch["WPNAV_SPEED"] == 1400.0
+    assert copter_speed_at_angle(ch["ANGLE_MAX"] / 100) >= 14.0 * 1.1
     assert ch["ANGLE_MAX"] % 100 == 0
     ch, left = param_changes(copter(), Needs(2, "copter", 8.0, 1.0, 6.0))
     assert [str(p) for p in left] == ["UAV 2: WPNAV_SPEED_DN cannot hold 600 cm/s: its valid range is 10 .. 500 cm/s"]
-    ch, left = param_changes(copter(), Needs(2, "copter", 22.0))
-    assert [p.parameter for p in left] == ["ANGLE_MAX"] and "no ANGLE_MAX gives 22.0 m/s" in str(left[0])
+    ch, left = param_changes(copter(), Needs(2, "copter", 19.0))
+    assert [p.parameter for p in left] == ["ANGLE_MAX"] and "no ANGLE_MAX gives 19.0 m/s" in str(left[0])
     ch, left = param_changes(plane(), Needs(1, "plane", 8.0))
     assert [p.parameter for p in left] == ["AIRSPEED_MIN"] and "is not lowered" in str(left[0])
     ch, left = param_changes(plane(ROLL_LIMIT_DEG=25.0), Needs(1, "plane", 33.0, 6.0, 1.0, 30.0))

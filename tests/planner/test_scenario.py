@@ -203,7 +203,7 @@ def test_copter_scenario_is_the_paper_scenario_for_copters(missions_dir):
     assert cop.airspace == paper.airspace and cop.origin == paper.origin and cop.no_fly == paper.no_fly
     for a, b in zip(paper.vehicles, cop.vehicles):
         assert (a.sysid, a.start_km, a.goal_km) == (b.sysid, b.start_km, b.goal_km)
-        # within a default ArduCopter: WPNAV_SPEED_UP 2.5, WPNAV_SPEED_DN 1.5 m/s, ~11 m/s at ANGLE_MAX 30
+        # within a default ArduCopter: WPNAV_SPEED_UP 2.5, WPNAV_SPEED_DN 1.5 m/s, 10.3 m/s at ANGLE_MAX 30
         assert b.max_speed_m_s <= 10.0 and b.max_climb_m_s < 2.5 and b.max_descent_m_s < 1.5
 
 

@@ -126,7 +126,7 @@ def test_copter_scenario_passes_and_the_paper_plan_is_refused_before_upload(copt
     assert line.startswith("gcs upload: error: check failed, nothing uploaded: UAV 1: HEARTBEAT type "
                            "MAV_TYPE_QUADROTOR (2) is a copter but the mission is built for a plane")
     for s, speed in ((1, 22.3), (2, 19.6), (3, 17.6)):
-        assert (f"UAV {s}: ANGLE_MAX = 3000 cdeg (30 deg) allows about 11.0 m/s but the plan flies {speed:.1f} m/s"
+        assert (f"UAV {s}: ANGLE_MAX = 3000 cdeg (30 deg) allows about 10.3 m/s but the plan flies {speed:.1f} m/s"
                 in line)
     assert "upload UAV" not in r.stderr and "accepted" not in r.stdout
     after = {s: raw_download(copters.by_sysid(s).url, s) for s in (1, 2, 3)}
@@ -143,12 +143,12 @@ def test_set_params_writes_what_the_plan_needs(sitl_fleet):
     fast = {1: Mission(1, tuple(dataclasses.replace(it, param2=14.0) if it.command == MAV.MAV_CMD_DO_CHANGE_SPEED
                                 else it for it in m[1].items))}
     probs = check_vehicles(fleet.urls, fast, timeout_s=20.0)
-    assert [str(p) for p in probs] == ["UAV 1: ANGLE_MAX = 3000 cdeg (30 deg) allows about 11.0 m/s but the plan "
+    assert [str(p) for p in probs] == ["UAV 1: ANGLE_MAX = 3000 cdeg (30 deg) allows about 10.3 m/s but the plan "
                                        "flies 14.0 m/s (item 2 (DO_CHANGE_SPEED))"]
     assert check_vehicles(fleet.urls, fast, set_params=True, timeout_s=20.0) == []
     angle = raw_param(fleet.urls[0], 1, "ANGLE_MAX")
     speed = raw_param(fleet.urls[0], 1, "WPNAV_SPEED")
-    assert angle == 4400.0  # 15.4 m/s (14 + 10 %) needs 43.6 deg: rounded up to whole degrees
+    assert angle == 4700.0  # 15.4 m/s (14 + 10 %) needs 46.2 deg: rounded up to whole degrees
     assert speed == 1400.0
     assert check_vehicles(fleet.urls, fast, timeout_s=20.0) == []
     # beyond what any lean angle is known to give: refused, nothing written
@@ -156,7 +156,7 @@ def test_set_params_writes_what_the_plan_needs(sitl_fleet):
                                   else it for it in m[1].items))}
     probs = check_vehicles(fleet.urls, faster, set_params=True, timeout_s=20.0)
     assert [p.parameter for p in probs] == ["ANGLE_MAX"] and "no ANGLE_MAX gives 25.0 m/s" in str(probs[0])
-    assert raw_param(fleet.urls[0], 1, "ANGLE_MAX") == 4400.0
+    assert raw_param(fleet.urls[0], 1, "ANGLE_MAX") == 4700.0
 
 
 def test_fly_and_replay_refuse_the_paper_plan_on_copters(copters, tmp_path):
