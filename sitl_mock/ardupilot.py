@@ -3,8 +3,10 @@
 Measured with this repository's ../shared/ardupilot build (ArduCopter / ArduPlane V4.7.0-dev,
 speed-up 10, a raw pymavlink client; the contract tests in tests/sitl/ re-check each point):
 
-* HEARTBEAT base_mode is MANUAL_INPUT | STABILIZE | GUIDED | CUSTOM_MODE (89), plus SAFETY_ARMED
-  (217) when armed; system_status STANDBY, ACTIVE when armed.
+* HEARTBEAT base_mode is MANUAL_INPUT | STABILIZE | CUSTOM_MODE (81 in Copter STABILIZE and
+  Plane MANUAL once booted), with GUIDED in the navigating modes (AUTO, GUIDED, RTL, LOITER,
+  CIRCLE, TAKEOFF), plus SAFETY_ARMED (217 armed in AUTO); system_status STANDBY on the ground
+  (armed or not), ACTIVE in the air.
 * Arming: refused (COMMAND_ACK FAILED and a STATUSTEXT "Arm: ...") until the simulated GPS / EKF
   have a position (about 40 s of simulated time after the first client connects on SITL), and on
   Copter in modes that may not arm (AUTO, RTL, LAND, CIRCLE: "Arm: AUTO mode not armable").
@@ -21,16 +23,20 @@ from __future__ import annotations
 from ._mav import mavlink2 as m
 
 BASE_MODE = (m.MAV_MODE_FLAG_MANUAL_INPUT_ENABLED | m.MAV_MODE_FLAG_STABILIZE_ENABLED
-             | m.MAV_MODE_FLAG_GUIDED_ENABLED | m.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED)
+             | m.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED)
+GUIDED_MODES = {"AUTO", "GUIDED", "RTL", "LOITER", "CIRCLE", "TAKEOFF"}
 #: Copter modes that refuse arming (ArduCopter Mode::allows_arming false by default).
 COPTER_NOT_ARMABLE = {"AUTO", "RTL", "LAND", "CIRCLE"}
 #: Copter modes that need a position estimate to arm or be entered.
 COPTER_NEEDS_POSITION = {"AUTO", "GUIDED", "LOITER", "RTL", "CIRCLE"}
 
 
-def base_mode(armed: bool) -> int:
+def base_mode(vehicle: str, mode: str, armed: bool) -> int:
     """HEARTBEAT base_mode as ArduPilot sends it."""
-    return BASE_MODE | (m.MAV_MODE_FLAG_SAFETY_ARMED if armed else 0)
+    base = BASE_MODE | (m.MAV_MODE_FLAG_SAFETY_ARMED if armed else 0)
+    if mode in GUIDED_MODES:
+        base |= m.MAV_MODE_FLAG_GUIDED_ENABLED
+    return base
 
 
 def arm_refusal(vehicle: str, mode: str, ready: bool) -> str | None:

@@ -183,7 +183,7 @@ class MockVehicle:
     def heartbeat(self):
         """The HEARTBEAT message of the current state (fixed wing; armed flag; custom mode)."""
         if self.p.is_ardupilot:
-            base = ap.base_mode(self.armed)
+            base = ap.base_mode(self.p.vehicle, self.mode, self.armed)
         else:
             base = m.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED
             if self.armed:
@@ -192,6 +192,9 @@ class MockVehicle:
                 base |= m.MAV_MODE_FLAG_AUTO_ENABLED | m.MAV_MODE_FLAG_GUIDED_ENABLED \
                     | m.MAV_MODE_FLAG_STABILIZE_ENABLED
         status = m.MAV_STATE_ACTIVE if self.armed else m.MAV_STATE_STANDBY
+        if self.p.is_ardupilot:  # ArduPilot: ACTIVE only in the air
+            status = m.MAV_STATE_ACTIVE if self.armed and self.flight.airborne \
+                else m.MAV_STATE_STANDBY
         return m.MAVLink_heartbeat_message(self.p.mav_type, self.p.autopilot, base,
                                            self.p.custom_mode(self.mode), status, 3)
 
