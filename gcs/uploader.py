@@ -151,6 +151,7 @@ class Holds(str, enum.Enum):
 
     NEW_VERIFIED = "new mission (verified)"
     NEW_UNVERIFIED = "new mission? (accepted, not verified)"
+    NOT_REACHED = "unchanged (not reached)"
     PREVIOUS_KEPT = "previous mission (kept)"
     PREVIOUS_VERIFIED = "previous mission (kept, verified)"
     PREVIOUS_RESTORED = "previous mission (restored, verified)"
@@ -966,7 +967,7 @@ class VehicleJob:
                 and self.discovered_at is not None
                 and now - self.discovered_at >= UNANSWERED_SIGNED_S):
             self.op.done = True
-            self.holds = Holds.PREVIOUS_KEPT if self.kind == "upload" else self.holds
+            self.holds = Holds.NOT_REACHED
             return self._end(UploadResult.SIGNING,
                              f"system {self.sysid} signs its messages and ignores our unsigned "
                              f"ones on this port: give its key with --signing-key", now)
@@ -1207,7 +1208,7 @@ class VehicleJob:
 
     def _end(self, result: UploadResult, message: str, now: float) -> list:
         if self.phase == "discover" and self.kind == "upload":
-            self.holds = Holds.PREVIOUS_KEPT  # nothing was sent that changes a mission
+            self.holds = Holds.NOT_REACHED  # nothing was sent that changes a mission
         self.done = True
         self.deadline = math.inf
         secs = self._elapsed(now)

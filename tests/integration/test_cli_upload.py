@@ -11,6 +11,7 @@ from gcs.waypoints import read_waypoints
 from sitl_mock import MockFleet
 
 from cli_helpers import SCENARIO2, error_line, run, run_json, run_subprocess
+from firmware_oracle import ardupilot_diffs
 
 KEY = "42" * 32
 
@@ -48,8 +49,9 @@ def test_upload_dir_download_clear(mission_dir, tmp_path, capsys):
         for s in (1, 2, 3):
             a = read_waypoints(tmp_path / f"uav{s}.waypoints")
             b = read_waypoints(mission_dir / f"uav{s}.waypoints")
-            # ArduPilot reports its own home as item 0 (the mock's default home), the rest as uploaded
-            assert a.items[1:] == b.items[1:]
+            # ArduPilot reports its own home as item 0 (the mock's default home), the rest as it
+            # stores them (altitudes in whole cm, per-command params); then, clear the vehicle too
+            assert ardupilot_diffs(b.items, a.items) == []
 
         code, out, err = run(capsys, "clear", "--connect", url, "--sysid", "2,3")
         assert code == 0, err
@@ -79,7 +81,7 @@ def test_upload_wrong_signing_key_is_refused(mission_dir, tmp_path, capsys):
         # named as a signing problem, not as a missing vehicle
         assert error_line(err) == ("gcs upload: error: upload failed: UAV 1: signing error: bad signature: the "
                                    "vehicle signs with another key (the signed frames of system 1 do not verify "
-                                   "with our key)")
+                                   "with our key) [holds: unchanged (not reached)]")
         assert fleet.mission(1) == []
         assert fleet.rejected(1)["bad_signature"] > 0
 
@@ -97,7 +99,8 @@ def test_upload_unreachable_vehicle_is_bounded(mission_dir, capsys):
     code, doc, err = run_json(capsys, "upload", mission_dir / "uav1.waypoints", "--connect", url, "--timeout", "1")
     assert time.monotonic() - t < 10
     assert code == 3
-    assert error_line(err) == "gcs upload: error: upload failed: UAV 1: no vehicle: no HEARTBEAT from system 1 within 1 s"
+    assert error_line(err) == ("gcs upload: error: upload failed: UAV 1: no vehicle: no HEARTBEAT from system 1 "
+                               "within 1 s [holds: unchanged (not reached)]")
     assert doc["exit_code"] == 3 and doc["vehicles"][0]["result"] == "no vehicle"
 
 
@@ -109,7 +112,7 @@ def test_upload_rejected_capacity_too_small_keeps_previous(mission_dir, capsys):
         code, out, err = run(capsys, "upload", mission_dir / "uav2.waypoints", "--connect", fleet.urls[2])
         assert code == 3
         assert error_line(err) == ("gcs upload: error: upload failed: UAV 2: no space: vehicle answered no space "
-                                   "(MAV_MISSION_RESULT 4); the vehicle kept its previous mission")
+                                   "(MAV_MISSION_RESULT 4); the vehicle kept its previous mission [holds: previous mission (kept)]")
         assert "no space" in out
         assert len(fleet.mission(2)) == 1 and fleet.mission(2)[0].x == -353632610
 
@@ -180,7 +183,8 @@ def test_fly_via_subprocess_unreachable(tmp_path):
         url = fleet.urls[1]
     r = run_subprocess("fly", SCENARIO2, "--connect", url, "--out", tmp_path, "--timeout", "1", "--quiet")
     assert r.returncode == 3
+    nobody = " [holds: unchanged (not reached)]"
     assert error_line(r.stderr) == ("gcs fly: error: upload failed: UAV 1: no vehicle: no HEARTBEAT from system 1 "
-                                    "within 1 s; UAV 2: no vehicle: no HEARTBEAT from system 2 within 1 s; UAV 3: "
-                                    "no vehicle: no HEARTBEAT from system 3 within 1 s")
+                                    f"within 1 s{nobody}; UAV 2: no vehicle: no HEARTBEAT from system 2 within 1 s"
+                                    f"{nobody}; UAV 3: no vehicle: no HEARTBEAT from system 3 within 1 s{nobody}")
     assert "UAV" in r.stdout  # the plan table was printed before the upload was tried

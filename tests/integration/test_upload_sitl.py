@@ -171,6 +171,6 @@ def test_signed_upload_accepted_and_unsigned_or_wrong_key_rejected():
                 assert not reps[s].ok and reps[s].result is UploadResult.SIGNING, reps[s]
                 assert ("bad signature: the vehicle signs with another key" in reps[s].message
                         if key else "--signing-key" in reps[s].message)
-                assert reps[s].holds is Holds.PREVIOUS_KEPT
+                assert reps[s].holds is Holds.NOT_REACHED
                 assert f.rejected(s)[counter] > before[s][counter]
                 assert compare_items(ms[s].items, f.mission(s)) == []  # unchanged
