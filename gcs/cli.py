@@ -476,6 +476,9 @@ def _print_replay(out: _Out, outcome) -> None:
     res = outcome.result
     rows = [[s, len(res.tracks[s]), _f(res.arrivals.get(s), ".1f")] for s in res.tracks]
     out.print(_table(rows, ["UAV", "samples", "arrival s"]))
+    if res.time_limit_s is not None:
+        out.print(f"flown in {res.wall_s:.0f} s wall at a measured speed-up of {_f(res.speedup, '.1f')}x; "
+                  f"time limit {res.time_limit_s:.0f} s of vehicle time (--time-limit-s)")
     for m in res.messages:
         out.print(m)
     for c in res.checks:

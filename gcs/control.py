@@ -10,8 +10,9 @@ The ground side of a flight (the uploader does the mission protocol; this module
    sends none of them until asked).  Only GLOBAL_POSITION_INT is required; a vehicle that
    answers UNSUPPORTED for the others is judged without them.
 3. **ready**: HOME_POSITION (asked with MAV_CMD_REQUEST_MESSAGE) must be within
-   ``home_tolerance_m`` of the mission's home, else :class:`HomeMismatch` says which
-   ``--home`` to boot that vehicle with; then the vehicle must be armable: the SYS_STATUS
+   ``home_tolerance_m`` of the mission's home, else one :class:`HomeMismatch` line says which
+   ``--home`` to boot each wrong vehicle with, and nothing is commanded; once every home is
+   right, each vehicle must be armable: the SYS_STATUS
    pre-arm bit healthy (where the vehicle reports it), a 3D GPS fix (where GPS_RAW_INT comes),
    within ``ready_timeout_s`` of the vehicle's own time (the last "PreArm:" STATUSTEXT is the
    reason when it never is).
@@ -41,6 +42,7 @@ from .vehicle_run import (ControlError, FlightLog, FlightSettings, HomeMismatch,
                           goal_seq, start_sequence, takeoff_seq, vehicle_kind)
 
 MAV = mavutil.mavlink
+HOME_WAIT_S = 5.0  # wall seconds to hear the other vehicles' homes once one is wrong
 
 
 def _links(connection, sysids: Sequence[int], signing_key):
@@ -121,6 +123,8 @@ def fly_missions(connection, missions: Mapping[int, Mission], *, homes: Mapping 
     homes = homes or {}
     runs = {s: VehicleRun(s, missions[s], homes.get(s), settings, sitl_hint,
                           _name(connection, sysids, s)) for s in sysids}
+    wrong: dict[int, str] = {}
+    first_wrong = None
     try:
         next_hb = 0.0
         started = False
@@ -140,8 +144,19 @@ def fly_missions(connection, missions: Mapping[int, Mission], *, homes: Mapping 
                 for r in runs.values():
                     r.release(now)
             for r in runs.values():
-                for msg in r.poll(now):
-                    links[r.sysid].send(msg)
+                try:
+                    for msg in r.poll(now):
+                        links[r.sysid].send(msg)
+                except HomeMismatch as e:
+                    wrong[r.sysid], r.done = str(e), True
+                    first_wrong = first_wrong or now
+            if wrong and (all(r.home_ok or r.sysid in wrong for r in runs.values())
+                          or now - first_wrong > HOME_WAIT_S):
+                hint = f" (or run: {sitl_hint})" if sitl_hint else ""
+                raise HomeMismatch("; ".join(wrong[s] for s in sorted(wrong)) + hint, min(wrong))
+            if not wrong and all(r.home_ok for r in runs.values()):
+                for r in runs.values():
+                    r.cleared = True
             if all(r.done for r in runs.values()):
                 break
             wait_readable(unique, 0.01)

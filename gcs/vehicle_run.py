@@ -191,6 +191,8 @@ class VehicleRun:
         self.start_ack_wall = None
         self.tail_until_s: float | None = None
         self.done = False
+        self.home_ok = home is None  # its HOME_POSITION matched the mission's home
+        self.cleared = False  # set by the loop once every vehicle's home is right
 
     @property
     def waiting_for_start(self) -> bool:
@@ -346,7 +348,7 @@ class VehicleRun:
         if h is not None and self.home is not None:
             self._check_home(h)
         why = "no HOME_POSITION (home not set yet)" if h is None else self._not_ready()
-        if why is None:
+        if why is None and self.cleared:  # every vehicle's home is right: prepare to start
             self.queue = list(start_sequence(self.sysid, self.hb)[0])
             self._goto("pre", now)
             return
@@ -367,11 +369,10 @@ class VehicleRun:
         want = tuple(self.home[:3])
         dh, dv = home_distance_m(got, want)
         if dh <= self.st.home_tolerance_m and dv <= self.st.home_tolerance_m:
+            self.home_ok = True
             return
         hdg = self.home[3] if len(self.home) > 3 else 0.0
         fix = f"start its SITL with --home {want[0]:.7f},{want[1]:.7f},{want[2]:.2f},{hdg:.0f}"
-        if self.hint:
-            fix += f" (or run: {self.hint})"
         raise HomeMismatch(
             f"vehicle {self.sysid}: its home {got[0]:.7f},{got[1]:.7f},{got[2]:.1f} m is {dh:.0f} m "
             f"(horizontally; {dv:.1f} m vertically) from its mission's home; nothing flown: {fix}",
