@@ -32,7 +32,7 @@ from typing import Callable, Iterable, Mapping, Sequence
 from .items import Mission, MissionItem
 from .link import (GCS_COMPID, GCS_SYSID, Link, MavutilLink, frame_signed, gcs_heartbeat,
                    mavlink2, open_connection, setup_signing, wait_readable)
-from .verify import Difference, Firmware, compare_exact, compare_mission, summary
+from .verify import Firmware, compare_exact, compare_mission, summary, wire_item
 
 __all__ = [
     "UploadResult", "Holds", "UploadSettings", "UploadReport", "DownloadReport", "OperationReport",
@@ -50,7 +50,7 @@ ARDUPILOT_FRAME_ALIASES = {6: 3, 5: 0, 11: 10}
 
 # Messages that only come as an answer to us (a vehicle that ignores us sends none of them).
 _ANSWERS = frozenset({"MISSION_COUNT", "MISSION_REQUEST", "MISSION_REQUEST_INT", "MISSION_ACK",
-                      "MISSION_ITEM_INT", "MISSION_ITEM", "COMMAND_ACK", "HOME_POSITION"})
+                      "MISSION_ITEM_INT", "MISSION_ITEM", "COMMAND_ACK"})  # (HOME_POSITION comes unasked)
 SIGNING_GRACE_S = 1.0  # after the first rejected frame, time for a frame that verifies
 UNANSWERED_SIGNED_S = 2.0  # a signing vehicle silent to our unsigned requests this long
 
@@ -923,7 +923,9 @@ class VehicleJob:
                     if now - self.started_at < self.s.rto_initial_s and self.rtt.srtt is None:
                         self.rtt.sample(now - self.started_at, upper_bound=True)
                     return self._after_discovery(now)
-            return []
+            if self.op is None or self.op.done:
+                return []
+            return list(self.op.on_message(msg, now)) + self._advance(now)  # e.g. SetupSigningOp
         if self.op is None:
             return []
         out = list(self.op.on_message(msg, now))
@@ -963,16 +965,16 @@ class VehicleJob:
             return []
         if self.op is None:
             return []
-        if (self.vehicle_signs and not self.signing and not self.answered
-                and self.discovered_at is not None
-                and now - self.discovered_at >= UNANSWERED_SIGNED_S):
+        if self._ignored_unsigned() and now - self.discovered_at >= UNANSWERED_SIGNED_S:
             self.op.done = True
-            self.holds = Holds.NOT_REACHED
-            return self._end(UploadResult.SIGNING,
-                             f"system {self.sysid} signs its messages and ignores our unsigned "
-                             f"ones on this port: give its key with --signing-key", now)
+            return self._end(UploadResult.ERROR, "no answer", now)  # named by _end
         out = list(self.op.poll(now))
         return out + self._advance(now)
+
+    def _ignored_unsigned(self) -> bool:
+        """A vehicle that signs, heard, and not one answer to our unsigned messages."""
+        return (self.vehicle_signs and not self.signing and not self.answered
+                and self.discovered_at is not None)
 
     def _not_discovered(self) -> tuple[UploadResult, str]:
         """Why discovery failed: named signing problems, else no HEARTBEAT."""
@@ -1021,6 +1023,9 @@ class VehicleJob:
         if self.progress is not None and items is self.mission.items:
             sysid, cb = self.sysid, self.progress
             prog = lambda done, total: cb(sysid, done, total)  # noqa: E731
+        fw = self.firmware
+        if fw.ardupilot:  # altitudes it stores to the nearest cm, not truncated
+            items = tuple(wire_item(it, fw) for it in items)
         op = UploadOp(self.sysid, items, self.s, self.rtt, self.mission_type,
                       boot_retry=self.ardupilot, ardupilot=self.ardupilot, progress=prog)
         self.last_upload = op
@@ -1209,6 +1214,12 @@ class VehicleJob:
     def _end(self, result: UploadResult, message: str, now: float) -> list:
         if self.phase == "discover" and self.kind == "upload":
             self.holds = Holds.NOT_REACHED  # nothing was sent that changes a mission
+        if not result.ok and self._ignored_unsigned():
+            # Not a timeout: the port requires signing and we sent unsigned messages.
+            result = UploadResult.SIGNING
+            message = (f"system {self.sysid} signs its messages and ignores our unsigned ones "
+                       f"on this port: give its key with --signing-key")
+            self.holds = Holds.NOT_REACHED
         self.done = True
         self.deadline = math.inf
         secs = self._elapsed(now)

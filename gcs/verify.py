@@ -34,7 +34,7 @@ from .items import MissionItem
 
 M = mavlink2
 __all__ = ["Firmware", "Difference", "compare_mission", "compare_exact", "expected_item",
-           "ALT_PRECISION_M", "ARDUPILOT_FRAME_CLASS", "summary"]
+           "ALT_PRECISION_M", "ARDUPILOT_FRAME_CLASS", "summary", "ardupilot_wire_z", "wire_item"]
 
 # [AP] Location.alt is an int32 in centimetres: ``alt = packet.z * 100.0f`` (truncated toward 0),
 # read back as ``alt / 100.0f``.  [SITL] 100.01197 -> 100.01, 262.50897 -> 262.50, -5.55555 -> -5.55.
@@ -228,6 +228,31 @@ def expected_item(item: MissionItem, fw: Firmware, seq: int) -> Expected:
     # A command not modelled here: strict, except the frame names ArduPilot reports.
     kept = MissionItem(**{**kept.__dict__, "frame": ARDUPILOT_FRAME_CLASS.get(item.frame, item.frame)})
     return Expected(kept, ignored, 0.0)
+
+
+def ardupilot_wire_z(z: float) -> float:
+    """The altitude (m) to send so that ArduPilot, which truncates ``z * 100`` toward zero to
+    whole cm [AP], stores the *nearest* centimetre: that centimetre plus half a centimetre away
+    from zero.  Without it, a downloaded 100.01 m (float32 100.0099945) is stored as 100.00 when
+    uploaded again, and each download / re-upload loses up to 1 cm more."""
+    if not math.isfinite(z):
+        return z
+    cm = round(_f32(z) * 100.0)
+    if math.trunc(_f32(_f32(z) * 100.0)) == cm:
+        return z  # already stored as its nearest centimetre
+    wire = (cm + (0.5 if cm >= 0 else -0.5)) / 100.0
+    # keep the original where float32 cannot carry the half centimetre (above ~80 km)
+    return wire if math.trunc(_f32(_f32(wire) * 100.0)) == cm else z
+
+
+def wire_item(item: MissionItem, fw: Firmware) -> MissionItem:
+    """``item`` as sent to firmware ``fw``: for ArduPilot location commands the altitude of
+    :func:`ardupilot_wire_z`; otherwise unchanged."""
+    if fw.ardupilot and item.command in _LOCATION_COMMANDS:
+        z = ardupilot_wire_z(item.z)
+        if z != item.z:
+            return MissionItem(**{**item.__dict__, "z": z})
+    return item
 
 
 def _ulp32(v: float) -> float:

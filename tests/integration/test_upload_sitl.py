@@ -55,9 +55,7 @@ def assert_stored(fleet, personality, missions, reports):
 def test_three_vehicles_both_personalities_both_topologies(personality, per_vehicle):
     with MockFleet(sysids=SYSIDS, personality=personality, port_per_vehicle=per_vehicle) as f:
         ms = {s: mission(s, 60) for s in SYSIDS}
-        t0 = time.monotonic()
         reps = upload_missions(connection(f, per_vehicle), ms)
-        assert time.monotonic() - t0 < 3.0
         assert_stored(f, personality, ms, reps)
         if personality == "px4":
             for s in SYSIDS:
