@@ -105,7 +105,7 @@ def flight_time_limit_s(plan, scenario, missions: dict[int, Mission]) -> float:
     1.5 x (the plan's latest arrival + the take-off climb at the vehicles' climb limit) + 120 s:
     a real vehicle accelerates, climbs at its own rate and turns wider than the plan's corners.
     In flight, :mod:`gcs.vehicle_run` extends it for a vehicle that is slower than planned but
-    still making progress (1.25 x its projected arrival at its measured mean speed).
+    still making progress (1.25 x its projected arrival at its measured mean speed, at most 3 x).
     """
     horizon = max(vp.arrival_s for vp in plan.vehicles)
     climb = 0.0

@@ -70,20 +70,29 @@ def _num(x):
 
 
 def arrival_time(track: np.ndarray, goal_km, radius_km: float) -> float | None:
-    """Time (s) of the first sample within ``radius_km`` (horizontally) of the goal, linearly
-    interpolated to the crossing of that circle; None when never inside it."""
+    """Time (s) when the track first enters the circle of ``radius_km`` (horizontally) around the
+    goal, the straight line between consecutive samples counted (a vehicle sampled every few
+    seconds may cross the circle between two samples); None when it never does."""
     if len(track) == 0:
         return None
-    d = np.hypot(track[:, 1] - goal_km[0], track[:, 2] - goal_km[1])
-    inside = np.nonzero(d <= radius_km)[0]
-    if len(inside) == 0:
-        return None
-    i = int(inside[0])
-    if i == 0:
+    p = track[:, 1:3] - np.asarray(goal_km, float)[:2]
+    if np.hypot(*p[0]) <= radius_km:
         return float(track[0, 0])
-    d0, d1 = d[i - 1], d[i]
-    f = (d0 - radius_km) / (d0 - d1) if d0 != d1 else 1.0
-    return float(track[i - 1, 0] + f * (track[i, 0] - track[i - 1, 0]))
+    a, b = p[:-1], p[1:]
+    d = b - a
+    # first u in [0, 1] with |a + u d| = r: u^2 |d|^2 + 2 u a.d + |a|^2 - r^2 = 0
+    A = np.sum(d * d, axis=1)
+    B = 2.0 * np.sum(a * d, axis=1)
+    C = np.sum(a * a, axis=1) - radius_km**2
+    disc = B * B - 4.0 * A * C
+    ok = (A > 0) & (disc >= 0)
+    u = np.full(len(a), np.inf)
+    u[ok] = (-B[ok] - np.sqrt(disc[ok])) / (2.0 * A[ok])
+    hit = np.nonzero((u >= 0.0) & (u <= 1.0))[0]
+    if len(hit) == 0:
+        return None
+    i = int(hit[0])
+    return float(track[i, 0] + u[i] * (track[i + 1, 0] - track[i, 0]))
 
 
 def distance_to_path_km(points: np.ndarray, path: np.ndarray) -> np.ndarray:

@@ -18,6 +18,7 @@ CMD_ATTEMPTS = 6
 START_ATTEMPTS = 3
 HOME_REQUEST_S = 1.0  # wall seconds between HOME_POSITION requests until one comes
 TELEMETRY_LOSS_S = 10.0  # wall seconds without GLOBAL_POSITION_INT that end a vehicle's run
+ADAPTIVE_CAP = 3.0  # the in-flight extension of the time limit goes no further than this factor
 COPTER_TYPES = {MAV.MAV_TYPE_QUADROTOR, MAV.MAV_TYPE_HEXAROTOR, MAV.MAV_TYPE_OCTOROTOR,
                 MAV.MAV_TYPE_TRICOPTER, MAV.MAV_TYPE_COAXIAL, MAV.MAV_TYPE_HELICOPTER,
                 MAV.MAV_TYPE_DODECAROTOR, MAV.MAV_TYPE_DECAROTOR}
@@ -400,7 +401,9 @@ class VehicleRun:
         rate = log.speedup or self.st.speedup
         limit = self.st.time_limit_s
         if self.st.adaptive_limit:
-            limit = max(limit, 1.25 * self._projected_s(flown))
+            # a slower vehicle still on its way gets 1.25 x its projected arrival, at most 3 x the
+            # limit: one that stopped making progress still runs out of time
+            limit = min(max(limit, 1.25 * self._projected_s(flown)), ADAPTIVE_CAP * limit)
         if self.tail_until_s is None and (flown > limit or wall > limit / max(rate, 1e-3) + self.st.wall_slack_s):
             self._stop(f"did not reach its goal (item {log.goal_seq}) within the time limit of {limit:.0f} s of "
                        f"its time ({flown:.0f} s flown, {wall:.0f} s wall at {rate:.1f}x); {self._where()}", now)
