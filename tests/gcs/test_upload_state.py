@@ -14,7 +14,8 @@ import pytest
 
 from gcs.items import Mission, MissionItem
 from gcs.link import mavlink2
-from gcs.uploader import (ClearOp, DownloadOp, RttEstimator, SetCurrentOp, UploadOp,
+from gcs.link import SignatureReject
+from gcs.uploader import (ClearOp, DownloadOp, Holds, RttEstimator, SetCurrentOp, UploadOp,
                           UploadResult, UploadSettings, VehicleJob, compare_items, run_jobs)
 
 S = UploadSettings()
@@ -494,6 +495,9 @@ class FakeVehicle:
         self.silent = False
         self.received_counts = 0
         self.corrupt = False  # store a wrong altitude but ACK ACCEPTED
+        self.reject_cmd = 31999  # a command it refuses with UNSUPPORTED (items before are kept)
+        self.drop_final_ack = False  # store everything, never send the final ACK
+        self.home = None  # (lat, lon, alt_mm) answered to REQUEST_MESSAGE(HOME_POSITION)
 
     def out(self, msg):
         if not self.silent:
@@ -539,6 +543,10 @@ class FakeVehicle:
                 self.last_req = now
                 return
             it = MissionItem.from_message(m)
+            if m.command == self.reject_cmd:
+                self.rx = None
+                self.out(mavlink2.MAVLink_mission_ack_message(255, 190, 3, 0))
+                return
             if self.corrupt:
                 it = MissionItem(**{**it.__dict__, "z": it.z + 1.0})
             got.append(it)
@@ -550,7 +558,8 @@ class FakeVehicle:
                 if self.autopilot != 3:
                     self.stored = list(got)
                 self.rx = None
-                self.out(mavlink2.MAVLink_mission_ack_message(255, 190, 0, 0))
+                if not self.drop_final_ack:
+                    self.out(mavlink2.MAVLink_mission_ack_message(255, 190, 0, 0))
             else:
                 self.request(exp + 1)
         elif k == "MISSION_REQUEST_LIST":
@@ -565,6 +574,11 @@ class FakeVehicle:
         elif k == "MISSION_CLEAR_ALL":
             self.stored = []
             self.out(mavlink2.MAVLink_mission_ack_message(255, 190, 0, 0))
+        elif k == "COMMAND_LONG" and m.command == mavlink2.MAV_CMD_REQUEST_MESSAGE \
+                and int(m.param1) == mavlink2.MAVLINK_MSG_ID_HOME_POSITION and self.home:
+            lat, lon, alt = self.home
+            self.out(mavlink2.MAVLink_home_position_message(lat, lon, alt, 0, 0, 0,
+                                                            [1, 0, 0, 0], 0, 0, 0))
 
     def tick(self, now):
         if self.silent:
@@ -742,6 +756,7 @@ def test_capacity_no_space_reported_and_old_mission_kept():
     r = reps[1]
     assert r.result is UploadResult.NO_SPACE and not r.ok
     assert compare_items(r.previous, old) == [] and compare_items(vs[1].stored, old) == []
+    assert r.holds is Holds.PREVIOUS_KEPT and r.restored is None
 
 
 def test_wrong_but_accepted_is_caught_and_previous_restored():
@@ -752,8 +767,9 @@ def test_wrong_but_accepted_is_caught_and_previous_restored():
                                                                        vs[3].corrupt)])
     r = reps[3]
     assert r.result is UploadResult.VERIFY_FAILED and not r.ok and not r.verified
-    # corrupt is still on while restoring, so the restore is checked by ACK only
-    assert r.restored is True and "restored" in r.message
+    # corrupt is still on while restoring: the restore's own check by download says so
+    assert r.restored is True and "restored but the download differs" in r.message
+    assert r.holds is Holds.PARTIAL and r.differences and "seq 1: z" in r.differences[0]
     assert len(vs[3].stored) == len(old)
     assert reps[1].ok and reps[2].ok
 
@@ -783,3 +799,110 @@ def test_late_invalid_sequence_nak_does_not_end_a_download():
     op.on_message(item_msg(its[0]), 0.03)
     fin = op.on_message(item_msg(its[1]), 0.04)
     assert types(fin) == ["MISSION_ACK"] and op.result is UploadResult.ACCEPTED
+
+
+# ------------------------------------------------------------- never leave a vehicle worse off ----
+
+def test_lost_final_ack_but_complete_mission_is_kept_and_verified():
+    """Every attempt's final ACK is lost, yet the vehicle stored the whole mission: a download
+    shows it, so it is reported verified and never wiped by a restore."""
+    old = items(4)
+    clock, net, vs = fleet(autopilot=3, initial=old)
+    vs[2].drop_final_ack = True
+    ms = missions(12)
+    reps = run(net, ms, clock)
+    r = reps[2]
+    assert r.ok and r.verified and r.holds is Holds.NEW_VERIFIED, r
+    assert "after: timeout" in r.message and r.restored is None
+    assert compare_items(ms[2].items, vs[2].stored, ardupilot=True) == []
+
+
+def test_refused_item_leaves_partial_mission_which_is_restored_and_checked():
+    old = tuple(MissionItem(**{**it.__dict__, "z": 77.0}) for it in items(6))
+    clock, net, vs = fleet(autopilot=3, initial=old)
+    ms = missions(12)
+    bad = list(ms[1].items)
+    bad[5] = MissionItem(**{**bad[5].__dict__, "command": 31999})  # ArduPilot keeps items 0..4
+    ms[1] = Mission(1, tuple(bad))
+    reps = run(net, ms, clock)
+    r = reps[1]
+    assert r.result is UploadResult.UNSUPPORTED and not r.ok
+    assert r.restored is True and r.holds is Holds.PREVIOUS_RESTORED, r
+    assert "restored and verified by download" in r.message
+    assert compare_items(old, vs[1].stored, ardupilot=True) == []
+    assert reps[2].holds is Holds.NEW_VERIFIED
+
+
+def test_refused_first_item_changes_nothing_and_no_restore_is_sent():
+    old = items(6)
+    clock, net, vs = fleet(autopilot=0, initial=old)  # a generic vehicle, not atomic
+    ms = missions(12)
+    ms[1] = Mission(1, (MissionItem(**{**ms[1].items[0].__dict__, "command": 31999}),)
+                    + ms[1].items[1:])
+    reps = run(net, ms, clock)
+    r = reps[1]
+    assert r.result is UploadResult.UNSUPPORTED
+    assert r.holds is Holds.PREVIOUS_VERIFIED and r.restored is None, r
+    assert compare_items(old, vs[1].stored) == []
+
+
+def test_empty_mission_clears_an_ardupilot_and_says_so():
+    clock, net, vs = fleet(autopilot=3, initial=items(5))
+    reps = run(net, {1: Mission(1, ())}, clock)
+    r = reps[1]
+    assert r.ok and r.holds is Holds.NOTHING and "mission was cleared" in r.message
+    assert vs[1].stored == []
+
+
+def test_cleared_ardupilot_download_gets_home_from_home_position():
+    clock, net, vs = fleet(autopilot=3)
+    vs[1].home = (-353632621, 1491652374, 584090)
+    job = VehicleJob(1, S, kind="download")
+    run_jobs({1: net}, {1: job}, clock=clock, wait=net.wait, max_seconds=60)
+    r = job.report
+    assert r.result.ok and r.items == ()
+    h = r.home
+    assert (h.seq, h.frame, h.command, h.x, h.y, h.z) == (0, 0, 16, -353632621, 1491652374, 584.09)
+
+
+class RejectingNet(FakeNet):
+    """Delivers the vehicle's frames as our parser would with a key they do not verify with."""
+
+    def __init__(self, clock, signed=True):
+        super().__init__(clock)
+        self.signed = signed
+
+    def poll(self):
+        out = []
+        for m in super().poll():
+            buf = bytearray(m.get_msgbuf())
+            if self.signed:
+                buf[2] |= 0x01
+            out.append(SignatureReject(bytes(buf)))
+        return out
+
+
+@pytest.mark.parametrize("signed,words", [(True, "bad signature: the vehicle signs with another key"),
+                                          (False, "does not sign its messages")])
+def test_signature_rejects_are_named_not_no_heartbeat(signed, words):
+    clock = FakeClock()
+    net = RejectingNet(clock, signed=signed)
+    net.add(FakeVehicle(1, net))
+    job = VehicleJob(1, S, mission=Mission(1, items(3)), signing=True)
+    run_jobs({1: net}, {1: job}, clock=clock, wait=net.wait, max_seconds=60)
+    r = job.report
+    assert r.result is UploadResult.SIGNING and words in r.message, r
+    assert r.holds is Holds.NOT_REACHED
+    assert r.seconds <= 2.0  # virtual time: one HEARTBEAT plus the grace, not the 5 s timeout
+
+
+def test_signing_vehicle_ignoring_our_unsigned_messages_is_named():
+    clock, net, vs = fleet(autopilot=3)
+    v = vs[1]
+    v.mav.signing.secret_key = bytes(range(32))
+    v.mav.signing.sign_outgoing = True
+    v.handle = lambda m, now: None  # requires signatures: answers nothing of ours
+    reps = run(net, missions(5), clock)
+    r = reps[1]
+    assert r.result is UploadResult.SIGNING and "give its key with --signing-key" in r.message, r
+    assert r.holds is Holds.NOT_REACHED and reps[2].ok
