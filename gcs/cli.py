@@ -1,4 +1,4 @@
-"""The ``gcs`` command: plan, export, upload, download, clear, fly, replay, sitl, demo.
+"""The ``gcs`` command: plan, export, upload, download, clear, setup-signing, fly, replay, sitl, demo.
 
 Each subcommand parses its arguments, calls library functions (``planner``, ``gcs.workflow``,
 ``gcs.uploader``, ``gcs.replay``, ``gcs.demo``) and turns their results into a printed table
