@@ -29,6 +29,29 @@ def _prob(text: str) -> float:
     return v
 
 
+def _vehicles(text: str):
+    """``plane``, ``copter`` or per vehicle ``1=copter,2=plane``."""
+    if "=" not in text:
+        if text not in ("plane", "copter"):
+            raise argparse.ArgumentTypeError(f"--vehicle wants plane or copter (or 1=copter,...), got {text!r}")
+        return text
+    out = {}
+    for part in text.split(","):
+        sid, _, kind = part.partition("=")
+        if not sid.strip().isdigit() or kind not in ("plane", "copter"):
+            raise argparse.ArgumentTypeError(f"--vehicle wants SYSID=plane|copter pairs, got {part!r}")
+        out[int(sid)] = kind
+    return out
+
+
+def _param(text: str) -> tuple[str, float]:
+    name, _, value = text.partition("=")
+    try:
+        return name.strip(), float(value)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"--param wants NAME=VALUE, got {text!r}") from None
+
+
 def build_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(
         prog="sitl-mock",
@@ -42,6 +65,15 @@ def build_parser() -> argparse.ArgumentParser:
     ap.add_argument("--port-per-vehicle", action="store_true",
                     help="one UDP port per vehicle instead of one shared router port")
     ap.add_argument("--personality", choices=("ardupilot", "px4"), default="ardupilot")
+    ap.add_argument("--vehicle", type=_vehicles, default="plane",
+                    help="ArduPilot vehicle type: plane (default) or copter, or per vehicle "
+                         "1=copter,2=plane")
+    ap.add_argument("--param", type=_param, action="append", default=[],
+                    help="ArduPilot parameter at boot, NAME=VALUE in ArduPilot's units "
+                         "(e.g. ANGLE_MAX=4500); repeatable")
+    ap.add_argument("--ready-s", type=float, default=0.0,
+                    help="ArduPilot: simulated s after the first client until arming is "
+                         "allowed (real SITL: about 40; default 0)")
     ap.add_argument("--loss", type=_prob, default=0.0, help="packet loss per direction (0..1)")
     ap.add_argument("--duplicate", type=_prob, default=0.0, help="duplication per direction")
     ap.add_argument("--reorder", type=_prob, default=0.0, help="reordering per direction")
@@ -49,8 +81,9 @@ def build_parser() -> argparse.ArgumentParser:
     ap.add_argument("--jitter-ms", type=float, default=0.0, help="latency jitter +- (ms)")
     ap.add_argument("--signing-key", default=None, help="32-byte MAVLink 2 signing key as 64 hex digits")
     ap.add_argument("--capacity", type=int, default=1000, help="items per mission type")
-    ap.add_argument("--boot-no-space-s", type=float, default=0.0,
-                    help="ArduPilot: answer NO_SPACE for this many seconds after boot")
+    ap.add_argument("--boot-no-space-s", type=float, default=None,
+                    help="ArduPilot: answer NO_SPACE for this many simulated seconds after the "
+                         "first client (default 1.6, as real SITL; 0 = off)")
     ap.add_argument("--speedup", type=float, default=1.0, help="simulated seconds per wall second")
     ap.add_argument("--seed", type=int, default=0, help="seed of the fault generators")
     return ap
@@ -64,7 +97,8 @@ def main(argv=None) -> int:
         fleet = MockFleet(sysids=args.sysids, personality=args.personality, port=port,
                           port_per_vehicle=args.port_per_vehicle, capacity=args.capacity,
                           signing_key=args.signing_key, boot_no_space_s=args.boot_no_space_s,
-                          speedup=args.speedup, seed=args.seed)
+                          speedup=args.speedup, seed=args.seed, vehicle=args.vehicle,
+                          params=dict(args.param), ready_s=args.ready_s)
         fleet.start()
     except (ValueError, OSError) as exc:
         print(f"sitl-mock: error: {exc}", file=sys.stderr)

@@ -31,8 +31,9 @@ MSG_POS = m.MAVLINK_MSG_ID_GLOBAL_POSITION_INT
 MSG_CUR = m.MAVLINK_MSG_ID_MISSION_CURRENT
 MSG_HUD = m.MAVLINK_MSG_ID_VFR_HUD
 DEFAULT_RATES_HZ = {MSG_POS: 4.0, MSG_CUR: 1.0, MSG_HUD: 0.0}
-#: ArduPlane's stream rates from boot (MAVn_POSITION / EXT_STAT / EXTRA2 default 1 Hz).
-PLANE_RATES_HZ = {MSG_POS: 1.0, MSG_CUR: 1.0, MSG_HUD: 1.0}
+#: ArduPlane's stream rates from boot (MAVn_POSITION / EXT_STAT default 1 Hz; the real one also
+#: streams VFR_HUD and more, left out here: a sped-up mock would flood the ground side).
+PLANE_RATES_HZ = {MSG_POS: 1.0, MSG_CUR: 1.0, MSG_HUD: 0.0}  # VFR_HUD: on request only
 
 CAPABILITIES = (m.MAV_PROTOCOL_CAPABILITY_MISSION_INT | m.MAV_PROTOCOL_CAPABILITY_MAVLINK2
                 | m.MAV_PROTOCOL_CAPABILITY_MISSION_FENCE | m.MAV_PROTOCOL_CAPABILITY_MISSION_RALLY
@@ -298,12 +299,11 @@ class MockVehicle:
         return not self.p.is_ardupilot or self._since_contact() >= self.ready_s
 
     def _on_param(self, name: str, value: float) -> None:
+        """A PARAM_SET changed ``name``: limits derived from the parameters follow at once."""
         if self._derive_flight:
             self.flight_params = ardupilot_flight(self.p.vehicle, self.params,
                                                   self.flight_params.step_s)
             self.flight.params = self.flight_params
-        if name == "MAV_SYSID":
-            pass  # as on the real one, takes effect after a reboot (not modelled)
 
     def _setup_signing(self, msg) -> None:
         """SETUP_SIGNING: install the key (all zeros removes it); the first port still takes
