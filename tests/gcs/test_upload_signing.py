@@ -47,3 +47,69 @@ def test_signed_connection_only_readable_with_the_same_key():
         assert parsed_by(buf, KEY)[0].get_srcSystem() == 255
     finally:
         conn.close()
+
+
+class _FakeConn:
+    """A mavutil-like connection whose recv_msg replays what a keyed parser made of frames."""
+
+    def __init__(self, frames, key):
+        self.mav = mavlink2.MAVLink(None)
+        self.mav.signing.secret_key = key
+        self.mav.robust_parsing = True
+        self.queue = []
+        for f in frames:
+            self.queue += self.mav.parse_buffer(f) or []
+
+    def recv_msg(self):
+        return self.queue.pop(0) if self.queue else None
+
+
+def packed(msg, sysid=7, key=None, stamp=1):
+    mav = mavlink2.MAVLink(None, srcSystem=sysid, srcComponent=1)
+    if key is not None:
+        mav.signing.secret_key, mav.signing.sign_outgoing, mav.signing.timestamp = key, True, stamp
+    return bytes(msg.pack(mav))
+
+
+def test_link_turns_signature_failures_into_named_rejects():
+    from gcs.link import MavutilLink, frame_signed
+
+    hb = gcs_heartbeat()
+    wrong = packed(hb, key=bytes(32))
+    unsigned = packed(hb)
+    good = packed(hb, key=KEY, stamp=5)  # a later timestamp: the parser remembers the stream
+    assert frame_signed(wrong) and not frame_signed(unsigned)
+    out = MavutilLink(_FakeConn([wrong, unsigned, good], KEY)).poll()
+    assert [m.get_type() for m in out] == ["SIGNATURE_REJECT", "SIGNATURE_REJECT", "HEARTBEAT"]
+    assert (out[0].signed, out[0].get_srcSystem(), out[0].msgid) == (True, 7, 0)
+    assert out[1].signed is False and out[1].buf == unsigned
+
+
+def test_setup_signing_message_and_confirmation_by_signed_heartbeat():
+    from gcs.link import setup_signing_message
+    from gcs.signing_setup import SetupSigningOp, verifies_with
+    from gcs.uploader import UploadResult, UploadSettings
+
+    m = setup_signing_message(3, KEY, timestamp_10us=12345)
+    assert (m.target_system, bytes(m.secret_key), m.initial_timestamp) == (3, KEY, 12345)
+    assert setup_signing_message(3, KEY).initial_timestamp > 3 * 365 * 86400 * 100_000  # after 2018
+    assert verifies_with(packed(gcs_heartbeat(), key=KEY), KEY)
+    assert not verifies_with(packed(gcs_heartbeat(), key=bytes(32)), KEY)
+    assert not verifies_with(packed(gcs_heartbeat()), KEY)
+
+    op = SetupSigningOp(7, KEY, UploadSettings(min_retries=2))
+    out = op.start(0.0)
+    assert [x.get_type() for x in out] == ["SETUP_SIGNING"]
+    parser = mavlink2.MAVLink(None)
+    unsigned_hb = parser.parse_buffer(packed(gcs_heartbeat()))[0]
+    assert op.on_message(unsigned_hb, 0.5) == [] and not op.done  # the old, unsigned vehicle
+    signed_hb = parser.parse_buffer(packed(gcs_heartbeat(), key=KEY))[0]
+    op.on_message(signed_hb, 1.0)
+    assert op.done and op.result is UploadResult.ACCEPTED
+    never = SetupSigningOp(7, KEY, UploadSettings(min_retries=2))
+    t = 0.0
+    never.start(t)
+    while not never.done and t < 60:
+        t += 0.5
+        never.poll(t)
+    assert never.result is UploadResult.TIMEOUT and "3 SETUP_SIGNING" in never.message
