@@ -588,7 +588,8 @@ def cmd_sitl(args, out: _Out) -> int:
         raise _Fail(EXIT_VEHICLE, f"SITL sysid {dead[0].sysid} exited (code {dead[0].proc.returncode}): "
                     + dead[0].log_tail(2).replace("\n", " | "))
     except KeyboardInterrupt:
-        out.print("stopping SITL")
+        if not args.json:
+            out.print("stopping SITL")
         return EXIT_OK
     finally:
         fleet.stop()

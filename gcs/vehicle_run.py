@@ -361,6 +361,7 @@ class VehicleRun:
             rate = waited / (now - self.ready_t0_wall)  # the simulation's measured speed-up
         wall_cap = self.st.ready_timeout_s / max(rate, 1e-3) + self.st.wall_slack_s
         if waited > self.st.ready_timeout_s or now - self.phase_wall > wall_cap:
+            why = why or "armable, but the other vehicles' homes were never all confirmed"
             self.fail(f"not armable after {waited:.0f} s of its time ({now - self.phase_wall:.0f} s wall): {why}")
         if self.sample_wall is None and now - self.phase_wall > TELEMETRY_LOSS_S:
             self.fail(f"no GLOBAL_POSITION_INT within {TELEMETRY_LOSS_S:g} s of asking for it")
