@@ -245,3 +245,39 @@ def test_set_params_reports_a_clamped_value():
     probs = write_params({1: fake}, [1], infos, {1: {"WPNAV_SPEED_UP": 440.0}}, timeout_s=1.0)
     assert [str(p) for p in probs] == ["UAV 1: PARAM_SET WPNAV_SPEED_UP = 440 but the vehicle holds 300"]
     assert infos[1].params["WPNAV_SPEED_UP"] == 250.0  # not taken as set
+
+
+# --------------------------------------------------------------------------------------------
+# the command line against mock vehicles (real UDP on 127.0.0.1; the mock serves ArduPilot's
+# default parameters)
+
+
+def _gcs(capsys, *argv):
+    from gcs.cli import main
+
+    capsys.readouterr()
+    code = main([str(a) for a in argv])
+    got = capsys.readouterr()
+    return code, got.out, got.err
+
+
+def test_cli_refuses_before_upload_and_no_limit_check_skips(capsys):
+    from pathlib import Path
+
+    from sitl_mock.fleet import MockFleet
+
+    paper = Path(__file__).resolve().parents[2] / "missions" / "paper_scenario2"
+    with MockFleet(sysids=(1, 2, 3), vehicle="copter") as fleet:
+        code, out, err = _gcs(capsys, "upload", paper, "--connect", fleet.urls[1])
+        assert code == 1
+        lines = [ln for ln in err.splitlines() if ln.strip()]
+        assert len(lines) == 1 and lines[0].startswith("gcs upload: error: check failed, nothing uploaded: ")
+        assert "UAV 3: ANGLE_MAX = 3000 cdeg (30 deg) allows about 10.3 m/s but the plan flies 17.6 m/s" in lines[0]
+        assert sum(1 for ln in out.splitlines() if ln.startswith("UAV ")) == 6  # one line per problem
+        assert all(fleet.mission(s) == [] for s in (1, 2, 3))
+        code, out, err = _gcs(capsys, "upload", paper, "--connect", fleet.urls[1], "--no-limit-check")
+        assert code == 0, err
+        assert "vehicle limit check skipped (--no-limit-check)" in out
+        assert all(len(fleet.mission(s)) > 0 for s in (1, 2, 3))
+        code, out, err = _gcs(capsys, "upload", paper, "--connect", fleet.urls[1], "--no-limit-check", "--set-params")
+        assert code == 2 and "not allowed with argument" in err
