@@ -122,11 +122,11 @@ def _run(by_sysid, states: dict, timeout_s: float, clock: Callable[[], float], o
         wait_readable(links, min(0.05, max(0.0, t_end - clock())))
 
 
-def read_vehicles(connection, sysids, kinds=None, *, signing_key=None, timeout_s: float = 5.0,
+def read_vehicles(connection, sysids, *, signing_key=None, timeout_s: float = 5.0,
                   clock: Callable[[], float] = time.monotonic) -> dict[int, VehicleInfo]:
     """{sysid: VehicleInfo} of every vehicle: its HEARTBEAT type and the limit parameters of that
-    type heard within ``timeout_s`` (wall s, one wait for all).  ``kinds`` is unused by the
-    protocol (the vehicle's own type decides what is asked) and accepted for symmetry."""
+    type (the vehicle's own type decides what is asked) heard within ``timeout_s`` (wall s, one
+    wait for all).  ``connection`` as for :func:`gcs.uploader.upload_missions`."""
     links = _Links(connection, list(sysids), GCS_SYSID, GCS_COMPID, signing_key)
     states = {s: _Reader(s) for s in sysids}
 

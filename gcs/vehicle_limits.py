@@ -169,7 +169,8 @@ def mission_needs(mission: Mission, kind: str | None = None) -> Needs:
     hint = None
     prev = None
     for it in items:
-        if it.command == MAV.MAV_CMD_DO_CHANGE_SPEED and it.param2 > 0 and int(it.param1) in (0, 1):
+        if it.command == MAV.MAV_CMD_DO_CHANGE_SPEED and it.param2 > 0 and \
+                int(it.param1) in (MAV.SPEED_TYPE_AIRSPEED, MAV.SPEED_TYPE_GROUNDSPEED):
             speed = float(it.param2)
             hint = "plane" if int(it.param1) == MAV.SPEED_TYPE_AIRSPEED else "copter"
             if speed > top:
@@ -348,8 +349,7 @@ def check_vehicles(connection, missions: Mapping[int, Mission], scenario=None, *
         for v in scenario.vehicles:
             kinds[v.sysid] = v.type
     needs = {s: mission_needs(m, kinds.get(s)) for s, m in missions.items()}
-    read = read_vehicles(connection, list(missions), {s: n.kind for s, n in needs.items()},
-                         signing_key=signing_key, timeout_s=timeout_s)
+    read = read_vehicles(connection, list(missions), signing_key=signing_key, timeout_s=timeout_s)
     if infos is not None:
         infos.update(read)
     problems: list[Problem] = []
