@@ -56,7 +56,7 @@ def split_legs(p, max_km):
 def cause(msg: str) -> str:
     """A short class of a planner failure message."""
     for key, name in (("no free route", "no route"), ("no ant reached", "no route"), ("apart at t", "separation"),
-                      ("turn", "turn"), ("speed", "speed"), ("clearance", "clearance")):
+                      ("turn radius", "short leg"), ("turn", "turn"), ("speed", "speed"), ("clearance", "clearance")):
         if key in msg:
             return name
     return "other"
@@ -133,7 +133,7 @@ def main(argv=None):
     refs_out, rows = [], []
     for f in files:
         rows.append(run_scenario(f, seeds, use_bit, refs_out))
-    hdr = (f"{'scenario':20} {'uav':>3} {'success':>7} {'feasible':>8} {'mean r':>6} {'worst r':>7} {'cpu s':>6} {'max s':>6} "
+    hdr = (f"{'scenario':20} {'uav':>3} {'success':>7} {'feasible':>8} {'best r':>6} {'mean r':>6} {'worst r':>7} {'cpu s':>6} {'max s':>6} "
            f"{'BIT* ok':>7} {'BIT* r':>6} {'BIT* wr':>7} {'turns':>5} {'sep':>5}")
     print(hdr)
     allr, allb = [], []
@@ -143,7 +143,7 @@ def main(argv=None):
         allb += row["bit_ratio"]
         nb = len(row["bit_ratio"]) + len(row["bit_fail"])
         bok = f"{len(row['bit_ratio'])}/{nb}" if nb else "-"
-        print(f"{name:20} {n:>3} {f'{succ}/{len(seeds)}':>7} {pct(row['ok']):>8} {stat(row['ratio'], statistics.fmean):>6} "
+        print(f"{name:20} {n:>3} {f'{succ}/{len(seeds)}':>7} {pct(row['ok']):>8} {stat(row['ratio'], min):>6} {stat(row['ratio'], statistics.fmean):>6} "
               f"{stat(row['ratio'], max):>7} {statistics.fmean(row['cpu']):6.2f} {max(row['cpu']):6.2f} "
               f"{bok:>7} {stat(row['bit_ratio'], statistics.fmean):>6} "
               f"{stat(row['bit_ratio'], max):>7} {pct(row['bit_turn_ok']):>5} {pct(row['bit_sep_ok']):>5}")

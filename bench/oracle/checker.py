@@ -280,6 +280,6 @@ def check_plan(scenario, result, *, skip=()) -> list[str]:
     if len(result.vehicles) > 1 and "separation" not in skip:
         ids = [vp.sysid for vp in result.vehicles]
         _, _, br = separation(scenario, [vp.path_km for vp in result.vehicles], [vp.speed_m_s for vp in result.vehicles])
-        out.extend(f"UAVs {ids[i]} and {ids[j]}: {1000 * d:.0f} m apart at t = {t:.1f} s, d_ss = {1000 * n:.0f} m"
-                   for i, j, t, d, n in br)
+        out.extend(f"UAVs {ids[i]} and {ids[j]}: {1000 * d:.2f} m apart at t = {t:.2f} s, d_ss = {1000 * n:.0f} m "
+                   f"({1000 * (n - d):.2f} m short)" for i, j, t, d, n in br)
     return out

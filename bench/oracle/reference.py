@@ -35,6 +35,7 @@ from .checker import FreeSpace, check_path
 MARGIN_KM = 0.0005  # 0.5 m inside every limit while searching, so the 5 m check cannot find a breach
 STEP_KM = 0.02
 LIFT_KM = 0.001
+STOP_KM = 1e-5  # a sweep that gains under 1 cm ends the relaxation of a level
 
 
 @dataclass(frozen=True)
@@ -221,7 +222,7 @@ def _relax(sp, v, p, sweeps=400):
                     break
             p[i] = best
         L = float(np.linalg.norm(np.diff(p, axis=0), axis=1).sum())
-        if last - L < 1e-5:  # 1 cm per sweep
+        if last - L < STOP_KM:
             break
         last = L
     return p
