@@ -25,6 +25,13 @@ to the point and descends at the sink-rate limit, then disarms; NAV_RETURN_TO_LA
 and loiters; DO_JUMP (param1 seq, param2 repeats) and DO_SET_HOME act at once.  After the last
 item the vehicle loiters where it is.  Terrain frames are flown as relative to home (the mock has
 no terrain model).
+
+That is the "generic" model (``FlightParams.kind``).  :func:`sitl_mock.limits.ardupilot_flight` gives the limits of
+an ArduPilot vehicle from its parameters, with two more kinds measured on real SITL: "copter"
+(top speed from ANGLE_MAX whatever DO_CHANGE_SPEED asks, straight 3-D legs slowed to the climb /
+descent limits, hover at the end and at loiters) and "plane" (airspeed within its limits,
+DO_CHANGE_SPEED rules of ArduPlane, an L1-like turn-rate cap, take-off along the heading, no
+MISSION_ITEM_REACHED / completion for LOITER_UNLIM).
 """
 from __future__ import annotations
 
@@ -83,51 +90,6 @@ class FlightParams:
         if math.isfinite(self.turn_rate_cap_rad_s):
             r = max(r, speed_mps / self.turn_rate_cap_rad_s)
         return r
-
-
-#: ArduCopter top horizontal speed (m/s) against ANGLE_MAX (deg), flown on this repository's
-#: SITL with default parameters and DO_CHANGE_SPEED 20-25 m/s (GLOBAL_POSITION_INT).
-COPTER_TOP_SPEED = ((30.0, 11.0), (45.0, 16.9), (60.0, 18.6))
-
-
-def copter_top_speed_mps(angle_max_deg: float) -> float:
-    """Top speed (m/s) at a lean limit (deg): the measured table, linear between its points,
-    scaled by sqrt(tan) outside it (drag ~ v^2)."""
-    pts = COPTER_TOP_SPEED
-    a = float(angle_max_deg)
-    if a <= pts[0][0] or a >= pts[-1][0]:
-        ref_a, ref_v = pts[0] if a <= pts[0][0] else pts[-1]
-        a = min(max(a, 1.0), 80.0)
-        return ref_v * math.sqrt(math.tan(math.radians(a)) / math.tan(math.radians(ref_a)))
-    for (a0, v0), (a1, v1) in zip(pts, pts[1:]):
-        if a0 <= a <= a1:
-            return v0 + (v1 - v0) * (a - a0) / (a1 - a0)
-    return pts[-1][1]
-
-
-def ardupilot_flight(vehicle: str, params, step_s: float = 0.1) -> FlightParams:
-    """Flight limits of an ArduPilot ``vehicle`` ("copter" / "plane") from its parameters
-    (``params[name]`` in ArduPilot's units, see :mod:`sitl_mock.params`)."""
-    if vehicle == "copter":
-        top = copter_top_speed_mps(params["ANGLE_MAX"] / 100.0)
-        return FlightParams(
-            cruise_speed_mps=min(params["WPNAV_SPEED"] / 100.0, top), max_bank_deg=80.0,
-            climb_rate_mps=params["WPNAV_SPEED_UP"] / 100.0,
-            sink_rate_mps=params["WPNAV_SPEED_DN"] / 100.0,
-            acceptance_radius_m=max(params["WPNAV_RADIUS"] / 100.0, 0.05), loiter_radius_m=10.0,
-            step_s=step_s, kind="copter", max_speed_mps=top,
-            land_speed_mps=params["LAND_SPEED"] / 100.0)
-    lo, hi = params["AIRSPEED_MIN"], params["AIRSPEED_MAX"]
-    cruise = min(max(params["AIRSPEED_CRUISE"], lo), hi)
-    l1 = params["NAVL1_PERIOD"] * params["NAVL1_DAMPING"]
-    return FlightParams(
-        cruise_speed_mps=cruise, max_bank_deg=params["ROLL_LIMIT_DEG"],
-        climb_rate_mps=params["TECS_CLMB_MAX"], sink_rate_mps=params["TECS_SINK_MAX"],
-        acceptance_radius_m=max(params["WP_RADIUS"], 1.0),
-        loiter_radius_m=max(abs(params["WP_LOITER_RAD"]), 1.0), step_s=step_s, kind="plane",
-        min_speed_mps=lo, max_speed_mps=hi,
-        turn_rate_cap_rad_s=math.pi / l1 if l1 > 0 else math.inf,
-        takeoff_climb_mps=cruise * math.sin(math.radians(params["PTCH_LIM_MAX_DEG"])))
 
 
 @dataclass

@@ -21,11 +21,14 @@ from typing import Callable
 
 from . import ardupilot as ap
 from ._mav import MAVLink, mavlink2 as m, signing_timestamp_now
-from .flight import Flight, FlightParams, ardupilot_flight
+from .flight import Flight, FlightParams
+from .limits import ardupilot_flight
 from .mission import MISSION, Item, MissionServer
 from .params import ParamServer
 from .personality import Personality
 from .signing import SigningGuard
+from .telemetry import TelemetryMixin
+from .ardupilot_vehicle import ArduPilotMixin
 
 MSG_POS = m.MAVLINK_MSG_ID_GLOBAL_POSITION_INT
 MSG_CUR = m.MAVLINK_MSG_ID_MISSION_CURRENT
@@ -35,9 +38,6 @@ DEFAULT_RATES_HZ = {MSG_POS: 4.0, MSG_CUR: 1.0, MSG_HUD: 0.0}
 #: streams VFR_HUD and more, left out here: a sped-up mock would flood the ground side).
 PLANE_RATES_HZ = {MSG_POS: 1.0, MSG_CUR: 1.0, MSG_HUD: 0.0}  # VFR_HUD: on request only
 
-CAPABILITIES = (m.MAV_PROTOCOL_CAPABILITY_MISSION_INT | m.MAV_PROTOCOL_CAPABILITY_MAVLINK2
-                | m.MAV_PROTOCOL_CAPABILITY_MISSION_FENCE | m.MAV_PROTOCOL_CAPABILITY_MISSION_RALLY
-                | m.MAV_PROTOCOL_CAPABILITY_COMMAND_INT)
 FORCE_DISARM_MAGIC = 21196
 
 
@@ -73,7 +73,7 @@ class _Writer:
         self.emit(bytes(buf))
 
 
-class MockVehicle:
+class MockVehicle(TelemetryMixin, ArduPilotMixin):
     """A vehicle with system ID ``sysid`` (component 1).
 
     personality: ArduPilot or PX4 wire behaviour; capacity: items per mission type;
@@ -181,76 +181,6 @@ class MockVehicle:
         """Simulated milliseconds since boot of the current flight state."""
         return int(round(self.sim_s * 1000.0))
 
-    def heartbeat(self):
-        """The HEARTBEAT message of the current state (fixed wing; armed flag; custom mode)."""
-        if self.p.is_ardupilot:
-            base = ap.base_mode(self.p.vehicle, self.mode, self.armed)
-        else:
-            base = m.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED
-            if self.armed:
-                base |= m.MAV_MODE_FLAG_SAFETY_ARMED
-            if self.mode == "AUTO":
-                base |= m.MAV_MODE_FLAG_AUTO_ENABLED | m.MAV_MODE_FLAG_GUIDED_ENABLED \
-                    | m.MAV_MODE_FLAG_STABILIZE_ENABLED
-        status = m.MAV_STATE_ACTIVE if self.armed else m.MAV_STATE_STANDBY
-        if self.p.is_ardupilot:  # ArduPilot: ACTIVE only in the air
-            status = m.MAV_STATE_ACTIVE if self.armed and self.flight.airborne \
-                else m.MAV_STATE_STANDBY
-        return m.MAVLink_heartbeat_message(self.p.mav_type, self.p.autopilot, base,
-                                           self.p.custom_mode(self.mode), status, 3)
-
-    def autopilot_version(self):
-        """AUTOPILOT_VERSION with MISSION_INT, MAVLINK2, FENCE, RALLY and COMMAND_INT."""
-        ver = (4 << 24 | 6 << 16 | 0 << 8 | 255) if self.p.name == "ardupilot" \
-            else (1 << 24 | 15 << 16 | 0 << 8 | 255)
-        return m.MAVLink_autopilot_version_message(
-            CAPABILITIES, ver, 0, 0, 0, [0] * 8, [0] * 8, [0] * 8, 0x1209, 0x5741,
-            0x4D4F434B00000000 | self.sysid, [0] * 18)
-
-    def global_position_int(self):
-        """GLOBAL_POSITION_INT of the current flight state (degE7, mm, cm/s NED, cdeg)."""
-        f = self.flight
-        lat, lon, alt = f.geodetic()
-        vn = f.speed_mps * math.cos(f.heading_rad)
-        ve = f.speed_mps * math.sin(f.heading_rad)
-        hdg = int(round(math.degrees(f.heading_rad) * 100)) % 36000
-        return m.MAVLink_global_position_int_message(
-            self.time_boot_ms(), round(lat * 1e7), round(lon * 1e7), round(alt * 1000),
-            round((alt - self.home[2]) * 1000), round(vn * 100), round(ve * 100),
-            round(-f.vz_mps * 100), hdg)
-
-    def vfr_hud(self):
-        """VFR_HUD: speeds m/s (the mock has no wind: airspeed = ground speed), heading deg,
-        altitude m AMSL, climb m/s."""
-        f = self.flight
-        _, _, alt = f.geodetic()
-        hdg = int(round(math.degrees(f.heading_rad))) % 360
-        thr = 0 if not self.armed else 50
-        return m.MAVLink_vfr_hud_message(f.speed_mps, f.speed_mps, hdg, thr, alt, f.vz_mps)
-
-    def mission_current(self):
-        """MISSION_CURRENT: seq, total items, mission_state, mission_mode."""
-        n = len(self.mission.store[MISSION])
-        total = ap.mission_total(n) if self.p.is_ardupilot else n
-        if n == 0:
-            state = m.MISSION_STATE_NO_MISSION
-        elif self.flight.complete and self.flight.items:
-            state = m.MISSION_STATE_COMPLETE
-        elif self.flight.active:
-            state = m.MISSION_STATE_ACTIVE
-        elif self.flight.items:
-            state = m.MISSION_STATE_PAUSED
-        else:
-            state = m.MISSION_STATE_NOT_STARTED
-        return m.MAVLink_mission_current_message(self.mission.current_seq, total, state,
-                                                 1 if self.mode == "AUTO" else 0)
-
-    def home_position(self):
-        """HOME_POSITION (degE7, mm AMSL)."""
-        lat, lon, alt = self._home_int()
-        return m.MAVLink_home_position_message(lat, lon, round(alt * 1000), 0, 0, 0,
-                                               [1, 0, 0, 0], 0, 0, 0, 0)
-
     # --- receiving -----------------------------------------------------------------------
     def receive(self, data: bytes, now: float, port: int = 0) -> None:
         """Handle one datagram from the ground side (after the from_gcs faults); ``port`` 0 is
@@ -282,44 +212,6 @@ class MockVehicle:
                 continue
             self.received += 1
             self._dispatch(msg, now)
-
-    def _first_contact(self, now: float) -> None:
-        """The first client message: ArduPilot SITL boots then, so its boot window starts."""
-        self.contact_sim_s = self.sim_s
-        if self.p.is_ardupilot and self.p.boot_no_space_s > 0:
-            self.mission.open_boot_window(now, self.p.boot_no_space_s / self.speedup,
-                                          self.p.boot_silent_s / self.speedup)
-
-    def _since_contact(self) -> float:
-        return -1.0 if self.contact_sim_s is None else self.sim_s - self.contact_sim_s
-
-    @property
-    def ready(self) -> bool:
-        """ArduPilot: the simulated GPS / EKF allow arming (``ready_s`` after first contact)."""
-        return not self.p.is_ardupilot or self._since_contact() >= self.ready_s
-
-    def _on_param(self, name: str, value: float) -> None:
-        """A PARAM_SET changed ``name``: limits derived from the parameters follow at once."""
-        if self._derive_flight:
-            self.flight_params = ardupilot_flight(self.p.vehicle, self.params,
-                                                  self.flight_params.step_s)
-            self.flight.params = self.flight_params
-
-    def _setup_signing(self, msg) -> None:
-        """SETUP_SIGNING: install the key (all zeros removes it); the first port still takes
-        unsigned messages, as ArduPilot's channel 0 does."""
-        key = bytes(msg.secret_key)
-        if not any(key):
-            self.guard = None
-            self.tx.signing.sign_outgoing = False
-            return
-        self.guard = SigningGuard(key)
-        self.unsigned_port0 = True
-        self.tx.signing.secret_key = key
-        self.tx.signing.sign_outgoing = True
-        self.tx.signing.link_id = 0
-        self.tx.signing.timestamp = max(int(msg.initial_timestamp),
-                                        signing_timestamp_now(time.time()))
 
     def _dispatch(self, msg, now: float) -> None:
         src = (msg.get_srcSystem(), msg.get_srcComponent())
@@ -356,31 +248,37 @@ class MockVehicle:
     def _ack(self, src, command: int, result: int) -> None:
         self.send(m.MAVLink_command_ack_message(command, result, 0, 0, src[0], src[1]))
 
+    def _arm_disarm(self, src, p: list) -> None:
+        """MAV_CMD_COMPONENT_ARM_DISARM: ArduPilot refuses arming until ready and (Copter) in
+        modes that may not arm; disarming in the air needs the force magic (param2)."""
+        cmd = m.MAV_CMD_COMPONENT_ARM_DISARM
+        if p[0] >= 0.5:
+            why = ap.arm_refusal(self.p.vehicle, self.mode, self.ready) \
+                if self.p.is_ardupilot and not self.armed else None
+            if why is not None:
+                self.statustext(m.MAV_SEVERITY_CRITICAL, why)
+                self._ack(src, cmd, m.MAV_RESULT_FAILED)
+                return
+            self.armed = True
+            self._ack(src, cmd, m.MAV_RESULT_ACCEPTED)
+            if self.p.is_ardupilot:
+                self.mission.write_home()
+            if self.mode == "AUTO" and not self._copter:
+                self._start_mission(None)
+        else:
+            if self.flight.airborne and int(p[1]) != FORCE_DISARM_MAGIC:
+                self._ack(src, cmd, m.MAV_RESULT_DENIED)
+                return
+            self.armed = False
+            self.flight.stop()
+            self.flight.airborne = False
+            self.flight.speed_mps = 0.0
+            self._ack(src, cmd, m.MAV_RESULT_ACCEPTED)
+
     def _command(self, src, cmd: int, p: list, now: float) -> None:
         A = m.MAV_RESULT_ACCEPTED
         if cmd == m.MAV_CMD_COMPONENT_ARM_DISARM:
-            if p[0] >= 0.5:
-                why = ap.arm_refusal(self.p.vehicle, self.mode, self.ready) \
-                    if self.p.is_ardupilot and not self.armed else None
-                if why is not None:
-                    self.statustext(m.MAV_SEVERITY_CRITICAL, why)
-                    self._ack(src, cmd, m.MAV_RESULT_FAILED)
-                    return
-                self.armed = True
-                self._ack(src, cmd, A)
-                if self.p.is_ardupilot:
-                    self.mission.write_home()
-                if self.mode == "AUTO" and not self._copter:
-                    self._start_mission(None)
-            else:
-                if self.flight.airborne and int(p[1]) != FORCE_DISARM_MAGIC:
-                    self._ack(src, cmd, m.MAV_RESULT_DENIED)
-                    return
-                self.armed = False
-                self.flight.stop()
-                self.flight.airborne = False
-                self.flight.speed_mps = 0.0
-                self._ack(src, cmd, A)
+            self._arm_disarm(src, p)
         elif cmd == m.MAV_CMD_MISSION_START:
             if not self.armed or not self.mission.store[MISSION]:
                 self._ack(src, cmd, m.MAV_RESULT_DENIED)
@@ -477,10 +375,6 @@ class MockVehicle:
         self._flown_items = self.flight.items
         self._handle_events(events)
 
-    @property
-    def _copter(self) -> bool:
-        return self.p.is_ardupilot and self.p.vehicle == "copter"
-
     def _set_mode(self, name: str) -> None:
         prev = self.mode
         self.mode = name
@@ -530,16 +424,6 @@ class MockVehicle:
             elif ev.kind == "landed":
                 self.armed = False
                 self.statustext(m.MAV_SEVERITY_INFO, "Landed, disarmed")
-
-    def _reached_sent(self, ev) -> bool:
-        """ArduPilot reports executed DO_CHANGE_SPEED items but not the take-off; PX4 reports
-        nav items only."""
-        items = self.flight.items
-        cmd = items[ev.seq].command if 0 <= ev.seq < len(items) else None
-        if self.p.is_ardupilot:
-            return cmd != m.MAV_CMD_NAV_TAKEOFF and (ev.kind == "reached"
-                                                     or cmd == m.MAV_CMD_DO_CHANGE_SPEED)
-        return ev.kind == "reached"
 
     def _record(self) -> None:
         f = self.flight

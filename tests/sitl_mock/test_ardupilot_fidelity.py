@@ -8,8 +8,9 @@ import pytest
 
 from sitl_mock import ARDUPILOT, Item, MockVehicle
 from sitl_mock._mav import MAVLink, mavlink2 as m, signing_timestamp_now
-from sitl_mock.flight import Flight, ardupilot_flight, copter_top_speed_mps
-from sitl_mock.mission import ardupilot_stored
+from sitl_mock.flight import Flight
+from sitl_mock.limits import ardupilot_flight, copter_top_speed_mps
+from sitl_mock.storage import ardupilot_stored
 from sitl_mock.params import ParamServer
 from sitl_mock.personality import with_vehicle
 

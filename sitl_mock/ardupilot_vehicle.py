@@ -1,0 +1,68 @@
+"""The ArduPilot-only parts of a mock vehicle (a mixin of MockVehicle), as measured on real SITL:
+the boot window and GPS / EKF readiness counted from the first client message (SITL boots when
+its first client connects), parameter changes re-deriving the flight limits, SETUP_SIGNING, and
+which items get a MISSION_ITEM_REACHED.
+"""
+from __future__ import annotations
+
+import time
+
+from ._mav import mavlink2 as m, signing_timestamp_now
+from .limits import ardupilot_flight
+from .signing import SigningGuard
+
+
+class ArduPilotMixin:
+    """Needs the vehicle's p, sim_s, contact_sim_s, speedup, mission, params, flight, tx, guard."""
+
+    def _first_contact(self, now: float) -> None:
+        """The first client message: ArduPilot SITL boots then, so its boot window starts."""
+        self.contact_sim_s = self.sim_s
+        if self.p.is_ardupilot and self.p.boot_no_space_s > 0:
+            self.mission.open_boot_window(now, self.p.boot_no_space_s / self.speedup,
+                                          self.p.boot_silent_s / self.speedup)
+
+    def _since_contact(self) -> float:
+        return -1.0 if self.contact_sim_s is None else self.sim_s - self.contact_sim_s
+
+    @property
+    def ready(self) -> bool:
+        """ArduPilot: the simulated GPS / EKF allow arming (``ready_s`` after first contact)."""
+        return not self.p.is_ardupilot or self._since_contact() >= self.ready_s
+
+    def _on_param(self, name: str, value: float) -> None:
+        """A PARAM_SET changed ``name``: limits derived from the parameters follow at once."""
+        if self._derive_flight:
+            self.flight_params = ardupilot_flight(self.p.vehicle, self.params,
+                                                  self.flight_params.step_s)
+            self.flight.params = self.flight_params
+
+    def _setup_signing(self, msg) -> None:
+        """SETUP_SIGNING: install the key (all zeros removes it); the first port still takes
+        unsigned messages, as ArduPilot's channel 0 does."""
+        key = bytes(msg.secret_key)
+        if not any(key):
+            self.guard = None
+            self.tx.signing.sign_outgoing = False
+            return
+        self.guard = SigningGuard(key)
+        self.unsigned_port0 = True
+        self.tx.signing.secret_key = key
+        self.tx.signing.sign_outgoing = True
+        self.tx.signing.link_id = 0
+        self.tx.signing.timestamp = max(int(msg.initial_timestamp),
+                                        signing_timestamp_now(time.time()))
+
+    @property
+    def _copter(self) -> bool:
+        return self.p.is_ardupilot and self.p.vehicle == "copter"
+
+    def _reached_sent(self, ev) -> bool:
+        """ArduPilot reports executed DO_CHANGE_SPEED items but not the take-off; PX4 reports
+        nav items only."""
+        items = self.flight.items
+        cmd = items[ev.seq].command if 0 <= ev.seq < len(items) else None
+        if self.p.is_ardupilot:
+            return cmd != m.MAV_CMD_NAV_TAKEOFF and (ev.kind == "reached"
+                                                     or cmd == m.MAV_CMD_DO_CHANGE_SPEED)
+        return ev.kind == "reached"
