@@ -1,4 +1,8 @@
-"""sitl_mock: honest mock MAVLink 2 vehicles (ArduPilot- or PX4-like) for tests and demos.
+"""sitl_mock: honest mock MAVLink 2 vehicles (ArduPlane-, ArduCopter- or PX4-like) for tests and demos.
+
+The ArduPilot vehicles reproduce what real ArduPilot SITL was measured to do (parameters, stored
+form of missions, boot window, telemetry, arming, flight limits); tests/sitl/test_contract_*.py
+hold the mock and the real SITL to the same assertions.
 
 Imports only pymavlink (and pymap3d/numpy for flight geodesy), never ``planner`` or ``gcs``.
 
@@ -10,13 +14,16 @@ from ._mav import MissionAckOpaque, MissionCountOpaque, opaque_id_of
 from .faults import FaultSettings
 from .fleet import DEFAULT_HOME, MockFleet, default_home
 from .flight import FlightParams
+from .limits import ardupilot_flight, copter_top_speed_mps
 from .mission import FENCE, MISSION, RALLY, Item, MissionServer, mission_crc32
-from .personality import ARDUPILOT, PX4, Personality, get_personality
+from .params import ParamServer
+from .personality import ARDUPILOT, PX4, Personality, get_personality, with_vehicle
 from .vehicle import MockVehicle, TrackSample
 
 __all__ = [
     "MockFleet", "FaultSettings", "FlightParams", "Item", "MissionServer", "MockVehicle",
     "TrackSample", "Personality", "ARDUPILOT", "PX4", "get_personality", "MISSION", "FENCE",
     "RALLY", "mission_crc32", "opaque_id_of", "MissionAckOpaque", "MissionCountOpaque",
-    "DEFAULT_HOME", "default_home",
+    "DEFAULT_HOME", "default_home", "ParamServer", "with_vehicle", "ardupilot_flight",
+    "copter_top_speed_mps",
 ]

@@ -146,3 +146,27 @@ def test_plane_flies_within_its_limits(fresh, source):
     last = cur[-1]
     assert (last.seq, last.total, last.mission_state, last.mission_mode) == \
         (5, 5, M.MISSION_STATE_ACTIVE, 1)
+
+
+@pytest.mark.parametrize("source", ["mock", "sitl"])
+@pytest.mark.parametrize("param,value,asked,lo,hi,sim_s", [
+    ("ANGLE_MAX", 4500, 25.0, 15.0, 17.5, 80.0),  # SITL measured 16.9 m/s at 45 deg
+    ("WPNAV_SPEED", 500, None, 4.7, 5.3, 150.0),  # no DO_CHANGE_SPEED: WPNAV_SPEED, cm/s
+])
+def test_copter_speed_follows_its_parameters(fresh, source, param, value, asked, lo, hi, sim_s):
+    b = fresh(f"{source}-copter", **MOCK)
+    far = ll(600.0, 0.0)
+    items = [item(0, M.MAV_CMD_NAV_WAYPOINT, M.MAV_FRAME_GLOBAL_INT, lat=CMAC[0], lon=CMAC[1],
+                  alt=CMAC[2]),
+             item(1, M.MAV_CMD_NAV_TAKEOFF, R, lat=CMAC[0], lon=CMAC[1], alt=20.0)]
+    if asked is not None:
+        items.append(item(2, M.MAV_CMD_DO_CHANGE_SPEED, M.MAV_FRAME_MISSION,
+                          p=(1.0, asked, -1.0, 0.0)))
+    items.append(item(len(items), M.MAV_CMD_NAV_WAYPOINT, R, lat=far[0], lon=far[1], alt=20.0))
+    with ContractClient(b.urls[0], 1) as c:
+        assert c.wait_heartbeat() is not None
+        ptype = M.MAV_PARAM_TYPE_INT16 if param == "ANGLE_MAX" else M.MAV_PARAM_TYPE_REAL32
+        echo = c.param_set(param, value, ptype)
+        assert echo is not None and echo.param_value == value
+        rows, _, _, _ = fly(c, items, "copter", sim_s=sim_s)
+    assert lo <= rows[:, 4].max() <= hi
