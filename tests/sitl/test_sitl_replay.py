@@ -70,6 +70,7 @@ def _replay(kind, scenario_file, tmp_path):
     return doc
 
 
+@pytest.mark.timeout(900)  # a whole flight: ~60-100 s wall at 20x, more on a loaded machine
 @pytest.mark.xfail(strict=True, reason=(
     "known, not hidden: ArduPlane SITL flies its DO_CHANGE_SPEED airspeed as an equivalent airspeed, "
     "so at 1.0-1.75 km AMSL its ground speed is 1.13-1.19 x the plan's (measured with VFR_HUD: 20.7 m/s "
@@ -82,6 +83,7 @@ def test_replay_three_planes_paper_scenario2(tmp_path):
     assert all(u["verified"] for u in doc["uploads"])
 
 
+@pytest.mark.timeout(900)  # 3300 s of flight: ~180 s wall at 20x, more on a loaded machine
 def test_replay_three_copters_paper_scenario2_copter(tmp_path):
     doc = _replay("copter", "paper_scenario2_copter.toml", tmp_path)
     assert all(u["verified"] for u in doc["uploads"])
