@@ -18,8 +18,10 @@
    them is reported (``turns_ok``).  Separation is ignored (one vehicle alone).
 
 The length is an upper estimate of the single-vehicle optimum without the turn limit (the path
-is feasible, so no shorter than that optimum; the polish leaves it within a fraction of a percent
-of the taut path of its homotopy class).
+is feasible, so no shorter than that optimum).  Its excess over the taut path of its homotopy
+class: 0.6 % around a 0.3 km cylinder (tests/planner/test_oracle_checker.py); on the hard set a
+finer polish (0.25 and 0.125 km legs) shortens it by at most 0.06 % (measured on
+dense_cross_30x20 and nofly_three).
 """
 from __future__ import annotations
 

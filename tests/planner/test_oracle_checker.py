@@ -156,3 +156,20 @@ def test_oracle_imports_nothing_from_planner():
             mods = [a.name for n in ast.walk(tree) if isinstance(n, ast.Import) for a in n.names]
             mods += [n.module or "" for n in ast.walk(tree) if isinstance(n, ast.ImportFrom)]
             assert not [m for m in mods if m.split(".")[0] == "planner"], name
+
+
+def test_reference_goes_around_a_wall_and_is_verified():
+    from oracle.reference import reference
+
+    # a no-fly wall up to the ceiling from y = 0 to 4.5 km at x = 3: the route must pass north of it
+    sc = scenario(no_fly=[{"x_km": 3.0, "y_km": y, "radius_km": 0.3, "top_km": 1.0} for y in np.arange(0.0, 4.6, 0.3)],
+                  terrain={"kind": "peaks", "peaks": [{"x_km": 3.0, "y_km": 3.0, "height_km": 0.0, "sx_km": 1.0, "sy_km": 1.0}]})
+    v = sc.vehicles[0]
+    r = reference(sc, v)
+    assert r.violations == () and checker.check_path(sc, v, r.path_km, skip=("turn", "fillet")) == []
+    # the taut route: tangent from (0, 1) to the last cylinder (centre (3, 4.5), r 0.3), 106.26 deg of
+    # arc over its top, tangent down to (6, 1)
+    d = np.hypot(3.0, 3.5)
+    taut = 2 * np.sqrt(d**2 - 0.09) + 0.3 * (np.pi + 2 * np.arctan2(3.5, 3.0) - 2 * np.arccos(0.3 / d))
+    assert taut <= r.length_km <= taut * 1.01  # 0.6 % over it: 0.5 km legs around a 0.3 km radius
+    assert r.path_km[:, 1].max() > 4.5
