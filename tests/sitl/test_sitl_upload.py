@@ -219,3 +219,25 @@ def test_signing_setup_then_signed_upload_and_named_errors(sitl_fleet, capsys, t
     assert "[holds: unchanged (not reached)]" in line
     got = raw_download(v.serial_url(2), 1, key=KEY)  # still the first mission
     assert ardupilot_diffs(file_items(f), got) == []
+
+
+def test_refused_item_leaves_the_previous_mission_restored(copters, capsys, tmp_path):
+    """ArduPilot writes items as they arrive: a refused item (altitude beyond its 83 km
+    limit: MAV_MISSION_INVALID_PARAM7) leaves a partial mission, which is replaced by the
+    previous one and checked by download."""
+    prev = COPTER_FILES / "uav1.waypoints"
+    code, doc, err = gcs(capsys, "upload", prev, "--connect", copters.urls[0])
+    assert code == 0, err
+    lines = (COPTER_FILES / "uav2.waypoints").read_text().splitlines()
+    n = len(lines) - 1
+    lines.append(f"{n}\t0\t3\t16\t0\t0\t0\t0\t-35.3\t149.2\t90000\t1")
+    (tmp_path / "uav1.waypoints").write_text("\n".join(lines) + "\n")
+    code, doc, err = gcs(capsys, "upload", tmp_path / "uav1.waypoints", "--connect", copters.urls[0],
+                         "--no-limit-check")
+    assert code == 3
+    v = doc["vehicles"][0]
+    assert v["result"] == "invalid" and v["restored"] is True, v
+    assert v["holds"] == "previous mission (restored, verified)", v
+    assert "[holds: previous mission (restored, verified)]" in err
+    got = raw_download(copters.by_sysid(1).serial_url(2), 1)
+    assert len(got) == len(file_items(prev)) and ardupilot_diffs(file_items(prev), got) == []
