@@ -93,7 +93,8 @@ class MockFleet:
     speedup: simulated seconds per wall second for flight.  seed: seeds all fault RNGs.
     homes: mapping sysid -> (lat_deg, lon_deg, alt_amsl_m).  flight: :class:`FlightParams`
     (None: an ArduPilot vehicle flies within the limits of its parameters, PX4 the defaults).
-    vehicle: ArduPilot vehicle type, "plane" (default) or "copter", or a mapping sysid -> type.
+    vehicle: ArduPilot vehicle type, "plane" or "copter", or a mapping sysid -> type (None:
+    the personality's, "plane" for ``"ardupilot"``).
     params: ArduPilot parameter values at boot, {name: value} for all vehicles or a mapping
     sysid -> {name: value} (names and units of :mod:`sitl_mock.params`).  ready_s / home_set_s:
     ArduPilot, simulated seconds after the first client message until arming is allowed (real
@@ -114,7 +115,7 @@ class MockFleet:
                  homes: Mapping | None = None, flight: FlightParams | None = None,
                  re_request_s: float | None = None, stall_s: float | None = None,
                  telemetry_on_request: bool | None = None, max_wall_rate_hz: float = 25.0,
-                 vehicle="plane", params: Mapping | None = None, ready_s: float = 0.0,
+                 vehicle=None, params: Mapping | None = None, ready_s: float = 0.0,
                  home_set_s: float = 0.0, serial_ports: int = 0):
         self.sysids = tuple(int(s) for s in sysids)
         if not self.sysids or len(set(self.sysids)) != len(self.sysids):
@@ -146,8 +147,8 @@ class MockFleet:
         for s in self.sysids:
             p = personality.get(s, "ardupilot") if isinstance(personality, Mapping) else personality
             p = get_personality(p) if isinstance(p, str) else p
-            kind = vehicle.get(s, "plane") if isinstance(vehicle, Mapping) else vehicle
-            p = with_vehicle(p, kind) if p.is_ardupilot or kind != "plane" else p
+            kind = vehicle.get(s) if isinstance(vehicle, Mapping) else vehicle
+            p = with_vehicle(p, kind) if p.is_ardupilot or kind not in (None, "plane") else p
             self.personalities[s] = p.updated(re_request_s=re_request_s, stall_s=stall_s,
                                               boot_no_space_s=boot_no_space_s,
                                               telemetry_on_request=telemetry_on_request)
