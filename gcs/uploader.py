@@ -1179,7 +1179,7 @@ class VehicleJob:
         if not self.touched and held is None:
             self.holds = Holds.NOTHING if self.backup == () else Holds.PREVIOUS_KEPT
             return self._fail("the vehicle kept its previous mission", now)
-        if self.atomic:
+        if self.atomic and held is None:  # (an accepted wrong mission replaced it all the same)
             self.holds = Holds.NOTHING if self.backup == () else Holds.PREVIOUS_KEPT
             return self._fail("atomic vehicle: previous mission kept", now)
         if self._silent(now):

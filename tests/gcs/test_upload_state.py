@@ -906,3 +906,18 @@ def test_signing_vehicle_ignoring_our_unsigned_messages_is_named():
     r = reps[1]
     assert r.result is UploadResult.SIGNING and "give its key with --signing-key" in r.message, r
     assert r.holds is Holds.NOT_REACHED and reps[2].ok
+
+
+def test_atomic_vehicle_that_accepted_a_wrong_mission_gets_the_previous_back():
+    """Atomic storage does not help once a wrong mission was ACCEPTED: it replaced the old."""
+    old = tuple(MissionItem(**{**it.__dict__, "z": 55.0}) for it in items(4))
+    clock, net, vs = fleet(autopilot=12, initial=old)
+    vs[1].corrupt = True
+
+    def hook(now):  # the three upload attempts are corrupted, the restore (4th COUNT) is not
+        vs[1].corrupt = vs[1].received_counts < 4
+    reps = run(net, missions(8), clock, hooks=[hook])
+    r = reps[1]
+    assert r.result is UploadResult.VERIFY_FAILED and r.restored is True, r
+    assert r.holds is Holds.PREVIOUS_RESTORED and compare_items(old, vs[1].stored) == []
+    assert r.differences and all(": z " in d for d in r.differences)
