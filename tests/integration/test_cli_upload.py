@@ -188,3 +188,23 @@ def test_fly_via_subprocess_unreachable(tmp_path):
                                     f"within 1 s{nobody}; UAV 2: no vehicle: no HEARTBEAT from system 2 within 1 s"
                                     f"{nobody}; UAV 3: no vehicle: no HEARTBEAT from system 3 within 1 s{nobody}")
     assert "UAV" in r.stdout  # the plan table was printed before the upload was tried
+
+
+def test_setup_signing_then_signed_port_needs_the_key(mission_dir, tmp_path, capsys):
+    key = bytes(range(7, 39)).hex()
+    with MockFleet(sysids=(1,), serial_ports=1) as fleet:
+        code, doc, err = run_json(capsys, "setup-signing", "--connect", fleet.urls[1], "--sysid", "1",
+                                  "--signing-key", key)
+        assert code == 0, err
+        assert doc["vehicles"][0]["result"] == "accepted"
+        signed_port = fleet.serial_url(1, 1)
+        code, doc, err = run_json(capsys, "upload", mission_dir / "uav1.waypoints", "--connect", signed_port,
+                                  "--signing-key", key, "--no-limit-check")
+        assert code == 0, err
+        assert doc["vehicles"][0]["holds"] == "new mission (verified)"
+        code, out, err = run(capsys, "upload", mission_dir / "uav1.waypoints", "--connect", signed_port,
+                             "--no-limit-check")
+        assert code == 3
+        assert "signs its messages and ignores our unsigned ones on this port" in error_line(err)
+        code, out, err = run(capsys, "setup-signing", "--connect", fleet.urls[1], "--sysid", "1")
+        assert code == 2 and "--signing-key: give the key to install" in error_line(err)
