@@ -7,8 +7,11 @@ Layers, from pure to I/O:
   ``poll(now)`` return the messages to send; ``done`` / ``result`` / ``deadline`` tell the
   rest.  Times are seconds of an injected monotonic clock.
 * :class:`VehicleJob`: everything the uploader does for one vehicle, also pure: discovery by
-  HEARTBEAT, download of the current mission (backup), upload, verification by download,
-  restore of the backup when a non-atomic vehicle was left with a failed upload.
+  HEARTBEAT, download of the current mission (backup), upload, verification by download by
+  what the firmware keeps (:mod:`gcs.verify`), and after a failure a download of what the
+  vehicle holds: the new mission (a lost final ACK) is kept, the previous one left alone, and
+  only a partial or wrong mission replaced by the backup (checked by download again);
+  ``UploadReport.holds`` says which.
 * :func:`run_jobs`: the receive loop.  Polls the links, demultiplexes by source system,
   drops traffic addressed to another ground station, sends our HEARTBEAT at 1 Hz (first of
   all, so a vehicle behind ``udpout`` learns our address), waits on the sockets with a bound.
