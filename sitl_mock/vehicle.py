@@ -21,14 +21,14 @@ from typing import Callable
 
 from . import ardupilot as ap
 from ._mav import MAVLink, mavlink2 as m, signing_timestamp_now
+from .ardupilot_vehicle import ArduPilotMixin
 from .flight import Flight, FlightParams
 from .limits import ardupilot_flight
 from .mission import MISSION, Item, MissionServer
 from .params import ParamServer
 from .personality import Personality
-from .signing import SigningGuard
+from .signing import SigningGuard, is_signed
 from .telemetry import TelemetryMixin
-from .ardupilot_vehicle import ArduPilotMixin
 
 MSG_POS = m.MAVLINK_MSG_ID_GLOBAL_POSITION_INT
 MSG_CUR = m.MAVLINK_MSG_ID_MISSION_CURRENT
@@ -58,11 +58,6 @@ class TrackSample:
     seq: int
     armed: bool
     mode: str
-
-
-def _signed(msg) -> bool:
-    hdr = getattr(msg, "_header", None)
-    return bool(hdr is not None and hdr.incompat_flags & m.MAVLINK_IFLAG_SIGNED)
 
 
 class _Writer:
@@ -202,7 +197,7 @@ class MockVehicle(TelemetryMixin, ArduPilotMixin):
             if addressed and tcomp is not None and tcomp not in (0, 1):
                 addressed = False
             if self.guard is not None and not (self.unsigned_port0 and port == 0
-                                               and not _signed(msg)) \
+                                               and not is_signed(msg)) \
                     and not self.guard.judge(msg, count=addressed):
                 continue
             if not addressed:
