@@ -305,10 +305,11 @@ def fresh(sitl_fleet):
     a newly booted one-vehicle backend (sysid 1 at CMAC), stopped after the test."""
     made = []
 
-    def make(name: str, **mock_kw):
+    def make(name: str, speedup: float = 10.0, **mock_kw):
         source, kind = name.split("-")
         if source == "sitl":
-            return SitlBackend(kind, sitl_fleet(kind, sysids=(1,), speedup=10.0))
+            return SitlBackend(kind, sitl_fleet(kind, sysids=(1,), speedup=speedup))
+        mock_kw["speedup"] = speedup
         b = MockBackend(kind, sysids=(1,), **mock_kw)
         made.append(b)
         return b

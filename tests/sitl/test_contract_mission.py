@@ -172,7 +172,9 @@ def test_mission_current_total_state_and_mode(backend):
 
 @pytest.mark.parametrize("name", BACKENDS)
 def test_boot_window_no_space_then_accepted(fresh, name):
-    b = fresh(name)  # the mock's window is on by default, as the real one
+    # speed-up 1: the 1.6 s window is then 1.6 s of wall time, robust on a loaded machine;
+    # the mock's window is on by default, as the real one
+    b = fresh(name, speedup=1.0)
     with ContractClient(b.urls[0], 1) as c:
         assert c.wait_heartbeat() is not None
         c.mav.mission_count_send(1, 1, 2, 0)
