@@ -41,14 +41,39 @@ def heuristic(pos: np.ndarray, goal: np.ndarray, floor_km: float = 1e-3) -> np.n
     return 1.0 / np.maximum(d, floor_km)
 
 
+def cost_to_go(nbr: np.ndarray, edge_km: np.ndarray, goal: int) -> np.ndarray:
+    """Shortest lattice distance (km) from every node to ``goal`` (inf where none), by Dijkstra
+    (scipy.sparse.csgraph) on the reversed edges: the **[choice]** cost-to-go heuristic."""
+    from scipy.sparse import csr_matrix
+    from scipy.sparse.csgraph import dijkstra
+
+    N, K = nbr.shape
+    a, k = np.nonzero(nbr >= 0)
+    g = csr_matrix((edge_km[k], (nbr[a, k], a)), shape=(N, N))  # reversed: b -> a for edge a -> b
+    return dijkstra(g, directed=True, indices=int(goal))
+
+
+def edge_heuristic(nbr: np.ndarray, edge_km: np.ndarray, h: np.ndarray, grid_km: float) -> np.ndarray:
+    """**[choice]** beside eq. (8): eta_ab = g / (g + e_ab), where e_ab = |ab| + h(b) - h(a) >= 0 is
+    the detour (km) that edge a -> b adds to the shortest route, h the cost-to-go and g the grid
+    spacing.  Edges on a shortest route get 1; an edge into a dead end (h = inf) gets 0.  (N, K)."""
+    hb = np.where(nbr >= 0, h[np.maximum(nbr, 0)], np.inf)
+    with np.errstate(invalid="ignore"):
+        excess = np.maximum(edge_km[None, :] + hb - h[:, None], 0.0)
+    out = grid_km / (grid_km + excess)
+    return np.where(np.isfinite(out), out, 0.0)
+
+
 def walk(nbr, tau, eta, dgoal, colony_of_ant, start, goal, alpha, beta, rng, max_steps=None) -> Walks:
     """Every ant walks from its colony's start node to its goal node, all ants in lock-step.
 
-    Moves follow eq. (6) over the unvisited free neighbours; among them only those that bring
-    the ant closer to its goal are allowed when there is one (**[choice]** a progress rule, so the
-    weak 1/d heuristic of eq. (8) still gives directed walks).  Nodes are never revisited; an ant
-    in a dead end steps back along its own route (the dead end stays visited) and fails only when
-    it backs out of its start.  ``tau`` (C, N, K), ``eta`` and ``dgoal`` (C, N).
+    Moves follow eq. (6) (``transition_probabilities``) over the unvisited free neighbours; among
+    them only those that bring the ant closer to its goal (smaller ``dgoal``: the straight
+    distance, or the cost-to-go) are allowed when there is one (**[choice]** a progress rule, so
+    the weak 1/d heuristic of eq. (8) still gives directed walks; with the cost-to-go there is
+    always one, so no ant meets a dead end).  Nodes are never revisited; an ant in a dead end steps
+    back along its own route (the dead end stays visited) and fails only when it backs out of its
+    start.  ``tau`` (C, N, K); ``eta`` per node (C, N) (eq. 8) or per edge (C, N, K); ``dgoal`` (C, N).
     """
     N, K = nbr.shape
     A = len(colony_of_ant)
@@ -56,7 +81,9 @@ def walk(nbr, tau, eta, dgoal, colony_of_ant, start, goal, alpha, beta, rng, max
     if max_steps is None:
         max_steps = 2 * N + 2
     nb = np.where(nbr < 0, N, nbr)  # index N: a sentinel that is always "visited"
-    eta_b = np.concatenate([np.power(eta, beta), np.zeros((eta.shape[0], 1))], axis=1)
+    per_edge = eta.ndim == 3
+    if not per_edge:
+        eta = np.concatenate([eta, np.zeros((eta.shape[0], 1))], axis=1)
     dg = np.concatenate([dgoal, np.full((dgoal.shape[0], 1), np.inf)], axis=1)
     visited = np.zeros((A, N + 1), dtype=bool)
     visited[:, N] = True
@@ -71,7 +98,6 @@ def walk(nbr, tau, eta, dgoal, colony_of_ant, start, goal, alpha, beta, rng, max
     depth = np.zeros(A, dtype=int)
     done = cur == tgt
     failed = np.zeros(A, dtype=bool)
-    tau_a = np.power(tau, alpha)
     for _ in range(max_steps):
         act = np.nonzero(~(done | failed))[0]
         if len(act) == 0:
@@ -83,11 +109,11 @@ def walk(nbr, tau, eta, dgoal, colony_of_ant, start, goal, alpha, beta, rng, max
         closer = dg[ca[:, None], cand] < dg[ca, c][:, None]
         prog = allowed & closer
         use = np.where(prog.any(axis=1)[:, None], prog, allowed)
-        w = np.where(use, tau_a[ca, c] * eta_b[ca[:, None], cand], 0.0)
-        cs = np.cumsum(w, axis=1)
-        tot = cs[:, -1]
-        dead = tot <= 0
-        u = (1.0 - rng.random(len(act))) * tot  # in (0, tot]
+        eta_row = eta[ca, c] if per_edge else eta[ca[:, None], cand]
+        p = transition_probabilities(tau[ca, c], eta_row, use, alpha, beta)  # eq. (6)
+        cs = np.cumsum(p, axis=1)
+        dead = cs[:, -1] <= 0
+        u = (1.0 - rng.random(len(act))) * cs[:, -1]  # in (0, 1]
         k = np.argmax(cs >= u[:, None], axis=1)
         # moves
         mv = act[~dead]
@@ -108,7 +134,8 @@ def walk(nbr, tau, eta, dgoal, colony_of_ant, start, goal, alpha, beta, rng, max
             failed[bk[gone]] = True
             live = bk[~gone]
             cur[live] = nodes[live, depth[live]]
-    return Walks(nodes, dirs, depth.copy(), done & ~failed)
+    used = int(np.nonzero((nodes >= 0).any(axis=0))[0][-1]) + 1  # columns ever written
+    return Walks(nodes[:, :used].copy(), dirs[:, :used].copy(), depth.copy(), done & ~failed)
 
 
 def route_lengths(walks: Walks, edge_km: np.ndarray) -> np.ndarray:

@@ -1,12 +1,11 @@
 """The facade: ``plan(scenario)`` runs ACO, MMACO or MMACO-DE and returns a checked PlanResult.
 
-Steps 1-12 of the paper: one colony per UAV (or several sub-colonies per UAV so that DE has at
-least three pheromone matrices), ants walk to the targets, routes are evaluated, DE mutates and
-crosses the colonies' pheromone matrices, the ants walk again on the trial matrices, greedy
-selection keeps the better matrix, the best ant updates it, repeat for Nc_max iterations.  Then
-every vehicle's best route is smoothed into a flyable path, speeds are set so that arrivals
-coincide, separation d_ss(t) is checked in time, conflicts are re-planned, and the result is
-verified constraint by constraint.
+``plan`` runs five stages, each a function below: set-up (lattice, attach points, colonies,
+heuristic), search (steps 1-12 of the paper: ants walk, DE mutates / crosses / selects the
+colonies' pheromone, the best ant updates it, for Nc_max iterations), flyable paths (smoothing,
+turn and segment limits, vehicles in priority order), conflict resolution (separation d_ss(t)
+checked in continuous time at equal-arrival speeds; local repairs, else re-plans) and the final
+check, constraint by constraint.
 """
 from __future__ import annotations
 
@@ -17,16 +16,18 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import colony as col
-from .cooperation import arc_lengths_km, positions_at, required_separation_km
+from .conflicts import (equal_arrival_speeds, path_for, separation_conflict, separation_summary, shortfall_fn,
+                        try_resolve)
+from .cooperation import arc_lengths_km
 from .lattice import Lattice, build_lattice
-from .postprocess import Ends, altitude_offset, check_path, path_length_km, smooth_route, vehicle_ends, vehicle_space
+from .postprocess import check_path, path_length_km, vehicle_ends, vehicle_space
 from .result import PlanResult, VehiclePlan
 from .scenario import Scenario
 from .validity import Space
 
+__all__ = ["plan", "equal_arrival_speeds", "separation_conflict", "separation_summary", "shortfall_fn"]
+
 N_FRACTIONS = 48  # samples along a route for the cooperation penalty
-SEPARATION_DT_S = 0.25  # time step of the separation check (0.25 s is < 10 m at 40 m/s)
-SEPARATION_TOL_KM = 1e-6  # 1 mm of floating-point slack (goals may sit exactly d apart)
 
 
 @dataclass
@@ -40,6 +41,10 @@ class _Colony:
     best_cost: float = math.inf
 
 
+class _Failed(Exception):
+    """A stage found that no plan can be made; the message says why (one line)."""
+
+
 def plan(scenario: Scenario, *, rng=None, callback=None) -> PlanResult:
     """Plan cooperative paths for every vehicle of ``scenario``.
 
@@ -49,13 +54,28 @@ def plan(scenario: Scenario, *, rng=None, callback=None) -> PlanResult:
     A plan that cannot meet the constraints is returned with ``success = False`` and a reason.
     """
     t0 = time.perf_counter()
+    seed_used = scenario.algorithm.seed if rng is None else (rng if isinstance(rng, (int, np.integer)) else None)
+    ctx = None
+    try:
+        ctx = _set_up(scenario, rng)
+        _search(ctx, callback)
+        paths, reasons = _flyable_paths(ctx)
+        repairs = _resolve_conflicts(ctx, paths, reasons)
+    except _Failed as e:
+        return _failure(scenario, t0, seed_used, str(e), ctx)
+    return _final_check(ctx, paths, reasons, repairs, t0, seed_used)
+
+
+# ---------------------------------------------------------------- stage 1: set-up
+
+
+def _set_up(scenario: Scenario, rng) -> "_Ctx":
+    """Lattice, attach nodes, colonies, pheromone at tau_max and the heuristic of every colony."""
     algo = scenario.algorithm
-    seed_used = algo.seed if rng is None else (rng if isinstance(rng, (int, np.integer)) else None)
     gen = rng if isinstance(rng, np.random.Generator) else np.random.default_rng(algo.seed if rng is None else rng)
     walk_rng, de_rng = (np.random.default_rng(s) for s in gen.bit_generator.seed_seq.spawn(2)) if hasattr(
         gen.bit_generator, "seed_seq"
     ) else (gen, gen)
-
     space = Space(scenario)
     V = len(scenario.vehicles)
     ends = [vehicle_ends(space, v) for v in scenario.vehicles]
@@ -66,20 +86,20 @@ def plan(scenario: Scenario, *, rng=None, callback=None) -> PlanResult:
         g = _attach(vehicle_space(space, e), lat, e.approach, outgoing=False)
         if s is None or g is None:
             which = "start" if s is None else "goal"
-            return _failure(scenario, t0, seed_used, f"UAV {v.sysid}: its {which} cannot be connected to the free airspace "
-                            f"(lattice grid_km {algo.grid_km}, grid_z_km {algo.grid_z_km})")
+            raise _Failed(f"UAV {v.sysid}: its {which} cannot be connected to the free airspace "
+                          f"(lattice grid_km {algo.grid_km}, grid_z_km {algo.grid_z_km})")
         attach.append((s, g))
-
     cpv = algo.colonies_per_vehicle or (math.ceil(3 / V) if algo.name == "mmaco-de" else 1)
     if algo.name == "mmaco-de" and V * cpv < 3:
         cpv = math.ceil(3 / V)
     ants_per = max(1, math.ceil(algo.ants / cpv))
     colonies = [_Colony(k, attach[k][0], attach[k][1], ants_per) for k in range(V) for _ in range(cpv)]
-    C = len(colonies)
-    tau = np.full((C, lat.n, lat.nbr.shape[1]), algo.tau_max, dtype=float)
-    goals = np.array([lat.pos[c.goal] for c in colonies])
-    eta = np.stack([col.heuristic(lat.pos, g) for g in goals])
-    dgoal = np.stack([np.linalg.norm(lat.pos - g, axis=1) for g in goals])
+    tau = np.full((len(colonies), lat.n, lat.nbr.shape[1]), algo.tau_max, dtype=float)
+    eta, dgoal = _heuristics(lat, colonies, algo)
+    for c in colonies:
+        if not np.isfinite(dgoal[colonies.index(c), c.start]):
+            raise _Failed(f"UAV {scenario.vehicles[c.vehicle].sysid}: no free route between start and goal on the "
+                          f"lattice (terrain, ceiling or no-fly zones block it at grid_km {algo.grid_km})")
     const_km = np.array([
         np.linalg.norm(ends[c.vehicle].top - ends[c.vehicle].start)
         + np.linalg.norm(lat.pos[c.start] - ends[c.vehicle].top)
@@ -88,32 +108,64 @@ def plan(scenario: Scenario, *, rng=None, callback=None) -> PlanResult:
         for c in colonies
     ])
     history = {v.sysid: [] for v in scenario.vehicles}
-    ctx = _Ctx(scenario, lat, colonies, tau, eta, dgoal, const_km, walk_rng, de_rng, history)
+    return _Ctx(scenario, space, ends, lat, colonies, tau, eta, dgoal, const_km, walk_rng, de_rng, history)
 
-    # ---------------------------------------------------------------- steps 1-12
-    nit = ctx.iterate(list(range(C)), algo.iterations, obstacles=None, weight=algo.separation_weight, callback=callback)
-    if any(c.best_route is None for c in colonies):
-        bad = sorted({scenario.vehicles[c.vehicle].sysid for c in colonies if c.best_route is None})
-        if all(ctx.vehicle_best(k) is None for k in range(V) if scenario.vehicles[k].sysid in bad):
-            return _failure(scenario, t0, seed_used, f"UAV {bad[0]}: no ant reached the goal: no free route "
-                            "between start and goal (terrain, ceiling or no-fly zones block it)", history, nit)
 
-    # ---------------------------------------------------------------- paths, timing, conflicts
+# ---------------------------------------------------------------- stage 2: search
+
+
+def _search(ctx: "_Ctx", callback) -> None:
+    """Steps 1-12 for every colony at once; fails if a vehicle has no route at all."""
+    a = ctx.algo
+    ctx.iterate(list(range(len(ctx.colonies))), a.iterations, obstacles=None, weight=a.separation_weight,
+                callback=callback)
+    k = unrouted_vehicle(ctx)
+    if k is not None:
+        raise _Failed(f"UAV {ctx.sc.vehicles[k].sysid}: no ant reached the goal: no free route between start and "
+                      "goal (terrain, ceiling or no-fly zones block it)")
+
+
+def unrouted_vehicle(ctx) -> int | None:
+    """The first vehicle none of whose colonies found a route (a vehicle with at least one routed
+    colony has a route), or None."""
+    for k in range(len(ctx.sc.vehicles)):
+        if ctx.vehicle_best(k) is None:
+            return k
+    return None
+
+
+# ---------------------------------------------------------------- stage 3: flyable paths
+
+
+def _flyable_paths(ctx: "_Ctx"):
+    """Each vehicle's smoothed path in priority order (each keeps clear of those before it);
+    returns (paths, reasons) with reason "" where the path keeps every flight limit."""
     paths, reasons = [], []
-    for k in range(V):  # vehicles in priority order: each keeps clear of those before it
-        p, why = _path_for(ctx, space, ends, k, others=paths)
+    for k in range(len(ctx.sc.vehicles)):
+        p, why = path_for(ctx, ctx.space, ctx.ends, k, others=paths)
         paths.append(p)
         reasons.append(why)
-    weight = algo.separation_weight
+    return paths, reasons
+
+
+# ---------------------------------------------------------------- stage 4: conflict resolution
+
+
+def _resolve_conflicts(ctx: "_Ctx", paths, reasons) -> int:
+    """Until no conflict and no broken path is left (at most ``max_repairs`` rounds): resolve a
+    conflict locally, else walk again for the vehicle concerned.  ``paths`` / ``reasons`` change in
+    place; returns the number of rounds used."""
+    sc, V = ctx.sc, len(ctx.sc.vehicles)
+    weight = ctx.algo.separation_weight
     repairs = 0
-    while repairs < algo.max_repairs:
-        speeds, arrivals, spread = equal_arrival_speeds(scenario, paths)
-        conflict = separation_conflict(scenario, paths, speeds) if V > 1 else None
-        broken = [k for k in range(V) if reasons[k] or check_path(space, scenario, ends[k], paths[k])]
+    while repairs < ctx.algo.max_repairs:
+        speeds, _, _ = equal_arrival_speeds(sc, paths)
+        conflict = separation_conflict(sc, paths, speeds) if V > 1 else None
+        broken = [k for k in range(V) if reasons[k] or check_path(ctx.space, sc, ctx.ends[k], paths[k])]
         if conflict is None and not broken:
             break
         repairs += 1
-        if not broken and _try_resolve(space, scenario, ends, paths, conflict):
+        if not broken and try_resolve(ctx.space, sc, ctx.ends, paths, conflict):
             continue
         if broken:
             k = broken[-1]  # a path that breaks a flight limit: walk again for that vehicle
@@ -121,45 +173,50 @@ def plan(scenario: Scenario, *, rng=None, callback=None) -> PlanResult:
             weight *= 4.0
             # the later vehicle gives way first; if that was not enough, the earlier one tries
             k = max(conflict[0], conflict[1]) if repairs % 2 == 1 else min(conflict[0], conflict[1])
-        others = {j: (paths[j], None) for j in range(V) if j != k}
-        ids = [i for i, c in enumerate(colonies) if c.vehicle == k]
-        keep = [(c.best_cost, c.best_route, c.best_len) for c in (colonies[i] for i in ids)]
-        for i in ids:  # the re-plan judges routes against the others' final paths
-            colonies[i].best_cost = math.inf
-            colonies[i].best_route = None
-            colonies[i].best_len = math.inf
-        nit += ctx.iterate(ids, algo.iterations, obstacles=others if V > 1 else {}, weight=weight, callback=None)
-        if ctx.vehicle_best(k) is None:
-            for i, kp in zip(ids, keep):
-                colonies[i].best_cost, colonies[i].best_route, colonies[i].best_len = kp
-            continue
-        paths[k], reasons[k] = _path_for(ctx, space, ends, k, others=[paths[j] for j in range(V) if j != k])
+        _replan(ctx, k, paths, reasons, weight)
+    return repairs
 
-    speeds, arrivals, spread = equal_arrival_speeds(scenario, paths)
-    min_sep, margin, conflict = separation_summary(scenario, paths, speeds)
 
+def _replan(ctx: "_Ctx", k: int, paths, reasons, weight: float) -> None:
+    """Walk again for vehicle k against the others' final paths; keep its old route if none is found."""
+    V = len(ctx.sc.vehicles)
+    others = {j: (paths[j], None) for j in range(V) if j != k}
+    ids = [i for i, c in enumerate(ctx.colonies) if c.vehicle == k]
+    keep = [(c.best_cost, c.best_route, c.best_len) for c in (ctx.colonies[i] for i in ids)]
+    for i in ids:  # the re-plan judges routes against the others' final paths
+        ctx.colonies[i].best_cost, ctx.colonies[i].best_route, ctx.colonies[i].best_len = math.inf, None, math.inf
+    ctx.iterate(ids, ctx.algo.iterations, obstacles=others if V > 1 else {}, weight=weight, callback=None)
+    if ctx.vehicle_best(k) is None:
+        for i, kp in zip(ids, keep):
+            ctx.colonies[i].best_cost, ctx.colonies[i].best_route, ctx.colonies[i].best_len = kp
+        return
+    paths[k], reasons[k] = path_for(ctx, ctx.space, ctx.ends, k, others=[paths[j] for j in range(V) if j != k])
+
+
+# ---------------------------------------------------------------- stage 5: final check
+
+
+def _final_check(ctx: "_Ctx", paths, reasons, repairs: int, t0: float, seed_used) -> PlanResult:
+    """Every constraint of the final plan, re-checked; success only when none is broken."""
+    sc, algo, V = ctx.sc, ctx.algo, len(ctx.sc.vehicles)
+    speeds, arrivals, spread = equal_arrival_speeds(sc, paths)
+    min_sep, margin, conflict = separation_summary(sc, paths, speeds)
     violations = []
-    for k, v in enumerate(scenario.vehicles):
+    for k, v in enumerate(sc.vehicles):
         if reasons[k]:
             violations.append(f"UAV {v.sysid}: {reasons[k]}")
-        for why in check_path(space, scenario, ends[k], paths[k]):
-            violations.append(f"UAV {v.sysid}: {why}")
+        violations += [f"UAV {v.sysid}: {why}" for why in check_path(ctx.space, sc, ctx.ends[k], paths[k])]
         if not (v.min_speed_m_s - 1e-9 <= speeds[k] <= v.max_speed_m_s + 1e-9):
             violations.append(f"UAV {v.sysid}: speed {speeds[k]:.2f} m/s outside [{v.min_speed_m_s}, {v.max_speed_m_s}]")
     if conflict is not None:
         a, b, t, d, need = conflict
-        violations.append(
-            f"UAV {scenario.vehicles[a].sysid} and UAV {scenario.vehicles[b].sysid} are {1000 * d:.1f} m apart at "
-            f"t = {t:.1f} s; d_ss requires {1000 * need:.1f} m (after {repairs} re-plans)"
-        )
-
+        violations.append(f"UAV {sc.vehicles[a].sysid} and UAV {sc.vehicles[b].sysid} are {1000 * d:.1f} m apart at "
+                          f"t = {t:.1f} s; d_ss requires {1000 * need:.1f} m (after {repairs} re-plans)")
     vplans = []
-    for k, v in enumerate(scenario.vehicles):
-        L = path_length_km(paths[k])
+    for k, v in enumerate(sc.vehicles):
         straight = float(np.linalg.norm(np.subtract(v.goal_km, v.start_km)))
-        vplans.append(VehiclePlan(v.sysid, paths[k], L, straight, float(speeds[k]), float(arrivals[k]),
-                                  ctx.vehicle_cost(k)))
-    best = min(vplans, key=lambda p: p.efficiency).sysid
+        vplans.append(VehiclePlan(v.sysid, paths[k], path_length_km(paths[k]), straight, float(speeds[k]),
+                                  float(arrivals[k]), ctx.vehicle_cost(k)))
     success = not violations
     if success:
         msg = f"planned {V} UAV{'s' if V > 1 else ''} with {algo.name}"
@@ -170,9 +227,10 @@ def plan(scenario: Scenario, *, rng=None, callback=None) -> PlanResult:
     else:
         msg = violations[0] + (f" (+{len(violations) - 1} more)" if len(violations) > 1 else "")
     return PlanResult(
-        scenario=scenario.name, algorithm=algo.name, success=success, message=msg, vehicles=tuple(vplans),
-        best_sysid=best, min_separation_km=min_sep, min_separation_margin_km=margin, arrival_spread_s=spread,
-        history=history, nit=nit, seconds=time.perf_counter() - t0, seed=seed_used, violations=tuple(violations),
+        scenario=sc.name, algorithm=algo.name, success=success, message=msg, vehicles=tuple(vplans),
+        best_sysid=min(vplans, key=lambda p: p.efficiency).sysid, min_separation_km=min_sep,
+        min_separation_margin_km=margin, arrival_spread_s=spread, history=ctx.history, nit=ctx.nit,
+        seconds=time.perf_counter() - t0, seed=seed_used, violations=tuple(violations), **ctx.de_figures(),
     )
 
 
@@ -182,8 +240,16 @@ def plan(scenario: Scenario, *, rng=None, callback=None) -> PlanResult:
 class _Ctx:
     """The running colonies: pheromone, best routes, generators; ``iterate`` is steps 4-11."""
 
-    def __init__(self, scenario, lat: Lattice, colonies, tau, eta, dgoal, const_km, walk_rng, de_rng, history):
+    def __init__(self, scenario, space, ends, lat: Lattice, colonies, tau, eta, dgoal, const_km, walk_rng, de_rng,
+                 history):
         self.sc = scenario
+        self.space = space
+        self.ends = ends
+        self.nit = 0
+        self.evaluations = 0  # ant routes built and costed (walks on trial matrices included)
+        self.de_changed = []  # per trial: fraction of pheromone entries the trial changes
+        self.de_trials = 0
+        self.de_accepted = 0
         self.algo = scenario.algorithm
         self.lat = lat
         self.colonies = colonies
@@ -197,6 +263,12 @@ class _Ctx:
         self.starts = np.array([c.start for c in colonies])
         self.goal_nodes = np.array([c.goal for c in colonies])
 
+    def de_figures(self) -> dict:
+        """DE's effect: mean fraction of entries a trial matrix changes, share of trials kept, ant evaluations."""
+        return dict(de_changed_fraction=float(np.mean(self.de_changed)) if self.de_changed else math.nan,
+                    de_acceptance=self.de_accepted / self.de_trials if self.de_trials else math.nan,
+                    ant_evaluations=self.evaluations)
+
     def vehicle_best(self, k):
         cs = [c for c in self.colonies if c.vehicle == k and c.best_route is not None]
         return min(cs, key=lambda c: c.best_cost) if cs else None
@@ -209,6 +281,7 @@ class _Ctx:
         ant_col = np.concatenate([np.full(self.colonies[i].ants, j) for j, i in enumerate(ids)])
         w = col.walk(self.lat.nbr, taus, self.eta[ids], self.dgoal[ids], ant_col, self.starts[ids],
                      self.goal_nodes[ids], self.algo.alpha, self.algo.beta, self.walk_rng)
+        self.evaluations += len(ant_col)
         return w, ant_col
 
     def _costs(self, w, ant_col, ids, obstacles, weight):
@@ -259,6 +332,7 @@ class _Ctx:
                     else:
                         mut = self.tau[i]
                     trials[j] = col.de_crossover(self.tau[i], mut, a.de_cr, a.tau_min, a.tau_max, self.de_rng)
+                    self.de_changed.append(float(np.mean(np.abs(trials[j] - self.tau[i]) > 1e-12)))
                 w2, ac2 = self._walk(ids, trials)
                 J2, L2 = self._costs(w2, ac2, ids, others, weight)
             for j, i in enumerate(ids):
@@ -269,7 +343,9 @@ class _Ctx:
                 if a.name == "mmaco-de":
                     mine2 = np.nonzero(ac2 == j)[0]
                     b2 = mine2[np.argmin(J2[mine2])]
+                    self.de_trials += 1
                     if col.de_select(J1[b1], J2[b2]):  # eq. (16)
+                        self.de_accepted += 1
                         self.tau[i] = trials[j]
                         sel_w, sel_b, sel_J, sel_L = w2, b2, J2[b2], L2[b2]
                 if a.name == "aco":
@@ -284,9 +360,27 @@ class _Ctx:
                 if any(self.colonies[i].vehicle == k for i in ids):
                     best[v.sysid] = self.vehicle_cost(k)
                     self.history[v.sysid].append(best[v.sysid])
+            self.nit += 1
             if callback is not None and callback(it, best):
                 return it + 1
         return iterations
+
+
+def _heuristics(lat: Lattice, colonies, algo):
+    """(eta, dgoal) per colony: eq. (8) 1/d(b, goal) and the straight distance (``heuristic =
+    "distance"``), or the **[choice]** cost-to-go: eta per edge from the backward shortest lattice
+    distance to the goal, which also drives the progress rule (``heuristic = "cost-to-go"``)."""
+    goals = [c.goal for c in colonies]
+    if algo.heuristic == "distance":
+        eta = np.stack([col.heuristic(lat.pos, lat.pos[g]) for g in goals])
+        dgoal = np.stack([np.linalg.norm(lat.pos - lat.pos[g], axis=1) for g in goals])
+        return eta, dgoal
+    cache = {}
+    for g in goals:
+        if g not in cache:
+            h = col.cost_to_go(lat.nbr, lat.edge_km, g)
+            cache[g] = (col.edge_heuristic(lat.nbr, lat.edge_km, h, algo.grid_km), h)
+    return np.stack([cache[g][0] for g in goals]), np.stack([cache[g][1] for g in goals])
 
 
 def _sample_routes(pos, w: col.Walks, f: np.ndarray) -> np.ndarray:
@@ -324,177 +418,10 @@ def _attach(space: Space, lat: Lattice, p, outgoing: bool):
     return int(cand[hit[0]]) if len(hit) else None
 
 
-def _path_for(ctx: _Ctx, space: Space, ends, k: int, others=()):
-    """Vehicle k's flyable path from its best route.  With fixed paths of other UAVs, two candidates:
-    smoothing that never worsens the separation, and free smoothing whose conflicts are then
-    resolved locally (altitude offset, vertex pushes); the one without conflict, then the shorter, wins."""
-    b = ctx.vehicle_best(k)
-    route = ctx.lat.pos[b.best_route]
-    if not len(others):
-        return smooth_route(space, ctx.sc, ends[k], route)
-    coop = shortfall_fn(ctx.sc, others)
-    cands = [smooth_route(space, ctx.sc, ends[k], route, coop=coop)]
-    free, why = smooth_route(space, ctx.sc, ends[k], route)
-    if not why:
-        if coop(free) > 0:
-            free = _resolve_locally(space, ctx.sc, ends[k], free, coop)
-        if free is not None:
-            cands.append((free, ""))
-
-    def rank(c):
-        p, w = c
-        return (bool(w) or bool(check_path(space, ctx.sc, ends[k], p)), coop(p) > 0, path_length_km(p))
-
-    return min(cands, key=rank)
-
-
-def _resolve_locally(space, scenario, e, path, sf):
-    """Clear ``path`` of the separation shortfall ``sf`` by an altitude offset over the conflict
-    window, else by vertex pushes; None if neither keeps every flight limit."""
-    from .postprocess import assemble, limit_turns, push_apart, relax, split_long
-
-    space = vehicle_space(space, e)
-    lo, hi = sf.region(path)
-    if lo <= hi:
-        for dz in (0.15, -0.15, 0.3, -0.3, 0.5, -0.5, 0.7, 0.9):
-            q = altitude_offset(space, scenario, e, path, lo, hi, dz)
-            if q is not None and sf(q) <= 0:
-                return q
-    mid = path[(1 if e.takeoff else 0): len(path) - (1 if e.landing else 0)]
-
-    def f(m):
-        return sf(assemble(e, m))
-
-    f.region = lambda m: sf.region(assemble(e, m))
-    mid = relax(space, push_apart(space, mid, f, rounds=16), coop=f)
-    mid, why = limit_turns(space, mid, scenario.constraints.max_turn_deg, coop=f, radius_km=e.turn_radius_km)
-    q = split_long(assemble(e, mid), scenario.constraints.max_segment_km)
-    if why or sf(q) > 0 or check_path(space, scenario, e, q):
-        return None
-    return q
-
-
-def shortfall_fn(scenario: Scenario, others, n: int = 800):
-    """``f(path) -> km^2``: integral over the path of max(0, d_ss - distance) to each fixed path.
-
-    Positions are compared at equal fractions of flight time; with equal arrival times and
-    constant speeds that is equal fractions of path length, so no speeds are needed."""
-    c = scenario.constraints
-    # include both sides of T_lm so the step of d_ss(t) is sampled exactly where it bites
-    # denser near the end too: the UAVs converge on their goals there
-    f = np.unique(np.concatenate([np.linspace(0.0, 1.0, n), np.linspace(0.97, 1.0, n // 8),
-                                  np.linspace(0.995, 1.0, 50), [c.final_phase_fraction]]))
-    need = np.where(f <= c.final_phase_fraction + 1e-9, c.safe_distance_km, c.final_safe_distance_km)
-    wgt = np.gradient(f)  # quadrature weights for the uneven samples
-    fixed = [_at_fractions(np.asarray(p, float), f) for p in others]
-
-    def per_sample(path):
-        q = _at_fractions(path, f)
-        return sum(np.maximum(0.0, need - np.linalg.norm(q - o, axis=1)) for o in fixed)
-
-    def shortfall(path):
-        ps = per_sample(path)
-        return float((np.where(ps > SEPARATION_TOL_KM, ps, 0.0) * wgt).sum() * path_length_km(path))
-
-    def region(path):
-        """(first, last) fraction of flight where the separation falls short."""
-        bad = np.nonzero(per_sample(path) > SEPARATION_TOL_KM)[0]
-        return (float(f[bad[0]]), float(f[bad[-1]])) if len(bad) else (1.0, 0.0)
-
-    shortfall.region = region
-    return shortfall
-
-
-def _at_fractions(path, f):
-    s = arc_lengths_km(path)
-    return np.stack([np.interp(f * s[-1], s, path[:, d]) for d in range(3)], axis=-1)
-
-
-def _try_resolve(space, scenario, ends, paths, conflict) -> bool:
-    """Resolve a conflict without a new search: climb/descend or push one of the two UAVs (the
-    later first) until it is clear of everyone (eq. 1 is a 3D distance).  True if a path changed."""
-    a, b = conflict[0], conflict[1]
-    for k in (max(a, b), min(a, b)):
-        sf = shortfall_fn(scenario, [paths[j] for j in range(len(paths)) if j != k])
-        path = paths[k]
-        if sf.region(path)[0] > sf.region(path)[1]:
-            # the breach falls between samples: widen the samples' view with the check's time
-            continue
-        q = _resolve_locally(space, scenario, ends[k], path, sf)
-        if q is None:
-            continue
-        trial = list(paths)
-        trial[k] = q
-        speeds, _, _ = equal_arrival_speeds(scenario, trial)
-        c = separation_conflict(scenario, trial, speeds)
-        if c is None or k not in c[:2]:  # k now clear of everyone; other pairs are next
-            paths[k] = q
-            return True
-    return False
-
-
-def equal_arrival_speeds(scenario: Scenario, paths) -> tuple[np.ndarray, np.ndarray, float]:
-    """Speeds (m/s) within each vehicle's limits that make the arrival times equal (eqs. 3-5).
-
-    The common flight time T minimises sum_k (v_k / cruise_k - 1)^2 over the times every vehicle
-    can meet, i.e. T = sum a_k^2 / sum a_k with a_k = L_k / cruise_k, clipped into
-    [max_k L_k / vmax_k, min_k L_k / vmin_k].  When that interval is empty the arrival spread is
-    minimised instead (T in the gap, speeds clipped) and returned.  Returns (speeds, arrivals, spread).
-    """
-    L = np.array([path_length_km(p) * 1000.0 for p in paths])  # m
-    vs = scenario.vehicles
-    cruise = np.array([v.cruise_speed_m_s for v in vs])
-    vmin = np.array([v.min_speed_m_s for v in vs])
-    vmax = np.array([v.max_speed_m_s for v in vs])
-    lo, hi = float(np.max(L / vmax)), float(np.min(L / vmin))
-    a = L / cruise
-    T = float((a**2).sum() / a.sum())
-    T = min(max(T, lo), hi) if lo <= hi else 0.5 * (lo + hi)
-    v = np.clip(L / T, vmin, vmax)
-    arr = L / v
-    return v, arr, float(arr.max() - arr.min())
-
-
-def _separations(scenario: Scenario, paths, speeds):
-    arr = [path_length_km(p) * 1000.0 / s for p, s in zip(paths, speeds)]
-    horizon = max(arr)
-    t = np.arange(0.0, horizon + SEPARATION_DT_S, SEPARATION_DT_S)
-    pos = [positions_at(p, s, t) for p, s in zip(paths, speeds)]
-    c = scenario.constraints
-    need = required_separation_km(t, horizon, c.safe_distance_km, c.final_safe_distance_km, c.final_phase_fraction)
-    out = []
-    for a in range(len(paths)):
-        for b in range(a + 1, len(paths)):
-            d = np.linalg.norm(pos[a] - pos[b], axis=1)
-            out.append((a, b, t, d, need))
-    return out
-
-
-def separation_conflict(scenario: Scenario, paths, speeds):
-    """The worst breach of d_ss(t) (eqs. 1-2) as (a, b, t_s, dist_km, need_km), or None."""
-    worst = None
-    for a, b, t, d, need in _separations(scenario, paths, speeds):
-        short = need - d
-        i = int(np.argmax(short))
-        if short[i] > SEPARATION_TOL_KM and (worst is None or short[i] > worst[4] - worst[3]):
-            worst = (a, b, float(t[i]), float(d[i]), float(need[i]))
-    return worst
-
-
-def separation_summary(scenario: Scenario, paths, speeds):
-    """(min distance km over all pairs and times, min of distance - d_ss(t) km, worst conflict)."""
-    if len(paths) < 2:
-        return math.inf, math.inf, None
-    seps = _separations(scenario, paths, speeds)
-    dmin = min(float(d.min()) for _, _, _, d, _ in seps)
-    margin = min(float((d - need).min()) for _, _, _, d, need in seps)
-    return dmin, margin, separation_conflict(scenario, paths, speeds)
-
-
-def _failure(scenario, t0, seed, msg, history=None, nit=0) -> PlanResult:
+def _failure(scenario, t0, seed, msg, ctx=None) -> PlanResult:
     return PlanResult(
         scenario=scenario.name, algorithm=scenario.algorithm.name, success=False, message=msg, vehicles=(),
         best_sysid=None, min_separation_km=math.inf, min_separation_margin_km=math.inf, arrival_spread_s=math.inf,
-        history=history or {v.sysid: [] for v in scenario.vehicles}, nit=nit, seconds=time.perf_counter() - t0,
-        seed=seed, violations=(msg,),
+        history=ctx.history if ctx else {v.sysid: [] for v in scenario.vehicles}, nit=ctx.nit if ctx else 0,
+        seconds=time.perf_counter() - t0, seed=seed, violations=(msg,), **(ctx.de_figures() if ctx else {}),
     )

@@ -20,7 +20,8 @@ OFFSETS = np.array([d for d in product((-1, 0, 1), repeat=3) if d != (0, 0, 0)],
 def neighbour_offsets(grid_km: float, grid_z_km: float, max_slope: float) -> np.ndarray:
     """Lattice moves: the 26-neighbourhood without moves steeper than ``max_slope``; when that
     leaves no climbing move, primitive "knight" moves up to R = 2, 3 cells sideways per cell up
-    are added (smallest R that can climb), so the lattice still reaches every altitude."""
+    are added (smallest R that can climb), and beyond R = 3 straight climbs of R cells along the
+    8 compass directions, so the lattice still reaches every altitude."""
     from math import gcd
 
     for R in (1, 2, 3):
@@ -34,7 +35,15 @@ def neighbour_offsets(grid_km: float, grid_z_km: float, max_slope: float) -> np.
             ok &= (np.abs(o[:, 2]) == 1) | (np.abs(o[:, :2]).max(axis=1) <= 1)
         if (ok & (o[:, 2] != 0)).any() or not np.isfinite(max_slope):
             return o[ok]
-    return o[ok]
+    # a fine lattice under a tall z step: long straight climbs along the 8 compass directions,
+    # R cells per z level (R the smallest that keeps the slope), so every altitude stays reachable
+    R = int(np.ceil(grid_z_km / (max_slope * grid_km) - 1e-9)) if max_slope > 0 else 0
+    if R <= 0:
+        return o[ok]
+    flat = o[ok]
+    climbs = np.array([(R * dx, R * dy, dz) for dx in (-1, 0, 1) for dy in (-1, 0, 1) if (dx, dy) != (0, 0)
+                       for dz in (-1, 1)], dtype=int)
+    return np.concatenate([flat, climbs])
 NODE_MARGIN_KM = 0.002  # nodes keep 2 m above the clearance surface so edges leaving them can pass
 
 

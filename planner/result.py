@@ -58,6 +58,9 @@ class PlanResult:
     seconds: float
     seed: int | None = None
     violations: tuple[str, ...] = field(default_factory=tuple)
+    de_changed_fraction: float = math.nan  # mean share of pheromone entries a DE trial matrix changes
+    de_acceptance: float = math.nan  # share of DE trial matrices kept by greedy selection (eq. 16)
+    ant_evaluations: int = 0  # ant routes built and costed, trial walks included
 
     def vehicle(self, sysid: int) -> VehiclePlan:
         for v in self.vehicles:

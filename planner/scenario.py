@@ -16,6 +16,7 @@ import numpy as np
 from .terrain import GridTerrain, Peak, PeaksTerrain, hgt_to_local_grid
 
 ALGORITHMS = ("mmaco-de", "mmaco", "aco")
+HEURISTICS = ("cost-to-go", "distance")  # eta: backward lattice distance [choice], or eq. (8)
 FIRMWARES = ("ardupilot", "px4")
 FRAMES = ("relative", "amsl", "terrain")
 ENDS = ("loiter", "land", "none")
@@ -108,6 +109,7 @@ class Algorithm:
     colonies_per_vehicle: int = 0
     separation_weight: float = 10.0
     max_repairs: int = 4
+    heuristic: str = "cost-to-go"  # [choice] beside eq. (8); "distance" is eq. (8) itself
 
 
 @dataclass(frozen=True)
@@ -249,9 +251,49 @@ def load_scenario(path) -> Scenario:
     return scenario_from_dict(doc, source=path)
 
 
+def _fields(cls) -> tuple[str, ...]:
+    import dataclasses
+
+    return tuple(f.name for f in dataclasses.fields(cls))
+
+
+# every key a scenario may hold, per table (a misspelled key is an error, never silently ignored)
+_TERRAIN_KEYS = ("kind", "peaks", "file", "cell_km", "units", "reference", "origin_km")
+_PEAK_KEYS = ("x_km", "y_km", "height_km", "sx_km", "sy_km")
+_TOP_KEYS = ("name", "origin", "airspace", "terrain", "constraints", "no_fly", "algorithm", "mission", "vehicle")
+
+
+def _check_keys(r: "_Reader", doc: dict) -> None:
+    """Fail on the first unknown key, naming its table and the nearest valid key (difflib)."""
+    import difflib
+
+    def check(t, valid, where):
+        if not isinstance(t, dict):
+            return
+        for key in t:
+            if key not in valid:
+                near = difflib.get_close_matches(str(key), valid, n=1, cutoff=0.6)
+                hint = f" (did you mean {near[0]!r}?)" if near else f" (valid: {', '.join(valid)})"
+                raise ScenarioError(f"{r.path}: unknown key {key!r} in {where}{hint}")
+
+    check(doc, _TOP_KEYS, "the top level")
+    for name, valid in (("origin", _fields(Origin)), ("airspace", _fields(Airspace)), ("terrain", _TERRAIN_KEYS),
+                        ("constraints", _fields(Constraints)), ("algorithm", _fields(Algorithm)),
+                        ("mission", _fields(MissionSettings))):
+        check(doc.get(name), valid, f"[{name}]")
+    peaks = doc.get("terrain", {}).get("peaks") if isinstance(doc.get("terrain"), dict) else None
+    for i, p in enumerate(peaks if isinstance(peaks, list) else []):
+        check(p, _PEAK_KEYS, f"[terrain] peaks #{i + 1}")
+    for arr, valid in (("no_fly", _fields(NoFly)), ("vehicle", _fields(Vehicle))):
+        items = doc.get(arr)
+        for i, t in enumerate(items if isinstance(items, list) else []):
+            check(t, valid, f"[[{arr}]] #{i + 1}")
+
+
 def scenario_from_dict(doc: dict, source: str = "<scenario>") -> Scenario:
     """Validate a parsed TOML document (see README "Scenario format")."""
     r = _Reader(source)
+    _check_keys(r, doc)
     name = r.get(doc, "name", "", str)
 
     o = r.table(doc, "origin")
@@ -336,6 +378,7 @@ def scenario_from_dict(doc: dict, source: str = "<scenario>") -> Scenario:
         colonies_per_vehicle=r.get(al, "colonies_per_vehicle", w, int, default=0, lo=0, hi=16),
         separation_weight=r.get(al, "separation_weight", w, float, default=10.0, lo=0),
         max_repairs=r.get(al, "max_repairs", w, int, default=4, lo=0, hi=20),
+        heuristic=r.get(al, "heuristic", w, str, default="cost-to-go", choices=HEURISTICS),
     )
 
     m = r.table(doc, "mission", required=False)
