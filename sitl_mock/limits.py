@@ -11,9 +11,11 @@ import math
 from .flight import FlightParams
 
 
-#: ArduCopter top horizontal speed (m/s) against ANGLE_MAX (deg), flown on this repository's
-#: SITL with default parameters and DO_CHANGE_SPEED 20-25 m/s (GLOBAL_POSITION_INT).
-COPTER_TOP_SPEED = ((30.0, 11.0), (45.0, 16.9), (60.0, 18.6))
+#: ArduCopter top horizontal speed (m/s) on a level leg against ANGLE_MAX (deg), flown on this
+#: repository's SITL with default parameters and DO_CHANGE_SPEED 20-25 m/s (GLOBAL_POSITION_INT;
+#: the same figures as the measurement of commit 1289f10).  A climbing leg briefly shows up to
+#: ~0.7 m/s (30 deg) / 1.7 m/s (45 deg) more; not modelled.
+COPTER_TOP_SPEED = ((30.0, 10.3), (45.0, 15.2), (60.0, 18.6))
 
 
 def copter_top_speed_mps(angle_max_deg: float) -> float:

@@ -150,7 +150,7 @@ def test_plane_flies_within_its_limits(fresh, source):
 
 @pytest.mark.parametrize("source", ["mock", "sitl"])
 @pytest.mark.parametrize("param,value,asked,lo,hi,sim_s", [
-    ("ANGLE_MAX", 4500, 25.0, 15.0, 17.5, 80.0),  # SITL measured 16.9 m/s at 45 deg
+    ("ANGLE_MAX", 4500, 25.0, 14.5, 17.5, 80.0),  # SITL: 15.2 m/s level at 45 deg
     ("WPNAV_SPEED", 500, None, 4.7, 5.3, 150.0),  # no DO_CHANGE_SPEED: WPNAV_SPEED, cm/s
 ])
 def test_copter_speed_follows_its_parameters(fresh, source, param, value, asked, lo, hi, sim_s):

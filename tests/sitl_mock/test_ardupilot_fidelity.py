@@ -100,18 +100,18 @@ def test_stored_form_per_vehicle():
 
 
 def test_copter_limits_follow_parameters():
-    assert copter_top_speed_mps(30) == pytest.approx(11.0)
-    assert copter_top_speed_mps(45) == pytest.approx(16.9)
+    assert copter_top_speed_mps(30) == pytest.approx(10.3)
+    assert copter_top_speed_mps(45) == pytest.approx(15.2)
     assert copter_top_speed_mps(60) == pytest.approx(18.6)
-    assert 11.0 < copter_top_speed_mps(37.5) < 16.9
+    assert 10.3 < copter_top_speed_mps(37.5) < 15.2
     out = []
     ps = ParamServer("copter", 1, out.append, {"WPNAV_SPEED": 500, "WPNAV_SPEED_UP": 100})
     fp = ardupilot_flight("copter", ps)
-    assert (fp.cruise_speed_mps, fp.climb_rate_mps, fp.max_speed_mps) == (5.0, 1.0, 11.0)
+    assert (fp.cruise_speed_mps, fp.climb_rate_mps, fp.max_speed_mps) == (5.0, 1.0, 10.3)
     f = Flight(fp, HOME)
     speed = Item(1, m.MAV_FRAME_MISSION, m.MAV_CMD_DO_CHANGE_SPEED, 0, 1, 1, 25.0, -1, 0, 0, 0, 0)
     f._change_speed(speed)
-    assert f._cruise() == pytest.approx(11.0)  # capped by ANGLE_MAX, not by the request
+    assert f._cruise() == pytest.approx(10.3)  # capped by ANGLE_MAX, not by the request
 
 
 def test_plane_speed_rules():
