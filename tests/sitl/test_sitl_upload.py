@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import json
 import os
+import shutil
 import sys
 import types
 from pathlib import Path
@@ -80,6 +81,16 @@ def raw_download(url, sysid, key=None, tries=8):
         conn.close()
 
 
+def snapshot(src, tmp_path) -> Path:
+    """A copy of a mission folder's .waypoints files: the test's own, unchanged while it runs
+    (the shared ones may be regenerated meanwhile)."""
+    dst = tmp_path / ("src-" + Path(src).name)
+    dst.mkdir()
+    for f in sorted(Path(src).glob("uav*.waypoints")):
+        shutil.copy(f, dst / f.name)
+    return dst
+
+
 def gcs(capsys, *args):
     """Run the CLI in-process with --json; (exit code, JSON document, stderr)."""
     capsys.readouterr()
@@ -121,6 +132,7 @@ def _cases():
                          ids=["copter-copter_missions", "copter-plane_missions", "plane"])
 def test_upload_download_reupload_clear(request, capsys, tmp_path, fleet_name, files, extra):
     fleet = request.getfixturevalue(fleet_name)
+    files = snapshot(files, tmp_path)
     code, doc, err = gcs(capsys, "upload", files, *connects(fleet), *extra)
     assert_verified(code, doc, err)
     assert_holds(fleet, files)  # 0 wiped: each holds its file, by an independent download
@@ -153,7 +165,8 @@ def test_upload_download_reupload_clear(request, capsys, tmp_path, fleet_name, f
 
 
 def test_header_only_file_clears_and_says_so(copters, capsys, tmp_path):
-    code, doc, err = gcs(capsys, "upload", COPTER_FILES / "uav1.waypoints", "--connect", copters.urls[0])
+    code, doc, err = gcs(capsys, "upload", snapshot(COPTER_FILES, tmp_path) / "uav1.waypoints",
+                         "--connect", copters.urls[0])
     assert code == 0, err
     (tmp_path / "uav1.waypoints").write_text("QGC WPL 110\n")
     code, doc, err = gcs(capsys, "upload", tmp_path / "uav1.waypoints", "--connect", copters.urls[0],
@@ -166,8 +179,9 @@ def test_header_only_file_clears_and_says_so(copters, capsys, tmp_path):
 
 @pytest.mark.parametrize("fleet_name,files", [("copters", COPTER_FILES), ("planes", PLANE_FILES)],
                          ids=["copter", "plane"])
-def test_upload_through_20_percent_loss_each_way(request, capsys, fleet_name, files):
+def test_upload_through_20_percent_loss_each_way(request, capsys, tmp_path, fleet_name, files):
     fleet = request.getfixturevalue(fleet_name)
+    files = snapshot(files, tmp_path)
     code, doc, err = gcs(capsys, "clear", *connects(fleet), "--sysid", "1,2,3")
     assert code == 0, err
     relays = [LossyRelay(u, loss_up=0.2, loss_down=0.2, seed=11 + i).start()
@@ -197,13 +211,14 @@ def test_signing_setup_then_signed_upload_and_named_errors(sitl_fleet, capsys, t
     assert code == 0, err
     assert doc["vehicles"][0]["result"] == "accepted"
 
-    f = COPTER_FILES / "uav1.waypoints"
+    src = snapshot(COPTER_FILES, tmp_path)
+    f = src / "uav1.waypoints"
     code, doc, err = gcs(capsys, "upload", f, "--connect", v.serial_url(1), "--signing-key", KEY.hex())
     assert_verified(code, doc, err, n=1)
     got = raw_download(v.serial_url(2), 1, key=KEY)
     assert ardupilot_diffs(file_items(f), got) == [] and len(got) == len(file_items(f))
 
-    other = COPTER_FILES / "uav2.waypoints"
+    other = src / "uav2.waypoints"
     (tmp_path / "uav1.waypoints").write_bytes(other.read_bytes())
     code, doc, err = gcs(capsys, "upload", tmp_path / "uav1.waypoints", "--connect", v.serial_url(1),
                          "--no-limit-check")
@@ -225,10 +240,11 @@ def test_refused_item_leaves_the_previous_mission_restored(copters, capsys, tmp_
     """ArduPilot writes items as they arrive: a refused item (altitude beyond its 83 km
     limit: MAV_MISSION_INVALID_PARAM7) leaves a partial mission, which is replaced by the
     previous one and checked by download."""
-    prev = COPTER_FILES / "uav1.waypoints"
+    src = snapshot(COPTER_FILES, tmp_path)
+    prev = src / "uav1.waypoints"
     code, doc, err = gcs(capsys, "upload", prev, "--connect", copters.urls[0])
     assert code == 0, err
-    lines = (COPTER_FILES / "uav2.waypoints").read_text().splitlines()
+    lines = (src / "uav2.waypoints").read_text().splitlines()
     n = len(lines) - 1
     lines.append(f"{n}\t0\t3\t16\t0\t0\t0\t0\t-35.3\t149.2\t90000\t1")
     (tmp_path / "uav1.waypoints").write_text("\n".join(lines) + "\n")
