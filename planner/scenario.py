@@ -108,7 +108,7 @@ class Algorithm:
     seed: int = 0
     colonies_per_vehicle: int = 0
     separation_weight: float = 10.0
-    max_repairs: int = 4
+    max_repairs: int = 10
     heuristic: str = "cost-to-go"  # [choice] beside eq. (8); "distance" is eq. (8) itself
 
 
@@ -377,7 +377,7 @@ def scenario_from_dict(doc: dict, source: str = "<scenario>") -> Scenario:
         seed=r.get(al, "seed", w, int, default=0, lo=0, hi=2**63 - 1),
         colonies_per_vehicle=r.get(al, "colonies_per_vehicle", w, int, default=0, lo=0, hi=16),
         separation_weight=r.get(al, "separation_weight", w, float, default=10.0, lo=0),
-        max_repairs=r.get(al, "max_repairs", w, int, default=4, lo=0, hi=20),
+        max_repairs=r.get(al, "max_repairs", w, int, default=10, lo=0, hi=20),
         heuristic=r.get(al, "heuristic", w, str, default="cost-to-go", choices=HEURISTICS),
     )
 
