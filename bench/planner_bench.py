@@ -50,6 +50,7 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seeds", type=int, default=10)
     ap.add_argument("--scenarios", nargs="*", default=SCENARIOS)
+    ap.add_argument("--tau-init", choices=("max", "random"), help="override [algorithm] tau_init")
     ap.add_argument("--equal-evals", action="store_true",
                     help="ACO and MMACO get twice the ants, matching MMACO-DE's ant evaluations")
     a = ap.parse_args(argv)
@@ -62,7 +63,7 @@ def main(argv=None):
         sc0 = planner.load_scenario(os.path.join(mdir, sc_name))
         for alg in ALGOS:
             ants = sc0.algorithm.ants * (2 if a.equal_evals and alg != "mmaco-de" else 1)
-            sc = sc0.replace(algorithm=dict(name=alg, ants=ants))
+            sc = sc0.replace(algorithm=dict(name=alg, ants=ants, **({"tau_init": a.tau_init} if a.tau_init else {})))
             lengths = {v.sysid: [] for v in sc.vehicles}
             secs, failed, viol, evals, chg, acc = [], 0, 0, [], [], []
             for seed in range(a.seeds):

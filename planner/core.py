@@ -94,7 +94,11 @@ def _set_up(scenario: Scenario, rng) -> "_Ctx":
         cpv = math.ceil(3 / V)
     ants_per = max(1, math.ceil(algo.ants / cpv))
     colonies = [_Colony(k, attach[k][0], attach[k][1], ants_per) for k in range(V) for _ in range(cpv)]
-    tau = np.full((len(colonies), lat.n, lat.nbr.shape[1]), algo.tau_max, dtype=float)
+    shape = (len(colonies), lat.n, lat.nbr.shape[1])
+    if algo.tau_init == "random":  # [choice] colonies that differ from the start, so DE has something to combine
+        tau = de_rng.uniform(algo.tau_min, algo.tau_max, size=shape)
+    else:
+        tau = np.full(shape, algo.tau_max, dtype=float)
     eta, dgoal = _heuristics(lat, colonies, algo)
     for c in colonies:
         if not np.isfinite(dgoal[colonies.index(c), c.start]):

@@ -110,6 +110,7 @@ class Algorithm:
     separation_weight: float = 10.0
     max_repairs: int = 10
     heuristic: str = "cost-to-go"  # [choice] beside eq. (8); "distance" is eq. (8) itself
+    tau_init: str = "max"  # every colony starts at tau_max; "random": uniform in [tau_min, tau_max] per entry [choice]
 
 
 @dataclass(frozen=True)
@@ -379,6 +380,7 @@ def scenario_from_dict(doc: dict, source: str = "<scenario>") -> Scenario:
         separation_weight=r.get(al, "separation_weight", w, float, default=10.0, lo=0),
         max_repairs=r.get(al, "max_repairs", w, int, default=10, lo=0, hi=20),
         heuristic=r.get(al, "heuristic", w, str, default="cost-to-go", choices=HEURISTICS),
+        tau_init=r.get(al, "tau_init", w, str, default="max", choices=("max", "random")),
     )
 
     m = r.table(doc, "mission", required=False)

@@ -124,3 +124,13 @@ def test_de_figures_on_the_result(tmp_path, small_toml):
     m = planner.plan(sc.replace(algorithm=dict(name="mmaco")))
     assert math.isnan(m.de_changed_fraction) and math.isnan(m.de_acceptance)
     assert m.ant_evaluations >= 6 * 6 and m.ant_evaluations % 6 == 0  # re-plans add whole iterations
+
+
+def test_random_tau_init_makes_de_act_and_keeps_same_seed_same_plan(tmp_path, small_toml):
+    sc = _load(tmp_path, small_toml()).replace(algorithm=dict(tau_init="random"))
+    a, b = planner.plan(sc), planner.plan(sc)
+    assert a.success and b.success
+    np.testing.assert_array_equal(a.vehicles[0].path_km, b.vehicles[0].path_km)
+    base = planner.plan(sc.replace(algorithm=dict(tau_init="max")))
+    # colonies that differ from the first iteration: the trial matrices change far more entries
+    assert a.de_changed_fraction > 10 * base.de_changed_fraction
