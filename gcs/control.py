@@ -105,14 +105,16 @@ def discover(connection, *, timeout_s: float = 3.0, signing_key=None) -> list[in
 
 def fly_missions(connection, missions: Mapping[int, Mission], *, homes: Mapping | None = None,
                  settings: FlightSettings = FlightSettings(), signing_key=None,
-                 sitl_hint: str | None = None,
+                 sitl_hint: str | None = None, schedules: Mapping | None = None,
                  progress: Callable[[int, FlightLog], None] | None = None) -> dict[int, FlightLog]:
     """Fly the (already uploaded) missions and record the telemetry; one :class:`FlightLog` each.
 
     ``connection``: a URL or a list of URLs (one, or one per vehicle in the order of
     ``missions``).  ``homes``: {sysid: (lat deg, lon deg, alt m AMSL, heading deg)}, the home
     each vehicle must have (None: not checked).  ``sitl_hint``: the command that starts SITL at
-    the right homes, named when a home is wrong.  Raises :class:`ControlError` (a
+    the right homes, named when a home is wrong.  ``schedules``: {sysid:
+    :class:`gcs.schedule.ScheduleKeeper`} keep vehicles on the plan's schedule in flight (none:
+    each flies its mission's speed as is).  Raises :class:`ControlError` (a
     :class:`HomeMismatch` for a wrong home) before anything flies when a vehicle is not heard,
     never armable, or a command is refused or unanswered; a vehicle that has not arrived when
     time is up is returned with ``arrived`` False and a message naming where it was.
@@ -121,8 +123,9 @@ def fly_missions(connection, missions: Mapping[int, Mission], *, homes: Mapping 
     links, opened = _links(connection, sysids, signing_key)
     unique = list({id(lk): lk for lk in links.values()}.values())
     homes = homes or {}
+    schedules = schedules or {}
     runs = {s: VehicleRun(s, missions[s], homes.get(s), settings, sitl_hint,
-                          _name(connection, sysids, s)) for s in sysids}
+                          _name(connection, sysids, s), schedules.get(s)) for s in sysids}
     wrong: dict[int, str] = {}
     first_wrong = None
     try:

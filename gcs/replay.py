@@ -24,6 +24,7 @@ import numpy as np
 
 from .control import FlightLog, fly_missions
 from .items import Mission
+from .link import mavutil
 from .mission import latlon_e7_to_local
 from .track_checks import (Check, Tolerances, arrival_time, check_tracks,  # noqa: F401  (re-exported)
                            distance_to_path_km)
@@ -115,10 +116,24 @@ def flight_time_limit_s(plan, scenario, missions: dict[int, Mission]) -> float:
     return 1.5 * (horizon + climb) + 120.0
 
 
+def schedules(plan, scenario, missions: dict[int, Mission]) -> dict:
+    """A :class:`gcs.schedule.ScheduleKeeper` per vehicle whose mission commands a speed: its
+    planned arrival, that speed and the scenario's speed limits for the vehicle."""
+    from .schedule import ScheduleKeeper
+
+    out = {}
+    for s, m in missions.items():
+        speed = [it.param2 for it in m.items if it.command == mavutil.mavlink.MAV_CMD_DO_CHANGE_SPEED]
+        v, vp = scenario.vehicle(s), plan.vehicle(s)
+        if speed and math.isfinite(vp.arrival_s):
+            out[s] = ScheduleKeeper(vp.arrival_s, float(speed[0]), v.min_speed_m_s, v.max_speed_m_s)
+    return out
+
+
 def replay(scenario, plan, missions: dict[int, Mission], connection, out_dir, *, speedup: float = 1.0,
            signing_key=None, tol: Tolerances = Tolerances(), rate_hz: float = 4.0,
            time_limit_s: float | None = None, sitl_hint: str | None = None, progress=None,
-           pictures: bool = True) -> ReplayResult:
+           pictures: bool = True, keep_schedule: bool = True) -> ReplayResult:
     """Fly already-uploaded ``missions`` over ``connection`` and check the flown tracks.
 
     Writes ``track_uav<sysid>.csv``, ``replay_tracks.png`` and ``replay_separation.png`` into
@@ -126,7 +141,9 @@ def replay(scenario, plan, missions: dict[int, Mission], connection, out_dir, *,
     :class:`gcs.control.HomeMismatch` naming ``sitl_hint``).  ``time_limit_s``: vehicle seconds
     from start to goal (None: :func:`flight_time_limit_s`, extended in flight for a slow but
     progressing vehicle; given: a hard limit); the wall-clock bound is it divided by the
-    measured speed-up (``speedup``: the expected one until measured).  Raises
+    measured speed-up (``speedup``: the expected one until measured).  ``keep_schedule``: the
+    ground station corrects each vehicle's speed in flight to keep the plan's common arrival
+    (:mod:`gcs.schedule`).  Raises
     :class:`gcs.control.ControlError` when a vehicle cannot be flown.
     """
     import time
@@ -140,7 +157,8 @@ def replay(scenario, plan, missions: dict[int, Mission], connection, out_dir, *,
     st = FlightSettings(rate_hz=rate_hz, time_limit_s=limit, speedup=speedup,
                         adaptive_limit=time_limit_s is None)
     logs = fly_missions(connection, missions, homes={s: homes[s] for s in missions}, settings=st,
-                        signing_key=signing_key, sitl_hint=sitl_hint, progress=progress)
+                        signing_key=signing_key, sitl_hint=sitl_hint, progress=progress,
+                        schedules=schedules(plan, scenario, missions) if keep_schedule else None)
     os.makedirs(out_dir, exist_ok=True)
     tracks, files, msgs, takeoff = {}, [], [], {}
     for s, log in logs.items():

@@ -78,6 +78,7 @@ class FlightLog:
     takeoff_end_s: float | None = None
     started_wall: float | None = None
     finished_wall: float | None = None
+    speed_commands: list[tuple[float, float]] = field(default_factory=list)  # (s since start, m/s)
     speedup: float | None = None
     message: str = ""
 
@@ -167,8 +168,11 @@ class VehicleRun:
     flying -> done.  ``poll`` raises :class:`ControlError` for a vehicle that cannot be flown."""
 
     def __init__(self, sysid: int, mission: Mission, home, st: FlightSettings, hint: str | None,
-                 url: str):
+                 url: str, schedule=None):
         self.sysid, self.st, self.hint, self.url = sysid, st, hint, url
+        self.schedule = schedule  # a gcs.schedule.ScheduleKeeper, or None: the mission's speed as is
+        self.speed_type = next((int(it.param1) for it in mission.items
+                                if it.command == MAV.MAV_CMD_DO_CHANGE_SPEED), 1)
         self.home = home  # (lat, lon, alt m AMSL, heading) the vehicle must have, or None
         self.log = FlightLog(sysid, goal_seq(mission), takeoff_seq(mission))
         g = [it for it in mission.items if it.seq == self.log.goal_seq]
@@ -224,6 +228,8 @@ class VehicleRun:
                 return  # reordered or from before a reboot: keep the track monotonic
             log.samples.append((ts, int(msg.lat), int(msg.lon), msg.alt / 1000.0, msg.relative_alt / 1000.0))
             self.sample_wall = now
+            if self.schedule is not None and self._cruising():
+                self.schedule.sample(math.hypot(msg.vx, msg.vy) / 100.0)
             if self.tail_until_s is not None and ts >= self.tail_until_s:
                 self.done = True
             if progress is not None and log.started_wall is not None:
@@ -293,6 +299,9 @@ class VehicleRun:
         out = []
         if self.queue and now >= self.queue[0].next_s:
             c = self.queue[0]
+            if c.attempts >= CMD_ATTEMPTS and c.optional and self.phase == "flying":
+                self.queue.pop(0)  # an unanswered speed correction: the next one will follow
+                return out
             if c.attempts >= CMD_ATTEMPTS:
                 self.fail(f"no COMMAND_ACK to {c.what} after {CMD_ATTEMPTS} attempts", unreachable=True)
             out.append(c.message())
@@ -405,9 +414,26 @@ class VehicleRun:
             # a slower vehicle still on its way gets 1.25 x its projected arrival, at most 3 x the
             # limit: one that stopped making progress still runs out of time
             limit = min(max(limit, 1.25 * self._projected_s(flown)), ADAPTIVE_CAP * limit)
+        self._keep_schedule(flown)
         if self.tail_until_s is None and (flown > limit or wall > limit / max(rate, 1e-3) + self.st.wall_slack_s):
             self._stop(f"did not reach its goal (item {log.goal_seq}) within the time limit of {limit:.0f} s of "
                        f"its time ({flown:.0f} s flown, {wall:.0f} s wall at {rate:.1f}x); {self._where()}", now)
+
+    def _cruising(self) -> bool:
+        """Started, past its take-off item and not yet at its goal."""
+        log = self.log
+        return (self.phase == "flying" and self.tail_until_s is None
+                and (log.takeoff_seq < 0 or log.takeoff_end_s is not None))
+
+    def _keep_schedule(self, flown: float) -> None:
+        """Queue a DO_CHANGE_SPEED when the schedule keeper asks for one (gcs.schedule)."""
+        if self.schedule is None or self.queue or not self._cruising():
+            return
+        cmd = self.schedule.update(flown, self._remaining_m()[0])
+        if cmd is not None:
+            self.queue.append(_Cmd(self.sysid, MAV.MAV_CMD_DO_CHANGE_SPEED, [self.speed_type, cmd, -1, 0],
+                                   f"speed {cmd:.1f} m/s", optional=True))
+            self.log.speed_commands.append(((self.log.last_time_s or 0.0) - (self.log.start_s or 0.0), cmd))
 
     def _remaining_m(self) -> tuple[float, float]:
         """(horizontal metres left to the goal along the route, the route's whole length)."""

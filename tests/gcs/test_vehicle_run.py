@@ -150,3 +150,35 @@ def test_time_limit_stops_a_late_vehicle_with_where_it_was():
     assert run.done and not run.log.arrived
     assert run.log.message.startswith("UAV 1: did not reach its goal (item 3) within the time limit of 20 s")
     assert "at item 0, 0.22 km from its goal, 50 m above home" in run.log.message
+
+
+def test_speed_corrections_while_cruising_by_the_missions_speed_type():
+    from gcs.schedule import ScheduleKeeper
+
+    sim = Sim(mav.MAV_TYPE_FIXED_WING)
+    sim.run.schedule = ScheduleKeeper(10.0, 20.0, 14.0, 28.0, final_m=10.0, update_s=0.0)
+    run = sim.start()
+    assert run.phase == "flying"
+    run.log.takeoff_end_s = run.log.last_time_s  # past its take-off item
+    for _ in range(5):
+        sim.step()
+    speeds = [p for c, p in sim.commands if c == mav.MAV_CMD_DO_CHANGE_SPEED]
+    # 2.2 km left and ~10 s to go: it asks for its top speed (28 m/s), as ground speed (1: the
+    # mission's DO_CHANGE_SPEED type is absent here, so the ground-speed default)
+    assert speeds and speeds[0] == 28 and run.log.speed_commands[0][1] == 28.0
+
+
+def test_an_unanswered_speed_correction_is_dropped_not_fatal():
+    from gcs.schedule import ScheduleKeeper
+
+    sim = Sim(mav.MAV_TYPE_FIXED_WING)
+    sim.run.schedule = ScheduleKeeper(10.0, 20.0, 14.0, 28.0, final_m=10.0, update_s=1e9)
+    run = sim.start()
+    run.log.takeoff_end_s = run.log.last_time_s
+    run._keep_schedule(1.0)
+    assert run.queue and run.queue[0].command == mav.MAV_CMD_DO_CHANGE_SPEED
+    for _ in range(20):  # telemetry goes on, the command is never acknowledged
+        sim.t += 1.0
+        sim.telemetry()
+        run.poll(sim.t)
+    assert not run.queue and not run.done

@@ -71,13 +71,6 @@ def _replay(kind, scenario_file, tmp_path):
 
 
 @pytest.mark.timeout(900)  # a whole flight: ~60-100 s wall at 20x, more on a loaded machine
-@pytest.mark.xfail(strict=True, reason=(
-    "known, not hidden: ArduPlane SITL flies its DO_CHANGE_SPEED airspeed as an equivalent airspeed, "
-    "so at 1.0-1.75 km AMSL its ground speed is 1.13-1.19 x the plan's (measured with VFR_HUD: 20.7 m/s "
-    "airspeed, 24.6 m/s ground speed at 1750 m AMSL, still air); the three arrive 1099-1130 s instead of "
-    "1271 s (spread 31.5 s > 15 s) and enter the final phase before the plan's 0.85 T (separation "
-    "0.55 km < D at t = 1080 s). The mission's plane speed needs the vehicle's EAS-to-TAS ratio "
-    "(gcs/mission.py); strict: this test fails the day the replay passes, so the marker goes"))
 def test_replay_three_planes_paper_scenario2(tmp_path):
     doc = _replay("plane", "paper_scenario2.toml", tmp_path)
     assert all(u["verified"] for u in doc["uploads"])
