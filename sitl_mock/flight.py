@@ -238,22 +238,28 @@ class Flight:
             return events
 
     def _change_speed(self, it) -> None:
-        """DO_CHANGE_SPEED: generic takes param2 as is; a copter up to its top speed; a plane
-        an airspeed (param1 0) only within [min, max] (else ignored, as ArduPlane does), a
-        ground speed (param1 1) as a minimum, clamped to the airspeed limits."""
-        v = float(it.param2)
+        self.change_speed(int(it.param1), float(it.param2))
+
+    def change_speed(self, speed_type: int, v: float) -> bool:
+        """DO_CHANGE_SPEED (mission item or COMMAND_LONG; v m/s): generic takes it as is; a
+        copter up to its top speed; a plane an airspeed (type 0) only within [min, max] (else
+        ignored, as ArduPlane does), a ground speed (type 1) as a minimum, clamped to the
+        airspeed limits.  False when the speed was not taken."""
         if v <= 0:
-            return
+            return False
         p = self.params
         if p.kind == "copter":
             self.commanded_speed_mps = min(v, p.max_speed_mps)
         elif p.kind == "plane":
-            if int(it.param1) == m.SPEED_TYPE_GROUNDSPEED:
+            if speed_type == m.SPEED_TYPE_GROUNDSPEED:
                 self.commanded_speed_mps = min(max(v, p.cruise_speed_mps), p.max_speed_mps)
             elif p.min_speed_mps <= v <= p.max_speed_mps:
                 self.commanded_speed_mps = v
+            else:
+                return False
         else:
             self.commanded_speed_mps = v
+        return True
 
     def _finish_mission(self) -> None:
         self.complete = True

@@ -323,6 +323,11 @@ class MockVehicle(TelemetryMixin, ArduPilotMixin):
                 self.rates_hz[mid] = 1e6 / us
             self.streaming = True
             self._ack(src, cmd, A)
+        elif cmd == m.MAV_CMD_DO_CHANGE_SPEED:
+            # as ArduPilot: the mission's speed rules (Copter up to its top speed, Plane an
+            # airspeed within its limits); a speed it cannot take is FAILED
+            changed = self.flight.change_speed(int(p[0]), float(p[1]))
+            self._ack(src, cmd, A if changed else m.MAV_RESULT_FAILED)
         elif cmd == m.MAV_CMD_DO_SET_MISSION_CURRENT:
             ok = self.mission.set_current(int(p[0]))
             self._ack(src, cmd, A if ok else m.MAV_RESULT_DENIED)

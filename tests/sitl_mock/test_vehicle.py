@@ -125,3 +125,17 @@ def test_command_int_set_home_and_arm_rules():
     v.receive(link.pack(m.MAVLink_command_long_message(7, 1, 246, 0, 1, 0, 0, 0, 0, 0, 0)), 0.0)
     assert [a.result for a in link.take("COMMAND_ACK")] == [m.MAV_RESULT_ACCEPTED,
                                                             m.MAV_RESULT_DENIED]
+
+
+def test_do_change_speed_command_follows_the_mission_rules():
+    """COMMAND_LONG DO_CHANGE_SPEED (what gcs.schedule sends in flight) takes the mission item's
+    rules: a plane takes an airspeed within its limits and refuses one outside them."""
+    link = Link()
+    v = MockVehicle(7, with_vehicle(ARDUPILOT, "plane"), 100, HOME, 1.0, None, None, link.emit, 0.0)
+    lo, hi = v.flight.params.min_speed_mps, v.flight.params.max_speed_mps
+    for speed, ok in [((lo + hi) / 2, True), (hi + 10.0, False)]:
+        v.receive(link.pack(m.MAVLink_command_long_message(
+            7, 1, m.MAV_CMD_DO_CHANGE_SPEED, 0, m.SPEED_TYPE_AIRSPEED, speed, -1, 0, 0, 0, 0)), 0.0)
+        (ack,) = link.take("COMMAND_ACK")
+        assert ack.result == (m.MAV_RESULT_ACCEPTED if ok else m.MAV_RESULT_FAILED)
+    assert v.flight.commanded_speed_mps == (lo + hi) / 2
