@@ -44,6 +44,7 @@ class ReplayResult:
     messages: list[str] = field(default_factory=list)
     speedup: float | None = None  # the slowest vehicle's measured vehicle s per wall s
     time_limit_s: float | None = None
+    speed_commands: dict[int, list] = field(default_factory=dict)  # {sysid: [(s since start, m/s)]}
 
     @property
     def ok(self) -> bool:
@@ -54,7 +55,9 @@ class ReplayResult:
                 "arrivals_s": {str(k): _num(v) for k, v in self.arrivals.items()},
                 "samples": {str(k): int(len(v)) for k, v in self.tracks.items()},
                 "files": self.files, "wall_s": self.wall_s, "messages": self.messages,
-                "speedup": self.speedup, "time_limit_s": self.time_limit_s}
+                "speedup": self.speedup, "time_limit_s": self.time_limit_s,
+                "speed_commands": {str(k): [[round(t, 1), round(v, 2)] for t, v in c]
+                                   for k, c in self.speed_commands.items()}}
 
 
 def _num(x):
@@ -180,7 +183,8 @@ def replay(scenario, plan, missions: dict[int, Mission], connection, out_dir, *,
                                          tracks=nonempty))
     speed = [lg.speedup for lg in logs.values() if lg.speedup]
     return ReplayResult(tracks, arrivals, checks, files, time.monotonic() - t_wall, msgs,
-                        speedup=min(speed) if speed else None, time_limit_s=limit)
+                        speedup=min(speed) if speed else None, time_limit_s=limit,
+                        speed_commands={s: list(lg.speed_commands) for s, lg in logs.items()})
 
 
 @dataclass

@@ -64,8 +64,10 @@ def test_replay_connect_to_running_vehicles(planned_dir, tmp_path, capsys):
         assert len(a) > 50 and np.all(np.diff(a[:, 0]) >= 0)
         assert a[0, 1:4] == pytest.approx(v["path_km"][0], abs=0.02)  # starts where the plan starts
         arr = doc["replay"]["arrivals_s"][str(v["sysid"])]
-        # the flight takes the planned time, plus the take-off climbed at 5 m/s instead of the planned speed
-        assert v["arrival_s"] < arr < v["arrival_s"] + 100 / 5.0
+        # the take-off climbs at 5 m/s instead of the planned speed (20 s more); the schedule
+        # keeping (gcs.schedule) wins that back in flight, within its 1.5 s of telemetry per sample
+        assert abs(arr - v["arrival_s"]) < 7.5, (arr, v["arrival_s"])
+        assert doc["replay"]["speed_commands"][str(v["sysid"])]  # it had to speed up
     assert (d / "replay_tracks.png").exists() and (d / "replay_separation.png").exists()
 
 
@@ -113,8 +115,10 @@ def test_replay_separation_broken_fails(planned_dir, tmp_path, capsys):
     assert not sep["ok"] and sep["value"] < -0.8  # they pass within 200 m where D = 1 km is required
     assert sep["limit"] == pytest.approx(-0.025)
     assert checks["terrain_clearance"]["ok"] and checks["z_max"]["ok"]
-    # the edited paths are longer than the plan's speeds were chosen for: they arrive late, UAV 3 does not
-    assert not checks["arrival_spread"]["ok"]
+    # the edited paths are longer than the plan's speeds were chosen for: the schedule keeping
+    # (gcs.schedule) speeds UAVs 1 and 2 up in flight, so they still arrive with UAV 3
+    assert checks["arrival_spread"]["ok"]
+    assert doc["replay"]["speed_commands"]["1"] and doc["replay"]["speed_commands"]["2"]
 
 
 def test_replay_plan_json_builds_missions(planned_dir, tmp_path, capsys):
