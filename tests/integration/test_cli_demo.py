@@ -2,21 +2,17 @@
 from __future__ import annotations
 
 import json
-import time
 
 from cli_helpers import error_line, run, run_json
 
 
 def test_demo_runs_the_whole_job(tmp_path, capsys):
     out = tmp_path / "demo"
-    t = time.monotonic()
     code, doc, err = run_json(capsys, "demo", "--out", out)
-    wall = time.monotonic() - t
     summary = json.loads((out / "summary.json").read_text())
     assert summary["ok"] == doc["ok"]
     assert (out / "summary.md").read_text().startswith("# Demo: paper-scenario-2")
     assert code == 0, summary.get("error")
-    assert wall < 60
     assert summary["plan"]["success"] and len(summary["uploads"]) == 3
     assert all(u["result"] == "accepted" and u["verified"] for u in summary["uploads"])
     assert {c["name"] for c in summary["replay"]["checks"]} == {

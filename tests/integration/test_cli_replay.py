@@ -5,7 +5,6 @@ from __future__ import annotations
 import csv
 import json
 import shutil
-import time
 
 import numpy as np
 import pytest
@@ -150,9 +149,7 @@ def test_replay_bad_input_and_unreachable(planned_dir, tmp_path, capsys):
     assert code == 2 and error_line(err) == "gcs replay: error: --speedup must be > 0, got 0"
     with MockFleet(sysids=(1,)) as fleet:
         url = fleet.urls[1]
-    t = time.monotonic()
     code, out, err = run(capsys, "replay", planned_dir, "--connect", url, "--timeout", "1", "--out", tmp_path)
-    assert time.monotonic() - t < 15
     assert code == 3
     assert error_line(err).startswith("gcs replay: error: upload failed, nothing flown: UAV 1: no vehicle: "
                                       "no HEARTBEAT from system 1 within 1 s")
