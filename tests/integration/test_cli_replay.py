@@ -186,3 +186,23 @@ def test_replay_time_limit_names_what_did_not_finish(planned_dir, tmp_path, caps
     code, out, err = run(capsys, "replay", planned_dir / "plan.json", "--sitl", "--time-limit-s", "0")
     assert code == 2 and error_line(err) == ("gcs replay: error: --time-limit-s must be > 0 (simulated "
                                              "seconds), got 0")
+
+
+def test_px4_firmware_scenario_replays_with_every_check_passing(tmp_path, capsys):
+    """[mission] firmware = "px4" on mock PX4 vehicles: booted at the missions' homes (not the mock's
+    default home), flown and checked like the ArduPilot ones."""
+    from pathlib import Path
+
+    src = Path(__file__).resolve().parents[2] / "missions" / "paper_scenario2.toml"
+    text = src.read_text()
+    assert 'firmware = "ardupilot"' in text
+    sc = tmp_path / "px4.toml"
+    sc.write_text(text.replace('firmware = "ardupilot"', 'firmware = "px4"'))
+    code, doc, err = run_json(capsys, "replay", sc, "--sitl", "--speedup", SPEEDUP, "--out", tmp_path / "out")
+    assert code == 0, err
+    checks = {c["name"]: c for c in doc["replay"]["checks"]}
+    assert set(checks) == {"terrain_clearance", "z_max", "separation", "arrival_spread", "path_deviation"}
+    assert all(c["ok"] for c in checks.values()), checks
+    for s in ("1", "2", "3"):
+        first = np.loadtxt(tmp_path / "out" / f"track_uav{s}.csv", delimiter=",", skiprows=1, max_rows=1)
+        assert abs(first[4] - (-35.36)) < 0.1  # starts at its home near CMAC, not the mock's Zurich
