@@ -190,6 +190,8 @@ def _sysids(args, connection, key) -> list[int]:
         out = []
         for part in args.sysid:
             for p in str(part).split(","):
+                if not p.strip():
+                    raise _Fail(EXIT_INPUT, f"--sysid: empty entry in {part!r} (give N[,N...], each 1..254)")
                 if p.strip():
                     try:
                         v = int(p)
@@ -499,10 +501,9 @@ def cmd_replay(args, out: _Out) -> int:
 
     if not args.sitl and not args.connect:
         raise _Fail(EXIT_INPUT, "give --connect URL (vehicles or SITL) or --sitl (mock vehicles in-process)")
-    if args.speedup <= 0:
-        raise _Fail(EXIT_INPUT, f"--speedup must be > 0, got {args.speedup:g}")
-    if args.time_limit_s is not None and not args.time_limit_s > 0:
-        raise _Fail(EXIT_INPUT, f"--time-limit-s must be > 0 (simulated seconds), got {args.time_limit_s:g}")
+    if args.sitl and args.connect:
+        raise _Fail(EXIT_INPUT, "give either --connect URL (vehicles or SITL) or --sitl (mock vehicles "
+                                "in-process), not both")
     key = _signing_key(args)
     try:
         scenario, plan, missions, out_dir = _replay_inputs(out, args)
@@ -553,8 +554,6 @@ def cmd_sitl(args, out: _Out) -> int:
     from .sitl import SitlError, SitlFleet, find_build, plan_homes
     from .workflow import load_inputs
 
-    if args.speedup <= 0:
-        raise _Fail(EXIT_INPUT, f"--speedup must be > 0, got {args.speedup:g}")
     build, why = find_build(args.vehicle, args.sitl_dir)
     if build is None:
         raise _Fail(EXIT_INPUT, why)
@@ -642,6 +641,36 @@ def _stem(path) -> str:
 
 # ------------------------------------------------------------------------------------ parser
 
+def _number(low: float, high: float = math.inf, *, low_open: bool = False):
+    """An argparse type: a finite float in [low, high] (``low_open``: low excluded)."""
+    def parse(text: str) -> float:
+        try:
+            v = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
+        ok = math.isfinite(v) and (v > low if low_open else v >= low) and v <= high
+        if not ok:
+            rng = f"{'>' if low_open else '>='} {low:g}" + (f" and <= {high:g}" if math.isfinite(high) else "")
+            raise argparse.ArgumentTypeError(f"must be a finite number {rng}, got {text}")
+        return v
+    return parse
+
+
+def _seed(text: str) -> int:
+    """An argparse type: a seed in 0 .. 2**63 - 1 (what plan.json and numpy keep)."""
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
+    if not 0 <= v < 2**63:
+        raise argparse.ArgumentTypeError(f"must be in 0 .. 2**63 - 1, got {text}")
+    return v
+
+
+_POSITIVE = _number(0.0, low_open=True)
+_NONNEG = _number(0.0)
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = _Parser(prog="gcs", description="Plan cooperative multi-UAV paths (MMACO-DE), export, upload and replay "
                 "MAVLink missions.", epilog="exit codes: 0 ok, 1 a check failed, 2 bad input, "
@@ -654,14 +683,14 @@ def build_parser() -> argparse.ArgumentParser:
 
     def planning(sp):
         sp.add_argument("--algorithm", choices=("mmaco-de", "mmaco", "aco"), help="override [algorithm] name")
-        sp.add_argument("--seed", type=int, help="override [algorithm] seed")
+        sp.add_argument("--seed", type=_seed, help="override [algorithm] seed (0 .. 2**63 - 1)")
 
     def link(sp, required=True):
         sp.add_argument("--connect", action="append", required=required, metavar="URL",
                         help="pymavlink connection string (udpout:HOST:PORT, tcp:HOST:PORT, /dev/ttyUSB0,57600...);"
                              " repeat for one per vehicle, in sysid order")
         sp.add_argument("--signing-key", metavar="HEX|FILE", help="MAVLink 2 signing key: 64 hex digits or a file")
-        sp.add_argument("--timeout", type=float, default=5.0, metavar="S",
+        sp.add_argument("--timeout", type=_POSITIVE, default=5.0, metavar="S",
                         help="seconds to wait for each vehicle's heartbeat (default 5)")
 
     def limits(sp):
@@ -731,17 +760,17 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("input", metavar="SCENARIO|plan.json|DIR",
                     help="a folder's own uav<sysid>.waypoints are flown as they are")
     sp.add_argument("--sitl", action="store_true", help="fly on mock vehicles started in-process")
-    sp.add_argument("--speedup", type=float, default=100.0,
+    sp.add_argument("--speedup", type=_number(0.0, 1e5, low_open=True), default=100.0,
                     help="simulated seconds per wall second (mock: its speed; SITL: sets the timeouts); default 100")
     sp.add_argument("--out", metavar="DIR", help="output folder (default: DIR itself, or out/<name>)")
     sp.add_argument("--scenario", metavar="FILE", help="scenario of a plan.json (default: the one recorded in it)")
-    sp.add_argument("--alt-tolerance-m", type=float, default=10.0, help="slack of clearance and z_max (default 10)")
-    sp.add_argument("--separation-tolerance-m", type=float, default=25.0, help="slack under d_ss(t) (default 25)")
-    sp.add_argument("--spread-tolerance-s", type=float, default=15.0,
+    sp.add_argument("--alt-tolerance-m", type=_NONNEG, default=10.0, help="slack of clearance and z_max (default 10)")
+    sp.add_argument("--separation-tolerance-m", type=_NONNEG, default=25.0, help="slack under d_ss(t) (default 25)")
+    sp.add_argument("--spread-tolerance-s", type=_NONNEG, default=15.0,
                     help="arrival spread allowed beyond the plan's (default 15)")
-    sp.add_argument("--deviation-tolerance-m", type=float, default=60.0,
+    sp.add_argument("--deviation-tolerance-m", type=_NONNEG, default=60.0,
                     help="distance from the planned path allowed beyond the acceptance radius (default 60)")
-    sp.add_argument("--time-limit-s", type=float, metavar="S",
+    sp.add_argument("--time-limit-s", type=_POSITIVE, metavar="S",
                     help="simulated (vehicle) seconds each vehicle may take from its start to its goal "
                          "(default: 1.5 x (the plan's duration + take-off climb) + 120, extended for a slower "
                          "vehicle still making progress); the wall-clock bound is it / the measured speed-up")
@@ -754,7 +783,8 @@ def build_parser() -> argparse.ArgumentParser:
                         "(until Ctrl-C) and print the replay command")
     sp.add_argument("input", metavar="SCENARIO|plan.json|DIR")
     sp.add_argument("--vehicle", choices=("copter", "plane"), default="plane", help="default plane")
-    sp.add_argument("--speedup", type=float, default=10.0, help="SITL --speedup (default 10)")
+    sp.add_argument("--speedup", type=_number(0.0, 1000.0, low_open=True), default=10.0,
+                    help="SITL --speedup (default 10)")
     sp.add_argument("--sitl-dir", metavar="DIR",
                     help="folder with arducopter / arduplane and copter.parm / plane.parm "
                          "(default $ARDUPILOT_SITL_DIR, else ../shared/ardupilot)")
@@ -765,7 +795,8 @@ def build_parser() -> argparse.ArgumentParser:
     sp = sub.add_parser("demo", help="the whole job on mock vehicles: paper scenario 2 planned, exported, "
                         "uploaded, verified, replayed and checked")
     sp.add_argument("--out", default=os.path.join("out", "demo"), metavar="DIR", help="default out/demo")
-    sp.add_argument("--speedup", type=float, default=200.0, help="mock flight speed-up (default 200)")
+    sp.add_argument("--speedup", type=_number(0.0, 1e5, low_open=True), default=200.0,
+                    help="mock flight speed-up (default 200)")
     sp.add_argument("--scenario", metavar="FILE", help="another scenario than missions/paper_scenario2.toml")
     common(sp)
     sp.set_defaults(func=cmd_demo)

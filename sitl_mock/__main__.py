@@ -22,8 +22,21 @@ def _sysids(text: str) -> tuple[int, ...]:
     return ids
 
 
+def _port(text: str) -> int:
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
+    if not 0 <= v <= 65535:
+        raise argparse.ArgumentTypeError(f"a UDP port in 0..65535 is needed, got {text}")
+    return v
+
+
 def _prob(text: str) -> float:
-    v = float(text)
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
     if not 0.0 <= v <= 1.0:
         raise argparse.ArgumentTypeError(f"a probability in [0, 1] is needed, got {text}")
     return v
@@ -59,7 +72,7 @@ def build_parser() -> argparse.ArgumentParser:
                     "udpout:127.0.0.1:PORT and must send first (e.g. its HEARTBEAT).")
     ap.add_argument("--sysids", type=_sysids, default=(1, 2, 3),
                     help="comma-separated system IDs (default 1,2,3)")
-    ap.add_argument("--port", type=int, default=None,
+    ap.add_argument("--port", type=_port, default=None,
                     help="UDP port (router topology, default 14550) or base port with "
                          "--port-per-vehicle (vehicle at base + sysid, default 14540); 0 = ephemeral")
     ap.add_argument("--port-per-vehicle", action="store_true",

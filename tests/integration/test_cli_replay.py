@@ -146,7 +146,11 @@ def test_replay_bad_input_and_unreachable(planned_dir, tmp_path, capsys):
     assert error_line(err) == ("gcs replay: error: give --connect URL (vehicles or SITL) or --sitl "
                                "(mock vehicles in-process)")
     code, out, err = run(capsys, "replay", planned_dir, "--sitl", "--speedup", "0")
-    assert code == 2 and error_line(err) == "gcs replay: error: --speedup must be > 0, got 0"
+    assert code == 2 and error_line(err).startswith("gcs replay: error: argument --speedup: must be a finite "
+                                                    "number > 0 and <= 100000, got 0")
+    code, out, err = run(capsys, "replay", planned_dir, "--sitl", "--connect", "udpout:127.0.0.1:9")
+    assert code == 2 and error_line(err) == ("gcs replay: error: give either --connect URL (vehicles or SITL) "
+                                             "or --sitl (mock vehicles in-process), not both")
     with MockFleet(sysids=(1,)) as fleet:
         url = fleet.urls[1]
     code, out, err = run(capsys, "replay", planned_dir, "--connect", url, "--timeout", "1", "--out", tmp_path)
@@ -184,8 +188,8 @@ def test_replay_time_limit_names_what_did_not_finish(planned_dir, tmp_path, caps
     assert "within the time limit of 60 s of its time" in line and "km from its goal" in line
     assert doc["replay"]["time_limit_s"] == 60
     code, out, err = run(capsys, "replay", planned_dir / "plan.json", "--sitl", "--time-limit-s", "0")
-    assert code == 2 and error_line(err) == ("gcs replay: error: --time-limit-s must be > 0 (simulated "
-                                             "seconds), got 0")
+    assert code == 2 and error_line(err).startswith("gcs replay: error: argument --time-limit-s: must be a "
+                                                    "finite number > 0, got 0")
 
 
 def test_px4_firmware_scenario_replays_with_every_check_passing(tmp_path, capsys):
