@@ -345,10 +345,16 @@ def cmd_clear(args, out: _Out) -> int:
 
     key, sysids, conn = _vehicle_links(args)
     settings = UploadSettings(discover_timeout_s=args.timeout)
+    return _each_vehicle(out, "clear", sysids, conn,
+                         lambda c, s: clear_mission(c, s, settings=settings, signing_key=key))
+
+
+def _each_vehicle(out: _Out, what: str, sysids, conn, op) -> int:
+    """Run ``op(connection, sysid)`` (an OperationReport) for each vehicle in turn; print the table
+    and fail with every vehicle's reason (exit 3) when any did not succeed."""
     rows, docs, bad = [], [], []
     for i, s in enumerate(sysids):
-        c = conn if isinstance(conn, str) else conn[i]
-        r = clear_mission(c, s, settings=settings, signing_key=key)
+        r = op(conn if isinstance(conn, str) else conn[i], s)
         if not r.result.ok:
             bad.append(f"UAV {s}: {r.result.value}: {r.message}")
         rows.append([s, r.result.value, r.retries, f"{r.seconds:.2f}", r.message])
@@ -357,7 +363,7 @@ def cmd_clear(args, out: _Out) -> int:
     out.doc.update(ok=not bad, vehicles=docs)
     out.print(_table(rows, ["UAV", "result", "retries", "s", "message"]))
     if bad:
-        raise _Fail(EXIT_VEHICLE, "clear failed: " + "; ".join(bad))
+        raise _Fail(EXIT_VEHICLE, f"{what} failed: " + "; ".join(bad))
     return EXIT_OK
 
 
@@ -378,20 +384,9 @@ def cmd_setup_signing(args, out: _Out) -> int:
     sysids = _sysids(args, urls if len(urls) > 1 else urls[0], current)
     conn = connection_arg(args.connect, sysids)
     settings = UploadSettings(discover_timeout_s=args.timeout)
-    rows, docs, bad = [], [], []
-    for i, s in enumerate(sysids):
-        c = conn if isinstance(conn, str) else conn[i]
-        r = setup_signing_on_vehicle(c, s, new_key, signing_key=current, settings=settings)
-        if not r.result.ok:
-            bad.append(f"UAV {s}: {r.result.value}: {r.message}")
-        rows.append([s, r.result.value, r.retries, f"{r.seconds:.2f}", r.message])
-        docs.append({"sysid": s, "result": r.result.value, "retries": r.retries, "seconds": r.seconds,
-                     "message": r.message})
-    out.doc.update(ok=not bad, vehicles=docs)
-    out.print(_table(rows, ["UAV", "result", "retries", "s", "message"]))
-    if bad:
-        raise _Fail(EXIT_VEHICLE, "setup-signing failed: " + "; ".join(bad))
-    return EXIT_OK
+    return _each_vehicle(out, "setup-signing", sysids, conn,
+                         lambda c, s: setup_signing_on_vehicle(c, s, new_key, signing_key=current,
+                                                               settings=settings))
 
 
 def cmd_fly(args, out: _Out) -> int:
