@@ -496,13 +496,16 @@ def track_separation_km(tracks: Mapping[int, np.ndarray], t_s) -> dict[tuple[int
 
 
 def fig_separation(scenario, plan, *, tracks: Mapping[int, np.ndarray] | None = None, samples: int = 1500,
-                   title: str | None = None):
+                   title: str | None = None, checked_until_s: float | None = None):
     """Distance between each pair of UAVs over time against the required d_ss(t) (eq. 2).
 
     Planned (solid): positions from :func:`planner.cooperation.positions_at` at the planned
     speeds.  Replayed (dashed, optional): from ``tracks`` on their own time axis (s).
     d_ss(t) = D until T_lm = final_phase_fraction * T, d after, T the latest planned arrival;
-    the shaded area under it is where a pair would be too close.  Distances in km, time in s.
+    the shaded area under it is where a pair would be too close.  ``checked_until_s``: the end of
+    the interval a replay's separation check covers (its last arrival); after it the vehicles
+    circle or hover at their goals, which is shaded grey and labelled as not checked.  Distances
+    in km, time in s.
     """
     if len(plan.vehicles) < 2:
         raise ValueError("separation needs at least two vehicles")
@@ -541,6 +544,10 @@ def fig_separation(scenario, plan, *, tracks: Mapping[int, np.ndarray] | None = 
         ax.plot(worst[1], worst[2], marker="v", ms=10, ls="none", color="green" if ok else "red", mec="black",
                 label=f"smallest planned margin over d_ss: {int(round(1000 * worst[0])):+d} m at {worst[1]:.0f} s")
     ax.axvline(T, color="gray", ls=":", lw=1.2, label=f"T = last planned arrival, {T:.0f} s")
+    if checked_until_s is not None and checked_until_s < t[-1]:
+        ax.axvspan(checked_until_s, t[-1], color="0.55", alpha=0.25, lw=0,
+                   label=f"after the last arrival ({checked_until_s:.0f} s): not checked, the vehicles "
+                         f"circle or hover at their goals")
     ax.set_xlim(0, t[-1])
     ax.set_yscale("log")
     ax.set_ylim(bottom=floor)

@@ -179,8 +179,11 @@ def replay(scenario, plan, missions: dict[int, Mission], connection, out_dir, *,
         nonempty = {s: t for s, t in tracks.items() if len(t)}
         files.append(plot_tracks(scenario, plan, nonempty, os.path.join(out_dir, "replay_tracks.png")))
         if len(plan.vehicles) >= 2:
+            done = [a for a in arrivals.values() if a is not None]
             files.append(plot_separation(scenario, plan, os.path.join(out_dir, "replay_separation.png"),
-                                         tracks=nonempty))
+                                         tracks=nonempty, checked_until_s=max(done) if done else None,
+                                         title=f"{scenario.name}: replayed separation over time, flown "
+                                               f"(dashed) against the plan"))
     speed = [lg.speedup for lg in logs.values() if lg.speedup]
     return ReplayResult(tracks, arrivals, checks, files, time.monotonic() - t_wall, msgs,
                         speedup=min(speed) if speed else None, time_limit_s=limit,
