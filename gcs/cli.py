@@ -872,8 +872,12 @@ def main(argv=None) -> int:
         if isinstance(e, _Fail) and e.prog:
             command = e.prog
         msg = " ".join(str(msg).split())  # one line
-        if args is not None and getattr(args, "json", False):
-            doc = {"command": getattr(args, "command", None), "ok": False, "exit_code": code, "error": msg}
+        # --json is one document on stdout whatever failed, the arguments themselves included
+        wants_json = getattr(args, "json", False) if args is not None else "--json" in argv
+        if wants_json:
+            name = getattr(args, "command", None) if args is not None else next(
+                (a for a in argv if not a.startswith("-")), None)
+            doc = {"command": name, "ok": False, "exit_code": code, "error": msg}
             if "out" in locals():
                 doc = {**out.doc, **doc}
             print(json.dumps(doc, default=_json_default), flush=True)

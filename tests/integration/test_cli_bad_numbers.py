@@ -41,3 +41,15 @@ def test_sitl_mock_bad_arguments_exit_2_without_traceback(argv):
     got = subprocess.run([sys.executable, "-m", "sitl_mock", *argv], capture_output=True, text=True, timeout=60)
     assert got.returncode == 2 and "Traceback" not in got.stderr
     assert got.stderr.strip().splitlines()[-1].startswith("sitl-mock: error: argument ")
+
+
+def test_json_argument_error_is_one_json_document(capsys):
+    import json
+
+    from gcs.cli import main
+
+    code = main(["upload", M, "--connect", DEAD, "--timeout", "nan", "--json"])
+    got = capsys.readouterr()
+    doc = json.loads(got.out)
+    assert code == 2 and doc["exit_code"] == 2 and doc["ok"] is False and doc["command"] == "upload"
+    assert "argument --timeout" in doc["error"]
