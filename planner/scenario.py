@@ -391,13 +391,21 @@ def scenario_from_dict(doc: dict, source: str = "<scenario>") -> Scenario:
         end=r.get(m, "end", w, str, default="loiter", choices=ENDS),
         takeoff_alt_m=r.get(m, "takeoff_alt_m", w, float, default=30.0, lo=1, hi=1000),
         max_items=r.get(m, "max_items", w, int, default=700, lo=3, hi=65535),
-        loiter_radius_m=r.get(m, "loiter_radius_m", w, float, default=80.0, lo=0),
+        loiter_radius_m=r.get(m, "loiter_radius_m", w, float, default=80.0, lo=0, hi=10_000),
         takeoff_pitch_deg=r.get(m, "takeoff_pitch_deg", w, float, default=15.0, lo=0, hi=45),
     )
     if ms.firmware == "px4" and ms.frame == "terrain":
         r.fail(f"{w} frame", "'terrain' (MAV_FRAME_GLOBAL_TERRAIN_ALT_INT) is not supported by PX4; use 'relative' or 'amsl'")
 
     vehicles = _vehicles(r, doc, airspace, terrain, cons)
+    for i, v in enumerate(vehicles):
+        for key in ("start_km", "goal_km"):
+            x, y, z = getattr(v, key)
+            for k, zone in enumerate(nofly):
+                if math.hypot(x - zone.x_km, y - zone.y_km) < zone.radius_km and z < zone.top_km:
+                    r.fail(f"[[vehicle]] #{i + 1} (sysid {v.sysid}) {key}",
+                           f"= [{x:g}, {y:g}, {z:g}] is inside [[no_fly]] #{k + 1} (centre {zone.x_km:g}, "
+                           f"{zone.y_km:g} km, radius {zone.radius_km:g} km, top {zone.top_km:g} km)")
     return Scenario(name, origin, airspace, terrain, tuple(vehicles), cons, tuple(nofly), algo, ms, source)
 
 

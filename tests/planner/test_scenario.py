@@ -239,3 +239,17 @@ def test_check_path_names_the_descent_limit():
 
 
 ROOT_MISSIONS = os.path.join(os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)))), "missions")
+
+
+def test_goal_inside_a_no_fly_zone_is_a_scenario_error(tmp_path, small_toml):
+    zone = "[[no_fly]]\nx_km = 6.0\ny_km = 5.8\nradius_km = 0.5\ntop_km = 0.8\n"
+    msg = _err(tmp_path, small_toml(zone))
+    assert msg.endswith("[[vehicle]] #1 (sysid 1) goal_km = [6, 6, 0.5] is inside [[no_fly]] #1 "
+                        "(centre 6, 5.8 km, radius 0.5 km, top 0.8 km)")
+    # above its top the goal is free
+    load_scenario(_write(tmp_path, small_toml(zone.replace("top_km = 0.8", "top_km = 0.4"))))
+
+
+def test_loiter_radius_has_an_upper_bound(tmp_path, small_toml):
+    msg = _err(tmp_path, small_toml("[mission]\nloiter_radius_m = 1e9\n"))
+    assert "[mission] loiter_radius_m" in msg and "10000" in msg
