@@ -57,6 +57,8 @@ def load_plan(path) -> tuple[PlanResult, str | None]:
             recorded = json.load(f).get("scenario_path")
     except (OSError, ValueError, AttributeError):
         recorded = None
+    if recorded is not None and not isinstance(recorded, str):
+        raise InputError(f"{path}: 'scenario_path' must be a string (a scenario .toml), got {recorded!r}")
     return plan, recorded
 
 

@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import json
+from pathlib import Path
 import shutil
 
 import pytest
@@ -70,8 +71,9 @@ def test_plan_bad_scenario_names_key_and_range(tmp_path, capsys):
 
 def test_plan_infeasible_is_exit_1_with_reason(tmp_path, capsys):
     sc = tmp_path / "walled.toml"
-    # a no-fly zone over UAV 1's goal up to the ceiling: no route can reach it
-    sc.write_text(SCENARIO2.read_text() + "\n[[no_fly]]\nx_km = 19.0\ny_km = 19.0\nradius_km = 3.0\ntop_km = 2.0\n")
+    # a no-fly zone up to the ceiling just short of the goals (3.0 km radius, the nearest goal 3.11 km
+    # from its centre): the goals are outside it, but no route can reach them
+    sc.write_text(SCENARIO2.read_text() + "\n[[no_fly]]\nx_km = 17.6\ny_km = 17.6\nradius_km = 3.0\ntop_km = 2.0\n")
     code, out, err = run(capsys, "plan", sc, "--out", tmp_path / "o", "--no-pictures")
     assert code == 1
     assert error_line(err) == ("gcs plan: error: plan failed: UAV 1: its goal cannot be connected to the free "
@@ -163,3 +165,14 @@ def test_folder_without_plan(tmp_path, capsys):
     assert code == 2
     assert error_line(err) == (f"gcs export: error: {tmp_path}: folder has no plan.json "
                                f"(write one with 'gcs plan SCENARIO --out {tmp_path}')")
+
+
+def test_plan_json_with_a_numeric_scenario_path_is_bad_input(tmp_path, capsys):
+    d = json.loads((Path(__file__).resolve().parents[2] / "missions" / "paper_scenario2" / "plan.json").read_text())
+    d["scenario_path"] = 3
+    f = tmp_path / "plan.json"
+    f.write_text(json.dumps(d))
+    code, out, err = run(capsys, "export", f, "--out", tmp_path / "o")
+    assert code == 2
+    assert error_line(err) == f"gcs export: error: {f}: 'scenario_path' must be a string (a scenario .toml), got 3"
+    assert not (tmp_path / "o").exists()

@@ -97,8 +97,41 @@ def test_plan_json_round_trip(tmp_path, plan2):
 def test_plan_json_bad_file(tmp_path):
     f = tmp_path / "plan.json"
     f.write_text('{"scenario": "x"}')
-    with pytest.raises(ValueError, match="missing key 'vehicles'"):
+    with pytest.raises(ValueError, match="not a plan of this tool: 'format' must be 'mmaco-gcs-plan'"):
         planner.PlanResult.load(f)
+
+
+GOLDEN_PLAN = os.path.join(os.path.dirname(__file__), "..", "..", "missions", "paper_scenario2", "plan.json")
+
+
+def _spoil_dup(d):
+    d["vehicles"].append(dict(d["vehicles"][0]))
+
+
+@pytest.mark.parametrize("spoil, expect", [
+    (_spoil_dup, "vehicles[3]: 'sysid' 1 appears twice"),
+    (lambda d: d.update(format="other"), "'format' must be 'mmaco-gcs-plan'"),
+    (lambda d: d.update(version=2), "'version' 1"),
+    (lambda d: d.update(success="yes"), "'success' must be true or false, got 'yes'"),
+    (lambda d: d.pop("success"), "missing key 'success'"),
+    (lambda d: d.update(history=[]), "'history' must be an object"),
+    (lambda d: d.update(scenario=3), "'scenario' must be a string, got 3"),
+    (lambda d: d["vehicles"][0].update(speed_m_s="fast"), "vehicles[0]: 'speed_m_s' must be a finite number"),
+    (lambda d: d["vehicles"][0].update(sysid=True), "vehicles[0]: 'sysid' must be an integer in 1..255"),
+    (lambda d: d.update(best_sysid=9), "'best_sysid' must be one of the vehicles' sysids"),
+    (lambda d: d.update(seconds=-1), "'seconds' must be a finite number >= 0"),
+])
+def test_plan_json_every_key_checked(tmp_path, spoil, expect):
+    import json
+
+    d = json.loads(open(GOLDEN_PLAN).read())
+    planner.PlanResult.from_dict(d)  # the shipped plan itself is fine
+    spoil(d)
+    f = tmp_path / "plan.json"
+    f.write_text(json.dumps(d))
+    with pytest.raises(ValueError) as e:
+        planner.PlanResult.load(f)
+    assert expect in str(e.value) and str(e.value).startswith(str(f)) and "\n" not in str(e.value)
 
 
 @pytest.mark.parametrize("name", ["aco", "mmaco"])
@@ -129,10 +162,10 @@ def test_no_fly_zone_is_avoided(tmp_path, small_toml):
 
 
 def test_infeasible_goal_walled_in(tmp_path, small_toml):
-    # a no-fly cylinder up to the ceiling around the goal: no route exists
+    # a no-fly cylinder up to the ceiling just short of the goal in the corner (6, 6): the goal is
+    # outside it (1.70 km from its centre, radius 1.65 km), but no route reaches it
     p = tmp_path / "s.toml"
-    p.write_text(small_toml("[[no_fly]]\nx_km = 4.5\ny_km = 4.5\nradius_km = 1.2\ntop_km = 1.0").replace(
-        "goal_km = [6.0, 6.0, 0.5]", "goal_km = [4.5, 4.5, 0.5]"))
+    p.write_text(small_toml("[[no_fly]]\nx_km = 4.8\ny_km = 4.8\nradius_km = 1.65\ntop_km = 1.0"))
     sc = planner.load_scenario(p)
     r = planner.plan(sc)
     assert not r.success
