@@ -394,10 +394,10 @@ class VehicleRun:
             self._goto("hold", now)
 
     def _phase_hold(self, now: float) -> None:
-        pass
+        """Armable and prepared: waits for the common start (:meth:`release`, by fly_missions)."""
 
     def _phase_starting(self, now: float) -> None:
-        pass
+        """The start commands are queued; the last one's COMMAND_ACK moves it to flying."""
 
     def _phase_flying(self, now: float) -> None:
         log = self.log
