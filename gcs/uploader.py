@@ -1169,6 +1169,14 @@ class VehicleJob:
         return self._end(res, f"{msg}; {note}", now)
 
     def _upload_failed(self, result, message, op: UploadOp | None, now, held=None) -> list:
+        if (op is not None and result is UploadResult.ERROR and self.ardupilot and op.count
+                and len(op.requested) == op.count and held is None and not self._silent(now)):
+            # ArduPilot answers a re-sent last item with MAV_MISSION_ERROR once it has stored the
+            # whole mission and its final ACK was lost: look at what it holds before uploading
+            # again (a second upload over a lossy link can leave it partial).
+            self.failure = (result, message)
+            self.touched = True
+            return self._begin(self._download(), "inspect", now)
         if (op is not None and result is UploadResult.TIMEOUT and op.count
                 and len(op.requested) == op.count):
             # Every item was taken, only the final MISSION_ACK is missing: lost on the way

@@ -497,6 +497,7 @@ class FakeVehicle:
         self.corrupt = False  # store a wrong altitude but ACK ACCEPTED
         self.reject_cmd = 31999  # a command it refuses with UNSUPPORTED (items before are kept)
         self.drop_final_ack = False  # store everything, never send the final ACK
+        self.error_on_late_item = False  # ArduPilot: an item after the transfer ended gets MISSION_ERROR
         self.home = None  # (lat, lon, alt_mm) answered to REQUEST_MESSAGE(HOME_POSITION)
 
     def out(self, msg):
@@ -536,6 +537,8 @@ class FakeVehicle:
             if self.autopilot == 3:
                 self.stored = []  # ArduPilot-like: not atomic
             self.request(0)
+        elif k == "MISSION_ITEM_INT" and not self.rx and self.error_on_late_item:
+            self.out(mavlink2.MAVLink_mission_ack_message(255, 190, mavlink2.MAV_MISSION_ERROR, 0))
         elif k == "MISSION_ITEM_INT" and self.rx:
             count, exp, got, last = self.rx
             if m.seq != exp:  # drop and re-request
@@ -921,3 +924,19 @@ def test_atomic_vehicle_that_accepted_a_wrong_mission_gets_the_previous_back():
     assert r.result is UploadResult.VERIFY_FAILED and r.restored is True, r
     assert r.holds is Holds.PREVIOUS_RESTORED and compare_items(old, vs[1].stored) == []
     assert r.differences and all(": z " in d for d in r.differences)
+
+
+def test_mission_error_to_a_resent_last_item_after_a_lost_ack_is_checked_not_re_uploaded():
+    """ArduPilot answers the re-sent last item with MAV_MISSION_ERROR once it has stored the whole
+    mission (its final ACK was lost): the uploader looks at what it holds instead of uploading again
+    (a second upload over a lossy link can leave it partial, and then the backup would be restored
+    over a mission that was right). Seen on ArduCopter SITL through a 20 % loss relay."""
+    clock, net, vs = fleet(autopilot=3, initial=items(4))
+    vs[2].drop_final_ack = True
+    vs[2].error_on_late_item = True
+    ms = missions(12)
+    reps = run(net, ms, clock)
+    r = reps[2]
+    assert r.ok and r.verified and r.holds is Holds.NEW_VERIFIED, r
+    assert vs[2].received_counts == 1  # one upload, then a download that found it complete
+    assert compare_items(ms[2].items, vs[2].stored, ardupilot=True) == []

@@ -81,6 +81,24 @@ def raw_download(url, sysid, key=None, tries=8):
         conn.close()
 
 
+def wait_home(url, sysid, timeout_s=180.0):
+    """Wait (bounded) until ``sysid`` has a home: ArduPilot sets it ~10-20 simulated s after boot,
+    and a cleared vehicle without one has no home line to give."""
+    import time
+
+    c = mavutil.mavlink_connection(url, source_system=253, source_component=190)
+    try:
+        end = time.monotonic() + timeout_s
+        while time.monotonic() < end:
+            c.mav.command_long_send(sysid, 1, M.MAV_CMD_REQUEST_MESSAGE, 0,
+                                    M.MAVLINK_MSG_ID_HOME_POSITION, 0, 0, 0, 0, 0, 0)
+            if c.recv_match(type="HOME_POSITION", blocking=True, timeout=1.0) is not None:
+                return
+        raise AssertionError(f"vehicle {sysid}: no home within {timeout_s:g} s")
+    finally:
+        c.close()
+
+
 def snapshot(src, tmp_path) -> Path:
     """A copy of a mission folder's .waypoints files: the test's own, unchanged while it runs
     (the shared ones may be regenerated meanwhile)."""
@@ -132,6 +150,8 @@ def _cases():
                          ids=["copter-copter_missions", "copter-plane_missions", "plane"])
 def test_upload_download_reupload_clear(request, capsys, tmp_path, fleet_name, files, extra):
     fleet = request.getfixturevalue(fleet_name)
+    for s in (1, 2, 3):  # a freshly booted fleet (this test run alone) may not have a home yet
+        wait_home(fleet.by_sysid(s).url, s)  # SERIAL0: SITL opens the others once it is used
     files = snapshot(files, tmp_path)
     code, doc, err = gcs(capsys, "upload", files, *connects(fleet), *extra)
     assert_verified(code, doc, err)
