@@ -1,6 +1,7 @@
 """MMACO-DE cooperative path planning for several UAVs over terrain (pure numpy/scipy).
 
-``load_scenario(path) -> Scenario`` and ``plan(scenario, *, rng=None, callback=None) -> PlanResult``.
+``load_scenario(path) -> Scenario`` and ``plan(scenario, *, rng=None, callback=None) -> PlanResult``;
+``replan(scenario, plan, t_s, states, threats)`` re-plans in flight around threats (planner.replan).
 """
 from .result import PlanResult, VehiclePlan
 from .scenario import (
@@ -25,5 +26,8 @@ __all__ = [
 ]
 
 from .core import plan  # noqa: E402
+from .replan import (Hold, ReplanResult, Threat, VehicleState, heading_from_compass_deg,  # noqa: E402
+                     replan, state_on_plan)
 
-__all__.append("plan")
+__all__ += ["plan", "Hold", "ReplanResult", "Threat", "VehicleState", "heading_from_compass_deg", "replan",
+            "state_on_plan"]

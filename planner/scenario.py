@@ -13,6 +13,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .replan_threat import Threat
 from .terrain import GridTerrain, Peak, PeaksTerrain, hgt_to_local_grid
 
 ALGORITHMS = ("mmaco-de", "mmaco", "aco")
@@ -115,7 +116,7 @@ class Algorithm:
 
 @dataclass(frozen=True)
 class MissionSettings:
-    """How paths become MAVLink missions (see gcs.mission): firmware, altitude frame, end item,
+    """How paths become MAVLink missions (see gcs.mission.build): firmware, altitude frame, end item,
     take-off altitude (m) and, for planes, the take-off pitch (deg, NAV_TAKEOFF param1)."""
 
     firmware: str = "ardupilot"
@@ -139,6 +140,7 @@ class Scenario:
     algorithm: Algorithm
     mission: MissionSettings = field(default_factory=MissionSettings)
     source: str = ""
+    threats: tuple[Threat, ...] = ()  # [[threat]]: known in flight only; planner.plan ignores them
 
     def vehicle(self, sysid: int) -> Vehicle:
         for v in self.vehicles:
@@ -261,7 +263,9 @@ def _fields(cls) -> tuple[str, ...]:
 # every key a scenario may hold, per table (a misspelled key is an error, never silently ignored)
 _TERRAIN_KEYS = ("kind", "peaks", "file", "cell_km", "units", "reference", "origin_km")
 _PEAK_KEYS = ("x_km", "y_km", "height_km", "sx_km", "sy_km")
-_TOP_KEYS = ("name", "origin", "airspace", "terrain", "constraints", "no_fly", "algorithm", "mission", "vehicle")
+_TOP_KEYS = ("name", "origin", "airspace", "terrain", "constraints", "no_fly", "algorithm", "mission", "vehicle",
+             "threat")
+_THREAT_KEYS = ("name", "x_km", "y_km", "radius_km", "top_km", "known_s", "velocity_km_s", "until_s")
 
 
 def _check_keys(r: "_Reader", doc: dict) -> None:
@@ -285,7 +289,7 @@ def _check_keys(r: "_Reader", doc: dict) -> None:
     peaks = doc.get("terrain", {}).get("peaks") if isinstance(doc.get("terrain"), dict) else None
     for i, p in enumerate(peaks if isinstance(peaks, list) else []):
         check(p, _PEAK_KEYS, f"[terrain] peaks #{i + 1}")
-    for arr, valid in (("no_fly", _fields(NoFly)), ("vehicle", _fields(Vehicle))):
+    for arr, valid in (("no_fly", _fields(NoFly)), ("vehicle", _fields(Vehicle)), ("threat", _THREAT_KEYS)):
         items = doc.get(arr)
         for i, t in enumerate(items if isinstance(items, list) else []):
             check(t, valid, f"[[{arr}]] #{i + 1}")
@@ -406,7 +410,36 @@ def scenario_from_dict(doc: dict, source: str = "<scenario>") -> Scenario:
                     r.fail(f"[[vehicle]] #{i + 1} (sysid {v.sysid}) {key}",
                            f"= [{x:g}, {y:g}, {z:g}] is inside [[no_fly]] #{k + 1} (centre {zone.x_km:g}, "
                            f"{zone.y_km:g} km, radius {zone.radius_km:g} km, top {zone.top_km:g} km)")
-    return Scenario(name, origin, airspace, terrain, tuple(vehicles), cons, tuple(nofly), algo, ms, source)
+    threats = _threats(r, doc, airspace)
+    return Scenario(name, origin, airspace, terrain, tuple(vehicles), cons, tuple(nofly), algo, ms, source,
+                    threats)
+
+
+def _threats(r: _Reader, doc, airspace: Airspace) -> tuple[Threat, ...]:
+    """[[threat]] tables: vertical cylinders known from known_s (s after take-off), moving at
+    velocity_km_s (km/s) from then on, gone after until_s (see planner.replan)."""
+    ts = doc.get("threat", [])
+    if not isinstance(ts, list):
+        r.fail("[[threat]]", "must be an array of tables")
+    out = []
+    for i, z in enumerate(ts):
+        w = f"[[threat]] #{i + 1}"
+        if not isinstance(z, dict):
+            r.fail(w, "must be a table")
+        ident = r.get(z, "name", w, str, default=f"threat {i + 1}")
+        if not ident.strip() or len(ident) > 40:
+            r.fail(f"{w} name", f"must be 1 to 40 characters, got {ident!r}")
+        x = r.get(z, "x_km", w, float, lo=airspace.x_km[0], hi=airspace.x_km[1])
+        y = r.get(z, "y_km", w, float, lo=airspace.y_km[0], hi=airspace.y_km[1])
+        radius = r.get(z, "radius_km", w, float, lo=0, hi=100, lo_open=True)
+        top = r.get(z, "top_km", w, float, lo=0, hi=20, lo_open=True)
+        known = r.get(z, "known_s", w, float, lo=0, hi=86400)
+        vel = r.vec(z, "velocity_km_s", w, 2, default=(0.0, 0.0))
+        if math.hypot(*vel) > 0.5:
+            r.fail(f"{w} velocity_km_s", f"= {list(vel)} is {math.hypot(*vel):g} km/s; at most 0.5 km/s is supported")
+        until = r.get(z, "until_s", w, float, default=math.inf, lo=known, lo_open=True)
+        out.append(Threat(ident, x, y, radius, top, known, vel, until))
+    return tuple(out)
 
 
 def _terrain(r: _Reader, doc, origin: Origin, airspace: Airspace):
