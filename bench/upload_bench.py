@@ -18,8 +18,8 @@ import statistics
 import threading
 import time
 
-from gcs.items import Mission, MissionItem
-from gcs.uploader import UploadSettings, compare_items, upload_missions
+from gcs.mission.items import Mission, MissionItem
+from gcs.link.uploader import UploadSettings, compare_items, upload_missions
 
 from sitl_mock import MockFleet
 

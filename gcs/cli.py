@@ -1,7 +1,7 @@
 """The ``gcs`` command: plan, export, upload, download, clear, setup-signing, fly, replay, sitl, demo.
 
 Each subcommand parses its arguments, calls library functions (``planner``, ``gcs.workflow``,
-``gcs.uploader``, ``gcs.replay``, ``gcs.demo``) and turns their results into a printed table
+``gcs.link.uploader``, ``gcs.replay``, ``gcs.demo``) and turns their results into a printed table
 (or, with ``--json``, one JSON document on stdout) and an exit code.  This is the only module
 that does so.
 
@@ -130,7 +130,7 @@ def _print_plan(out: _Out, plan, scenario) -> None:
 
 
 def _upload_step(out: _Out, connection, missions, signing_key, timeout_s):
-    from .uploader import UploadSettings, upload_missions
+    from .link.uploader import UploadSettings, upload_missions
 
     settings = UploadSettings(discover_timeout_s=timeout_s)
     bars = {}
@@ -173,7 +173,7 @@ def _upload_failure(reports) -> str | None:
 
 
 def _signing_key(args):
-    from .link import load_signing_key
+    from .link.connection import load_signing_key
 
     if getattr(args, "signing_key", None) is None:
         return None
@@ -184,7 +184,7 @@ def _signing_key(args):
 
 
 def _sysids(args, connection, key) -> list[int]:
-    from .control import discover
+    from .flight.control import discover
 
     if args.sysid:
         out = []
@@ -219,7 +219,7 @@ def _limit_step(out: _Out, args, connection, missions, scenario, key) -> None:
 
     problems, infos = check_limits(connection, missions, scenario, set_params=args.set_params,
                                    signing_key=key, timeout_s=args.timeout)
-    from .vehicle_limits import unchecked
+    from .link.vehicle_limits import unchecked
 
     out.doc["limits"] = {"problems": [str(p) for p in problems],
                          "vehicles": {str(s): {"mav_type": i.mav_type, "autopilot": i.autopilot, "params": i.params,
@@ -304,9 +304,9 @@ def _vehicle_links(args):
 
 
 def cmd_download(args, out: _Out) -> int:
-    from .items import Mission
-    from .uploader import UploadSettings, download_mission
-    from .waypoints import write_waypoints
+    from .mission.items import Mission
+    from .link.uploader import UploadSettings, download_mission
+    from .mission.waypoints import write_waypoints
 
     key, sysids, conn = _vehicle_links(args)
     settings = UploadSettings(discover_timeout_s=args.timeout)
@@ -341,7 +341,7 @@ def cmd_download(args, out: _Out) -> int:
 
 
 def cmd_clear(args, out: _Out) -> int:
-    from .uploader import UploadSettings, clear_mission
+    from .link.uploader import UploadSettings, clear_mission
 
     key, sysids, conn = _vehicle_links(args)
     settings = UploadSettings(discover_timeout_s=args.timeout)
@@ -368,9 +368,9 @@ def _each_vehicle(out: _Out, what: str, sysids, conn, op) -> int:
 
 
 def cmd_setup_signing(args, out: _Out) -> int:
-    from .link import load_signing_key
-    from .signing_setup import setup_signing_on_vehicle
-    from .uploader import UploadSettings
+    from .link.connection import load_signing_key
+    from .link.signing_setup import setup_signing_on_vehicle
+    from .link.uploader import UploadSettings
     from .workflow import check_url, connection_arg
 
     new_key = _signing_key(args)
@@ -402,7 +402,7 @@ def cmd_fly(args, out: _Out) -> int:
     _print_plan(out, plan, scenario)
     if not plan.success:
         raise _Fail(EXIT_CHECK, f"plan failed, nothing uploaded: {plan.message}")
-    from .mission import MissionError
+    from .mission.build import MissionError
 
     try:
         missions, written = export(plan, scenario, out_dir, ("waypoints", "plan", "geojson"))
@@ -423,7 +423,7 @@ def cmd_fly(args, out: _Out) -> int:
 def _replay_inputs(out: _Out, args):
     """(scenario, plan, missions, out_dir) for replay: a scenario is planned and built, a plan.json
     built, a folder's own mission files used as they are (what would be flown)."""
-    from .mission import build_missions
+    from .mission.build import build_missions
     from .workflow import load_inputs, load_missions, save_plan
 
     scenario, plan, folder = load_inputs(args.input, args.scenario)
@@ -490,9 +490,9 @@ def _replay_doc(outcome) -> dict:
 
 
 def cmd_replay(args, out: _Out) -> int:
-    from .mission import MissionError
+    from .mission.build import MissionError
     from .replay import Tolerances, upload_and_replay
-    from .uploader import UploadSettings
+    from .link.uploader import UploadSettings
 
     if not args.sitl and not args.connect:
         raise _Fail(EXIT_INPUT, "give --connect URL (vehicles or SITL) or --sitl (mock vehicles in-process)")
@@ -802,9 +802,9 @@ def _classify(e: BaseException) -> tuple[int, str] | None:
     """Exit code and message of a library error, None for an unexpected one."""
     from planner import ScenarioError
 
-    from .control import ControlError
-    from .mission import MissionError
-    from .waypoints import WaypointsFileError
+    from .flight.control import ControlError
+    from .mission.build import MissionError
+    from .mission.waypoints import WaypointsFileError
     from .workflow import InputError
 
     if isinstance(e, _Fail):

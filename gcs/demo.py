@@ -48,7 +48,7 @@ def run_demo(scenario_path, out_dir, *, speedup: float = 200.0, plan_step=None, 
 
     from .plots import plot_plan
     from .replay import ReplayOutcome, Tolerances, mock_homes, replay, start_mock_fleet
-    from .uploader import upload_missions
+    from .link.uploader import upload_missions
     from .workflow import export, load_missions, load_scenario, save_plan
 
     stage = on_stage or (lambda name, **info: None)
@@ -85,7 +85,7 @@ def run_demo(scenario_path, out_dir, *, speedup: float = 200.0, plan_step=None, 
     summary["pictures"] += plot_plan(scenario, plan, out_dir)
     timings["plan_pictures"] = time.monotonic() - t
 
-    from .mission import MissionError
+    from .mission.build import MissionError
 
     mdir = os.path.join(out_dir, "missions")
     try:

@@ -1,16 +1,16 @@
 """Replay: fly the missions (mock SITL in-process or real vehicles), record the tracks, check them.
 
-:func:`replay` uploads the missions (verified, :func:`gcs.uploader.upload_missions`), flies them
-(:func:`gcs.control.fly_missions`: home checked, telemetry asked for, armable awaited, the
+:func:`replay` uploads the missions (verified, :func:`gcs.link.uploader.upload_missions`), flies them
+(:func:`gcs.flight.control.fly_missions`: home checked, telemetry asked for, armable awaited, the
 vehicles started together by type, their telemetry followed), turns each vehicle's
 GLOBAL_POSITION_INT stream into a track in the scenario's local frame, writes the tracks as CSV
-and checks what was flown (:func:`gcs.track_checks.check_tracks`: separation, arrival spread,
+and checks what was flown (:func:`gcs.flight.track_checks.check_tracks`: separation, arrival spread,
 clearance, ceiling, path deviation).
 
 Track times: each vehicle's time (``time_boot_ms``, simulated seconds on a sped-up mock or
 SITL) minus its time when its start (MISSION_START / arming) was acknowledged, so t = 0 is the start of each
 vehicle's mission, as in the plan.  Local coordinates: x, y from latitude/longitude
-(:func:`gcs.mission.latlon_e7_to_local`), z = (altitude AMSL - origin altitude) / 1000, the
+(:func:`gcs.mission.build.latlon_e7_to_local`), z = (altitude AMSL - origin altitude) / 1000, the
 project's convention.
 """
 from __future__ import annotations
@@ -22,11 +22,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .control import FlightLog, fly_missions
-from .items import Mission
-from .link import mavutil
-from .mission import latlon_e7_to_local
-from .track_checks import (Check, Tolerances, arrival_time, check_tracks,  # noqa: F401  (re-exported)
+from .flight.control import FlightLog, fly_missions
+from .mission.items import Mission
+from .link.connection import mavutil
+from .mission.build import latlon_e7_to_local
+from .flight.track_checks import (Check, Tolerances, arrival_time, check_tracks,  # noqa: F401  (re-exported)
                            distance_to_path_km)
 
 TRACK_COLUMNS = ("t_s", "x_km", "y_km", "z_km", "lat_deg", "lon_deg", "alt_amsl_m", "rel_alt_m")
@@ -108,7 +108,7 @@ def flight_time_limit_s(plan, scenario, missions: dict[int, Mission]) -> float:
 
     1.5 x (the plan's latest arrival + the take-off climb at the vehicles' climb limit) + 120 s:
     a real vehicle accelerates, climbs at its own rate and turns wider than the plan's corners.
-    In flight, :mod:`gcs.vehicle_run` extends it for a vehicle that is slower than planned but
+    In flight, :mod:`gcs.flight.vehicle_run` extends it for a vehicle that is slower than planned but
     still making progress (1.25 x its projected arrival at its measured mean speed, at most 3 x).
     """
     horizon = max(vp.arrival_s for vp in plan.vehicles)
@@ -120,9 +120,9 @@ def flight_time_limit_s(plan, scenario, missions: dict[int, Mission]) -> float:
 
 
 def schedules(plan, scenario, missions: dict[int, Mission]) -> dict:
-    """A :class:`gcs.schedule.ScheduleKeeper` per vehicle whose mission commands a speed: its
+    """A :class:`gcs.flight.schedule.ScheduleKeeper` per vehicle whose mission commands a speed: its
     planned arrival, that speed and the scenario's speed limits for the vehicle."""
-    from .schedule import ScheduleKeeper
+    from .flight.schedule import ScheduleKeeper
 
     out = {}
     for s, m in missions.items():
@@ -141,17 +141,17 @@ def replay(scenario, plan, missions: dict[int, Mission], connection, out_dir, *,
 
     Writes ``track_uav<sysid>.csv``, ``replay_tracks.png`` and ``replay_separation.png`` into
     ``out_dir``.  Each vehicle must be at its mission's home (:func:`gcs.sitl.plan_homes`; else
-    :class:`gcs.control.HomeMismatch` naming ``sitl_hint``).  ``time_limit_s``: vehicle seconds
+    :class:`gcs.flight.control.HomeMismatch` naming ``sitl_hint``).  ``time_limit_s``: vehicle seconds
     from start to goal (None: :func:`flight_time_limit_s`, extended in flight for a slow but
     progressing vehicle; given: a hard limit); the wall-clock bound is it divided by the
     measured speed-up (``speedup``: the expected one until measured).  ``keep_schedule``: the
     ground station corrects each vehicle's speed in flight to keep the plan's common arrival
-    (:mod:`gcs.schedule`).  Raises
-    :class:`gcs.control.ControlError` when a vehicle cannot be flown.
+    (:mod:`gcs.flight.schedule`).  Raises
+    :class:`gcs.flight.control.ControlError` when a vehicle cannot be flown.
     """
     import time
 
-    from .control import FlightSettings
+    from .flight.control import FlightSettings
     from .sitl import plan_homes
 
     t_wall = time.monotonic()
@@ -242,7 +242,7 @@ def upload_and_replay(scenario, plan, missions: dict[int, Mission], out_dir, *, 
     With ``sitl`` the mock fleet runs at ``speedup`` and ``connection`` is ignored.  When an
     upload fails nothing flies (``result`` None).
     """
-    from .uploader import UploadSettings, upload_missions
+    from .link.uploader import UploadSettings, upload_missions
 
     settings = upload_settings or UploadSettings()
     fleet = None

@@ -6,13 +6,13 @@
 * :func:`save_plan`: ``plan.json`` with the scenario's path recorded beside the plan's own keys
   (``scenario_path``, absolute), so ``gcs export plan.json`` and ``gcs replay DIR`` find it.
   ``PlanResult.load`` ignores the extra key.
-* :func:`export`: the checked missions (``gcs.mission.build_missions``) written as
+* :func:`export`: the checked missions (``gcs.mission.build.build_missions``) written as
   ``uav<sysid>.waypoints``, ``uav<sysid>.plan`` and/or ``plan.geojson``; nothing is written
   unless every vehicle's mission passes its limit checks.
 * :func:`load_missions`: mission files (``.waypoints`` or ``.plan``) or a folder of them ->
   {sysid: Mission}, the sysid from ``uav<N>`` in each file name.
 * :func:`check_limits`: the vehicles' types and limits (HEARTBEAT, parameters) against their
-  missions before an upload (``gcs.vehicle_limits``); :func:`scenario_of` finds the scenario
+  missions before an upload (``gcs.link.vehicle_limits``); :func:`scenario_of` finds the scenario
   (vehicle types) of a folder of mission files.
 """
 from __future__ import annotations
@@ -25,8 +25,8 @@ from pathlib import Path
 import planner
 from planner import PlanResult, Scenario, ScenarioError
 
-from .items import Mission
-from .mission import build_missions, mission_home
+from .mission.items import Mission
+from .mission.build import build_missions, mission_home
 
 FORMATS = ("waypoints", "plan", "geojson")
 PLAN_FILE = "plan.json"
@@ -143,10 +143,10 @@ def parse_formats(text: str) -> list[str]:
 def export(plan: PlanResult, scenario: Scenario, out_dir, formats=FORMATS) -> tuple[dict[int, Mission], list[str]]:
     """Build the checked missions and write the requested formats; returns (missions, paths).
 
-    Raises :class:`gcs.mission.MissionError` (a limit) before anything is written.
+    Raises :class:`gcs.mission.build.MissionError` (a limit) before anything is written.
     """
-    from .geojson import write_geojson
-    from .waypoints import write_plan, write_waypoints
+    from .mission.geojson import write_geojson
+    from .mission.waypoints import write_plan, write_waypoints
 
     missions = build_missions(plan, scenario)
     os.makedirs(out_dir, exist_ok=True)
@@ -193,9 +193,9 @@ def load_missions(paths) -> dict[int, Mission]:
     """{sysid: Mission} from FILES|DIR (sysid from ``uav<N>`` in the name; sorted by sysid).
 
     Raises :class:`InputError` for a missing file, a name without a sysid or two files for one
-    sysid, and :class:`gcs.waypoints.WaypointsFileError` (line number) for a malformed file.
+    sysid, and :class:`gcs.mission.waypoints.WaypointsFileError` (line number) for a malformed file.
     """
-    from .waypoints import read_plan, read_waypoints
+    from .mission.waypoints import read_plan, read_waypoints
 
     out: dict[int, Mission] = {}
     for f in mission_files(paths):
@@ -226,9 +226,9 @@ def scenario_of(paths) -> Scenario | None:
 def check_limits(connection, missions: dict[int, Mission], scenario: Scenario | None = None, *,
                  set_params: bool = False, signing_key=None, timeout_s: float = 5.0):
     """(problems, {sysid: VehicleInfo}): every vehicle's type and limits read over MAVLink and
-    compared with its mission (``gcs.vehicle_limits.check_vehicles``); with ``set_params`` the
+    compared with its mission (``gcs.link.vehicle_limits.check_vehicles``); with ``set_params`` the
     parameters that make it fit are written first.  Nothing is uploaded here."""
-    from .vehicle_limits import check_vehicles
+    from .link.vehicle_limits import check_vehicles
 
     infos: dict = {}
     problems = check_vehicles(connection, missions, scenario, set_params=set_params, signing_key=signing_key,

@@ -66,7 +66,7 @@ def mavwp_loader(monkeypatch):
 
     pymavlink's loader reads ``MAVLINK20`` from the environment each time but its message class
     from the dialect loaded at mavutil's import; another module setting ``MAVLINK20`` afterwards
-    (gcs.link does, by design) makes the two disagree.  MAVProxy never sees that mix.
+    (gcs.link.connection does, by design) makes the two disagree.  MAVProxy never sees that mix.
     """
     from pymavlink import mavutil, mavwp
 

@@ -12,7 +12,7 @@ from hypothesis import strategies as st
 
 from planner import Origin, PlanResult, VehiclePlan, load_scenario
 
-from gcs.geojson import geodetic_to_local, local_to_geodetic, plan_to_geojson, write_geojson
+from gcs.mission.geojson import geodetic_to_local, local_to_geodetic, plan_to_geojson, write_geojson
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -132,7 +132,7 @@ def test_round_trip_anywhere(x, y, z, lat, lon):
 
 
 def test_default_agrees_with_the_missions_the_vehicles_fly(plan, scenario):
-    from gcs.mission import local_to_latlon_e7
+    from gcs.mission.build import local_to_latlon_e7
 
     doc = plan_to_geojson(plan, scenario)
     paths = [f for f in doc["features"] if f["properties"]["role"] == "path"]

@@ -4,7 +4,7 @@ ArduCopter's limits), exported from ``planner.plan`` of their scenario TOML (its
 stored beside them).
 
 Regenerate after an intended change of the planner or the encoding:
-``python -c "from gcs.mission import export_scenario; export_scenario('missions/paper_scenario2.toml', 'missions/paper_scenario2')"``
+``python -c "from gcs.mission.build import export_scenario; export_scenario('missions/paper_scenario2.toml', 'missions/paper_scenario2')"``
 (and the same for ``paper_scenario2_copter``).
 """
 from __future__ import annotations
@@ -14,8 +14,8 @@ import os
 import pytest
 
 import planner
-from gcs.mission import build_missions, export_missions, export_scenario
-from gcs.waypoints import read_plan, read_waypoints
+from gcs.mission.build import build_missions, export_missions, export_scenario
+from gcs.mission.waypoints import read_plan, read_waypoints
 from planner.result import PlanResult
 
 from mission_helpers import MISSIONS, mavwp_loader
@@ -23,7 +23,7 @@ from mission_helpers import MISSIONS, mavwp_loader
 GOLDEN = MISSIONS / "paper_scenario2"
 SCENARIO = MISSIONS / "paper_scenario2.toml"
 FILES = [f"uav{k}.{ext}" for k in (1, 2, 3) for ext in ("waypoints", "plan")]
-REGEN = ("regenerate with: python -c \"from gcs.mission import export_scenario; "
+REGEN = ("regenerate with: python -c \"from gcs.mission.build import export_scenario; "
          "export_scenario('missions/paper_scenario2.toml', 'missions/paper_scenario2')\"")
 COPTER_GOLDEN = MISSIONS / "paper_scenario2_copter"
 COPTER_SCENARIO = MISSIONS / "paper_scenario2_copter.toml"

@@ -9,7 +9,7 @@ import os
 import numpy as np
 import pytest
 
-from gcs.mission import MissionError, build_missions, export_missions
+from gcs.mission.build import MissionError, build_missions, export_missions
 
 from mission_helpers import climb_cruise_path, make_plan
 

@@ -9,8 +9,8 @@ import pymap3d
 import pytest
 from pymavlink.dialects.v20 import common as mavlink2
 
-from gcs.items import Mission, MissionItem
-from gcs.mission import (
+from gcs.mission.items import Mission, MissionItem
+from gcs.mission.build import (
     FRAMES, MissionError, build_missions, home_z_km, item_local_km, latlon_e7_to_local,
     local_to_latlon_e7, mission_home, turn_radius_m,
 )
@@ -224,7 +224,7 @@ def as_copters(scenario, **mission):
 
 def mavwp_items(m: Mission, tmp_path, monkeypatch):
     """The mission written as .waypoints and loaded by pymavlink's MAVWPLoader: its items."""
-    from gcs.waypoints import write_waypoints
+    from gcs.mission.waypoints import write_waypoints
 
     from mission_helpers import mavwp_loader
 

@@ -11,9 +11,9 @@ from hypothesis import HealthCheck, assume, event, given, settings
 from hypothesis import strategies as st
 from pymavlink.dialects.v20 import common as mav2
 
-from gcs.items import Mission, MissionItem
-from gcs.mission import MissionError, build_missions, home_z_km, item_local_km
-from gcs.waypoints import (
+from gcs.mission.items import Mission, MissionItem
+from gcs.mission.build import MissionError, build_missions, home_z_km, item_local_km
+from gcs.mission.waypoints import (
     KNOWN_COMMANDS, KNOWN_FRAMES, WaypointsFileError, parse_waypoints, plan_dict, waypoints_text,
 )
 
@@ -52,7 +52,7 @@ def test_waypoints_round_trip(m):
 @given(missions(current_first=True), st.integers(-900_000_000, 900_000_000),
        st.integers(-1_800_000_000, 1_800_000_000), f32s)
 def test_plan_round_trip_px4(m, lat, lon, alt):
-    from gcs.waypoints import read_plan, write_plan
+    from gcs.mission.waypoints import read_plan, write_plan
     with tempfile.TemporaryDirectory() as d:
         p = Path(d) / f"uav{m.sysid}.plan"
         write_plan(m, p, firmware="px4", home=(lat, lon, alt), cruise_speed_m_s=15.0)

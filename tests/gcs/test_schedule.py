@@ -1,11 +1,11 @@
-"""gcs.schedule.ScheduleKeeper on a simulated vehicle (no sockets, virtual time): a plane that
+"""gcs.flight.schedule.ScheduleKeeper on a simulated vehicle (no sockets, virtual time): a plane that
 flies faster over the ground than it is told (ArduPlane's equivalent airspeed at altitude) still
 arrives at the planned time; the commands stay inside the vehicle's limits."""
 from __future__ import annotations
 
 import pytest
 
-from gcs.schedule import ScheduleKeeper
+from gcs.flight.schedule import ScheduleKeeper
 
 DT = 0.25  # s between telemetry samples (4 Hz of vehicle time)
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from gcs.link import load_signing_key, mavlink2, open_connection, gcs_heartbeat
+from gcs.link.connection import load_signing_key, mavlink2, open_connection, gcs_heartbeat
 
 KEY = bytes(range(32))
 
@@ -72,7 +72,7 @@ def packed(msg, sysid=7, key=None, stamp=1):
 
 
 def test_link_turns_signature_failures_into_named_rejects():
-    from gcs.link import MavutilLink, frame_signed
+    from gcs.link.connection import MavutilLink, frame_signed
 
     hb = gcs_heartbeat()
     wrong = packed(hb, key=bytes(32))
@@ -86,9 +86,9 @@ def test_link_turns_signature_failures_into_named_rejects():
 
 
 def test_setup_signing_message_and_confirmation_by_signed_heartbeat():
-    from gcs.link import setup_signing_message
-    from gcs.signing_setup import SetupSigningOp, verifies_with
-    from gcs.uploader import UploadResult, UploadSettings
+    from gcs.link.connection import setup_signing_message
+    from gcs.link.signing_setup import SetupSigningOp, verifies_with
+    from gcs.link.uploader import UploadResult, UploadSettings
 
     m = setup_signing_message(3, KEY, timestamp_10us=12345)
     assert (m.target_system, bytes(m.secret_key), m.initial_timestamp) == (3, KEY, 12345)

@@ -12,10 +12,10 @@ import random
 
 import pytest
 
-from gcs.items import Mission, MissionItem
-from gcs.link import mavlink2
-from gcs.link import SignatureReject
-from gcs.uploader import (ClearOp, DownloadOp, Holds, RttEstimator, SetCurrentOp, UploadOp,
+from gcs.mission.items import Mission, MissionItem
+from gcs.link.connection import mavlink2
+from gcs.link.connection import SignatureReject
+from gcs.link.uploader import (ClearOp, DownloadOp, Holds, RttEstimator, SetCurrentOp, UploadOp,
                           UploadResult, UploadSettings, VehicleJob, compare_items, run_jobs)
 
 S = UploadSettings()

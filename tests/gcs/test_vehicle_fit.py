@@ -9,9 +9,9 @@ import pymap3d
 import pytest
 from pymavlink.dialects.v20 import common as mavlink2
 
-from gcs.items import Mission, MissionItem
-from gcs.params import read_vehicles, write_params
-from gcs.vehicle_limits import (Needs, VehicleInfo, check_fit, check_vehicles, copter_angle_for_speed,
+from gcs.mission.items import Mission, MissionItem
+from gcs.link.params import read_vehicles, write_params
+from gcs.link.vehicle_limits import (Needs, VehicleInfo, check_fit, check_vehicles, copter_angle_for_speed,
                                 copter_speed_at_angle, mission_needs, param_changes)
 
 MAV = mavlink2

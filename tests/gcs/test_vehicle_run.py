@@ -1,4 +1,4 @@
-"""The replay's per-vehicle state machine (gcs.vehicle_run) driven message by message, no sockets:
+"""The replay's per-vehicle state machine (gcs.flight.vehicle_run) driven message by message, no sockets:
 the command sequence per vehicle type as ArduPilot SITL needs it, the home check, the armable wait,
 a copter that disarmed on the ground started again, the time limit."""
 from __future__ import annotations
@@ -6,8 +6,8 @@ from __future__ import annotations
 import pytest
 from pymavlink.dialects.v20 import ardupilotmega as mav
 
-from gcs.items import Mission, MissionItem
-from gcs.vehicle_run import ControlError, FlightSettings, HomeMismatch, VehicleRun
+from gcs.mission.items import Mission, MissionItem
+from gcs.flight.vehicle_run import ControlError, FlightSettings, HomeMismatch, VehicleRun
 
 HOME = (-35.363261, 149.16523, 584.0, 38.7)
 LAT, LON = round(HOME[0] * 1e7), round(HOME[1] * 1e7)
@@ -153,7 +153,7 @@ def test_time_limit_stops_a_late_vehicle_with_where_it_was():
 
 
 def test_speed_corrections_while_cruising_by_the_missions_speed_type():
-    from gcs.schedule import ScheduleKeeper
+    from gcs.flight.schedule import ScheduleKeeper
 
     sim = Sim(mav.MAV_TYPE_FIXED_WING)
     sim.run.schedule = ScheduleKeeper(10.0, 20.0, 14.0, 28.0, final_m=10.0, update_s=0.0)
@@ -169,7 +169,7 @@ def test_speed_corrections_while_cruising_by_the_missions_speed_type():
 
 
 def test_an_unanswered_speed_correction_is_dropped_not_fatal():
-    from gcs.schedule import ScheduleKeeper
+    from gcs.flight.schedule import ScheduleKeeper
 
     sim = Sim(mav.MAV_TYPE_FIXED_WING)
     sim.run.schedule = ScheduleKeeper(10.0, 20.0, 14.0, 28.0, final_m=10.0, update_s=1e9)

@@ -1,4 +1,4 @@
-"""gcs.verify: what each firmware keeps of a mission item, on fabricated downloads.
+"""gcs.mission.verify: what each firmware keeps of a mission item, on fabricated downloads.
 
 The "got" items are what real ArduCopter / ArduPlane SITL (../shared/ardupilot, V4.7.0-dev)
 read back for the "sent" ones in a raw-pymavlink experiment; each rule is checked to accept the
@@ -11,9 +11,9 @@ import math
 import numpy as np
 import pytest
 
-from gcs.items import MissionItem
-from gcs.link import mavlink2 as M
-from gcs.verify import (Firmware, ardupilot_wire_z, compare_exact, compare_mission, expected_item,
+from gcs.mission.items import MissionItem
+from gcs.link.connection import mavlink2 as M
+from gcs.mission.verify import (Firmware, ardupilot_wire_z, compare_exact, compare_mission, expected_item,
                         summary, wire_item)
 
 COPTER = Firmware(M.MAV_AUTOPILOT_ARDUPILOTMEGA, M.MAV_TYPE_QUADROTOR)

@@ -1,7 +1,7 @@
-"""A test oracle independent of gcs.verify: does a downloaded ArduPilot mission hold what was sent,
+"""A test oracle independent of gcs.mission.verify: does a downloaded ArduPilot mission hold what was sent,
 at the precision ArduPilot stores?  Written from the table of what real ArduCopter / ArduPlane
 SITL read back (../shared/ardupilot/README.md and our own raw-pymavlink probe), deliberately
-looser than gcs.verify's per-command rules so it cannot share their mistakes:
+looser than gcs.mission.verify's per-command rules so it cannot share their mistakes:
 
 * item 0 is the vehicle's home (skipped);
 * command, latitude and longitude exact (degE7);

@@ -7,7 +7,7 @@ import shutil
 
 import pytest
 
-from gcs.waypoints import read_plan, read_waypoints
+from gcs.mission.waypoints import read_plan, read_waypoints
 
 from cli_helpers import SCENARIO2, error_line, run, run_json, run_subprocess
 

@@ -9,10 +9,10 @@ import shutil
 import numpy as np
 import pytest
 
-from gcs.items import Mission
+from gcs.mission.items import Mission
 from gcs.replay import mock_homes, start_mock_fleet
 from gcs.workflow import load_inputs
-from gcs.waypoints import read_waypoints, write_waypoints
+from gcs.mission.waypoints import read_waypoints, write_waypoints
 from sitl_mock import MockFleet
 
 from cli_helpers import error_line, run, run_json, small_plan_dir
@@ -64,7 +64,7 @@ def test_replay_connect_to_running_vehicles(planned_dir, tmp_path, capsys):
         assert a[0, 1:4] == pytest.approx(v["path_km"][0], abs=0.02)  # starts where the plan starts
         arr = doc["replay"]["arrivals_s"][str(v["sysid"])]
         # the take-off climbs at 5 m/s instead of the planned speed (20 s more); the schedule
-        # keeping (gcs.schedule) wins that back in flight, within its 1.5 s of telemetry per sample
+        # keeping (gcs.flight.schedule) wins that back in flight, within its 1.5 s of telemetry per sample
         assert abs(arr - v["arrival_s"]) < 7.5, (arr, v["arrival_s"])
         assert doc["replay"]["speed_commands"][str(v["sysid"])]  # it had to speed up
     assert (d / "replay_tracks.png").exists() and (d / "replay_separation.png").exists()
@@ -115,7 +115,7 @@ def test_replay_separation_broken_fails(planned_dir, tmp_path, capsys):
     assert sep["limit"] == pytest.approx(-0.025)
     assert checks["terrain_clearance"]["ok"] and checks["z_max"]["ok"]
     # the edited paths are longer than the plan's speeds were chosen for: the schedule keeping
-    # (gcs.schedule) speeds UAVs 1 and 2 up in flight, so they still arrive with UAV 3
+    # (gcs.flight.schedule) speeds UAVs 1 and 2 up in flight, so they still arrive with UAV 3
     assert checks["arrival_spread"]["ok"]
     assert doc["replay"]["speed_commands"]["1"] and doc["replay"]["speed_commands"]["2"]
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from gcs.waypoints import read_waypoints
+from gcs.mission.waypoints import read_waypoints
 from sitl_mock import MockFleet
 
 from cli_helpers import SCENARIO2, error_line, run, run_json, run_subprocess

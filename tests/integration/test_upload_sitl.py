@@ -6,8 +6,8 @@ import math
 
 import pytest
 
-from gcs.items import Mission, MissionItem
-from gcs.uploader import Holds, UploadResult, UploadSettings, compare_items, upload_missions
+from gcs.mission.items import Mission, MissionItem
+from gcs.link.uploader import Holds, UploadResult, UploadSettings, compare_items, upload_missions
 
 from firmware_oracle import ardupilot_diffs
 

@@ -11,7 +11,7 @@ import threading
 import time
 from contextlib import contextmanager
 
-from gcs.items import MissionItem
+from gcs.mission.items import MissionItem
 
 
 def free_udp_port() -> int:

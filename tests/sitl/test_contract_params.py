@@ -1,7 +1,7 @@
 """Contract: the parameter protocol of sitl_mock and of real ArduPilot SITL.
 
 Names, default values (frame defaults copter.parm / plane.parm) and MAV_PARAM_TYPEs as real
-ArduCopter / ArduPlane SITL report them; gcs/vehicle_limits.py reads these to refuse plans.
+ArduCopter / ArduPlane SITL report them; gcs/link/vehicle_limits.py reads these to refuse plans.
 """
 from __future__ import annotations
 

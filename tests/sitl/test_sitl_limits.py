@@ -13,9 +13,9 @@ from pathlib import Path
 
 from pymavlink import mavutil
 
-from gcs.items import Mission
-from gcs.params import read_vehicles
-from gcs.vehicle_limits import check_vehicles
+from gcs.mission.items import Mission
+from gcs.link.params import read_vehicles
+from gcs.link.vehicle_limits import check_vehicles
 from gcs.workflow import load_missions
 
 ROOT = Path(__file__).resolve().parents[2]

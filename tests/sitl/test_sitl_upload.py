@@ -3,7 +3,7 @@
 Oracles of our own, independent of gcs: the mission files are read with pymavlink's mavwp, the
 vehicles' missions are downloaded with a raw pymavlink client on SERIAL2 (not the port gcs
 uses), and compared with tests/integration/firmware_oracle.py (written from the table of what
-SITL reads back, not from gcs.verify).  Skipped with the reason where SITL is absent.
+SITL reads back, not from gcs.mission.verify).  Skipped with the reason where SITL is absent.
 """
 from __future__ import annotations
 

@@ -128,7 +128,7 @@ def test_command_int_set_home_and_arm_rules():
 
 
 def test_do_change_speed_command_follows_the_mission_rules():
-    """COMMAND_LONG DO_CHANGE_SPEED (what gcs.schedule sends in flight) takes the mission item's
+    """COMMAND_LONG DO_CHANGE_SPEED (what gcs.flight.schedule sends in flight) takes the mission item's
     rules: a plane takes an airspeed within its limits and refuses one outside them."""
     link = Link()
     v = MockVehicle(7, with_vehicle(ARDUPILOT, "plane"), 100, HOME, 1.0, None, None, link.emit, 0.0)

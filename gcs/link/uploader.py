@@ -8,7 +8,7 @@ Layers, from pure to I/O:
   rest.  Times are seconds of an injected monotonic clock.
 * :class:`VehicleJob`: everything the uploader does for one vehicle, also pure: discovery by
   HEARTBEAT, download of the current mission (backup), upload, verification by download by
-  what the firmware keeps (:mod:`gcs.verify`), and after a failure a download of what the
+  what the firmware keeps (:mod:`gcs.mission.verify`), and after a failure a download of what the
   vehicle holds: the new mission (a lost final ACK) is kept, the previous one left alone, and
   only a partial or wrong mission replaced by the backup (checked by download again);
   ``UploadReport.holds`` says which.
@@ -32,10 +32,10 @@ import time
 from dataclasses import dataclass, field, replace
 from typing import Callable, Iterable, Mapping, Sequence
 
-from .items import Mission, MissionItem
-from .link import (GCS_COMPID, GCS_SYSID, Link, MavutilLink, frame_signed, gcs_heartbeat,
+from ..mission.items import Mission, MissionItem
+from .connection import (GCS_COMPID, GCS_SYSID, Link, MavutilLink, frame_signed, gcs_heartbeat,
                    mavlink2, open_connection, setup_signing, wait_readable)
-from .verify import Firmware, compare_exact, compare_mission, summary, wire_item
+from ..mission.verify import Firmware, compare_exact, compare_mission, summary, wire_item
 
 __all__ = [
     "UploadResult", "Holds", "UploadSettings", "UploadReport", "DownloadReport", "OperationReport",
@@ -778,7 +778,7 @@ def compare_items(sent: Sequence[MissionItem], got: Sequence[MissionItem], *,
     """Differences between an uploaded and a downloaded mission (empty list: equal), strictly:
     every field exact after float32 rounding (``current`` only with ``compare_current``).
     With ``ardupilot``: seq 0 is the vehicle's home and not compared, frames 6/5/11 read back
-    as 3/0/10 count as equal.  Verification uses :func:`gcs.verify.compare_mission`, which
+    as 3/0/10 count as equal.  Verification uses :func:`gcs.mission.verify.compare_mission`, which
     knows what each firmware keeps; this is the strict test oracle."""
     if not ardupilot:
         return [str(d) for d in compare_exact(sent, got, compare_current=compare_current)]
@@ -862,7 +862,7 @@ class VehicleJob:
 
     @property
     def firmware(self) -> Firmware:
-        """Autopilot and vehicle type for :mod:`gcs.verify` (settings may force ArduPilot)."""
+        """Autopilot and vehicle type for :mod:`gcs.mission.verify` (settings may force ArduPilot)."""
         ap = self.autopilot
         if self.s.ardupilot is True:
             ap = MAV_AUTOPILOT_ARDUPILOTMEGA

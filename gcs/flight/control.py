@@ -36,8 +36,8 @@ from __future__ import annotations
 import time
 from typing import Callable, Mapping, Sequence
 
-from .items import Mission
-from .link import GCS_COMPID, GCS_SYSID, MavutilLink, gcs_heartbeat, mavutil, open_connection, wait_readable
+from ..mission.items import Mission
+from ..link.connection import GCS_COMPID, GCS_SYSID, MavutilLink, gcs_heartbeat, mavutil, open_connection, wait_readable
 from .vehicle_run import (ControlError, FlightLog, FlightSettings, HomeMismatch, VehicleRun,  # noqa: F401
                           goal_seq, start_sequence, takeoff_seq, vehicle_kind)
 
@@ -113,7 +113,7 @@ def fly_missions(connection, missions: Mapping[int, Mission], *, homes: Mapping 
     ``missions``).  ``homes``: {sysid: (lat deg, lon deg, alt m AMSL, heading deg)}, the home
     each vehicle must have (None: not checked).  ``sitl_hint``: the command that starts SITL at
     the right homes, named when a home is wrong.  ``schedules``: {sysid:
-    :class:`gcs.schedule.ScheduleKeeper`} keep vehicles on the plan's schedule in flight (none:
+    :class:`gcs.flight.schedule.ScheduleKeeper`} keep vehicles on the plan's schedule in flight (none:
     each flies its mission's speed as is).  Raises :class:`ControlError` (a
     :class:`HomeMismatch` for a wrong home) before anything flies when a vehicle is not heard,
     never armable, or a command is refused or unanswered; a vehicle that has not arrived when

@@ -2,7 +2,7 @@
 
 This is the one place in ``gcs`` that selects MAVLink 2 (``MAVLINK20=1`` must be set before
 ``pymavlink.mavutil`` is first imported, so every module that needs MAVLink imports it from
-here).  The protocol state machines in :mod:`gcs.uploader` never touch a socket: they see
+here).  The protocol state machines in :mod:`gcs.link.uploader` never touch a socket: they see
 :class:`Link` objects, which only ``send`` a message, ``poll`` the messages that arrived and
 expose a ``fileno`` to wait on.  Tests substitute their own links and clock.
 """

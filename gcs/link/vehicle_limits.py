@@ -5,13 +5,13 @@ the mission asks, before anything is uploaded.
   m/s), the steepest climb and descent rates (m/s: a leg's rise over its run times the speed it
   is flown at), the bank (deg) of its turns (acceptance radius = turn radius, a plane's loiter
   radius: ``atan(v^2 / (g r))``) and the vehicle type it was built for.
-* :func:`gcs.params.read_vehicles`: every vehicle's HEARTBEAT type and its limit parameters over
+* :func:`gcs.link.params.read_vehicles`: every vehicle's HEARTBEAT type and its limit parameters over
   the MAVLink parameter protocol (PARAM_REQUEST_READ by name, re-asked every 0.5 s until
   PARAM_VALUE with that name arrives; all vehicles in parallel; one bounded wait).
 * :func:`check_fit`: one :class:`Problem` per limit the mission exceeds, naming vehicle,
   parameter, its value and the need, e.g. ``UAV 2: WPNAV_SPEED_UP = 250 cm/s (2.5 m/s) but the
   plan climbs at 4.1 m/s``.
-* :func:`param_changes` / :func:`gcs.params.write_params`: the parameter values that make it fit
+* :func:`param_changes` / :func:`gcs.link.params.write_params`: the parameter values that make it fit
   (PARAM_SET, confirmed by the PARAM_VALUE echo); refused where a parameter's valid range
   cannot hold it.
 * :func:`check_vehicles`: all of it for a fleet, the entry point of ``gcs upload / fly / replay``.
@@ -33,8 +33,8 @@ import math
 from dataclasses import dataclass, field
 from typing import Mapping
 
-from .items import Mission
-from .link import mavlink2
+from ..mission.items import Mission
+from .connection import mavlink2
 
 MAV = mavlink2
 G_M_S2 = 9.80665

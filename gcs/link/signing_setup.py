@@ -13,7 +13,7 @@ from __future__ import annotations
 import time
 from typing import Callable
 
-from .link import GCS_COMPID, GCS_SYSID, load_signing_key, mavlink2, setup_signing_message
+from .connection import GCS_COMPID, GCS_SYSID, load_signing_key, mavlink2, setup_signing_message
 from .uploader import (OperationReport, UploadResult, UploadSettings, VehicleJob, _Links, _Op,
                        _src, run_jobs)
 

@@ -32,7 +32,7 @@ from decimal import ROUND_HALF_EVEN, Decimal, InvalidOperation
 
 import numpy as np
 # the v20 dialect module directly, not mavutil: importing mavutil first would fix its wire
-# protocol before gcs.link selects MAVLink 2 (the enums are the same in every dialect)
+# protocol before gcs.link.connection selects MAVLink 2 (the enums are the same in every dialect)
 from pymavlink.dialects.v20 import common as mavlink2
 
 from .items import Mission, MissionItem
@@ -296,7 +296,7 @@ def read_plan(path, sysid: int | None = None) -> tuple[Mission, tuple[int, int, 
     """Read a ``.plan`` file: (mission, home as (lat degE7, lon degE7, alt m AMSL)).
 
     With ``firmwareType`` 3 (ArduPilot) the home is put back as item 0 (NAV_WAYPOINT,
-    GLOBAL_INT, current 1), as :mod:`gcs.mission` builds it.  Frames read as their ``_INT``
+    GLOBAL_INT, current 1), as :mod:`gcs.mission.build` builds it.  Frames read as their ``_INT``
     twins; ``null`` params read as NaN (QGroundControl writes unset params so); the item at seq 0
     is ``current``.  Only SimpleItems are supported.  Raises :class:`WaypointsFileError`.
     """

@@ -32,7 +32,7 @@ import numpy as np
 
 from planner.cooperation import required_separation_km
 
-from .items import Mission
+from ..mission.items import Mission
 
 
 @dataclass(frozen=True)

@@ -3,7 +3,7 @@ parameters, and set parameters, every vehicle in parallel within one bounded wai
 
 * :func:`read_vehicles`: waits for each vehicle's HEARTBEAT (its autopilot component), then asks
   PARAM_REQUEST_READ (by name, ``param_index = -1``) for the limits of its type
-  (:data:`gcs.vehicle_limits.PARAMS`), re-asking every ``RESEND_S`` until a PARAM_VALUE with that
+  (:data:`gcs.link.vehicle_limits.PARAMS`), re-asking every ``RESEND_S`` until a PARAM_VALUE with that
   ``param_id`` comes from that system (a name the firmware does not know gets no answer: older
   alias names are asked beside the current ones, optional ones wait at most
   ``OPTIONAL_GRACE_S`` after the required ones).
@@ -16,7 +16,7 @@ from __future__ import annotations
 import time
 from typing import Callable
 
-from .link import GCS_COMPID, GCS_SYSID, gcs_heartbeat, mavlink2, wait_readable
+from .connection import GCS_COMPID, GCS_SYSID, gcs_heartbeat, mavlink2, wait_readable
 from .uploader import _Links
 from .vehicle_limits import OPTIONAL, OPTIONAL_GRACE_S, PARAMS, RESEND_S, Problem, VehicleInfo
 
@@ -126,7 +126,7 @@ def read_vehicles(connection, sysids, *, signing_key=None, timeout_s: float = 5.
                   clock: Callable[[], float] = time.monotonic) -> dict[int, VehicleInfo]:
     """{sysid: VehicleInfo} of every vehicle: its HEARTBEAT type and the limit parameters of that
     type (the vehicle's own type decides what is asked) heard within ``timeout_s`` (wall s, one
-    wait for all).  ``connection`` as for :func:`gcs.uploader.upload_missions`."""
+    wait for all).  ``connection`` as for :func:`gcs.link.uploader.upload_missions`."""
     links = _Links(connection, list(sysids), GCS_SYSID, GCS_COMPID, signing_key)
     states = {s: _Reader(s) for s in sysids}
 
@@ -187,7 +187,7 @@ def write_params(connection, sysids, infos: dict[int, VehicleInfo], writes: dict
                  signing_key=None, timeout_s: float = 5.0,
                  clock: Callable[[], float] = time.monotonic) -> list[Problem]:
     """PARAM_SET each {sysid: {logical name: value}} of ``writes`` (values in the unit of
-    :data:`gcs.vehicle_limits.PARAMS`' first name), confirmed by the echo; ``infos`` is updated
+    :data:`gcs.link.vehicle_limits.PARAMS`' first name), confirmed by the echo; ``infos`` is updated
     with the confirmed values.  Returns a problem per value not confirmed."""
     sysids = list(sysids)
     links = _Links(connection, sysids, GCS_SYSID, GCS_COMPID, signing_key)

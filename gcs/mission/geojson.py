@@ -6,7 +6,7 @@ with :func:`pymap3d.enu2geodetic` around the scenario's origin (lat, lon, alt_m)
 Two readings of the local z are offered (``vertical=``):
 
 * ``"datum"`` (default): z is height above the origin's level, the project's convention (the
-  terrain model, ``planner.terrain.hgt_to_local_grid`` and ``gcs.mission``):
+  terrain model, ``planner.terrain.hgt_to_local_grid`` and ``gcs.mission.build``):
   ``alt = alt0 + 1000 z`` and latitude/longitude are those of the map point (x, y), i.e.
   ``enu2geodetic(1000 x, 1000 y, 0, ...)``.  So the GeoJSON shows exactly where the uploaded
   missions put the vehicles.  :func:`geodetic_to_local` inverts it (``geodetic2enu`` on the

@@ -50,7 +50,7 @@ from dataclasses import dataclass
 import numpy as np
 import pymap3d
 # the v20 dialect module directly, not mavutil: importing mavutil first would fix its wire
-# protocol before gcs.link selects MAVLink 2 (the enums are the same in every dialect)
+# protocol before gcs.link.connection selects MAVLink 2 (the enums are the same in every dialect)
 from pymavlink.dialects.v20 import common as mavlink2
 
 from planner.result import PlanResult, VehiclePlan

@@ -1,5 +1,5 @@
 """One vehicle's way through a replay flight: hello, telemetry, ready, start, flying (see
-:mod:`gcs.control`, which runs one :class:`VehicleRun` per vehicle in its receive loop).
+:mod:`gcs.flight.control`, which runs one :class:`VehicleRun` per vehicle in its receive loop).
 
 Everything here is driven by ``on_message(msg, now)`` and ``poll(now)`` (messages to send);
 ``now`` is wall-clock seconds, vehicle times are ``time_boot_ms`` / 1000.
@@ -9,8 +9,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
-from .items import Mission
-from .link import mavlink2, mavutil
+from ..mission.items import Mission
+from ..link.connection import mavlink2, mavutil
 
 MAV = mavutil.mavlink
 CMD_RETRY_S = 0.5  # wall seconds between repeats of an unanswered command
@@ -170,7 +170,7 @@ class VehicleRun:
     def __init__(self, sysid: int, mission: Mission, home, st: FlightSettings, hint: str | None,
                  url: str, schedule=None):
         self.sysid, self.st, self.hint, self.url = sysid, st, hint, url
-        self.schedule = schedule  # a gcs.schedule.ScheduleKeeper, or None: the mission's speed as is
+        self.schedule = schedule  # a gcs.flight.schedule.ScheduleKeeper, or None: the mission's speed as is
         self.speed_type = next((int(it.param1) for it in mission.items
                                 if it.command == MAV.MAV_CMD_DO_CHANGE_SPEED), 1)
         self.home = home  # (lat, lon, alt m AMSL, heading) the vehicle must have, or None
@@ -426,7 +426,7 @@ class VehicleRun:
                 and (log.takeoff_seq < 0 or log.takeoff_end_s is not None))
 
     def _keep_schedule(self, flown: float) -> None:
-        """Queue a DO_CHANGE_SPEED when the schedule keeper asks for one (gcs.schedule)."""
+        """Queue a DO_CHANGE_SPEED when the schedule keeper asks for one (gcs.flight.schedule)."""
         if self.schedule is None or self.queue or not self._cruising():
             return
         cmd = self.schedule.update(flown, self._remaining_m()[0])
