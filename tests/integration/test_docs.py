@@ -7,6 +7,7 @@ they hold for the README as GitHub shows it too.
 from __future__ import annotations
 
 import importlib.util
+import math
 import pathlib
 import re
 import subprocess
@@ -124,3 +125,148 @@ def test_mkdocs_builds_strict(tmp_path):
     assert r.returncode == 0, r.stdout + r.stderr
     assert (tmp_path / "site" / "cli" / "index.html").exists()
     assert (tmp_path / "site" / "scenario" / "index.html").exists()
+
+
+# ---------------------------------------------------------------------------------------------
+# docs/scenario.md against planner/scenario.py: every key documented, ranges and defaults true
+
+def _scenario_tables() -> dict[str, dict[str, dict[str, str]]]:
+    """{table: {key: {type, required, valid, default}}} from the page's per-table key tables."""
+    out, table = {}, None
+    for line in (DOCS / "scenario.md").read_text().splitlines():
+        m = re.match(r"^#{2,3} (.+?)\s*$", line)
+        if m:
+            h = m.group(1)
+            table = "top" if h == "Top level" else (
+                "peaks" if h.startswith("[terrain] peaks") else re.sub(r"^\[+([a-z_]+)\]+.*$", r"\1", h))
+            continue
+        cells = [c.strip() for c in re.split(r"(?<!\\)\|", line)[1:-1]]
+        if table and len(cells) == 6 and cells[0].startswith("`"):
+            key = cells[0].strip("`[]")
+            out.setdefault(table, {})[key] = dict(zip(("type", "required", "valid", "default"), cells[1:5]))
+    return out
+
+
+def _valid_keys() -> dict[str, tuple[str, ...]]:
+    import planner.scenario as s
+
+    return {"top": s._TOP_KEYS, "origin": s._fields(s.Origin), "airspace": s._fields(s.Airspace),
+            "terrain": s._TERRAIN_KEYS, "peaks": s._PEAK_KEYS, "constraints": s._fields(s.Constraints),
+            "algorithm": s._fields(s.Algorithm), "mission": s._fields(s.MissionSettings),
+            "vehicle": s._fields(s.Vehicle), "no_fly": s._fields(s.NoFly), "threat": s._THREAT_KEYS}
+
+
+def test_scenario_page_lists_every_key_the_loader_accepts():
+    doc, valid = _scenario_tables(), _valid_keys()
+    assert set(doc) == set(valid), f"docs/scenario.md tables {sorted(doc)} != the loader's {sorted(valid)}"
+    for table, keys in valid.items():
+        assert set(doc[table]) == set(keys), (
+            f"docs/scenario.md [{table}]: missing {sorted(set(keys) - set(doc[table]))}, "
+            f"not accepted {sorted(set(doc[table]) - set(keys))}")
+
+
+def _base_doc() -> dict:
+    """A small valid scenario with one of every optional table."""
+    return {
+        "name": "docs-probe",
+        "origin": {"lat_deg": -35.36, "lon_deg": 149.16, "alt_m": 584.0},
+        "airspace": {"x_km": [0.0, 20.0], "y_km": [0.0, 20.0], "z_max_km": 2.0},
+        "terrain": {"kind": "peaks", "peaks": [{"x_km": 10.0, "y_km": 10.0, "height_km": 0.5,
+                                                "sx_km": 2.0, "sy_km": 2.0}]},
+        "vehicle": [{"sysid": 1, "start_km": [1.0, 1.0, 0.5], "goal_km": [19.0, 19.0, 0.5],
+                     "cruise_speed_m_s": 20.0, "min_speed_m_s": 15.0, "max_speed_m_s": 25.0}],
+        "no_fly": [{"x_km": 15.0, "y_km": 5.0, "radius_km": 1.0, "top_km": 1.0}],
+        "threat": [{"x_km": 5.0, "y_km": 15.0, "radius_km": 1.0, "top_km": 1.0, "known_s": 100.0}],
+        "constraints": {}, "algorithm": {}, "mission": {},
+    }
+
+
+def _interval(valid: str):
+    """(lo, lo_open, hi, hi_open) of a plain numeric interval cell such as '(0, 20]', else None;
+    a bound that names another key is None."""
+    m = re.match(r"^([\[(])([^,\]\)]+), ([^\]\)]+)([\])])$", valid.split(",  ")[0].split(", at")[0]
+                 .split(", greater")[0].split(", in [")[0].split(", unique")[0])
+    if not m:
+        return None
+
+    def num(s):
+        s = s.strip()
+        if s == "inf":
+            return None
+        if re.fullmatch(r"[-\d. *]+", s):
+            return eval(s, {"__builtins__": {}})  # noqa: S307 - digits, '-', '.', '*' only
+        return None
+
+    return num(m.group(2)), m.group(1) == "(", num(m.group(3)), m.group(4) == ")"
+
+
+def _set(doc: dict, table: str, key: str, value):
+    where = {"top": doc, "peaks": doc["terrain"]["peaks"][0], "vehicle": doc["vehicle"][0],
+             "no_fly": doc["no_fly"][0], "threat": doc["threat"][0]}.get(table) or doc[table]
+    where[key] = value
+
+
+def _probes():
+    out = []
+    for table, keys in _scenario_tables().items():
+        for key, row in keys.items():
+            if row["type"] not in ("number", "integer"):
+                continue
+            iv = _interval(row["valid"])
+            if iv is None:
+                continue
+            lo, lo_open, hi, hi_open = iv
+            integer = row["type"] == "integer"
+            if lo is not None:
+                out.append((table, key, lo if lo_open else (lo - 1 if integer else math.nextafter(lo, -math.inf)), False))
+                if not lo_open:
+                    out.append((table, key, lo, True))
+            if hi is not None:
+                out.append((table, key, hi if hi_open else (hi + 1 if integer else math.nextafter(hi, math.inf)), False))
+                if not hi_open:
+                    out.append((table, key, hi, True))
+    return out
+
+
+@pytest.mark.parametrize("table,key,value,inside", _probes(), ids=lambda v: str(v))
+def test_scenario_page_ranges_are_the_loaders(table, key, value, inside):
+    """Just outside a documented bound the loader refuses the key by name; on a closed bound it
+    does not call the value out of range."""
+    from planner import ScenarioError
+    from planner.scenario import scenario_from_dict
+
+    doc = _base_doc()
+    _set(doc, table, key, value)
+    try:
+        scenario_from_dict(doc, source="probe.toml")
+    except ScenarioError as e:
+        msg = str(e)
+        if inside:
+            assert not (key in msg and "out of range" in msg), f"documented as valid, refused: {msg}"
+        else:
+            assert key in msg, f"refused, but not naming {key}: {msg}"
+        return
+    assert inside, f"[{table}] {key} = {value!r} is documented as out of range but was accepted"
+
+
+def test_scenario_page_defaults_are_the_loaders():
+    """Every plain numeric or string default on the page is what the loader fills in."""
+    from planner.scenario import scenario_from_dict
+
+    sc = scenario_from_dict(_base_doc(), source="probe.toml")
+    objs = {"constraints": sc.constraints, "algorithm": sc.algorithm, "mission": sc.mission,
+            "vehicle": sc.vehicles[0]}
+    checked = 0
+    for table, obj in objs.items():
+        for key, row in _scenario_tables()[table].items():
+            d = row["default"]
+            if re.fullmatch(r"-?[\d.]+", d):
+                assert getattr(obj, key) == float(d), f"[{table}] {key}: page says {d}, loader {getattr(obj, key)}"
+            elif re.fullmatch(r'`"[^"`]*"`', d):
+                assert getattr(obj, key) == d.strip('`"'), f"[{table}] {key}: page says {d}, loader {getattr(obj, key)}"
+            else:
+                continue
+            checked += 1
+    assert checked >= 34, checked  # the page's plain defaults, so a table format change cannot skip them all
+    assert sc.algorithm.grid_z_km == min(sc.algorithm.grid_km, 0.25)  # "the smaller of grid_km and 0.25"
+    assert sc.vehicles[0].max_descent_m_s == sc.vehicles[0].max_climb_m_s  # "max_climb_m_s"
