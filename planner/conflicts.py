@@ -1,11 +1,15 @@
-"""Flyable paths and conflict resolution: cooperation-aware smoothing, local separation repairs
-(altitude offsets, vertex pushes), equal-arrival speeds (eqs. 3-5) and the exact separation check
-in continuous time (eqs. 1-2).  Distances km, times s, speeds m/s."""
+"""Flyable paths and conflict resolution: a space-time schedule (start delays held at the top of
+the take-off, speeds for a common arrival, vehicles placed in order against the ones already
+placed), cooperation-aware smoothing, local separation repairs (altitude offsets, vertex pushes),
+equal-arrival speeds (eqs. 3-5) and the exact separation check in continuous time (eqs. 1-2).
+Distances km, times s, speeds m/s."""
 from __future__ import annotations
 
 import numpy as np
 
-from .cooperation import arc_lengths_km, pair_separation
+from dataclasses import dataclass
+
+from .cooperation import arc_lengths_km, pair_separation, positions_at
 from .postprocess import (altitude_offset, assemble, check_path, limit_turns, path_length_km, push_apart, relax,
                           smooth_route, split_long, vehicle_space)
 from .scenario import Scenario
@@ -63,11 +67,13 @@ def resolve_locally(space, scenario, e, path, sf):
     return q
 
 
-def shortfall_fn(scenario: Scenario, others, n: int = 800):
+def shortfall_fn(scenario: Scenario, others, n: int = 800, timing=None):
     """``f(path) -> km^2``: integral over the path of max(0, d_ss - distance) to each fixed path.
 
-    Positions are compared at equal fractions of flight time; with equal arrival times and
-    constant speeds that is equal fractions of path length, so no speeds are needed."""
+    Without ``timing``, positions are compared at equal fractions of flight time; with equal
+    arrival times and constant speeds from t = 0 that is equal fractions of path length.  With
+    ``timing = (T, others' (speed, delay, hold) list, own (delay, hold))`` positions are compared
+    at equal times t = f T, the path under test flown at the speed that arrives at T after its delay."""
     c = scenario.constraints
     # include both sides of T_lm so the step of d_ss(t) is sampled exactly where it bites
     # denser near the end too: the UAVs converge on their goals there
@@ -75,10 +81,20 @@ def shortfall_fn(scenario: Scenario, others, n: int = 800):
                                   np.linspace(0.995, 1.0, 50), [c.final_phase_fraction]]))
     need = np.where(f <= c.final_phase_fraction + 1e-9, c.safe_distance_km, c.final_safe_distance_km)
     wgt = np.gradient(f)  # quadrature weights for the uneven samples
-    fixed = [_at_fractions(np.asarray(p, float), f) for p in others]
+    if timing is None:
+        fixed = [_at_fractions(np.asarray(p, float), f) for p in others]
+
+        def at(path):
+            return _at_fractions(path, f)
+    else:
+        T, tms, (dk, hk) = timing
+        fixed = [positions_at(np.asarray(p, float), v, f * T, d, h) for p, (v, d, h) in zip(others, tms)]
+
+        def at(path):
+            return positions_at(path, 1000.0 * path_length_km(path) / max(T - dk, 1e-9), f * T, dk, hk)
 
     def per_sample(path):
-        q = _at_fractions(path, f)
+        q = at(path)
         return sum(np.maximum(0.0, need - np.linalg.norm(q - o, axis=1)) for o in fixed)
 
     def shortfall(path):
@@ -99,12 +115,16 @@ def _at_fractions(path, f):
     return np.stack([np.interp(f * s[-1], s, path[:, d]) for d in range(3)], axis=-1)
 
 
-def try_resolve(space, scenario, ends, paths, conflict) -> bool:
+def try_resolve(space, scenario, ends, paths, conflict, tm=None) -> bool:
     """Resolve a conflict without a new search: climb/descend or push one of the two UAVs (the
-    later first) until it is clear of everyone (eq. 1 is a 3D distance).  True if a path changed."""
+    later first) until it is clear of everyone (eq. 1 is a 3D distance), judged on the schedule
+    ``tm`` (a :class:`Timing`; None: equal-arrival speeds from t = 0).  True if a path changed."""
     a, b = conflict[0], conflict[1]
     for k in (max(a, b), min(a, b)):
-        sf = shortfall_fn(scenario, [paths[j] for j in range(len(paths)) if j != k])
+        idx = [j for j in range(len(paths)) if j != k]
+        timing = None if tm is None else (tm.T, [(tm.speeds[j], tm.delays[j], tm.holds[j]) for j in idx],
+                                          (tm.delays[k], tm.holds[k]))
+        sf = shortfall_fn(scenario, [paths[j] for j in idx], timing=timing)
         path = paths[k]
         if sf.region(path)[0] > sf.region(path)[1]:
             # the breach falls between samples: widen the samples' view with the check's time
@@ -114,12 +134,113 @@ def try_resolve(space, scenario, ends, paths, conflict) -> bool:
             continue
         trial = list(paths)
         trial[k] = q
-        speeds, _, _ = equal_arrival_speeds(scenario, trial)
-        c = separation_conflict(scenario, trial, speeds)
+        if tm is None:
+            speeds, _, _ = equal_arrival_speeds(scenario, trial)
+            c = separation_conflict(scenario, trial, speeds)
+        else:
+            c = schedule(scenario, trial, tm.holds).conflict
         if c is None or k not in c[:2]:  # k now clear of everyone; other pairs are next
             paths[k] = q
             return True
     return False
+
+
+@dataclass(frozen=True)
+class Timing:
+    """A space-time schedule: common arrival ``T`` (s), per vehicle its ``speeds`` (m/s), start
+    ``delays`` (s, held at vertex ``holds``: the top of the take-off leg, or the start when
+    airborne), ``arrivals`` (s), the arrival ``spread`` (s), the worst separation ``conflict`` left
+    (a, b, t_s, dist_km, need_km) or None, and its ``margin`` (km, distance - d_ss)."""
+
+    T: float
+    speeds: np.ndarray
+    delays: np.ndarray
+    holds: tuple
+    arrivals: np.ndarray
+    spread: float
+    conflict: tuple | None
+    margin: float
+
+
+def schedule(scenario: Scenario, paths, holds, n_delays: int = 16, max_delay_s: float = np.inf) -> Timing:
+    """[choice] Separation resolved in time before space: a common arrival T and start delays.
+
+    The equal-arrival T of eqs. (3)-(5) first (:func:`equal_arrival_speeds`), then later ones up to
+    the slowest vehicle's time at its minimum speed.  Vehicles are placed one at a time, the least
+    slack (room to wait, T - L / v_max) first, each at the smallest start delay d in [0, T - L/v_max]
+    whose flight (speed L / (T - d)) keeps d_ss(t) (eqs. 1-2, exact in continuous time) to every
+    vehicle already placed: space-time reservations.  A delay also absorbs the arrival spread the
+    speed limits leave (a short path waits instead of arriving early).  The first T that leaves no
+    conflict wins; else the schedule with the largest worst margin.  Delays are at most
+    ``max_delay_s``."""
+    L = np.array([path_length_km(p) * 1000.0 for p in paths])  # m
+    vs = scenario.vehicles[:len(paths)] if len(scenario.vehicles) >= len(paths) else scenario.vehicles
+    vmin = np.array([v.min_speed_m_s for v in vs])
+    vmax = np.array([v.max_speed_m_s for v in vs])
+    _, arr0, _ = equal_arrival_speeds(scenario, paths)
+    T0 = float(arr0.max())
+    lo = float(np.max(L / vmax))
+    T_hi = max(T0, float(np.max(L / vmin)))
+    Ts = [T0] + [float(x) for x in np.linspace(T0, T_hi, 6)[1:]] if T_hi > T0 + 1.0 else [T0]
+    best = None
+    for T in Ts:
+        tm = _place(scenario, paths, holds, L, vmin, vmax, max(T, lo), n_delays, max_delay_s)
+        if tm.conflict is None:
+            return tm
+        if best is None or tm.margin > best.margin:
+            best = tm
+    return best
+
+
+def _place(scenario, paths, holds, L, vmin, vmax, T, n_delays, max_delay_s) -> Timing:
+    """Place every vehicle at its smallest conflict-free delay for arrival at T (see :func:`schedule`)."""
+    V = len(paths)
+    d_lo = np.maximum(0.0, T - L / vmin)  # a short path at its minimum speed must wait this long
+    d_hi = np.maximum(d_lo, T - L / vmax)
+    d_hi = np.minimum(d_hi, np.maximum(d_lo, max_delay_s))
+    delays = d_lo.copy()
+    placed = []
+    c = scenario.constraints
+    for k in np.argsort(d_hi - d_lo, kind="stable"):
+        cands = np.unique(np.concatenate([[d_lo[k]], np.linspace(d_lo[k], d_hi[k], n_delays)]))
+
+        def margin(d):
+            v = L[k] / max(T - d, 1e-9)
+            return min((pair_separation(paths[k], v, paths[j], L[j] / (T - delays[j]), T, c.safe_distance_km,
+                                        c.final_safe_distance_km, c.final_phase_fraction, (d, holds[k]),
+                                        (delays[j], holds[j]))[1] for j in placed), default=np.inf)
+
+        best_d, best_m, prev = cands[0], -np.inf, None
+        for d in cands:
+            m = margin(d)
+            if m >= SEPARATION_TOL_KM:
+                best_d, best_m = d, m
+                if prev is not None:  # the smallest clear delay: bisect back toward the last blocked one
+                    a, b = prev, d
+                    for _ in range(8):
+                        mid = 0.5 * (a + b)
+                        a, b = (a, mid) if margin(mid) >= SEPARATION_TOL_KM else (mid, b)
+                    best_d = b
+                break
+            if m > best_m:
+                best_d, best_m = d, m
+            prev = d
+        delays[k] = best_d
+        placed.append(int(k))
+    speeds = np.clip(L / np.maximum(T - delays, 1e-9), vmin, vmax)
+    arrivals = delays + L / speeds
+    conflict, margin = _worst(scenario, paths, speeds, delays, holds)
+    return Timing(float(arrivals.max()), speeds, delays, tuple(holds), arrivals, float(arrivals.max() - arrivals.min()),
+                  conflict, margin)
+
+
+def _worst(scenario, paths, speeds, delays, holds):
+    """(worst breach (a, b, t, dist, need) or None, worst margin km) over all pairs."""
+    if len(paths) < 2:
+        return None, np.inf
+    rows = _pairs(scenario, paths, speeds, delays, holds)
+    a, b, _, m, t, d, need = min(rows, key=lambda r: r[3])
+    return ((a, b, t, d, need) if m < -SEPARATION_TOL_KM else None), m
 
 
 def equal_arrival_speeds(scenario: Scenario, paths) -> tuple[np.ndarray, np.ndarray, float]:
@@ -144,27 +265,31 @@ def equal_arrival_speeds(scenario: Scenario, paths) -> tuple[np.ndarray, np.ndar
     return v, arr, float(arr.max() - arr.min())
 
 
-def _pairs(scenario: Scenario, paths, speeds):
+def _pairs(scenario: Scenario, paths, speeds, delays=None, holds=None):
     """(a, b, min distance, worst margin, t, dist, need) per pair, exact in continuous time."""
-    horizon = max(path_length_km(p) * 1000.0 / v for p, v in zip(paths, speeds))
+    n = len(paths)
+    delays = np.zeros(n) if delays is None else delays
+    holds = (0,) * n if holds is None else holds
+    horizon = max(d + path_length_km(p) * 1000.0 / v for p, v, d in zip(paths, speeds, delays))
     c = scenario.constraints
     return [(a, b) + pair_separation(paths[a], speeds[a], paths[b], speeds[b], horizon, c.safe_distance_km,
-                                     c.final_safe_distance_km, c.final_phase_fraction)
-            for a in range(len(paths)) for b in range(a + 1, len(paths))]
+                                     c.final_safe_distance_km, c.final_phase_fraction, (delays[a], holds[a]),
+                                     (delays[b], holds[b]))
+            for a in range(n) for b in range(a + 1, n)]
 
 
-def separation_conflict(scenario: Scenario, paths, speeds):
+def separation_conflict(scenario: Scenario, paths, speeds, delays=None, holds=None):
     """The worst breach of d_ss(t) (eqs. 1-2) as (a, b, t_s, dist_km, need_km), or None."""
     if len(paths) < 2:
         return None
-    a, b, _, m, t, d, need = min(_pairs(scenario, paths, speeds), key=lambda r: r[3])
+    a, b, _, m, t, d, need = min(_pairs(scenario, paths, speeds, delays, holds), key=lambda r: r[3])
     return (a, b, t, d, need) if m < -SEPARATION_TOL_KM else None
 
 
-def separation_summary(scenario: Scenario, paths, speeds):
+def separation_summary(scenario: Scenario, paths, speeds, delays=None, holds=None):
     """(min distance km over all pairs and times, min of distance - d_ss(t) km, worst conflict)."""
     if len(paths) < 2:
         return np.inf, np.inf, None
-    rows = _pairs(scenario, paths, speeds)
+    rows = _pairs(scenario, paths, speeds, delays, holds)
     a, b, _, m, t, d, need = min(rows, key=lambda r: r[3])
     return min(r[2] for r in rows), m, ((a, b, t, d, need) if m < -SEPARATION_TOL_KM else None)

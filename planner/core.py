@@ -3,9 +3,10 @@
 ``plan`` runs five stages, each a function below: set-up (lattice, attach points, colonies,
 heuristic), search (steps 1-12 of the paper: ants walk, DE mutates / crosses / selects the
 colonies' pheromone, the best ant updates it, for Nc_max iterations), flyable paths (smoothing,
-turn and segment limits, vehicles in priority order), conflict resolution (separation d_ss(t)
-checked in continuous time at equal-arrival speeds; local repairs, else re-plans) and the final
-check, constraint by constraint.
+turn and segment limits, each vehicle's shortest), conflict resolution (separation d_ss(t) checked
+in continuous time; resolved first in time: a common arrival and start delays, vehicles placed in
+order against space-time reservations; then altitude offsets and local repairs, else re-plans) and
+the final check, constraint by constraint.
 """
 from __future__ import annotations
 
@@ -16,8 +17,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import colony as col
-from .conflicts import (equal_arrival_speeds, path_for, separation_conflict, separation_summary, shortfall_fn,
-                        try_resolve)
+from .conflicts import (Timing, equal_arrival_speeds, path_for, schedule, separation_conflict, separation_summary,
+                        shortfall_fn, try_resolve)
 from .cooperation import arc_lengths_km
 from .lattice import Lattice, build_lattice
 from .postprocess import check_path, path_length_km, vehicle_ends, vehicle_space
@@ -121,8 +122,9 @@ def _set_up(scenario: Scenario, rng) -> "_Ctx":
 def _search(ctx: "_Ctx", callback) -> None:
     """Steps 1-12 for every colony at once; fails if a vehicle has no route at all."""
     a = ctx.algo
-    ctx.iterate(list(range(len(ctx.colonies))), a.iterations, obstacles=None, weight=a.separation_weight,
-                callback=callback)
+    # [choice] each vehicle's own shortest route first: separation is resolved in time afterwards
+    # (stage 4), so the cooperation penalty only steers the re-plans
+    ctx.iterate(list(range(len(ctx.colonies))), a.iterations, obstacles={}, weight=0.0, callback=callback)
     k = unrouted_vehicle(ctx)
     if k is not None:
         raise _Failed(f"UAV {ctx.sc.vehicles[k].sysid}: no ant reached the goal: no free route between start and "
@@ -142,11 +144,11 @@ def unrouted_vehicle(ctx) -> int | None:
 
 
 def _flyable_paths(ctx: "_Ctx"):
-    """Each vehicle's smoothed path in priority order (each keeps clear of those before it);
-    returns (paths, reasons) with reason "" where the path keeps every flight limit."""
+    """Each vehicle's smoothed path on its own (separation is stage 4's); returns (paths, reasons)
+    with reason "" where the path keeps every flight limit."""
     paths, reasons = [], []
     for k in range(len(ctx.sc.vehicles)):
-        p, why = path_for(ctx, ctx.space, ctx.ends, k, others=paths)
+        p, why = path_for(ctx, ctx.space, ctx.ends, k, others=())
         paths.append(p)
         reasons.append(why)
     return paths, reasons
@@ -156,20 +158,21 @@ def _flyable_paths(ctx: "_Ctx"):
 
 
 def _resolve_conflicts(ctx: "_Ctx", paths, reasons) -> int:
-    """Until no conflict and no broken path is left (at most ``max_repairs`` rounds): resolve a
-    conflict locally, else walk again for the vehicle concerned.  ``paths`` / ``reasons`` change in
-    place; returns the number of rounds used."""
+    """Until no conflict and no broken path is left (at most ``max_repairs`` rounds): schedule in
+    time (:func:`planner.conflicts.schedule`), then resolve a conflict left locally (altitude
+    offset, vertex pushes), else walk again for the vehicle concerned.  ``paths`` / ``reasons``
+    change in place; returns the number of rounds used."""
     sc, V = ctx.sc, len(ctx.sc.vehicles)
     weight = ctx.algo.separation_weight
     repairs = 0
     while repairs < ctx.algo.max_repairs:
-        speeds, _, _ = equal_arrival_speeds(sc, paths)
-        conflict = separation_conflict(sc, paths, speeds) if V > 1 else None
+        tm = schedule(sc, paths, ctx.holds)
+        conflict = tm.conflict
         broken = [k for k in range(V) if reasons[k] or check_path(ctx.space, sc, ctx.ends[k], paths[k])]
         if conflict is None and not broken:
             break
         repairs += 1
-        if not broken and try_resolve(ctx.space, sc, ctx.ends, paths, conflict):
+        if not broken and try_resolve(ctx.space, sc, ctx.ends, paths, conflict, tm):
             continue
         if broken:
             k = broken[-1]  # a path that breaks a flight limit: walk again for that vehicle
@@ -203,8 +206,9 @@ def _replan(ctx: "_Ctx", k: int, paths, reasons, weight: float) -> None:
 def _final_check(ctx: "_Ctx", paths, reasons, repairs: int, t0: float, seed_used) -> PlanResult:
     """Every constraint of the final plan, re-checked; success only when none is broken."""
     sc, algo, V = ctx.sc, ctx.algo, len(ctx.sc.vehicles)
-    speeds, arrivals, spread = equal_arrival_speeds(sc, paths)
-    min_sep, margin, conflict = separation_summary(sc, paths, speeds)
+    tm = schedule(sc, paths, ctx.holds)
+    speeds, arrivals, spread = tm.speeds, tm.arrivals, tm.spread
+    min_sep, margin, conflict = separation_summary(sc, paths, speeds, tm.delays, tm.holds)
     violations = []
     for k, v in enumerate(sc.vehicles):
         if reasons[k]:
@@ -220,12 +224,15 @@ def _final_check(ctx: "_Ctx", paths, reasons, repairs: int, t0: float, seed_used
     for k, v in enumerate(sc.vehicles):
         straight = float(np.linalg.norm(np.subtract(v.goal_km, v.start_km)))
         vplans.append(VehiclePlan(v.sysid, paths[k], path_length_km(paths[k]), straight, float(speeds[k]),
-                                  float(arrivals[k]), ctx.vehicle_cost(k)))
+                                  float(arrivals[k]), ctx.vehicle_cost(k), float(tm.delays[k]), int(tm.holds[k])))
     success = not violations
     if success:
         msg = f"planned {V} UAV{'s' if V > 1 else ''} with {algo.name}"
         if spread > 1e-6:
             msg += f"; arrival spread {spread:.1f} s (speed limits do not allow equal arrival)"
+        waits = [f"UAV {v.sysid} {tm.delays[k]:.0f} s" for k, v in enumerate(sc.vehicles) if tm.delays[k] > 0.05]
+        if waits:
+            msg += f"; start delays {', '.join(waits)}"
         if repairs:
             msg += f"; {repairs} re-plan{'s' if repairs > 1 else ''} to resolve conflicts"
     else:
@@ -265,6 +272,7 @@ class _Ctx:
         self.de_rng = de_rng
         self.history = history
         self.starts = np.array([c.start for c in colonies])
+        self.holds = tuple(1 if e.takeoff else 0 for e in ends)  # where a start delay is held
         self.goal_nodes = np.array([c.goal for c in colonies])
 
     def de_figures(self) -> dict:

@@ -18,7 +18,9 @@ class VehiclePlan:
 
     ``path_km`` is an (N, 3) array of local x, y, z in km; ``length_km`` its polyline length;
     ``straight_km`` the straight-line lower bound |goal - start|; ``speed_m_s`` the commanded
-    ground speed that makes the arrivals coincide; ``arrival_s`` = length / speed.
+    ground speed that makes the arrivals coincide; ``start_delay_s`` a hold (s) at vertex
+    ``hold_vertex`` (1: the top of a vertical take-off leg, 0: the start) before flying on, so
+    ``arrival_s`` = start_delay_s + length / speed.
     """
 
     sysid: int
@@ -28,6 +30,8 @@ class VehiclePlan:
     speed_m_s: float
     arrival_s: float
     colony_cost: float = math.nan
+    start_delay_s: float = 0.0
+    hold_vertex: int = 0
 
     @property
     def efficiency(self) -> float:
@@ -94,6 +98,8 @@ class PlanResult:
                     "speed_m_s": v.speed_m_s,
                     "arrival_s": v.arrival_s,
                     "colony_cost": _num(v.colony_cost),
+                    "start_delay_s": v.start_delay_s,
+                    "hold_vertex": v.hold_vertex,
                 }
                 for v in self.vehicles
             ],
@@ -179,9 +185,12 @@ class PlanResult:
                 p = np.zeros((0,))
             if p.ndim != 2 or p.shape[1] != 3 or len(p) < 2 or not np.all(np.isfinite(p)):
                 raise ValueError(f"{source}: {w}path_km must be a list of at least two [x, y, z] points")
+            delay = num(v, "start_delay_s", w, lo=0) if "start_delay_s" in v else 0.0
+            hold = integer(v, "hold_vertex", w, 0, len(p) - 2, optional=0)
             vs.append(VehiclePlan(sysid, p, num(v, "length_km", w, lo=0), num(v, "straight_km", w, lo=0),
                                   num(v, "speed_m_s", w, lo=0), num(v, "arrival_s", w, lo=0),
-                                  _unnum(v.get("colony_cost")) if _ok_num(v.get("colony_cost")) else math.nan))
+                                  _unnum(v.get("colony_cost")) if _ok_num(v.get("colony_cost")) else math.nan,
+                                  delay, hold))
         hist = d.get("history", {})
         if not isinstance(hist, dict) or not all(
                 isinstance(k, str) and k.isdigit() and isinstance(h, list) and all(_ok_num(c) for c in h)

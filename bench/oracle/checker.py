@@ -8,8 +8,9 @@ Checks of one path (:func:`check_path`): ends, clearance above the terrain (ever
 local refine around the lowest sample), ceiling and airspace box (exact: both are linear along
 a leg), no-fly cylinders (exact segment-cylinder test), segment lengths (eq. 17), turns (eq. 18),
 climb / descent rate at the vehicle's top speed, and the turn-radius fit of each leg.  Separation
-(:func:`separation`) is exact in continuous time: between the times where either vehicle passes a
-vertex, or d_ss(t) steps, relative motion is linear, so the distance minimum is closed-form.
+(:func:`separation`) is exact in continuous time, start delays (a stop at the start or the top of
+the take-off) included: between the times where either vehicle passes a vertex, stops or starts
+again, or d_ss(t) steps, relative motion is linear, so the distance minimum is closed-form.
 """
 from __future__ import annotations
 
@@ -210,36 +211,52 @@ def check_path(scenario, vehicle, path, *, skip=()) -> list[Violation]:
     return [v for v in out if v.kind not in skip]
 
 
-def _pos(path, speed_m_s, t):
+def _timeline(path, speed_m_s, delay_s, hold):
+    """(times s, distances km) of the piecewise-linear distance-flown function: at ``speed_m_s``
+    from t = 0, a stop of ``delay_s`` at vertex ``hold``, then on at the same speed to the goal."""
     s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(path, axis=0), axis=1))])
-    d = np.clip(np.asarray(t, float) * speed_m_s / 1000.0, 0.0, s[-1])
+    th = 1000.0 * s[hold] / speed_m_s
+    ta = th + delay_s + 1000.0 * (s[-1] - s[hold]) / speed_m_s
+    return np.array([0.0, th, th + delay_s, ta]), np.array([0.0, s[hold], s[hold], s[-1]]), s
+
+
+def _pos(path, speed_m_s, t, delay_s=0.0, hold=0):
+    tk, dk, s = _timeline(path, speed_m_s, delay_s, hold)
+    d = np.interp(np.asarray(t, float), tk, dk)  # held at the start before 0 and at the goal after arrival
     return np.stack([np.interp(d, s, path[:, k]) for k in range(3)], axis=-1), s
 
 
-def separation(scenario, paths, speeds):
-    """Exact continuous-time separation of every pair at constant speeds (eqs. 1-2).
+def separation(scenario, paths, speeds, delays=None, holds=None):
+    """Exact continuous-time separation of every pair (eqs. 1-2).
 
-    Each vehicle flies its path at ``speeds[k]`` m/s from t = 0 and holds at its goal after
-    arriving; T is the last arrival, d_ss(t) = D for t <= final_phase_fraction * T, d after.
-    Returns (min distance km, min of distance - d_ss km, list of (i, j, t_s, dist_km, need_km)
-    breaches, the worst per pair).
+    Each vehicle flies its path at ``speeds[k]`` m/s from t = 0, stops ``delays[k]`` s at vertex
+    ``holds[k]`` (default none), flies on at the same speed and holds at its goal after arriving;
+    T is the last arrival, d_ss(t) = D for t <= final_phase_fraction * T, d after.  Returns (min
+    distance km, min of distance - d_ss km, list of (i, j, t_s, dist_km, need_km) breaches, the
+    worst per pair).
     """
     c = scenario.constraints
     paths = [np.asarray(p, float) for p in paths]
+    n = len(paths)
+    delays = [0.0] * n if delays is None else [float(d) for d in delays]
+    holds = [0] * n if holds is None else [int(h) for h in holds]
     lens = [float(np.linalg.norm(np.diff(p, axis=0), axis=1).sum()) for p in paths]
-    arr = [1000.0 * L / v for L, v in zip(lens, speeds)]
+    arr = [d + 1000.0 * L / v for L, v, d in zip(lens, speeds, delays)]
     T = max(arr) if arr else 0.0
     t_lm = c.final_phase_fraction * T
     dmin, mmin, breaches = math.inf, math.inf, []
     for i in range(len(paths)):
         for j in range(i + 1, len(paths)):
             knots = [0.0, t_lm, T, arr[i], arr[j]]
-            for k, v in ((i, speeds[i]), (j, speeds[j])):
-                s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(paths[k], axis=0), axis=1))])
-                knots.extend(1000.0 * s / v)
+            for k in (i, j):
+                tk, dk, s = _timeline(paths[k], speeds[k], delays[k], holds[k])
+                # vertex passing times: invert the distance-flown function at every vertex
+                t_v = 1000.0 * s / speeds[k] + np.where(np.arange(len(s)) > holds[k], delays[k], 0.0)
+                knots.extend(t_v)
+                knots.extend(tk)
             t = np.unique(np.clip(knots, 0.0, T))
-            pa, _ = _pos(paths[i], speeds[i], t)
-            pb, _ = _pos(paths[j], speeds[j], t)
+            pa, _ = _pos(paths[i], speeds[i], t, delays[i], holds[i])
+            pb, _ = _pos(paths[j], speeds[j], t, delays[j], holds[j])
             r0, r1 = (pa - pb)[:-1], (pa - pb)[1:]
             dv = r1 - r0
             den = np.einsum("ij,ij->i", dv, dv)
@@ -263,6 +280,25 @@ def separation(scenario, paths, speeds):
     return dmin, mmin, breaches
 
 
+def _check_timing(scenario, vehicle, vp) -> list[str]:
+    """A start delay must be >= 0 and held at the start or at the top of a vertical take-off leg;
+    the arrival must be the delay plus the flight at the plan's speed."""
+    p = np.asarray(vp.path_km, float)
+    delay, hold = float(getattr(vp, "start_delay_s", 0.0)), int(getattr(vp, "hold_vertex", 0))
+    out = []
+    if not (math.isfinite(delay) and delay >= 0):
+        out.append(f"start delay {delay} s is not a finite number >= 0")
+    sp = FreeSpace(scenario)
+    _, _, takeoff, _ = _ends(sp, vehicle)
+    if hold not in (0, 1) or (hold == 1 and not (takeoff and np.hypot(*(p[1] - p[0])[:2]) < 1e-9)):
+        out.append(f"hold at vertex {hold}: a delay is held at the start or at the top of a vertical take-off leg")
+    L = float(np.linalg.norm(np.diff(p, axis=0), axis=1).sum())
+    if vp.speed_m_s > 0 and abs(delay + 1000.0 * L / vp.speed_m_s - vp.arrival_s) > 1e-3 * max(1.0, vp.arrival_s):
+        out.append(f"arrival {vp.arrival_s:.2f} s is not delay {delay:.2f} s + length / speed "
+                   f"{1000.0 * L / vp.speed_m_s:.2f} s")
+    return out
+
+
 def check_plan(scenario, result, *, skip=()) -> list[str]:
     """Every violation of a returned plan (paths and separation), as messages naming the UAV."""
     out = []
@@ -277,9 +313,12 @@ def check_plan(scenario, result, *, skip=()) -> list[str]:
         out.extend(f"UAV {vp.sysid}: {x}" for x in check_path(scenario, v, vp.path_km, skip=skip))
         if not v.min_speed_m_s - 1e-9 <= vp.speed_m_s <= v.max_speed_m_s + 1e-9:
             out.append(f"UAV {vp.sysid}: speed {vp.speed_m_s:.2f} m/s outside [{v.min_speed_m_s}, {v.max_speed_m_s}]")
+        out.extend(f"UAV {vp.sysid}: {x}" for x in _check_timing(scenario, v, vp))
     if len(result.vehicles) > 1 and "separation" not in skip:
         ids = [vp.sysid for vp in result.vehicles]
-        _, _, br = separation(scenario, [vp.path_km for vp in result.vehicles], [vp.speed_m_s for vp in result.vehicles])
+        _, _, br = separation(scenario, [vp.path_km for vp in result.vehicles], [vp.speed_m_s for vp in result.vehicles],
+                              [getattr(vp, "start_delay_s", 0.0) for vp in result.vehicles],
+                              [getattr(vp, "hold_vertex", 0) for vp in result.vehicles])
         out.extend(f"UAVs {ids[i]} and {ids[j]}: {1000 * d:.2f} m apart at t = {t:.2f} s, d_ss = {1000 * n:.0f} m "
                    f"({1000 * (n - d):.2f} m short)" for i, j, t, d, n in br)
     return out

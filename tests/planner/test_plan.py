@@ -41,11 +41,13 @@ def test_paper_scenario2_plans_cooperatively(scenario2, plan2):
         assert vp.straight_km <= vp.length_km < 1.05 * vp.straight_km
         v = scenario2.vehicle(vp.sysid)
         assert v.min_speed_m_s <= vp.speed_m_s <= v.max_speed_m_s
-        assert vp.arrival_s == pytest.approx(vp.length_km * 1000 / vp.speed_m_s)
+        assert vp.start_delay_s >= 0 and vp.hold_vertex in (0, 1)
+        assert vp.arrival_s == pytest.approx(vp.start_delay_s + vp.length_km * 1000 / vp.speed_m_s)
     arr = [v.arrival_s for v in r.vehicles]
     assert max(arr) - min(arr) < 1e-6  # equal arrival is within the speed limits here
     # separation d_ss(t) holds in continuous time, re-checked by the oracle (exact per linear piece)
-    dmin, margin, breaches = checker.separation(scenario2, [v.path_km for v in r.vehicles], [v.speed_m_s for v in r.vehicles])
+    dmin, margin, breaches = checker.separation(scenario2, [v.path_km for v in r.vehicles], [v.speed_m_s for v in r.vehicles],
+                                                [v.start_delay_s for v in r.vehicles], [v.hold_vertex for v in r.vehicles])
     assert breaches == [] and margin >= -1e-5  # 1 cm slack
     # the planner samples every 0.25 s: its minimum is never below the exact one, and close to it
     assert dmin - 1e-9 <= r.min_separation_km <= dmin + 0.005
@@ -238,4 +240,4 @@ def test_property_paths_keep_every_constraint(peaks, seed, turn, zmax):
     for vp, v in zip(r.vehicles, sc.vehicles):
         assert dense_violations(sc, vp) == []
         assert check_path(space, sc, vehicle_ends(space, v), vp.path_km) == []
-    assert checker.separation(sc, [v.path_km for v in r.vehicles], [v.speed_m_s for v in r.vehicles])[2] == []
+    assert checker.check_plan(sc, r) == []  # separation with the plan's start delays included
