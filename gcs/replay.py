@@ -174,7 +174,7 @@ def replay(scenario, plan, missions: dict[int, Mission], connection, out_dir, *,
             msgs.append(log.message)
     checks, arrivals = check_tracks(scenario, plan, missions, tracks, tol, takeoff_end_s=takeoff)
     if pictures and any(len(t) for t in tracks.values()):
-        from .plots import plot_separation, plot_tracks
+        from .replay_plots import plot_separation, plot_tracks
 
         nonempty = {s: t for s, t in tracks.items() if len(t)}
         files.append(plot_tracks(scenario, plan, nonempty, os.path.join(out_dir, "replay_tracks.png")))

@@ -14,7 +14,7 @@ import pytest
 from planner import PlanResult, VehiclePlan, load_scenario
 from planner.cooperation import arc_lengths_km, positions_at, required_separation_km
 
-from gcs import plots
+from gcs import plots, replay_plots
 
 ROOT = Path(__file__).resolve().parents[2]
 SCENARIO2 = ROOT / "missions" / "paper_scenario2.toml"
@@ -87,8 +87,8 @@ def test_each_picture_is_a_png_of_the_promised_size(scenario, plan, tmp_path):
         (plots.plot_altitude_profiles(scenario, plan, tmp_path / "alt.png"), (1100, int(round(100 * (2.6 * 3 + 1.2))))),
         (plots.plot_convergence(plan, tmp_path / "conv.png"), (1200, 600)),
         (plots.plot_convergence_comparison({"ACO": plan, "MMACO-DE": plan}, tmp_path / "cmp.png"), (1200, 600)),
-        (plots.plot_tracks(scenario, plan, tracks, tmp_path / "tracks.png"), (1500, 750)),
-        (plots.plot_separation(scenario, plan, tmp_path / "sep.png", tracks=tracks), (1200, 600)),
+        (replay_plots.plot_tracks(scenario, plan, tracks, tmp_path / "tracks.png"), (1500, 750)),
+        (replay_plots.plot_separation(scenario, plan, tmp_path / "sep.png", tracks=tracks), (1200, 600)),
     ]
     for path, size in cases:
         assert isinstance(path, str) and os.path.exists(path)
@@ -108,7 +108,7 @@ def test_plot_plan_single_vehicle_skips_separation(scenario, plan, tmp_path):
     out = plots.plot_plan(scenario, one, tmp_path)
     assert "separation.png" not in [os.path.basename(p) for p in out]
     with pytest.raises(ValueError, match="two vehicles"):
-        plots.fig_separation(scenario, one)
+        replay_plots.fig_separation(scenario, one)
 
 
 def _lines(fig):
@@ -118,7 +118,7 @@ def _lines(fig):
 def test_separation_plot_data_are_positions_at_distances(scenario, plan):
     import matplotlib.pyplot as plt
 
-    fig = plots.fig_separation(scenario, plan, samples=801)
+    fig = replay_plots.fig_separation(scenario, plan, samples=801)
     try:
         lines = _lines(fig)
         c = scenario.constraints
@@ -158,7 +158,7 @@ def test_separation_from_tracks_follows_the_tracks(scenario, plan):
 
     # tracks that fly the plan exactly: flown distances equal the planned ones (to interpolation)
     tracks = fake_tracks(plan, dt=0.5)
-    fig = plots.fig_separation(scenario, plan, tracks=tracks, samples=600)
+    fig = replay_plots.fig_separation(scenario, plan, tracks=tracks, samples=600)
     try:
         lines = _lines(fig)
         for a, b in itertools.combinations([1, 2, 3], 2):
@@ -171,7 +171,7 @@ def test_separation_from_tracks_follows_the_tracks(scenario, plan):
     v1 = plan.vehicle(1)
     t = np.arange(0.0, v1.arrival_s + 230.0, 0.5)
     late[1] = np.column_stack([t, positions_at(v1.path_km, v1.speed_m_s, t - 200.0)])
-    sep = plots.track_separation_km(late, np.array([300.0]))
+    sep = replay_plots.track_separation_km(late, np.array([300.0]))
     p1 = positions_at(v1.path_km, v1.speed_m_s, [100.0])[0]
     p2 = positions_at(plan.vehicle(2).path_km, plan.vehicle(2).speed_m_s, [300.0])[0]
     assert sep[(1, 2)][0] == pytest.approx(np.linalg.norm(p1 - p2), abs=1e-3)
@@ -179,7 +179,7 @@ def test_separation_from_tracks_follows_the_tracks(scenario, plan):
 
 def test_track_shape_is_checked(scenario, plan):
     with pytest.raises(ValueError, match="sysid 2"):
-        plots.fig_tracks(scenario, plan, {2: np.zeros((5, 3))})
+        replay_plots.fig_tracks(scenario, plan, {2: np.zeros((5, 3))})
 
 
 def test_convergence_lines_are_the_history(scenario):

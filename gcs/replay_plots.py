@@ -1,0 +1,202 @@
+"""Pictures of a replay (matplotlib, headless Agg backend): flown tracks against the plan
+(:func:`fig_tracks`) and the distance between vehicles over time against d_ss(t) (eq. 2,
+:func:`fig_separation`, also one of the plan's pictures), and their helpers.
+
+Same two forms as :mod:`gcs.plots`: ``fig_*`` returns the figure, ``plot_*(..., path)`` writes a
+PNG of a fixed pixel size.  Units: km in the scenario's local frame, s, m/s.  Replayed tracks are
+``{sysid: array}`` with columns ``t_s, x_km, y_km, z_km``.
+"""
+from __future__ import annotations
+
+import itertools
+import math
+from collections.abc import Mapping
+
+import matplotlib.pyplot as plt
+import numpy as np
+from matplotlib.lines import Line2D
+from matplotlib.patches import Patch
+from matplotlib.ticker import FuncFormatter
+
+from planner.cooperation import arc_lengths_km, positions_at, required_separation_km
+
+from .plots import (DPI, SIZE_WIDE, _PALETTE, _draw_start_goal, _draw_top, _plan_title, _save,
+                    _start_goal_legend_handles, horizon_s, vehicle_colors)
+
+
+# ------------------------------------------------------------------------- replayed tracks
+
+
+def _check_track(sysid, tr) -> np.ndarray:
+    a = np.asarray(tr, dtype=float)
+    if a.ndim != 2 or a.shape[1] != 4 or len(a) < 1:
+        raise ValueError(f"track of sysid {sysid}: need an (N, 4) array of t_s, x_km, y_km, z_km, got shape {a.shape}")
+    return a[np.argsort(a[:, 0], kind="stable")]
+
+
+def fig_tracks(scenario, plan, tracks: Mapping[int, np.ndarray], *, title: str | None = None):
+    """Replayed (flown) tracks against the planned paths.
+
+    Left: top view (km), each flown track a thick line in its UAV's colour, the planned path a
+    thin black dashed line over it.  Right, one panel per UAV: altitude (km above datum) against
+    the distance flown (3D, km) with the terrain under the flown track, the clearance line and
+    z_max.  ``tracks`` maps sysid to an (N, 4) array ``t_s, x_km, y_km, z_km``; vehicles of the
+    plan without a track show their plan only.
+    """
+    colors = vehicle_colors(plan)
+    tr = {k: _check_track(k, a) for k, a in tracks.items()}
+    sysids = [v.sysid for v in plan.vehicles] + sorted(k for k in tr if k not in colors)
+    n = len(sysids)
+    fig = plt.figure(figsize=(15.0, 7.5), dpi=DPI, layout="constrained")
+    gs = fig.add_gridspec(n, 2, width_ratios=[1.0, 1.15])
+    ax = fig.add_subplot(gs[:, 0])
+    _draw_top(ax, scenario, filled=False)
+    zmax = scenario.airspace.z_max_km
+    clr = scenario.constraints.clearance_km
+    first = None
+    for row, k in enumerate(sysids):
+        c = colors.get(k, "black")
+        az = fig.add_subplot(gs[row, 1], sharex=first)
+        first = first or az
+        if k in tr:
+            a = tr[k]
+            ax.plot(a[:, 1], a[:, 2], color=c, lw=3.2, alpha=0.75, solid_capstyle="round", label=f"UAV {k}")
+            s = arc_lengths_km(a[:, 1:4])
+            g = np.asarray(scenario.terrain.height_km(a[:, 1], a[:, 2]), dtype=float)
+            az.fill_between(s, 0, g, color="tan", alpha=0.8)
+            az.plot(s, g + clr, color="saddlebrown", ls="--", lw=0.9)
+            az.plot(s, a[:, 3], color=c, lw=3.0, alpha=0.75)
+            agl = a[:, 3] - g
+            summary = f"UAV {k} flown: {s[-1]:.2f} km in {a[-1, 0] - a[0, 0]:.0f} s"
+            if k in colors:  # lowest point between the end of take-off and the start of the last leg
+                sv = arc_lengths_km(np.asarray(plan.vehicle(k).path_km))
+                inner = (s >= sv[1]) & (s <= sv[-2]) if len(sv) > 3 else np.ones_like(s, dtype=bool)
+                if inner.any():
+                    summary += f", lowest {int(round(1000 * agl[inner].min()))} m above terrain after take-off"
+        else:
+            summary = f"UAV {k}: no track"
+        if k in colors:
+            p = np.asarray(plan.vehicle(k).path_km)
+            ax.plot(p[:, 0], p[:, 1], color="black", lw=1.1, ls="--", zorder=5)
+            _draw_start_goal(ax, p, c)
+            ax.annotate(f"{k}", p[0, :2], xytext=(6, 4), textcoords="offset points", fontsize=10,
+                        fontweight="bold", zorder=7)
+            az.plot(arc_lengths_km(p), p[:, 2], color="black", lw=1.1, ls="--")
+        az.axhline(zmax, color="red", ls="-.", lw=1.1)
+        az.set_ylim(0, zmax * 1.08)
+        az.set_ylabel("alt. (km)")
+        az.grid(True, alpha=0.3)
+        az.set_title(summary, fontsize=9, loc="left", color=c, fontweight="bold")
+        if row < n - 1:
+            az.tick_params(labelbottom=False)
+        else:
+            az.set_xlabel("distance flown (km)")
+    style = [Line2D([], [], color="gray", lw=3.2, alpha=0.75, label="flown (UAV colour)"),
+             Line2D([], [], color="black", lw=1.1, ls="--", label="planned")]
+    h, _ = ax.get_legend_handles_labels()
+    ax.legend(handles=h + style + _start_goal_legend_handles(), loc="lower right", fontsize=8, framealpha=0.9)
+    ax.set_title("top view")
+    fig.legend(handles=style + [
+        Patch(color="tan", label="terrain under the flown track"),
+        Line2D([], [], color="saddlebrown", ls="--", lw=0.9, label=f"clearance line: terrain + {1000 * clr:.0f} m"),
+        Line2D([], [], color="red", ls="-.", lw=1.1, label=f"ceiling z_max = {zmax:g} km"),
+    ], loc="outside lower right", ncol=5, fontsize=8, frameon=False)
+    fig.suptitle(title or f"{plan.scenario}: replayed tracks against the plan (altitudes in km above datum)")
+    return fig
+
+
+def plot_tracks(scenario, plan, tracks, path, **kw) -> str:
+    """Write :func:`fig_tracks` as a PNG (1500 x 700 px); returns the path."""
+    return _save(fig_tracks(scenario, plan, tracks, **kw), path)
+
+
+# ------------------------------------------------------------------------------ separation
+
+
+def plan_separation_km(plan, t_s) -> dict[tuple[int, int], np.ndarray]:
+    """Distance (km) between every pair of UAVs at times ``t_s`` (s), flying their planned paths
+    at their planned speeds (:func:`planner.cooperation.positions_at`).  Keys ``(a, b)``, a < b."""
+    t = np.asarray(t_s, dtype=float)
+    pos = {v.sysid: positions_at(v.path_km, v.speed_m_s, t) for v in plan.vehicles}
+    return {(a, b): np.linalg.norm(pos[a] - pos[b], axis=-1) for a, b in itertools.combinations(sorted(pos), 2)}
+
+
+def track_separation_km(tracks: Mapping[int, np.ndarray], t_s) -> dict[tuple[int, int], np.ndarray]:
+    """Distance (km) between every pair of replayed tracks at times ``t_s`` (s), each track
+    linearly interpolated in time (held at its first/last sample outside its span)."""
+    t = np.asarray(t_s, dtype=float)
+    pos = {}
+    for k, tr in tracks.items():
+        a = _check_track(k, tr)
+        pos[k] = np.stack([np.interp(t, a[:, 0], a[:, j]) for j in (1, 2, 3)], axis=-1)
+    return {(a, b): np.linalg.norm(pos[a] - pos[b], axis=-1) for a, b in itertools.combinations(sorted(pos), 2)}
+
+
+def fig_separation(scenario, plan, *, tracks: Mapping[int, np.ndarray] | None = None, samples: int = 1500,
+                   title: str | None = None, checked_until_s: float | None = None):
+    """Distance between each pair of UAVs over time against the required d_ss(t) (eq. 2).
+
+    Planned (solid): positions from :func:`planner.cooperation.positions_at` at the planned
+    speeds.  Replayed (dashed, optional): from ``tracks`` on their own time axis (s).
+    d_ss(t) = D until T_lm = final_phase_fraction * T, d after, T the latest planned arrival;
+    the shaded area under it is where a pair would be too close.  ``checked_until_s``: the end of
+    the interval a replay's separation check covers (its last arrival); after it the vehicles
+    circle or hover at their goals, which is shaded grey and labelled as not checked.  Distances
+    in km, time in s.
+    """
+    if len(plan.vehicles) < 2:
+        raise ValueError("separation needs at least two vehicles")
+    cons = scenario.constraints
+    T = horizon_s(plan)
+    t_end = T
+    if tracks:
+        t_end = max(t_end, max(float(np.max(np.asarray(a)[:, 0])) for a in tracks.values()))
+    t = np.linspace(0.0, t_end * 1.02, samples)
+    dss = required_separation_km(t, T, cons.safe_distance_km, cons.final_safe_distance_km, cons.final_phase_fraction)
+    fig, ax = plt.subplots(figsize=SIZE_WIDE, dpi=DPI, layout="constrained")
+    seps = plan_separation_km(plan, t)
+    floor = 0.5 * min([float(np.min(dss))] + [float(np.min(x)) for x in seps.values() if np.min(x) > 0])
+    ax.fill_between(t, floor, dss, color="red", alpha=0.12, label="too close (under d_ss)")
+    ax.plot(t, dss, color="black", lw=2.2, gid="d_ss",
+            label=f"required d_ss(t): D = {cons.safe_distance_km:g} km, d = {cons.final_safe_distance_km:g} km "
+                  f"after T_lm = {cons.final_phase_fraction:g} T = {cons.final_phase_fraction * T:.0f} s")
+    pal = itertools.cycle(_PALETTE[3:] + _PALETTE[:3])
+    pair_color = {}
+    worst = (math.inf, None, None)
+    for (a, b), dist in seps.items():
+        c = pair_color.setdefault((a, b), next(pal))
+        ax.plot(t, dist, color=c, lw=2, gid=f"plan {a}-{b}", label=f"UAV {a} - UAV {b} planned (min {dist.min():.2f} km)")
+        margin = dist - dss
+        i = int(np.argmin(margin))
+        if margin[i] < worst[0]:
+            worst = (margin[i], t[i], dist[i])
+    if tracks:
+        sep = track_separation_km(tracks, t)
+        for (a, b), dist in sep.items():
+            c = pair_color.setdefault((a, b), next(pal))
+            ax.plot(t, dist, color=c, lw=1.5, ls="--", gid=f"track {a}-{b}",
+                    label=f"UAV {a} - UAV {b} flown (min {dist.min():.2f} km)")
+    if worst[1] is not None:
+        ok = worst[0] >= 0
+        ax.plot(worst[1], worst[2], marker="v", ms=10, ls="none", color="green" if ok else "red", mec="black",
+                label=f"smallest planned margin over d_ss: {int(round(1000 * worst[0])):+d} m at {worst[1]:.0f} s")
+    ax.axvline(T, color="gray", ls=":", lw=1.2, label=f"T = last planned arrival, {T:.0f} s")
+    if checked_until_s is not None and checked_until_s < t[-1]:
+        ax.axvspan(checked_until_s, t[-1], color="0.55", alpha=0.25, lw=0,
+                   label=f"after the last arrival ({checked_until_s:.0f} s): not checked, the vehicles "
+                         f"circle or hover at their goals")
+    ax.set_xlim(0, t[-1])
+    ax.set_yscale("log")
+    ax.set_ylim(bottom=floor)
+    ax.yaxis.set_major_formatter(FuncFormatter(lambda y, _: f"{y:g}"))
+    ax.set_xlabel("time since start (s)")
+    ax.set_ylabel("distance between UAVs (km, log scale)")
+    ax.grid(True, alpha=0.3)
+    fig.legend(loc="outside lower center", ncol=2, fontsize=8, frameon=False)
+    ax.set_title(title or _plan_title(plan, "separation over time"))
+    return fig
+
+
+def plot_separation(scenario, plan, path, **kw) -> str:
+    """Write :func:`fig_separation` as a PNG (1200 x 600 px); returns the path."""
+    return _save(fig_separation(scenario, plan, **kw), path)
