@@ -1,0 +1,33 @@
+"""The ``gcs`` command: plan, export, upload, download, clear, setup-signing, fly, replay, sitl, demo.
+
+Each subcommand parses its arguments, calls library functions (``planner``, ``gcs.workflow``,
+``gcs.link.uploader``, ``gcs.replay``, ``gcs.demo``) and turns their results into a printed table
+(or, with ``--json``, one JSON document on stdout) and an exit code.  This package is the only
+code that does so.
+
+Exit codes:
+
+====  =====================================================================================
+0     everything succeeded
+1     a check failed: the plan failed, a mission broke a limit, a download did not match,
+      a replayed track broke a check
+2     bad input or usage: missing or malformed file, invalid scenario, wrong option
+3     a vehicle problem: unreachable, upload rejected or failed, command refused
+4     internal error (a bug: please report it with the message)
+130   interrupted (Ctrl-C)
+====  =====================================================================================
+
+Every error is one line on stderr (``gcs <command>: error: ...``), never a traceback.
+
+The package: ``parser`` (build_parser, the argparse types), ``output`` (tables, JSON, the failure
+exception), ``steps`` (planning, upload, limit-check steps shared by the commands),
+``commands_plan`` (plan, export), ``commands_vehicle`` (upload, download, clear, setup-signing, fly),
+``commands_replay`` (replay, sitl, demo) and ``entry`` (main: errors to exit codes).
+"""
+from __future__ import annotations
+
+from .entry import main
+from .output import EXIT_CHECK, EXIT_INPUT, EXIT_INTERNAL, EXIT_OK, EXIT_VEHICLE
+from .parser import build_parser
+
+__all__ = ["main", "build_parser", "EXIT_OK", "EXIT_CHECK", "EXIT_INPUT", "EXIT_VEHICLE", "EXIT_INTERNAL"]

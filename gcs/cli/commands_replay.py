@@ -1,0 +1,220 @@
+"""``gcs replay``, ``gcs sitl`` and ``gcs demo``: flying missions and checking the flown tracks."""
+from __future__ import annotations
+
+import json
+import math
+import os
+import time
+
+from .output import EXIT_CHECK, EXIT_INPUT, EXIT_OK, EXIT_VEHICLE, _Fail, _Out, _f, _table
+from .steps import (_limit_step, _plan_step, _print_plan, _print_uploads, _signing_key, _stem, _upload_doc,
+                    _upload_failure)
+
+
+def _replay_inputs(out: _Out, args):
+    """(scenario, plan, missions, out_dir) for replay: a scenario is planned and built, a plan.json
+    built, a folder's own mission files used as they are (what would be flown)."""
+    from ..mission.build import build_missions
+    from ..workflow import load_inputs, load_missions, save_plan
+
+    scenario, plan, folder = load_inputs(args.input, args.scenario)
+    out_dir = args.out or (folder if folder else os.path.join("out", _stem(args.input)))
+    if plan is None:
+        plan = _plan_step(out, scenario)
+        save_plan(plan, os.path.join(out_dir, "plan.json"), scenario)
+        _print_plan(out, plan, scenario)
+        if not plan.success:
+            raise _Fail(EXIT_CHECK, f"plan failed, nothing flown: {plan.message}")
+    missions = None
+    if folder:
+        from ..workflow import mission_files
+
+        try:
+            mission_files([folder])
+            missions = load_missions([folder])
+        except Exception as e:  # no mission files: build them from the plan
+            from ..workflow import InputError
+
+            if not isinstance(e, InputError) or "has no" not in str(e):
+                raise
+    if missions is None:
+        missions = build_missions(plan, scenario)
+    want = {v.sysid for v in plan.vehicles}
+    if set(missions) != want:
+        raise _Fail(EXIT_INPUT, f"mission files are for UAV {sorted(missions)} but the plan has UAV {sorted(want)}")
+    return scenario, plan, missions, out_dir
+
+
+def _flight_bars(out: _Out, plan):
+    bars = {v.sysid: out.bar(total=round(v.arrival_s), desc=f"flight UAV {v.sysid}", unit="s", position=i)
+            for i, v in enumerate(plan.vehicles)}
+
+    def progress(sysid, log):
+        b = bars.get(sysid)
+        if b is not None and log.samples:
+            t0 = log.start_s if log.start_s is not None else log.samples[0][0]
+            n = min(int(log.samples[-1][0] - t0), b.total)
+            if n > b.n:
+                b.n = n
+                b.refresh()
+    return bars, progress
+
+
+def _print_replay(out: _Out, outcome) -> None:
+    res = outcome.result
+    rows = [[s, len(res.tracks[s]), _f(res.arrivals.get(s), ".1f")] for s in res.tracks]
+    out.print(_table(rows, ["UAV", "samples", "arrival s"]))
+    if res.time_limit_s is not None:
+        out.print(f"flown in {res.wall_s:.0f} s wall at a measured speed-up of {_f(res.speedup, '.1f')}x; "
+                  f"time limit {res.time_limit_s:.0f} s of vehicle time (--time-limit-s)")
+    for m in res.messages:
+        out.print(m)
+    for c in res.checks:
+        out.print(c.line())
+
+
+def _replay_doc(outcome) -> dict:
+    d = {"uploads": _upload_doc(outcome.uploads), "ok": outcome.ok}
+    if outcome.result is not None:
+        d["replay"] = outcome.result.to_dict()
+    return d
+
+
+def cmd_replay(args, out: _Out) -> int:
+    from ..mission.build import MissionError
+    from ..replay import Tolerances, upload_and_replay
+    from ..link.uploader import UploadSettings
+
+    if not args.sitl and not args.connect:
+        raise _Fail(EXIT_INPUT, "give --connect URL (vehicles or SITL) or --sitl (mock vehicles in-process)")
+    if args.sitl and args.connect:
+        raise _Fail(EXIT_INPUT, "give either --connect URL (vehicles or SITL) or --sitl (mock vehicles "
+                                "in-process), not both")
+    key = _signing_key(args)
+    try:
+        scenario, plan, missions, out_dir = _replay_inputs(out, args)
+    except MissionError as e:
+        raise _Fail(EXIT_CHECK, f"mission check failed, nothing flown: {e}") from None
+    conn = None
+    if not args.sitl:
+        from ..workflow import connection_arg
+
+        conn = connection_arg(args.connect, missions)
+        _limit_step(out, args, conn, missions, scenario, key)
+    bars, progress = _flight_bars(out, plan)
+    tol = Tolerances(alt_m=args.alt_tolerance_m, separation_km=args.separation_tolerance_m / 1000.0,
+                     spread_s=args.spread_tolerance_s, deviation_m=args.deviation_tolerance_m)
+    try:
+        outcome = upload_and_replay(scenario, plan, missions, out_dir, connection=conn, sitl=args.sitl,
+                                    speedup=args.speedup, signing_key=key, tol=tol,
+                                    upload_settings=UploadSettings(discover_timeout_s=args.timeout),
+                                    flight_progress=progress, time_limit_s=args.time_limit_s,
+                                    sitl_hint=_sitl_hint(args, scenario))
+    finally:
+        for b in bars.values():
+            b.close()
+    out.doc.update(_replay_doc(outcome))
+    _print_uploads(out, outcome.uploads)
+    bad = _upload_failure(outcome.uploads)
+    if bad:
+        raise _Fail(EXIT_VEHICLE, f"upload failed, nothing flown: {bad}")
+    _print_replay(out, outcome)
+    out.print(f"wrote {len(outcome.result.files)} files to {out_dir}/")
+    failed = [c for c in outcome.result.checks if not c.ok]
+    if failed or outcome.result.messages:
+        raise _Fail(EXIT_CHECK, "replay check failed: " + "; ".join(
+            outcome.result.messages + [f"{c.name}: {c.detail}" for c in failed]))
+    return EXIT_OK
+
+
+def _sitl_hint(args, scenario) -> str:
+    """The ``gcs sitl`` command that boots this replay's vehicles at their missions' homes."""
+    kinds = sorted({v.type for v in scenario.vehicles})
+    kind = kinds[0] if len(kinds) == 1 else "plane"
+    return f"gcs sitl {args.input} --vehicle {kind} --speedup {args.speedup:g}"
+
+
+def cmd_sitl(args, out: _Out) -> int:
+    """Start real ArduPilot SITL vehicles at the homes of a scenario's or plan's missions and run
+    until Ctrl-C."""
+    from ..sitl import SitlError, SitlFleet, find_build, plan_homes
+    from ..workflow import load_inputs
+
+    build, why = find_build(args.vehicle, args.sitl_dir)
+    if build is None:
+        raise _Fail(EXIT_INPUT, why)
+    scenario, plan, _ = load_inputs(args.input, args.scenario)
+    if plan is None:
+        plan = _plan_step(out, scenario)
+        if not plan.success:
+            raise _Fail(EXIT_CHECK, f"plan failed, no home to start SITL at: {plan.message}")
+    homes = plan_homes(plan, scenario)
+    sysids = sorted(homes)
+    try:
+        fleet = SitlFleet(args.vehicle, sysids, homes=[homes[s] for s in sysids], speedup=args.speedup,
+                          folder=args.sitl_dir).start()
+    except SitlError as e:
+        raise _Fail(EXIT_VEHICLE, str(e)) from None
+    try:
+        rows = [[v.sysid, args.vehicle, v.instance, f"{v.home[0]:.7f},{v.home[1]:.7f},{v.home[2]:.2f},{v.home[3]:.0f}",
+                 v.url, v.serial_url(1)] for v in fleet.vehicles]
+        out.doc.update(ok=True, vehicles=[{"sysid": r[0], "kind": r[1], "instance": r[2], "home": r[3],
+                                           "url": r[4], "serial1": r[5]} for r in rows])
+        out.print(_table(rows, ["UAV", "type", "-I", "home (--home)", "connect", "SERIAL1"]))
+        connects = " ".join(f"--connect {v.url}" for v in fleet.vehicles)
+        out.print(f"fly it with:  gcs replay {args.input} {connects} --speedup {args.speedup:g}")
+        out.print(f"SITL {args.vehicle} x{len(sysids)} at {args.speedup:g}x running; Ctrl-C stops it")
+        if out.json:
+            print(json.dumps(out.doc), flush=True)
+            out.json = False  # printed already; main() must not print it again
+        while all(v.alive() for v in fleet.vehicles):
+            time.sleep(0.5)
+        dead = [v for v in fleet.vehicles if not v.alive()]
+        raise _Fail(EXIT_VEHICLE, f"SITL sysid {dead[0].sysid} exited (code {dead[0].proc.returncode}): "
+                    + dead[0].log_tail(2).replace("\n", " | "))
+    except KeyboardInterrupt:
+        if not args.json:
+            out.print("stopping SITL")
+        return EXIT_OK
+    finally:
+        fleet.stop()
+
+
+def cmd_demo(args, out: _Out) -> int:
+    from ..demo import find_demo_scenario, run_demo
+
+    scenario_path = find_demo_scenario(args.scenario)
+    t0 = time.monotonic()
+    stage = {"bars": {}}
+
+    def on_stage(name, **info):
+        if name == "planned":
+            _print_plan(out, info["plan"], info["scenario"])
+        elif name == "exported":
+            out.print(f"exported {len(info['files'])} mission files to {info['dir']}/")
+        elif name == "uploaded":
+            _print_uploads(out, info["reports"])
+        elif name == "flying":
+            bars, progress = _flight_bars(out, info["plan"])
+            stage["bars"] = bars
+            return progress
+        elif name == "flown":
+            for b in stage["bars"].values():
+                b.close()
+        return None
+
+    summary = run_demo(scenario_path, args.out, speedup=args.speedup,
+                       plan_step=lambda sc: _plan_step(out, sc), on_stage=on_stage)
+    out.doc.update(summary)
+    if summary.get("replay"):
+        from ..replay import Check
+
+        for c in summary["replay"]["checks"]:
+            out.print(Check(c["name"], c["ok"], c["value"] or math.nan, c["limit"] or math.nan, c["unit"],
+                            c["detail"]).line())
+    out.print(f"demo {'passed' if summary['ok'] else 'FAILED'} in {time.monotonic() - t0:.1f} s; "
+              f"summary: {summary['summary_file']}; pictures: " + ", ".join(
+                  os.path.relpath(p, args.out) for p in summary["pictures"]))
+    if not summary["ok"]:
+        raise _Fail(summary.get("exit_code", EXIT_CHECK), summary["error"])
+    return EXIT_OK

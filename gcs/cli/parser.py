@@ -1,0 +1,200 @@
+"""The ``gcs`` argument parser: argparse with one-line errors, numeric option types, every command."""
+from __future__ import annotations
+
+import argparse
+import math
+import os
+
+from .commands_plan import cmd_export, cmd_plan
+from .commands_replay import cmd_demo, cmd_replay, cmd_sitl
+from .commands_vehicle import cmd_clear, cmd_download, cmd_fly, cmd_setup_signing, cmd_upload
+from .output import EXIT_INPUT, _Fail
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse with one-line errors and exit code 2."""
+
+    def error(self, message):
+        raise _Fail(EXIT_INPUT, f"{message} (see '{self.prog} --help')", prog=self.prog)
+
+
+def _number(low: float, high: float = math.inf, *, low_open: bool = False):
+    """An argparse type: a finite float in [low, high] (``low_open``: low excluded)."""
+    def parse(text: str) -> float:
+        try:
+            v = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
+        ok = math.isfinite(v) and (v > low if low_open else v >= low) and v <= high
+        if not ok:
+            rng = f"{'>' if low_open else '>='} {low:g}" + (f" and <= {high:g}" if math.isfinite(high) else "")
+            raise argparse.ArgumentTypeError(f"must be a finite number {rng}, got {text}")
+        return v
+    return parse
+
+
+def _seed(text: str) -> int:
+    """An argparse type: a seed in 0 .. 2**63 - 1 (what plan.json and numpy keep)."""
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
+    if not 0 <= v < 2**63:
+        raise argparse.ArgumentTypeError(f"must be in 0 .. 2**63 - 1, got {text}")
+    return v
+
+
+_POSITIVE = _number(0.0, low_open=True)
+_NONNEG = _number(0.0)
+
+
+def _common(sp):
+    sp.add_argument("--json", action="store_true", help="machine-readable result on stdout")
+    sp.add_argument("-q", "--quiet", action="store_true", help="no progress bars")
+
+
+def _planning(sp):
+    sp.add_argument("--algorithm", choices=("mmaco-de", "mmaco", "aco"), help="override [algorithm] name")
+    sp.add_argument("--seed", type=_seed, help="override [algorithm] seed (0 .. 2**63 - 1)")
+
+
+def _link(sp, required=True):
+    sp.add_argument("--connect", action="append", required=required, metavar="URL",
+                    help="pymavlink connection string (udpout:HOST:PORT, tcp:HOST:PORT, /dev/ttyUSB0,57600...);"
+                         " repeat for one per vehicle, in sysid order")
+    sp.add_argument("--signing-key", metavar="HEX|FILE", help="MAVLink 2 signing key: 64 hex digits or a file")
+    sp.add_argument("--timeout", type=_POSITIVE, default=5.0, metavar="S",
+                    help="seconds to wait for each vehicle's heartbeat (default 5)")
+
+
+def _limits(sp):
+    g = sp.add_mutually_exclusive_group()
+    g.add_argument("--set-params", action="store_true",
+                   help="write the vehicle parameters the missions need (WPNAV_SPEED_UP, ANGLE_MAX, "
+                        "AIRSPEED_MAX, ROLL_LIMIT_DEG, TECS_CLMB_MAX...) instead of refusing them")
+    g.add_argument("--no-limit-check", action="store_true",
+                   help="upload without reading the vehicles' type and limits (vehicles that do not "
+                        "answer parameters)")
+
+
+def _sysid_option(sp):
+    sp.add_argument("--sysid", action="append", metavar="N[,N...]",
+                    help="vehicle system ids (default: every vehicle heard within --timeout)")
+
+
+def _add_plan_export(sub):
+    sp = sub.add_parser("plan", help="plan a scenario: table, plan.json and pictures")
+    sp.add_argument("scenario", metavar="SCENARIO", help="scenario .toml")
+    sp.add_argument("--out", metavar="DIR", help="output folder (default out/<scenario name>)")
+    sp.add_argument("--no-pictures", action="store_true", help="skip the PNG pictures")
+    _planning(sp)
+    _common(sp)
+    sp.set_defaults(func=cmd_plan)
+
+    sp = sub.add_parser("export", help="write .waypoints, .plan and GeoJSON files")
+    sp.add_argument("input", metavar="SCENARIO|plan.json|DIR")
+    sp.add_argument("--format", default="waypoints,plan,geojson", help="comma-separated: waypoints,plan,geojson")
+    sp.add_argument("--out", required=True, metavar="DIR")
+    sp.add_argument("--scenario", metavar="FILE", help="scenario of a plan.json (default: the one recorded in it)")
+    _common(sp)
+    sp.set_defaults(func=cmd_export)
+
+
+def _add_vehicle_commands(sub):
+    sp = sub.add_parser("upload", help="upload mission files, verified by download")
+    sp.add_argument("files", nargs="+", metavar="FILES|DIR", help="uav<sysid>.waypoints / .plan files or a folder")
+    _link(sp)
+    _limits(sp)
+    _common(sp)
+    sp.set_defaults(func=cmd_upload)
+
+    for name, func, helptext in (("download", cmd_download, "download missions to uav<sysid>.waypoints"),
+                                 ("clear", cmd_clear, "clear the vehicles' missions")):
+        sp = sub.add_parser(name, help=helptext)
+        _sysid_option(sp)
+        if name == "download":
+            sp.add_argument("--out", default=".", metavar="DIR", help="folder for the files (default .)")
+        _link(sp)
+        _common(sp)
+        sp.set_defaults(func=func)
+
+    sp = sub.add_parser("setup-signing", help="install a MAVLink 2 signing key on vehicles (SETUP_SIGNING)",
+                        description="Send SETUP_SIGNING with --signing-key to each vehicle and confirm it by a "
+                        "HEARTBEAT signed with that key.  Send it on a port that accepts unsigned traffic "
+                        "(ArduPilot's SERIAL0), or give the key the port needs now with --current-key.")
+    _sysid_option(sp)
+    sp.add_argument("--current-key", metavar="HEX|FILE", help="key to talk with now (default: unsigned)")
+    _link(sp)
+    _common(sp)
+    sp.set_defaults(func=cmd_setup_signing)
+
+    sp = sub.add_parser("fly", help="plan, check, export and upload to every vehicle in one step")
+    sp.add_argument("scenario", metavar="SCENARIO")
+    sp.add_argument("--out", metavar="DIR", help="output folder (default out/<scenario name>)")
+    _planning(sp)
+    _link(sp)
+    _limits(sp)
+    _common(sp)
+    sp.set_defaults(func=cmd_fly)
+
+
+def _add_replay(sub):
+    sp = sub.add_parser("replay", help="upload, fly and check the flown tracks (SITL or mock vehicles)")
+    sp.add_argument("input", metavar="SCENARIO|plan.json|DIR",
+                    help="a folder's own uav<sysid>.waypoints are flown as they are")
+    sp.add_argument("--sitl", action="store_true", help="fly on mock vehicles started in-process")
+    sp.add_argument("--speedup", type=_number(0.0, 1e5, low_open=True), default=100.0,
+                    help="simulated seconds per wall second (mock: its speed; SITL: sets the timeouts); default 100")
+    sp.add_argument("--out", metavar="DIR", help="output folder (default: DIR itself, or out/<name>)")
+    sp.add_argument("--scenario", metavar="FILE", help="scenario of a plan.json (default: the one recorded in it)")
+    sp.add_argument("--alt-tolerance-m", type=_NONNEG, default=10.0, help="slack of clearance and z_max (default 10)")
+    sp.add_argument("--separation-tolerance-m", type=_NONNEG, default=25.0, help="slack under d_ss(t) (default 25)")
+    sp.add_argument("--spread-tolerance-s", type=_NONNEG, default=15.0,
+                    help="arrival spread allowed beyond the plan's (default 15)")
+    sp.add_argument("--deviation-tolerance-m", type=_NONNEG, default=60.0,
+                    help="distance from the planned path allowed beyond the acceptance radius (default 60)")
+    sp.add_argument("--time-limit-s", type=_POSITIVE, metavar="S",
+                    help="simulated (vehicle) seconds each vehicle may take from its start to its goal "
+                         "(default: 1.5 x (the plan's duration + take-off climb) + 120, extended for a slower "
+                         "vehicle still making progress); the wall-clock bound is it / the measured speed-up")
+    _link(sp, required=False)
+    _limits(sp)
+    _common(sp)
+    sp.set_defaults(func=cmd_replay)
+
+
+def _add_sitl_demo(sub):
+    sp = sub.add_parser("sitl", help="start real ArduPilot SITL vehicles at a scenario's or plan's homes "
+                        "(until Ctrl-C) and print the replay command")
+    sp.add_argument("input", metavar="SCENARIO|plan.json|DIR")
+    sp.add_argument("--vehicle", choices=("copter", "plane"), default="plane", help="default plane")
+    sp.add_argument("--speedup", type=_number(0.0, 1000.0, low_open=True), default=10.0,
+                    help="SITL --speedup (default 10)")
+    sp.add_argument("--sitl-dir", metavar="DIR",
+                    help="folder with arducopter / arduplane and copter.parm / plane.parm "
+                         "(default $ARDUPILOT_SITL_DIR, else ../shared/ardupilot)")
+    sp.add_argument("--scenario", metavar="FILE", help="scenario of a plan.json (default: the one recorded in it)")
+    _common(sp)
+    sp.set_defaults(func=cmd_sitl)
+
+    sp = sub.add_parser("demo", help="the whole job on mock vehicles: paper scenario 2 planned, exported, "
+                        "uploaded, verified, replayed and checked")
+    sp.add_argument("--out", default=os.path.join("out", "demo"), metavar="DIR", help="default out/demo")
+    sp.add_argument("--speedup", type=_number(0.0, 1e5, low_open=True), default=200.0,
+                    help="mock flight speed-up (default 200)")
+    sp.add_argument("--scenario", metavar="FILE", help="another scenario than missions/paper_scenario2.toml")
+    _common(sp)
+    sp.set_defaults(func=cmd_demo)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The ``gcs`` parser with every subcommand (docs/gen_cli.py generates docs/cli.md from it)."""
+    p = _Parser(prog="gcs", description="Plan cooperative multi-UAV paths (MMACO-DE), export, upload and replay "
+                "MAVLink missions.", epilog="exit codes: 0 ok, 1 a check failed, 2 bad input, "
+                "3 vehicle unreachable or upload failed, 4 internal error")
+    sub = p.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+    _add_plan_export(sub)
+    _add_vehicle_commands(sub)
+    _add_replay(sub)
+    _add_sitl_demo(sub)
+    return p
