@@ -62,7 +62,7 @@ from typing import Mapping, Sequence
 
 import numpy as np
 
-from .replan_threat import Threat, path_intrusion, timed_path
+from .replan_threat import Threat, flight_of, path_intrusion, position_at, timed_path
 from .result import PlanResult
 
 __all__ = ["Threat", "VehicleState", "Hold", "ReplanResult", "replan", "state_on_plan", "heading_from_compass_deg",
@@ -124,19 +124,24 @@ class ReplanResult:
 
 def state_on_plan(plan: PlanResult, sysid: int, t_s: float, start_s: float = 0.0) -> VehicleState:
     """The state the plan gives vehicle ``sysid`` at ``t_s`` (s): flying its path_km from
-    ``start_s`` at its planned speed; heading along the current leg (the last leg once arrived)."""
+    ``start_s`` at its planned speed, holding its start delay (if the plan has one) at its hold
+    vertex; heading along the leg it flies (or will fly next), the last leg once arrived."""
     vp = plan.vehicle(sysid)
     p = np.asarray(vp.path_km, float)
-    tv = timed_path(p, start_s, vp.speed_m_s)
+    tv, pts = flight_of(vp, start_s)
     t = min(max(t_s, tv[0]), tv[-1])
-    i = int(np.clip(np.searchsorted(tv, t, side="right"), 1, len(p) - 1))
-    d = p[i] - p[i - 1]
-    if math.hypot(d[0], d[1]) < 1e-9:  # a vertical take-off / landing leg: the next horizontal one
-        j = next((k for k in range(i, len(p) - 1) if math.hypot(*(p[k + 1] - p[k])[:2]) > 1e-9), i - 1)
-        d = p[j + 1] - p[j] if j >= i else d
-    pos = [float(np.interp(t, tv, p[:, k])) for k in range(3)]
-    nxt = len(p) if t >= tv[-1] else i
-    return VehicleState(sysid, float(t_s), *pos, math.atan2(d[1], d[0]), vp.speed_m_s, nxt)
+    i = int(np.clip(np.searchsorted(tv, t, side="right"), 1, len(pts) - 1))  # next flight point
+    dup = len(pts) - len(p)  # 1 when the start delay repeats the hold vertex
+    h = int(getattr(vp, "hold_vertex", 0) or 0)
+    nxt = i if not dup or i <= h else (h + 1 if i == h + 1 else i - 1)
+    if t >= tv[-1]:
+        nxt = len(p)
+    k = min(max(nxt, 1), len(p) - 1)
+    j = next((m for m in range(k - 1, len(p) - 1) if math.hypot(*(p[m + 1] - p[m])[:2]) > 1e-9), k - 1)
+    d = p[j + 1] - p[j]  # the first horizontal leg from here on (a vertical take-off has none)
+    pos = position_at(tv, pts, t)
+    return VehicleState(sysid, float(t_s), float(pos[0]), float(pos[1]), float(pos[2]), math.atan2(d[1], d[0]),
+                        vp.speed_m_s, nxt)
 
 
 def replan(scenario, plan: PlanResult, t_s: float, states: Mapping[int, VehicleState], threats: Sequence[Threat], *,

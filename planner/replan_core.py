@@ -1,5 +1,429 @@
-"""Implementation of planner.replan (in progress)."""
+"""The stages of :func:`planner.replan` (API and method in planner/replan.py's docstring).
+
+1. remaining flights: each vehicle from its state at ``t_s`` along the rest of its path at its
+   planned speed; the touched ones (exact space-time test against every known threat);
+2. per touched vehicle, in sysid order: MMACO-DE colonies on the lattice minus the threats'
+   cover (planner.replan_space), against the others' remaining flights (eqs. 1-2 as the
+   cooperation penalty), then the planner's smoothing with the first leg on the current heading;
+3. speeds for the common arrival (eqs. 3-5) at the kept vehicles' arrival time;
+4. exact separation in time with every vehicle, repaired locally or by a new walk;
+5. final check of each new path (flight limits, heading, threats in space-time); a vehicle
+   whose path fails, or whose goal a threat covers, holds outside every threat.
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+
+import numpy as np
+
+from . import core
+from .conflicts import resolve_locally, shortfall_fn
+from .lattice import build_lattice
+from .postprocess import Ends, check_path, path_length_km, smooth_route, vehicle_ends
+from .replan import Hold, ReplanResult, VehicleState
+from .replan_space import ThreatSpace, attach_ahead, circle_clear, prune_lattice
+from .replan_threat import flight_of, path_intrusion, timed_intrusion, timed_path, timed_separation
+from .result import VehiclePlan
+from .validity import Space
 
 
-def run(*a, **k):
-    raise NotImplementedError("planner.replan: implementation in progress")
+def run(scenario, plan, t_s, states, threats, *, rng=None, margin_km=0.1, lead_s=10.0) -> ReplanResult:
+    cpu0 = time.process_time()
+    known = [th for th in threats if th.known_s <= t_s + 1e-9 and th.until_s > t_s]
+    fl = {vp.sysid: _remaining(vp, _state(states, vp.sysid, t_s), t_s) for vp in plan.vehicles}
+    touched = {}
+    for vp in plan.vehicles:
+        tv, pts = fl[vp.sysid]
+        for th in known:
+            if timed_intrusion(tv, pts, th, margin_km) is not None or _goal_taken(tv, pts, th, scenario, margin_km):
+                touched[vp.sysid] = th.ident
+                break
+    if not touched:
+        return _unchanged(plan, fl, t_s, known, cpu0)
+    gen = rng if isinstance(rng, np.random.Generator) else np.random.default_rng(
+        scenario.algorithm.seed if rng is None else rng)
+    seeds = {s: np.random.default_rng(c) for s, c in zip(sorted(touched), gen.bit_generator.seed_seq.spawn(len(touched)))} \
+        if hasattr(gen.bit_generator, "seed_seq") else {s: gen for s in sorted(touched)}
+    job = _Job(scenario, plan, t_s, states, known, fl, margin_km, lead_s)
+    new, holds, why = {}, {}, {}
+    for sysid in sorted(touched):
+        path, reason = job.plan_vehicle(sysid, new, seeds[sysid])
+        if path is None:
+            why[sysid] = reason
+        else:
+            new[sysid] = path
+    speeds, spread = job.retime(new)
+    job.repair(new, speeds, seeds)
+    speeds, spread = job.retime(new)
+    for sysid in list(new):
+        bad = job.final_check(sysid, new[sysid], speeds[sysid])
+        if bad:
+            why[sysid] = bad
+            del new[sysid]
+            speeds.pop(sysid)
+    speeds, spread = job.retime(new)
+    for sysid, reason in sorted(why.items()):
+        holds[sysid] = job.hold(sysid, reason)
+    return job.result(new, speeds, holds, touched, spread, cpu0)
+
+
+def _state(states, sysid, t_s) -> VehicleState:
+    if sysid not in states:
+        raise ValueError(f"replan: no state for UAV {sysid} (states must hold every vehicle of the plan)")
+    return states[sysid]
+
+
+def _remaining(vp: VehiclePlan, st: VehicleState, t_s: float):
+    """The rest of the flight as (vertex times s, points km): the state's position at ``t_s``,
+    then path_km from next_index on at the planned speed, with what is left of a start delay
+    held at its hold vertex (the plan's own timing says how much is left)."""
+    p = np.asarray(vp.path_km, float)
+    if not 1 <= st.next_index <= len(p):
+        raise ValueError(f"replan: UAV {vp.sysid} next_index {st.next_index} outside 1..{len(p)}")
+    pts = np.concatenate([st.position_km[None], p[st.next_index:]])
+    keep = np.concatenate([[True], np.linalg.norm(np.diff(pts, axis=0), axis=1) > 1e-9])
+    pts = pts[keep]
+    tv = timed_path(pts, t_s, vp.speed_m_s)
+    delay, h = float(getattr(vp, "start_delay_s", 0.0) or 0.0), int(getattr(vp, "hold_vertex", 0) or 0)
+    if delay > 0 and st.next_index <= h + 1:
+        ptv, _ = flight_of(vp)
+        left = delay if st.next_index <= h else min(delay, max(0.0, ptv[h + 1] - t_s))
+        j = 0 if st.next_index == h + 1 else int(np.argmin(np.linalg.norm(pts - p[h], axis=1)))
+        if left > 0:
+            tv = np.concatenate([tv[:j + 1], [tv[j] + left], tv[j + 1:] + left])
+            pts = np.concatenate([pts[:j + 1], pts[j:]])
+    return tv, pts
+
+
+def _goal_taken(tv, pts, th, scenario, margin_km) -> bool:
+    """True when the threat takes the loiter circle at the goal after the vehicle arrives."""
+    r = scenario.mission.loiter_radius_m / 1000.0
+    return circle_clear(pts[-1], r, tv[-1], th, margin_km) < 0
+
+
+class _Job:
+    """One re-planning call: the scenario, the remaining flights and the known threats."""
+
+    def __init__(self, sc, plan, t_s, states, threats, fl, margin_km, lead_s):
+        self.sc, self.plan, self.t_s, self.states, self.threats = sc, plan, t_s, states, threats
+        self.fl, self.margin, self.lead_s = fl, margin_km, lead_s
+        self.rem = {s: _dedupe(p) for s, (_, p) in fl.items()}  # the kept flights' geometry
+        self.base_space = Space(sc)
+        self._lat = None
+        self.spaces = {}
+
+    # ------------------------------------------------------------ stage 2
+    def lattice(self, max_slope):
+        if self._lat is None or self._lat[0] != max_slope:
+            a = self.sc.algorithm
+            self._lat = (max_slope, build_lattice(self.base_space, a.grid_km, a.grid_z_km, max_slope=max_slope))
+        return self._lat[1]
+
+    def ends_and_space(self, sysid):
+        v, st = self.sc.vehicle(sysid), self.states[sysid]
+        sub = dataclasses.replace(v, start_km=tuple(st.position_km))
+        e = vehicle_ends(self.base_space, sub)
+        if np.linalg.norm(self.rem[sysid][-1] - e.goal) > 1e-6:
+            raise ValueError(f"replan: UAV {sysid}'s path does not end at its goal")
+        L0 = path_length_km(self.rem[sysid])
+        t_late = self.t_s + 3.0 * 1000.0 * max(L0, 1.0) / v.min_speed_m_s
+        sp = ThreatSpace(self.sc, self.threats, self.t_s, st.position_km, st.heading_rad, v.max_speed_m_s, t_late,
+                         self.margin, heading_rule=not e.takeoff)
+        self.spaces[sysid] = (sp, e, sub, t_late)
+        return sp, e, sub
+
+    def others(self, sysid, new):
+        return [new.get(s, self.rem[s]) for s in sorted(self.rem) if s != sysid and len(new.get(s, self.rem[s])) > 1]
+
+    def plan_vehicle(self, sysid, new, rng, weight=None):
+        """A new path from the state to the goal, or (None, reason)."""
+        sp, e, sub = self.ends_and_space(sysid)
+        sc1 = self.sc.replace(vehicles=(sub,), no_fly=self.sc.no_fly)
+        if sp.threat_margin_km(e.goal[None])[0] < 0 or sp.threat_margin_km(e.approach[None])[0] < 0:
+            return None, "a threat covers its goal"
+        lat = prune_lattice(self.lattice(e.min_slope), sp)
+        lead = self._lead(sysid, sp, e)
+        if lead is None:
+            return None, "no free leg along its heading (a threat or the terrain is right ahead)"
+        A, head = lead
+        vs = _vspace(sp, e)
+        s_node = attach_ahead(vs, lat, A, sp.heading, self.sc.constraints.max_turn_deg, 0.5 * e.turn_radius_km) \
+            if sp.heading_rule else core._attach(vs, lat, e.top, outgoing=True)
+        g_node = core._attach(vs, lat, e.approach, outgoing=False)
+        if s_node is None or g_node is None:
+            return None, f"its {'position' if s_node is None else 'goal'} cannot be joined to the free airspace"
+        ctx = self._ctx(sc1, sp, e, lat, s_node, g_node, head, rng)
+        if not np.isfinite(ctx.dgoal[0, s_node]):
+            return None, "no free route to its goal around the threats"
+        others = self.others(sysid, new)
+        w = self.sc.algorithm.separation_weight if weight is None else weight
+        ctx.iterate([0, 1, 2], self.sc.algorithm.iterations, obstacles={1000 + j: (p, None) for j, p in enumerate(others)},
+                    weight=w, callback=None)
+        if ctx.vehicle_best(0) is None:
+            return None, "no ant found a route to its goal around the threats"
+        route = np.concatenate([head, ctx.lat.pos[ctx.vehicle_best(0).best_route]])
+        path, why = _smooth(sp, sc1, e, route, others)
+        bad = why or (check_path(sp, sc1, e, path) or [""])[0]
+        return (path, "") if not bad else (None, f"no flyable path around the threats ({bad})")
+
+    def _lead(self, sysid, sp, e):
+        """(point A ahead on the current heading, route head [A]) with a free first leg."""
+        if not sp.heading_rule:
+            return e.top, np.zeros((0, 3))
+        st = self.states[sysid]
+        r = e.turn_radius_km
+        vs = _vspace(sp, e)
+        for L in (max(2.0 * r, st.speed_m_s * self.lead_s / 1000.0), 1.2 * r, 0.7 * r):
+            A = st.position_km + np.array([sp.heading[0] * L, sp.heading[1] * L, 0.0])
+            if vs.segments_ok(st.position_km[None], A[None])[0] and sp.margin_km(A[None])[0] > 0.02:
+                return A, A[None]
+        return None
+
+    def _ctx(self, sc1, sp, e, lat, s_node, g_node, head, rng):
+        """Three colonies (DE needs three pheromone matrices, eq. 14) for one vehicle."""
+        a = sc1.algorithm
+        ants = max(1, math.ceil(a.ants / 3))
+        cols = [core._Colony(0, s_node, g_node, ants) for _ in range(3)]
+        shape = (3, lat.n, lat.nbr.shape[1])
+        walk_rng, de_rng = (np.random.default_rng(s) for s in rng.bit_generator.seed_seq.spawn(2))
+        tau = de_rng.uniform(a.tau_min, a.tau_max, size=shape) if a.tau_init == "random" else np.full(shape, a.tau_max)
+        eta, dgoal = core._heuristics(lat, cols, a)
+        A = head[0] if len(head) else e.top
+        const = np.linalg.norm(A - e.start) + np.linalg.norm(lat.pos[s_node] - A) + \
+            np.linalg.norm(lat.pos[g_node] - e.approach) + np.linalg.norm(e.goal - e.approach)
+        ctx = core._Ctx(sc1, sp, [e], lat, cols, tau, eta, dgoal, np.full(3, const), walk_rng, de_rng, {sc1.vehicles[0].sysid: []})
+        ctx.head = head
+        return ctx
+
+    # ------------------------------------------------------------ stage 3
+    def retime(self, new):
+        """Speeds for the common arrival: the kept vehicles keep theirs; the new paths are flown at
+        L / (T - t_s) within the speed limits, T the kept vehicles' mean arrival (eqs. 3-5); with
+        no kept vehicle, T from the cruise speeds (planner.conflicts.equal_arrival_speeds)."""
+        speeds, arr = {}, {}
+        for s, (tv, p) in self.fl.items():
+            if s not in new and len(p) > 1:
+                arr[s] = float(tv[-1])
+        if arr:
+            T = float(np.mean(list(arr.values()))) - self.t_s
+        else:
+            a = [1000.0 * path_length_km(new[s]) / self.sc.vehicle(s).cruise_speed_m_s for s in new]
+            T = float(np.sum(np.square(a)) / np.sum(a)) if a else 0.0
+            L = [1000.0 * path_length_km(new[s]) for s in new]
+            lo = max(Lk / self.sc.vehicle(s).max_speed_m_s for Lk, s in zip(L, new))
+            hi = min(Lk / self.sc.vehicle(s).min_speed_m_s for Lk, s in zip(L, new))
+            T = min(max(T, lo), hi) if lo <= hi else 0.5 * (lo + hi)
+        for s, p in new.items():
+            v = self.sc.vehicle(s)
+            speeds[s] = float(np.clip(1000.0 * path_length_km(p) / max(T, 1e-9), v.min_speed_m_s, v.max_speed_m_s))
+            arr[s] = self.t_s + 1000.0 * path_length_km(p) / speeds[s]
+        spread = float(max(arr.values()) - min(arr.values())) if arr else 0.0
+        return speeds, spread
+
+    # ------------------------------------------------------------ stage 4
+    def flights(self, new, speeds):
+        """Every remaining flight as (times, points): the new paths at their speeds from t_s."""
+        return {s: ((timed_path(new[s], self.t_s, speeds[s]), new[s]) if s in new else f) for s, f in self.fl.items()}
+
+    def conflicts(self, new, speeds):
+        """Exact separation breaches (a, b, t_abs, dist, need) between the remaining flights;
+        d_ss(t) (eq. 2) steps at final_phase_fraction of the last arrival (s after take-off)."""
+        fl = self.flights(new, speeds)
+        ids = sorted(fl)
+        T = max(float(fl[s][0][-1]) for s in ids)
+        c = self.sc.constraints
+        out, worst = [], (math.inf, math.inf)
+        for i, a in enumerate(ids):
+            for b in ids[i + 1:]:
+                d, m, t, dist, need = timed_separation(fl[a], fl[b], c.final_phase_fraction * T, c.safe_distance_km,
+                                                       c.final_safe_distance_km)
+                worst = (min(worst[0], d), min(worst[1], m))
+                if m < -1e-6:
+                    out.append((a, b, t, dist, need))
+        self.worst = worst
+        return out
+
+    def repair(self, new, speeds, seeds):
+        """Clear every breach that involves a new path: local repair, else a new walk (weight x4)."""
+        weight = self.sc.algorithm.separation_weight
+        for _ in range(self.sc.algorithm.max_repairs):
+            bad = [c for c in self.conflicts(new, speeds) if c[0] in new or c[1] in new]
+            if not bad:
+                return
+            a, b = bad[0][:2]
+            k = b if b in new else a
+            sp, e, _, _ = self.spaces[k]
+            sf = shortfall_fn(self.sc.replace(vehicles=(self.sc.vehicle(k),)), self.others(k, new))
+            q = resolve_locally(sp, self.sc, e, new[k], sf)
+            if q is None:
+                weight *= 4.0
+                q, _ = self.plan_vehicle(k, {s: p for s, p in new.items() if s != k}, seeds[k], weight)
+            if q is None:
+                return
+            new[k] = q
+            speeds, _ = self.retime(new)
+
+    # ------------------------------------------------------------ stage 5
+    def final_check(self, sysid, path, speed) -> str:
+        """'' when the new path keeps every limit from the current heading and every threat."""
+        sp, e, sub, t_late = self.spaces[sysid]
+        sc1 = self.sc.replace(vehicles=(sub,))
+        bad = check_path(sp, sc1, e, path)
+        if bad:
+            return f"its new path breaks a limit ({bad[0]})"
+        if sp.heading_rule:
+            d = path[1] - path[0]
+            turn = math.degrees(math.atan2(abs(d[0] * sp.heading[1] - d[1] * sp.heading[0]), d[:2] @ sp.heading))
+            if turn > self.sc.constraints.max_turn_deg + 1e-6:
+                return f"its first leg turns {turn:.1f} deg from the heading"
+        if self.t_s + 1000.0 * path_length_km(path) / speed > t_late:
+            return "its new path is longer than the threat cover assumed"
+        for th in self.threats:
+            t = path_intrusion(path, self.t_s, speed, th, 0.5 * self.margin)
+            if t is not None:
+                return f"its new path meets {th.ident} at t = {t:.1f} s"
+        return ""
+
+    def hold(self, sysid, reason) -> Hold:
+        """A loiter circle clear of every threat (grown by the margin) for as long as it exists,
+        the free airspace and the terrain, reached by a straight leg that no threat crosses;
+        preferred near the current heading and near the vehicle."""
+        st, v = self.states[sysid], self.sc.vehicle(sysid)
+        e = vehicle_ends(self.base_space, v)
+        radius = max(self.sc.mission.loiter_radius_m / 1000.0, e.turn_radius_km)
+        p0 = st.position_km
+        z = max(p0[2], float(self.base_space.ground_km(p0[0], p0[1])) + self.sc.constraints.clearance_km + 0.05)
+        ring = np.linspace(0, 2 * math.pi, 24, endpoint=False)
+        for dev in (0, 20, -20, 40, -40, 60, -60, 90, -90, 120, -120, 150, -150, 180):
+            for dist in (2.5 * radius, 1.0, 2.0, 3.0, 5.0, 8.0):
+                ang = st.heading_rad + math.radians(dev)
+                c = np.array([p0[0] + dist * math.cos(ang), p0[1] + dist * math.sin(ang), z])
+                circ = np.stack([c[0] + radius * np.cos(ring), c[1] + radius * np.sin(ring), np.full(24, z)], 1)
+                if not self.base_space.points_ok(circ).all() or not self.base_space.segments_ok(p0[None], c[None])[0]:
+                    continue
+                if any(circle_clear(c, radius, self.t_s, th, self.margin) < 0 for th in self.threats):
+                    continue
+                leg = np.stack([p0, c])
+                if any(path_intrusion(leg, self.t_s, max(st.speed_m_s, v.min_speed_m_s), th, 0.0) is not None
+                       for th in self.threats):
+                    continue
+                return Hold(float(c[0]), float(c[1]), float(z), float(radius), reason)
+        return Hold(float(p0[0]), float(p0[1]), float(z), float(radius),
+                    reason + "; no hold point clear of the threats was found near it: it loiters where it is")
+
+    # ------------------------------------------------------------ result
+    def result(self, new, speeds, holds, touched, spread, cpu0) -> ReplanResult:
+        vps, start, arr = [], {}, {}
+        paths, spd = dict(new), dict(speeds)
+        for s, h in holds.items():
+            v = self.sc.vehicle(s)
+            paths[s] = _hold_path(self.rem[s], h)
+            spd[s] = float(np.clip(self.states[s].speed_m_s, v.min_speed_m_s, v.max_speed_m_s))
+        for vp in self.plan.vehicles:
+            s = vp.sysid
+            if s in paths:
+                p = paths[s]
+                L = path_length_km(p)
+                vps.append(dataclasses.replace(vp, path_km=p, length_km=L, straight_km=float(np.linalg.norm(p[-1] - p[0])),
+                                               speed_m_s=spd[s], arrival_s=1000.0 * L / spd[s],
+                                               **_no_delay(vp)))
+                start[s] = self.t_s
+            else:
+                vps.append(vp)
+                start[s] = 0.0
+        fl = self.flights(paths, spd)
+        arr = {s: float(f[0][-1]) for s, f in fl.items()}
+        breaches = self.conflicts(paths, spd)
+        mind = min((threat_distance_km(*fl[s], th) for s in fl for th in self.threats), default=math.inf)
+        replanned = tuple(sorted(new))
+        msgs = []
+        if replanned:
+            msgs.append(f"re-planned UAV{'s' if len(replanned) > 1 else ''} {', '.join(map(str, replanned))} "
+                        f"around {', '.join(sorted(set(touched[s] for s in replanned)))}")
+        for s, h in sorted(holds.items()):
+            msgs.append(f"UAV {s} holds at ({h.x_km:.2f}, {h.y_km:.2f}, {h.z_km:.2f}) km: {h.reason}")
+        if breaches:
+            a, b, t, d, need = breaches[0]
+            msgs.append(f"UAVs {a} and {b} {1000 * d:.0f} m apart at t = {t:.1f} s (d_ss {1000 * need:.0f} m)")
+        if spread > 1e-3:
+            msgs.append(f"arrival spread {spread:.1f} s (speed limits)")
+        ok = not holds and not breaches
+        viol = tuple(f"UAV {s}: {h.reason}" for s, h in sorted(holds.items())) + tuple(
+            f"UAVs {a} and {b} {1000 * d:.0f} m apart at t = {t:.1f} s" for a, b, t, d, _ in breaches)
+        cpu = time.process_time() - cpu0
+        newplan = dataclasses.replace(self.plan, vehicles=tuple(vps), success=ok, message="; ".join(msgs),
+                                      min_separation_km=self.worst[0], min_separation_margin_km=self.worst[1],
+                                      arrival_spread_s=spread, seconds=cpu, violations=viol)
+        return ReplanResult(newplan, replanned, holds, spread, "; ".join(msgs), cpu, ok, start, arr, dict(touched), mind)
+
+
+def _no_delay(vp) -> dict:
+    """A new path starts now: no start delay (for plans that carry one)."""
+    names = {f.name for f in dataclasses.fields(vp)}
+    return {k: 0 for k in ("start_delay_s", "hold_vertex") if k in names}
+
+
+def _dedupe(p):
+    p = np.asarray(p, float)
+    keep = np.concatenate([[True], np.linalg.norm(np.diff(p, axis=0), axis=1) > 1e-9])
+    return p[keep]
+
+
+def _smooth(sp, sc1, e, route, others):
+    """planner.conflicts.path_for on a route that starts with the lead point: smoothing that never
+    worsens the separation, and free smoothing repaired locally; the clear, then shorter, wins."""
+    if not others:
+        return smooth_route(sp, sc1, e, route)
+    coop = shortfall_fn(sc1, others)
+    cands = [smooth_route(sp, sc1, e, route, coop=coop)]
+    free, why = smooth_route(sp, sc1, e, route)
+    if not why:
+        if coop(free) > 0:
+            free = resolve_locally(sp, sc1, e, free, coop)
+        if free is not None:
+            cands.append((free, ""))
+    return min(cands, key=lambda c: (bool(c[1]) or bool(check_path(sp, sc1, e, c[0])), coop(c[0]) > 0,
+                                     path_length_km(c[0])))
+
+
+def _hold_path(rem, h: Hold) -> np.ndarray:
+    return np.stack([rem[0], [h.x_km, h.y_km, h.z_km]])
+
+
+def _vspace(sp, e: Ends):
+    from .postprocess import vehicle_space
+
+    return vehicle_space(sp, e)
+
+
+def _unchanged(plan, fl, t_s, known, cpu0) -> ReplanResult:
+    arr = {s: float(f[0][-1]) for s, f in fl.items()}
+    spread = max(arr.values()) - min(arr.values()) if arr else 0.0
+    mind = min((threat_distance_km(*fl[s], th) for s in fl for th in known), default=math.inf)
+    msg = "no vehicle's remaining flight comes near a known threat; every mission is kept" if known else \
+        "no threat is known at this time; every mission is kept"
+    return ReplanResult(plan, (), {}, float(spread), msg, time.process_time() - cpu0, True,
+                        {vp.sysid: 0.0 for vp in plan.vehicles}, arr, {}, mind)
+
+
+def threat_distance_km(times_s, points_km, threat, step_s: float = 0.5) -> float:
+    """Least horizontal distance (km, < 0 inside) between a timed flight and the threat's wall
+    while the threat exists and the vehicle is below its top, sampled every ``step_s`` s and at
+    every vertex (inf: never below its top while it exists)."""
+    from .replan_threat import position_at
+
+    tv, p = np.asarray(times_s, float), np.asarray(points_km, float)
+    lo, hi = max(tv[0], threat.known_s), min(tv[-1], threat.until_s)
+    if lo > hi:
+        return math.inf
+    t = np.unique(np.concatenate([np.arange(lo, hi, step_s), [hi], tv[(tv >= lo) & (tv <= hi)]]))
+    q = position_at(tv, p, t)
+    cx, cy = threat.centre_at(t)
+    d = np.hypot(q[:, 0] - cx, q[:, 1] - cy) - threat.radius_km
+    d = d[q[:, 2] < threat.top_km]
+    return float(d.min()) if len(d) else math.inf
+
+
+__all__ = ["run", "threat_distance_km"]

@@ -61,7 +61,13 @@ def path_intrusion(path_km, t0_s: float, speed_m_s: float, threat: Threat, margi
     ``threat`` grown by ``margin_km`` (radius + margin, top + margin) while it exists, or None.
     Exact in continuous time (see the module docstring); the flight ends at the last vertex."""
     p = np.asarray(path_km, float)
-    tv = timed_path(p, t0_s, speed_m_s)
+    return timed_intrusion(timed_path(p, t0_s, speed_m_s), p, threat, margin_km)
+
+
+def timed_intrusion(times_s, points_km, threat: Threat, margin_km: float = 0.0):
+    """:func:`path_intrusion` for a flight given as vertex times (s, non-decreasing: a repeated
+    point with two times is a hold there) and points (km)."""
+    tv, p = np.asarray(times_s, float), np.asarray(points_km, float)
     lo, hi = max(tv[0], threat.known_s), min(tv[-1], threat.until_s)
     if not lo <= hi:
         return None
@@ -76,8 +82,59 @@ def path_intrusion(path_km, t0_s: float, speed_m_s: float, threat: Threat, margi
     return None
 
 
+def flight_of(vp, t0_s: float = 0.0):
+    """(vertex times s, points km) of a VehiclePlan flown from ``t0_s``: its path at its speed,
+    with its start delay (``start_delay_s``, if the plan has one) held at ``hold_vertex``."""
+    p = np.asarray(vp.path_km, float)
+    tv = timed_path(p, t0_s, vp.speed_m_s)
+    delay, h = float(getattr(vp, "start_delay_s", 0.0) or 0.0), int(getattr(vp, "hold_vertex", 0) or 0)
+    if delay <= 0:
+        return tv, p
+    return np.concatenate([tv[:h + 1], [tv[h] + delay], tv[h + 1:] + delay]), np.concatenate([p[:h + 1], p[h:]])
+
+
+def position_at(times_s, points_km, t_s) -> np.ndarray:
+    """Position(s) (km) of a timed flight at ``t_s`` (before its start at the first point, after its
+    end at the last); (3,) for a scalar time, (len(t), 3) for an array."""
+    tv, p = np.asarray(times_s, float), np.asarray(points_km, float)
+    t = np.asarray(t_s, float)
+    q = np.stack([_interp_hold(t, tv, p[:, d]) for d in range(3)], axis=-1)
+    return q
+
+
+def _interp_hold(t, tv, x):
+    """np.interp that keeps a repeated time (a hold's end) in order: times are made strictly
+    increasing by a negligible offset first."""
+    tt = tv + np.arange(len(tv)) * 1e-9
+    return np.interp(t, tt, x)
+
+
+def timed_separation(fa, fb, t_lm_s: float, D_km: float, d_km: float):
+    """Exact separation of two timed flights (times, points) over the time both are flying or
+    holding at their ends, from the later start to the later end (eqs. 1-2 with d_ss = D until
+    ``t_lm_s``, d after).  Between knots both move on straight lines: closed form per interval.
+    Returns (min distance km, worst margin km, its time s, its distance km, its d_ss km)."""
+    t0, t1 = max(fa[0][0], fb[0][0]), max(fa[0][-1], fb[0][-1])
+    knots = np.concatenate([fa[0], fb[0], [t0, t1, t_lm_s]])
+    t = np.unique(np.clip(knots, t0, t1))
+    if len(t) == 1:
+        t = np.array([t0, t0])
+    r = position_at(*fa, t) - position_at(*fb, t)
+    r0, dv = r[:-1], np.diff(r, axis=0)
+    den = (dv * dv).sum(axis=1)
+    u = np.clip(-(r0 * dv).sum(axis=1) / np.where(den > 0, den, 1.0), 0.0, 1.0)
+    dist = np.linalg.norm(r0 + dv * u[:, None], axis=1)
+    need = np.where(t[:-1] < t_lm_s - 1e-9, D_km, d_km)
+    dk = np.linalg.norm(r, axis=1)
+    needk = np.where(t <= t_lm_s + 1e-9, D_km, d_km)
+    dd, nn = np.concatenate([dist, dk]), np.concatenate([need, needk])
+    tt = np.concatenate([t[:-1] + u * np.diff(t), t])
+    w = int(np.argmin(dd - nn))
+    return float(dd.min()), float(dd[w] - nn[w]), float(tt[w]), float(dd[w]), float(nn[w])
+
+
 def _at(p, tv, t):
-    return np.array([np.interp(t, tv, p[:, d]) for d in range(3)])
+    return np.array([_interp_hold(t, tv, p[:, d]) for d in range(3)])
 
 
 def _inside_interval(p, tv, threat: Threat, ta, tb, R, top):
