@@ -42,8 +42,10 @@ PREFACE = """\
 
 `gcs COMMAND ...` (or `python -m gcs COMMAND ...`). Each command parses its arguments and calls
 the library (`planner`, `gcs.workflow`, `gcs.link.uploader`, `gcs.flight.control`, `gcs.replay`,
-`gcs.demo`); `gcs/cli.py` only turns results into tables, JSON and exit codes. This page is
-generated from the parsers (`{refresh}`), so every option below is one the command takes.
+`gcs.demo`); the package `gcs/cli/` only turns results into tables, JSON and exit codes
+(`gcs/cli/parser.py` builds the parser, `gcs/cli/entry.py` maps errors to exit codes). This page
+is generated from the parsers and from the exit-code table in `gcs/cli/__init__.py`'s docstring
+(`{refresh}`), so every option below is one the command takes.
 
 Options on every command: `--json` (one JSON document on stdout, also on failure, with `ok`,
 `exit_code` and `error`), `-q/--quiet` (no progress bars). Progress bars (planning iterations,
@@ -57,17 +59,30 @@ one JSON document) before anything is planned, written or sent.
 
 ## Exit codes
 
-| code | meaning |
-|---|---|
-| 0 | everything succeeded |
-| 1 | a check failed: the plan failed, a mission broke a limit, a replayed track broke a check |
-| 2 | bad input or usage: missing or malformed file, invalid scenario, wrong option |
-| 3 | a vehicle problem: unreachable, upload rejected (no space, denied, ...) or failed, command refused |
-| 4 | internal error (a bug; `GCS_DEBUG=1` shows the traceback) |
+{exit_codes}
+
+`GCS_DEBUG=1` shows the traceback of an internal error (exit 4).
 
 Every error is one line on stderr, e.g.
 `gcs plan: error: missions/x.toml: [constraints] clearance_km = -0.1 is out of range (valid: [0, 2.0))`.
 """
+
+
+def _exit_codes(doc: str) -> str:
+    """The exit-code table of the gcs.cli docstring (reStructuredText, between '====' rules) as
+    a Markdown table; continuation lines join their code's row."""
+    lines = doc.splitlines()
+    rules = [i for i, line in enumerate(lines) if line.startswith("====")]
+    if len(rules) < 2:
+        raise SystemExit("gcs/cli/__init__.py: no exit-code table (==== rules) in the docstring")
+    rows: list[list[str]] = []
+    for line in lines[rules[0] + 1:rules[1]]:
+        code, _, text = line.strip().partition(" ")
+        if code.isdigit():
+            rows.append([code, text.strip()])
+        elif rows and line.strip():
+            rows[-1][1] += " " + line.strip()
+    return "\n".join(["| code | meaning |", "|---|---|"] + [f"| {c} | {_cell(t)} |" for c, t in rows])
 
 
 def _subcommands(parser: argparse.ArgumentParser) -> list[tuple[str, str, argparse.ArgumentParser]]:
@@ -150,12 +165,13 @@ def _command(title: str, helptext: str, parser: argparse.ArgumentParser, page: s
 def render() -> str:
     """The whole of docs/cli.md as a string."""
     os.environ.setdefault("GCS_PROGRESS", "never")
+    import gcs.cli
     from gcs.cli import build_parser
     from sitl_mock.__main__ import build_parser as mock_parser
 
-    gcs = build_parser()
-    subs = _subcommands(gcs)
-    lines = PREFACE.format(refresh=REFRESH).splitlines() + ["", "## Commands", "",
+    parser = build_parser()
+    subs = _subcommands(parser)
+    lines = PREFACE.format(refresh=REFRESH, exit_codes=_exit_codes(gcs.cli.__doc__ or "")).splitlines() + ["", "## Commands", "",
                                                             "| command | what it does |", "|---|---|"]
     for name, helptext, _ in subs:
         anchor = "gcs-" + name
