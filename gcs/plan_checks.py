@@ -1,0 +1,69 @@
+"""A loaded ``plan.json`` re-checked against its scenario before its missions are written or flown.
+
+``plan.json`` is a text file a person can edit: a path moved by hand may bring two UAVs too close
+or cut a no-fly zone while ``success`` still says true.  :func:`recheck_plan` runs the planner's
+own final checks on the file's paths, speeds and start delays (the ones ``planner.plan`` ran
+before it wrote ``success = true``), so such a file is refused with one line instead of
+becoming missions:
+
+* each path: ends at the vehicle's start and goal, clearance above the terrain, ceiling, airspace
+  box, no-fly cylinders (sampled every 10 m), segment length (eq. 17), turns (eq. 18), climb and
+  descent slopes, turn-radius fit (``planner.postprocess.check_path``);
+* each speed within the vehicle's [min, max] (m/s);
+* separation d_ss(t) of every pair, exact in continuous time with the start delays held
+  (eqs. 1-2, ``planner.conflicts.separation_summary``).
+
+A plan whose ``success`` is false is left to the mission builder, which refuses it as a failed plan.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from planner.conflicts import separation_summary
+from planner.postprocess import check_path, vehicle_ends
+from planner.validity import Space
+
+
+def plan_problems(plan, scenario) -> list[str]:
+    """Every broken constraint of ``plan``'s paths in ``scenario``, one message per problem naming
+    the UAV(s); [] when the plan keeps them all.  Distances in the messages are km, times s from
+    the common start."""
+    space = Space(scenario)
+    known = {v.sysid: v for v in scenario.vehicles}
+    out = [f"UAV {vp.sysid}: not in scenario {scenario.name!r}" for vp in plan.vehicles if vp.sysid not in known]
+    if out:
+        return out
+    if len(plan.vehicles) > 1:  # first: what a hand edit most often breaks
+        vs = plan.vehicles
+        _, _, conflict = separation_summary(scenario, [np.asarray(p.path_km, float) for p in vs],
+                                            np.array([p.speed_m_s for p in vs]),
+                                            np.array([p.start_delay_s for p in vs]), tuple(p.hold_vertex for p in vs))
+        if conflict is not None:
+            a, b, t, d, need = conflict
+            out.append(f"UAVs {vs[a].sysid} and {vs[b].sysid} are {d:.3f} km apart at t = {t:.1f} s; "
+                       f"d_ss requires {need:.3f} km (eqs. 1-2)")
+    for vp in plan.vehicles:
+        v = known[vp.sysid]
+        path = np.asarray(vp.path_km, float)
+        out += [f"UAV {vp.sysid}: {why}" for why in check_path(space, scenario, vehicle_ends(space, v), path)]
+        if not v.min_speed_m_s - 1e-9 <= vp.speed_m_s <= v.max_speed_m_s + 1e-9:
+            out.append(f"UAV {vp.sysid}: speed {vp.speed_m_s:.2f} m/s outside [{v.min_speed_m_s}, {v.max_speed_m_s}] m/s")
+        flight_s = vp.start_delay_s + 1000.0 * float(np.linalg.norm(np.diff(path, axis=0), axis=1).sum()) / max(vp.speed_m_s, 1e-9)
+        if abs(flight_s - vp.arrival_s) > 1e-3 * max(1.0, vp.arrival_s):
+            out.append(f"UAV {vp.sysid}: arrival_s {vp.arrival_s:.1f} s is not start delay + length / speed = "
+                       f"{flight_s:.1f} s")
+    return out
+
+
+def recheck_plan(plan, scenario, source) -> None:
+    """Raise ``gcs.workflow.InputError`` (one line: ``source``, the first problem, how many more)
+    when a plan that says ``success = true`` breaks a constraint of its scenario."""
+    if not plan.success:
+        return
+    problems = plan_problems(plan, scenario)
+    if problems:
+        from .workflow import InputError
+
+        more = f" (+{len(problems) - 1} more)" if len(problems) > 1 else ""
+        raise InputError(f"{source}: says success but {problems[0]}{more}; edited by hand? "
+                         "plan it again with 'gcs plan SCENARIO'")
