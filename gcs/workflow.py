@@ -193,8 +193,10 @@ def load_missions(paths) -> dict[int, Mission]:
     """{sysid: Mission} from FILES|DIR (sysid from ``uav<N>`` in the name; sorted by sysid).
 
     Raises :class:`InputError` for a missing file, a name without a sysid or two files for one
-    sysid, and :class:`gcs.mission.waypoints.WaypointsFileError` (line number) for a malformed file.
+    sysid, and :class:`gcs.mission.waypoints.WaypointsFileError` (line number) for a malformed file
+    or an item outside :class:`gcs.mission.schema.ItemSchema` (latitude, longitude, altitude, count).
     """
+    from .mission.schema import check_mission
     from .mission.waypoints import read_plan, read_waypoints
 
     out: dict[int, Mission] = {}
@@ -206,9 +208,10 @@ def load_missions(paths) -> dict[int, Mission]:
         if sysid in out:
             raise InputError(f"{f}: a second mission for vehicle {sysid}")
         if f.lower().endswith(".plan"):
-            out[sysid] = read_plan(f, sysid=sysid)[0]
+            mission = read_plan(f, sysid=sysid)[0]
         else:
-            out[sysid] = read_waypoints(f, sysid=sysid)
+            mission = read_waypoints(f, sysid=sysid)
+        out[sysid] = check_mission(mission, f)  # the item schema (ranges, count) whatever the format
     return dict(sorted(out.items()))
 
 

@@ -309,55 +309,29 @@ def read_plan(path, sysid: int | None = None) -> tuple[Mission, tuple[int, int, 
         raise WaypointsFileError(path, e.lineno, f"not valid JSON: {e.msg}") from None
     except UnicodeDecodeError:
         raise WaypointsFileError(path, None, "not UTF-8 text") from None
+    except RecursionError:
+        raise WaypointsFileError(path, None, "not a .plan: JSON nested too deeply") from None
+    except OSError as e:
+        raise WaypointsFileError(path, None, f"cannot read: {e.strerror or e}") from None
 
-    def bad(what):
-        raise WaypointsFileError(path, None, what)
+    from .schema import check_mission, finite_or_nan, validate_plan_doc
 
-    if not isinstance(doc, dict) or doc.get("fileType") != "Plan":
-        bad('fileType must be "Plan"')
-    if doc.get("version") != 1:
-        bad(f"version must be 1, got {doc.get('version')!r}")
-    m = doc.get("mission")
-    if not isinstance(m, dict):
-        bad("missing mission object")
-    if m.get("version") != 2:
-        bad(f"mission.version must be 2, got {m.get('version')!r}")
-    hp = m.get("plannedHomePosition")
-    if not (isinstance(hp, list) and len(hp) == 3 and all(_is_num(v) for v in hp)):
-        bad("mission.plannedHomePosition must be [lat, lon, alt] numbers")
+    m = validate_plan_doc(doc, os.fspath(path)).mission  # every key and range, one line on error
+    hp = m.plannedHomePosition
     home = (parse_e7(repr(float(hp[0]))), parse_e7(repr(float(hp[1]))), _f32(hp[2]))
-    raw = m.get("items")
-    if not isinstance(raw, list):
-        bad("mission.items must be a list")
     items = []
-    if m.get("firmwareType") == MAV.MAV_AUTOPILOT_ARDUPILOTMEGA:
+    if m.firmwareType == MAV.MAV_AUTOPILOT_ARDUPILOTMEGA:
         items.append(MissionItem(0, MAV.MAV_FRAME_GLOBAL_INT, MAV.MAV_CMD_NAV_WAYPOINT, 1, 1,
                                  0.0, 0.0, 0.0, 0.0, home[0], home[1], home[2]))
-    for k, d in enumerate(raw):
-        w = f"mission.items[{k}]"
-        if not isinstance(d, dict) or d.get("type") != "SimpleItem":
-            bad(f"{w}: only SimpleItem is supported, got {d.get('type') if isinstance(d, dict) else d!r}")
-        for key in ("command", "frame", "params", "autoContinue"):
-            if key not in d:
-                bad(f"{w}: missing {key!r}")
-        cmd, frame, params = d["command"], d["frame"], d["params"]
-        if not isinstance(cmd, int) or cmd not in KNOWN_COMMANDS:
-            bad(f"{w}: unknown command {cmd!r}")
-        if not isinstance(frame, int) or frame not in KNOWN_FRAMES:
-            bad(f"{w}: unknown frame {frame!r}")
-        if not (isinstance(params, list) and len(params) == 7 and all(p is None or _is_num(p) for p in params)):
-            bad(f"{w}: params must be 7 numbers or null")
-        pv = [math.nan if p is None else float(p) for p in params]
-        lat = 0 if params[4] is None else parse_e7(repr(pv[4]))
-        lon = 0 if params[5] is None else parse_e7(repr(pv[5]))
+    for d in m.items:
+        pv = [finite_or_nan(p) for p in d.params]
+        lat = 0 if d.params[4] is None else parse_e7(repr(pv[4]))
+        lon = 0 if d.params[5] is None else parse_e7(repr(pv[5]))
         seq = len(items)
-        items.append(MissionItem(seq, item_frame(frame), cmd, 1 if seq == 0 else 0, int(bool(d["autoContinue"])),
+        items.append(MissionItem(seq, item_frame(d.frame), d.command, 1 if seq == 0 else 0, int(d.autoContinue),
                                  _f32(pv[0]), _f32(pv[1]), _f32(pv[2]), _f32(pv[3]), lat, lon, _f32(pv[6])))
-    return Mission(_sysid_from_name(path, sysid), tuple(items)), home
-
-
-def _is_num(v) -> bool:
-    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+    mission = Mission(_sysid_from_name(path, sysid), tuple(items))
+    return check_mission(mission, os.fspath(path)), home
 
 
 def _num(v: float):
