@@ -5,7 +5,7 @@
 * :func:`run_plan`: plan a scenario (``planner.plan``) with an optional algorithm / seed override.
 * :func:`save_plan`: ``plan.json`` with the scenario's path recorded beside the plan's own keys
   (``scenario_path``, absolute), so ``gcs export plan.json`` and ``gcs replay DIR`` find it.
-  ``PlanResult.load`` ignores the extra key.
+  ``planner.plan_schema`` knows the key (a string); any other unknown key is refused.
 * :func:`export`: the checked missions (``gcs.mission.build.build_missions``) written as
   ``uav<sysid>.waypoints``, ``uav<sysid>.plan`` and/or ``plan.geojson``; nothing is written
   unless every vehicle's mission passes its limit checks.
@@ -92,6 +92,9 @@ def load_inputs(arg, scenario_path=None) -> tuple[Scenario, PlanResult | None, s
     scenario = load_scenario(sp)
     if plan.scenario != scenario.name:
         raise InputError(f"{p}: plan is of scenario {plan.scenario!r} but {sp} is {scenario.name!r}")
+    from .plan_checks import recheck_plan
+
+    recheck_plan(plan, scenario, p)  # a hand-edited plan.json: separation and paths checked again
     return scenario, plan, folder
 
 
@@ -217,11 +220,16 @@ def load_missions(paths) -> dict[int, Mission]:
 
 def scenario_of(paths) -> Scenario | None:
     """The scenario behind mission files, when they are one folder whose ``plan.json`` records
-    it (``gcs plan`` / ``gcs fly`` write that); None otherwise (never raises)."""
+    it (``gcs plan`` / ``gcs fly`` write that); None otherwise.  Raises only
+    :class:`gcs.plan_checks.PlanCheckError`: a ``plan.json`` that breaks its scenario."""
+    from .plan_checks import PlanCheckError
+
     if len(paths) != 1 or not Path(paths[0]).is_dir():
         return None
     try:
         return load_inputs(paths[0])[0]
+    except PlanCheckError:
+        raise
     except (InputError, ScenarioError, OSError, ValueError):
         return None
 

@@ -126,107 +126,41 @@ class PlanResult:
             raise ValueError(f"{path}: no such file") from None
         except json.JSONDecodeError as e:
             raise ValueError(f"{path}: not valid JSON: line {e.lineno}: {e.msg}") from None
+        except UnicodeDecodeError:
+            raise ValueError(f"{path}: not UTF-8 text (a plan.json written by 'gcs plan')") from None
+        except RecursionError:
+            raise ValueError(f"{path}: not a plan.json: JSON nested too deeply") from None
+        except OSError as e:
+            raise ValueError(f"{path}: cannot read: {e.strerror or e}") from None
         return cls.from_dict(d, source=path)
 
     @classmethod
     def from_dict(cls, d: dict, source: str = "plan.json") -> "PlanResult":
-        """Build a plan from its JSON form; every key is checked (type, finite, range) and a bad
-        one raises ValueError naming ``source`` and the key."""
-        def bad(where, key, what):
-            raise ValueError(f"{source}: {where}{key!r} {what}")
+        """Build a plan from its JSON form; every key is checked against the schema
+        (:mod:`planner.plan_schema`: type, finite, range, unknown keys) and a bad one raises
+        ValueError naming ``source`` and the key."""
+        from .plan_schema import validate_plan_json
 
-        def need(obj, key, where=""):
-            if not isinstance(obj, dict) or key not in obj:
-                raise ValueError(f"{source}: {where}missing key {key!r}")
-            return obj[key]
-
-        def num(obj, key, where="", *, optional=False, lo=-math.inf, nullable=False):
-            if optional and key not in obj:
-                return math.nan
-            x = need(obj, key, where)
-            if x is None and nullable:
-                return math.inf
-            if isinstance(x, bool) or not isinstance(x, (int, float)) or not math.isfinite(x) or x < lo:
-                bad(where, key, f"must be a finite number{f' >= {lo:g}' if lo > -math.inf else ''}, got {x!r}")
-            return float(x)
-
-        def integer(obj, key, where="", lo=0, hi=2**63 - 1, optional=None):
-            x = obj.get(key, optional) if optional is not None else need(obj, key, where)
-            if isinstance(x, bool) or not isinstance(x, int) or not lo <= x <= hi:
-                bad(where, key, f"must be an integer in {lo}..{hi}, got {x!r}")
-            return x
-
-        if not isinstance(d, dict):
-            raise ValueError(f"{source}: must be a JSON object (a plan.json written by 'gcs plan')")
-        if d.get("format") != PLAN_FORMAT or d.get("version") != PLAN_VERSION:
-            raise ValueError(f"{source}: not a plan of this tool: 'format' must be {PLAN_FORMAT!r} and 'version' "
-                             f"{PLAN_VERSION}, got {d.get('format')!r} and {d.get('version')!r}")
-        for key in ("scenario", "algorithm", "message"):
-            if key in d and not isinstance(d[key], str):
-                bad("", key, f"must be a string, got {d[key]!r}")
-        need(d, "scenario")
-        if not isinstance(need(d, "success"), bool):
-            bad("", "success", f"must be true or false, got {d['success']!r}")
-        vs, seen = [], set()
-        raw = need(d, "vehicles")
-        if not isinstance(raw, list) or not raw:
-            raise ValueError(f"{source}: 'vehicles' must be a non-empty list")
-        for i, v in enumerate(raw):
-            w = f"vehicles[{i}]: "
-            if not isinstance(v, dict):
-                raise ValueError(f"{source}: {w}must be an object")
-            sysid = integer(v, "sysid", w, 1, 255)
-            if sysid in seen:
-                bad(w, "sysid", f"{sysid} appears twice")
-            seen.add(sysid)
-            try:
-                p = np.asarray(need(v, "path_km", w), dtype=float)
-            except (TypeError, ValueError):
-                p = np.zeros((0,))
-            if p.ndim != 2 or p.shape[1] != 3 or len(p) < 2 or not np.all(np.isfinite(p)):
-                raise ValueError(f"{source}: {w}path_km must be a list of at least two [x, y, z] points")
-            delay = num(v, "start_delay_s", w, lo=0) if "start_delay_s" in v else 0.0
-            hold = integer(v, "hold_vertex", w, 0, len(p) - 2, optional=0)
-            vs.append(VehiclePlan(sysid, p, num(v, "length_km", w, lo=0), num(v, "straight_km", w, lo=0),
-                                  num(v, "speed_m_s", w, lo=0), num(v, "arrival_s", w, lo=0),
-                                  _unnum(v.get("colony_cost")) if _ok_num(v.get("colony_cost")) else math.nan,
-                                  delay, hold))
-        hist = d.get("history", {})
-        if not isinstance(hist, dict) or not all(
-                isinstance(k, str) and k.isdigit() and isinstance(h, list) and all(_ok_num(c) for c in h)
-                for k, h in hist.items()):
-            bad("", "history", "must be an object {sysid: [route cost km, ...]}")
-        best = d.get("best_sysid")
-        if best is not None and best not in seen:
-            bad("", "best_sysid", f"must be one of the vehicles' sysids or null, got {best!r}")
-        seed = d.get("seed")
-        if seed is not None:
-            integer(d, "seed")
-        viol = d.get("violations", [])
-        if not isinstance(viol, list) or not all(isinstance(x, str) for x in viol):
-            bad("", "violations", "must be a list of strings")
+        m = validate_plan_json(d, source)
+        vs = tuple(VehiclePlan(v.sysid, np.asarray(v.path_km, dtype=float), v.length_km, v.straight_km, v.speed_m_s,
+                               v.arrival_s, math.nan if v.colony_cost is None else v.colony_cost,
+                               v.start_delay_s, v.hold_vertex) for v in m.vehicles)
         return cls(
-            scenario=d["scenario"],
-            algorithm=d.get("algorithm", ""),
-            success=d["success"],
-            message=d.get("message", ""),
-            vehicles=tuple(vs),
-            best_sysid=best,
-            min_separation_km=num(d, "min_separation_km", nullable=True),
-            min_separation_margin_km=_unnum(d.get("min_separation_margin_km")) if _ok_num(
-                d.get("min_separation_margin_km")) else math.inf,
-            arrival_spread_s=_unnum(d.get("arrival_spread_s")) if _ok_num(d.get("arrival_spread_s")) else math.inf,
-            history={int(k): [float(c) for c in h] for k, h in hist.items()},
-            nit=integer(d, "nit", optional=0),
-            seconds=num(d, "seconds", lo=0),
-            seed=seed,
-            violations=tuple(viol),
+            scenario=m.scenario,
+            algorithm=m.algorithm,
+            success=m.success,
+            message=m.message,
+            vehicles=vs,
+            best_sysid=m.best_sysid,
+            min_separation_km=_unnum(m.min_separation_km),
+            min_separation_margin_km=_unnum(m.min_separation_margin_km),
+            arrival_spread_s=_unnum(m.arrival_spread_s),
+            history={int(k): [float(c) for c in h] for k, h in m.history.items()},
+            nit=m.nit,
+            seconds=m.seconds,
+            seed=m.seed,
+            violations=tuple(m.violations),
         )
-
-
-def _ok_num(x) -> bool:
-    """A JSON number (not a bool) that is finite, or null."""
-    return x is None or (not isinstance(x, bool) and isinstance(x, (int, float)) and math.isfinite(x))
 
 
 def _num(x):
