@@ -21,7 +21,7 @@ import numpy as np
 from . import core
 from .conflicts import resolve_locally, shortfall_fn
 from .lattice import build_lattice
-from .postprocess import Ends, check_path, path_length_km, smooth_route, vehicle_ends
+from .postprocess import Ends, check_path, path_length_km, smooth_route, turn_angles_deg, vehicle_ends
 from .replan import Hold, ReplanResult, VehicleState
 from .replan_space import ThreatSpace, attach_ahead, circle_clear, prune_lattice
 from .replan_threat import flight_of, path_intrusion, timed_intrusion, timed_path, timed_separation
@@ -65,7 +65,7 @@ def run(scenario, plan, t_s, states, threats, *, rng=None, margin_km=0.1, lead_s
             speeds.pop(sysid)
     speeds, spread = job.retime(new)
     for sysid, reason in sorted(why.items()):
-        holds[sysid] = job.hold(sysid, reason)
+        holds[sysid] = job.hold(sysid, reason, taken=list(holds.values()))
     return job.result(new, speeds, holds, touched, spread, cpu0)
 
 
@@ -111,6 +111,8 @@ class _Job:
         self.fl, self.margin, self.lead_s = fl, margin_km, lead_s
         self.rem = {s: _dedupe(p) for s, (_, p) in fl.items()}  # the kept flights' geometry
         self.base_space = Space(sc)
+        self.pending0 = {s: _pending_hold(*f) for s, f in fl.items()}  # (vertex, seconds) of a start delay left
+        self.pending = dict(self.pending0)
         self._lat = None
         self.spaces = {}
 
@@ -128,7 +130,7 @@ class _Job:
         if np.linalg.norm(self.rem[sysid][-1] - e.goal) > 1e-6:
             raise ValueError(f"replan: UAV {sysid}'s path does not end at its goal")
         L0 = path_length_km(self.rem[sysid])
-        t_late = self.t_s + 3.0 * 1000.0 * max(L0, 1.0) / v.min_speed_m_s
+        t_late = self.t_s + self.pending[sysid][1] + 3.0 * 1000.0 * max(L0, 1.0) / v.min_speed_m_s
         sp = ThreatSpace(self.sc, self.threats, self.t_s, st.position_km, st.heading_rad, v.max_speed_m_s, t_late,
                          self.margin, heading_rule=not e.takeoff)
         self.spaces[sysid] = (sp, e, sub, t_late)
@@ -169,16 +171,28 @@ class _Job:
         return (path, "") if not bad else (None, f"no flyable path around the threats ({bad})")
 
     def _lead(self, sysid, sp, e):
-        """(point A ahead on the current heading, route head [A]) with a free first leg."""
+        """(point A, route head [A]): the first leg, free of terrain and threats, on the current
+        heading if it can be (turning up to the turn limit at the state when it cannot, the
+        smaller turn first), level or climbing within the climb limit; it sets ``sp.heading`` to
+        the leg's course, which the heading rule then keeps."""
         if not sp.heading_rule:
             return e.top, np.zeros((0, 3))
         st = self.states[sysid]
-        r = e.turn_radius_km
+        r, lim = e.turn_radius_km, self.sc.constraints.max_turn_deg
         vs = _vspace(sp, e)
-        for L in (max(2.0 * r, st.speed_m_s * self.lead_s / 1000.0), 1.2 * r, 0.7 * r):
-            A = st.position_km + np.array([sp.heading[0] * L, sp.heading[1] * L, 0.0])
-            if vs.segments_ok(st.position_km[None], A[None])[0] and sp.margin_km(A[None])[0] > 0.02:
-                return A, A[None]
+        long = max(2.0 * r, st.speed_m_s * self.lead_s / 1000.0)
+        devs = [0.0] + [d * sgn for d in (15.0, 30.0, 45.0, 0.95 * lim) if d <= 0.95 * lim for sgn in (1, -1)]
+        for dev in devs:
+            ang = st.heading_rad + math.radians(dev)
+            u = np.array([math.cos(ang), math.sin(ang)])
+            for L in ((long, 1.2 * r, 0.7 * r) if dev == 0 else (long, 1.5 * r)):
+                L = max(L, 1.05 * r * math.tan(math.radians(abs(dev)) / 2) + 0.6 * r)
+                for dz in (0.0, 0.9 * L * min(e.max_slope, 1.0)):
+                    A = st.position_km + np.array([u[0] * L, u[1] * L, dz])
+                    sp.heading = u
+                    if vs.segments_ok(st.position_km[None], A[None])[0] and sp.margin_km(A[None])[0] > 0.02:
+                        return A, A[None]
+        sp.heading = np.array([math.cos(st.heading_rad), math.sin(st.heading_rad)])
         return None
 
     def _ctx(self, sc1, sp, e, lat, s_node, g_node, head, rng):
@@ -208,24 +222,40 @@ class _Job:
                 arr[s] = float(tv[-1])
         if arr:
             T = float(np.mean(list(arr.values()))) - self.t_s
-        else:
+        elif new:
             a = [1000.0 * path_length_km(new[s]) / self.sc.vehicle(s).cruise_speed_m_s for s in new]
             T = float(np.sum(np.square(a)) / np.sum(a)) if a else 0.0
             L = [1000.0 * path_length_km(new[s]) for s in new]
             lo = max(Lk / self.sc.vehicle(s).max_speed_m_s for Lk, s in zip(L, new))
             hi = min(Lk / self.sc.vehicle(s).min_speed_m_s for Lk, s in zip(L, new))
             T = min(max(T, lo), hi) if lo <= hi else 0.5 * (lo + hi)
+        else:
+            T = 0.0
         for s, p in new.items():
             v = self.sc.vehicle(s)
-            speeds[s] = float(np.clip(1000.0 * path_length_km(p) / max(T, 1e-9), v.min_speed_m_s, v.max_speed_m_s))
-            arr[s] = self.t_s + 1000.0 * path_length_km(p) / speeds[s]
+            j, wait = self.pending0[s]
+            L = 1000.0 * path_length_km(p)
+            wait = min(wait, max(0.0, T - L / v.max_speed_m_s))  # a start delay left gives way to the common arrival
+            self.pending[s] = (j, wait)
+            speeds[s] = float(np.clip(L / max(T - wait, 1e-9), v.min_speed_m_s, v.max_speed_m_s))
+            arr[s] = float(self.timed(s, p, speeds[s])[0][-1])
         spread = float(max(arr.values()) - min(arr.values())) if arr else 0.0
         return speeds, spread
 
     # ------------------------------------------------------------ stage 4
+    def timed(self, s, path, speed):
+        """(times, points) of a new path flown from t_s, holding what is left of the vehicle's start
+        delay at its start (or at the top of its take-off leg when it is still climbing)."""
+        tv = timed_path(path, self.t_s, speed)
+        j, wait = self.pending[s]
+        if wait <= 0:
+            return tv, path
+        h = 0 if j == 0 or len(path) < 3 else 1
+        return np.concatenate([tv[:h + 1], [tv[h] + wait], tv[h + 1:] + wait]), np.concatenate([path[:h + 1], path[h:]])
+
     def flights(self, new, speeds):
         """Every remaining flight as (times, points): the new paths at their speeds from t_s."""
-        return {s: ((timed_path(new[s], self.t_s, speeds[s]), new[s]) if s in new else f) for s, f in self.fl.items()}
+        return {s: (self.timed(s, new[s], speeds[s]) if s in new else f) for s, f in self.fl.items()}
 
     def conflicts(self, new, speeds):
         """Exact separation breaches (a, b, t_abs, dist, need) between the remaining flights;
@@ -274,21 +304,30 @@ class _Job:
         if bad:
             return f"its new path breaks a limit ({bad[0]})"
         if sp.heading_rule:
+            st = self.states[sysid]
+            h = np.array([math.cos(st.heading_rad), math.sin(st.heading_rad)])
             d = path[1] - path[0]
-            turn = math.degrees(math.atan2(abs(d[0] * sp.heading[1] - d[1] * sp.heading[0]), d[:2] @ sp.heading))
+            turn = math.degrees(math.atan2(abs(d[0] * h[1] - d[1] * h[0]), d[:2] @ h))
             if turn > self.sc.constraints.max_turn_deg + 1e-6:
                 return f"its first leg turns {turn:.1f} deg from the heading"
-        if self.t_s + 1000.0 * path_length_km(path) / speed > t_late:
+            # the turn at the state and the one at the first leg's end must both fit the leg
+            nxt = turn_angles_deg(path[:3])[0] if len(path) > 2 else 0.0
+            need = e.turn_radius_km * (math.tan(math.radians(turn) / 2) + math.tan(math.radians(min(nxt, 179.0)) / 2))
+            if need > np.linalg.norm(d) + 1e-6:
+                return f"its first leg ({1000 * np.linalg.norm(d):.0f} m) is too short for the turn from the heading"
+        tv, pts = self.timed(sysid, path, speed)
+        if tv[-1] > t_late:
             return "its new path is longer than the threat cover assumed"
         for th in self.threats:
-            t = path_intrusion(path, self.t_s, speed, th, 0.5 * self.margin)
+            t = timed_intrusion(tv, pts, th, 0.5 * self.margin)
             if t is not None:
                 return f"its new path meets {th.ident} at t = {t:.1f} s"
         return ""
 
-    def hold(self, sysid, reason) -> Hold:
+    def hold(self, sysid, reason, taken=()) -> Hold:
         """A loiter circle clear of every threat (grown by the margin) for as long as it exists,
-        the free airspace and the terrain, reached by a straight leg that no threat crosses;
+        the free airspace and the terrain, reached by a straight leg that keeps half the margin
+        from every threat, its centre at least D + two radii from the holds in ``taken``;
         preferred near the current heading and near the vehicle."""
         st, v = self.states[sysid], self.sc.vehicle(sysid)
         e = vehicle_ends(self.base_space, v)
@@ -296,18 +335,28 @@ class _Job:
         p0 = st.position_km
         z = max(p0[2], float(self.base_space.ground_km(p0[0], p0[1])) + self.sc.constraints.clearance_km + 0.05)
         ring = np.linspace(0, 2 * math.pi, 24, endpoint=False)
+        inside = [th for th in self.threats if _inside_now(th, p0, self.t_s)]
+        base = st.heading_rad
+        if inside:  # already inside: leave it by the shortest way, away from its centre
+            cx, cy = inside[0].centre_at(self.t_s)
+            base = math.atan2(p0[1] - float(cy), p0[0] - float(cx))
+            reason += f"; it is inside {inside[0].ident} now and leaves it by the shortest way"
+        check = [th for th in self.threats if th not in inside]
         for dev in (0, 20, -20, 40, -40, 60, -60, 90, -90, 120, -120, 150, -150, 180):
             for dist in (2.5 * radius, 1.0, 2.0, 3.0, 5.0, 8.0):
-                ang = st.heading_rad + math.radians(dev)
+                ang = base + math.radians(dev)
                 c = np.array([p0[0] + dist * math.cos(ang), p0[1] + dist * math.sin(ang), z])
                 circ = np.stack([c[0] + radius * np.cos(ring), c[1] + radius * np.sin(ring), np.full(24, z)], 1)
                 if not self.base_space.points_ok(circ).all() or not self.base_space.segments_ok(p0[None], c[None])[0]:
                     continue
                 if any(circle_clear(c, radius, self.t_s, th, self.margin) < 0 for th in self.threats):
                     continue
+                gap = self.sc.constraints.safe_distance_km + 2 * radius
+                if any(math.dist(c, (o.x_km, o.y_km, o.z_km)) < gap for o in taken):
+                    continue
                 leg = np.stack([p0, c])
-                if any(path_intrusion(leg, self.t_s, max(st.speed_m_s, v.min_speed_m_s), th, 0.0) is not None
-                       for th in self.threats):
+                if any(path_intrusion(leg, self.t_s, max(st.speed_m_s, v.min_speed_m_s), th, 0.5 * self.margin) is not None
+                       for th in check):
                     continue
                 return Hold(float(c[0]), float(c[1]), float(z), float(radius), reason)
         return Hold(float(p0[0]), float(p0[1]), float(z), float(radius),
@@ -319,6 +368,7 @@ class _Job:
         paths, spd = dict(new), dict(speeds)
         for s, h in holds.items():
             v = self.sc.vehicle(s)
+            self.pending[s] = (0, 0.0)  # a held vehicle flies to its hold point now
             paths[s] = _hold_path(self.rem[s], h)
             spd[s] = float(np.clip(self.states[s].speed_m_s, v.min_speed_m_s, v.max_speed_m_s))
         for vp in self.plan.vehicles:
@@ -326,9 +376,11 @@ class _Job:
             if s in paths:
                 p = paths[s]
                 L = path_length_km(p)
+                j, wait = self.pending[s]
+                h = 0 if j == 0 or len(p) < 3 else 1
                 vps.append(dataclasses.replace(vp, path_km=p, length_km=L, straight_km=float(np.linalg.norm(p[-1] - p[0])),
-                                               speed_m_s=spd[s], arrival_s=1000.0 * L / spd[s],
-                                               **_no_delay(vp)))
+                                               speed_m_s=spd[s], arrival_s=wait + 1000.0 * L / spd[s],
+                                               **_delay_fields(vp, wait, h)))
                 start[s] = self.t_s
             else:
                 vps.append(vp)
@@ -359,10 +411,21 @@ class _Job:
         return ReplanResult(newplan, replanned, holds, spread, "; ".join(msgs), cpu, ok, start, arr, dict(touched), mind)
 
 
-def _no_delay(vp) -> dict:
-    """A new path starts now: no start delay (for plans that carry one)."""
+def _delay_fields(vp, wait, h) -> dict:
+    """The start delay left (s) and where it is held, for plans that carry one."""
     names = {f.name for f in dataclasses.fields(vp)}
-    return {k: 0 for k in ("start_delay_s", "hold_vertex") if k in names}
+    return {k: x for k, x in (("start_delay_s", float(wait)), ("hold_vertex", int(h))) if k in names}
+
+
+def _inside_now(th, p, t_s) -> bool:
+    cx, cy = th.centre_at(t_s)
+    return bool(th.exists_at(t_s)) and math.hypot(p[0] - float(cx), p[1] - float(cy)) < th.radius_km and p[2] < th.top_km
+
+
+def _pending_hold(tv, pts):
+    """(index, seconds) of the hold (a point repeated with two times) left in a flight, or (0, 0)."""
+    same = np.nonzero(np.linalg.norm(np.diff(pts, axis=0), axis=1) <= 1e-9)[0]
+    return (int(same[0]), float(tv[same[0] + 1] - tv[same[0]])) if len(same) else (0, 0.0)
 
 
 def _dedupe(p):
