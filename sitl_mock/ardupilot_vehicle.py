@@ -1,7 +1,17 @@
 """The ArduPilot-only parts of a mock vehicle (a mixin of MockVehicle), as measured on real SITL:
 the boot window and GPS / EKF readiness counted from the first client message (SITL boots when
 its first client connects), parameter changes re-deriving the flight limits, SETUP_SIGNING, and
-which items get a MISSION_ITEM_REACHED.
+which items get a MISSION_ITEM_REACHED, and a mission written while the vehicle flies it.
+
+In flight (measured on SITL, tests/sitl/test_contract_swap.py; ArduPilot's AP_Mission and
+MissionItemProtocol): MISSION_COUNT truncates the stored mission and every item is stored as it
+arrives, so an interrupted upload leaves a mix the vehicle flies.  The running nav command is
+cached: ArduPlane flies it to the end and takes the items after it from the new mission;
+ArduCopter's mission change detector restarts a running waypoint from storage as soon as the
+current item or the next three change ("Auto mission changed, restarted command"), or says it
+failed when the current seq is past the new end (then it finishes the cached item).  Neither
+changes mode or the current seq.  At the end of its mission ArduPlane changes to RTL ("Mission
+complete, changing mode to RTL"); ArduCopter hovers in AUTO.
 """
 from __future__ import annotations
 
@@ -52,6 +62,29 @@ class ArduPilotMixin:
         self.tx.signing.link_id = 0
         self.tx.signing.timestamp = max(int(msg.initial_timestamp),
                                         signing_timestamp_now(time.time()))
+
+    def _on_item_written(self, mission_type: int, seq: int) -> None:
+        """ArduPilot stored item ``seq`` (-1: truncated) of the mission it may be flying."""
+        f = self.flight
+        if mission_type != 0 or not (f.active and self.mode == "AUTO") \
+                or f.items is not self._flown_items:
+            return
+        cur = f.items[f.seq] if 0 <= f.seq < len(f.items) else None
+        detect = (self._copter and not f.complete and cur is not None
+                  and cur.command == m.MAV_CMD_NAV_WAYPOINT and (seq < 0 or f.seq <= seq <= f.seq + 3))
+        restarted, events = f.swap_items(self.mission.flown(), restart=detect)
+        self._flown_items = f.items
+        if detect:
+            self.statustext(m.MAV_SEVERITY_CRITICAL, "Auto mission changed, restarted command"
+                            if restarted else "Auto mission changed but failed to restart command")
+        self._handle_events(events)
+
+    def _mission_end(self) -> None:
+        """ArduPlane at the end of its mission in AUTO: RTL (ArduCopter hovers in AUTO)."""
+        if self.p.is_ardupilot and self.flight.params.kind == "plane" and self.mode == "AUTO" \
+                and self.flight.complete and self.flight.airborne and self.flight.active:
+            self.statustext(m.MAV_SEVERITY_INFO, "Mission complete, changing mode to RTL")
+            self._set_mode("RTL")
 
     @property
     def _copter(self) -> bool:

@@ -198,6 +198,31 @@ class Flight:
         self.complete = False
         return self._enter(seq)
 
+    def swap_items(self, items, restart: bool) -> tuple[bool, list[Event]]:
+        """The stored mission changed under a flying vehicle (ArduPilot writes items as they
+        arrive).  ``restart`` (ArduCopter's mission change detector on a waypoint): fly the new
+        item at the current seq from here, if the new mission still has it.  Otherwise (ArduPlane,
+        or the seq is gone) the current nav item stays as it was loaded, and only the items after
+        it come from the new mission (AP_Mission caches the running command).  Returns
+        (restarted, events)."""
+        items = list(items)
+        cur = self.items[self.seq] if 0 <= self.seq < len(self.items) else None
+        if restart and self.seq < len(items) and not self.complete:
+            self.items = items
+            self._targets = {}
+            self._orbit = None
+            self._landing = False
+            self._leg_from = (self.e, self.n)
+            self._leg_from_u = self.u
+            return True, self._enter(self.seq)
+        if cur is not None and not self.complete:
+            if self.seq < len(items):
+                items[self.seq] = cur
+            else:  # the running item is past the new end: finish it, then the mission ends
+                items += [cur] * (self.seq + 1 - len(items))
+        self.items = items
+        return False, []
+
     def _cruise(self) -> float:
         v = self.commanded_speed_mps or self.params.cruise_speed_mps
         return min(max(v, self.params.min_speed_mps), self.params.max_speed_mps)

@@ -167,7 +167,8 @@ class MissionServer:
                  home: Callable[[], tuple[int, int, float]],
                  statustext: Callable[[int, str], None],
                  on_change: Callable[[int], None] | None = None,
-                 on_current: Callable[[int], None] | None = None):
+                 on_current: Callable[[int], None] | None = None,
+                 on_written: Callable[[int, int], None] | None = None):
         self.p = personality
         self.capacity = int(capacity)
         self._send = send
@@ -175,6 +176,9 @@ class MissionServer:
         self._statustext = statustext
         self._on_change = on_change or (lambda mt: None)
         self._on_current = on_current or (lambda seq: None)
+        #: non-atomic (ArduPilot): (mission_type, seq) after each item is written to storage
+        #: as it arrives, seq -1 after MISSION_COUNT truncated the stored mission
+        self._on_written = on_written or (lambda mt, seq: None)
         self.store: dict[int, list[Item]] = {t: [] for t in MISSION_TYPES}
         self.current_seq = 0
         self.boot_s = 0.0
@@ -244,7 +248,10 @@ class MissionServer:
         cur = self.current_seq if mission_type == MISSION else -1
         if self.p.seq0_is_home and cur == 0:
             cur = -1
-        return replace(it, current=int(it.seq == cur))
+        # ArduPilot flags an item whose command id equals the current nav index (its
+        # get_item compares cmd.id with the index, measured: all 0 flying item 2 on SITL)
+        key = it.command if self.p.seq0_is_home else it.seq
+        return replace(it, current=int(key == cur))
 
     def flown(self) -> list[Item]:
         """The stored mission as the vehicle flies it (ArduPilot: in its stored form)."""
@@ -343,8 +350,11 @@ class MissionServer:
             self._ack(src, m.MAV_MISSION_ACCEPTED, mt, self.opaque_id(mt))
             return
         up = _Upload(src, mt, count, 0, [], now_s, now_s)
-        if not self.p.atomic:
+        if not self.p.atomic:  # ArduPilot truncates the stored mission at once
+            truncated = len(self.store[mt]) > count
             del self.store[mt][count:]
+            if truncated:
+                self._on_written(mt, -1)
         self._upload = up
         self.stats.uploads_started += 1
         self._request(up, now_s)
@@ -399,6 +409,7 @@ class MissionServer:
                 st[seq] = item
             else:
                 st.append(item)
+            self._on_written(up.mission_type, seq)
         up.expected += 1
         up.last_progress_s = now_s
         if up.expected == up.count:

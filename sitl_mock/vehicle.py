@@ -113,7 +113,7 @@ class MockVehicle(TelemetryMixin, ArduPilotMixin):
         self.unsigned_port0 = False  # after SETUP_SIGNING the first port still takes unsigned
         self.mission = MissionServer(personality, capacity, self.send, self._home_int,
                                      self.statustext, self._on_mission_change,
-                                     self._on_set_current)
+                                     self._on_set_current, self._on_item_written)
         self.track_samples: list[tuple] = []
         self.ignored_other_target = 0
         self.received = 0
@@ -401,12 +401,18 @@ class MockVehicle(TelemetryMixin, ArduPilotMixin):
     def _on_mission_change(self, mission_type: int) -> None:
         if mission_type == MISSION and self.flight.active and self.mode == "AUTO" \
                 and self.flight.items is self._flown_items:
+            if not self.p.atomic:  # ArduPilot: items were taken as they came; current kept
+                self.mission.current_seq = self.flight.seq
+                return
             new = list(self.mission.flown())
             if new and self.flight.seq < len(new):
                 self.flight.items = self._flown_items = new
 
     def _on_set_current(self, seq: int) -> None:
         if self.flight.active and self.mode == "AUTO":
+            if not self.p.atomic and self.flight.items is self._flown_items:
+                # ArduPilot reads the new current item from storage, not its cached one
+                self.flight.items = self._flown_items = list(self.mission.flown())
             self._handle_events(self.flight.set_seq(seq))
         self.send(self.mission_current())
 
@@ -452,6 +458,7 @@ class MockVehicle(TelemetryMixin, ArduPilotMixin):
             steps += 1
             if moving:
                 self._handle_events(self.flight.step(dt))
+                self._mission_end()
                 self._record()
             self._telemetry(now)
         if now >= self._next_hb:

@@ -1,0 +1,311 @@
+"""Swap the missions of flying vehicles: upload in AUTO, verify, resume at the right item.
+
+What ArduPilot does with a mission written while it flies it (measured on ArduCopter and
+ArduPlane SITL, tests/sitl/test_contract_swap.py; ArduPilot's AP_Mission and
+MissionItemProtocol): no mode change, the current seq is kept; MISSION_COUNT truncates the
+stored mission and each item is stored as it arrives, so a failed upload leaves a mix the
+vehicle flies; ArduPlane finishes the nav item it had loaded, ArduCopter restarts a running
+waypoint from the new item at the same seq at once; MISSION_SET_CURRENT makes either fly the
+stored item ``seq`` from where it is (MISSION_CURRENT answers at once).
+
+:func:`swap_missions` does, for every vehicle in parallel (:class:`SwapJob`, one receive loop):
+
+1. the verified upload of the new mission (the uploader's :class:`~gcs.link.job.VehicleJob`;
+   no backup download when the caller gives the old mission);
+2. MISSION_SET_CURRENT ``resume_seq``, confirmed by MISSION_CURRENT: the swap is active;
+3. on a failure: the old mission uploaded again (verified) and the current item set back to
+   where the vehicle was (its last MISSION_CURRENT), so it keeps flying its old mission;
+4. if that fails too: a hold, DO_REPOSITION to the caller's safe point (GUIDED, ArduPilot
+   loiters there) or, without one, mode LOITER where it is; confirmed by COMMAND_ACK.
+
+Every wait is bounded (the uploader's settings, ``max_seconds`` for the whole run).
+"""
+from __future__ import annotations
+
+import enum
+import math
+import time
+from dataclasses import dataclass, replace
+from typing import Callable, Mapping
+
+from ..mission.items import Mission
+from .connection import GCS_COMPID, GCS_SYSID, mavlink2 as M
+from .job import VehicleJob
+from .results import UploadReport, UploadResult
+from .routing import open_links, run_jobs
+from .settings import UploadSettings
+from .transfer import Transfer, src_of
+
+__all__ = ["SwapAction", "SwapReport", "SwapJob", "CommandOp", "swap_missions"]
+
+#: custom_mode of LOITER by HEARTBEAT type: ArduCopter (quadrotor etc.) 5, ArduPlane 12
+LOITER_MODE = {M.MAV_TYPE_FIXED_WING: 12}
+COPTER_LOITER = 5
+
+
+class SwapAction(str, enum.Enum):
+    """What the vehicle does after :func:`swap_missions`."""
+
+    SWAPPED = "flies the new mission"
+    RESTORED = "flies its old mission again (restored, current item set back)"
+    KEPT = "flies its old mission (the new one never reached it)"
+    HOLD = "holds at the safe point / loiters (swap and restore failed)"
+    UNKNOWN = "unknown: swap, restore and hold failed"
+
+
+@dataclass(frozen=True)
+class SwapReport:
+    """One vehicle's swap.  ``seconds``: wall s from the start to the new current item confirmed
+    by MISSION_CURRENT (``ok``), else to the end of the last step.  ``current``: the current seq
+    the vehicle last reported (None: none seen).  ``upload`` / ``restore``: the uploader's
+    reports of the new and of the old mission (None: not tried).  ``message`` says in one line
+    what happened, what the vehicle holds / flies and the action taken."""
+
+    sysid: int
+    ok: bool
+    action: SwapAction
+    message: str
+    seconds: float
+    resume_seq: int
+    current: int | None = None
+    upload: UploadReport | None = None
+    restore: UploadReport | None = None
+    hold_result: UploadResult | None = None
+
+
+class CommandOp(Transfer):
+    """One COMMAND_LONG / COMMAND_INT until its COMMAND_ACK (re-sent on timeout, bounded)."""
+
+    name = "command"
+
+    def __init__(self, sysid, settings, msg_factory: Callable[[], object], command: int,
+                 rtt=None):
+        super().__init__(sysid, settings, rtt, 0)
+        self._make, self.command = msg_factory, command
+
+    def start(self, now):
+        self._progress_at = now
+        self._arm(now, fresh=True)
+        return [self._make()]
+
+    def on_message(self, msg, now):
+        if self.done or src_of(msg) != (self.sysid, self.comp) or msg.get_type() != "COMMAND_ACK" \
+                or int(msg.command) != self.command:
+            return []
+        self._progress(now)
+        if int(msg.result) == M.MAV_RESULT_ACCEPTED:
+            return self._finish(UploadResult.ACCEPTED, "accepted")
+        return self._finish(UploadResult.DENIED, f"COMMAND_ACK result {int(msg.result)}")
+
+    def poll(self, now):
+        if self.done or now < self.deadline:
+            return []
+        if not self._retry_allowed(now):
+            return self._finish(UploadResult.TIMEOUT, f"no COMMAND_ACK to command {self.command}")
+        self._retry(now)
+        self._arm(now, fresh=False)
+        return [self._make()]
+
+
+class SwapJob:
+    """The swap of one vehicle as a pure state machine (the uploader's job interface:
+    ``start`` / ``on_message`` / ``poll`` return messages to send; ``deadline``, ``done``,
+    ``report``), a chain of the uploader's own jobs: upload, set current, restore, set back,
+    hold.  Times are seconds of an injected clock."""
+
+    def __init__(self, sysid: int, new: Mission, resume_seq: int, settings: UploadSettings,
+                 old: Mission | None = None, hold_at: tuple[float, float, float] | None = None,
+                 signing: bool = False):
+        self.sysid, self.new, self.resume_seq, self.old = sysid, new, int(resume_seq), old
+        self.s, self.hold_at, self.signing = settings, hold_at, signing
+        self.current: int | None = None  # last MISSION_CURRENT seq seen
+        self.back_to: int | None = None  # where it was before the swap
+        self.vehicle_type: int | None = None
+        self.sub = None
+        self.step = ""
+        self.upload: UploadReport | None = None
+        self.restore: UploadReport | None = None
+        self.done, self.report, self.deadline = False, None, math.inf
+        self.started_at = 0.0
+        self._why = ""
+
+    # -- driving --------------------------------------------------------------------------
+    def start(self, now: float) -> list:
+        self.started_at = now
+        ask = M.MAVLink_command_long_message(self.sysid, self.s.target_component,
+                                             M.MAV_CMD_REQUEST_MESSAGE, 0,
+                                             M.MAVLINK_MSG_ID_MISSION_CURRENT, 0, 0, 0, 0, 0, 0)
+        # no backup download: the caller gave the old mission; we restore ourselves
+        s = replace(self.s, backup=self.old is None, restore=False)
+        job = VehicleJob(self.sysid, s, kind="upload", mission=self.new, signing=self.signing)
+        return [ask] + self._run(job, "upload", now)
+
+    def on_message(self, msg, now: float) -> list:
+        if self.done:
+            return []
+        kind = msg.get_type()
+        if kind == "MISSION_CURRENT" and src_of(msg)[1] == self.s.target_component:
+            self.current = int(msg.seq)
+            if self.step == "upload":  # ArduPilot keeps its current seq through the upload
+                self.back_to = self.current
+        elif kind == "HEARTBEAT" and src_of(msg)[1] == self.s.target_component:
+            self.vehicle_type = int(msg.type)
+        out = self.sub.on_message(msg, now)
+        return out + self._after(now)
+
+    def poll(self, now: float) -> list:
+        if self.done:
+            return []
+        out = self.sub.poll(now)
+        return out + self._after(now)
+
+    def _end(self, result, message: str, now: float) -> list:
+        """Called by the receive loop when the whole run timed out."""
+        if not self.done:
+            self._finish(False, SwapAction.UNKNOWN, f"{message} during {self.step}", now)
+        return []
+
+    def _run(self, job, step: str, now: float) -> list:
+        self.sub, self.step = job, step
+        out = job.start(now)
+        self.deadline = job.deadline
+        return out
+
+    def _after(self, now: float) -> list:
+        if not self.sub.done:
+            self.deadline = self.sub.deadline
+            return []
+        return self._next(self.sub.report, now)
+
+    # -- the chain ------------------------------------------------------------------------
+    def _next(self, rep, now: float) -> list:
+        step = self.step
+        if step == "upload":
+            self.upload = rep
+            if rep.ok:
+                return self._set_current(self.resume_seq, "resume", now)
+            self._why = f"new mission: {rep.message}"
+            if rep.holds.name in ("NOT_REACHED", "PREVIOUS_KEPT", "PREVIOUS_VERIFIED"):
+                return self._finish(False, SwapAction.KEPT, f"{self._why}; it still flies its "
+                                    f"old mission ({rep.holds.value}); nothing to restore", now)
+            return self._restore(now)
+        if step == "resume":
+            if rep.result.ok:
+                self.current = self.resume_seq
+                return self._finish(True, SwapAction.SWAPPED,
+                                    f"new mission verified ({len(self.new)} items), current "
+                                    f"item {self.resume_seq} confirmed by MISSION_CURRENT", now)
+            self._why = f"new mission verified but set current {self.resume_seq}: {rep.message}"
+            return self._restore(now)
+        if step == "restore":
+            self.restore = rep
+            if rep.ok:
+                back = self.back_to if self.back_to is not None else self.current
+                if back is None:
+                    return self._hold(f"old mission restored, but where it was is unknown "
+                                      f"(no MISSION_CURRENT seen)", now)
+                return self._set_current(back, "set_back", now)
+            return self._hold(f"restoring the old mission failed ({rep.message})", now)
+        if step == "set_back":
+            if rep.result.ok:
+                return self._finish(False, SwapAction.RESTORED,
+                                    f"{self._why}; old mission restored (verified) and current "
+                                    f"item set back to {self.current}: it keeps flying its old "
+                                    f"mission", now)
+            return self._hold(f"old mission restored, set current back failed ({rep.message})",
+                              now)
+        if step == "hold":
+            ok = rep.result.ok
+            what = self._hold_text()
+            if ok:
+                return self._finish(False, SwapAction.HOLD, f"{self._why}; {what}: accepted", now)
+            return self._finish(False, SwapAction.UNKNOWN,
+                                f"{self._why}; {what}: {rep.message}; the vehicle flies what it "
+                                f"holds, may be a partial mission: take it over", now)
+        return self._finish(False, SwapAction.UNKNOWN, f"internal: step {step}", now)
+
+    def _set_current(self, seq: int, step: str, now: float) -> list:
+        job = VehicleJob(self.sysid, self.s, kind="set_current", seq=seq, signing=self.signing)
+        return self._run(job, step, now)
+
+    def _restore(self, now: float) -> list:
+        if self.old is None:
+            prev = self.upload.previous if self.upload is not None else None
+            if prev is None:
+                return self._hold("no old mission to restore (none given, no backup)", now)
+            self.old = Mission(self.sysid, tuple(prev))
+        s = replace(self.s, backup=False, restore=False)
+        return self._run(VehicleJob(self.sysid, s, kind="upload", mission=self.old,
+                                    signing=self.signing), "restore", now)
+
+    def _hold(self, why: str, now: float) -> list:
+        self._why = f"{self._why}; {why}" if self._why else why
+        op = CommandOp(self.sysid, self.s, self._hold_msg, self._hold_command())
+        job = VehicleJob(self.sysid, self.s, kind="op", op_factory=lambda j: op,
+                         signing=self.signing)
+        return self._run(job, "hold", now)
+
+    def _hold_command(self) -> int:
+        return M.MAV_CMD_DO_REPOSITION if self.hold_at is not None else M.MAV_CMD_DO_SET_MODE
+
+    def _hold_msg(self):
+        comp = self.s.target_component
+        if self.hold_at is not None:  # GUIDED to the point (ArduPilot loiters there)
+            lat, lon, alt = self.hold_at
+            return M.MAVLink_command_int_message(
+                self.sysid, comp, M.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT, M.MAV_CMD_DO_REPOSITION,
+                0, 0, -1.0, M.MAV_DO_REPOSITION_FLAGS_CHANGE_MODE, 0.0, math.nan,
+                round(lat * 1e7), round(lon * 1e7), float(alt))
+        return M.MAVLink_command_long_message(
+            self.sysid, comp, M.MAV_CMD_DO_SET_MODE, 0, M.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED,
+            LOITER_MODE.get(self.vehicle_type, COPTER_LOITER), 0, 0, 0, 0, 0)
+
+    def _hold_text(self) -> str:
+        if self.hold_at is not None:
+            lat, lon, alt = self.hold_at
+            return f"hold: DO_REPOSITION to {lat:.6f}, {lon:.6f}, {alt:g} m (GUIDED)"
+        return "hold: mode LOITER where it is"
+
+    def _finish(self, ok: bool, action: SwapAction, message: str, now: float) -> list:
+        hold = self.sub.report.result if self.step == "hold" and self.sub.report else None
+        self.done, self.deadline = True, math.inf
+        self.report = SwapReport(self.sysid, ok, action, f"{action.value}: {message}",
+                                 now - self.started_at, self.resume_seq, self.current,
+                                 self.upload, self.restore, hold)
+        return []
+
+
+def swap_missions(connection, swaps: Mapping[int, tuple[Mission, int]],
+                  settings: UploadSettings = UploadSettings(), *,
+                  old: Mapping[int, Mission] | None = None,
+                  hold_at: Mapping[int, tuple[float, float, float]] | None = None,
+                  gcs_sysid: int = GCS_SYSID, gcs_compid: int = GCS_COMPID, signing_key=None,
+                  clock: Callable[[], float] = time.monotonic,
+                  max_seconds: float = 120.0) -> dict[int, SwapReport]:
+    """Replace the missions of flying vehicles and make each continue on its new path.
+
+    ``swaps``: ``{sysid: (new_mission, resume_seq)}``, ``resume_seq`` the item of the new
+    mission to fly from now on (ArduPilot: seq 0 is home, so the first leg after it is >= 1).
+    ``old``: ``{sysid: the mission it flies now}`` as uploaded (then no backup download is
+    made; without it the uploader downloads one first).  ``hold_at``: ``{sysid: (lat deg, lon
+    deg, alt m above home)}``, a safe point outside the threat used only if the swap and the
+    restore both fail (without one: mode LOITER where it is).  ``connection``: as for
+    :func:`gcs.link.uploader.upload_missions`.  All vehicles in parallel; every wait bounded,
+    the whole run by ``max_seconds`` (wall s).  Returns ``{sysid: SwapReport}``: ``ok`` when the
+    new mission was verified by download and MISSION_CURRENT confirmed ``resume_seq``.
+    """
+    sysids = list(swaps)
+    for s, (m, seq) in swaps.items():
+        if m.sysid != s:
+            raise ValueError(f"mission for system {m.sysid} given under key {s}")
+        if not 0 <= int(seq) < len(m):
+            raise ValueError(f"system {s}: resume_seq {seq} outside its mission 0..{len(m) - 1}")
+    old, hold_at = old or {}, hold_at or {}
+    with open_links(connection, sysids, gcs_sysid=gcs_sysid, gcs_compid=gcs_compid,
+                    signing_key=signing_key) as links:
+        jobs = {s: SwapJob(s, swaps[s][0], swaps[s][1], settings, old.get(s), hold_at.get(s),
+                           signing=signing_key is not None) for s in sysids}
+        run_jobs(links, jobs, gcs_sysid=gcs_sysid, gcs_compid=gcs_compid,
+                 heartbeat_period_s=settings.heartbeat_period_s, clock=clock,
+                 max_seconds=max_seconds)
+        return {s: jobs[s].report for s in sysids}
