@@ -101,8 +101,9 @@ def _cell(text: str) -> str:
 
 
 def _code(text: str) -> str:
-    """A code span for a table cell (a pipe inside it still splits a cell unless escaped)."""
-    return "`" + str(text).replace("|", "\\|") + "`"
+    """A code span for a table cell; alternatives ``A|B`` become separate spans joined by an
+    escaped pipe, which GitHub and MkDocs both show as ``|`` (inside a span they differ)."""
+    return " \\| ".join(f"`{part}`" for part in str(text).split("|"))
 
 
 def _usage(parser: argparse.ArgumentParser) -> str:
