@@ -296,7 +296,7 @@ def _check_keys(r: "_Reader", doc: dict) -> None:
 
 
 def scenario_from_dict(doc: dict, source: str = "<scenario>") -> Scenario:
-    """Validate a parsed TOML document (see README "Scenario format")."""
+    """Validate a parsed TOML document (every key: docs/scenario.md)."""
     r = _Reader(source)
     _check_keys(r, doc)
     name = r.get(doc, "name", "", str)
