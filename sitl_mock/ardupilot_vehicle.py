@@ -19,6 +19,7 @@ import time
 
 from ._mav import mavlink2 as m, signing_timestamp_now
 from .limits import ardupilot_flight
+from .mission import Item
 from .signing import SigningGuard
 
 
@@ -85,6 +86,23 @@ class ArduPilotMixin:
                 and self.flight.complete and self.flight.airborne and self.flight.active:
             self.statustext(m.MAV_SEVERITY_INFO, "Mission complete, changing mode to RTL")
             self._set_mode("RTL")
+
+    def _reposition(self, p: list) -> int:
+        """MAV_CMD_DO_REPOSITION (param2 bit MAV_DO_REPOSITION_FLAGS_CHANGE_MODE, param5/6 lat /
+        lon deg, param7 alt m above home): in the air, GUIDED to the point and hold there (a
+        copter hovers, a plane circles); without the flag only in GUIDED (ArduPilot's rule).
+        Returns the COMMAND_ACK result."""
+        if not (self.armed and self.flight.airborne):
+            return m.MAV_RESULT_DENIED
+        if self.mode != "GUIDED" and not int(p[1]) & m.MAV_DO_REPOSITION_FLAGS_CHANGE_MODE:
+            return m.MAV_RESULT_DENIED
+        self.mode = "GUIDED"
+        self.flight.stop()
+        r = float(p[2]) if p[2] == p[2] and p[2] > 0 else 0.0
+        hold = Item(0, m.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT, m.MAV_CMD_NAV_LOITER_UNLIM, 0, 1, 0.0,
+                    0.0, r, 0.0, round(p[4] * 1e7), round(p[5] * 1e7), float(p[6]))
+        self._handle_events(self.flight.start([hold], 0))
+        return m.MAV_RESULT_ACCEPTED
 
     @property
     def _copter(self) -> bool:

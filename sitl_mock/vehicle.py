@@ -328,6 +328,8 @@ class MockVehicle(TelemetryMixin, ArduPilotMixin):
             # airspeed within its limits); a speed it cannot take is FAILED
             changed = self.flight.change_speed(int(p[0]), float(p[1]))
             self._ack(src, cmd, A if changed else m.MAV_RESULT_FAILED)
+        elif cmd == m.MAV_CMD_DO_REPOSITION and self.p.is_ardupilot:
+            self._ack(src, cmd, self._reposition(p))
         elif cmd == m.MAV_CMD_DO_SET_MISSION_CURRENT:
             ok = self.mission.set_current(int(p[0]))
             self._ack(src, cmd, A if ok else m.MAV_RESULT_DENIED)
