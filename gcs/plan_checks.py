@@ -23,6 +23,12 @@ from planner.conflicts import separation_summary
 from planner.postprocess import check_path, vehicle_ends
 from planner.validity import Space
 
+from .workflow import InputError
+
+
+class PlanCheckError(InputError):
+    """A ``plan.json`` that says success but breaks a constraint of its scenario (exit 2)."""
+
 
 def plan_problems(plan, scenario) -> list[str]:
     """Every broken constraint of ``plan``'s paths in ``scenario``, one message per problem naming
@@ -33,7 +39,13 @@ def plan_problems(plan, scenario) -> list[str]:
     out = [f"UAV {vp.sysid}: not in scenario {scenario.name!r}" for vp in plan.vehicles if vp.sysid not in known]
     if out:
         return out
-    if len(plan.vehicles) > 1:  # first: what a hand edit most often breaks
+    for vp in plan.vehicles:
+        v = known[vp.sysid]
+        path = np.asarray(vp.path_km, float)
+        out += [f"UAV {vp.sysid}: {why}" for why in check_path(space, scenario, vehicle_ends(space, v), path)]
+        if not v.min_speed_m_s - 1e-9 <= vp.speed_m_s <= v.max_speed_m_s + 1e-9:
+            out.append(f"UAV {vp.sysid}: speed {vp.speed_m_s:.2f} m/s outside [{v.min_speed_m_s}, {v.max_speed_m_s}] m/s")
+    if len(plan.vehicles) > 1:
         vs = plan.vehicles
         _, _, conflict = separation_summary(scenario, [np.asarray(p.path_km, float) for p in vs],
                                             np.array([p.speed_m_s for p in vs]),
@@ -42,13 +54,10 @@ def plan_problems(plan, scenario) -> list[str]:
             a, b, t, d, need = conflict
             out.append(f"UAVs {vs[a].sysid} and {vs[b].sysid} are {d:.3f} km apart at t = {t:.1f} s; "
                        f"d_ss requires {need:.3f} km (eqs. 1-2)")
-    for vp in plan.vehicles:
-        v = known[vp.sysid]
+    for vp in plan.vehicles:  # last: the separation above does not use arrival_s
         path = np.asarray(vp.path_km, float)
-        out += [f"UAV {vp.sysid}: {why}" for why in check_path(space, scenario, vehicle_ends(space, v), path)]
-        if not v.min_speed_m_s - 1e-9 <= vp.speed_m_s <= v.max_speed_m_s + 1e-9:
-            out.append(f"UAV {vp.sysid}: speed {vp.speed_m_s:.2f} m/s outside [{v.min_speed_m_s}, {v.max_speed_m_s}] m/s")
-        flight_s = vp.start_delay_s + 1000.0 * float(np.linalg.norm(np.diff(path, axis=0), axis=1).sum()) / max(vp.speed_m_s, 1e-9)
+        length_m = 1000.0 * float(np.linalg.norm(np.diff(path, axis=0), axis=1).sum())
+        flight_s = vp.start_delay_s + length_m / max(vp.speed_m_s, 1e-9)
         if abs(flight_s - vp.arrival_s) > 1e-3 * max(1.0, vp.arrival_s):
             out.append(f"UAV {vp.sysid}: arrival_s {vp.arrival_s:.1f} s is not start delay + length / speed = "
                        f"{flight_s:.1f} s")
@@ -56,14 +65,12 @@ def plan_problems(plan, scenario) -> list[str]:
 
 
 def recheck_plan(plan, scenario, source) -> None:
-    """Raise ``gcs.workflow.InputError`` (one line: ``source``, the first problem, how many more)
+    """Raise :class:`PlanCheckError` (one line: ``source``, the first problem, how many more)
     when a plan that says ``success = true`` breaks a constraint of its scenario."""
     if not plan.success:
         return
     problems = plan_problems(plan, scenario)
     if problems:
-        from .workflow import InputError
-
         more = f" (+{len(problems) - 1} more)" if len(problems) > 1 else ""
-        raise InputError(f"{source}: says success but {problems[0]}{more}; edited by hand? "
-                         "plan it again with 'gcs plan SCENARIO'")
+        raise PlanCheckError(f"{source}: says success but {problems[0]}{more}; edited by hand? "
+                             "plan it again with 'gcs plan SCENARIO'")

@@ -136,7 +136,8 @@ def test_export_bad_format_and_bad_plan(planned, tmp_path, capsys):
 
 
 def test_export_refuses_plan_that_breaks_a_limit(planned, tmp_path, capsys):
-    """A plan edited to fly under the terrain: the mission checks refuse it, nothing is written."""
+    """A plan edited to fly under the terrain: the plan.json re-check (gcs.plan_checks) refuses it
+    as bad input naming the UAV, nothing is written."""
     doc = json.loads((planned / "plan.json").read_text())
     path = doc["vehicles"][1]["path_km"]
     mid = len(path) // 2
@@ -144,11 +145,10 @@ def test_export_refuses_plan_that_breaks_a_limit(planned, tmp_path, capsys):
     p = tmp_path / "plan.json"
     p.write_text(json.dumps(doc))
     code, doc2, err = run_json(capsys, "export", p, "--out", tmp_path / "o")
-    assert code == 1
+    assert code == 2
     line = error_line(err)
-    assert line.startswith("gcs export: error: mission check failed: vehicle 2: item ")
-    assert "clearance" in line
-    assert doc2["ok"] is False and doc2["exit_code"] == 1 and doc2["error"] == line.split("error: ", 1)[1]
+    assert line.startswith(f"gcs export: error: {p}: says success but UAV 2: leg ")
+    assert doc2["ok"] is False and doc2["exit_code"] == 2 and doc2["error"] == line.split("error: ", 1)[1]
     assert not (tmp_path / "o").exists() or not list((tmp_path / "o").iterdir())
 
 
