@@ -249,6 +249,10 @@ def load_scenario(path) -> Scenario:
         raise ScenarioError(f"{path}: is a directory, not a scenario file") from None
     except tomllib.TOMLDecodeError as e:
         raise ScenarioError(f"{path}: not valid TOML: {e}") from None
+    except UnicodeDecodeError as e:
+        raise ScenarioError(f"{path}: not UTF-8 text (byte {e.start}): not a scenario .toml") from None
+    except RecursionError:
+        raise ScenarioError(f"{path}: not valid TOML: nested too deeply") from None
     except OSError as e:
         raise ScenarioError(f"{path}: cannot read: {e.strerror}") from None
     return scenario_from_dict(doc, source=path)
