@@ -270,3 +270,62 @@ def test_scenario_page_defaults_are_the_loaders():
     assert checked >= 34, checked  # the page's plain defaults, so a table format change cannot skip them all
     assert sc.algorithm.grid_z_km == min(sc.algorithm.grid_km, 0.25)  # "the smaller of grid_km and 0.25"
     assert sc.vehicles[0].max_descent_m_s == sc.vehicles[0].max_climb_m_s  # "max_climb_m_s"
+
+
+# ---------------------------------------------------------------------------------------------
+# the README's five-minute tour, run as written
+
+def _tour_commands() -> list[str]:
+    readme = (ROOT / "README.md").read_text()
+    tour = readme.split("## A five-minute tour", 1)[1].split("\n## ", 1)[0]
+    cmds = []
+    for block in re.findall(r"^```\n(.*?)^```", tour, re.S | re.M):
+        cmds += [line.split("  #")[0].strip() for line in block.splitlines() if line.strip()]
+    return cmds
+
+
+def test_readme_tour_runs_as_written(tmp_path, monkeypatch):
+    """Every `gcs` command of the tour exits 0 in a fresh folder holding missions/; `sitl-mock`'s
+    arguments are parsed by its own parser and the mock runs in-process on an ephemeral port (its
+    address replaces the tour's 14550); `gcs sitl` (real SITL, runs until Ctrl-C) is only parsed."""
+    import shlex
+    import shutil
+
+    from gcs.cli import build_parser, main
+    from sitl_mock import MockFleet
+    from sitl_mock.__main__ import build_parser as mock_parser
+
+    cmds = _tour_commands()
+    assert cmds[0] == ". .venv/bin/activate", cmds[0]  # the set-up's environment (not run here)
+    names = [c.split()[0] + " " + c.split()[1] for c in cmds[1:]]
+    assert names == ["gcs plan", "gcs export", "sitl-mock --sysids", "gcs upload", "gcs download", "gcs replay",
+                     "gcs sitl"], names
+    shutil.copytree(ROOT / "missions", tmp_path / "missions")
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.setenv("GCS_PROGRESS", "never")
+    fleet = None
+    try:
+        for cmd in cmds[1:]:
+            argv = shlex.split(cmd)
+            if argv[0] == "sitl-mock":
+                a = mock_parser().parse_args(argv[1:])
+                fleet = MockFleet(sysids=a.sysids, personality=a.personality, port=0, vehicle=a.vehicle)
+                fleet.__enter__()
+                mock_url = f"udpout:127.0.0.1:{a.port}"
+                continue
+            if argv[1] == "sitl":
+                build_parser().parse_args(argv[1:])
+                continue
+            if fleet is not None:
+                argv = [fleet.urls[min(fleet.urls)] if x == mock_url else x for x in argv]
+            code = main(argv[1:])
+            assert code == 0, f"README tour: {cmd!r} exited {code}"
+    finally:
+        if fleet is not None:
+            fleet.__exit__(None, None, None)
+    for f in ("plan.json", "terrain_3d.png", "top_view.png", "altitude.png", "convergence.png", "separation.png",
+              "uav1.waypoints", "uav1.plan", "plan.geojson", "track_uav1.csv", "replay_tracks.png",
+              "replay_separation.png"):
+        assert (tmp_path / "out" / "s2" / f).exists(), f"the tour names out/s2/{f} but it was not written"
+    assert sorted(p.name for p in (tmp_path / "out" / "check").iterdir()) == [
+        "uav1.waypoints", "uav2.waypoints", "uav3.waypoints"]
