@@ -23,7 +23,7 @@ from .conflicts import resolve_locally, shortfall_fn
 from .lattice import build_lattice
 from .postprocess import Ends, check_path, path_length_km, smooth_route, turn_angles_deg, vehicle_ends
 from .replan import Hold, ReplanResult, VehicleState
-from .replan_space import ThreatSpace, attach_ahead, circle_clear, prune_lattice
+from .replan_space import ThreatSpace, attach_ahead, circle_clear, cover_margin_km, prune_lattice
 from .replan_threat import flight_of, path_intrusion, timed_intrusion, timed_path, timed_separation
 from .result import VehiclePlan
 from .validity import Space
@@ -131,8 +131,12 @@ class _Job:
             raise ValueError(f"replan: UAV {sysid}'s path does not end at its goal")
         L0 = path_length_km(self.rem[sysid])
         t_late = self.t_s + self.pending[sysid][1] + 3.0 * 1000.0 * max(L0, 1.0) / v.min_speed_m_s
+        # a vehicle already nearer a threat than the margin keeps the distance it has (80 % of it)
+        now = cover_margin_km(st.position_km[None], self.threats, self.t_s, st.position_km, v.max_speed_m_s / 1000.0,
+                              t_late, 0.0)[0]
+        margin = min(self.margin, max(0.0, 0.8 * float(now)))
         sp = ThreatSpace(self.sc, self.threats, self.t_s, st.position_km, st.heading_rad, v.max_speed_m_s, t_late,
-                         self.margin, heading_rule=not e.takeoff)
+                         margin, heading_rule=not e.takeoff)
         self.spaces[sysid] = (sp, e, sub, t_late)
         return sp, e, sub
 
@@ -181,16 +185,29 @@ class _Job:
         r, lim = e.turn_radius_km, self.sc.constraints.max_turn_deg
         vs = _vspace(sp, e)
         long = max(2.0 * r, st.speed_m_s * self.lead_s / 1000.0)
+        old = self.rem[sysid]
+        if len(old) > 1:  # the leg it is flying: known free of terrain, climbing as planned
+            d = old[1] - old[0]
+            h = math.hypot(d[0], d[1])
+            u = d[:2] / max(h, 1e-12)
+            turn = math.degrees(math.acos(max(-1.0, min(1.0, u @ [math.cos(st.heading_rad), math.sin(st.heading_rad)]))))
+            for L in (long, 1.5 * r, 1.2 * r):  # longer than the turn radius (the acceptance radius)
+                f = L / max(np.linalg.norm(d), 1e-12)
+                if h > 1e-9 and f <= 1.0 and turn <= 1.0:
+                    A = old[0] + f * d
+                    sp.heading = u
+                    if vs.segments_ok(old[0][None], A[None])[0] and sp.margin_km(A[None])[0] >= -1e-6:
+                        return A, A[None]
         devs = [0.0] + [d * sgn for d in (15.0, 30.0, 45.0, 0.95 * lim) if d <= 0.95 * lim for sgn in (1, -1)]
         for dev in devs:
             ang = st.heading_rad + math.radians(dev)
             u = np.array([math.cos(ang), math.sin(ang)])
-            for L in ((long, 1.2 * r, 0.7 * r) if dev == 0 else (long, 1.5 * r)):
+            for L in ((long, 1.5 * r, 1.2 * r) if dev == 0 else (long, 1.5 * r)):
                 L = max(L, 1.05 * r * math.tan(math.radians(abs(dev)) / 2) + 0.6 * r)
-                for dz in (0.0, 0.9 * L * min(e.max_slope, 1.0)):
+                for dz in (0.0, 0.5 * L * min(e.max_slope, 1.0), 0.98 * L * min(e.max_slope, 1.0)):
                     A = st.position_km + np.array([u[0] * L, u[1] * L, dz])
                     sp.heading = u
-                    if vs.segments_ok(st.position_km[None], A[None])[0] and sp.margin_km(A[None])[0] > 0.02:
+                    if vs.segments_ok(st.position_km[None], A[None])[0] and sp.margin_km(A[None])[0] >= -1e-6:
                         return A, A[None]
         sp.heading = np.array([math.cos(st.heading_rad), math.sin(st.heading_rad)])
         return None
@@ -319,7 +336,7 @@ class _Job:
         if tv[-1] > t_late:
             return "its new path is longer than the threat cover assumed"
         for th in self.threats:
-            t = timed_intrusion(tv, pts, th, 0.5 * self.margin)
+            t = timed_intrusion(tv, pts, th, 0.5 * sp.cover_km)
             if t is not None:
                 return f"its new path meets {th.ident} at t = {t:.1f} s"
         return ""
