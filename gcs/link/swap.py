@@ -184,7 +184,7 @@ class SwapJob:
             self.upload = rep
             if rep.ok:
                 return self._set_current(self.resume_seq, "resume", now)
-            self._why = f"new mission: {rep.message}"
+            self._why = f"new mission: {_cause(rep)}"
             if rep.holds.name in ("NOT_REACHED", "PREVIOUS_KEPT", "PREVIOUS_VERIFIED"):
                 return self._finish(False, SwapAction.KEPT, f"{self._why}; it still flies its "
                                     f"old mission ({rep.holds.value}); nothing to restore", now)
@@ -205,7 +205,7 @@ class SwapJob:
                     return self._hold(f"old mission restored, but where it was is unknown "
                                       f"(no MISSION_CURRENT seen)", now)
                 return self._set_current(back, "set_back", now)
-            return self._hold(f"restoring the old mission failed ({rep.message})", now)
+            return self._hold(f"restoring the old mission failed ({_cause(rep)})", now)
         if step == "set_back":
             if rep.result.ok:
                 return self._finish(False, SwapAction.RESTORED,
@@ -273,6 +273,11 @@ class SwapJob:
                                  now - self.started_at, self.resume_seq, self.current,
                                  self.upload, self.restore, hold)
         return []
+
+
+def _cause(rep: UploadReport) -> str:
+    """The uploader's message without its own restore note (the swap restores by itself)."""
+    return rep.message.split("; not restored (")[0]
 
 
 def swap_missions(connection, swaps: Mapping[int, tuple[Mission, int]],
