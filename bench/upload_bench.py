@@ -19,7 +19,8 @@ import threading
 import time
 
 from gcs.mission.items import Mission, MissionItem
-from gcs.link.uploader import UploadSettings, compare_items, upload_missions
+from gcs.link.compare import compare_items
+from gcs.link.uploader import upload_missions
 
 from sitl_mock import MockFleet
 

@@ -33,38 +33,18 @@ blocks without a deadline.
 """
 from __future__ import annotations
 
+import contextlib
 import time
-from typing import Callable, Mapping, Sequence
+from typing import Callable, Mapping
 
 from ..mission.items import Mission
-from ..link.connection import GCS_COMPID, GCS_SYSID, MavutilLink, gcs_heartbeat, mavutil, open_connection, wait_readable
+from ..link.connection import gcs_heartbeat, mavutil, wait_readable
+from ..link.routing import open_links
 from .vehicle_run import (ControlError, FlightLog, FlightSettings, HomeMismatch, VehicleRun,  # noqa: F401
                           goal_seq, start_sequence, takeoff_seq, vehicle_kind)
 
 MAV = mavutil.mavlink
 HOME_WAIT_S = 5.0  # wall seconds to hear the other vehicles' homes once one is wrong
-
-
-def _links(connection, sysids: Sequence[int], signing_key):
-    """{sysid: MavutilLink} and the list of links opened (to close)."""
-    opened: list[MavutilLink] = []
-
-    def mk(url):
-        link = MavutilLink(open_connection(url, gcs_sysid=GCS_SYSID, gcs_compid=GCS_COMPID,
-                                           signing_key=signing_key))
-        opened.append(link)
-        return link
-
-    if isinstance(connection, (list, tuple)):
-        if len(connection) == 1:
-            link = mk(connection[0])
-            return {s: link for s in sysids}, opened
-        if len(connection) != len(sysids):
-            raise ValueError(f"{len(connection)} connections for {len(sysids)} vehicles "
-                             "(give one --connect, or one per vehicle in sysid order)")
-        return {s: mk(c) for s, c in zip(sysids, connection)}, opened
-    link = mk(connection)
-    return {s: link for s in sysids}, opened
 
 
 def discover(connection, *, timeout_s: float = 3.0, signing_key=None) -> list[int]:
@@ -74,9 +54,9 @@ def discover(connection, *, timeout_s: float = 3.0, signing_key=None) -> list[in
     last new vehicle (so a fleet is complete).  ``connection``: a URL or a list of URLs.
     """
     urls = list(connection) if isinstance(connection, (list, tuple)) else [connection]
-    links = [MavutilLink(open_connection(u, signing_key=signing_key)) for u in urls]
     found: set[int] = set()
-    try:
+    with open_links(urls, range(len(urls)), signing_key=signing_key) as by_index:
+        links = list(by_index.values())
         t0 = time.monotonic()
         t_end = t0 + timeout_s
         last_new = None
@@ -98,15 +78,13 @@ def discover(connection, *, timeout_s: float = 3.0, signing_key=None) -> list[in
             if now >= t_end or (last_new is not None and now - last_new >= 0.5):
                 return sorted(found)
             wait_readable(links, 0.05)
-    finally:
-        for lk in links:
-            lk.close()
 
 
 def fly_missions(connection, missions: Mapping[int, Mission], *, homes: Mapping | None = None,
                  settings: FlightSettings = FlightSettings(), signing_key=None,
                  sitl_hint: str | None = None, schedules: Mapping | None = None,
-                 progress: Callable[[int, FlightLog], None] | None = None) -> dict[int, FlightLog]:
+                 progress: Callable[[int, FlightLog], None] | None = None,
+                 dynamic=None) -> dict[int, FlightLog]:
     """Fly the (already uploaded) missions and record the telemetry; one :class:`FlightLog` each.
 
     ``connection``: a URL or a list of URLs (one, or one per vehicle in the order of
@@ -118,17 +96,20 @@ def fly_missions(connection, missions: Mapping[int, Mission], *, homes: Mapping 
     :class:`HomeMismatch` for a wrong home) before anything flies when a vehicle is not heard,
     never armable, or a command is refused or unanswered; a vehicle that has not arrived when
     time is up is returned with ``arrived`` False and a message naming where it was.
+    ``dynamic``: a :class:`gcs.flight.dynamic.ThreatResponder`, polled in the loop with the runs
+    and links (re-plans and swaps missions at each threat's known_s).
     """
     sysids = list(missions)
-    links, opened = _links(connection, sysids, signing_key)
-    unique = list({id(lk): lk for lk in links.values()}.values())
-    homes = homes or {}
-    schedules = schedules or {}
-    runs = {s: VehicleRun(s, missions[s], homes.get(s), settings, sitl_hint,
-                          _name(connection, sysids, s), schedules.get(s)) for s in sysids}
-    wrong: dict[int, str] = {}
-    first_wrong = None
+    stack = contextlib.ExitStack()  # closes what open_links opened, a partial open too
     try:
+        links = stack.enter_context(open_links(connection, sysids, signing_key=signing_key))
+        unique = list({id(lk): lk for lk in links.values()}.values())
+        homes = homes or {}
+        schedules = schedules or {}
+        runs = {s: VehicleRun(s, missions[s], homes.get(s), settings, sitl_hint,
+                              _name(connection, sysids, s), schedules.get(s)) for s in sysids}
+        wrong: dict[int, str] = {}
+        first_wrong = None
         next_hb = 0.0
         started = False
         while True:
@@ -160,6 +141,8 @@ def fly_missions(connection, missions: Mapping[int, Mission], *, homes: Mapping 
             if not wrong and all(r.home_ok for r in runs.values()):
                 for r in runs.values():
                     r.cleared = True
+            if dynamic is not None:
+                dynamic.poll(now, runs, links)
             if all(r.done for r in runs.values()):
                 break
             wait_readable(unique, 0.01)
@@ -167,8 +150,7 @@ def fly_missions(connection, missions: Mapping[int, Mission], *, homes: Mapping 
             r.log.finished_wall = time.monotonic()
         return {s: runs[s].log for s in sysids}
     finally:
-        for lk in opened:
-            lk.close()
+        stack.close()
 
 
 def _name(connection, sysids, sysid):

@@ -16,8 +16,8 @@ from __future__ import annotations
 import time
 from typing import Callable
 
-from .connection import GCS_COMPID, GCS_SYSID, gcs_heartbeat, mavlink2, wait_readable
-from .uploader import _Links
+from .connection import gcs_heartbeat, mavlink2, wait_readable
+from .routing import open_links
 from .vehicle_limits import OPTIONAL, OPTIONAL_GRACE_S, PARAMS, RESEND_S, Problem, VehicleInfo
 
 MAV = mavlink2
@@ -127,7 +127,6 @@ def read_vehicles(connection, sysids, *, signing_key=None, timeout_s: float = 5.
     """{sysid: VehicleInfo} of every vehicle: its HEARTBEAT type and the limit parameters of that
     type (the vehicle's own type decides what is asked) heard within ``timeout_s`` (wall s, one
     wait for all).  ``connection`` as for :func:`gcs.link.uploader.upload_missions`."""
-    links = _Links(connection, list(sysids), GCS_SYSID, GCS_COMPID, signing_key)
     states = {s: _Reader(s) for s in sysids}
 
     def on_msg(st: _Reader, msg):
@@ -141,11 +140,9 @@ def read_vehicles(connection, sysids, *, signing_key=None, timeout_s: float = 5.
         elif t == "PARAM_VALUE":
             st.on_value(msg)
 
-    try:
-        _run(links.by_sysid, states, timeout_s, clock, on_msg, lambda st: st.requests(),
+    with open_links(connection, list(sysids), signing_key=signing_key) as links:
+        _run(links, states, timeout_s, clock, on_msg, lambda st: st.requests(),
              lambda st, now: st.done(now))
-    finally:
-        links.close()
     return {s: st.info for s, st in states.items()}
 
 
@@ -190,18 +187,15 @@ def write_params(connection, sysids, infos: dict[int, VehicleInfo], writes: dict
     :data:`gcs.link.vehicle_limits.PARAMS`' first name), confirmed by the echo; ``infos`` is updated
     with the confirmed values.  Returns a problem per value not confirmed."""
     sysids = list(sysids)
-    links = _Links(connection, sysids, GCS_SYSID, GCS_COMPID, signing_key)
     states = {s: _Writer(infos[s], ch) for s, ch in writes.items()}
-    by = {s: links.by_sysid[s] for s in states}
 
     def on_msg(st: _Writer, msg):
         if msg.get_type() == "PARAM_VALUE":
             st.on_value(msg)
 
-    try:
+    with open_links(connection, sysids, signing_key=signing_key) as links:
+        by = {s: links[s] for s in states}
         _run(by, states, timeout_s, clock, on_msg, lambda st: st.messages(), lambda st, now: st.done())
-    finally:
-        links.close()
     out = []
     for s, st in states.items():
         for pid, (logical, v, _, _) in st.want.items():

@@ -14,8 +14,11 @@ import time
 from typing import Callable
 
 from .connection import GCS_COMPID, GCS_SYSID, load_signing_key, mavlink2, setup_signing_message
-from .uploader import (OperationReport, UploadResult, UploadSettings, VehicleJob, _Links, _Op,
-                       _src, run_jobs)
+from .job import VehicleJob
+from .results import OperationReport, UploadResult
+from .settings import UploadSettings
+from .transfer import Transfer, src_of
+from .uploader import run_single
 
 __all__ = ["SetupSigningOp", "setup_signing_on_vehicle", "verifies_with"]
 
@@ -32,7 +35,7 @@ def verifies_with(buf: bytes, key: bytes) -> bool:
     return bool(msgs) and bool(msgs[0].get_signed())
 
 
-class SetupSigningOp(_Op):
+class SetupSigningOp(Transfer):
     """Send SETUP_SIGNING(key) until a HEARTBEAT signed with ``key`` comes (bounded re-sends)."""
 
     name = "setup signing"
@@ -52,7 +55,7 @@ class SetupSigningOp(_Op):
         return [self._msg()]
 
     def on_message(self, msg, now):
-        if self.done or _src(msg) != (self.sysid, self.comp):
+        if self.done or src_of(msg) != (self.sysid, self.comp):
             return []
         if msg.get_type() == "SIGNATURE_REJECT":
             buf = msg.buf  # signed with the new key while we still talk with the old one
@@ -95,12 +98,7 @@ def setup_signing_on_vehicle(connection, sysid: int, new_key, *, signing_key=Non
     key = load_signing_key(new_key)
     if key is None:
         raise ValueError("no signing key to install")
-    links = _Links(connection, [sysid], gcs_sysid, gcs_compid, signing_key)
-    try:
-        job = VehicleJob(sysid, settings, kind="op", signing=signing_key is not None,
-                         op_factory=lambda j: SetupSigningOp(sysid, key, settings, j.rtt))
-        run_jobs(links.by_sysid, {sysid: job}, gcs_sysid=gcs_sysid, gcs_compid=gcs_compid,
-                 heartbeat_period_s=settings.heartbeat_period_s, clock=clock, max_seconds=60.0)
-        return job.report
-    finally:
-        links.close()
+    job = VehicleJob(sysid, settings, kind="op", signing=signing_key is not None,
+                     op_factory=lambda j: SetupSigningOp(sysid, key, settings, j.rtt))
+    return run_single(job, connection, gcs_sysid=gcs_sysid, gcs_compid=gcs_compid,
+                      signing_key=signing_key, clock=clock, max_seconds=60.0)

@@ -15,8 +15,15 @@ import pytest
 from gcs.mission.items import Mission, MissionItem
 from gcs.link.connection import mavlink2
 from gcs.link.connection import SignatureReject
-from gcs.link.uploader import (ClearOp, DownloadOp, Holds, RttEstimator, SetCurrentOp, UploadOp,
-                          UploadResult, UploadSettings, VehicleJob, compare_items, run_jobs)
+from gcs.link.compare import compare_items
+from gcs.link.download_op import DownloadOp
+from gcs.link.job import VehicleJob
+from gcs.link.results import Holds, UploadResult
+from gcs.link.routing import run_jobs
+from gcs.link.rtt import RttEstimator
+from gcs.link.settings import UploadSettings
+from gcs.link.short_ops import ClearOp, SetCurrentOp
+from gcs.link.upload_op import UploadOp
 
 S = UploadSettings()
 

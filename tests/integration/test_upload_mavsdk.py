@@ -11,8 +11,9 @@ import pytest
 pytest.importorskip("mavsdk")
 
 from gcs.mission.items import Mission, MissionItem  # noqa: E402
-from gcs.link.uploader import (UploadResult, UploadSettings, compare_items,  # noqa: E402
-                          download_mission, set_current_item, upload_missions)
+from gcs.link.compare import compare_items  # noqa: E402
+from gcs.link.uploader import (UploadResult, UploadSettings,  # noqa: E402
+                               download_mission, set_current_item, upload_missions)
 
 from upload_helpers import LossyProxy, free_udp_port, mavsdk_vehicles, wait_for  # noqa: E402
 

@@ -7,7 +7,8 @@ import math
 import pytest
 
 from gcs.mission.items import Mission, MissionItem
-from gcs.link.uploader import Holds, UploadResult, UploadSettings, compare_items, upload_missions
+from gcs.link.compare import compare_items
+from gcs.link.uploader import Holds, UploadResult, UploadSettings, upload_missions
 
 from firmware_oracle import ardupilot_diffs
 

@@ -1,0 +1,203 @@
+"""Upload one mission to one vehicle (MISSION_COUNT, an item per request, the final ACK).
+
+Pure: fed messages and times (seconds of an injected clock), returns the messages to send.
+"""
+from __future__ import annotations
+
+from dataclasses import replace
+from typing import Callable, Sequence
+
+from ..mission.items import MissionItem
+from .connection import mavlink2
+from .results import UploadResult, result_from_ack
+from .settings import UploadSettings
+from .transfer import Transfer, opaque_id_of, to_us
+
+__all__ = ["UploadOp"]
+
+
+class UploadOp(Transfer):
+    """Upload ``items`` (seq 0..n-1) to one vehicle.
+
+    Accepted only with MISSION_ACK ACCEPTED after every seq was requested.  Every request
+    (MISSION_REQUEST or MISSION_REQUEST_INT, duplicates included) is answered with
+    MISSION_ITEM_INT; MISSION_COUNT is re-sent while no request comes; the last item is re-sent
+    after a stall; NO_SPACE before any request is retried for ``no_space_retry_s`` when the
+    vehicle may still be booting (``boot_retry``); INVALID_SEQUENCE is not terminal on
+    ArduPilot (``ardupilot``).
+    """
+
+    name = "upload"
+
+    def __init__(self, sysid, items: Sequence[MissionItem], settings: UploadSettings,
+                 rtt=None, mission_type: int = 0, boot_retry: bool = False,
+                 ardupilot: bool = False, progress: Callable[[int, int], None] | None = None):
+        super().__init__(sysid, settings, rtt, mission_type)
+        self.items = tuple(it if it.seq == i and it.mission_type == mission_type
+                           else replace(it, seq=i, mission_type=mission_type)
+                           for i, it in enumerate(items))
+        self.boot_retry = boot_retry
+        self.ardupilot = ardupilot
+        self.progress = progress
+        self.requested: set[int] = set()
+        self.highest = -1
+        self.last_sent: int | None = None
+        self.state = "idle"
+        self.opaque_id = 0
+        self.premature_ack = False
+        self.no_space_since: float | None = None
+        self.no_space_definitive = False
+
+    @property
+    def count(self) -> int:
+        return len(self.items)
+
+    def _count_msg(self):
+        return mavlink2.MAVLink_mission_count_message(self.sysid, self.comp, self.count,
+                                                      self.mission_type)
+
+    def item_msg(self, seq: int):
+        """MISSION_ITEM_INT for ``seq`` (also answers a stray request after this transfer)."""
+        it = self.items[seq]
+        return mavlink2.MAVLink_mission_item_int_message(
+            self.sysid, self.comp, it.seq, it.frame, it.command, it.current, it.autocontinue,
+            it.param1, it.param2, it.param3, it.param4, it.x, it.y, it.z, it.mission_type)
+
+    def start(self, now):
+        self.state = "count"
+        self._progress_at = now
+        self._arm(now, fresh=True)
+        return [self._count_msg()]
+
+    def on_message(self, msg, now):
+        if self.done or self.state == "idle" or not self._mine(msg):
+            return []
+        kind = msg.get_type()
+        if kind in ("MISSION_REQUEST_INT", "MISSION_REQUEST"):
+            return self._on_request(msg, now) if to_us(msg) else []
+        if kind == "MISSION_ACK":
+            return self._on_ack(msg, now) if to_us(msg) else []
+        if kind == "STATUSTEXT":
+            self._on_statustext(msg)
+        return []
+
+    def _on_request(self, msg, now) -> list:
+        seq = int(msg.seq)
+        if seq >= self.count:
+            return self._finish(UploadResult.PROTOCOL_ERROR,
+                                f"vehicle requested seq {seq} of a {self.count}-item mission")
+        if seq not in self.requested and seq > self.highest:
+            if seq == self.highest + 1:
+                # Samples the RTT if the last item went out once; the first request may
+                # come on the vehicle's retry timer (ours or its request lost): a bound.
+                self._progress(now, upper_bound=self.highest < 0)
+            else:
+                self._consecutive, self._progress_at = 0, now
+            self.highest = seq
+            self.last_sent = seq
+            self._arm(now, fresh=True)
+            if self.progress:
+                self.progress(seq, self.count)
+        elif seq == self.highest:
+            # A duplicate: answer it, keep the stall timer as it is.  The vehicle re-requested
+            # on its own timer, so the reply to this answer is no clean RTT sample (Karn's
+            # rule for the vehicle's retransmissions).
+            self._sent_at, self._sent_fresh = now, False
+        self.requested.add(seq)
+        self.state = "items"
+        return [self.item_msg(seq)]
+
+    def _on_ack(self, msg, now) -> list:
+        ack = int(msg.type)
+        if ack == mavlink2.MAV_MISSION_ACCEPTED:
+            if len(self.requested) == self.count:
+                self.opaque_id = opaque_id_of(msg)
+                if self.progress:
+                    self.progress(self.count, self.count)
+                return self._finish(UploadResult.ACCEPTED, f"{self.count} items accepted")
+            # An ACCEPTED before every item was asked for: stale (a duplicate from an
+            # earlier transfer) or a broken vehicle.  Never success; keep going.
+            self.premature_ack = True
+            return []
+        res = result_from_ack(ack)
+        if res is UploadResult.INVALID_SEQUENCE and self.ardupilot:
+            return []  # ArduPilot: not terminal, it will re-request
+        if (res is UploadResult.NO_SPACE and not self.requested and self.boot_retry
+                and not self.no_space_definitive):
+            if self.no_space_since is None:
+                self.no_space_since = now
+            if now - self.no_space_since < self.s.no_space_retry_s:
+                self.state = "no_space_wait"
+                self.deadline = now + self.s.no_space_backoff_s
+                return []
+        return self._finish(res, f"vehicle answered {res.value} (MAV_MISSION_RESULT {ack})")
+
+    def _on_statustext(self, msg) -> None:
+        text = msg.text if isinstance(msg.text, str) else bytes(msg.text).decode("ascii",
+                                                                                  "replace")
+        if text.startswith("Only ") and "items are supported" in text:
+            try:
+                n = int(text.split()[1])
+            except ValueError:
+                return
+            if n > 0:  # a real capacity, not a vehicle still booting
+                self.no_space_definitive = True
+                self.message = text
+
+    def poll(self, now):
+        if self.done or now < self.deadline:
+            return []
+        if self.state == "no_space_wait":
+            self.retries += 1
+            self.state = "count"
+            self._progress_at = now
+            self._arm(now, fresh=False)
+            return [self._count_msg()]
+        ended = self._give_up(now)
+        if ended is not None:
+            return ended
+        self._retry(now)
+        self._arm(now, fresh=False)
+        if self.state == "count" or self.last_sent is None:
+            return [self._count_msg()]
+        return self._resend(now)
+
+    def _stalled(self) -> list:
+        if self.premature_ack:
+            return self._finish(UploadResult.PROTOCOL_ERROR,
+                                "vehicle sent ACCEPTED before requesting every item")
+        return self._finish(UploadResult.TIMEOUT,
+                            f"stalled after {len(self.requested)}/{self.count} items "
+                            f"({self._consecutive} re-sends)")
+
+    def _give_up(self, now) -> list | None:
+        """The end of this attempt when its re-sends are spent (a list), else None."""
+        items = self.state == "items"
+        if (items and len(self.requested) == self.count
+                and self._consecutive >= self.s.final_resends and not self.premature_ack):
+            # Every item was taken and the last one re-sent unanswered: the final ACK was
+            # lost and this vehicle does not repeat it (MAVSDK).
+            return self._finish(UploadResult.TIMEOUT,
+                                f"stalled after {self.count}/{self.count} items: no final "
+                                f"MISSION_ACK after {self._consecutive} re-sends of the last")
+        if (items and self.last_sent is not None and self.last_sent < self.count - 1
+                and self._consecutive >= self.s.fast_resends + self.s.slow_resends):
+            # Neither our copies nor the vehicle's own timer moved it on: it has most likely
+            # forgotten the transfer (rebooted, cancelled).  A new attempt is faster.
+            return self._stalled()
+        if self._retry_allowed(now):
+            return None
+        if self.state == "count" and not self.premature_ack:
+            return self._finish(UploadResult.TIMEOUT,
+                                f"no MISSION_REQUEST after {self._consecutive + 1} "
+                                f"MISSION_COUNT")
+        return self._stalled()
+
+    def _resend(self, now) -> list:
+        if self.last_sent < self.count - 1 and self._consecutive >= self.s.fast_resends:
+            # Still no request for the next item: more likely that request was lost than
+            # our copies.  A vehicle that drops the duplicate and restarts its own re-request
+            # timer on every item it receives (MAVSDK: 0.5 s) would never re-request while
+            # we keep re-sending quickly, so give it room (its timer plus a reply).
+            self.deadline = max(self.deadline, now + self.s.slow_resend_s)
+        return [self.item_msg(self.last_sent)]
