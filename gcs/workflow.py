@@ -253,18 +253,20 @@ _NET = ("udp", "udpin", "udpout", "udpbcast", "tcp", "tcpin")
 def check_url(url: str) -> str:
     """A pymavlink connection string checked for shape: ``udpout:HOST:PORT`` (udp, udpin,
     udpbcast, tcp, tcpin alike) or a serial device ``/dev/ttyUSB0[,BAUD]`` / ``COM3[,BAUD]``."""
+    shown = url if url.isprintable() else repr(url)  # one line whatever the string holds
     proto, sep, rest = url.partition(":")
     if sep and proto.lower() in _NET:
         host, sep2, port = rest.rpartition(":")
-        if not sep2 or not port.isdigit() or not 0 < int(port) < 65536:
-            raise InputError(f"--connect {url}: expected {proto}:HOST:PORT with a port 1-65535, "
+        # ASCII digits only: str.isdigit() takes other scripts' digits, which sockets do not
+        if not sep2 or not host.strip() or not re.fullmatch(r"[0-9]{1,5}", port) or not 0 < int(port) < 65536:
+            raise InputError(f"--connect {shown}: expected {proto}:HOST:PORT with a host and a port 1-65535, "
                              "e.g. udpout:127.0.0.1:14550")
         return url
-    dev, _, baud = url.partition(",")
-    if baud and not baud.isdigit():
-        raise InputError(f"--connect {url}: baud rate {baud!r} is not a number (e.g. /dev/ttyUSB0,57600)")
+    dev, comma, baud = url.partition(",")
+    if comma and not (re.fullmatch(r"[0-9]{1,8}", baud) and int(baud) > 0):
+        raise InputError(f"--connect {shown}: baud rate {baud!r} is not a positive number (e.g. /dev/ttyUSB0,57600)")
     if not dev or (":" in dev and not re.match(r"^[A-Za-z]:\\", dev)):
-        raise InputError(f"--connect {url}: not a connection string (udpout:HOST:PORT, tcp:HOST:PORT, "
+        raise InputError(f"--connect {shown}: not a connection string (udpout:HOST:PORT, tcp:HOST:PORT, "
                          "or a serial device such as /dev/ttyUSB0,57600)")
     return url
 

@@ -71,7 +71,14 @@ def load_signing_key(key: bytes | str | os.PathLike | None) -> bytes | None:
         data = path.read_bytes()
         if len(data) == SIGNING_KEY_BYTES:
             return data
-        return load_signing_key(data.decode("ascii", errors="replace").strip())
+        text = data.decode("ascii", errors="replace").strip()
+        if len(text) == 2 * SIGNING_KEY_BYTES:  # the hex text itself: a file naming a file is not followed
+            try:
+                return bytes.fromhex(text)
+            except ValueError:
+                pass
+        raise ValueError(f"signing key file {path}: must hold {SIGNING_KEY_BYTES} raw bytes or "
+                         f"{2 * SIGNING_KEY_BYTES} hex digits, got {len(data)} bytes")
     raise ValueError(
         f"signing key must be {SIGNING_KEY_BYTES} bytes as {2 * SIGNING_KEY_BYTES} hex digits "
         f"or a file holding them; got {stripped[:16]!r}..."
