@@ -36,6 +36,7 @@ SIZE_TOP = (9.5, 8.0)
 SIZE_WIDE = (12.0, 6.0)
 
 _PALETTE = plt.get_cmap("tab10").colors
+LEGEND_OUTSIDE = dict(loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0, fontsize=9)
 # matplotlib's "terrain" map without its sea-blue lower quarter: height 0 is green lowland
 TERRAIN_CMAP = matplotlib.colors.LinearSegmentedColormap.from_list(
     "land", plt.get_cmap("terrain")(np.linspace(0.25, 1.0, 256))
@@ -131,14 +132,24 @@ def fig_terrain_3d(scenario, plan, *, elev: float = 32.0, azim: float = -125.0, 
             nf.x_km + nf.radius_km * np.cos(TH), nf.y_km + nf.radius_km * np.sin(TH), HZ,
             color="red", alpha=0.25, linewidth=0, zorder=2,
         )
+    dx = scenario.airspace.x_km[1] - scenario.airspace.x_km[0]
+    dy = scenario.airspace.y_km[1] - scenario.airspace.y_km[0]
+    aspect = (dx, dy, 0.35 * max(dx, dy))
+    eye = view_direction_km(elev, azim, aspect, (dx, dy, zmax))
     for v in plan.vehicles:
         p = np.asarray(v.path_km)
         c = colors[v.sysid]
         r, g = resample_path(p, 0.1)
-        ax.plot(g[:, 0], g[:, 1], scenario.terrain.height_km(g[:, 0], g[:, 1]), color=c, lw=1.2, ls=":",
-                alpha=0.9, zorder=3)
-        ax.plot(p[:, 0], p[:, 1], p[:, 2], color="white", lw=4.5, zorder=4, solid_capstyle="round")
-        ax.plot(p[:, 0], p[:, 1], p[:, 2], color=c, lw=2.5, zorder=5, label=f"{_label(plan, v.sysid)}: {v.length_km:.2f} km")
+        g[:, 2] = scenario.terrain.height_km(g[:, 0], g[:, 1])
+        for run, hidden in _runs(g, hidden_by_cylinders(g, scenario.no_fly, eye)):
+            ax.plot(run[:, 0], run[:, 1], run[:, 2], color=c, lw=1.2, ls=":", alpha=0.9, zorder=1.6 if hidden else 3)
+        _, q = resample_path(p, 0.05)
+        for k, (run, hidden) in enumerate(_runs(q, hidden_by_cylinders(q, scenario.no_fly, eye))):
+            # behind a cylinder: under its translucent wall (zorder 2), else in front of it
+            z0 = 1.7 if hidden else 4
+            ax.plot(run[:, 0], run[:, 1], run[:, 2], color="white", lw=4.5, zorder=z0, solid_capstyle="round")
+            ax.plot(run[:, 0], run[:, 1], run[:, 2], color=c, lw=2.5, zorder=z0 + 0.1 if hidden else 5,
+                    label=f"{_label(plan, v.sysid)}: {v.length_km:.2f} km" if k == 0 else None)
         ax.scatter(*p[0], s=60, marker="o", color=c, edgecolor="black", zorder=6, depthshade=False)
         ax.scatter(*p[-1], s=180, marker="*", color=c, edgecolor="black", zorder=6, depthshade=False)
         ax.text(p[0, 0], p[0, 1], p[0, 2] + 0.08 * zmax, f" {v.sysid}", color="black", fontsize=10,
@@ -149,9 +160,7 @@ def fig_terrain_3d(scenario, plan, *, elev: float = 32.0, azim: float = -125.0, 
     ax.set_xlabel("x, east (km)")
     ax.set_ylabel("y, north (km)")
     ax.set_zlabel("altitude above datum (km)")
-    dx = scenario.airspace.x_km[1] - scenario.airspace.x_km[0]
-    dy = scenario.airspace.y_km[1] - scenario.airspace.y_km[0]
-    ax.set_box_aspect((dx, dy, 0.35 * max(dx, dy)))
+    ax.set_box_aspect(aspect)
     ax.view_init(elev=elev, azim=azim)
     cb = fig.colorbar(surf, ax=ax, shrink=0.55, pad=0.02)
     cb.set_label("terrain height (km above datum)")
@@ -160,6 +169,48 @@ def fig_terrain_3d(scenario, plan, *, elev: float = 32.0, azim: float = -125.0, 
         Line2D([], [], color="gray", ls=":", lw=1.2, label="ground track (on the terrain)")], loc="upper left", fontsize=9)
     ax.set_title(title or _plan_title(plan, "paths over the terrain"))
     return fig
+
+
+def view_direction_km(elev: float, azim: float, box_aspect, ranges_km) -> np.ndarray:
+    """Unit vector (data km) from the scene toward the viewer of a 3-D axes at ``elev`` / ``azim``
+    (deg, matplotlib's view_init), whose box has ``box_aspect`` for data ``ranges_km``."""
+    e, a = math.radians(elev), math.radians(azim)
+    d_box = np.array([math.cos(e) * math.cos(a), math.cos(e) * math.sin(a), math.sin(e)])
+    d = d_box * np.asarray(ranges_km, float) / np.asarray(box_aspect, float)
+    return d / np.linalg.norm(d)
+
+
+def hidden_by_cylinders(pts, cylinders, eye) -> np.ndarray:
+    """For points (N, 3) km: True where the line of sight toward the viewer (direction ``eye``)
+    passes through a no-fly cylinder (ground to ``top_km``), i.e. the point is behind it.
+
+    Per cylinder, the sight line p + t e (t > 0) is inside the disk for t in [t1, t2] (roots of
+    |p_xy + t e_xy - c|^2 = r^2); its height z + t e_z over that interval must meet [0, top]."""
+    pts = np.asarray(pts, float)
+    out = np.zeros(len(pts), bool)
+    exy = np.asarray(eye[:2], float)
+    a = float(exy @ exy)
+    if a < 1e-12:
+        return out  # looking straight down: nothing is behind a wall
+    for nf in cylinders:
+        rel = pts[:, :2] - (nf.x_km, nf.y_km)
+        b = 2.0 * rel @ exy
+        c = np.einsum("ij,ij->i", rel, rel) - nf.radius_km ** 2
+        disc = b * b - 4 * a * c
+        ok = disc > 0
+        sq = np.sqrt(np.where(ok, disc, 0.0))
+        t1, t2 = np.maximum((-b - sq) / (2 * a), 0.0), (-b + sq) / (2 * a)
+        z1, z2 = pts[:, 2] + t1 * eye[2], pts[:, 2] + t2 * eye[2]
+        out |= ok & (t2 > 0) & (np.minimum(z1, z2) <= nf.top_km) & (np.maximum(z1, z2) >= 0.0) & (c > 0)
+    return out
+
+
+def _runs(pts, flags):
+    """Consecutive pieces of a polyline with one flag each: [(points, flag)], neighbours sharing
+    their boundary point so the pieces join."""
+    cut = np.nonzero(np.diff(flags.astype(int)))[0] + 1
+    bounds = np.concatenate([[0], cut, [len(pts)]])
+    return [(pts[max(i - 1, 0):j], bool(flags[i])) for i, j in zip(bounds[:-1], bounds[1:])]
 
 
 def plot_terrain_3d(scenario, plan, path, **kw) -> str:
@@ -188,8 +239,10 @@ def _draw_top(ax, scenario, *, filled: bool = True, levels: int = 10):
     ax.clabel(cs, cs.levels[1::2] if len(cs.levels) > 6 else cs.levels, fmt=lambda h: f"{h:g} km",
               fontsize=7, inline=True)
     for i, nf in enumerate(scenario.no_fly):
-        ax.add_patch(Circle((nf.x_km, nf.y_km), nf.radius_km, facecolor=(1, 0, 0, 0.15), edgecolor="red",
-                            hatch="//", lw=1.5, label="no-fly zone" if i == 0 else None, zorder=3))
+        # fill under the paths, outline over them: a path passing the edge shows the edge on top
+        ax.add_patch(Circle((nf.x_km, nf.y_km), nf.radius_km, facecolor=(1, 0, 0, 0.15), edgecolor=(1, 0, 0, 0.5),
+                            hatch="//", lw=0.0, label="no-fly zone" if i == 0 else None, zorder=3))
+        ax.add_patch(Circle((nf.x_km, nf.y_km), nf.radius_km, fill=False, edgecolor="red", lw=1.5, zorder=5.5))
         ax.annotate(f"no-fly\nto {nf.top_km:.2f} km", (nf.x_km, nf.y_km), ha="center", va="center",
                     fontsize=7, color="darkred", zorder=4)
     ax.set_xlim(*scenario.airspace.x_km)
@@ -199,6 +252,15 @@ def _draw_top(ax, scenario, *, filled: bool = True, levels: int = 10):
     ax.set_ylabel("y, north (km)")
     ax.grid(True, alpha=0.25)
     return cf
+
+
+def over_cylinders(pts, cylinders, margin_km: float = 0.05) -> np.ndarray:
+    """True for points (N, 3) km above a no-fly cylinder's top within ``margin_km`` of its disk."""
+    pts = np.asarray(pts, float)
+    out = np.zeros(len(pts), bool)
+    for nf in cylinders:
+        out |= (np.hypot(pts[:, 0] - nf.x_km, pts[:, 1] - nf.y_km) <= nf.radius_km + margin_km) & (pts[:, 2] > nf.top_km)
+    return out
 
 
 def _draw_start_goal(ax, p, c):
@@ -220,6 +282,11 @@ def fig_top_view(scenario, plan, *, title: str | None = None):
         ax.plot(p[:, 0], p[:, 1], color="white", lw=4, zorder=4)
         ax.plot(p[:, 0], p[:, 1], color=c, lw=2.2, marker=".", ms=5, zorder=5,
                 label=f"{_label(plan, v.sysid)}: {v.length_km:.2f} km, {v.speed_m_s:.1f} m/s")
+        _, q = resample_path(p, 0.02)
+        for run, over in _runs(q, over_cylinders(q, scenario.no_fly)):
+            if over:  # above a zone's top: drawn over its outline too
+                ax.plot(run[:, 0], run[:, 1], color="white", lw=4, zorder=5.6)
+                ax.plot(run[:, 0], run[:, 1], color=c, lw=2.2, zorder=5.7)
         _draw_start_goal(ax, p, c)
         ax.annotate(f"{v.sysid}", p[0, :2], xytext=(6, 4), textcoords="offset points", fontsize=10,
                     fontweight="bold", zorder=7)
@@ -341,7 +408,7 @@ def fig_convergence(plan, *, title: str | None = None, bounds_km: Mapping[int, f
     ax.set_ylabel("best route cost so far (km)")
     ax.grid(True, alpha=0.3)
     ax.xaxis.get_major_locator().set_params(integer=True)
-    ax.legend(loc="upper right", fontsize=9)
+    ax.legend(**LEGEND_OUTSIDE)  # beside the axes: it never hides a curve
     ax.set_title(title or _plan_title(plan, "convergence per colony"))
     return fig
 
@@ -377,7 +444,7 @@ def fig_convergence_comparison(results: Mapping[str, object] | Sequence, *, titl
     ax.set_ylabel("best route cost so far (km)")
     ax.grid(True, alpha=0.3)
     ax.xaxis.get_major_locator().set_params(integer=True)
-    ax.legend(loc="upper right", fontsize=9)
+    ax.legend(**LEGEND_OUTSIDE)
     ax.set_title(title or "convergence: " + " vs ".join(results))
     return fig
 

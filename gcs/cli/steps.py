@@ -15,10 +15,10 @@ def _plan_step(out: _Out, scenario):
     last = [0]
 
     def cb(it, best):
-        n = int(it) - last[0]
-        if n > 0:
-            bar.update(n)
-            last[0] = int(it)
+        done = int(it) + 1  # planner.plan passes the 0-based index of the iteration just finished
+        if done > last[0]:
+            bar.update(done - last[0])
+            last[0] = done
         bar.set_postfix_str(" ".join(f"{k}:{v:.2f}km" for k, v in best.items() if math.isfinite(v)), refresh=False)
 
     try:

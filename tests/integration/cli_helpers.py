@@ -84,8 +84,8 @@ def small_plan_dir(folder: Path) -> Path:
     """A small scenario and a hand-made plan of it (straight, gently climbing paths 2 km apart, over
     a 250 m hill under UAV 3), saved with ``gcs.workflow.save_plan`` and exported as .waypoints.
 
-    Hand-made so the replay tests test the replay, not the planner of the day: takeoff to 0.1 km,
-    a 2.5 % climb to 0.45 km by x = 3 km (over the hill, 0.45 - 0.25 = 200 m above its top), level
+    Hand-made so the replay tests test the replay, not the planner of the day: takeoff to 0.105 km
+    (5 m above the clearance at the hill's foot, so the plan.json re-check passes it), a 2.5 % climb to 0.45 km by x = 3 km (over the hill, 0.45 - 0.25 = 200 m above its top), level
     to the goal.  Flights take about 270 s of vehicle time.
     """
     import numpy as np
@@ -104,7 +104,7 @@ def small_plan_dir(folder: Path) -> Path:
     paths = []
     for v in scenario.vehicles:
         y = v.start_km[1]
-        p = np.array([[0.5, y, 0.0], [0.5, y, 0.1], [1.75, y, 0.275], [3.0, y, 0.45], [4.25, y, 0.45],
+        p = np.array([[0.5, y, 0.0], [0.5, y, 0.105], [1.75, y, 0.275], [3.0, y, 0.45], [4.25, y, 0.45],
                       [5.5, y, 0.45]])
         paths.append(p)
         lengths.append(float(np.sum(np.linalg.norm(np.diff(p, axis=0), axis=1))))

@@ -90,20 +90,24 @@ def test_replay_under_terrain_fails_with_numbers(planned_dir, tmp_path, capsys):
 
 
 def test_replay_separation_broken_fails(planned_dir, tmp_path, capsys):
-    """A plan edited so UAV 1 and UAV 2 cross in an X at the same time and height: the mission builder
-    does not judge separation (it is the plan's and the replay's job), the replay catches it."""
+    """Missions edited so UAV 1 and UAV 2 meet half-way (a flat V each, touching at its apex at
+    the same time and height, each still ending at its own goal), beside the
+    folder's unedited plan.json (``gcs export`` refuses such a plan.json: gcs.plan_checks): the
+    mission builder does not judge separation, the replay of the flown tracks catches it."""
+    from planner import PlanResult
+
+    from gcs.workflow import export
+
     doc = json.loads((planned_dir / "plan.json").read_text())
     v1, v2 = doc["vehicles"][0]["path_km"], doc["vehicles"][1]["path_km"]
     y1, y2 = v1[0][1], v2[0][1]
     for path, a, b in ((v1, y1, y2), (v2, y2, y1)):
         for i, p in enumerate(path[2:], start=2):
             f = (p[0] - path[1][0]) / (path[-1][0] - path[1][0])
-            p[1] = a + f * (b - a)
-    d = tmp_path / "d"
-    d.mkdir()
-    (d / "plan.json").write_text(json.dumps(doc))
-    code, out, err = run(capsys, "export", d / "plan.json", "--format", "waypoints", "--out", d)
-    assert code == 0, err
+            p[1] = a + (1.0 - abs(2.0 * f - 1.0)) * 0.5 * (b - a)
+    d = _copy(planned_dir, tmp_path / "d")
+    scenario, _, _ = load_inputs(d)
+    export(PlanResult.from_dict(doc), scenario, d, ("waypoints",))  # the meeting missions
     code, doc, err = run_json(capsys, "replay", d, "--sitl", "--speedup", SPEEDUP)
     assert code == 1
     line = error_line(err)
@@ -116,7 +120,7 @@ def test_replay_separation_broken_fails(planned_dir, tmp_path, capsys):
     assert checks["terrain_clearance"]["ok"] and checks["z_max"]["ok"]
     # the edited paths are longer than the plan's speeds were chosen for: the schedule keeping
     # (gcs.flight.schedule) speeds UAVs 1 and 2 up in flight, so they still arrive with UAV 3
-    assert checks["arrival_spread"]["ok"]
+    assert checks["arrival_spread"]["ok"], checks["arrival_spread"]["detail"]
     assert doc["replay"]["speed_commands"]["1"] and doc["replay"]["speed_commands"]["2"]
 
 
