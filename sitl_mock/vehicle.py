@@ -407,8 +407,9 @@ class MockVehicle(TelemetryMixin, ArduPilotMixin):
                 self.mission.current_seq = self.flight.seq
                 return
             new = list(self.mission.flown())
-            if new and self.flight.seq < len(new):
+            if new and self.flight.seq < len(new):  # PX4 (not measured): flies on at its seq
                 self.flight.items = self._flown_items = new
+                self.mission.current_seq = self.flight.seq
 
     def _on_set_current(self, seq: int) -> None:
         if self.flight.active and self.mode == "AUTO":

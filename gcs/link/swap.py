@@ -34,6 +34,7 @@ from .job import VehicleJob
 from .results import UploadReport, UploadResult
 from .routing import open_links, run_jobs
 from .settings import UploadSettings
+from .short_ops import SetCurrentOp
 from .transfer import Transfer, src_of
 
 __all__ = ["SwapAction", "SwapReport", "SwapJob", "CommandOp", "swap_missions"]
@@ -175,7 +176,8 @@ class SwapJob:
         if not self.sub.done:
             self.deadline = self.sub.deadline
             return []
-        return self._next(self.sub.report, now)
+        # a VehicleJob's report, or a bare transfer (same result / message)
+        return self._next(getattr(self.sub, "report", None) or self.sub, now)
 
     # -- the chain ------------------------------------------------------------------------
     def _next(self, rep, now: float) -> list:
@@ -225,8 +227,9 @@ class SwapJob:
         return self._finish(False, SwapAction.UNKNOWN, f"internal: step {step}", now)
 
     def _set_current(self, seq: int, step: str, now: float) -> list:
-        job = VehicleJob(self.sysid, self.s, kind="set_current", seq=seq, signing=self.signing)
-        return self._run(job, step, now)
+        # the vehicle answered a moment ago: no discovery again, the upload's RTT estimate
+        rtt = getattr(self.sub, "rtt", None)
+        return self._run(SetCurrentOp(self.sysid, seq, self.s, rtt), step, now)
 
     def _restore(self, now: float) -> list:
         if self.old is None:
