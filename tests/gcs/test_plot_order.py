@@ -1,0 +1,107 @@
+"""Plan pictures read right: legends beside the curves, no-fly cylinders drawn in depth order with
+the paths (3-D: behind the wall what is behind it; top view: the outline over paths below the top).
+
+Which piece is behind a cylinder is decided here from the geometry of the test's own paths (a
+path on the far side of the cylinder from the viewer, one on the near side), not by the code that
+draws them."""
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+from matplotlib.colors import to_rgba
+from mpl_toolkits.mplot3d.art3d import Line3D, Poly3DCollection
+
+from planner import NoFly, PlanResult, VehiclePlan, load_scenario
+
+from gcs import plots
+
+SCENARIO2 = Path(__file__).resolve().parents[2] / "missions" / "paper_scenario2.toml"
+CYL = NoFly(x_km=10.0, y_km=10.0, radius_km=1.5, top_km=1.8)
+
+
+@pytest.fixture(scope="module")
+def scenario():
+    return load_scenario(SCENARIO2).replace(no_fly=(CYL,))
+
+
+def _plan(scenario, paths: dict[int, np.ndarray], history=None) -> PlanResult:
+    vps = []
+    for s, p in paths.items():
+        L = float(np.linalg.norm(np.diff(p, axis=0), axis=1).sum())
+        vps.append(VehiclePlan(s, p, L, L, 20.0, 50.0 * L))
+    return PlanResult(scenario.name, "mmaco-de", True, "hand-built", tuple(vps), 1, 1.0, 0.5, 0.0,
+                      history or {s: [30.0, 29.0] for s in paths}, 2, 0.1)
+
+
+def _diagonal(c: float, z: float) -> np.ndarray:
+    """The straight path x + y = c from (c - 14, 14) to (14, c - 14) at height z km."""
+    return np.array([[c - 14.0, 14.0, z], [14.0, c - 14.0, z]])
+
+
+def test_convergence_legends_do_not_cover_the_axes(scenario):
+    hist = {1: list(np.linspace(40, 30, 25)), 2: list(np.linspace(35, 26, 25)), 3: list(np.linspace(30, 22, 25))}
+    plan = _plan(scenario, {s: _diagonal(20.0 + 4 * s, 1.0) for s in hist}, history=hist)
+    for fig in (plots.fig_convergence(plan), plots.fig_convergence_comparison({"A": plan, "B": plan})):
+        fig.canvas.draw()
+        ax = fig.axes[0]
+        box, leg = ax.get_window_extent(), ax.get_legend().get_window_extent()
+        assert leg.x0 >= box.x1, (leg, box)  # entirely to the right of the plotting area
+        assert leg.x1 <= fig.bbox.x1 + 1  # and still inside the picture
+
+
+def _lines_of(ax, color):
+    return [ln for ln in ax.get_lines() if isinstance(ln, Line3D) and to_rgba(ln.get_color()) == to_rgba(color)
+            and ln.get_linestyle() == "-"]
+
+
+def test_3d_path_behind_a_cylinder_is_under_its_wall(scenario):
+    """Default view (azim -125 deg: the viewer is south-west): UAV 1 flies the far, north-east side
+    of the cylinder at 0.5 km, UAV 2 the near, south-west side."""
+    plan = _plan(scenario, {1: _diagonal(24.0, 0.5), 2: _diagonal(16.0, 0.5)})
+    fig = plots.fig_terrain_3d(scenario, plan)
+    ax = fig.axes[0]
+    walls = [c for c in ax.collections if isinstance(c, Poly3DCollection) and c.zorder > 1]
+    assert walls, "the cylinder is drawn"
+    wall_z = max(c.zorder for c in walls)
+    colors = plots.vehicle_colors(plan)
+
+    def pieces(sysid):
+        out = []
+        for ln in _lines_of(ax, colors[sysid]):
+            x, y, z = ln.get_data_3d()
+            out.append((ln.zorder, np.column_stack([x, y, z])))
+        return out
+
+    # UAV 1: the point straight behind the cylinder's centre (12, 12) is under the wall; its ends,
+    # whose lines of sight miss the cylinder, are in front of it
+    far = pieces(1)
+    behind = [z for z, p in far if np.min(np.hypot(p[:, 0] - 12.0, p[:, 1] - 12.0)) < 0.05]
+    assert behind and max(behind) < wall_z
+    ends = [z for z, p in far if np.min(np.hypot(p[:, 0] - 10.0, p[:, 1] - 14.0)) < 0.05]
+    assert ends and min(ends) > wall_z
+    near = pieces(2)
+    assert near and min(z for z, _ in near) > wall_z  # all in front
+    plots.plt.close(fig)
+
+
+def test_top_view_zone_outline_over_paths_below_its_top(scenario):
+    """UAV 1 grazes the zone below its top: the outline is drawn over it; UAV 2 crosses above the
+    top (1.9 > 1.8 km): its piece over the zone is drawn over the outline."""
+    graze = _diagonal(20.0 + 1.5 * math.sqrt(2) + 0.01, 0.5)  # 7 m outside the circle
+    over = np.array([[10.0, 6.0, 1.9], [10.0, 14.0, 1.9]])
+    plan = _plan(scenario, {1: graze, 2: over})
+    fig = plots.fig_top_view(scenario, plan)
+    ax = fig.axes[0]
+    outline = [p for p in ax.patches if not p.get_fill()]
+    assert len(outline) == 1
+    oz = outline[0].zorder
+    colors = plots.vehicle_colors(plan)
+    mine = lambda s: [ln for ln in ax.get_lines() if to_rgba(ln.get_color()) == to_rgba(colors[s])  # noqa: E731
+                      and ln.get_linestyle() == "-" and len(ln.get_xdata()) > 1]  # path lines, not markers
+    assert max(ln.zorder for ln in mine(1)) < oz
+    inside = [ln for ln in mine(2) if np.max(np.abs(np.asarray(ln.get_ydata()) - 10.0)) <= CYL.radius_km + 0.1]
+    assert inside and min(ln.zorder for ln in inside) > oz
+    plots.plt.close(fig)
