@@ -61,7 +61,8 @@ class ArduPilotMixin:
         self.tx.signing.secret_key = key
         self.tx.signing.sign_outgoing = True
         self.tx.signing.link_id = 0
-        self.tx.signing.timestamp = max(int(msg.initial_timestamp),
+        # the frame carries 48 bits of timestamp: a larger initial_timestamp would overflow the packing
+        self.tx.signing.timestamp = max(min(int(msg.initial_timestamp), 2**48 - 1),
                                         signing_timestamp_now(time.time()))
 
     def _on_item_written(self, mission_type: int, seq: int) -> None:

@@ -117,6 +117,18 @@ def test_fuzz_mock_vehicle_takes_any_datagram(personality, grams, dt):
     assert "HEARTBEAT" in link.types, "the mock stopped sending its HEARTBEAT"
 
 
+def test_fuzz_mock_setup_signing_huge_timestamp():
+    """Found by the fuzz: SETUP_SIGNING with initial_timestamp 2**64 - 1 made the ArduPilot mock's
+    next signed HEARTBEAT overflow its packing (the frame holds 48 bits); it keeps sending."""
+    count("mavlink_mock")
+    link = _Link()
+    v = MockVehicle(SYSID, with_vehicle(ARDUPILOT, "copter"), 100, HOME, 10.0, None, None, link.emit, 0.0)
+    v.receive(_pack(m.MAVLink_setup_signing_message(SYSID, 1, bytes(range(1, 33)), 2**64 - 1)), 0.0)
+    for k in range(1, 30):
+        v.tick(0.1 * k)
+    assert "HEARTBEAT" in link.types
+
+
 def test_fuzz_mock_vehicle_signed_rejects_noise():
     """A signing mock fed unsigned hostile frames: ignored, never raises."""
     count("mavlink_mock")
