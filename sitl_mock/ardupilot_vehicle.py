@@ -87,6 +87,7 @@ class ArduPilotMixin:
                 and self.flight.complete and self.flight.airborne and self.flight.active:
             self.statustext(m.MAV_SEVERITY_INFO, "Mission complete, changing mode to RTL")
             self._set_mode("RTL")
+            self._mission_ended = True  # MISSION_CURRENT stays COMPLETE
 
     def _reposition(self, p: list) -> int:
         """MAV_CMD_DO_REPOSITION (param2 bit MAV_DO_REPOSITION_FLAGS_CHANGE_MODE, param5/6 lat /

@@ -365,7 +365,15 @@ class MockVehicle(TelemetryMixin, ArduPilotMixin):
     def _first_nav_seq(self) -> int:
         return 1 if (self.p.seq0_is_home and len(self.mission.store[MISSION]) > 1) else 0
 
+    def mission_current(self):
+        """MISSION_CURRENT; after ArduPlane's RTL at the end of its mission still COMPLETE."""
+        msg = super().mission_current()
+        if getattr(self, "_mission_ended", False) and self.flight.items is not self._flown_items:
+            msg.mission_state = m.MISSION_STATE_COMPLETE
+        return msg
+
     def _start_mission(self, first: int | None) -> None:
+        self._mission_ended = False
         items = self.mission.flown()
         if not items or not self.armed:
             return

@@ -170,3 +170,31 @@ def test_interrupted_upload_in_flight_leaves_a_mix_the_vehicle_flies(fresh, sour
         assert dist(rows, n2, e2)[-1] < dist(rows, n2, e2)[0] - 200.0
     else:  # ArduPlane flies the item 2 it had loaded: still the old point
         assert dist(rows, *A_POINTS[0][:2])[-1] < dist(rows, *A_POINTS[0][:2])[0] - 400.0
+
+
+@pytest.mark.parametrize("source,kind", CASES)
+def test_shorter_mission_finishes_the_loaded_item_then_ends(fresh, source, kind):
+    b = fresh(f"{source}-{kind}", **MOCK)
+    short = mission("copter", [(0.0, 0.0, 40.0)])  # home, take-off, one waypoint: 3 items
+    with ContractClient(b.urls[0], 1) as c:
+        assert c.wait_heartbeat() is not None
+        take_off(c, kind, mission(kind, A_POINTS))
+        c.mav.mission_set_current_send(1, 1, 4)  # fly to (0 N, 800 E)
+        assert c.recv("MISSION_CURRENT", 5.0, lambda m: m.seq == 4) is not None
+        ack, _ = c.upload(short)  # the current seq 4 is past its end
+        assert ack is not None and ack.type == M.MAV_MISSION_ACCEPTED
+        rows, seen = record(c, 120.0, kind)
+        texts = c.texts()
+    cur = [x for x in seen if x.get_type() == "MISSION_CURRENT"]
+    assert cur[0].seq == 4 and cur[0].total == 2
+    to_item = dist(rows, *A_POINTS[2][:2])
+    assert to_item.min() <= REACH_M[kind]  # it finished the item it had loaded
+    assert cur[-1].mission_state == M.MISSION_STATE_COMPLETE
+    end = rows[rows[:, 0] >= rows[-1, 0] - 10.0]
+    if kind == "copter":  # hovers there in AUTO
+        assert "Auto mission changed but failed to restart command" in texts
+        assert (rows[:, 5] == AUTO[kind]).all() and end[:, 4].max() <= 0.5
+        assert to_item[-1] <= 3.0
+    else:  # ArduPlane: RTL, circling home
+        assert "Mission complete, changing mode to RTL" in texts
+        assert (end[:, 5] == 11).all() and dist(end, 0.0, 0.0).max() <= 200.0
