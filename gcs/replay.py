@@ -45,6 +45,8 @@ class ReplayResult:
     speedup: float | None = None  # the slowest vehicle's measured vehicle s per wall s
     time_limit_s: float | None = None
     speed_commands: dict[int, list] = field(default_factory=dict)  # {sysid: [(s since start, m/s)]}
+    events: list = field(default_factory=list)  # gcs.flight.dynamic.ReplanEvent, one per known_s
+    final_plan: object = None  # the plan flown at the end (re-planned paths), None: the first
 
     @property
     def ok(self) -> bool:
@@ -57,7 +59,8 @@ class ReplayResult:
                 "files": self.files, "wall_s": self.wall_s, "messages": self.messages,
                 "speedup": self.speedup, "time_limit_s": self.time_limit_s,
                 "speed_commands": {str(k): [[round(t, 1), round(v, 2)] for t, v in c]
-                                   for k, c in self.speed_commands.items()}}
+                                   for k, c in self.speed_commands.items()},
+                "replans": [e.to_dict() for e in self.events]}
 
 
 def _num(x):
@@ -133,10 +136,23 @@ def schedules(plan, scenario, missions: dict[int, Mission]) -> dict:
     return out
 
 
+def default_swap(signing_key=None):
+    """The swap call of a replay: :func:`gcs.link.swap.swap_missions` over the vehicles' flight
+    links (upload verified, MISSION_SET_CURRENT confirmed; on failure the old mission restored,
+    else a hold at ``hold_at``)."""
+    from .link.swap import swap_missions
+
+    def swap(links, swaps, old, hold_at):
+        return swap_missions(dict(links), swaps, old=old, hold_at=hold_at, signing_key=signing_key,
+                             max_seconds=60.0)
+
+    return swap
+
+
 def replay(scenario, plan, missions: dict[int, Mission], connection, out_dir, *, speedup: float = 1.0,
            signing_key=None, tol: Tolerances = Tolerances(), rate_hz: float = 4.0,
            time_limit_s: float | None = None, sitl_hint: str | None = None, progress=None,
-           pictures: bool = True, keep_schedule: bool = True) -> ReplayResult:
+           pictures: bool = True, keep_schedule: bool = True, swap=None) -> ReplayResult:
     """Fly already-uploaded ``missions`` over ``connection`` and check the flown tracks.
 
     Writes ``track_uav<sysid>.csv``, ``replay_tracks.png`` and ``replay_separation.png`` into
@@ -146,12 +162,16 @@ def replay(scenario, plan, missions: dict[int, Mission], connection, out_dir, *,
     progressing vehicle; given: a hard limit); the wall-clock bound is it divided by the
     measured speed-up (``speedup``: the expected one until measured).  ``keep_schedule``: the
     ground station corrects each vehicle's speed in flight to keep the plan's common arrival
-    (:mod:`gcs.flight.schedule`).  Raises
+    (:mod:`gcs.flight.schedule`).  A scenario with ``[[threat]]`` tables is re-planned and the
+    missions swapped in flight at each threat's known_s (:mod:`gcs.flight.dynamic`; ``swap``
+    the swap call, default :func:`default_swap`), checked by :mod:`gcs.flight.threat_checks`,
+    drawn with the threats and swaps, and animated (``replay.gif``).  Raises
     :class:`gcs.flight.control.ControlError` when a vehicle cannot be flown.
     """
     import time
 
     from .flight.control import FlightSettings
+    from .flight.dynamic import ThreatResponder
     from .sitl import plan_homes
 
     t_wall = time.monotonic()
@@ -159,9 +179,16 @@ def replay(scenario, plan, missions: dict[int, Mission], connection, out_dir, *,
     limit = time_limit_s if time_limit_s is not None else flight_time_limit_s(plan, scenario, missions)
     st = FlightSettings(rate_hz=rate_hz, time_limit_s=limit, speedup=speedup,
                         adaptive_limit=time_limit_s is None)
-    logs = fly_missions(connection, missions, homes={s: homes[s] for s in missions}, settings=st,
-                        signing_key=signing_key, sitl_hint=sitl_hint, progress=progress,
-                        schedules=schedules(plan, scenario, missions) if keep_schedule else None)
+    dyn = (ThreatResponder(scenario, plan, missions, swap=swap or default_swap(signing_key))
+           if scenario.threats else None)
+    try:
+        logs = fly_missions(connection, missions, homes={s: homes[s] for s in missions}, settings=st,
+                            signing_key=signing_key, sitl_hint=sitl_hint, progress=progress,
+                            schedules=schedules(plan, scenario, missions) if keep_schedule else None,
+                            dynamic=dyn)
+    finally:
+        if dyn:
+            dyn.close()
     os.makedirs(out_dir, exist_ok=True)
     tracks, files, msgs, takeoff = {}, [], [], {}
     for s, log in logs.items():
@@ -172,22 +199,57 @@ def replay(scenario, plan, missions: dict[int, Mission], connection, out_dir, *,
         files.append(write_track_csv(os.path.join(out_dir, f"track_uav{s}.csv"), tr, raw))
         if log.message:
             msgs.append(log.message)
-    checks, arrivals = check_tracks(scenario, plan, missions, tracks, tol, takeoff_end_s=takeoff)
-    if pictures and any(len(t) for t in tracks.values()):
-        from .replay_plots import plot_separation, plot_tracks
+    final = dyn.plan if dyn else plan
+    flown_missions = dyn.missions if dyn else missions
+    segs = flown_segments(plan, dyn.events) if dyn else None
+    checks, arrivals = check_tracks(scenario, final, flown_missions, tracks, tol, takeoff_end_s=takeoff,
+                                    segments=segs, holding=frozenset(dyn.held) if dyn else frozenset())
+    if dyn:
+        from .flight.threat_checks import threat_checks
 
-        nonempty = {s: t for s, t in tracks.items() if len(t)}
-        files.append(plot_tracks(scenario, plan, nonempty, os.path.join(out_dir, "replay_tracks.png")))
-        if len(plan.vehicles) >= 2:
-            done = [a for a in arrivals.values() if a is not None]
-            files.append(plot_separation(scenario, plan, os.path.join(out_dir, "replay_separation.png"),
-                                         tracks=nonempty, checked_until_s=max(done) if done else None,
-                                         title=f"{scenario.name}: replayed separation over time, flown "
-                                               f"(dashed) against the plan"))
+        checks += threat_checks(scenario, tracks, dyn.events, dyn.held)
+        msgs += dyn.messages
+    if pictures and any(len(t) for t in tracks.values()):
+        files += _pictures(scenario, plan, tracks, arrivals, out_dir, dyn)
     speed = [lg.speedup for lg in logs.values() if lg.speedup]
     return ReplayResult(tracks, arrivals, checks, files, time.monotonic() - t_wall, msgs,
                         speedup=min(speed) if speed else None, time_limit_s=limit,
-                        speed_commands={s: list(lg.speed_commands) for s, lg in logs.items()})
+                        speed_commands={s: list(lg.speed_commands) for s, lg in logs.items()},
+                        events=dyn.events if dyn else [], final_plan=final if dyn else None)
+
+
+def flown_segments(plan, events) -> dict[int, list]:
+    """{sysid: [(t_from_s, path_km)]}: the first plan's path from 0, then each swapped-in path
+    from the end of its swap, starting where the vehicle was then (it flies from there)."""
+    out = {vp.sysid: [(-math.inf, np.asarray(vp.path_km, float))] for vp in plan.vehicles}
+    for e in events:
+        for w in e.swaps:
+            if w.ok and w.t_s is not None and w.sysid in e.new_paths:
+                p = e.new_paths[w.sysid]
+                out[w.sysid].append((w.t_s, np.vstack([np.asarray(w.pos_km, float)[None, :], p])))
+    return out
+
+
+def _pictures(scenario, plan, tracks, arrivals, out_dir, dyn) -> list[str]:
+    """replay_tracks.png, replay_separation.png (two or more vehicles) and, with threats,
+    replay.gif (:mod:`gcs.animate`)."""
+    from .replay_plots import plot_separation, plot_tracks
+
+    files = []
+    nonempty = {s: t for s, t in tracks.items() if len(t)}
+    files.append(plot_tracks(scenario, plan, nonempty, os.path.join(out_dir, "replay_tracks.png"),
+                             events=dyn.events if dyn else None))
+    if len(plan.vehicles) >= 2:
+        done = [a for a in arrivals.values() if a is not None]
+        files.append(plot_separation(scenario, plan, os.path.join(out_dir, "replay_separation.png"),
+                                     tracks=nonempty, checked_until_s=max(done) if done else None,
+                                     title=f"{scenario.name}: replayed separation over time, flown "
+                                           f"(dashed) against the plan"))
+    if dyn:
+        from .animate import animate_replay
+
+        files.append(animate_replay(scenario, plan, nonempty, dyn.events, os.path.join(out_dir, "replay.gif")))
+    return files
 
 
 @dataclass

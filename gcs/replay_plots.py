@@ -34,14 +34,68 @@ def _check_track(sysid, tr) -> np.ndarray:
     return a[np.argsort(a[:, 0], kind="stable")]
 
 
-def fig_tracks(scenario, plan, tracks: Mapping[int, np.ndarray], *, title: str | None = None):
+def draw_threats(ax, scenario, *, t_s: float | None = None, label: bool = True) -> list:
+    """Each ``[[threat]]`` on a top view: at ``t_s`` (s) only those that exist then, where they
+    are; ``t_s`` None: where each appears (at known_s, solid) and, for a moving one, its track to
+    ``until_s`` (or 600 s on) with its circle at the end dotted.  Returns the artists."""
+    from matplotlib.patches import Circle
+
+    out = []
+    for i, th in enumerate(scenario.threats):
+        if t_s is not None and not th.known_s <= t_s <= th.until_s:
+            continue
+        x, y = th.centre_at(th.known_s if t_s is None else t_s)
+        lab = "threat (known from known_s)" if label and i == 0 else None
+        out.append(ax.add_patch(Circle((x, y), th.radius_km, facecolor=(0.55, 0, 0.55, 0.18), edgecolor="purple",
+                                       lw=1.8, zorder=3.5, label=lab)))
+        moving = any(abs(v) > 0 for v in th.velocity_km_s)
+        if t_s is None:
+            out.append(ax.annotate(f"{th.ident}\nknown {th.known_s:g} s", (x, y), ha="center", va="center",
+                                   fontsize=7, color="purple", zorder=6))
+        if t_s is None and moving:
+            t_end = th.until_s if math.isfinite(th.until_s) else th.known_s + 600.0
+            ts = np.linspace(th.known_s, t_end, 30)
+            c = np.array([th.centre_at(t) for t in ts])
+            out += ax.plot(c[:, 0], c[:, 1], color="purple", lw=1.2, ls=":", zorder=3.5,
+                           label="moving threat's centre (known_s to until_s)" if label else None)
+            out.append(ax.add_patch(Circle(tuple(c[-1]), th.radius_km, facecolor="none", edgecolor="purple",
+                                           lw=1.0, ls=":", zorder=3.5)))
+            out.append(ax.annotate("", c[-1], xytext=c[-2], arrowprops={"arrowstyle": "->", "color": "purple"}))
+    return out
+
+
+def draw_swaps(ax, events, colors) -> None:
+    """Re-planned paths (the vehicle's colour, dash-dot), the paths they replaced (grey) and
+    where each swap ended (a black-edged X with the time)."""
+    first = True
+    for e in events or []:
+        for w in e.swaps:
+            c = colors.get(w.sysid, "black")
+            if w.sysid in e.old_paths:
+                old = e.old_paths[w.sysid]
+                ax.plot(old[:, 0], old[:, 1], color="0.45", lw=1.0, ls="--", zorder=4.5)
+            if w.sysid in e.new_paths and w.ok:
+                p = e.new_paths[w.sysid]
+                ax.plot(p[:, 0], p[:, 1], color=c, lw=1.6, ls="-.", zorder=5.5,
+                        label="re-planned path" if first else None)
+            if w.pos_km is not None:
+                ax.plot(w.pos_km[0], w.pos_km[1], marker="X", ms=11, mfc=c if w.ok else "red", mec="black",
+                        ls="none", zorder=8, label="swap (new mission active)" if first else None)
+                txt = f"{w.t_s:.0f} s" if w.ok and w.t_s is not None else "swap FAILED"
+                ax.annotate(txt + (" hold" if w.hold else ""), w.pos_km[:2], xytext=(7, -10),
+                            textcoords="offset points", fontsize=8, fontweight="bold", zorder=8)
+            first = False
+
+
+def fig_tracks(scenario, plan, tracks: Mapping[int, np.ndarray], *, title: str | None = None, events=None):
     """Replayed (flown) tracks against the planned paths.
 
     Left: top view (km), each flown track a thick line in its UAV's colour, the planned path a
     thin black dashed line over it.  Right, one panel per UAV: altitude (km above datum) against
     the distance flown (3D, km) with the terrain under the flown track, the clearance line and
     z_max.  ``tracks`` maps sysid to an (N, 4) array ``t_s, x_km, y_km, z_km``; vehicles of the
-    plan without a track show their plan only.
+    plan without a track show their plan only.  With threats: :func:`draw_threats` and, for
+    ``events`` (gcs.flight.dynamic.ReplanEvent), :func:`draw_swaps`.
     """
     colors = vehicle_colors(plan)
     tr = {k: _check_track(k, a) for k, a in tracks.items()}
@@ -91,6 +145,9 @@ def fig_tracks(scenario, plan, tracks: Mapping[int, np.ndarray], *, title: str |
             az.tick_params(labelbottom=False)
         else:
             az.set_xlabel("distance flown (km)")
+    if scenario.threats:
+        draw_threats(ax, scenario)
+        draw_swaps(ax, events, colors)
     style = [Line2D([], [], color="gray", lw=3.2, alpha=0.75, label="flown (UAV colour)"),
              Line2D([], [], color="black", lw=1.1, ls="--", label="planned")]
     h, _ = ax.get_legend_handles_labels()

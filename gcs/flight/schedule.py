@@ -45,6 +45,14 @@ class ScheduleKeeper:
     def __post_init__(self):
         self.cmd_m_s = self.speed_m_s
 
+    def retime(self, arrival_s: float | None, speed_m_s: float) -> None:
+        """A new mission was swapped in (gcs.flight.dynamic): its planned arrival (vehicle s since
+        the start; None or not finite: no schedule any more, e.g. a hold) and commanded speed.
+        The measured ground / commanded ratio is kept: it is the vehicle's, not the mission's."""
+        self.arrival_s = arrival_s if arrival_s is not None and math.isfinite(arrival_s) else math.nan
+        self.speed_m_s = self.cmd_m_s = speed_m_s
+        self.last_s = None
+
     def sample(self, ground_speed_m_s: float) -> None:
         """One telemetry sample of the horizontal ground speed (m/s) while cruising."""
         if self.cmd_m_s > 0.5 and ground_speed_m_s > 0.5:
@@ -57,7 +65,8 @@ class ScheduleKeeper:
         flown_s: vehicle seconds since the start; remaining_m: horizontal metres still to fly
         along the route to the goal.
         """
-        if not (math.isfinite(remaining_m) and math.isfinite(flown_s)) or remaining_m < self.final_m:
+        if not (math.isfinite(remaining_m) and math.isfinite(flown_s) and math.isfinite(self.arrival_s)) \
+                or remaining_m < self.final_m:
             return None
         if self.last_s is not None and flown_s - self.last_s < self.update_s:
             return None

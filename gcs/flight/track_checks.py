@@ -122,7 +122,8 @@ def _column_mask(track, path, scenario, tol: Tolerances) -> np.ndarray:
 
 
 def check_tracks(scenario, plan, missions: dict[int, Mission], tracks: dict[int, np.ndarray],
-                 tol: Tolerances = Tolerances(), takeoff_end_s: dict[int, float] | None = None
+                 tol: Tolerances = Tolerances(), takeoff_end_s: dict[int, float] | None = None,
+                 segments: dict | None = None, holding: frozenset = frozenset()
                  ) -> tuple[list[Check], dict[int, float | None]]:
     """The five checks of the module docstring on flown ``tracks``; returns (checks, arrivals).
 
@@ -131,6 +132,11 @@ def check_tracks(scenario, plan, missions: dict[int, Mission], tracks: dict[int,
     column): the scenario's clearance does not apply to take-off legs, so those samples are
     exempt from terrain_clearance and path_deviation as the vertical column is (z_max and
     separation still apply).
+
+    Re-planned in flight (gcs.flight.dynamic): ``plan`` is the final one (goals, d_ss's T, the
+    spread), ``segments`` {sysid: [(t_from_s, path_km), ...]} the path flown from each time on
+    (path_deviation judges a sample against the path in effect), ``holding`` the vehicles sent to
+    hold (their "goal" is the hold circle: arrived, but not part of the arrival spread).
     """
     takeoff_end_s = takeoff_end_s or {}
     cons = scenario.constraints
@@ -145,7 +151,8 @@ def check_tracks(scenario, plan, missions: dict[int, Mission], tracks: dict[int,
             continue
         ground = np.asarray(scenario.terrain.height_km(tr[:, 1], tr[:, 2]), float)
         above = (tr[:, 3] - ground) * 1000.0
-        above[_column_mask(tr, np.asarray(vps[s].path_km), scenario, tol)] = math.inf
+        for path in {id(q): q for q in (_first_path(segments, s, vps), vps[s].path_km)}.values():
+            above[_column_mask(tr, np.asarray(path), scenario, tol)] = math.inf  # take-off and goal columns
         if s in takeoff_end_s:
             above[tr[:, 0] <= takeoff_end_s[s]] = math.inf
         i = int(np.argmin(above))
@@ -174,7 +181,7 @@ def check_tracks(scenario, plan, missions: dict[int, Mission], tracks: dict[int,
         goal = np.asarray(vps[s].path_km)[-1]
         arrivals[s] = arrival_time(tr, goal, _goal_radius_km(missions.get(s)))
     missing = [s for s, a in arrivals.items() if a is None]
-    got = [a for a in arrivals.values() if a is not None]
+    got = [a for s, a in arrivals.items() if a is not None and s not in holding]
     planned_spread = plan.arrival_spread_s if math.isfinite(plan.arrival_spread_s) else 0.0
     lim = planned_spread + tol.spread_s
     if missing:
@@ -182,7 +189,7 @@ def check_tracks(scenario, plan, missions: dict[int, Mission], tracks: dict[int,
                             f"UAV {', '.join(map(str, missing))} never reached its goal"))
     elif got:
         spread = max(got) - min(got)
-        arr = ", ".join(f"UAV {s} {a:.1f} s" for s, a in arrivals.items())
+        arr = ", ".join(f"UAV {s} {a:.1f} s" + (" (at its hold)" if s in holding else "") for s, a in arrivals.items())
         planned = ", ".join(f"{vp.arrival_s:.1f}" for vp in plan.vehicles)
         checks.append(Check("arrival_spread", spread <= lim, spread, lim, "s",
                             f"spread {spread:.1f} s ({arr}; planned {planned} s); required <= {lim:.1f} s "
@@ -225,9 +232,11 @@ def check_tracks(scenario, plan, missions: dict[int, Mission], tracks: dict[int,
             # a plane climbs out along its runway heading to its take-off altitude, which the plan
             # models as the vertical column at its start; the legs are checked from there on
             tr = tr[tr[:, 0] > takeoff_end_s[s]]
+        if s in holding:  # circling its hold (the hold check judges it) from its swap on
+            tr = tr[tr[:, 0] < (segments or {}).get(s, [(math.inf, None)])[-1][0]]
         if len(tr) == 0:
             continue
-        dev = distance_to_path_km(tr[:, 1:4], np.asarray(vps[s].path_km)) * 1000.0
+        dev = _deviation_km(tr, (segments or {}).get(s) or [(-math.inf, vps[s].path_km)]) * 1000.0
         allow = _max_acceptance_m(missions.get(s)) + tol.deviation_m
         i = int(np.argmax(dev - allow))
         if dev[i] - allow > worst[0]:
@@ -239,6 +248,25 @@ def check_tracks(scenario, plan, missions: dict[int, Mission], tracks: dict[int,
                             f"{allow:.0f} m (acceptance radius + {tol.deviation_m:g} m)"
                             + ("; take-off climb-outs not counted" if takeoff_end_s else "")))
     return checks, arrivals
+
+
+def _first_path(segments, sysid, vps):
+    seg = (segments or {}).get(sysid)
+    return seg[0][1] if seg else vps[sysid].path_km
+
+
+def _deviation_km(tr: np.ndarray, segments) -> np.ndarray:
+    """Distance (km) of each sample to the path in effect at its time (``segments``: ascending
+    (t_from_s, path_km))."""
+    out = np.empty(len(tr))
+    starts = [t for t, _ in segments] + [math.inf]
+    for k, (_, path) in enumerate(segments):
+        m = (tr[:, 0] >= starts[k]) & (tr[:, 0] < starts[k + 1])
+        if k == 0:
+            m |= tr[:, 0] < starts[0]
+        if m.any():
+            out[m] = distance_to_path_km(tr[m, 1:4], np.asarray(path, float))
+    return out
 
 
 def _goal_radius_km(mission: Mission | None) -> float:

@@ -11,6 +11,8 @@ from dataclasses import dataclass, field
 
 from ..mission.items import Mission
 from ..link.connection import mavlink2, mavutil
+from .commands import (_Cmd, goal_seq, home_distance_m, start_sequence, takeoff_seq,  # noqa: F401
+                       vehicle_kind, _result_name)
 
 MAV = mavutil.mavlink
 CMD_RETRY_S = 0.5  # wall seconds between repeats of an unanswered command
@@ -19,9 +21,6 @@ START_ATTEMPTS = 3
 HOME_REQUEST_S = 1.0  # wall seconds between HOME_POSITION requests until one comes
 TELEMETRY_LOSS_S = 10.0  # wall seconds without GLOBAL_POSITION_INT that end a vehicle's run
 ADAPTIVE_CAP = 3.0  # the in-flight extension of the time limit goes no further than this factor
-COPTER_TYPES = {MAV.MAV_TYPE_QUADROTOR, MAV.MAV_TYPE_HEXAROTOR, MAV.MAV_TYPE_OCTOROTOR,
-                MAV.MAV_TYPE_TRICOPTER, MAV.MAV_TYPE_COAXIAL, MAV.MAV_TYPE_HELICOPTER,
-                MAV.MAV_TYPE_DODECAROTOR, MAV.MAV_TYPE_DECAROTOR}
 STREAMS = ("MISSION_CURRENT", "SYS_STATUS", "GPS_RAW_INT", "EKF_STATUS_REPORT", "HOME_POSITION")
 PREARM = MAV.MAV_SYS_STATUS_PREARM_CHECK
 EKF_NEEDED = MAV.EKF_ATTITUDE | MAV.EKF_VELOCITY_HORIZ | MAV.EKF_POS_HORIZ_ABS
@@ -79,6 +78,7 @@ class FlightLog:
     started_wall: float | None = None
     finished_wall: float | None = None
     speed_commands: list[tuple[float, float]] = field(default_factory=list)  # (s since start, m/s)
+    swaps: list[tuple] = field(default_factory=list)  # (s since start, resume seq, old goal seq, sample)
     speedup: float | None = None
     message: str = ""
 
@@ -89,78 +89,6 @@ class FlightLog:
     @property
     def arrived(self) -> bool:
         return self.goal_seq in self.reached or self.current_seq > self.goal_seq
-
-
-def goal_seq(mission: Mission) -> int:
-    """The seq of the mission's last NAV_WAYPOINT (the goal), -1 when there is none."""
-    seqs = [it.seq for it in mission.items if it.command == MAV.MAV_CMD_NAV_WAYPOINT]
-    return max(seqs) if len(seqs) > 1 or (seqs and seqs[0] != 0) else -1
-
-
-def takeoff_seq(mission: Mission) -> int:
-    """The seq of the mission's NAV_TAKEOFF, -1 when there is none."""
-    return next((it.seq for it in mission.items if it.command == MAV.MAV_CMD_NAV_TAKEOFF), -1)
-
-
-def vehicle_kind(heartbeat) -> str:
-    """"copter", "plane" or "other" from a HEARTBEAT's MAV_TYPE."""
-    if heartbeat.type == MAV.MAV_TYPE_FIXED_WING:
-        return "plane"
-    return "copter" if heartbeat.type in COPTER_TYPES else "other"
-
-
-def home_distance_m(a, b) -> tuple[float, float]:
-    """(horizontal m, vertical m) between two (lat deg, lon deg, alt m) points (equirectangular:
-    centimetre-exact over the few kilometres of a home mismatch)."""
-    r = 6378137.0
-    dn = math.radians(b[0] - a[0]) * r
-    de = math.radians(b[1] - a[1]) * r * math.cos(math.radians(0.5 * (a[0] + b[0])))
-    return math.hypot(dn, de), abs(b[2] - a[2])
-
-
-class _Cmd:
-    """One COMMAND_LONG waiting for its ACK; ``optional``: a refusal is no failure."""
-
-    def __init__(self, sysid, command, params, what, optional=False):
-        self.sysid, self.command, self.params, self.what = sysid, command, list(params), what
-        self.optional = optional
-        self.attempts = 0
-        self.next_s = 0.0
-
-    def message(self):
-        p = self.params + [0.0] * (7 - len(self.params))
-        return mavlink2.MAVLink_command_long_message(self.sysid, 1, self.command,
-                                                     min(self.attempts, 255), *p)
-
-
-def _mode_cmd(sysid, hb, name) -> _Cmd:
-    mode = mavutil.mode_mapping_byname(hb.type)[name]
-    return _Cmd(sysid, MAV.MAV_CMD_DO_SET_MODE, [MAV.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, mode],
-                f"mode {name}")
-
-
-def start_sequence(sysid: int, heartbeat) -> tuple[list[_Cmd], list[_Cmd]]:
-    """(commands before the common start, the start itself) for a vehicle by its HEARTBEAT.
-
-    Observed on ArduPilot SITL 4.7: Copter refuses to arm in AUTO and, armed in GUIDED on the
-    ground, disarms after DISARM_DELAY (10 s of its time), so GUIDED first, then arm, AUTO and
-    MISSION_START back to back at the common start.  Plane arms in AUTO and launches on its
-    NAV_TAKEOFF by itself.  Other autopilots (and the mock): arm, MISSION_START.
-    """
-    arm = _Cmd(sysid, MAV.MAV_CMD_COMPONENT_ARM_DISARM, [1], "arm")
-    go = _Cmd(sysid, MAV.MAV_CMD_MISSION_START, [0, 0], "mission start")
-    if heartbeat.autopilot == MAV.MAV_AUTOPILOT_ARDUPILOTMEGA:
-        kind = vehicle_kind(heartbeat)
-        if kind == "copter":
-            return [_mode_cmd(sysid, heartbeat, "GUIDED")], [arm, _mode_cmd(sysid, heartbeat, "AUTO"), go]
-        if kind == "plane":
-            return [_mode_cmd(sysid, heartbeat, "AUTO")], [arm]
-    return [], [arm, go]
-
-
-def _result_name(result: int) -> str:
-    e = MAV.enums["MAV_RESULT"].get(result)
-    return e.name.removeprefix("MAV_RESULT_") if e is not None else str(result)
 
 
 class VehicleRun:
@@ -175,11 +103,10 @@ class VehicleRun:
                                 if it.command == MAV.MAV_CMD_DO_CHANGE_SPEED), 1)
         self.home = home  # (lat, lon, alt m AMSL, heading) the vehicle must have, or None
         self.log = FlightLog(sysid, goal_seq(mission), takeoff_seq(mission))
-        g = [it for it in mission.items if it.seq == self.log.goal_seq]
-        self.goal_e7 = (g[0].x, g[0].y) if g else None
-        nav = (MAV.MAV_CMD_NAV_WAYPOINT, MAV.MAV_CMD_NAV_TAKEOFF)
-        self.route = [(it.seq, it.x, it.y) for it in mission.items
-                      if it.command in nav and 0 < it.seq <= self.log.goal_seq and (it.x or it.y)]
+        self.time_limit_s = st.time_limit_s
+        self._set_route(mission)
+        self.route_t0: float = 0.0  # time flown when the route began (a swapped mission's later)
+        self.await_seq: tuple[int, float] | None = None  # (resume seq, wall s) after a swap
         self.phase = "hello"
         self.hb = None
         self.queue: list[_Cmd] = []
@@ -198,6 +125,46 @@ class VehicleRun:
         self.done = False
         self.home_ok = home is None  # its HOME_POSITION matched the mission's home
         self.cleared = False  # set by the loop once every vehicle's home is right
+
+    def _set_route(self, mission: Mission) -> None:
+        """The goal and the positional items up to it (for the distance left to fly)."""
+        g = [it for it in mission.items if it.seq == self.log.goal_seq]
+        self.goal_e7 = (g[0].x, g[0].y) if g else None
+        nav = (MAV.MAV_CMD_NAV_WAYPOINT, MAV.MAV_CMD_NAV_TAKEOFF)
+        self.route = [(it.seq, it.x, it.y) for it in mission.items
+                      if it.command in nav and 0 < it.seq <= self.log.goal_seq and (it.x or it.y)]
+
+    def adopt(self, mission: Mission, resume_seq: int, speed_m_s: float, arrival_s: float | None) -> None:
+        """A new mission was swapped in (gcs.flight.dynamic) and is active from ``resume_seq``:
+        its last waypoint is the goal from now on; ``arrival_s`` (vehicle s since start, None: no
+        schedule, e.g. a hold) the schedule keeper's new target; ``speed_m_s`` commanded now."""
+        log = self.log
+        flown = (log.last_time_s or 0.0) - (log.start_s or 0.0)
+        log.swaps.append((flown, resume_seq, log.goal_seq, log.samples[-1]))
+        log.goal_seq, log.takeoff_seq = goal_seq(mission), -1
+        log.reached, log.current_seq = {}, resume_seq
+        self.tail_until_s = None
+        self._set_route(mission)
+        self.route_t0 = flown
+        self.await_seq = (resume_seq, self.sample_wall or 0.0)
+        if arrival_s is not None and math.isfinite(arrival_s):
+            self.time_limit_s = max(self.time_limit_s, 1.5 * arrival_s + 120.0)
+        if self.schedule is not None:
+            self.schedule.retime(arrival_s, speed_m_s)
+        self.queue.append(_Cmd(self.sysid, MAV.MAV_CMD_DO_CHANGE_SPEED, [self.speed_type, speed_m_s, -1, 0],
+                               f"speed {speed_m_s:.1f} m/s", optional=True))
+        log.speed_commands.append((flown, speed_m_s))
+
+    def _stale(self, seq: int, now: float) -> bool:
+        """After a swap: MISSION_CURRENT / ITEM_REACHED of the old mission may still arrive; they
+        count once the new mission's resume item (or the one after) was reported, or 2 s wall on."""
+        if self.await_seq is None:
+            return False
+        resume, wall = self.await_seq
+        if resume <= seq <= resume + 1 or now - wall > 2.0:
+            self.await_seq = None
+            return False
+        return True
 
     @property
     def waiting_for_start(self) -> bool:
@@ -235,14 +202,14 @@ class VehicleRun:
             if progress is not None and log.started_wall is not None:
                 progress(self.sysid, log)
         elif t == "MISSION_CURRENT":
-            if log.started_wall is not None:
+            if log.started_wall is not None and not self._stale(int(msg.seq), now):
                 seq = int(msg.seq)
                 if 0 <= log.takeoff_seq < seq and log.takeoff_end_s is None:
                     log.takeoff_end_s = log.last_time_s
                 log.current_seq = max(log.current_seq, seq)
                 self._check_arrival()
         elif t == "MISSION_ITEM_REACHED":
-            if log.started_wall is not None:
+            if log.started_wall is not None and self.await_seq is None:
                 log.reached.setdefault(int(msg.seq), log.last_time_s if log.last_time_s is not None else 0.0)
                 self._check_arrival()
         if t in STREAMS or t == "GLOBAL_POSITION_INT":
@@ -409,11 +376,11 @@ class VehicleRun:
         if wall > 2.0 and flown > 0:
             log.speedup = flown / wall
         rate = log.speedup or self.st.speedup
-        limit = self.st.time_limit_s
+        limit = self.time_limit_s
         if self.st.adaptive_limit:
             # a slower vehicle still on its way gets 1.25 x its projected arrival, at most 3 x the
             # limit: one that stopped making progress still runs out of time
-            limit = min(max(limit, 1.25 * self._projected_s(flown)), ADAPTIVE_CAP * limit)
+            limit = min(max(limit, 1.25 * self._projected_s(flown)), ADAPTIVE_CAP * self.time_limit_s)
         self._keep_schedule(flown)
         if self.tail_until_s is None and (flown > limit or wall > limit / max(rate, 1e-3) + self.st.wall_slack_s):
             self._stop(f"did not reach its goal (item {log.goal_seq}) within the time limit of {limit:.0f} s of "
@@ -441,7 +408,8 @@ class VehicleRun:
             return math.inf, math.inf
         pts = [(la / 1e7, lo / 1e7, 0.0) for _, la, lo in self.route]
         legs = [home_distance_m(a, b)[0] for a, b in zip(pts, pts[1:])]
-        _, lat, lon, _, _ = self.log.samples[0]
+        first = self.log.swaps[-1][3] if self.log.swaps else self.log.samples[0]
+        _, lat, lon, _, _ = first
         total = home_distance_m((lat / 1e7, lon / 1e7, 0.0), pts[0])[0] + sum(legs)
         _, lat, lon, _, _ = self.log.samples[-1]
         i = next((k for k, (seq, _, _) in enumerate(self.route) if seq >= self.log.current_seq), len(pts) - 1)
@@ -451,9 +419,10 @@ class VehicleRun:
         """Its own time from start to goal at its mean speed so far (0 until it has made progress)."""
         left, total = self._remaining_m()
         done = total - left
-        if not math.isfinite(left) or flown <= 0 or done <= 0.05 * total:
+        since = flown - self.route_t0
+        if not math.isfinite(left) or since <= 0 or done <= 0.05 * total:
             return 0.0
-        return flown + left * flown / done
+        return flown + left * since / done
 
     def _where(self) -> str:
         log = self.log

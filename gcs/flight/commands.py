@@ -1,0 +1,86 @@
+"""MAVLink commands of a flight (COMMAND_LONG with its retry state), the start sequence by
+autopilot and vehicle type, and the small helpers on missions and homes that
+:mod:`gcs.flight.vehicle_run` uses."""
+from __future__ import annotations
+
+import math
+
+from ..mission.items import Mission
+from ..link.connection import mavlink2, mavutil
+
+MAV = mavutil.mavlink
+COPTER_TYPES = {MAV.MAV_TYPE_QUADROTOR, MAV.MAV_TYPE_HEXAROTOR, MAV.MAV_TYPE_OCTOROTOR,
+                MAV.MAV_TYPE_TRICOPTER, MAV.MAV_TYPE_COAXIAL, MAV.MAV_TYPE_HELICOPTER,
+                MAV.MAV_TYPE_DODECAROTOR, MAV.MAV_TYPE_DECAROTOR}
+
+
+def goal_seq(mission: Mission) -> int:
+    """The seq of the mission's last NAV_WAYPOINT (the goal), -1 when there is none."""
+    seqs = [it.seq for it in mission.items if it.command == MAV.MAV_CMD_NAV_WAYPOINT]
+    return max(seqs) if len(seqs) > 1 or (seqs and seqs[0] != 0) else -1
+
+
+def takeoff_seq(mission: Mission) -> int:
+    """The seq of the mission's NAV_TAKEOFF, -1 when there is none."""
+    return next((it.seq for it in mission.items if it.command == MAV.MAV_CMD_NAV_TAKEOFF), -1)
+
+
+def vehicle_kind(heartbeat) -> str:
+    """"copter", "plane" or "other" from a HEARTBEAT's MAV_TYPE."""
+    if heartbeat.type == MAV.MAV_TYPE_FIXED_WING:
+        return "plane"
+    return "copter" if heartbeat.type in COPTER_TYPES else "other"
+
+
+def home_distance_m(a, b) -> tuple[float, float]:
+    """(horizontal m, vertical m) between two (lat deg, lon deg, alt m) points (equirectangular:
+    centimetre-exact over the few kilometres of a home mismatch)."""
+    r = 6378137.0
+    dn = math.radians(b[0] - a[0]) * r
+    de = math.radians(b[1] - a[1]) * r * math.cos(math.radians(0.5 * (a[0] + b[0])))
+    return math.hypot(dn, de), abs(b[2] - a[2])
+
+
+class _Cmd:
+    """One COMMAND_LONG waiting for its ACK; ``optional``: a refusal is no failure."""
+
+    def __init__(self, sysid, command, params, what, optional=False):
+        self.sysid, self.command, self.params, self.what = sysid, command, list(params), what
+        self.optional = optional
+        self.attempts = 0
+        self.next_s = 0.0
+
+    def message(self):
+        p = self.params + [0.0] * (7 - len(self.params))
+        return mavlink2.MAVLink_command_long_message(self.sysid, 1, self.command,
+                                                     min(self.attempts, 255), *p)
+
+
+def _mode_cmd(sysid, hb, name) -> _Cmd:
+    mode = mavutil.mode_mapping_byname(hb.type)[name]
+    return _Cmd(sysid, MAV.MAV_CMD_DO_SET_MODE, [MAV.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, mode],
+                f"mode {name}")
+
+
+def start_sequence(sysid: int, heartbeat) -> tuple[list[_Cmd], list[_Cmd]]:
+    """(commands before the common start, the start itself) for a vehicle by its HEARTBEAT.
+
+    Observed on ArduPilot SITL 4.7: Copter refuses to arm in AUTO and, armed in GUIDED on the
+    ground, disarms after DISARM_DELAY (10 s of its time), so GUIDED first, then arm, AUTO and
+    MISSION_START back to back at the common start.  Plane arms in AUTO and launches on its
+    NAV_TAKEOFF by itself.  Other autopilots (and the mock): arm, MISSION_START.
+    """
+    arm = _Cmd(sysid, MAV.MAV_CMD_COMPONENT_ARM_DISARM, [1], "arm")
+    go = _Cmd(sysid, MAV.MAV_CMD_MISSION_START, [0, 0], "mission start")
+    if heartbeat.autopilot == MAV.MAV_AUTOPILOT_ARDUPILOTMEGA:
+        kind = vehicle_kind(heartbeat)
+        if kind == "copter":
+            return [_mode_cmd(sysid, heartbeat, "GUIDED")], [arm, _mode_cmd(sysid, heartbeat, "AUTO"), go]
+        if kind == "plane":
+            return [_mode_cmd(sysid, heartbeat, "AUTO")], [arm]
+    return [], [arm, go]
+
+
+def _result_name(result: int) -> str:
+    e = MAV.enums["MAV_RESULT"].get(result)
+    return e.name.removeprefix("MAV_RESULT_") if e is not None else str(result)

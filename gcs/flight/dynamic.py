@@ -1,0 +1,351 @@
+"""Threats that appear in flight: re-plan at each threat's ``known_s`` and swap the missions of the
+flying vehicles (issue 10), driven from :func:`gcs.flight.control.fly_missions`' receive loop.
+
+:class:`ThreatResponder` is polled with the vehicles' runs.  The fleet's time is the smallest
+time flown (vehicle seconds since each one's start, the plan's t) of the vehicles in flight.
+When it passes a threat's ``known_s``:
+
+1. **states**: each vehicle's last GLOBAL_POSITION_INT in the scenario's local frame (km), its
+   ground speed and course (vx, vy), and the vertex of its current path it flies to
+   (MISSION_CURRENT through :func:`gcs.mission.resume.nav_vertex_index`).  The state is
+   *predicted* ``latency`` vehicle seconds ahead along its path (re-planning and the swap take
+   wall time, in which a sped-up vehicle flies on), and the new path's first leg keeps its
+   course for at least as long again (``lead_s`` of planner.replan), so the resume item is ahead
+   of the vehicle when the new mission becomes active.
+2. **re-plan** (planner.replan with every threat known by then) in a worker process, so the
+   loop keeps receiving telemetry and the re-plan does not share the loop's (and an in-process
+   mock's) interpreter lock.  When it comes back too late (a vehicle already past the new
+   path's first leg) it is re-planned from fresh states with the latency measured.
+3. **swap** (``swap(links, {sysid: (mission, resume_seq)}, old, hold_at) -> {sysid: report}``,
+   reports with ``ok``, ``message``, ``seconds``: :func:`gcs.link.swap.swap_missions` in a
+   replay), all re-planned vehicles at once: each one's resume mission
+   (:func:`gcs.mission.resume.resume_mission`), its goal and schedule handed to its
+   :class:`gcs.flight.vehicle_run.VehicleRun`.  A vehicle that must hold gets a loiter mission at
+   its hold circle.  A failed swap leaves the vehicle on its old mission (the swap restores it,
+   or holds it at a safe point when even that fails) and :attr:`messages` says so.
+
+Reaction (per event): from ``known_s`` to the moment every new mission is active, in vehicle
+seconds (the slowest vehicle's own time at its swap's end minus known_s) and wall seconds.
+"""
+from __future__ import annotations
+
+import math
+import multiprocessing
+import time
+from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor
+from concurrent.futures.process import BrokenProcessPool
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..mission.build import latlon_e7_to_local
+from ..mission.resume import nav_vertex_index, resume_mission
+
+INITIAL_LATENCY_WALL_S = 2.0  # a first guess of re-plan + swap wall time, replaced by measurement
+MIN_LEAD_S = 10.0             # planner.replan's default: the first leg keeps the course this long
+REPLAN_ATTEMPTS = 3
+
+
+@dataclass
+class SwapRecord:
+    """One vehicle's swap: vehicle time at its end (s since start), wall s it took, result."""
+
+    sysid: int
+    ok: bool
+    t_s: float | None
+    wall_s: float
+    message: str
+    hold: bool = False
+    pos_km: tuple[float, float, float] | None = None  # where the vehicle was when its swap ended
+    attempts: int = 1
+
+
+@dataclass
+class ReplanEvent:
+    """What happened at one ``known_s`` (see :meth:`to_dict`)."""
+
+    known_s: float
+    threats: list[str]
+    t_s: float = math.nan          # the (predicted) time the re-plan started from
+    cpu_s: float = 0.0
+    replan_wall_s: float = 0.0
+    attempts: int = 0
+    message: str = ""
+    success: bool = False
+    replanned: list[int] = field(default_factory=list)
+    holds: dict = field(default_factory=dict)        # {sysid: Hold}
+    swaps: list[SwapRecord] = field(default_factory=list)
+    reaction_s: float | None = None
+    reaction_wall_s: float | None = None
+    arrival_spread_s: float = math.nan
+    old_paths: dict = field(default_factory=dict)    # {sysid: path_km before}
+    new_paths: dict = field(default_factory=dict)    # {sysid: path_km after}
+
+    def to_dict(self) -> dict:
+        n = lambda x: None if x is None or not math.isfinite(x) else round(float(x), 3)  # noqa: E731
+        return {"known_s": self.known_s, "threats": self.threats, "t_s": n(self.t_s), "cpu_s": n(self.cpu_s),
+                "replan_wall_s": n(self.replan_wall_s), "attempts": self.attempts, "message": self.message,
+                "success": self.success, "replanned": self.replanned,
+                "holds": {str(s): {"x_km": h.x_km, "y_km": h.y_km, "z_km": h.z_km, "radius_km": h.radius_km,
+                                   "reason": h.reason} for s, h in self.holds.items()},
+                "swaps": [{"sysid": w.sysid, "ok": w.ok, "t_s": n(w.t_s), "wall_s": n(w.wall_s),
+                           "message": w.message, "hold": w.hold, "attempts": w.attempts} for w in self.swaps],
+                "reaction_s": n(self.reaction_s), "reaction_wall_s": n(self.reaction_wall_s),
+                "arrival_spread_s": n(self.arrival_spread_s)}
+
+
+def advance_along(pos, path, index: int, dist_km: float) -> tuple[np.ndarray, float, int]:
+    """(point, course rad, next index) ``dist_km`` further from ``pos`` (km) along ``path`` from
+    its vertex ``index`` on (horizontal distances; z interpolated); stops at the last vertex."""
+    p = np.asarray(path, float)
+    cur = np.asarray(pos, float)
+    i = max(1, min(index, len(p) - 1))
+    course = None
+    left = dist_km
+    while True:
+        seg = p[i] - cur
+        L = math.hypot(seg[0], seg[1])
+        if L > 1e-9:
+            course = math.atan2(seg[1], seg[0])
+        if L >= left or i == len(p) - 1:
+            u = 1.0 if L < 1e-9 else min(left / L, 1.0)
+            return cur + u * seg, course, i
+        left -= L
+        cur = p[i]
+        i += 1
+
+
+def _warm() -> None:
+    import planner.replan  # noqa: F401  (the worker imports numpy and the planner once, early)
+
+
+def _worker() -> ProcessPoolExecutor | None:
+    # a dead worker (BrokenProcessPool) falls back to a thread of this process: see _start_job
+    """One worker process for planner.replan (a fresh interpreter: no lock or thread of this
+    process copied), started and warmed now so the first re-plan does not pay for the imports.
+    It runs beside the receive loop and the in-process mock, not under their GIL."""
+    try:
+        pool = ProcessPoolExecutor(1, mp_context=multiprocessing.get_context("spawn"))
+        pool.submit(_warm)
+        return pool
+    except (OSError, ValueError):
+        return None
+
+
+class ThreatResponder:
+    """Re-plans and swaps at each threat's known_s (module docstring).  ``plan``: the plan the
+    vehicles took off with; ``missions``: what they fly; ``swap``: the swap call; ``replan``:
+    planner.replan (injectable)."""
+
+    def __init__(self, scenario, plan, missions: dict, *, swap, replan=None, threats=None):
+        import importlib
+
+        rp = importlib.import_module("planner.replan")  # the module: planner.replan is also the function
+        self.scenario, self.first, self.plan = scenario, plan, plan
+        self.missions = dict(missions)
+        self.swap = swap
+        self.replan = replan or rp.replan
+        self.rp = rp
+        self.threats = list(scenario.threats if threats is None else threats)
+        times = sorted({t.known_s for t in self.threats})
+        self.events = [ReplanEvent(k, [t.ident for t in self.threats if t.known_s == k]) for k in times]
+        self.start_s = {vp.sysid: 0.0 for vp in plan.vehicles}   # absolute start of each current path
+        self.index_map = {s: nav_vertex_index(m, plan.vehicle(s).path_km, scenario) for s, m in missions.items()}
+        self.messages: list[str] = []
+        self.latency_wall_s = INITIAL_LATENCY_WALL_S
+        self.swap_wall_s = 0.5
+        self.pool = (_worker() if replan is None else None) or ThreadPoolExecutor(1)
+        self._job = None
+        self._event_i = 0
+        self._known_wall = None
+        self.held: dict = {}
+
+    # ---------------------------------------------------------------------------- the loop
+    def close(self) -> None:
+        """The flight is over: an event still open is reported as such; the worker stops."""
+        for ev in self.events[self._event_i:]:
+            busy = self._job is not None and ev is self.events[self._event_i]
+            ev.message = ev.message or ("the re-plan was still running when the flight ended" if busy else
+                                        "the flight ended before this threat became known")
+            self.messages.append(f"threat(s) {', '.join(ev.threats)} known at {ev.known_s:g} s: {ev.message}")
+        self._event_i = len(self.events)
+        if self.pool is not None:
+            self.pool.shutdown(wait=False, cancel_futures=True)
+            self.pool = None
+
+    def fleet_time(self, runs) -> float | None:
+        """Smallest vehicle time flown since start over the vehicles in flight (None: not all flying)."""
+        ts = []
+        for r in runs.values():
+            lg = r.log
+            if r.phase != "flying" or lg.start_s is None or lg.last_time_s is None:
+                return None
+            ts.append(lg.last_time_s - lg.start_s)
+        return min(ts) if ts else None
+
+    def poll(self, now: float, runs: dict, links: dict) -> None:
+        if self._event_i >= len(self.events):
+            return
+        ev = self.events[self._event_i]
+        t = self.fleet_time(runs)
+        if self._job is None:
+            if t is None or t < ev.known_s:
+                return
+            self._known_wall = self._known_wall or now
+            self._start_job(ev, t, runs)
+            return
+        if not self._job["future"].done():
+            return
+        self._finish_job(ev, now, runs, links)
+
+    def _rate(self, runs) -> float:
+        rates = [r.log.speedup for r in runs.values() if r.log.speedup]
+        return min(rates) if rates else max(r.st.speedup for r in runs.values())
+
+    def _start_job(self, ev: ReplanEvent, t: float, runs) -> None:
+        latency = self.latency_wall_s * self._rate(runs)  # vehicle seconds
+        states = {s: self._state(r, t, latency) for s, r in runs.items()}
+        known = [th for th in self.threats if th.known_s <= t]  # what the ground station knows now
+        lead = max(MIN_LEAD_S, latency)
+        args = (self.scenario, self.plan, t + latency, states, known)
+        try:
+            fut = self.pool.submit(self.replan, *args, lead_s=lead)
+        except BrokenProcessPool:  # no worker process (e.g. a script without a __main__ guard)
+            self.pool = ThreadPoolExecutor(1)
+            fut = self.pool.submit(self.replan, *args, lead_s=lead)
+        job = {"t_s": t + latency, "wall0": time.monotonic(), "future": fut}
+        ev.attempts += 1
+        self._job = job
+
+    def _state(self, run, t: float, latency_s: float):
+        """planner.replan.VehicleState of a run, predicted ``latency_s`` vehicle seconds ahead."""
+        s = run.sysid
+        vp = self.plan.vehicle(s)
+        path = np.asarray(vp.path_km, float)
+        _, lat, lon, alt, _ = run.log.samples[-1]
+        x, y = latlon_e7_to_local(lat, lon, self.scenario.origin)
+        pos = np.array([float(x), float(y), (alt - self.scenario.origin.alt_m) / 1000.0])
+        g = run.last.get("GLOBAL_POSITION_INT")
+        vx, vy = (g.vy / 100.0, g.vx / 100.0) if g is not None else (0.0, 0.0)  # east, north m/s
+        speed = math.hypot(vx, vy)
+        course = math.atan2(vy, vx) if speed > 1.0 else None
+        if run.log.arrived:
+            return self.rp.VehicleState(s, t + latency_s, *pos, course or 0.0, max(speed, vp.speed_m_s), len(path))
+        nxt = self.index_map[s].get(run.log.current_seq)
+        if nxt is None:  # a DO item or the home: the next positional item's vertex
+            later = [v for q, v in sorted(self.index_map[s].items()) if q > run.log.current_seq]
+            nxt = later[0] if later else len(path) - 1
+        v = speed if speed > 1.0 else vp.speed_m_s
+        q, c, nxt = advance_along(pos, path, nxt, v * latency_s / 1000.0)
+        heading = c if c is not None else (course or 0.0)
+        return self.rp.VehicleState(s, t + latency_s, float(q[0]), float(q[1]), float(q[2]), heading, v, nxt)
+
+    def _late(self, res, runs) -> list[int]:
+        """Re-planned vehicles that already flew past the first leg of their new path."""
+        late = []
+        for s in list(res.replanned) + list(res.holds):
+            p = np.asarray(res.plan.vehicle(s).path_km, float)
+            if len(p) < 2:
+                continue
+            _, lat, lon, _, _ = runs[s].log.samples[-1]
+            x, y = latlon_e7_to_local(lat, lon, self.scenario.origin)
+            d = p[1, :2] - p[0, :2]
+            L2 = float(d @ d)
+            u = float((np.array([float(x), float(y)]) - p[0, :2]) @ d / L2) if L2 > 1e-12 else 0.0
+            if u > 0.7:
+                late.append(s)
+        return late
+
+    def _finish_job(self, ev: ReplanEvent, now: float, runs, links) -> None:
+        job, self._job = self._job, None
+        wall = time.monotonic() - job["wall0"]
+        ev.replan_wall_s += wall
+        try:
+            res = job["future"].result()
+        except Exception as e:  # noqa: BLE001  (reported as the event's failure, never lost)
+            self._close(ev, now, f"re-plan at {ev.known_s:g} s failed: {e}; every vehicle keeps its mission")
+            return
+        ev.cpu_s += res.cpu_s
+        late = self._late(res, runs)
+        self.latency_wall_s = max(INITIAL_LATENCY_WALL_S, 1.5 * wall + self.swap_wall_s)
+        if late and ev.attempts < REPLAN_ATTEMPTS:
+            t = self.fleet_time(runs)
+            if t is not None:
+                self._start_job(ev, t, runs)
+                return
+        ev.t_s, ev.message, ev.success = job["t_s"], res.message, res.success
+        ev.replanned, ev.holds = list(res.replanned), dict(res.holds)
+        ev.arrival_spread_s = res.arrival_spread_s
+        ev.swaps += self._swap_all(ev, res, runs, links)
+        self.plan = res.plan
+        self._close(ev, now, None)
+
+    def _swap_all(self, ev: ReplanEvent, res, runs, links) -> list[SwapRecord]:
+        """Build every resume mission, swap them all at once, hand the swapped ones to their runs."""
+        out, todo = [], {}
+        for s in sorted(set(res.replanned) | set(res.holds)):
+            vp = res.plan.vehicle(s)
+            ev.old_paths[s] = np.asarray(self.plan.vehicle(s).path_km, float)
+            ev.new_paths[s] = np.asarray(vp.path_km, float)
+            try:
+                todo[s] = resume_mission(self.missions[s], vp, self.first.vehicle(s), self.scenario.vehicle(s),
+                                         self.scenario, hold=res.holds.get(s))
+            except ValueError as e:
+                out.append(SwapRecord(s, False, None, 0.0, f"UAV {s}: no resume mission ({e}); it keeps its old mission"))
+        if not todo:
+            return out
+        w0 = time.monotonic()
+        reports = self.swap({s: links[s] for s in todo}, todo, {s: self.missions[s] for s in todo},
+                            {s: self._safe_point(res, s) for s in todo})
+        wall = time.monotonic() - w0
+        self.swap_wall_s = wall
+        for s, (mission, resume) in todo.items():
+            out.append(self._adopted(ev, res, s, runs[s], mission, resume, reports[s], wall))
+        return out
+
+    def _safe_point(self, res, s: int) -> tuple[float, float, float]:
+        """(lat deg, lon deg, m above home) to hold at if the swap and its restore fail: the hold
+        centre, else where the new path starts (outside every threat, checked by the re-plan)."""
+        from ..mission.build import home_z_km, local_to_latlon_e7
+
+        h = res.holds.get(s)
+        x, y, z = (h.x_km, h.y_km, h.z_km) if h else tuple(np.asarray(res.plan.vehicle(s).path_km, float)[0])
+        lat, lon = local_to_latlon_e7(x, y, self.scenario.origin)
+        return int(lat) / 1e7, int(lon) / 1e7, 1000.0 * (z - home_z_km(self.first.vehicle(s), self.scenario))
+
+    def _adopted(self, ev, res, s, run, mission, resume, rep, wall) -> SwapRecord:
+        hold = res.holds.get(s)
+        vp = res.plan.vehicle(s)
+        lg = run.log
+        t_end = (lg.last_time_s - lg.start_s) if lg.last_time_s is not None else None
+        _, lat, lon, alt, _ = lg.samples[-1]
+        x, y = latlon_e7_to_local(lat, lon, self.scenario.origin)
+        pos = (float(x), float(y), (alt - self.scenario.origin.alt_m) / 1000.0)
+        secs = getattr(rep, "seconds", wall)
+        if not rep.ok:
+            return SwapRecord(s, False, t_end, secs, f"UAV {s}: swap failed: {rep.message}", hold is not None, pos)
+        arrival = res.arrival_abs_s.get(s, math.nan)
+        run.adopt(mission, resume, vp.speed_m_s, arrival if hold is None else None)
+        self.missions[s] = mission
+        self.index_map[s] = nav_vertex_index(mission, vp.path_km, self.scenario)
+        self.start_s[s] = res.start_s.get(s, ev.t_s)
+        if hold is not None:
+            self.held[s] = hold
+        what = f"holding at ({hold.x_km:.2f}, {hold.y_km:.2f}) km: {hold.reason}" if hold else "new path"
+        return SwapRecord(s, True, t_end, secs, f"UAV {s}: {what}; new mission active from item {resume}",
+                          hold is not None, pos)
+
+    def _close(self, ev: ReplanEvent, now: float, error: str | None) -> None:
+        if error:
+            ev.message = error
+        ok_t = [w.t_s for w in ev.swaps if w.ok and w.t_s is not None]
+        if ev.swaps and len(ok_t) == len(ev.swaps):
+            ev.reaction_s = max(ok_t) - ev.known_s
+            ev.reaction_wall_s = time.monotonic() - self._known_wall
+        elif not ev.swaps and not error:
+            ev.reaction_s, ev.reaction_wall_s = 0.0, 0.0  # nothing touched: nothing to swap
+        self.messages += [w.message for w in ev.swaps if not w.ok]
+        if error:
+            self.messages.append(error)
+        self._event_i += 1
+        self._known_wall = None
