@@ -101,7 +101,9 @@ _MODELS = {"vehicles": VehicleJson}
 
 def _message(source: str, err: ValidationError) -> str:
     """One line for the first error: the broken field's own rule (its description)."""
-    e = err.errors(include_url=False)[0]
+    errors = err.errors(include_url=False)
+    # a misspelled key is both unknown and missing: naming the unknown one explains both
+    e = next((x for x in errors if x.get("type") == "extra_forbidden"), errors[0])
     loc, kind = tuple(e.get("loc", ())), e.get("type", "")
     model, where, key, at_key = PlanJson, "", None, False
     for part in loc:  # walk the models: vehicles -> [i] -> field

@@ -48,7 +48,9 @@ def one_line(source: str, err: ValidationError, fields_at=None) -> str:
     ``fields_at(loc)`` (optional) gives the valid keys of the object at ``loc`` so an unknown key
     names the nearest valid one.
     """
-    e = err.errors(include_url=False)[0]
+    errors = err.errors(include_url=False)
+    # a misspelled key is both unknown and missing: naming the unknown one explains both
+    e = next((x for x in errors if x.get("type") == "extra_forbidden"), errors[0])
     loc = tuple(e.get("loc", ()))
     where = key_path(loc)
     kind = e.get("type", "")

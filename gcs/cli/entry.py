@@ -34,8 +34,10 @@ def _classify(e: BaseException) -> tuple[int, str] | None:
         return EXIT_INPUT, f"{e.filename}: no such file"
     if isinstance(e, PermissionError):
         return EXIT_INPUT, f"{e.filename}: permission denied"
+    if isinstance(e, OSError) and e.filename is not None:  # a file or folder we read or write
+        return EXIT_INPUT, f"{e.filename}: {e.strerror or e}"
     if isinstance(e, OSError):
-        return EXIT_VEHICLE, f"connection or file error: {e.strerror or e}"
+        return EXIT_VEHICLE, f"connection error: {e.strerror or e}"
     if isinstance(e, ValueError):  # library argument checks (e.g. connections vs vehicles)
         return EXIT_INPUT, str(e)
     return None

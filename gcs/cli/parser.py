@@ -44,6 +44,20 @@ def _seed(text: str) -> int:
     return v
 
 
+def _out_dir(text: str) -> str:
+    """An argparse type: an output folder, absent (made when the first file is written) or a folder;
+    a file there, or a file on the way to it, is refused before anything is planned or written."""
+    if not text.strip():
+        raise argparse.ArgumentTypeError("empty folder name")
+    p = os.path.abspath(text)
+    while not os.path.exists(p) and os.path.dirname(p) != p:
+        p = os.path.dirname(p)
+    if not os.path.isdir(p):
+        where = "" if p == os.path.abspath(text) else f" ({p} on the way to it)"
+        raise argparse.ArgumentTypeError(f"{text}: is a file{where}, expected a folder")
+    return text
+
+
 _POSITIVE = _number(0.0, low_open=True)
 _NONNEG = _number(0.0)
 
@@ -85,7 +99,7 @@ def _sysid_option(sp):
 def _add_plan_export(sub):
     sp = sub.add_parser("plan", help="plan a scenario: table, plan.json and pictures")
     sp.add_argument("scenario", metavar="SCENARIO", help="scenario .toml")
-    sp.add_argument("--out", metavar="DIR", help="output folder (default out/<scenario name>)")
+    sp.add_argument("--out", type=_out_dir, metavar="DIR", help="output folder (default out/<scenario name>)")
     sp.add_argument("--no-pictures", action="store_true", help="skip the PNG pictures")
     _planning(sp)
     _common(sp)
@@ -94,7 +108,7 @@ def _add_plan_export(sub):
     sp = sub.add_parser("export", help="write .waypoints, .plan and GeoJSON files")
     sp.add_argument("input", metavar="SCENARIO|plan.json|DIR")
     sp.add_argument("--format", default="waypoints,plan,geojson", help="comma-separated: waypoints,plan,geojson")
-    sp.add_argument("--out", required=True, metavar="DIR")
+    sp.add_argument("--out", type=_out_dir, required=True, metavar="DIR")
     sp.add_argument("--scenario", metavar="FILE", help="scenario of a plan.json (default: the one recorded in it)")
     _common(sp)
     sp.set_defaults(func=cmd_export)
@@ -113,7 +127,8 @@ def _add_vehicle_commands(sub):
         sp = sub.add_parser(name, help=helptext)
         _sysid_option(sp)
         if name == "download":
-            sp.add_argument("--out", default=".", metavar="DIR", help="folder for the files (default .)")
+            sp.add_argument("--out", type=_out_dir, default=".", metavar="DIR",
+                            help="folder for the files (default .)")
         _link(sp)
         _common(sp)
         sp.set_defaults(func=func)
@@ -130,7 +145,7 @@ def _add_vehicle_commands(sub):
 
     sp = sub.add_parser("fly", help="plan, check, export and upload to every vehicle in one step")
     sp.add_argument("scenario", metavar="SCENARIO")
-    sp.add_argument("--out", metavar="DIR", help="output folder (default out/<scenario name>)")
+    sp.add_argument("--out", type=_out_dir, metavar="DIR", help="output folder (default out/<scenario name>)")
     _planning(sp)
     _link(sp)
     _limits(sp)
@@ -145,7 +160,7 @@ def _add_replay(sub):
     sp.add_argument("--sitl", action="store_true", help="fly on mock vehicles started in-process")
     sp.add_argument("--speedup", type=_number(0.0, 1e5, low_open=True), default=100.0,
                     help="simulated seconds per wall second (mock: its speed; SITL: sets the timeouts); default 100")
-    sp.add_argument("--out", metavar="DIR", help="output folder (default: DIR itself, or out/<name>)")
+    sp.add_argument("--out", type=_out_dir, metavar="DIR", help="output folder (default: DIR itself, or out/<name>)")
     sp.add_argument("--scenario", metavar="FILE", help="scenario of a plan.json (default: the one recorded in it)")
     sp.add_argument("--alt-tolerance-m", type=_NONNEG, default=10.0, help="slack of clearance and z_max (default 10)")
     sp.add_argument("--separation-tolerance-m", type=_NONNEG, default=25.0, help="slack under d_ss(t) (default 25)")
@@ -179,7 +194,8 @@ def _add_sitl_demo(sub):
 
     sp = sub.add_parser("demo", help="the whole job on mock vehicles: paper scenario 2 planned, exported, "
                         "uploaded, verified, replayed and checked")
-    sp.add_argument("--out", default=os.path.join("out", "demo"), metavar="DIR", help="default out/demo")
+    sp.add_argument("--out", type=_out_dir, default=os.path.join("out", "demo"), metavar="DIR",
+                    help="default out/demo")
     sp.add_argument("--speedup", type=_number(0.0, 1e5, low_open=True), default=200.0,
                     help="mock flight speed-up (default 200)")
     sp.add_argument("--scenario", metavar="FILE", help="another scenario than missions/paper_scenario2.toml")
