@@ -1,9 +1,13 @@
 """Property tests (hypothesis): random valid missions survive files and MAVLink 2 unchanged,
 random corrupt files fail with a line number and nothing else, random plans either build
-missions whose items decode back onto the path or fail with a MissionError."""
+missions whose items decode back onto the path or fail with a MissionError (counted: the
+independent checker's clean plans must all be built)."""
 from __future__ import annotations
 
+import os
+import sys
 import tempfile
+from collections import Counter
 from pathlib import Path
 
 import numpy as np
@@ -18,6 +22,9 @@ from gcs.mission.waypoints import (
 )
 
 from mission_helpers import load, make_plan
+
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "bench"))
+from oracle import checker  # noqa: E402
 
 MAV = mav2
 # a Mission carries MISSION_ITEM_INT frames: the plain global frames (0, 3, 10) are file-only
@@ -139,25 +146,52 @@ def walks(draw):
     return pts
 
 
-@settings(max_examples=300, deadline=None)
-@given(st.one_of(walks(), st.lists(st.tuples(st.floats(0, 20), st.floats(0, 20), st.floats(0.0, 2.2)),
-                                   min_size=2, max_size=8)),
-       st.one_of(st.floats(14.0, 28.0), st.floats(10.0, 32.0)), st.sampled_from(["relative", "amsl", "terrain"]), st.sampled_from(["ardupilot", "px4"]))
-def test_random_plans_build_or_fail_cleanly(pts, speed, frame, firmware):
+@st.composite
+def clean_walks(draw):
+    """Random paths meant to keep every limit of scenario 2's UAV 1 (the independent checker has the
+    last word): legs of 0.6-1.9 km turning at most 50 deg, 0.15-0.45 km above the ground at each
+    vertex, slopes at most 15 %, under 1.95 km."""
+    def z_at(x, y, prev=None, leg=None):
+        z = float(_S2.terrain.height_km(x, y)) + draw(st.floats(0.15, 0.45))
+        if prev is not None:
+            z = float(np.clip(z, prev - 0.15 * leg, prev + 0.15 * leg))
+        return min(1.95, z)
+
+    x, y = draw(st.floats(4, 16)), draw(st.floats(4, 16))
+    h = draw(st.floats(0, 2 * np.pi))
+    pts = [(x, y, z_at(x, y))]
+    for _ in range(draw(st.integers(1, 6))):
+        h += np.radians(draw(st.floats(-50, 50)))
+        d = draw(st.floats(0.6, 1.9))
+        x, y = x + d * np.cos(h), y + d * np.sin(h)
+        pts.append((x, y, z_at(x, y, pts[-1][2], d)))
+    return pts
+
+
+def _build_case(pts, speed, frame, firmware) -> tuple[str, str]:
+    """Build the mission of one random one-vehicle plan over scenario 2 and check the outcome;
+    returns (``clean`` | ``unclean`` by the independent checker, ``built`` | ``refused``).
+
+    A path the checker (bench/oracle/checker.py: clearance, ceiling, box, segment, turn, slope,
+    fillet; its ends are the walk's own) passes, flown within the speed limits, must be built; a
+    refusal is one line naming the vehicle; a built mission's waypoints decode onto the path."""
     import dataclasses
+
     s2 = _S2
-    assume(not (frame == "terrain" and firmware == "px4"))
     sc = s2.replace(vehicles=(s2.vehicle(1),),
                     mission=dataclasses.replace(s2.mission, frame=frame, firmware=firmware))
     path = np.array(pts, float)
-    assume(np.all(np.linalg.norm(np.diff(path, axis=0), axis=1) > 1e-3))
     plan = make_plan(sc, {1: path}, speeds={1: speed})
+    v = sc.vehicle(1)
+    bad = checker.check_path(sc, v, path, skip=("ends",))
+    clean = "unclean" if bad or not v.min_speed_m_s <= speed <= v.max_speed_m_s else "clean"
     try:
         m = build_missions(plan, sc)[1]
     except MissionError as e:
+        assert clean == "unclean", f"a path the checker passes was refused: {e}"
         assert str(e).startswith("vehicle 1: ") and "\n" not in str(e)
         event(f"refused: {e.limit}")
-        return
+        return clean, "refused"
     event("built")
     vp = plan.vehicle(1)
     hz = home_z_km(vp, sc)
@@ -174,6 +208,33 @@ def test_random_plans_build_or_fail_cleanly(pts, speed, frame, firmware):
     dec = np.array([item_local_km(it, sc, hz) for it in wps])
     assert np.min(np.linalg.norm(dec[:, None, :] - path[None, :, :], axis=2), axis=1).max() < 2e-5
     assert plan_dict(m, firmware=firmware, home=(0, 0, 0.0))["mission"]["items"]
+    return clean, "built"
+
+
+PLAN_CASES = 300
+
+
+def test_random_plans_build_or_fail_cleanly():
+    """Random plans (rough walks, walks meant to be clean, random points): every case counted;
+    the checker-clean ones must all be built, and enough of each kind must have been checked
+    (derandomized: the same examples every run, so the counts cannot flake)."""
+    counts: Counter = Counter()
+
+    @settings(max_examples=PLAN_CASES, deadline=None, derandomize=True, database=None)
+    @given(st.one_of(walks(), clean_walks(),
+                     st.lists(st.tuples(st.floats(0, 20), st.floats(0, 20), st.floats(0.0, 2.2)), min_size=2, max_size=8)),
+           st.one_of(st.floats(14.0, 28.0), st.floats(10.0, 32.0)), st.sampled_from(["relative", "amsl", "terrain"]),
+           st.sampled_from(["ardupilot", "px4"]))
+    def case(pts, speed, frame, firmware):
+        assume(not (frame == "terrain" and firmware == "px4"))
+        assume(np.all(np.linalg.norm(np.diff(np.array(pts, float), axis=0), axis=1) > 1e-3))
+        counts[_build_case(pts, speed, frame, firmware)] += 1
+
+    case()
+    assert sum(counts.values()) == PLAN_CASES, counts
+    assert counts[("clean", "built")] >= 40, counts  # checked end to end (built, decoded onto the path)
+    assert counts[("unclean", "refused")] >= 60, counts  # refusals checked for their one line
+    assert counts[("clean", "refused")] == 0
 
 
 _S2 = load("paper_scenario2.toml")

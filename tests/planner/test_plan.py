@@ -5,7 +5,7 @@ import sys
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings, strategies as st
+from hypothesis import given, settings, strategies as st
 
 import planner
 from planner.core import equal_arrival_speeds
@@ -205,16 +205,14 @@ def test_equal_arrival_speed_spread_reported(scenario2):
 
 
 peak = st.fixed_dictionaries({
-    "x_km": st.floats(0.5, 5.5), "y_km": st.floats(0.5, 5.5), "height_km": st.floats(0.05, 0.7),
+    "x_km": st.floats(0.5, 5.5), "y_km": st.floats(0.5, 5.5), "height_km": st.floats(0.05, 1.0),
     "sx_km": st.floats(0.4, 2.0), "sy_km": st.floats(0.4, 2.0),
 })
 
 
-@settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
-@given(peaks=st.lists(peak, min_size=1, max_size=4), seed=st.integers(0, 2**31), turn=st.sampled_from([45.0, 60.0, 90.0]),
-       zmax=st.sampled_from([0.9, 1.2]))
-def test_property_paths_keep_every_constraint(peaks, seed, turn, zmax):
-    doc = {
+def _random_doc(peaks, seed, turn, zmax) -> dict:
+    """Two UAVs crossing a 6 x 6 km box over random peaks, both at 0.8 km at start and goal."""
+    return {
         "name": "random", "origin": {"lat_deg": 0.0, "lon_deg": 0.0, "alt_m": 0.0},
         "airspace": {"x_km": [0.0, 6.0], "y_km": [0.0, 6.0], "z_max_km": zmax},
         "terrain": {"kind": "peaks", "peaks": peaks},
@@ -228,16 +226,57 @@ def test_property_paths_keep_every_constraint(peaks, seed, turn, zmax):
              "min_speed_m_s": 12.0, "max_speed_m_s": 30.0},
         ],
     }
+
+
+def straight_lines_free(sc) -> bool:
+    """Feasible for certain, by the independent checker: each vehicle's straight start -> goal line
+    (level at 0.8 km) keeps 20 m over terrain + clearance.  Straight lines need no turn; the two
+    cross in the middle, which a start delay or a speed change resolves (D = 0.5 km, speeds 12-30
+    m/s), so a plan exists."""
+    space = checker.FreeSpace(sc)
+    return all(space.leg_clearance_min(np.array(v.start_km), np.array(v.goal_km))[0] >= 0.02 for v in sc.vehicles)
+
+
+def _plan_case(peaks, seed, turn, zmax) -> str:
+    """One random scenario planned and checked; returns "rejected" (validation refused it, a start
+    or goal inside a peak), "failed" (the plan failed, saying why; allowed only where the straight
+    lines are not free) or "succeeded" (every path and the separation pass the independent checker
+    and the planner's own final check)."""
     try:
-        sc = planner.scenario_from_dict(doc)
+        sc = planner.scenario_from_dict(_random_doc(peaks, seed, turn, zmax))
     except planner.ScenarioError:
-        return  # a start or goal inside a peak: validation already refuses it
+        return "rejected"
     r = planner.plan(sc)
     if not r.success:
         assert r.message  # a failure always says why
-        return
+        assert not straight_lines_free(sc), f"feasible (straight lines free) but failed: {r.message}"
+        return "failed"
     space = Space(sc)
     for vp, v in zip(r.vehicles, sc.vehicles):
         assert dense_violations(sc, vp) == []
         assert check_path(space, sc, vehicle_ends(space, v), vp.path_km) == []
     assert checker.check_plan(sc, r) == []  # separation with the plan's start delays included
+    return "succeeded" + (" (feasible)" if straight_lines_free(sc) else "")
+
+
+PROPERTY_CASES = 30
+
+
+def test_property_paths_keep_every_constraint():
+    """Random terrains, seeds, turn limits and ceilings: every case counted; the certainly feasible
+    ones must succeed, and enough cases must have been planned and checked end to end
+    (derandomized: the same examples every run, so the counts cannot flake)."""
+    counts: dict[str, int] = {}
+
+    @settings(max_examples=PROPERTY_CASES, deadline=None, derandomize=True, database=None)
+    @given(peaks=st.lists(peak, min_size=1, max_size=4), seed=st.integers(0, 2**31),
+           turn=st.sampled_from([45.0, 60.0, 90.0]), zmax=st.sampled_from([0.9, 1.2]))
+    def case(peaks, seed, turn, zmax):
+        k = _plan_case(peaks, seed, turn, zmax)
+        counts[k] = counts.get(k, 0) + 1
+
+    case()
+    assert sum(counts.values()) == PROPERTY_CASES, counts
+    ok = counts.get("succeeded", 0) + counts.get("succeeded (feasible)", 0)
+    assert ok >= PROPERTY_CASES // 2, counts  # planned and checked by the independent checker
+    assert counts.get("succeeded (feasible)", 0) >= PROPERTY_CASES // 6, counts
