@@ -414,10 +414,17 @@ class MockVehicle(TelemetryMixin, ArduPilotMixin):
             if not self.p.atomic:  # ArduPilot: items were taken as they came; current kept
                 self.mission.current_seq = self.flight.seq
                 return
+            # PX4 (source, not measured): the item uploaded with current=1 becomes current
+            # (mavlink_mission.cpp _transfer_current_seq), else it keeps its seq, clamped
             new = list(self.mission.flown())
-            if new and self.flight.seq < len(new):  # PX4 (not measured): flies on at its seq
-                self.flight.items = self._flown_items = new
-                self.mission.current_seq = self.flight.seq
+            if not new:
+                return
+            marked = [it.seq for it in new if it.current]
+            seq = marked[-1] if marked else min(self.flight.seq, len(new) - 1)
+            self.flight.items = self._flown_items = new
+            if marked or seq != self.flight.seq:
+                self._handle_events(self.flight.set_seq(seq))
+            self.mission.current_seq = self.flight.seq
 
     def _on_set_current(self, seq: int) -> None:
         if self.flight.active and self.mode == "AUTO":

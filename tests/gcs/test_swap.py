@@ -156,3 +156,21 @@ def test_failed_restore_holds_at_the_safe_point_or_loiters(flying, hold_at):
     else:
         assert st["mode"] == "GUIDED"
         assert wait_for(lambda: dist_m(fleet, 3, -500.0, -500.0) < 150.0, 60.0)
+
+
+def test_swap_on_a_px4_vehicle():
+    """PX4 (the mock's px4 personality: atomic upload, the uploaded item marked current, else
+    its own seq, becomes current): the same swap, verified and resumed at 2."""
+    with MockFleet(sysids=(7,), personality="px4", speedup=20.0, port_per_vehicle=True,
+                   homes={7: HOME}) as fleet, GroundSide(fleet.ports[7]) as gs:
+        gs.hello()
+        assert gs.upload(7, mission(7, OLD).items)[0].type == m.MAV_MISSION_ACCEPTED
+        assert gs.command(7, m.MAV_CMD_DO_SET_MODE, m.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, 4,
+                          4).result == m.MAV_RESULT_ACCEPTED  # AUTO.MISSION
+        assert gs.command(7, m.MAV_CMD_COMPONENT_ARM_DISARM, 1).result == 0
+        assert wait_for(lambda: fleet.state(7)["seq"] == 2, 30.0)
+        new = mission(7, NEW)
+        r = swap_missions({7: fleet.urls[7]}, {7: (new, 2)}, old={7: mission(7, OLD)})[7]
+        assert r.ok and r.action is SwapAction.SWAPPED, r.message
+        assert fleet.state(7)["seq"] == 2 and holds(gs, 7, new)
+        assert wait_for(lambda: dist_m(fleet, 7, *NEW[0]) < 60.0, 30.0)
