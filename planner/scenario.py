@@ -449,6 +449,13 @@ def _threats(r: _Reader, doc, airspace: Airspace) -> tuple[Threat, ...]:
 def _terrain(r: _Reader, doc, origin: Origin, airspace: Airspace):
     t = r.table(doc, "terrain")
     kind = r.get(t, "kind", "[terrain]", str, choices=("peaks", "grid"))
+    hgt = kind == "grid" and str(t.get("file", "")).lower().endswith(".hgt")
+    takes = ("kind", "peaks") if kind == "peaks" else ("kind", "file", "cell_km") if hgt else \
+        ("kind", "file", "cell_km", "units", "reference", "origin_km")
+    for key in t:  # a key of another kind of terrain would be silently ignored
+        if key not in takes:
+            what = "an SRTM .hgt grid" if hgt else f"kind = {kind!r}"
+            r.fail(f"[terrain] {key}", f"is not used with {what} (it takes {', '.join(takes)})")
     if kind == "peaks":
         peaks = t.get("peaks")
         if not isinstance(peaks, list):

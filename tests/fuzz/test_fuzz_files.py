@@ -305,3 +305,41 @@ def test_fuzz_plan_json_issue_cases(tmp_path_factory, spoil):
     else:
         d["scenario_path"] = 7
     assert _plan_refused(tmp_path_factory, d) is not None
+
+
+def _known_keys():
+    """(table, key) for every key the scenario reader accepts, from its own key lists."""
+    import planner.scenario as S
+
+    out = [("", k) for k in S._TOP_KEYS if k != "name"]
+    for t, keys in (("origin", S._fields(S.Origin)), ("airspace", S._fields(S.Airspace)),
+                    ("constraints", S._fields(S.Constraints)), ("algorithm", S._fields(S.Algorithm)),
+                    ("mission", S._fields(S.MissionSettings)), ("terrain", S._TERRAIN_KEYS),
+                    ("[vehicle]", S._fields(S.Vehicle)), ("[no_fly]", S._fields(S.NoFly)),
+                    ("[threat]", S._THREAT_KEYS)):
+        out += [(t, k) for k in keys]
+    return out
+
+
+@pytest.mark.parametrize("table, key", _known_keys())
+def test_fuzz_scenario_every_accepted_key_is_read(table, key):
+    """Every key the reader accepts is also checked: a table where a number or string belongs is
+    refused naming the key (found: [terrain] file / cell_km / units / reference / origin_km were
+    accepted and ignored with kind = "peaks")."""
+    import copy
+
+    count("scenario")
+    doc = copy.deepcopy(SCENARIO_DOC)
+    junk = {"junk": 1}
+    if table.startswith("["):
+        arr = table.strip("[]")
+        doc.setdefault(arr, [{}])
+        doc[arr] = doc[arr] or [{}]
+        doc[arr][0][key] = junk
+    elif table:
+        doc.setdefault(table, {})[key] = junk
+    else:
+        doc[key] = junk
+    err = _scenario_refused(doc)
+    assert err is not None, f"{table} {key} = {{junk = 1}} was accepted"
+    assert key in err or table.strip("[]") in err, err
