@@ -4,7 +4,8 @@ One flight per vehicle type, three swaps in a row on SERIAL1 (the ground station
 watched by an independent raw pymavlink client on SERIAL0 (contract_client): a good swap
 (verified, MISSION_CURRENT resume_seq, it flies on toward the new item without a mode change),
 a swap refused mid-upload (the partial mission replaced by the old one, the current item set
-back), and one whose restore is refused too (DO_REPOSITION to a safe point: GUIDED, flies there).
+back), and two whose restore is refused too (DO_REPOSITION to a safe point: GUIDED, flies there;
+without a point, mode LOITER).
 Skipped with the reason where SITL is absent.
 """
 from __future__ import annotations
@@ -18,6 +19,7 @@ from test_contract_swap import (A_POINTS, AUTO, B_POINTS, CRUISE, MIN_MPS, dist,
                                 record, same_points, take_off)
 
 GUIDED = {"copter": 4, "plane": 15}
+LOITER = {"copter": 5, "plane": 12}
 UNKNOWN_CMD = 31999  # no autopilot knows it: MISSION_ACK UNSUPPORTED at that item
 
 
@@ -70,3 +72,9 @@ def test_swaps_on_a_flying_vehicle(sitl_fleet, kind):
         assert (rows[-20:, 5] == GUIDED[kind]).all() and rows[:, 3].min() > 25.0
         d = dist(rows, -400.0, -400.0)
         assert d[-1] < d[0] - 0.5 * CRUISE[kind] * 30.0 or d[-1] < 150.0
+        # 4. the same without a safe point: mode LOITER where it is
+        r = swap_missions(gcs_url, {1: (as_mission(a, bad_at=3), 2)},
+                          old={1: as_mission(b, bad_at=2)})[1]
+        assert not r.ok and r.action is SwapAction.HOLD and "LOITER" in r.message, r.message
+        rows, _ = record(c, 10.0, kind)
+        assert (rows[-5:, 5] == LOITER[kind]).all() and rows[:, 3].min() > 25.0
