@@ -174,3 +174,14 @@ def test_swap_on_a_px4_vehicle():
         assert r.ok and r.action is SwapAction.SWAPPED, r.message
         assert fleet.state(7)["seq"] == 2 and holds(gs, 7, new)
         assert wait_for(lambda: dist_m(fleet, 7, *NEW[0]) < 60.0, 30.0)
+
+
+def test_swap_over_a_lossy_link_still_verifies(flying):
+    """20 % of the datagrams lost each way (seeded): the uploader's retries carry the swap."""
+    fleet, sides = flying
+    fleet.set_faults(1, "both", loss=0.2)
+    new = mission(1, NEW)
+    r = swap_missions({1: fleet.urls[1]}, {1: (new, 2)}, old={1: mission(1, OLD)})[1]
+    fleet.clear_faults(1)
+    assert r.ok and r.action is SwapAction.SWAPPED, r.message
+    assert fleet.state(1)["mode"] == "AUTO" and holds(sides[1], 1, new)
