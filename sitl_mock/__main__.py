@@ -5,6 +5,7 @@ Only parses arguments and runs a :class:`~sitl_mock.MockFleet`; prints where it 
 from __future__ import annotations
 
 import argparse
+import math
 import signal
 import sys
 import threading
@@ -40,6 +41,21 @@ def _prob(text: str) -> float:
     if not 0.0 <= v <= 1.0:
         raise argparse.ArgumentTypeError(f"a probability in [0, 1] is needed, got {text}")
     return v
+
+
+def _finite(lo: float, hi: float, *, lo_open: bool = False):
+    """An argparse type: a finite number in [lo, hi] (``lo_open``: lo excluded); NaN / inf refused
+    here, before any vehicle starts (``--speedup nan`` used to run with a clock that never moved)."""
+    def parse(text: str) -> float:
+        try:
+            v = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
+        if not (math.isfinite(v) and (v > lo if lo_open else v >= lo) and v <= hi):
+            raise argparse.ArgumentTypeError(f"must be a finite number {'>' if lo_open else '>='} {lo:g} "
+                                             f"and <= {hi:g}, got {text}")
+        return v
+    return parse
 
 
 def _vehicles(text: str):
@@ -84,20 +100,20 @@ def build_parser() -> argparse.ArgumentParser:
     ap.add_argument("--param", type=_param, action="append", default=[],
                     help="ArduPilot parameter at boot, NAME=VALUE in ArduPilot's units "
                          "(e.g. ANGLE_MAX=4500); repeatable")
-    ap.add_argument("--ready-s", type=float, default=0.0,
+    ap.add_argument("--ready-s", type=_finite(0.0, 1e6), default=0.0,
                     help="ArduPilot: simulated s after the first client until arming is "
                          "allowed (real SITL: about 40; default 0)")
     ap.add_argument("--loss", type=_prob, default=0.0, help="packet loss per direction (0..1)")
     ap.add_argument("--duplicate", type=_prob, default=0.0, help="duplication per direction")
     ap.add_argument("--reorder", type=_prob, default=0.0, help="reordering per direction")
-    ap.add_argument("--latency-ms", type=float, default=0.0, help="one-way latency (ms)")
-    ap.add_argument("--jitter-ms", type=float, default=0.0, help="latency jitter +- (ms)")
+    ap.add_argument("--latency-ms", type=_finite(0.0, 60000.0), default=0.0, help="one-way latency (ms)")
+    ap.add_argument("--jitter-ms", type=_finite(0.0, 60000.0), default=0.0, help="latency jitter +- (ms)")
     ap.add_argument("--signing-key", default=None, help="32-byte MAVLink 2 signing key as 64 hex digits")
     ap.add_argument("--capacity", type=int, default=1000, help="items per mission type")
-    ap.add_argument("--boot-no-space-s", type=float, default=None,
+    ap.add_argument("--boot-no-space-s", type=_finite(0.0, 1e6), default=None,
                     help="ArduPilot: answer NO_SPACE for this many simulated seconds after the "
                          "first client (default 1.6, as real SITL; 0 = off)")
-    ap.add_argument("--speedup", type=float, default=1.0, help="simulated seconds per wall second")
+    ap.add_argument("--speedup", type=_finite(0.0, 1e5, lo_open=True), default=1.0, help="simulated seconds per wall second")
     ap.add_argument("--seed", type=int, default=0, help="seed of the fault generators")
     return ap
 

@@ -282,3 +282,31 @@ def test_fuzz_cli_subprocess_sample(tmp_path):
         if "--json" in argv:
             assert json.loads(got.stdout)["exit_code"] == 2
         assert not os.listdir(tmp_path)
+
+
+# sitl-mock's numeric options, from docs/cli.md: option -> (low, high, low excluded)
+MOCK_NUMERIC = {"--speedup": (0.0, 1e5, True), "--ready-s": (0.0, 1e6, False), "--latency-ms": (0.0, 60000.0, False),
+                "--jitter-ms": (0.0, 60000.0, False), "--boot-no-space-s": (0.0, 1e6, False),
+                "--loss": (0.0, 1.0, False), "--duplicate": (0.0, 1.0, False), "--reorder": (0.0, 1.0, False)}
+
+
+@fuzz_settings(80)
+@given(option=st.sampled_from(sorted(MOCK_NUMERIC)), text=number_text)
+def test_fuzz_sitl_mock_numeric_options(capsys, option, text):
+    """``sitl-mock`` refuses a non-finite or out-of-range number in its parser (exit 2, one line),
+    before any vehicle starts (``--speedup nan`` ran with a clock that never moved)."""
+    import pytest
+
+    from sitl_mock.__main__ import build_parser as mock_parser
+
+    count("cli_options")
+    lo, hi, lo_open = MOCK_NUMERIC[option]
+    argv = [f"{option}={text}"]
+    if _valid(text, lo, hi, lo_open):
+        assert getattr(mock_parser().parse_args(argv), option[2:].replace("-", "_")) == float(text)
+        return
+    capsys.readouterr()
+    with pytest.raises(SystemExit) as e:
+        mock_parser().parse_args(argv)
+    err = capsys.readouterr().err
+    assert e.value.code == 2 and f"argument {option}" in err.strip().splitlines()[-1]
