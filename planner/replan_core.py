@@ -113,6 +113,7 @@ class _Job:
         self.base_space = Space(sc)
         self.pending0 = {s: _pending_hold(*f) for s, f in fl.items()}  # (vertex, seconds) of a start delay left
         self.pending = dict(self.pending0)
+        self.scale = {}  # speed factors that clear a conflict no path change could (stage 4)
         self._lat = None
         self.spaces = {}
 
@@ -144,75 +145,145 @@ class _Job:
         return [new.get(s, self.rem[s]) for s in sorted(self.rem) if s != sysid and len(new.get(s, self.rem[s])) > 1]
 
     def plan_vehicle(self, sysid, new, rng, weight=None):
-        """A new path from the state to the goal, or (None, reason)."""
+        """A new path from the state to the goal, or (None, reason): first a detour that rejoins
+        the old path after the threats (its tail was planned and separated already), then, if
+        that cannot be flown, a new route all the way to the goal."""
         sp, e, sub = self.ends_and_space(sysid)
         sc1 = self.sc.replace(vehicles=(sub,), no_fly=self.sc.no_fly)
         if sp.threat_margin_km(e.goal[None])[0] < 0 or sp.threat_margin_km(e.approach[None])[0] < 0:
             return None, "a threat covers its goal"
         lat = prune_lattice(self.lattice(e.min_slope), sp)
-        lead = self._lead(sysid, sp, e)
-        if lead is None:
-            return None, "no free leg along its heading (a threat or the terrain is right ahead)"
-        A, head = lead
         vs = _vspace(sp, e)
-        s_node = attach_ahead(vs, lat, A, sp.heading, self.sc.constraints.max_turn_deg, 0.5 * e.turn_radius_km) \
-            if sp.heading_rule else core._attach(vs, lat, e.top, outgoing=True)
-        g_node = core._attach(vs, lat, e.approach, outgoing=False)
-        if s_node is None or g_node is None:
-            return None, f"its {'position' if s_node is None else 'goal'} cannot be joined to the free airspace"
-        ctx = self._ctx(sc1, sp, e, lat, s_node, g_node, head, rng)
+        if sp.heading_rule:
+            s_node, head, first = None, None, None
+            for cand, u, ulast in self._leads(sysid, sp, e):
+                first = first or (cand, u)
+                s_node = attach_ahead(vs, lat, cand[-1], ulast, self.sc.constraints.max_turn_deg,
+                                      0.5 * e.turn_radius_km)
+                if s_node is not None:
+                    head = cand
+                    sp.heading = u
+                    break
+            if first is None:
+                return None, "no free leg along its heading (a threat or the terrain is right ahead)"
+            if s_node is None:  # nothing ahead within the turn limit: the nearest node, turns cut later
+                head, sp.heading = first
+                s_node = core._attach(vs, lat, head[-1], outgoing=True)
+        else:
+            head = np.zeros((0, 3))
+            s_node = core._attach(vs, lat, e.top, outgoing=True)
+        if s_node is None:
+            return None, "its position cannot be joined to the free airspace"
+        others = self.others(sysid, new)
+        bad = "its goal cannot be joined to the free airspace"
+        for tail in (self._rejoin_tail(sysid, sp, e), np.zeros((0, 3))):
+            end = tail[0] if len(tail) else e.approach
+            g_node = core._attach(vs, lat, end, outgoing=False)
+            if g_node is None:
+                continue
+            path, bad = self._walk_and_smooth(sc1, sp, e, lat, s_node, g_node, head, tail, others, rng, weight)
+            if path is not None:
+                return path, ""
+        return None, bad
+
+    def _rejoin_tail(self, sysid, sp, e):
+        """The old path's vertices from the first one at least 1 km past its last leg in the
+        threats' cover, to just before the goal's approach ((0, 3) when none is left)."""
+        old = self.rem[sysid]
+        if len(old) < 3:
+            return np.zeros((0, 3))
+        m = Space.segments_margin(sp, old[:-1], old[1:])  # no heading rule: the old legs as they are
+        bad = np.nonzero(m < -1e-6)[0]
+        if not len(bad):
+            return np.zeros((0, 3))
+        s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(old, axis=0), axis=1))])
+        j = int(bad[-1]) + 1
+        while j < len(old) - 1 and s[j] - s[int(bad[-1]) + 1] < 1.0:
+            j += 1
+        tail = old[j:]
+        tail = tail[np.linalg.norm(tail - e.approach, axis=1) > 1e-9]
+        return tail[np.linalg.norm(tail - e.goal, axis=1) > 1e-9]
+
+    def _walk_and_smooth(self, sc1, sp, e, lat, s_node, g_node, head, tail, others, rng, weight):
+        """MMACO-DE from s_node to g_node (three colonies), the route between ``head`` and
+        ``tail`` smoothed by the planner; (path, "") or (None, why).  Routes to the goal are
+        costed with the separation to the others (eq. 1-2 penalty); a rejoining route is not (its
+        fractions of flight are not the others'), the smoothing and the exact check see to it."""
+        ctx = self._ctx(sc1, sp, e, lat, s_node, g_node, head, tail, rng)
         if not np.isfinite(ctx.dgoal[0, s_node]):
             return None, "no free route to its goal around the threats"
-        others = self.others(sysid, new)
         w = self.sc.algorithm.separation_weight if weight is None else weight
-        ctx.iterate([0, 1, 2], self.sc.algorithm.iterations, obstacles={1000 + j: (p, None) for j, p in enumerate(others)},
-                    weight=w, callback=None)
-        if ctx.vehicle_best(0) is None:
-            return None, "no ant found a route to its goal around the threats"
-        route = np.concatenate([head, ctx.lat.pos[ctx.vehicle_best(0).best_route]])
-        path, why = _smooth(sp, sc1, e, route, others)
-        bad = why or (check_path(sp, sc1, e, path) or [""])[0]
-        return (path, "") if not bad else (None, f"no flyable path around the threats ({bad})")
+        obst = {1000 + j: (p, None) for j, p in enumerate(others)} if not len(tail) else {}
+        bad = ""
+        for _ in range(2):  # a route that cannot be made flyable: the colonies walk on once more
+            ctx.iterate([0, 1, 2], self.sc.algorithm.iterations, obstacles=obst, weight=w if obst else 0.0,
+                        callback=None)
+            if ctx.vehicle_best(0) is None:
+                return None, "no ant found a route to its goal around the threats"
+            route = np.concatenate([head, ctx.lat.pos[ctx.vehicle_best(0).best_route], tail])
+            path, why = _smooth(sp, sc1, e, route, others)
+            bad = why or (check_path(sp, sc1, e, path) or [""])[0]
+            if not bad:
+                return path, ""
+            for c in ctx.colonies:  # forget the route that failed
+                c.best_cost, c.best_route, c.best_len = math.inf, None, math.inf
+        return None, f"no flyable path around the threats ({bad})"
 
-    def _lead(self, sysid, sp, e):
-        """(point A, route head [A]): the first leg, free of terrain and threats, on the current
-        heading if it can be (turning up to the turn limit at the state when it cannot, the
-        smaller turn first), level or climbing within the climb limit; it sets ``sp.heading`` to
-        the leg's course, which the heading rule then keeps."""
-        if not sp.heading_rule:
-            return e.top, np.zeros((0, 3))
+    def _leads(self, sysid, sp, e):
+        """Candidate first legs (route head points, course of the first leg, course of the last),
+        best first, each leg free of terrain and threats and longer than the turn radius: the leg
+        being flown (known free, climbing as planned); a leg on the current heading, else turning
+        up to the turn limit at the state (smaller turns first), level or climbing; then chains of
+        two or three legs turning 0.9 of the limit at each corner, for a vehicle that must turn
+        further than one corner allows (its heading points into a threat)."""
         st = self.states[sysid]
         r, lim = e.turn_radius_km, self.sc.constraints.max_turn_deg
         vs = _vspace(sp, e)
+        p0 = st.position_km
+        h0 = np.array([math.cos(st.heading_rad), math.sin(st.heading_rad)])
         long = max(2.0 * r, st.speed_m_s * self.lead_s / 1000.0)
+
+        def free(a, b, u):
+            sp.heading = u
+            return vs.segments_ok(a[None], b[None])[0] and sp.margin_km(b[None])[0] >= -1e-6
+
         old = self.rem[sysid]
-        if len(old) > 1:  # the leg it is flying: known free of terrain, climbing as planned
+        if len(old) > 1:
             d = old[1] - old[0]
             h = math.hypot(d[0], d[1])
             u = d[:2] / max(h, 1e-12)
-            turn = math.degrees(math.acos(max(-1.0, min(1.0, u @ [math.cos(st.heading_rad), math.sin(st.heading_rad)]))))
-            for L in (long, 1.5 * r, 1.2 * r):  # longer than the turn radius (the acceptance radius)
+            for L in (long, 1.5 * r, 1.2 * r):
                 f = L / max(np.linalg.norm(d), 1e-12)
-                if h > 1e-9 and f <= 1.0 and turn <= 1.0:
-                    A = old[0] + f * d
-                    sp.heading = u
-                    if vs.segments_ok(old[0][None], A[None])[0] and sp.margin_km(A[None])[0] >= -1e-6:
-                        return A, A[None]
-        devs = [0.0] + [d * sgn for d in (15.0, 30.0, 45.0, 0.95 * lim) if d <= 0.95 * lim for sgn in (1, -1)]
-        for dev in devs:
+                if h > 1e-9 and f <= 1.0 and u @ h0 >= math.cos(math.radians(1.0)) and free(p0, p0 + f * d, u):
+                    yield (p0 + f * d)[None], u, u
+        for dev in [0.0] + [d * sgn for d in (15.0, 30.0, 45.0, 0.95 * lim) if d <= 0.95 * lim for sgn in (1, -1)]:
             ang = st.heading_rad + math.radians(dev)
             u = np.array([math.cos(ang), math.sin(ang)])
             for L in ((long, 1.5 * r, 1.2 * r) if dev == 0 else (long, 1.5 * r)):
                 L = max(L, 1.05 * r * math.tan(math.radians(abs(dev)) / 2) + 0.6 * r)
                 for dz in (0.0, 0.5 * L * min(e.max_slope, 1.0), 0.98 * L * min(e.max_slope, 1.0)):
-                    A = st.position_km + np.array([u[0] * L, u[1] * L, dz])
-                    sp.heading = u
-                    if vs.segments_ok(st.position_km[None], A[None])[0] and sp.margin_km(A[None])[0] >= -1e-6:
-                        return A, A[None]
-        sp.heading = np.array([math.cos(st.heading_rad), math.sin(st.heading_rad)])
-        return None
+                    A = p0 + np.array([u[0] * L, u[1] * L, dz])
+                    if free(p0, A, u):
+                        yield A[None], u, u
+        step = math.radians(0.9 * lim)
+        for sgn in (1, -1):
+            for depth in (2, 3):
+                pts, a, ok = [p0], p0, True
+                for k in range(depth):
+                    ang = st.heading_rad + sgn * k * step
+                    u = np.array([math.cos(ang), math.sin(ang)])
+                    b = a + np.array([u[0], u[1], 0.0]) * (long if k == 0 else 1.5 * r)
+                    sp.heading = h0
+                    if not (vs.segments_ok(a[None], b[None])[0] and sp.margin_km(b[None])[0] >= -1e-6):
+                        ok = False
+                        break
+                    pts.append(b)
+                    a = b
+                if ok:
+                    yield np.array(pts[1:]), h0, u
+        sp.heading = h0
 
-    def _ctx(self, sc1, sp, e, lat, s_node, g_node, head, rng):
+    def _ctx(self, sc1, sp, e, lat, s_node, g_node, head, tail, rng):
         """Three colonies (DE needs three pheromone matrices, eq. 14) for one vehicle."""
         a = sc1.algorithm
         ants = max(1, math.ceil(a.ants / 3))
@@ -221,9 +292,10 @@ class _Job:
         walk_rng, de_rng = (np.random.default_rng(s) for s in rng.bit_generator.seed_seq.spawn(2))
         tau = de_rng.uniform(a.tau_min, a.tau_max, size=shape) if a.tau_init == "random" else np.full(shape, a.tau_max)
         eta, dgoal = core._heuristics(lat, cols, a)
-        A = head[0] if len(head) else e.top
-        const = np.linalg.norm(A - e.start) + np.linalg.norm(lat.pos[s_node] - A) + \
-            np.linalg.norm(lat.pos[g_node] - e.approach) + np.linalg.norm(e.goal - e.approach)
+        A = head[-1] if len(head) else e.top
+        end = np.concatenate([tail, [e.approach]])
+        const = path_length_km(np.concatenate([[e.start], head])) + np.linalg.norm(lat.pos[s_node] - A) + \
+            np.linalg.norm(lat.pos[g_node] - end[0]) + path_length_km(end) + np.linalg.norm(e.goal - e.approach)
         ctx = core._Ctx(sc1, sp, [e], lat, cols, tau, eta, dgoal, np.full(3, const), walk_rng, de_rng, {sc1.vehicles[0].sysid: []})
         ctx.head = head
         return ctx
@@ -254,7 +326,7 @@ class _Job:
             L = 1000.0 * path_length_km(p)
             wait = min(wait, max(0.0, T - L / v.max_speed_m_s))  # a start delay left gives way to the common arrival
             self.pending[s] = (j, wait)
-            speeds[s] = float(np.clip(L / max(T - wait, 1e-9), v.min_speed_m_s, v.max_speed_m_s))
+            speeds[s] = float(np.clip(self.scale.get(s, 1.0) * L / max(T - wait, 1e-9), v.min_speed_m_s, v.max_speed_m_s))
             arr[s] = float(self.timed(s, p, speeds[s])[0][-1])
         spread = float(max(arr.values()) - min(arr.values())) if arr else 0.0
         return speeds, spread
@@ -308,9 +380,24 @@ class _Job:
                 weight *= 4.0
                 q, _ = self.plan_vehicle(k, {s: p for s, p in new.items() if s != k}, seeds[k], weight)
             if q is None:
-                return
+                break
             new[k] = q
             speeds, _ = self.retime(new)
+        for c in self.conflicts(new, speeds):
+            k = c[1] if c[1] in new else c[0]
+            if k in new and k not in self.scale:
+                speeds = self._speed_way_out(new, k) or speeds
+
+    def _speed_way_out(self, new, k):
+        """A conflict no path change cleared: the re-planned vehicle a little slower or faster
+        (within its limits; the arrival spread this costs is reported).  New speeds, or None."""
+        for f in (0.97, 1.03, 0.94, 1.06, 0.9, 1.1, 0.85, 1.15):
+            self.scale[k] = f
+            speeds, _ = self.retime(new)
+            if not [c for c in self.conflicts(new, speeds) if k in c[:2]]:
+                return speeds
+        self.scale.pop(k)
+        return None
 
     # ------------------------------------------------------------ stage 5
     def final_check(self, sysid, path, speed) -> str:

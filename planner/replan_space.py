@@ -22,25 +22,51 @@ from .validity import SAMPLE_KM, TOL_KM, Space
 HEADING_TOL_RAD = 1e-6  # a first leg "keeps the heading" to within a micro-radian (rounding)
 
 
-def cover_margin_km(p, threats, t_s: float, origin, vmax_km_s: float, t_late: float, margin_km: float):
+def _swept(threats, t_s: float, t_late: float, margin_km: float):
+    """Per threat that exists in [t_s, t_late]: (known, last instant, x, y, vx, vy, grown radius,
+    grown top, bounding box (x0, x1, y0, y1) of its grown cylinder swept over that window)."""
+    out = []
+    for th in threats:
+        t0, hi = max(t_s, th.known_s), min(th.until_s, t_late)
+        if hi < t0:
+            continue
+        vx, vy = th.velocity_km_s
+        R = th.radius_km + margin_km
+        ax, ay = th.x_km + vx * (t0 - th.known_s), th.y_km + vy * (t0 - th.known_s)
+        bx, by = th.x_km + vx * (hi - th.known_s), th.y_km + vy * (hi - th.known_s)
+        box = (min(ax, bx) - R, max(ax, bx) + R, min(ay, by) - R, max(ay, by) + R)
+        out.append((th.known_s, hi, th.x_km, th.y_km, vx, vy, R, th.top_km + margin_km, box))
+    return out
+
+
+def cover_margin_km(p, threats, t_s: float, origin, vmax_km_s: float, t_late: float, margin_km: float,
+                    swept=None, skip_far: bool = False):
     """Margin (km, >= 0 outside) of points ``p`` (..., 3) to the cover of every threat (module
-    docstring); ``origin`` is the vehicle's position at ``t_s``."""
+    docstring); ``origin`` is the vehicle's position at ``t_s``.  ``skip_far``: a threat whose
+    swept bounding box misses every point is left out (+inf there: only the sign of the result
+    is then meaningful, as in sampled segment checks)."""
     p = np.asarray(p, float)
     x, y, z = p[..., 0], p[..., 1], p[..., 2]
-    t_e = t_s + np.linalg.norm(p - np.asarray(origin, float), axis=-1) / vmax_km_s
     out = np.full(x.shape, np.inf)
-    for th in threats:
-        lo = np.maximum(t_e, th.known_s)
-        hi = min(th.until_s, t_late)
-        vx, vy = th.velocity_km_s
+    sw = _swept(threats, t_s, t_late, margin_km) if swept is None else swept
+    if skip_far and x.size:
+        flat = p.reshape(-1, 3)
+        lo_b, hi_b = flat.min(axis=0), flat.max(axis=0)
+        sw = [w for w in sw if not (hi_b[0] < w[8][0] or lo_b[0] > w[8][1] or hi_b[1] < w[8][2]
+                                     or lo_b[1] > w[8][3] or lo_b[2] >= w[7])]
+    if not sw:
+        return out
+    t_e = t_s + np.sqrt(((p - np.asarray(origin, float)) ** 2).sum(axis=-1)) / vmax_km_s
+    for known, hi, x0, y0, vx, vy, R, top, _ in sw:
+        lo = np.maximum(t_e, known)
         v2 = vx * vx + vy * vy
         if v2 > 0:
-            t_star = th.known_s + ((x - th.x_km) * vx + (y - th.y_km) * vy) / v2
-            t = np.clip(t_star, lo, np.maximum(lo, hi))
+            t_star = known + ((x - x0) * vx + (y - y0) * vy) / v2
+            dt = np.minimum(np.maximum(t_star, lo), np.maximum(lo, hi)) - known
+            cx, cy = x0 + vx * dt, y0 + vy * dt
         else:
-            t = lo
-        cx, cy = th.centre_at(t)
-        m = np.maximum(np.hypot(x - cx, y - cy) - th.radius_km - margin_km, z - th.top_km - margin_km)
+            cx, cy = x0, y0
+        m = np.maximum(np.hypot(x - cx, y - cy) - R, z - top)
         out = np.minimum(out, np.where(lo <= hi, m, np.inf))
     return out
 
@@ -60,19 +86,24 @@ class ThreatSpace(Space):
         self.t_late = float(t_late)
         self.cover_km = float(margin_km)
         self.heading_rule = heading_rule
+        self._swept = None
         self.lipschitz = 1.0 + max((math.hypot(*t.velocity_km_s) for t in self.threats), default=0.0) / self.vmax_km_s
 
-    def threat_margin_km(self, p):
-        return cover_margin_km(p, self.threats, self.t_s, self.origin, self.vmax_km_s, self.t_late, self.cover_km)
+    def threat_margin_km(self, p, skip_far=False):
+        if self._swept is None or self._swept[0] != self.cover_km:
+            self._swept = (self.cover_km, _swept(self.threats, self.t_s, self.t_late, self.cover_km))
+        return cover_margin_km(p, self.threats, self.t_s, self.origin, self.vmax_km_s, self.t_late, self.cover_km,
+                               self._swept[1], skip_far)
 
     def margin_km(self, p):
-        return np.minimum(super().margin_km(p), self.threat_margin_km(p))
+        # only the sign matters to the callers of a Space's margin (free or not), so far threats are skipped
+        return np.minimum(super().margin_km(p), self.threat_margin_km(p, skip_far=True))
 
-    def segments_margin(self, a, b, step_km: float = SAMPLE_KM, chunk: int = 400_000):
+    def segments_margin(self, a, b, step_km: float = SAMPLE_KM, *args, **kwargs):
         a = np.atleast_2d(np.asarray(a, float))
         b = np.atleast_2d(np.asarray(b, float))
         a, b = np.broadcast_arrays(a, b)
-        m = super().segments_margin(a, b, step_km, chunk)
+        m = super().segments_margin(a, b, step_km, *args, **kwargs)
         if self.heading_rule:
             m = np.where(self.off_heading(a, b), -1.0, m)
         return m
@@ -101,14 +132,19 @@ def prune_lattice(lat: Lattice, space: ThreatSpace) -> Lattice:
     blocked_node = nm < NODE_MARGIN_KM
     dead = blocked_node[b]
     near = ~dead & (np.minimum(nm[a], nm[b]) <= space.lipschitz * 0.5 * lat.edge_km[k] + 0.02)
-    if near.any():
+    # as build_lattice: a 50 m pass, then edges within 20 m of the cover again every 10 m
+    for step, band in ((0.05, 0.02), (SAMPLE_KM, None)):
+        if not near.any():
+            break
         idx = np.nonzero(near)[0]
         pa, pb = lat.pos[a[idx]], lat.pos[b[idx]]
-        L = np.linalg.norm(pb - pa, axis=1)
-        n = max(2, int(np.ceil(L.max() / SAMPLE_KM)) + 1)
+        n = max(2, int(np.ceil(np.linalg.norm(pb - pa, axis=1).max() / step)) + 1)
         t = np.linspace(0.0, 1.0, n)
-        pts = pa[:, None, :] + (pb - pa)[:, None, :] * t[None, :, None]
-        dead[idx] = space.threat_margin_km(pts).min(axis=1) < -TOL_KM
+        m = space.threat_margin_km(pa[:, None, :] + (pb - pa)[:, None, :] * t[None, :, None]).min(axis=1)
+        dead[idx] = m < -TOL_KM
+        near = np.zeros_like(near)
+        if band is not None:
+            near[idx[(m >= -TOL_KM) & (m < band)]] = True
     nbr[a[dead], k[dead]] = -1
     return Lattice(lat.pos, nbr, lat.edge_km, lat.shape, lat.offsets)
 

@@ -87,26 +87,41 @@ def assert_replan_sound(sc, old, res, t, states, threats):
 # ------------------------------------------------------------------ threats at several places
 
 CASES = {
-    # name: (sysid whose path it sits on, t known, t on path, radius, velocity km/s, until)
-    "static on UAV 1 early": (1, 200.0, 450.0, 0.8, (0.0, 0.0), math.inf),
-    "static on UAV 1 late": (1, 700.0, 950.0, 0.7, (0.0, 0.0), math.inf),
-    "static on UAV 2": (2, 500.0, 800.0, 0.8, (0.0, 0.0), math.inf),
-    "static on UAV 3": (3, 300.0, 600.0, 0.9, (0.0, 0.0), math.inf),
-    "moving across UAV 2": (2, 450.0, 750.0, 0.7, (0.006, -0.004), math.inf),
-    "moving across UAV 3, gone later": (3, 400.0, 700.0, 0.7, (-0.005, 0.0), 1000.0),
+    # name: (sysid whose path it sits on, t known, t on the path, radius km, speed km/s, until s)
+    "static on UAV 1 early": (1, 200.0, 450.0, 0.8, 0.0, math.inf),
+    "static on UAV 1 late": (1, 700.0, 950.0, 0.7, 0.0, math.inf),
+    "static on UAV 2": (2, 500.0, 800.0, 0.8, 0.0, math.inf),
+    "static on UAV 3": (3, 300.0, 600.0, 0.9, 0.0, math.inf),
+    "moving across UAV 2": (2, 450.0, 750.0, 0.7, 0.007, math.inf),
+    "moving across UAV 3, gone later": (3, 400.0, 700.0, 0.7, 0.005, 1000.0),
 }
+
+
+def _crossing(p0, sysid, known, t_hit, speed):
+    """A velocity across the vehicle's course at t_hit and the centre at ``known`` that puts the
+    threat on the vehicle at t_hit; of the two sides, the one farther from every vehicle at known."""
+    s = state_on_plan(p0, sysid, t_hit)
+    best = None
+    for sgn in (1, -1):
+        v = (-sgn * speed * math.sin(s.heading_rad), sgn * speed * math.cos(s.heading_rad))
+        c = (s.x_km - v[0] * (t_hit - known), s.y_km - v[1] * (t_hit - known))
+        near = min(math.hypot(c[0] - o.x_km, c[1] - o.y_km) for o in _states(p0, known).values())
+        if best is None or near > best[0]:
+            best = (near, c, v)
+    return best[1], best[2]
 
 
 @pytest.mark.parametrize("case", list(CASES))
 def test_threat_on_a_path_is_avoided(paper2, case):
     sc, p0 = paper2
-    sysid, known, t_hit, radius, vel, until = CASES[case]
-    x, y = _on_path(p0, sysid, t_hit)
-    # the threat is where the vehicle will be at t_hit: place its centre at known_s accordingly
-    th = Threat(case, x - vel[0] * (t_hit - known), y - vel[1] * (t_hit - known), radius, 2.0, known, vel, until)
+    sysid, known, t_hit, radius, speed, until = CASES[case]
+    (x, y), vel = _crossing(p0, sysid, known, t_hit, speed)
+    # the threat is where the vehicle will be at t_hit
+    th = Threat(case, x, y, radius, 2.0, known, vel, until)
     vp = p0.vehicle(sysid)
     assert oracle.intrusions(vp.path_km, 0.0, vp.speed_m_s, [th], **_timing(vp)), "the case must touch the plan"
     states = _states(p0, known)
+    assert all(math.hypot(s.x_km - x, s.y_km - y) > radius + 0.2 for s in states.values()), "no vehicle in it yet"
     res = replan(sc, p0, known, states, [th])
     assert sysid in res.replanned, res.message
     assert res.success, res.message
