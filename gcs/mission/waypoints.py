@@ -314,7 +314,7 @@ def read_plan(path, sysid: int | None = None) -> tuple[Mission, tuple[int, int, 
     except OSError as e:
         raise WaypointsFileError(path, None, f"cannot read: {e.strerror or e}") from None
 
-    from .schema import check_mission, finite_or_nan, validate_plan_doc
+    from .schema import finite_or_nan, validate_plan_doc
 
     m = validate_plan_doc(doc, os.fspath(path)).mission  # every key and range, one line on error
     hp = m.plannedHomePosition
@@ -330,8 +330,7 @@ def read_plan(path, sysid: int | None = None) -> tuple[Mission, tuple[int, int, 
         seq = len(items)
         items.append(MissionItem(seq, item_frame(d.frame), d.command, 1 if seq == 0 else 0, int(d.autoContinue),
                                  _f32(pv[0]), _f32(pv[1]), _f32(pv[2]), _f32(pv[3]), lat, lon, _f32(pv[6])))
-    mission = Mission(_sysid_from_name(path, sysid), tuple(items))
-    return check_mission(mission, os.fspath(path)), home
+    return Mission(_sysid_from_name(path, sysid), tuple(items)), home
 
 
 def _num(v: float):
