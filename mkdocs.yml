@@ -21,6 +21,7 @@ nav:
   - Home: index.md
   - Scenario format: scenario.md
   - The planner: planner.md
+  - Threats in flight: dynamic.md
   - Missions and files: missions.md
   - Uploading: uploader.md
   - Mock vehicles: mock.md

@@ -11,6 +11,7 @@ once per re-planning seed.  CPU is process time (``time.process_time``), so a lo
 counts only this process's work.  Target: <= 1 s CPU for 3 UAVs and one threat.
 
     .venv/bin/python bench/replan_bench.py [--seeds 1 2 3] [--out bench/results/replan_bench.txt]
+    .venv/bin/python bench/replan_bench.py --shipped     # the shipped dynamic scenario's re-plans
 """
 from __future__ import annotations
 
@@ -63,11 +64,54 @@ def one(sc, p, n, seed):
     return cpu, res, inside
 
 
+def shipped(path: str) -> list[str]:
+    """The shipped dynamic scenario: where each threat meets the first plan (oracle, dense
+    sampling), then one re-plan at each threat's known_s on the plan in force then."""
+    sc = planner.load_scenario(path)
+    p = planner.plan(sc)
+    out = [f"{os.path.relpath(path, ROOT)}: first plan: {p.message}"]
+    for th in sc.threats:
+        for vp in p.vehicles:
+            tm = dict(delay_s=getattr(vp, "start_delay_s", 0.0), hold_vertex=getattr(vp, "hold_vertex", 0))
+            hit = oracle.intrusions(vp.path_km, 0.0, vp.speed_m_s, [th], **tm)
+            d = oracle.min_distance_km(vp.path_km, 0.0, vp.speed_m_s, [th], **tm)
+            what = (f"enters it at t = {hit[0][1]:.0f} s, {1000 * hit[0][2]:.0f} m deep" if hit
+                    else f"stays {1000 * d:.0f} m from its wall" if math.isfinite(d) else "never near it")
+            out.append(f"  {th.ident} (known at {th.known_s:.0f} s): planned UAV {vp.sysid} {what}")
+    cur, start = p, {v.sysid: 0.0 for v in p.vehicles}
+    for th in sc.threats:
+        t = th.known_s
+        states = {v.sysid: planner.state_on_plan(cur, v.sysid, t, start[v.sysid]) for v in cur.vehicles}
+        known = [x for x in sc.threats if x.known_s <= t]
+        c0 = time.process_time()
+        res = planner.replan(sc, cur, t, states, known)
+        cpu = time.process_time() - c0
+        out.append(f"  re-plan at t = {t:.0f} s: {cpu:.3f} s CPU; {res.message}; success {res.success}")
+        for s in res.replanned:
+            vp = res.plan.vehicle(s)
+            d = oracle.min_distance_km(vp.path_km, t, vp.speed_m_s, sc.threats)
+            out.append(f"    UAV {s}: new path {vp.length_km:.2f} km at {vp.speed_m_s:.2f} m/s, arrives at "
+                       f"{res.arrival_abs_s[s]:.1f} s; nearest threat wall {1000 * d:.0f} m (oracle); "
+                       f"first turn {oracle.first_turn_deg(vp.path_km, states[s].heading_rad):.1f} deg from its heading")
+        out.append(f"    arrival spread {res.arrival_spread_s:.2f} s; min separation {1000 * res.plan.min_separation_km:.0f} m")
+        cur, start = res.plan, res.start_s
+    return out
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--seeds", type=int, nargs="+", default=[1, 2, 3], help="re-planning seeds (default 1 2 3)")
     ap.add_argument("--out", help="also write the table to this file")
+    ap.add_argument("--shipped", nargs="?", const=os.path.join(ROOT, "missions", "paper_scenario2_dynamic.toml"),
+                    help="only the shipped dynamic scenario (default missions/paper_scenario2_dynamic.toml)")
     a = ap.parse_args(argv)
+    if a.shipped:
+        lines = shipped(a.shipped)
+        print("\n".join(lines))
+        if a.out:
+            with open(a.out, "w") as f:
+                f.write("\n".join(lines) + "\n")
+        return 0
     lines = [f"replan_bench: planner.replan CPU s (process time), seeds {' '.join(map(str, a.seeds))}; "
              f"threats known at 35 % of the flight, on the paths at 55 %",
              f"{'UAVs':>4} {'threats':>7} {'median s':>8} {'max s':>6} {'replanned':>9} {'holds':>5} "
