@@ -75,6 +75,8 @@ class VehicleJob(UploadPhases):
         self.downloaded: DownloadOp | None = None
         self.last_upload: UploadOp | None = None
         self.last_download_ack: DownloadOp | None = None
+        self.early: DownloadOp | None = None  # the backup download begun during discovery
+        self.discover_deadline = math.inf
         self._init_upload()
 
     # -- vehicle traits -------------------------------------------------------------------
@@ -96,6 +98,13 @@ class VehicleJob(UploadPhases):
         return Firmware(ap, self.vehicle_type)
 
     @property
+    def lookahead(self) -> bool:
+        """Takes items and serves requests out of order (all but PX4, which aborts)."""
+        if self.s.lookahead is not None:
+            return self.s.lookahead
+        return self.autopilot != mavlink2.MAV_AUTOPILOT_PX4
+
+    @property
     def atomic(self) -> bool:
         if self.s.atomic is not None:
             return self.s.atomic
@@ -103,9 +112,22 @@ class VehicleJob(UploadPhases):
 
     # -- driving --------------------------------------------------------------------------
     def start(self, now: float) -> list:
+        """Ask for the HEARTBEAT; an upload's backup download starts at once beside it (it
+        changes nothing, and a vehicle that sends HEARTBEAT only at 1 Hz, MAVSDK, is not
+        waited for first)."""
         self.started_at = now
-        self.deadline = now + self.s.discover_timeout_s
-        return [request_heartbeat(self.sysid, self.s.target_component)]
+        self.discover_deadline = now + self.s.discover_timeout_s
+        out = [request_heartbeat(self.sysid, self.s.target_component)]
+        if self.kind == "upload" and self.s.backup:
+            self.early = self._download()
+            out += self.early.start(now)
+        self._discover_wake()
+        return out
+
+    def _discover_wake(self) -> None:
+        early = self.early
+        self.deadline = min(self.discover_deadline,
+                            early.deadline if early is not None else math.inf)
 
     def _elapsed(self, now):
         return now - self.started_at
@@ -133,6 +155,10 @@ class VehicleJob(UploadPhases):
             self.answered = True
         if kind == "HEARTBEAT":
             return self._on_heartbeat(msg, now)
+        if self.phase == "discover" and self.early is not None:
+            out = self.early.on_message(msg, now)
+            self._discover_wake()
+            return out
         if self.op is None:
             return []
         out = list(self.op.on_message(msg, now))
@@ -145,7 +171,8 @@ class VehicleJob(UploadPhases):
         if self.sig_first is None:
             self.sig_first = now
         if self.phase == "discover":
-            self.deadline = min(self.deadline, now + SIGNING_GRACE_S)
+            self.discover_deadline = min(self.discover_deadline, now + SIGNING_GRACE_S)
+            self._discover_wake()
             return []
         # an operation may expect frames signed with another key (signing set-up)
         return self.op.on_message(msg, now) + self._advance(now) if self.op else []
@@ -197,9 +224,11 @@ class VehicleJob(UploadPhases):
         if self.done:
             return []
         if self.phase == "discover":
-            if now >= self.deadline:
-                self._end(*self._not_discovered(), now)
-            return []
+            if now >= self.discover_deadline:
+                return self._end(*self._not_discovered(), now)
+            out = self.early.poll(now) if self.early is not None else []
+            self._discover_wake()
+            return out
         if self.op is None:
             return []
         if self._ignored_unsigned() and now - self.discovered_at >= UNANSWERED_SIGNED_S:

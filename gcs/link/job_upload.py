@@ -43,6 +43,13 @@ class UploadPhases:
         self.ack_lost = 0  # upload attempts that ended with every item taken but no ACK
 
     def _begin_upload_job(self, now) -> list:
+        early, self.early = self.early, None
+        if early is not None:  # the backup download begun during discovery
+            self.op, self.phase = early, "backup"
+            if early.done:
+                return self._advance(now)
+            self.deadline = self._wake(early.deadline)
+            return []
         if self.s.backup:
             return self._begin(self._download(), "backup", now)
         return self._start_upload(now)
@@ -56,7 +63,8 @@ class UploadPhases:
         if fw.ardupilot:  # altitudes it stores to the nearest cm, not truncated
             items = tuple(wire_item(it, fw) for it in items)
         op = UploadOp(self.sysid, items, self.s, self.rtt, self.mission_type,
-                      boot_retry=self.ardupilot, ardupilot=self.ardupilot, progress=prog)
+                      boot_retry=self.ardupilot, ardupilot=self.ardupilot, progress=prog,
+                      lookahead=self.lookahead)
         self.last_upload = op
         return op
 
@@ -126,7 +134,15 @@ class UploadPhases:
 
     def _after_inspect(self, op: DownloadOp, now) -> list:
         self.last_download_ack = op
-        return self._decide(tuple(op.items) if op.result.ok else None, now)
+        held = tuple(op.items) if op.result.ok else None
+        if (held is None or compare_mission(self.mission.items, held, self.firmware)) \
+                and self.failure[0] in RETRYABLE and self.attempts < self._budget() \
+                and not self._silent(now):
+            return self._start_upload(now)  # not the new mission: upload again
+        return self._decide(held, now)
+
+    def _budget(self) -> int:
+        return self.s.upload_attempts + min(self.ack_lost, self.s.final_ack_attempts)
 
     def _after_restore(self, op, now) -> list:
         self.restored = bool(op.result.ok)
@@ -185,13 +201,17 @@ class UploadPhases:
             self.touched = True
             return self._begin(self._download(), "inspect", now)
         if (op is not None and result is UploadResult.TIMEOUT and op.count
-                and len(op.requested) == op.count):
+                and op.all_taken()):
             # Every item was taken, only the final MISSION_ACK is missing: lost on the way
-            # (MAVSDK sends it once and answers no re-sent item after it).  Only a new
-            # upload can get one; these attempts have their own budget.
+            # (MAVSDK sends it once and answers no re-sent item after it).  A download shows
+            # whether the vehicle holds the mission (it verifies it too), far cheaper than a
+            # new upload; new attempts after it have their own budget.
             self.ack_lost += 1
-        budget = self.s.upload_attempts + min(self.ack_lost, self.s.final_ack_attempts)
-        if result in RETRYABLE and self.attempts < budget and not self._silent(now):
+            if held is None and not self._silent(now):
+                self.failure = (result, message)
+                self.touched = True
+                return self._begin(self._download(), "inspect", now)
+        if result in RETRYABLE and self.attempts < self._budget() and not self._silent(now):
             return self._start_upload(now)
         self.failure = (result, message)
         return self._after_failure(held, now)

@@ -87,6 +87,11 @@ def run_jobs(links: Mapping[int, Link], jobs: Mapping, *,
     over ``links`` (the link of each sysid).  All vehicles run in parallel; ``max_seconds``
     bounds the whole run (the jobs still running end as timeouts)."""
     unique = list({id(lk): lk for lk in links.values()}.values())
+    share = {id(lk): sum(1 for s in jobs if links[s] is lk) for lk in unique}
+    for sysid, job in jobs.items():
+        rtt = getattr(job, "rtt", None)
+        if rtt is not None:
+            rtt.share = share[id(links[sysid])]
     now = clock()
     t_end = now + max_seconds
     for link in unique:
@@ -104,6 +109,12 @@ def run_jobs(links: Mapping[int, Link], jobs: Mapping, *,
         for link in unique:
             _route(link.poll(), link, links, running, now, gcs_sysid, gcs_compid)
         now = clock()
+        if any(j.deadline <= now for j in running.values()):
+            # Replies that came while we were busy first: a timer fires only for a reply that
+            # has not reached our socket (a loaded loop must not make its own re-sends).
+            for link in unique:
+                _route(link.poll(), link, links, running, now, gcs_sysid, gcs_compid)
+            now = clock()
         for sysid in [s for s, j in running.items() if j.deadline <= now or j.done]:
             job = running[sysid]
             _send(links[sysid], job.poll(now))

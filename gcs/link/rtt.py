@@ -14,6 +14,7 @@ class RttEstimator:
         self.srtt: float | None = None
         self.rttvar = 0.0
         self.provisional = False  # srtt so far only from upper-bound samples
+        self.share = 1  # vehicles in transfer on this link (their exchanges queue together)
 
     def sample(self, rtt_s: float, upper_bound: bool = False) -> None:
         """One measurement.  ``upper_bound``: the reply may have been sent on the vehicle's own
@@ -42,6 +43,10 @@ class RttEstimator:
         if self.srtt is None:
             base = self.s.rto_initial_s
         else:
-            base = min(self.s.rto_max_s, max(self.s.rto_min_s, self.srtt + 4 * self.rttvar))
+            burst = min(self.s.rto_srtt_factor * self.srtt, self.srtt + self.s.rto_burst_s)
+            floor = self.s.rto_min_s + (self.share - 1) * self.s.rto_per_vehicle_s
+            base = min(self.s.rto_max_s, max(floor, self.srtt + 4 * self.rttvar, burst))
+            if self.provisional:  # only upper bounds so far: the load may not show yet
+                base = max(base, self.s.rto_provisional_s)
         return min(self.s.rto_max_s if self.srtt is not None else max(self.s.rto_max_s, base),
                    base * self.s.backoff ** retries)

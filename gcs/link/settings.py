@@ -11,26 +11,44 @@ class UploadSettings:
     """Every tunable of the uploader, in seconds unless the name says otherwise.
 
     ``rto_initial_s`` is the reply timeout before any RTT was measured (the MAVLink guide's
-    1500 ms); then ``srtt + 4 rttvar`` clamped to [``rto_min_s``, ``rto_max_s``], multiplied
-    by ``backoff`` per consecutive retry.  A transfer gives up after ``max_retries``
+    1500 ms); then ``max(srtt + 4 rttvar, min(rto_srtt_factor * srtt, srtt + rto_burst_s))``
+    clamped to [``rto_min_s``, ``rto_max_s``], multiplied by ``backoff`` per consecutive retry
+    (the second term matters where queueing makes the RTT long and bursty: many vehicles on
+    one port, where every vehicle's reply waits behind the others' in the same burst).  On a
+    link shared by N vehicles the floor is ``rto_min_s + (N - 1) * rto_per_vehicle_s``: each
+    has one exchange in flight and a stall of either side delays all of them at once.  A transfer gives up after ``max_retries``
     consecutive re-sends or ``stall_timeout_s`` without progress, whichever comes first.
-    A mid-mission item is re-sent unasked ``fast_resends`` times at that timeout, then
-    ``slow_resends`` times at least ``slow_resend_s`` apart (the vehicle's own re-request
-    should come first); then the attempt ends (the vehicle forgot the transfer).
-    After ``final_resends`` unanswered re-sends of the last item the attempt ends.
-    A failed upload is retried up to ``upload_attempts`` times in all, plus up to
-    ``final_ack_attempts`` more for attempts where every item was taken and only the final
-    MISSION_ACK never came.  A download whose ``download_restart_after`` re-requests in a row
-    went unanswered starts over with MISSION_REQUEST_LIST (at most ``download_restarts``
+    Without ``lookahead``, a mid-mission item is re-sent unasked ``fast_resends`` times at
+    that timeout, then ``slow_resends`` times at least ``slow_resend_s`` apart (the vehicle's
+    own re-request should come first); then the attempt ends (the vehicle forgot the
+    transfer).  After ``final_resends`` unanswered re-sends of the last item the attempt ends,
+    and a download shows whether the vehicle holds the mission (its final ACK lost) before
+    any new attempt.  A failed upload is retried up to ``upload_attempts`` times in all, plus
+    up to ``final_ack_attempts`` more for attempts where every item was taken and only the
+    final MISSION_ACK never came.  A download whose ``download_restart_after`` re-requests in a
+    row went unanswered starts over with MISSION_REQUEST_LIST (at most ``download_restarts``
     times): the vehicle may have timed out its side.
+
+    While the RTT estimate rests only on upper-bound samples (replies that may have come on the
+    vehicle's own timer), the timeout is at least ``rto_provisional_s``: on a link shared by
+    many vehicles the first clean samples come under the full load.  A request for the item
+    last sent that comes within ``min(duplicate_window_s, srtt / 2)`` of sending it answers a
+    duplicate (the vehicle saw our item twice), not a loss: it is not answered again, so one
+    spurious re-send cannot start an endless chain of duplicates.  With ``lookahead`` (the
+    vehicle takes items and serves requests out of order: ArduPilot, MAVSDK; not PX4), a
+    mid-mission re-send carries the items from k on, one more for each re-send in a row (at
+    most ``lookahead_max``): whichever of our item or the vehicle's request was lost, the
+    vehicle goes on at once instead of on its own timer (MAVSDK 0.5 s, restarted by every
+    duplicate item; ArduPilot 1 s).  Downloads stay lock-step: MAVSDK's server ends a
+    download when asked out of order (measured).
     """
 
     discover_timeout_s: float = 5.0
     rto_initial_s: float = 1.5
-    rto_min_s: float = 0.03
+    rto_min_s: float = 0.01
     rto_max_s: float = 1.5
     backoff: float = 1.25
-    max_retries: int = 12
+    max_retries: int = 20
     min_retries: int = 4
     stall_timeout_s: float = 6.0
     upload_attempts: int = 3
@@ -49,5 +67,12 @@ class UploadSettings:
     target_component: int = 1
     heartbeat_period_s: float = 1.0
     silent_after_s: float = 3.0
+    rto_srtt_factor: float = 3.0
+    rto_burst_s: float = 0.1
+    rto_per_vehicle_s: float = 0.005
+    rto_provisional_s: float = 0.25
+    duplicate_window_s: float = 0.1
+    lookahead: bool | None = None  # None: from the HEARTBEAT (all but PX4)
+    lookahead_max: int = 4
     atomic: bool | None = None  # None: from the HEARTBEAT (PX4 atomic, others not)
     ardupilot: bool | None = None  # None: from the HEARTBEAT autopilot field

@@ -24,14 +24,18 @@ class UploadOp(Transfer):
     MISSION_ITEM_INT; MISSION_COUNT is re-sent while no request comes; the last item is re-sent
     after a stall; NO_SPACE before any request is retried for ``no_space_retry_s`` when the
     vehicle may still be booting (``boot_retry``); INVALID_SEQUENCE is not terminal on
-    ArduPilot (``ardupilot``).
+    ArduPilot (``ardupilot``).  With ``lookahead`` a mid-mission re-send carries the next item
+    too; a request the vehicle makes after such an item counts it as taken (vehicles take
+    items in order), and the final ACK after it is accepted.  A request for the item sent
+    less than the duplicate window ago is not answered again (see :class:`UploadSettings`).
     """
 
     name = "upload"
 
     def __init__(self, sysid, items: Sequence[MissionItem], settings: UploadSettings,
                  rtt=None, mission_type: int = 0, boot_retry: bool = False,
-                 ardupilot: bool = False, progress: Callable[[int, int], None] | None = None):
+                 ardupilot: bool = False, progress: Callable[[int, int], None] | None = None,
+                 lookahead: bool = False):
         super().__init__(sysid, settings, rtt, mission_type)
         self.items = tuple(it if it.seq == i and it.mission_type == mission_type
                            else replace(it, seq=i, mission_type=mission_type)
@@ -47,6 +51,9 @@ class UploadOp(Transfer):
         self.premature_ack = False
         self.no_space_since: float | None = None
         self.no_space_definitive = False
+        self.lookahead = lookahead
+        self.answered_at: dict[int, float] = {}  # seq -> when last sent to a request (s)
+        self.presented: set[int] = set()  # items sent ahead, unasked
 
     @property
     def count(self) -> int:
@@ -62,6 +69,22 @@ class UploadOp(Transfer):
         return mavlink2.MAVLink_mission_item_int_message(
             self.sysid, self.comp, it.seq, it.frame, it.command, it.current, it.autocontinue,
             it.param1, it.param2, it.param3, it.param4, it.x, it.y, it.z, it.mission_type)
+
+    def _items_out(self, seqs) -> list:
+        return [self.item_msg(seq) for seq in seqs]
+
+    def _duplicate_window(self) -> float:
+        srtt = self.rtt.srtt
+        return self.s.duplicate_window_s if srtt is None else min(self.s.duplicate_window_s,
+                                                                  srtt / 2)
+
+    def all_taken(self) -> bool:
+        """Every seq was requested, or (the last) sent ahead after every one before it was."""
+        if len(self.requested) == self.count:
+            return True
+        last = self.count - 1
+        return (last in self.presented and len(self.requested) == last
+                and last not in self.requested)
 
     def start(self, now):
         self.state = "count"
@@ -86,7 +109,12 @@ class UploadOp(Transfer):
         if seq >= self.count:
             return self._finish(UploadResult.PROTOCOL_ERROR,
                                 f"vehicle requested seq {seq} of a {self.count}-item mission")
+        if seq == self.highest and seq in self.requested \
+                and now - self.answered_at.get(seq, -1e9) < self._duplicate_window():
+            return []  # the vehicle saw our item twice (a spurious re-send): no new chain
         if seq not in self.requested and seq > self.highest:
+            # a request after items sent ahead: the vehicle took them (it takes items in order)
+            self.requested.update(s for s in range(self.highest + 1, seq) if s in self.presented)
             if seq == self.highest + 1:
                 # Samples the RTT if the last item went out once; the first request may
                 # come on the vehicle's retry timer (ours or its request lost): a bound.
@@ -105,12 +133,13 @@ class UploadOp(Transfer):
             self._sent_at, self._sent_fresh = now, False
         self.requested.add(seq)
         self.state = "items"
-        return [self.item_msg(seq)]
+        self.answered_at[seq] = now
+        return self._items_out([seq])
 
     def _on_ack(self, msg, now) -> list:
         ack = int(msg.type)
         if ack == mavlink2.MAV_MISSION_ACCEPTED:
-            if len(self.requested) == self.count:
+            if self.all_taken():
                 self.opaque_id = opaque_id_of(msg)
                 if self.progress:
                     self.progress(self.count, self.count)
@@ -173,7 +202,7 @@ class UploadOp(Transfer):
     def _give_up(self, now) -> list | None:
         """The end of this attempt when its re-sends are spent (a list), else None."""
         items = self.state == "items"
-        if (items and len(self.requested) == self.count
+        if (items and self.all_taken()
                 and self._consecutive >= self.s.final_resends and not self.premature_ack):
             # Every item was taken and the last one re-sent unanswered: the final ACK was
             # lost and this vehicle does not repeat it (MAVSDK).
@@ -181,6 +210,7 @@ class UploadOp(Transfer):
                                 f"stalled after {self.count}/{self.count} items: no final "
                                 f"MISSION_ACK after {self._consecutive} re-sends of the last")
         if (items and self.last_sent is not None and self.last_sent < self.count - 1
+                and not self.lookahead
                 and self._consecutive >= self.s.fast_resends + self.s.slow_resends):
             # Neither our copies nor the vehicle's own timer moved it on: it has most likely
             # forgotten the transfer (rebooted, cancelled).  A new attempt is faster.
@@ -194,10 +224,17 @@ class UploadOp(Transfer):
         return self._stalled()
 
     def _resend(self, now) -> list:
-        if self.last_sent < self.count - 1 and self._consecutive >= self.s.fast_resends:
+        k = self.last_sent
+        if self.lookahead and k < self.count - 1:
+            # k for a vehicle still waiting for it, k+1.. for one whose request(s) were lost
+            ahead = range(k + 1, min(self.count, k + 1 + min(self._consecutive,
+                                                             self.s.lookahead_max)))
+            self.presented.update(ahead)
+            return self._items_out([k, *ahead])
+        if k < self.count - 1 and self._consecutive >= self.s.fast_resends:
             # Still no request for the next item: more likely that request was lost than
             # our copies.  A vehicle that drops the duplicate and restarts its own re-request
             # timer on every item it receives (MAVSDK: 0.5 s) would never re-request while
             # we keep re-sending quickly, so give it room (its timer plus a reply).
             self.deadline = max(self.deadline, now + self.s.slow_resend_s)
-        return [self.item_msg(self.last_sent)]
+        return self._items_out([k])

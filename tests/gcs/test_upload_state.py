@@ -151,6 +151,8 @@ def test_stall_resends_last_requested_item_with_backoff():
     op.start(0.0)
     op.on_message(req(0), 0.005)
     op.on_message(req(1), 0.010)
+    rto = op.rtt.rto()
+    assert S.rto_min_s <= rto <= S.rto_max_s
     times, t = [], 0.010
     while len(times) < 3:
         t += 0.001
@@ -159,7 +161,7 @@ def test_stall_resends_last_requested_item_with_backoff():
             assert out[0].get_type() == "MISSION_ITEM_INT" and out[0].seq == 1
             times.append(t)
     gaps = [times[0] - 0.010, times[1] - times[0], times[2] - times[1]]
-    assert gaps[0] == pytest.approx(S.rto_min_s, abs=0.002)
+    assert gaps[0] == pytest.approx(rto, abs=0.002)
     assert gaps[1] > gaps[0] and gaps[2] > gaps[1]  # backoff
 
 
