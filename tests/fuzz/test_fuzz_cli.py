@@ -310,3 +310,32 @@ def test_fuzz_sitl_mock_numeric_options(capsys, option, text):
         mock_parser().parse_args(argv)
     err = capsys.readouterr().err
     assert e.value.code == 2 and f"argument {option}" in err.strip().splitlines()[-1]
+
+
+SCENARIO_LINES = open(SCENARIO).read().splitlines()
+NUMBER_LINES = [k for k, ln in enumerate(SCENARIO_LINES)
+                if re.match(r"^\s*\w+\s*=\s*-?[0-9][0-9.e+-]*\s*(#.*)?$", ln)]
+
+
+@fuzz_settings(25)
+@given(line=st.sampled_from(NUMBER_LINES), bad=st.sampled_from(["nan", "inf", "-inf", '"12"', "true", "[1, 2]",
+                                                                "{ a = 1 }"]),
+       command=st.sampled_from(["plan", "export", "fly", "replay"]))
+def test_fuzz_cli_scenario_with_a_non_number(capsys, tmp_path_factory, line, bad, command):
+    """A scenario whose number is NaN, inf, a string, a bool, an array or a table, given to any
+    command that reads a scenario: exit 2, one line naming the file and the key, nothing written."""
+    count("cli_files")
+    lines = list(SCENARIO_LINES)
+    key = lines[line].split("=")[0].strip()
+    lines[line] = f"{key} = {bad}"
+    d = tmp_path_factory.mktemp("sc")
+    f = d / "s.toml"
+    f.write_text("\n".join(lines) + "\n")
+    out_dir = d / "out"
+    argv = {"plan": ["plan", f, "--out", out_dir], "export": ["export", f, "--out", out_dir],
+            "fly": ["fly", f, "--out", out_dir, "--connect", DEAD],
+            "replay": ["replay", f, "--sitl", "--out", out_dir]}[command]
+    code, out, err = _run(capsys, argv + ["-q"])
+    assert code == 2, (command, key, bad, err)
+    assert one_line(err) and str(f) in err and key in err
+    assert not out_dir.exists()

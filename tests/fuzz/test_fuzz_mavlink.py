@@ -278,14 +278,15 @@ script_strategy = st.fixed_dictionaries({
 
 
 @fuzz_settings(12)
-@given(script=script_strategy, wrong_hb=st.booleans())
-def test_fuzz_hostile_vehicle_into_uploader(script, wrong_hb):
+@given(script=script_strategy, wrong_hb=st.booleans(),
+       autopilot=st.sampled_from([m.MAV_AUTOPILOT_ARDUPILOTMEGA, m.MAV_AUTOPILOT_PX4]))
+def test_fuzz_hostile_vehicle_into_uploader(script, wrong_hb, autopilot):
     """A vehicle that never holds the mission is never reported "accepted and verified"; the
     report is one line and says what the vehicle holds."""
     from gcs.link.uploader import upload_missions
 
     count("mavlink_uploader")
-    with HostileVehicle(script, hb_sysid=2 if wrong_hb else 1) as v:
+    with HostileVehicle(script, hb_sysid=2 if wrong_hb else 1, autopilot=autopilot) as v:
         reports = _bounded(lambda: upload_missions(f"udpout:127.0.0.1:{v.port}", {1: _mission()},
                                                    settings=_settings(), max_seconds=15.0))
     r = reports[1]
