@@ -91,6 +91,11 @@ def cmd_replay(args, out: _Out) -> int:
         raise _Fail(EXIT_INPUT, "give either --connect URL (vehicles or SITL) or --sitl (mock vehicles "
                                 "in-process), not both")
     key = _signing_key(args)
+    if args.connect:  # the connection strings are checked before anything is planned or written
+        from ..workflow import check_url
+
+        for u in args.connect:
+            check_url(u)
     try:
         scenario, plan, missions, out_dir = _replay_inputs(out, args)
     except MissionError as e:

@@ -97,3 +97,10 @@ def test_key_file_naming_a_file_is_bad_input(tmp_path, capsys):
     code, out, err = run(capsys, "upload", GOLDEN, "--connect", DEAD, "--signing-key", k)
     assert code == 2
     assert f"--signing-key: signing key file {k}: must hold 32 raw bytes or 64 hex digits" in error_line(err)
+
+
+def test_replay_bad_connect_is_refused_before_planning(tmp_path, capsys):
+    """replay checked --connect only after planning and writing plan.json."""
+    code, out, err = run(capsys, "replay", SCENARIO, "--connect", "udpout::5", "--out", tmp_path / "out")
+    assert code == 2 and "--connect udpout::5: expected udpout:HOST:PORT" in error_line(err)
+    assert not (tmp_path / "out").exists()
