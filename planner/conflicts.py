@@ -172,7 +172,7 @@ def schedule(scenario: Scenario, paths, holds, n_delays: int = 16, max_delay_s: 
     vehicle already placed: space-time reservations.  A delay also absorbs the arrival spread the
     speed limits leave (a short path waits instead of arriving early).  The first T that leaves no
     conflict wins; else the schedule with the largest worst margin.  Delays are at most
-    ``max_delay_s``."""
+    ``max_delay_s``; they are whole seconds (what a mission's LOITER_TIME holds)."""
     L = np.array([path_length_km(p) * 1000.0 for p in paths])  # m
     vs = scenario.vehicles[:len(paths)] if len(scenario.vehicles) >= len(paths) else scenario.vehicles
     vmin = np.array([v.min_speed_m_s for v in vs])
@@ -195,14 +195,15 @@ def schedule(scenario: Scenario, paths, holds, n_delays: int = 16, max_delay_s: 
 def _place(scenario, paths, holds, L, vmin, vmax, T, n_delays, max_delay_s) -> Timing:
     """Place every vehicle at its smallest conflict-free delay for arrival at T (see :func:`schedule`)."""
     V = len(paths)
-    d_lo = np.maximum(0.0, T - L / vmin)  # a short path at its minimum speed must wait this long
-    d_hi = np.maximum(d_lo, T - L / vmax)
-    d_hi = np.minimum(d_hi, np.maximum(d_lo, max_delay_s))
+    # whole seconds: ArduPilot stores a LOITER_TIME as whole seconds, so the mission holds exactly this
+    d_lo = np.ceil(np.maximum(0.0, T - L / vmin) - 1e-9)  # a short path at its minimum speed must wait this long
+    d_hi = np.maximum(d_lo, np.floor(T - L / vmax + 1e-9))
+    d_hi = np.minimum(d_hi, np.maximum(d_lo, np.floor(max_delay_s)))
     delays = d_lo.copy()
     placed = []
     c = scenario.constraints
     for k in np.argsort(d_hi - d_lo, kind="stable"):
-        cands = np.unique(np.concatenate([[d_lo[k]], np.linspace(d_lo[k], d_hi[k], n_delays)]))
+        cands = np.unique(np.round(np.linspace(d_lo[k], d_hi[k], n_delays)))
 
         def margin(d):
             v = L[k] / max(T - d, 1e-9)
@@ -217,8 +218,8 @@ def _place(scenario, paths, holds, L, vmin, vmax, T, n_delays, max_delay_s) -> T
                 best_d, best_m = d, m
                 if prev is not None:  # the smallest clear delay: bisect back toward the last blocked one
                     a, b = prev, d
-                    for _ in range(8):
-                        mid = 0.5 * (a + b)
+                    while b - a > 1.0:
+                        mid = float(np.floor(0.5 * (a + b)))
                         a, b = (a, mid) if margin(mid) >= SEPARATION_TOL_KM else (mid, b)
                     best_d = b
                 break

@@ -20,6 +20,7 @@ from . import colony as col
 from .conflicts import (Timing, equal_arrival_speeds, path_for, schedule, separation_conflict, separation_summary,
                         shortfall_fn, try_resolve)
 from .cooperation import arc_lengths_km
+from .frames import terrain_frame_split
 from .lattice import Lattice, build_lattice
 from .postprocess import check_path, path_length_km, vehicle_ends, vehicle_space
 from .result import PlanResult, VehiclePlan
@@ -206,6 +207,10 @@ def _replan(ctx: "_Ctx", k: int, paths, reasons, weight: float) -> None:
 def _final_check(ctx: "_Ctx", paths, reasons, repairs: int, t0: float, seed_used) -> PlanResult:
     """Every constraint of the final plan, re-checked; success only when none is broken."""
     sc, algo, V = ctx.sc, ctx.algo, len(ctx.sc.vehicles)
+    if sc.mission.frame == "terrain":  # collinear vertices where terrain following would stray
+        for k, e in enumerate(ctx.ends):
+            paths[k] = terrain_frame_split(ctx.space, paths[k], 1 if e.takeoff else 0,
+                                           len(paths[k]) - (2 if e.landing else 1), 3 * e.turn_radius_km)
     tm = schedule(sc, paths, ctx.holds)
     speeds, arrivals, spread = tm.speeds, tm.arrivals, tm.spread
     min_sep, margin, conflict = separation_summary(sc, paths, speeds, tm.delays, tm.holds)

@@ -34,7 +34,7 @@ def neighbour_offsets(grid_km: float, grid_z_km: float, max_slope: float) -> np.
         if R > 1:  # beyond the 26-neighbourhood only the climbing moves are needed
             ok &= (np.abs(o[:, 2]) == 1) | (np.abs(o[:, :2]).max(axis=1) <= 1)
         if (ok & (o[:, 2] != 0)).any() or not np.isfinite(max_slope):
-            return o[ok]
+            return _with_knights(o[ok], grid_km, grid_z_km, max_slope) if R == 1 else o[ok]
     # a fine lattice under a tall z step: long straight climbs along the 8 compass directions,
     # R cells per z level (R the smallest that keeps the slope), so every altitude stays reachable
     R = int(np.ceil(grid_z_km / (max_slope * grid_km) - 1e-9)) if max_slope > 0 else 0
@@ -44,6 +44,21 @@ def neighbour_offsets(grid_km: float, grid_z_km: float, max_slope: float) -> np.
     climbs = np.array([(R * dx, R * dy, dz) for dx in (-1, 0, 1) for dy in (-1, 0, 1) if (dx, dy) != (0, 0)
                        for dz in (-1, 1)], dtype=int)
     return np.concatenate([flat, climbs])
+KNIGHTS = False  # [choice] 16 compass directions instead of 8: lattice lengths within 2.7 % of straight, not 8.2 %
+
+
+def _with_knights(o, grid_km, grid_z_km, max_slope):
+    """The 26-neighbourhood plus the level and climbable (1, 2) / (2, 1) "knight" moves, so the
+    lattice's shortest routes bend less and pick the side of an obstacle the straight line would."""
+    if not KNIGHTS:
+        return o
+    k = np.array([(a * i, b * j, dz) for i, j in ((1, 2), (2, 1)) for a in (-1, 1) for b in (-1, 1)
+                  for dz in (-1, 0, 1)], dtype=int)
+    hor = np.hypot(k[:, 0] * grid_km, k[:, 1] * grid_km)
+    k = k[np.abs(k[:, 2] * grid_z_km) <= max_slope * hor + 1e-12]
+    return np.concatenate([o, k])
+
+
 NODE_MARGIN_KM = 0.002  # nodes keep 2 m above the clearance surface so edges leaving them can pass
 
 
@@ -78,6 +93,12 @@ def build_lattice(space: Space, grid_km: float, grid_z_km: float, max_slope: flo
     zs = np.arange(grid_z_km, space.z_max_km + 1e-9, grid_z_km)
     if len(zs) == 0:
         zs = np.array([space.z_max_km])
+    # [choice] nodes on the airspace's faces (the ceiling, the x / y bounds) would never be free:
+    # move them just inside, so a route may use the last level under the ceiling or hug a bound
+    inset = 2 * NODE_MARGIN_KM
+    zs = np.minimum(zs, space.z_max_km - max(inset, min(0.05, 0.25 * grid_z_km)))
+    xs = np.clip(xs, space.x_km[0] + inset, space.x_km[1] - inset)
+    ys = np.clip(ys, space.y_km[0] + inset, space.y_km[1] - inset)
     nx, ny, nz = len(xs), len(ys), len(zs)
     gx, gy, gz = np.meshgrid(xs, ys, zs, indexing="ij")
     pos_all = np.stack([gx.ravel(), gy.ravel(), gz.ravel()], axis=1)
@@ -106,7 +127,7 @@ def build_lattice(space: Space, grid_km: float, grid_z_km: float, max_slope: flo
         src, dst = src[keep], dst[keep]
         if len(src) == 0:
             continue
-        m = space.segments_margin(pos[src], pos[dst], step_km=0.05)
+        m = space.segments_margin(pos[src], pos[dst], step_km=0.05, refine=False)
         ok = m >= 0.02
         near = (~ok) & (m >= -TOL_KM)
         if near.any():

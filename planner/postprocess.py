@@ -16,6 +16,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .corners import merge_short_legs, reroute_corner
+from .polish import polish
 from .scenario import Scenario, Vehicle
 from .validity import SAMPLE_KM, TOL_KM, Space
 
@@ -356,11 +358,14 @@ def assemble(ends: Ends, mid: np.ndarray) -> np.ndarray:
     return np.concatenate(pieces)
 
 
-def smooth_route(space: Space, scenario: Scenario, ends: Ends, core: np.ndarray, coop=None) -> tuple[np.ndarray, str]:
+def smooth_route(space: Space, scenario: Scenario, ends: Ends, core: np.ndarray, coop=None,
+                 taut: bool = True) -> tuple[np.ndarray, str]:
     """Full path from the lattice route ``core`` (attach nodes included) between the fixed ends.
 
     ``coop(path) -> shortfall`` (optional) scores a whole path's separation to the vehicles already
-    fixed; no smoothing step may make it worse."""
+    fixed; no smoothing step may make it worse.  Without ``coop`` the path is also pulled taut
+    (:func:`planner.polish.polish`, ``taut``); when that version breaks a flight limit the
+    smoothed one is returned instead."""
     c = scenario.constraints
     space = vehicle_space(space, ends)
     if coop is None:
@@ -377,6 +382,15 @@ def smooth_route(space: Space, scenario: Scenario, ends: Ends, core: np.ndarray,
     mid = np.concatenate([[ends.top], core, [ends.approach]])
     mid = shortcut(space, mid, f)
     mid = relax(space, mid, coop=f)
+    if coop is None and taut and len(mid) > 2:
+        # the first leg stays as the shortcut made it: a plane climbs out along it (the mission
+        # needs it long enough), and it is already a straight free sight line
+        q = np.concatenate([mid[:1], polish(space, mid[1:])])
+        if space.segments_ok(q[:-1], q[1:]).all():  # the polish samples every 20 m: re-check at 10 m
+            q, why = _corners(space, q, c.max_turn_deg, ends.turn_radius_km)
+            path = split_long(assemble(ends, q), c.max_segment_km)
+            if not why and not check_path(space, scenario, ends, path):
+                return path, ""
     if f(mid) > 0 and coop is not None and hasattr(coop, "region"):
         # climbing or descending over the conflict costs less length than a detour: try it first
         full = assemble(ends, mid)
@@ -392,10 +406,29 @@ def smooth_route(space: Space, scenario: Scenario, ends: Ends, core: np.ndarray,
     if why and coop is not None:
         # flight limits come first: cut the corners even at the cost of separation, which the
         # caller checks in time and repairs by re-planning
-        mid, why = limit_turns(space, mid, c.max_turn_deg, radius_km=ends.turn_radius_km)
+        mid, why = _corners(space, mid, c.max_turn_deg, ends.turn_radius_km)
+    elif why or coop is None:
+        mid, why = _corners(space, mid, c.max_turn_deg, ends.turn_radius_km)
     path = assemble(ends, mid)
     path = split_long(path, c.max_segment_km)
     return path, why
+
+
+def _corners(space, mid, max_turn_deg: float, radius_km: float):
+    """The turn limit (18), then corners it could not ease re-routed and legs too short for
+    their turns merged (:mod:`planner.corners`); returns (mid, reason or "")."""
+    mid, why = limit_turns(space, mid, max_turn_deg, radius_km=radius_km)
+    for _ in range(4):
+        if not why:
+            break
+        j = int(np.argmax(turn_angles_deg(mid))) + 1
+        q = reroute_corner(space, mid, j, max_turn_deg, min_leg_km=2.5 * radius_km)
+        if q is None:
+            break
+        mid, why = limit_turns(space, q, max_turn_deg, radius_km=radius_km)
+    if radius_km > 0:
+        mid = merge_short_legs(space, mid, 2.5 * radius_km, max_turn_deg)
+    return mid, why
 
 
 def check_path(space: Space, scenario: Scenario, ends: Ends, path: np.ndarray) -> list[str]:

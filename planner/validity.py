@@ -52,8 +52,11 @@ class Space:
     def points_ok(self, p: np.ndarray) -> np.ndarray:
         return self.margin_km(p) >= -TOL_KM
 
-    def segments_margin(self, a: np.ndarray, b: np.ndarray, step_km: float = SAMPLE_KM, chunk: int = 400_000) -> np.ndarray:
-        """Minimum margin (km) along each segment a[i] -> b[i], sampled at most ``step_km`` apart."""
+    def segments_margin(self, a: np.ndarray, b: np.ndarray, step_km: float = SAMPLE_KM, chunk: int = 400_000,
+                        refine: bool = True) -> np.ndarray:
+        """Minimum margin (km) along each segment a[i] -> b[i], sampled at most ``step_km`` apart;
+        with ``refine``, segments that come within 2 steps of a limit are searched between the
+        samples around their lowest one (golden section)."""
         a = np.atleast_2d(np.asarray(a, float))
         b = np.atleast_2d(np.asarray(b, float))
         a, b = np.broadcast_arrays(a, b)
@@ -73,9 +76,33 @@ class Space:
             k = counts[idx].max()
             t = np.linspace(0.0, 1.0, k)
             pts = a[idx, None, :] + (b[idx] - a[idx])[:, None, :] * t[None, :, None]
-            out[idx] = self.margin_km(pts).min(axis=1)
+            m = self.margin_km(pts)
+            w = np.argmin(m, axis=1)
+            out[idx] = m[np.arange(len(idx)), w]
+            # the margin can dip between samples only where it comes near the limit there
+            near = np.nonzero(refine & (out[idx] < 2.0 * step_km))[0]
+            if len(near):
+                r, wn = idx[near], w[near]
+                out[r] = np.minimum(out[r], self._refine(a[r], b[r], t[np.maximum(wn - 1, 0)], t[np.minimum(wn + 1, k - 1)]))
             i = j
         return out
+
+    def _refine(self, a, b, lo, hi, iters: int = 9):
+        """Golden-section search of the margin on [lo, hi] of each segment (around its lowest
+        sample): a clip of a cylinder's rim or a terrain crest between two samples is found too."""
+        g = 0.5 * (np.sqrt(5.0) - 1.0)
+        d = b - a
+        best = np.full(len(a), np.inf)
+        for _ in range(iters):
+            t1 = hi - g * (hi - lo)
+            t2 = lo + g * (hi - lo)
+            m1 = self.margin_km(a + d * t1[:, None])
+            m2 = self.margin_km(a + d * t2[:, None])
+            best = np.minimum(best, np.minimum(m1, m2))
+            left = m1 < m2
+            hi = np.where(left, t2, hi)
+            lo = np.where(left, lo, t1)
+        return best
 
     def segments_ok(self, a, b, step_km: float = SAMPLE_KM) -> np.ndarray:
         return self.segments_margin(a, b, step_km) >= -TOL_KM

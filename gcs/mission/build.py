@@ -23,6 +23,11 @@ seq   command                     contents
 ..    DO_CHANGE_SPEED             param2 = the plan's speed (m/s); param1 = SPEED_TYPE_AIRSPEED
                                   for a plane (ArduPlane takes a ground speed only as a minimum),
                                   SPEED_TYPE_GROUNDSPEED for a copter
+..    NAV_LOITER_TIME             only with a start delay (``VehiclePlan.start_delay_s`` > 0): the
+                                  hold at the top of the take-off (or at the airborne start),
+                                  param1 = the delay in whole seconds; param3 = 1 (ArduPilot keeps
+                                  only the direction, the radius is WP_LOITER_RAD) or, on PX4,
+                                  a plane's loiter radius; then the path at the plan's speed
 ..    NAV_WAYPOINT x N            the path's points, param2 = acceptance radius = turn radius
 ..    (the last NAV_WAYPOINT)     the goal
 ..    NAV_LOITER_UNLIM / NAV_LAND ``end = "loiter"``: plane circles at radius param3 =
@@ -273,9 +278,10 @@ def _steps(vp: VehiclePlan, vehicle: Vehicle, scenario: Scenario, tolerance_m: f
                        (float(kind), float(vp.speed_m_s), -1.0, 0.0), None))
     speed = float(vp.speed_m_s)
     accept = turn_radius_m(speed, vehicle.max_bank_deg) if math.isfinite(speed) and speed > 0 else 0.0
-    for q in p[first:last + 1]:
-        # param1 hold s, param2 acceptance radius m, param3 pass radius m (0 = through), param4 yaw deg
-        steps.append(_Step("waypoint", MAV.MAV_CMD_NAV_WAYPOINT, frame, (0.0, accept, 0.0, 0.0), tuple(q)))
+    wps = [_Step("waypoint", MAV.MAV_CMD_NAV_WAYPOINT, frame, (0.0, accept, 0.0, 0.0), tuple(q))
+           for q in p[first:last + 1]]  # param1 hold s, param2 acceptance m, param3 pass radius m, param4 yaw
+    hold = _hold_step(vp, steps[-2] if takeoff else wps[0], plane, accept, ms)
+    steps.extend(([hold] if hold and takeoff else []) + wps[:1] + ([hold] if hold and not takeoff else []) + wps[1:])
     goal = p[last]
     if ms.end == "loiter":
         # param3: radius m (positive: clockwise); a plane cannot circle tighter than its turn
@@ -291,6 +297,18 @@ def _steps(vp: VehiclePlan, vehicle: Vehicle, scenario: Scenario, tolerance_m: f
         # param1 abort altitude (0 = default), param2 precision-land mode (0 = off), param4 yaw
         steps.append(_Step("land", MAV.MAV_CMD_NAV_LAND, frame, (0.0, 0.0, 0.0, 0.0), where))
     return steps
+
+
+def _hold_step(vp: VehiclePlan, at: _Step, plane: bool, accept_m: float, ms) -> _Step | None:
+    """The plan's start delay (s) as a NAV_LOITER_TIME at ``at`` (the take-off top or the first
+    waypoint, the plan's hold vertex), or None without a delay.  param1 whole seconds (what
+    ArduPilot stores); param3 the direction +1 on ArduPilot (radius WP_LOITER_RAD), on PX4 the
+    radius in m (a plane's loiter radius, 0 for a copter)."""
+    delay = float(getattr(vp, "start_delay_s", 0.0))
+    if not (math.isfinite(delay) and delay >= 0.5):
+        return None
+    radius = 1.0 if ms.firmware == "ardupilot" else (float(math.ceil(max(ms.loiter_radius_m, accept_m))) if plane else 0.0)
+    return _Step("hold", MAV.MAV_CMD_NAV_LOITER_TIME, at.frame, (float(round(delay)), 0.0, radius, 0.0), at.pos_km)
 
 
 def _alt_in_frame(frame: int, x: float, y: float, z_km: float, home_z: float, scenario: Scenario) -> float:
@@ -390,7 +408,7 @@ def _check(steps, items, vp, vehicle, scenario, sample_m, tolerance_m) -> list[M
     for s, it in zip(steps, items):
         if s.pos_km is not None:
             pos[it.seq] = np.array(item_local_km(it, scenario, home_z))
-    airborne = [it.seq for s, it in zip(steps, items) if s.kind in ("takeoff", "waypoint", "loiter")]
+    airborne = [it.seq for s, it in zip(steps, items) if s.kind in ("takeoff", "waypoint", "loiter", "hold")]
 
     def amsl(z_km):
         return alt0 + 1000.0 * z_km

@@ -1,0 +1,119 @@
+"""Polish: pull a free polyline taut against the limits it touches (lengths km).
+
+[choice] Beside the paper: the smoothed lattice route keeps the lattice's corridor but not its
+shortest line, it bends wherever the lattice bends (about 3 % on the hard set).  An elastic band
+shortens it: legs are split (1 km, then 0.5 km), and in red-black sweeps every interior vertex
+moves toward the midpoint of its neighbours; a move that leaves the free space is first pushed
+back along the gradient of the space's margin (out of a cylinder, up off a flank, down from the
+ceiling) and then tried at half the step (bisection) until both legs are free and the two legs
+are shorter.  Vertices whose neighbours see each other are dropped at the end of each level.
+Every accepted move keeps the legs free, so the result is free; the caller checks it again.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+PAD_KM = 0.002  # 2 m inside the limits: more than the margin can dip between two samples 20 m apart
+POLISH_STEP_KM = 0.02  # leg sampling while polishing (the final check samples every 10 m)
+STOP_KM = 1e-4  # a sweep that shortens the path by under 10 cm ends a level
+
+
+def polish(space, pts: np.ndarray, levels=(1.0, 0.5), sweeps: int = 60) -> np.ndarray:
+    """``pts`` (N, 3) km, ends fixed, pulled taut inside ``space`` (a VehicleSpace: legs also
+    keep the climb / descent slopes).  Never longer than ``pts``."""
+    p = np.asarray(pts, float)
+    for seg in levels:
+        p = _split(p, seg)
+        p = _band(space, p, sweeps)
+        p = drop_seen(space, p)
+    return p
+
+
+def _split(p, max_km):
+    out = [p[0]]
+    for a, b in zip(p[:-1], p[1:]):
+        k = max(1, int(np.ceil(np.linalg.norm(b - a) / max_km - 1e-9)))
+        out.extend(a + (b - a) * (i / k) for i in range(1, k + 1))
+    return np.array(out)
+
+
+def _free(space, a, b):
+    """Legs a[i] -> b[i] free with PAD_KM to spare (sampled every POLISH_STEP_KM) and no steeper
+    than the vehicle's climb / descent slopes."""
+    a, b = np.broadcast_arrays(np.atleast_2d(a), np.atleast_2d(b))
+    base = space.space if hasattr(space, "space") else space
+    ok = base.segments_margin(a, b, POLISH_STEP_KM, refine=False) >= PAD_KM
+    if hasattr(space, "max_slope"):
+        d = b - a
+        h = np.hypot(d[:, 0], d[:, 1])
+        lim = np.where(d[:, 2] < 0, space.max_descent_slope, space.max_slope)
+        ok &= np.abs(d[:, 2]) <= lim * h + 1e-9
+    return ok
+
+
+def _push_out(space, q, rounds: int = 3):
+    """Points q (n, 3) moved along the margin's numerical gradient until each is PAD_KM inside."""
+    e = 1e-4
+    base = space.space if hasattr(space, "space") else space
+    for _ in range(rounds):
+        m = base.margin_km(q)
+        bad = m < 2 * PAD_KM
+        if not bad.any():
+            break
+        qb = q[bad]
+        g = np.stack([(base.margin_km(qb + d) - base.margin_km(qb - d)) / (2 * e) for d in np.eye(3) * e], axis=1)
+        n2 = np.maximum((g * g).sum(axis=1), 1e-9)
+        q[bad] = qb + ((2 * PAD_KM - m[bad]) / n2)[:, None] * g
+    return q
+
+
+def _band(space, p, sweeps):
+    p = p.copy()
+    n = len(p)
+    last = np.inf
+    for _ in range(sweeps):
+        for parity in (1, 2):
+            i = np.arange(parity, n - 1, 2)
+            if not len(i):
+                continue
+            a, b = p[i - 1], p[i + 1]
+            old = np.linalg.norm(a - p[i], axis=1) + np.linalg.norm(p[i] - b, axis=1)
+            target = 0.5 * (a + b)
+            best = p[i].copy()
+            frac = np.ones(len(i))
+            for _ in range(5):
+                live = frac > 0
+                if not live.any():
+                    break
+                q = _push_out(space, p[i][live] + (target[live] - p[i][live]) * frac[live, None])
+                al, bl = a[live], b[live]
+                ok = _free(space, al, q) & _free(space, q, bl)
+                ok &= np.linalg.norm(al - q, axis=1) + np.linalg.norm(q - bl, axis=1) < old[live] - 1e-9
+                idx = np.nonzero(live)[0]
+                best[idx[ok]] = q[ok]
+                frac[idx[ok]] = 0.0
+                frac[idx[~ok]] *= 0.5
+            p[i] = best
+        L = float(np.linalg.norm(np.diff(p, axis=0), axis=1).sum())
+        if last - L < STOP_KM:
+            break
+        last = L
+    return p
+
+
+def drop_seen(space, p):
+    """Drop interior vertices whose neighbours see each other (the chord is shorter and free);
+    every other candidate per pass, so two neighbours are never dropped on one test."""
+    while len(p) > 2:
+        i = np.arange(1, len(p) - 1)
+        free = _free(space, p[i - 1], p[i + 1])
+        drop = np.zeros(len(p), bool)
+        last = -2
+        for k in i[free]:
+            if k - last >= 2:
+                drop[k] = True
+                last = k
+        if not drop.any():
+            break
+        p = p[~drop]
+    return p
