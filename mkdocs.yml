@@ -29,3 +29,4 @@ nav:
   - Real SITL: sitl.md
   - Pictures: pictures.md
   - The gcs command: cli.md
+  - Where the code is: modules.md

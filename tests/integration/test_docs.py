@@ -70,6 +70,21 @@ def test_cli_reference_is_fresh():
     assert committed == text, f"docs/cli.md is stale: run {REFRESH} to refresh"
 
 
+def test_module_index_is_fresh():
+    """docs/modules.md names every module of the packages with its docstring's first paragraph."""
+    text = _gen_cli().render_modules()
+    assert (DOCS / "modules.md").read_text() == text, f"docs/modules.md is stale: run {REFRESH} to refresh"
+    for pkg in ("planner", "gcs", "sitl_mock"):
+        for f in (ROOT / pkg).glob("*.py"):
+            if f.name != "__init__.py" and f"`{pkg}/{f.name}`" not in text and _tracked(f):
+                pytest.fail(f"docs/modules.md does not name {pkg}/{f.name}")
+
+
+def _tracked(path: pathlib.Path) -> bool:
+    r = subprocess.run(["git", "ls-files", "--error-unmatch", str(path)], cwd=ROOT, capture_output=True, timeout=30)
+    return r.returncode == 0
+
+
 def test_cli_reference_lists_every_command_and_option():
     """Every subcommand of gcs and every option of each appears in the page (the generator
     cannot silently skip one)."""
