@@ -121,6 +121,18 @@ def test_links_resolve_and_stay_inside(page):
     assert not bad, f"{page.relative_to(ROOT)}: broken links: " + "; ".join(bad)
 
 
+_REPO_PATH = re.compile(r"`((?:gcs|planner|sitl_mock|tests|bench|missions|docs|\.ci)/[^`\s]*)`")
+
+
+@pytest.mark.parametrize("page", PAGES, ids=lambda p: str(p.relative_to(ROOT)))
+def test_paths_named_exist(page):
+    """A code span that is a repository path (`gcs/link/uploader.py`, `tests/sitl/`,
+    `tests/sitl/test_contract_*.py`) names something that exists: modules move, docs must follow."""
+    missing = sorted({m.group(1) for m in _REPO_PATH.finditer(page.read_text())
+                      if not list(ROOT.glob(m.group(1).rstrip("/").split("::")[0]))})
+    assert not missing, f"{page.relative_to(ROOT)} names paths that do not exist: {', '.join(missing)}"
+
+
 def test_readme_keeps_the_two_commands_that_ci_runs():
     """The README's two commands are what .ci/run runs (it adds -q to pip only)."""
     readme = (ROOT / "README.md").read_text()
