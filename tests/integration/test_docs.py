@@ -133,6 +133,30 @@ def test_paths_named_exist(page):
     assert not missing, f"{page.relative_to(ROOT)} names paths that do not exist: {', '.join(missing)}"
 
 
+def _snippet_imports():
+    out = []
+    for page in PAGES:
+        for block in re.findall(r"^```python\n(.*?)^```", page.read_text(), re.S | re.M):
+            for line in block.splitlines():
+                m = re.match(r"^\s*from ([\w.]+) import (.+?)\s*(?:#.*)?$", line)
+                if m:
+                    names = [n.strip().split(" as ")[0] for n in m.group(2).strip("()").split(",")]
+                    out.append((page.relative_to(ROOT).as_posix(), m.group(1), tuple(n for n in names if n)))
+                m = re.match(r"^\s*import ([\w.]+)\s*(?:#.*)?$", line)
+                if m:
+                    out.append((page.relative_to(ROOT).as_posix(), m.group(1), ()))
+    return out
+
+
+@pytest.mark.parametrize("page,module,names", _snippet_imports(), ids=lambda v: str(v))
+def test_python_snippets_import(page, module, names):
+    """Every import in a page's Python examples works (modules move; the examples must follow)."""
+    mod = importlib.import_module(module)
+    for n in names:
+        assert hasattr(mod, n) or importlib.util.find_spec(f"{module}.{n}") is not None, \
+            f"{page}: `from {module} import {n}`: {module} has no {n}"
+
+
 def test_readme_keeps_the_two_commands_that_ci_runs():
     """The README's two commands are what .ci/run runs (it adds -q to pip only)."""
     readme = (ROOT / "README.md").read_text()
