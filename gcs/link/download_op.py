@@ -31,7 +31,8 @@ class DownloadOp(Transfer):
 
     name = "download"
 
-    def __init__(self, sysid, settings, rtt=None, mission_type=0, late_naks=frozenset()):
+    def __init__(self, sysid, settings, rtt=None, mission_type=0, late_naks=frozenset(),
+                 lookahead: bool = False):
         super().__init__(sysid, settings, rtt, mission_type)
         self.late_naks = frozenset(late_naks) | {mavlink2.MAV_MISSION_INVALID_SEQUENCE}
         self.count: int | None = None
@@ -39,6 +40,7 @@ class DownloadOp(Transfer):
         self.opaque_id = 0
         self.state = "idle"
         self.restarts = 0
+        self.lookahead = lookahead  # the vehicle answers a repeated request (not PX4)
 
     def _request_list(self):
         return mavlink2.MAVLink_mission_request_list_message(self.sysid, self.comp,
@@ -47,6 +49,11 @@ class DownloadOp(Transfer):
     def _request(self, seq):
         return mavlink2.MAVLink_mission_request_int_message(self.sysid, self.comp, seq,
                                                             self.mission_type)
+
+    def _first_request(self, seq) -> list:
+        """The request for the next item: twice on a lossy link (see UploadSettings)."""
+        msg = self._request(seq)
+        return [msg, msg] if self.lookahead and self.rtt.lossy else [msg]
 
     def ack(self):
         return mavlink2.MAVLink_mission_ack_message(self.sysid, self.comp,
@@ -104,7 +111,7 @@ class DownloadOp(Transfer):
             self._finish(UploadResult.ACCEPTED, f"{self.count} items downloaded")
             return [self.ack()]
         self._arm(now, fresh=True)
-        return [self._request(len(self.items))]
+        return self._first_request(len(self.items))
 
     def _take_count(self, msg, now) -> list:
         self.count = int(msg.count)
@@ -115,7 +122,7 @@ class DownloadOp(Transfer):
             return [self.ack()]
         self.state = "items"
         self._arm(now, fresh=True)
-        return [self._request(0)]
+        return self._first_request(0)
 
     def poll(self, now):
         if self.done or now < self.deadline:

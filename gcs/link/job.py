@@ -99,10 +99,11 @@ class VehicleJob(UploadPhases):
 
     @property
     def lookahead(self) -> bool:
-        """Takes items and serves requests out of order (all but PX4, which aborts)."""
+        """Takes items sent ahead of its request (all known but PX4, which aborts; not before
+        the HEARTBEAT told the autopilot)."""
         if self.s.lookahead is not None:
             return self.s.lookahead
-        return self.autopilot != mavlink2.MAV_AUTOPILOT_PX4
+        return self.autopilot is not None and self.autopilot != mavlink2.MAV_AUTOPILOT_PX4
 
     @property
     def atomic(self) -> bool:
@@ -157,6 +158,12 @@ class VehicleJob(UploadPhases):
             return self._on_heartbeat(msg, now)
         if self.phase == "discover" and self.early is not None:
             out = self.early.on_message(msg, now)
+            if self.early.done and self.early.result.ok:
+                # It answers the mission protocol: go on without waiting for its HEARTBEAT
+                # (MAVSDK sends it at 1 Hz and ignores the request), as an unknown firmware
+                # (no lookahead, no ArduPilot rules) until the HEARTBEAT tells which.
+                self.discovered_at = now
+                return out + self._after_discovery(now)
             self._discover_wake()
             return out
         if self.op is None:
@@ -194,6 +201,11 @@ class VehicleJob(UploadPhases):
                 if now - self.started_at < self.s.rto_initial_s and self.rtt.srtt is None:
                     self.rtt.sample(now - self.started_at, upper_bound=True)
                 return self._after_discovery(now)
+        if isinstance(self.op, DownloadOp):
+            self.op.lookahead = self.lookahead
+        if isinstance(self.op, UploadOp) and not self.op.done:
+            self.op.lookahead, self.op.ardupilot = self.lookahead, self.ardupilot
+            self.op.boot_retry = self.ardupilot
         if self.op is None or self.op.done:
             return []
         return list(self.op.on_message(msg, now)) + self._advance(now)  # e.g. SetupSigningOp
@@ -270,7 +282,8 @@ class VehicleJob(UploadPhases):
     def _after_discovery(self, now) -> list:
         s, sysid, mt = self.s, self.sysid, self.mission_type
         if self.kind == "download":
-            return self._begin(DownloadOp(sysid, s, self.rtt, mt), "download", now)
+            return self._begin(DownloadOp(sysid, s, self.rtt, mt, lookahead=self.lookahead),
+                               "download", now)
         if self.kind == "clear":
             return self._begin(ClearOp(sysid, s, self.rtt, mt), "clear", now)
         if self.kind == "set_current":

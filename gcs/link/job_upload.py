@@ -63,7 +63,8 @@ class UploadPhases:
         if fw.ardupilot:  # altitudes it stores to the nearest cm, not truncated
             items = tuple(wire_item(it, fw) for it in items)
         op = UploadOp(self.sysid, items, self.s, self.rtt, self.mission_type,
-                      boot_retry=self.ardupilot, ardupilot=self.ardupilot, progress=prog,
+                      boot_retry=self.ardupilot or self.autopilot is None,  # (may boot)
+                      ardupilot=self.ardupilot, progress=prog,
                       lookahead=self.lookahead)
         self.last_upload = op
         return op
@@ -80,7 +81,8 @@ class UploadPhases:
     def _download(self) -> DownloadOp:
         naks = ({mavlink2.MAV_MISSION_ERROR} if self.ardupilot and self.last_upload is not None
                 else ())
-        return DownloadOp(self.sysid, self.s, self.rtt, self.mission_type, late_naks=naks)
+        return DownloadOp(self.sysid, self.s, self.rtt, self.mission_type, late_naks=naks,
+                          lookahead=self.lookahead)
 
     # -- phase ends -----------------------------------------------------------------------
     def _after_backup(self, op: DownloadOp, now) -> list:

@@ -15,6 +15,7 @@ class RttEstimator:
         self.rttvar = 0.0
         self.provisional = False  # srtt so far only from upper-bound samples
         self.share = 1  # vehicles in transfer on this link (their exchanges queue together)
+        self.loss = 0.0  # moving fraction of exchanges that needed a re-send (1/16 per step)
 
     def sample(self, rtt_s: float, upper_bound: bool = False) -> None:
         """One measurement.  ``upper_bound``: the reply may have been sent on the vehicle's own
@@ -37,6 +38,15 @@ class RttEstimator:
             return
         self.rttvar = 0.75 * self.rttvar + 0.25 * abs(self.srtt - rtt_s)
         self.srtt = 0.875 * self.srtt + 0.125 * rtt_s
+
+    def note_exchange(self, lost: bool) -> None:
+        """One exchange answered at once (``lost`` False) or a re-send (True)."""
+        self.loss += (float(lost) - self.loss) / 16
+
+    @property
+    def lossy(self) -> bool:
+        """Re-sends are frequent on this link (more than ``lossy_above`` of exchanges)."""
+        return self.loss > self.s.lossy_above
 
     def rto(self, retries: int = 0) -> float:
         """Timeout before the next re-send, after ``retries`` consecutive re-sends."""

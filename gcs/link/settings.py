@@ -39,8 +39,11 @@ class UploadSettings:
     mid-mission re-send carries the items from k on, one more for each re-send in a row (at
     most ``lookahead_max``): whichever of our item or the vehicle's request was lost, the
     vehicle goes on at once instead of on its own timer (MAVSDK 0.5 s, restarted by every
-    duplicate item; ArduPilot 1 s).  Downloads stay lock-step: MAVSDK's server ends a
-    download when asked out of order (measured).
+    duplicate item; ArduPilot 1 s).  Downloads stay in order: MAVSDK's server ends a
+    download when asked out of order (measured); but on a lossy link (more than
+    ``lossy_above`` of recent exchanges needed a re-send) a download sends each first request
+    twice (with ``lookahead``): one lost request or item then costs no timeout, and MAVSDK's
+    limit of 5 copies of an item counts lost copies either way.
     """
 
     discover_timeout_s: float = 5.0
@@ -74,5 +77,6 @@ class UploadSettings:
     duplicate_window_s: float = 0.1
     lookahead: bool | None = None  # None: from the HEARTBEAT (all but PX4)
     lookahead_max: int = 4
+    lossy_above: float = 0.05
     atomic: bool | None = None  # None: from the HEARTBEAT (PX4 atomic, others not)
     ardupilot: bool | None = None  # None: from the HEARTBEAT autopilot field

@@ -102,6 +102,8 @@ class Transfer(abc.ABC):
             self.rtt.sample(now - self._sent_at, upper_bound)
         elif self.rtt.srtt is None:
             self.rtt.sample(now - self._sent_at, upper_bound=True)
+        if self._sent_fresh:
+            self.rtt.note_exchange(lost=False)
         self._consecutive = 0
         self._progress_at = now
 
@@ -116,6 +118,7 @@ class Transfer(abc.ABC):
     def _retry(self, now: float) -> None:
         self.retries += 1
         self._consecutive += 1
+        self.rtt.note_exchange(lost=True)
 
     def _mine(self, msg) -> bool:
         sysid, comp = src_of(msg)
