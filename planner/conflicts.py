@@ -235,6 +235,38 @@ def _place(scenario, paths, holds, L, vmin, vmax, T, n_delays, max_delay_s) -> T
                   conflict, margin)
 
 
+def closest_spread(scenario: Scenario, paths, tm: Timing, n_delays: int = 48) -> Timing | None:
+    """The closest feasible alternative when no equal-arrival schedule keeps d_ss(t): each vehicle
+    keeps its speed of ``tm`` and waits at its hold for the smallest whole-second delay (up to the
+    common arrival T) that keeps every vehicle placed before it clear, least slack first; the
+    arrivals then spread.  None when even that leaves a conflict (the paths must change)."""
+    L = np.array([path_length_km(p) * 1000.0 for p in paths])
+    c = scenario.constraints
+    delays = tm.delays.copy()
+    order = np.argsort(tm.delays - tm.delays.max() + L / tm.speeds, kind="stable")[::-1]  # longest flight first
+    placed = []
+    for k in order:
+        def margin(d):
+            T = max(max((delays[j] + L[j] / tm.speeds[j] for j in placed), default=0.0), d + L[k] / tm.speeds[k])
+            return min((pair_separation(paths[k], tm.speeds[k], paths[j], tm.speeds[j], T, c.safe_distance_km,
+                                        c.final_safe_distance_km, c.final_phase_fraction, (d, tm.holds[k]),
+                                        (delays[j], tm.holds[j]))[1] for j in placed), default=np.inf)
+
+        d0 = delays[k]
+        cands = np.unique(np.round(np.linspace(d0, d0 + tm.T, n_delays)))
+        ok = [d for d in cands if margin(d) >= SEPARATION_TOL_KM]
+        if not ok:
+            return None
+        delays[k] = ok[0]
+        placed.append(int(k))
+    arrivals = delays + L / tm.speeds
+    conflict, margin_km = _worst(scenario, paths, tm.speeds, delays, tm.holds)
+    if conflict is not None:
+        return None
+    return Timing(float(arrivals.max()), tm.speeds, delays, tm.holds, arrivals, float(arrivals.max() - arrivals.min()),
+                  None, margin_km)
+
+
 def _worst(scenario, paths, speeds, delays, holds):
     """(worst breach (a, b, t, dist, need) or None, worst margin km) over all pairs."""
     if len(paths) < 2:

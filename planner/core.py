@@ -17,8 +17,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import colony as col
-from .conflicts import (Timing, equal_arrival_speeds, path_for, schedule, separation_conflict, separation_summary,
-                        shortfall_fn, try_resolve)
+from .conflicts import (Timing, closest_spread, equal_arrival_speeds, path_for, schedule, separation_conflict,
+                        separation_summary, shortfall_fn, try_resolve)
 from .cooperation import arc_lengths_km
 from .frames import terrain_frame_split
 from .lattice import Lattice, build_lattice
@@ -223,8 +223,19 @@ def _final_check(ctx: "_Ctx", paths, reasons, repairs: int, t0: float, seed_used
             violations.append(f"UAV {v.sysid}: speed {speeds[k]:.2f} m/s outside [{v.min_speed_m_s}, {v.max_speed_m_s}]")
     if conflict is not None:
         a, b, t, d, need = conflict
-        violations.append(f"UAV {sc.vehicles[a].sysid} and UAV {sc.vehicles[b].sysid} are {1000 * d:.1f} m apart at "
-                          f"t = {t:.1f} s; d_ss requires {1000 * need:.1f} m (after {repairs} re-plans)")
+        why = (f"no cooperative plan with a common arrival: UAV {sc.vehicles[a].sysid} and UAV {sc.vehicles[b].sysid} "
+               f"are {1000 * d:.1f} m apart at t = {t:.1f} s; d_ss requires {1000 * need:.1f} m (after {repairs} "
+               "re-plans; the speed limits leave no start delay that keeps them apart)")
+        alt = closest_spread(sc, paths, tm) if not violations else None
+        if alt is not None:  # the failed plan carries the alternative's timing, so it can be inspected
+            tm, speeds, arrivals, spread = alt, alt.speeds, alt.arrivals, alt.spread
+            min_sep, margin, _ = separation_summary(sc, paths, speeds, tm.delays, tm.holds)
+            waits = ", ".join(f"UAV {v.sysid} {tm.delays[k]:.0f} s" for k, v in enumerate(sc.vehicles))
+            why += (f"; closest feasible alternative: arrivals spread over {alt.spread:.0f} s (start delays {waits}; "
+                    "these paths with these delays keep d_ss)")
+        else:
+            why += "; no feasible alternative found by delaying starts either"
+        violations.append(why)
     vplans = []
     for k, v in enumerate(sc.vehicles):
         straight = float(np.linalg.norm(np.subtract(v.goal_km, v.start_km)))

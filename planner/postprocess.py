@@ -40,6 +40,7 @@ class Ends:
     max_slope: float = np.inf
     turn_radius_km: float = 0.0
     max_descent_slope: float = np.inf
+    climb_out_km: float = 0.0  # a plane's first leg after take-off: its climb-out plus a turn radius
 
     @property
     def min_slope(self) -> float:
@@ -66,7 +67,10 @@ def vehicle_ends(space: Space, v: Vehicle) -> Ends:
     slope = v.max_climb_m_s / v.max_speed_m_s
     down = v.max_descent_m_s / v.max_speed_m_s
     radius = v.max_speed_m_s**2 / (G_M_S2 * np.tan(np.radians(v.max_bank_deg))) / 1000.0
-    return Ends(S, T, Ga, G, slope, radius, down)
+    climb_out = 0.0
+    if v.type == "plane" and S[2] < gs - TOL_KM:  # it climbs out along its first leg at its climb rate
+        climb_out = space.scenario.mission.takeoff_alt_m / v.max_climb_m_s * v.max_speed_m_s / 1000.0 + radius
+    return Ends(S, T, Ga, G, slope, radius, down, climb_out)
 
 
 def slopes(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -383,9 +387,10 @@ def smooth_route(space: Space, scenario: Scenario, ends: Ends, core: np.ndarray,
     mid = shortcut(space, mid, f)
     mid = relax(space, mid, coop=f)
     if coop is None and taut and len(mid) > 2:
-        # the first leg stays as the shortcut made it: a plane climbs out along it (the mission
-        # needs it long enough), and it is already a straight free sight line
-        q = np.concatenate([mid[:1], polish(space, mid[1:])])
+        q = polish(space, mid)
+        if np.linalg.norm(q[1] - q[0]) < ends.climb_out_km:
+            # a plane climbs out along its first leg: keep the shortcut's (a free sight line)
+            q = np.concatenate([mid[:1], polish(space, mid[1:])])
         if space.segments_ok(q[:-1], q[1:]).all():  # the polish samples every 20 m: re-check at 10 m
             q, why = _corners(space, q, c.max_turn_deg, ends.turn_radius_km)
             path = split_long(assemble(ends, q), c.max_segment_km)
