@@ -258,6 +258,7 @@ class ReplayOutcome:
 
     uploads: dict
     result: ReplayResult | None
+    landed: list = field(default_factory=list)  # notes of vehicles brought down first (gcs.flight.landing)
 
     @property
     def uploaded(self) -> bool:
@@ -302,8 +303,11 @@ def upload_and_replay(scenario, plan, missions: dict[int, Mission], out_dir, *, 
     """Upload (verified) and replay ``missions``; ``sitl`` starts mock vehicles in-process.
 
     With ``sitl`` the mock fleet runs at ``speedup`` and ``connection`` is ignored.  When an
-    upload fails nothing flies (``result`` None).
+    upload fails nothing flies (``result`` None).  Over ``connection``, copters still in the air
+    from an earlier flight are first brought home (RTL, landed, disarmed: ``landed`` says so), an
+    airborne plane is a :class:`gcs.flight.control.ControlError` (:func:`gcs.flight.landing.land_airborne`).
     """
+    from .flight.landing import land_airborne
     from .link.uploader import UploadSettings, upload_missions
 
     settings = upload_settings or UploadSettings()
@@ -314,13 +318,14 @@ def upload_and_replay(scenario, plan, missions: dict[int, Mission], out_dir, *, 
                                      homes=mock_homes(plan, scenario))
             connection = fleet.urls[next(iter(missions))]
         conn = connection if isinstance(connection, str) or len(connection) > 1 else connection[0]
+        landed = [] if sitl else land_airborne(conn, list(missions), speedup=speedup, signing_key=signing_key)
         reports = upload_missions(conn, missions, settings=settings, signing_key=signing_key,
                                   progress=upload_progress)
         if not all(r.ok for r in reports.values()):
-            return ReplayOutcome(reports, None)
+            return ReplayOutcome(reports, None, landed)
         res = replay(scenario, plan, missions, conn, out_dir, speedup=speedup, signing_key=signing_key,
                      tol=tol, time_limit_s=time_limit_s, sitl_hint=sitl_hint, progress=flight_progress)
-        return ReplayOutcome(reports, res)
+        return ReplayOutcome(reports, res, landed)
     finally:
         if fleet is not None:
             fleet.stop()

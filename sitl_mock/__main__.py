@@ -73,6 +73,21 @@ def _vehicles(text: str):
     return out
 
 
+def _home(text: str) -> tuple[int, tuple[float, float, float], float]:
+    """``SYSID=LAT,LON,ALT[,HDG]`` (deg, deg, m AMSL, deg from north) -> (sysid, (lat, lon, alt),
+    heading): the values of ArduPilot SITL's ``--home`` (a plane takes off along the heading)."""
+    sid, _, rest = text.partition("=")
+    try:
+        v = [float(x) for x in rest.split(",")]
+        ok = sid.strip().isdigit() and len(v) in (3, 4) and all(math.isfinite(x) for x in v) \
+            and -90 <= v[0] <= 90 and -180 <= v[1] <= 180
+    except ValueError:
+        ok = False
+    if not ok:
+        raise argparse.ArgumentTypeError(f"--home wants SYSID=LAT,LON,ALT[,HDG] (deg in range, m), got {text!r}")
+    return int(sid), (v[0], v[1], v[2]), (v[3] if len(v) == 4 else 0.0)
+
+
 def _param(text: str) -> tuple[str, float]:
     name, _, value = text.partition("=")
     try:
@@ -97,6 +112,9 @@ def build_parser() -> argparse.ArgumentParser:
     ap.add_argument("--vehicle", type=_vehicles, default="plane",
                     help="ArduPilot vehicle type: plane (default) or copter, or per vehicle "
                          "1=copter,2=plane")
+    ap.add_argument("--home", type=_home, action="append", default=[], metavar="SYSID=LAT,LON,ALT[,HDG]",
+                    help="a vehicle's boot position, as SITL's --home (gcs replay names it when a home is "
+                         "wrong); repeatable; default a test site near Zurich")
     ap.add_argument("--param", type=_param, action="append", default=[],
                     help="ArduPilot parameter at boot, NAME=VALUE in ArduPilot's units "
                          "(e.g. ANGLE_MAX=4500); repeatable")
@@ -122,13 +140,20 @@ def main(argv=None) -> int:
     """Entry point; returns the exit code (0 after Ctrl-C, 2 on bad arguments)."""
     args = build_parser().parse_args(argv)
     port = args.port if args.port is not None else (14540 if args.port_per_vehicle else 14550)
+    homes = {s: h for s, h, _ in args.home}
+    if set(homes) - set(args.sysids):
+        print(f"sitl-mock: error: --home for sysid {sorted(set(homes) - set(args.sysids))[0]}, "
+              f"not one of --sysids {','.join(map(str, args.sysids))}", file=sys.stderr)
+        return 2
     try:
         fleet = MockFleet(sysids=args.sysids, personality=args.personality, port=port,
                           port_per_vehicle=args.port_per_vehicle, capacity=args.capacity,
                           signing_key=args.signing_key, boot_no_space_s=args.boot_no_space_s,
                           speedup=args.speedup, seed=args.seed, vehicle=args.vehicle,
-                          params=dict(args.param), ready_s=args.ready_s)
+                          params=dict(args.param), ready_s=args.ready_s, homes=homes)
         fleet.start()
+        for s, _, hdg in args.home:  # boot heading, as SITL's --home
+            fleet.vehicle(s).flight.heading_rad = math.radians(hdg)
     except (ValueError, OSError) as exc:
         print(f"sitl-mock: error: {exc}", file=sys.stderr)
         return 2

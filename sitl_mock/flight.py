@@ -22,8 +22,9 @@ or the cruise speed; NAV_WAYPOINT (param1 hold s, param2 acceptance m), NAV_LOIT
 LOITER_TIME (param1 s) / LOITER_TURNS (param1 turns) orbit at param3 metres (sign: + clockwise;
 0 -> default radius, never tighter than the turning radius v^2 / (g tan phi_max)), NAV_LAND flies
 to the point and descends at the sink-rate limit, then disarms; NAV_RETURN_TO_LAUNCH flies home
-and loiters; DO_JUMP (param1 seq, param2 repeats) and DO_SET_HOME act at once.  After the last
-item the vehicle loiters where it is.  Terrain frames are flown as relative to home (the mock has
+at its altitude and loiters (a "copter" lands there and disarms, as ArduCopter's RTL); DO_JUMP
+(param1 seq, param2 repeats) and DO_SET_HOME act at once.  After the last item the vehicle
+loiters where it is.  Terrain frames are flown as relative to home (the mock has
 no terrain model).
 
 That is the "generic" model (``FlightParams.kind``).  :func:`sitl_mock.limits.ardupilot_flight` gives the limits of
@@ -396,8 +397,8 @@ class Flight:
             if self.u >= ut - 0.5:
                 self._advance(events)
             return events
-        if cmd == m.MAV_CMD_NAV_RETURN_TO_LAUNCH:
-            te, tn, tu = 0.0, 0.0, self.u
+        if cmd == m.MAV_CMD_NAV_RETURN_TO_LAUNCH:  # at its altitude; a copter then lands at home
+            te, tn, tu = 0.0, 0.0, 0.0 if self._landing else self.u
         else:
             te, tn, tu = self.item_target(it)
         if self._orbit is not None:
@@ -447,8 +448,8 @@ class Flight:
         passed = (le * (self.e - te) + ln * (self.n - tn)) > 0 and math.hypot(le, ln) > radius
         if dist > radius and not passed:
             return events
-        if cmd == m.MAV_CMD_NAV_LAND:
-            self._landing = True
+        if cmd == m.MAV_CMD_NAV_LAND or (cmd == m.MAV_CMD_NAV_RETURN_TO_LAUNCH and self.params.kind == "copter"):
+            self._landing = True  # ArduCopter's RTL lands and disarms (measured on SITL 4.7)
             return events
         if cmd in LOITERS or (cmd == m.MAV_CMD_NAV_WAYPOINT and it.param1 > 0) \
                 or cmd == m.MAV_CMD_NAV_RETURN_TO_LAUNCH:

@@ -333,10 +333,7 @@ class MockVehicle(TelemetryMixin, ArduPilotMixin):
         elif cmd == m.MAV_CMD_DO_SET_MISSION_CURRENT:
             ok = self.mission.set_current(int(p[0]))
             self._ack(src, cmd, A if ok else m.MAV_RESULT_DENIED)
-        elif cmd == m.MAV_CMD_DO_SET_HOME:
-            if self.flight.airborne:
-                self._ack(src, cmd, m.MAV_RESULT_DENIED)
-                return
+        elif cmd == m.MAV_CMD_DO_SET_HOME:  # in the air too: ArduCopter / ArduPlane SITL 4.7 accept it
             if p[0] >= 0.5:
                 lat, lon, alt = self.flight.geodetic()
             else:

@@ -74,7 +74,7 @@ def _print_replay(out: _Out, outcome) -> None:
 
 
 def _replay_doc(outcome) -> dict:
-    d = {"uploads": _upload_doc(outcome.uploads), "ok": outcome.ok}
+    d = {"uploads": _upload_doc(outcome.uploads), "ok": outcome.ok, "landed": list(outcome.landed)}
     if outcome.result is not None:
         d["replay"] = outcome.result.to_dict()
     return d
@@ -119,6 +119,8 @@ def cmd_replay(args, out: _Out) -> int:
         for b in bars.values():
             b.close()
     out.doc.update(_replay_doc(outcome))
+    for note in outcome.landed:  # copters still in the air from an earlier flight, brought home first
+        out.print(note)
     _print_uploads(out, outcome.uploads)
     bad = _upload_failure(outcome.uploads)
     if bad:
