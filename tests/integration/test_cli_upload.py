@@ -129,7 +129,7 @@ def test_upload_bad_input(mission_dir, tmp_path, capsys):
     code, out, err = run(capsys, "upload", mission_dir, "--connect", "udpout:localhost")
     assert code == 2
     assert error_line(err) == ("gcs upload: error: --connect udpout:localhost: expected udpout:HOST:PORT with a "
-                               "port 1-65535, e.g. udpout:127.0.0.1:14550")
+                               "host and a port 1-65535, e.g. udpout:127.0.0.1:14550")
     code, out, err = run(capsys, "upload", mission_dir)
     assert code == 2
     assert error_line(err) == ("gcs upload: error: the following arguments are required: --connect "
