@@ -42,6 +42,7 @@ __all__ = ["SwapAction", "SwapReport", "SwapJob", "CommandOp", "swap_missions"]
 #: custom_mode of LOITER by HEARTBEAT type: ArduCopter (quadrotor etc.) 5, ArduPlane 12
 LOITER_MODE = {M.MAV_TYPE_FIXED_WING: 12}
 COPTER_LOITER = 5
+PX4_AUTO_LOITER = (4, 3)  # PX4 main mode AUTO, sub mode LOITER (px4_custom_mode.h)
 
 
 class SwapAction(str, enum.Enum):
@@ -122,6 +123,7 @@ class SwapJob:
         self.current: int | None = None  # last MISSION_CURRENT seq seen
         self.back_to: int | None = None  # where it was before the swap
         self.vehicle_type: int | None = None
+        self.autopilot: int | None = None
         self.sub = None
         self.step = ""
         self.upload: UploadReport | None = None
@@ -150,7 +152,7 @@ class SwapJob:
             if self.step == "upload":  # ArduPilot keeps its current seq through the upload
                 self.back_to = self.current
         elif kind == "HEARTBEAT" and src_of(msg)[1] == self.s.target_component:
-            self.vehicle_type = int(msg.type)
+            self.vehicle_type, self.autopilot = int(msg.type), int(msg.autopilot)
         out = self.sub.on_message(msg, now)
         return out + self._after(now)
 
@@ -259,9 +261,13 @@ class SwapJob:
                 self.sysid, comp, M.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT, M.MAV_CMD_DO_REPOSITION,
                 0, 0, -1.0, M.MAV_DO_REPOSITION_FLAGS_CHANGE_MODE, 0.0, math.nan,
                 round(lat * 1e7), round(lon * 1e7), float(alt))
+        if self.autopilot == M.MAV_AUTOPILOT_PX4:  # AUTO (main 4) . LOITER (sub 3)
+            main, sub = PX4_AUTO_LOITER
+        else:
+            main, sub = LOITER_MODE.get(self.vehicle_type, COPTER_LOITER), 0
         return M.MAVLink_command_long_message(
             self.sysid, comp, M.MAV_CMD_DO_SET_MODE, 0, M.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED,
-            LOITER_MODE.get(self.vehicle_type, COPTER_LOITER), 0, 0, 0, 0, 0)
+            main, sub, 0, 0, 0, 0)
 
     def _hold_text(self) -> str:
         if self.hold_at is not None:

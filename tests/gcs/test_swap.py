@@ -185,3 +185,38 @@ def test_swap_over_a_lossy_link_still_verifies(flying):
     fleet.clear_faults(1)
     assert r.ok and r.action is SwapAction.SWAPPED, r.message
     assert fleet.state(1)["mode"] == "AUTO" and holds(sides[1], 1, new)
+
+
+
+def test_px4_refused_upload_keeps_its_old_mission():
+    """PX4's upload is atomic: an item refused mid-upload leaves the old mission untouched, so
+    there is nothing to restore and it flies on."""
+    with MockFleet(sysids=(8,), personality="px4", speedup=20.0, port_per_vehicle=True,
+                   homes={8: HOME}) as fleet, GroundSide(fleet.ports[8]) as gs:
+        gs.hello()
+        assert gs.upload(8, mission(8, OLD).items)[0].type == m.MAV_MISSION_ACCEPTED
+        assert gs.command(8, m.MAV_CMD_DO_SET_MODE, m.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, 4,
+                          4).result == m.MAV_RESULT_ACCEPTED
+        assert gs.command(8, m.MAV_CMD_COMPONENT_ARM_DISARM, 1).result == 0
+        assert wait_for(lambda: fleet.state(8)["seq"] == 2, 30.0)
+        r = swap_missions({8: fleet.urls[8]}, {8: (mission(8, NEW, bad_at=3), 2)},
+                          old={8: mission(8, OLD)})[8]
+        assert r.action is SwapAction.KEPT and r.restore is None, r.message
+        assert fleet.state(8)["seq"] == 2 and holds(gs, 8, mission(8, OLD))
+
+
+@pytest.mark.parametrize("autopilot,mav_type,mode", [
+    (m.MAV_AUTOPILOT_ARDUPILOTMEGA, m.MAV_TYPE_QUADROTOR, ("ardupilot", "copter")),
+    (m.MAV_AUTOPILOT_ARDUPILOTMEGA, m.MAV_TYPE_FIXED_WING, ("ardupilot", "plane")),
+    (m.MAV_AUTOPILOT_PX4, m.MAV_TYPE_FIXED_WING, ("px4", None))])
+def test_loiter_hold_uses_each_autopilots_mode_numbers(autopilot, mav_type, mode):
+    """Without a safe point the hold is DO_SET_MODE LOITER in the autopilot's own numbers
+    (checked against the mock's mode tables, taken from ArduPilot / PX4)."""
+    from gcs.link.swap import SwapJob
+    from sitl_mock.personality import get_personality
+    job = SwapJob(1, mission(1, NEW), 2, UploadSettings())
+    job.autopilot, job.vehicle_type = autopilot, mav_type
+    msg = job._hold_msg()
+    assert msg.command == m.MAV_CMD_DO_SET_MODE
+    p = get_personality(*mode)
+    assert p.mode_from_command(msg.param1, msg.param2, msg.param3) == "LOITER"
