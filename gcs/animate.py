@@ -1,10 +1,10 @@
 """An animation of a replayed flight (``replay.gif``): the vehicles along their flown tracks, the
 threats as they become known and move, the swaps as they happen, with the time.
 
-matplotlib's :class:`~matplotlib.animation.FuncAnimation` written by its Pillow writer (Pillow
-comes with matplotlib).  Kept small on purpose: at most ``frames`` frames (120) at ``fps`` (10),
-so about 12 s whatever the flight's length, 560 x 500 px, contour lines only (few colours: a
-small GIF, about 1 MB).  Times are the tracks' (vehicle seconds since each one's start, the
+matplotlib draws the frames (blitting over a background drawn once) and Pillow (which comes
+with matplotlib) writes the GIF.  Kept small on purpose: ``frames`` frames (120) at ``fps``
+(10), so 12 s whatever the flight's length, 560 x 497 px, contour lines only, one 64-colour
+palette (about 1 MB).  Times are the tracks' (vehicle seconds since each one's start, the
 plan's t); positions km in the scenario's local frame.
 """
 from __future__ import annotations
@@ -17,7 +17,6 @@ matplotlib.use("Agg")
 
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
-from matplotlib.animation import FuncAnimation, PillowWriter  # noqa: E402
 
 from .plots import _draw_start_goal, _draw_top, vehicle_colors  # noqa: E402
 from .replay_plots import draw_threats  # noqa: E402
@@ -38,52 +37,94 @@ def frame_times(tracks, frames: int) -> np.ndarray:
 def animate_replay(scenario, plan, tracks, events, path, *, frames: int = 120, fps: int = 10,
                    dpi: int = 70) -> str:
     """Write the animation to ``path`` (.gif); returns the path.  ``events``:
-    gcs.flight.dynamic.ReplanEvent list (swaps drawn from their time on)."""
+    gcs.flight.dynamic.ReplanEvent list (swaps drawn from their time on).
+
+    The terrain, the planned paths and the axes are drawn once and kept as the background; each
+    frame restores it and draws only what moves (matplotlib's blitting), so a frame costs a few
+    artists, not a whole figure (a full redraw per frame took ~50 s for 120 frames on a loaded
+    2-core machine).  Frames are quantised to one shared 64-colour palette and written by Pillow."""
+    from PIL import Image
+
     tracks = {s: np.asarray(a, float) for s, a in tracks.items() if len(a)}
     colors = vehicle_colors(plan)
     fig, ax = plt.subplots(figsize=(8.0, 7.1), dpi=dpi, layout="constrained")
+    try:
+        art = _static(fig, ax, scenario, plan, tracks, colors)
+        bg = fig.canvas.copy_from_bbox(fig.bbox)
+        swaps = [(w, e) for e in events or [] for w in e.swaps if w.pos_km is not None and w.t_s is not None]
+        images = []
+        for t in frame_times(tracks, frames):
+            fig.canvas.restore_region(bg)
+            for a in _frame_artists(ax, scenario, tracks, swaps, colors, art, t):
+                ax.draw_artist(a) if a.axes is ax else fig.draw_artist(a)
+            fig.canvas.blit(fig.bbox)
+            images.append(Image.fromarray(np.asarray(fig.canvas.buffer_rgba())[..., :3].copy()))
+            for a in art["dynamic"]:
+                a.remove()
+            art["dynamic"].clear()
+    finally:
+        plt.close(fig)
+    return _write_gif(images, path, fps)
+
+
+def _static(fig, ax, scenario, plan, tracks, colors) -> dict:
+    """Draw the background (terrain, planned paths, legend) and create the moving artists."""
+    from matplotlib.lines import Line2D
+
     _draw_top(ax, scenario, filled=False, levels=6)
     for vp in plan.vehicles:
         p = np.asarray(vp.path_km)
         ax.plot(p[:, 0], p[:, 1], color="0.5", lw=0.8, ls="--", zorder=4)
         _draw_start_goal(ax, p, colors[vp.sysid])
-    lines = {s: ax.plot([], [], color=colors.get(s, "k"), lw=2.4, zorder=6)[0] for s in tracks}
+    lines = {s: ax.plot([], [], color=colors.get(s, "k"), lw=2.4, zorder=6, animated=True)[0] for s in tracks}
     dots = {s: ax.plot([], [], marker="o", ms=9, color=colors.get(s, "k"), mec="black", ls="none", zorder=7,
-                       label=f"UAV {s}")[0] for s in tracks}
-    swaps = [(w, e) for e in events or [] for w in e.swaps if w.pos_km is not None and w.t_s is not None]
-    dynamic: list = []
-    ax.legend(loc="lower right", fontsize=8, framealpha=0.9)
-    title = ax.set_title("")
+                       animated=True)[0] for s in tracks}
+    handles = [Line2D([], [], marker="o", ms=8, color=colors.get(s, "k"), mec="black", ls="none", label=f"UAV {s}")
+               for s in tracks]
+    handles += [Line2D([], [], color="0.5", lw=0.8, ls="--", label="first plan"),
+                Line2D([], [], marker="o", ms=12, mfc=(0.55, 0, 0.55, 0.18), mec="purple", ls="none",
+                       label="threat (once known)"),
+                Line2D([], [], marker="X", ms=9, mfc="white", mec="black", ls="none", label="mission swapped")]
+    ax.legend(handles=handles, loc="lower right", fontsize=8, framealpha=0.9)
+    title = ax.set_title(" ", animated=True)
+    fig.canvas.draw()
+    return {"lines": lines, "dots": dots, "title": title, "dynamic": []}
 
-    def draw(t):
-        for a in dynamic:
-            a.remove()
-        dynamic.clear()
-        for s, a in tracks.items():
-            m = a[:, 0] <= t
-            lines[s].set_data(a[m, 1], a[m, 2])
-        for s, (x, y) in _positions(tracks, t).items():
-            dots[s].set_data([x], [y])
-        dynamic.extend(draw_threats(ax, scenario, t_s=t, label=False))
-        for w, e in swaps:
-            if t >= w.t_s:
-                if w.ok and w.sysid in e.new_paths:
-                    p = e.new_paths[w.sysid]
-                    dynamic.extend(ax.plot(p[:, 0], p[:, 1], color=colors.get(w.sysid, "k"), lw=1.2, ls="-.",
-                                           zorder=5))
-                dynamic.extend(ax.plot(*w.pos_km[:2], marker="X", ms=10, mfc=colors.get(w.sysid, "k") if w.ok
-                                       else "red", mec="black", ls="none", zorder=8))
-        news = [th.ident for th in scenario.threats if th.known_s <= t <= th.until_s]
-        title.set_text(f"{scenario.name}: t = {t:5.0f} s" + (f"   threats: {', '.join(news)}" if news else ""))
-        return []
 
-    anim = FuncAnimation(fig, draw, frames=frame_times(tracks, frames), blit=False)
+def _frame_artists(ax, scenario, tracks, swaps, colors, art, t: float) -> list:
+    """Update the moving artists to time ``t`` (s); returns every artist to draw."""
+    for s, a in tracks.items():
+        m = a[:, 0] <= t
+        art["lines"][s].set_data(a[m, 1], a[m, 2])
+    for s, (x, y) in _positions(tracks, t).items():
+        art["dots"][s].set_data([x], [y])
+    dyn = art["dynamic"]
+    dyn.extend(draw_threats(ax, scenario, t_s=t, label=False))
+    for w, e in swaps:
+        if t >= w.t_s:
+            c = colors.get(w.sysid, "k")
+            if w.ok and w.sysid in e.new_paths:
+                p = e.new_paths[w.sysid]
+                dyn.extend(ax.plot(p[:, 0], p[:, 1], color=c, lw=1.2, ls="-.", zorder=5))
+            dyn.extend(ax.plot(*w.pos_km[:2], marker="X", ms=10, mfc=c if w.ok else "red", mec="black", ls="none",
+                               zorder=8))
+    news = [th.ident for th in scenario.threats if th.known_s <= t <= th.until_s]
+    art["title"].set_text(f"{scenario.name}: t = {t:5.0f} s" + (f"   threats: {', '.join(news)}" if news else ""))
+    return dyn + list(art["lines"].values()) + list(art["dots"].values()) + [art["title"]]
+
+
+def _write_gif(images, path, fps: int) -> str:
+    """The frames as one GIF (a shared 64-colour palette from the last frame, looping)."""
+    from PIL import Image
+
     path = os.fspath(path)
     os.makedirs(os.path.dirname(path) or ".", exist_ok=True)
-    try:
-        anim.save(path, writer=PillowWriter(fps=fps), dpi=dpi)
-    finally:
-        plt.close(fig)
+    pal = images[-1].quantize(colors=64, method=Image.Quantize.MEDIANCUT)
+    frames = [im.quantize(palette=pal, dither=Image.Dither.NONE) for im in images]
+    tmp = path + ".tmp.gif"
+    frames[0].save(tmp, save_all=True, append_images=frames[1:], duration=int(round(1000 / fps)), loop=0,
+                   optimize=False)
+    os.replace(tmp, path)
     return path
 
 

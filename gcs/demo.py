@@ -17,26 +17,34 @@ from pathlib import Path
 from .workflow import InputError
 
 DEMO_SCENARIO = "paper_scenario2.toml"
+DYNAMIC_SCENARIO = "paper_scenario2_dynamic.toml"  # gcs demo --dynamic: threats appear in flight
+SPEEDUP, DYNAMIC_SPEEDUP = 200.0, 20.0  # a re-plan takes wall seconds in which a vehicle flies on
 
 
-def find_demo_scenario(explicit=None) -> str:
-    """The demo's scenario: ``explicit`` if given, else ``missions/paper_scenario2.toml`` next to
-    the installed package (the repository checkout), else under the working directory."""
+def find_demo_scenario(explicit=None, dynamic: bool = False) -> str:
+    """The demo's scenario: ``explicit`` if given, else ``missions/paper_scenario2.toml`` (with
+    ``dynamic``: ``paper_scenario2_dynamic.toml``) next to the installed package (the repository
+    checkout), else under the working directory."""
     if explicit is not None:
         if not Path(explicit).is_file():
             raise InputError(f"{explicit}: no such file")
         return str(explicit)
-    here = Path(__file__).resolve().parent.parent / "missions" / DEMO_SCENARIO
-    cwd = Path.cwd() / "missions" / DEMO_SCENARIO
+    name = DYNAMIC_SCENARIO if dynamic else DEMO_SCENARIO
+    here = Path(__file__).resolve().parent.parent / "missions" / name
+    cwd = Path.cwd() / "missions" / name
     for p in (here, cwd):
         if p.is_file():
             return str(p)
-    raise InputError(f"demo scenario {DEMO_SCENARIO} not found (looked in {here.parent} and {cwd.parent}); "
+    raise InputError(f"demo scenario {name} not found (looked in {here.parent} and {cwd.parent}); "
                      "run from the repository checkout or give --scenario FILE")
 
 
-def run_demo(scenario_path, out_dir, *, speedup: float = 200.0, plan_step=None, on_stage=None) -> dict:
+def run_demo(scenario_path, out_dir, *, speedup: float | None = None, plan_step=None, on_stage=None) -> dict:
     """Run the demo into ``out_dir``; returns the summary (also written as summary.json / .md).
+
+    ``speedup`` None: 200, or 20 for a scenario with ``[[threat]]`` tables (re-planned and
+    swapped in flight, :mod:`gcs.flight.dynamic`; the re-plans are in the summary and replay.gif
+    among the pictures).
 
     ``plan_step(scenario) -> PlanResult`` (default ``planner.plan``) lets a caller show progress;
     ``on_stage(name, **info)`` is told ``planned``, ``exported``, ``uploaded``, ``flying`` (may
@@ -56,6 +64,8 @@ def run_demo(scenario_path, out_dir, *, speedup: float = 200.0, plan_step=None, 
     timings = {}
     os.makedirs(out_dir, exist_ok=True)
     scenario = load_scenario(scenario_path)
+    if speedup is None:
+        speedup = DYNAMIC_SPEEDUP if scenario.threats else SPEEDUP
     summary = {"scenario": scenario.name, "scenario_path": str(scenario_path), "out_dir": str(out_dir),
                "speedup": speedup, "ok": False, "pictures": [], "files": []}
 
@@ -127,8 +137,8 @@ def run_demo(scenario_path, out_dir, *, speedup: float = 200.0, plan_step=None, 
         fleet.stop()
     outcome = ReplayOutcome(reports, res)
     summary["replay"] = res.to_dict()
-    summary["pictures"] += [f for f in res.files if f.endswith(".png")]
-    summary["files"] += [f for f in res.files if not f.endswith(".png")]
+    summary["pictures"] += [f for f in res.files if f.endswith((".png", ".gif"))]
+    summary["files"] += [f for f in res.files if not f.endswith((".png", ".gif"))]
     if not outcome.ok:
         failed = [c for c in res.checks if not c.ok]
         return finish("replay check failed: " + "; ".join(f"{c.name}: {c.detail}" for c in failed)
@@ -138,6 +148,20 @@ def run_demo(scenario_path, out_dir, *, speedup: float = 200.0, plan_step=None, 
 
 def _num(x):
     return None if x is None or not math.isfinite(x) else float(x)
+
+
+def _replans_md(replans) -> list[str]:
+    """The summary's table of the re-plans in flight (one row per threat's known_s)."""
+    n = lambda x, f: "-" if x is None else format(x, f)  # noqa: E731
+    L = ["## Re-planned in flight", "", "| known s | threat | re-planned | hold | re-plan CPU s | swaps | "
+         "reaction s | reaction wall s |", "|---|---|---|---|---|---|---|---|"]
+    for e in replans:
+        swaps = ", ".join(f"UAV {w['sysid']} {'ok' if w['ok'] else 'FAILED'} {n(w['wall_s'], '.2f')} s"
+                          for w in e["swaps"]) or "-"
+        L.append(f"| {e['known_s']:g} | {', '.join(e['threats'])} | {', '.join(map(str, e['replanned'])) or '-'} | "
+                 f"{', '.join(e['holds']) or '-'} | {n(e['cpu_s'], '.2f')} | {swaps} | {n(e['reaction_s'], '.1f')} | "
+                 f"{n(e['reaction_wall_s'], '.2f')} |")
+    return L + ["", *[f"- {e['known_s']:g} s: {e['message']}" for e in replans], ""]
 
 
 def _write_summary(summary: dict, out_dir) -> str:
@@ -169,6 +193,8 @@ def _write_summary(summary: dict, out_dir) -> str:
         L += ["## Replay checks of the flown tracks", ""]
         L += [f"- {c['name']}: {'ok' if c['ok'] else 'FAILED'}: {c['detail']}" for c in r["checks"]]
         L.append("")
+    if r and r.get("replans"):
+        L += _replans_md(r["replans"])
     if summary["pictures"]:
         L += ["## Pictures", ""] + [f"- {os.path.relpath(x, out_dir)}" for x in summary["pictures"]] + [""]
     if summary["files"]:

@@ -190,20 +190,23 @@ def replay(scenario, plan, missions: dict[int, Mission], connection, out_dir, *,
         if dyn:
             dyn.close()
     os.makedirs(out_dir, exist_ok=True)
-    tracks, files, msgs, takeoff = {}, [], [], {}
+    tracks, files, msgs, takeoff, rejoin = {}, [], [], {}, {}
     for s, log in logs.items():
         tr, raw = log_to_track(log, scenario)
         tracks[s] = tr
         if log.takeoff_end_s is not None and log.start_s is not None:
             takeoff[s] = log.takeoff_end_s - log.start_s
+        if log.hold_end_s is not None and log.start_s is not None:
+            rejoin[s] = log.hold_end_s - log.start_s
         files.append(write_track_csv(os.path.join(out_dir, f"track_uav{s}.csv"), tr, raw))
         if log.message:
             msgs.append(log.message)
-    final = dyn.plan if dyn else plan
+    final = dyn.absolute_plan() if dyn else plan
     flown_missions = dyn.missions if dyn else missions
     segs = flown_segments(plan, dyn.events) if dyn else None
     checks, arrivals = check_tracks(scenario, final, flown_missions, tracks, tol, takeoff_end_s=takeoff,
-                                    segments=segs, holding=frozenset(dyn.held) if dyn else frozenset())
+                                    segments=segs, holding=frozenset(dyn.held) if dyn else frozenset(),
+                                    hold_end_s=rejoin)
     if dyn:
         from .flight.threat_checks import threat_checks
 

@@ -11,6 +11,9 @@ from .steps import (_limit_step, _plan_step, _print_plan, _print_uploads, _signi
                     _upload_failure)
 
 
+DYNAMIC_MOCK_SPEEDUP = 20.0  # mock speed-up for a scenario with threats unless --speedup says
+
+
 def _replay_inputs(out: _Out, args):
     """(scenario, plan, missions, out_dir) for replay: a scenario is planned and built, a plan.json
     built, a folder's own mission files used as they are (what would be flown)."""
@@ -67,10 +70,25 @@ def _print_replay(out: _Out, outcome) -> None:
     if res.time_limit_s is not None:
         out.print(f"flown in {res.wall_s:.0f} s wall at a measured speed-up of {_f(res.speedup, '.1f')}x; "
                   f"time limit {res.time_limit_s:.0f} s of vehicle time (--time-limit-s)")
+    if res.events:
+        out.print(_replan_table(res.events))
     for m in res.messages:
         out.print(m)
     for c in res.checks:
         out.print(c.line())
+
+
+def _replan_table(events) -> str:
+    """One row per threat event: what was re-planned or held, the re-plan's CPU, each swap's wall
+    time and the reaction (known_s to every new mission active) in vehicle and wall seconds."""
+    rows = []
+    for e in events:
+        swaps = ", ".join(f"UAV {w.sysid} {'ok' if w.ok else 'FAILED'} {w.wall_s:.2f} s" for w in e.swaps) or "-"
+        held = ", ".join(map(str, sorted(e.holds))) or "-"
+        rows.append([f"{e.known_s:g}", ", ".join(e.threats), ", ".join(map(str, e.replanned)) or "-", held,
+                     f"{e.cpu_s:.2f}", swaps, _f(e.reaction_s, ".1f"), _f(e.reaction_wall_s, ".2f")])
+    return "re-plans in flight:\n" + _table(rows, ["known s", "threat", "re-planned", "hold", "re-plan CPU s",
+                                                  "swap (wall)", "reaction s", "reaction wall s"])
 
 
 def _replay_doc(outcome) -> dict:
@@ -100,6 +118,8 @@ def cmd_replay(args, out: _Out) -> int:
         scenario, plan, missions, out_dir = _replay_inputs(out, args)
     except MissionError as e:
         raise _Fail(EXIT_CHECK, f"mission check failed, nothing flown: {e}") from None
+    if args.speedup is None:  # re-planning takes wall seconds in which a sped-up vehicle flies on
+        args.speedup = DYNAMIC_MOCK_SPEEDUP if scenario.threats and args.sitl else 100.0
     conn = None
     if not args.sitl:
         from ..workflow import connection_arg
@@ -190,7 +210,9 @@ def cmd_sitl(args, out: _Out) -> int:
 def cmd_demo(args, out: _Out) -> int:
     from ..demo import find_demo_scenario, run_demo
 
-    scenario_path = find_demo_scenario(args.scenario)
+    if args.dynamic and args.scenario:
+        raise _Fail(EXIT_INPUT, "give either --dynamic (missions/paper_scenario2_dynamic.toml) or --scenario FILE, not both")
+    scenario_path = find_demo_scenario(args.scenario, dynamic=args.dynamic)
     t0 = time.monotonic()
     stage = {"bars": {}}
 
@@ -212,6 +234,10 @@ def cmd_demo(args, out: _Out) -> int:
 
     summary = run_demo(scenario_path, args.out, speedup=args.speedup,
                        plan_step=lambda sc: _plan_step(out, sc), on_stage=on_stage)
+    for r in (summary.get("replay") or {}).get("replans", []):
+        swaps = ", ".join(f"UAV {w['sysid']} {'ok' if w['ok'] else 'FAILED'}" for w in r["swaps"]) or "nothing to swap"
+        out.print(f"threat {', '.join(r['threats'])} known at {r['known_s']:g} s: {r['message']}; swaps: {swaps}; "
+                  f"reaction {_f(r['reaction_s'], '.1f')} s ({_f(r['reaction_wall_s'], '.2f')} s wall)")
     out.doc.update(summary)
     if summary.get("replay"):
         from ..replay import Check

@@ -158,8 +158,10 @@ def _add_replay(sub):
     sp.add_argument("input", metavar="SCENARIO|plan.json|DIR",
                     help="a folder's own uav<sysid>.waypoints are flown as they are")
     sp.add_argument("--sitl", action="store_true", help="fly on mock vehicles started in-process")
-    sp.add_argument("--speedup", type=_number(0.0, 1e5, low_open=True), default=100.0,
-                    help="simulated seconds per wall second (mock: its speed; SITL: sets the timeouts); default 100")
+    sp.add_argument("--speedup", type=_number(0.0, 1e5, low_open=True), default=None,
+                    help="simulated seconds per wall second (mock: its speed; SITL: sets the timeouts); default "
+                         "100, on mock vehicles 20 for a scenario with [[threat]] tables (a re-plan takes wall "
+                         "seconds in which a sped-up vehicle flies on)")
     sp.add_argument("--out", type=_out_dir, metavar="DIR", help="output folder (default: DIR itself, or out/<name>)")
     sp.add_argument("--scenario", metavar="FILE", help="scenario of a plan.json (default: the one recorded in it)")
     sp.add_argument("--alt-tolerance-m", type=_NONNEG, default=10.0, help="slack of clearance and z_max (default 10)")
@@ -196,9 +198,12 @@ def _add_sitl_demo(sub):
                         "uploaded, verified, replayed and checked")
     sp.add_argument("--out", type=_out_dir, default=os.path.join("out", "demo"), metavar="DIR",
                     help="default out/demo")
-    sp.add_argument("--speedup", type=_number(0.0, 1e5, low_open=True), default=200.0,
-                    help="mock flight speed-up (default 200)")
+    sp.add_argument("--speedup", type=_number(0.0, 1e5, low_open=True), default=None,
+                    help="mock flight speed-up (default 200; 20 with threats: a re-plan takes wall seconds)")
     sp.add_argument("--scenario", metavar="FILE", help="another scenario than missions/paper_scenario2.toml")
+    sp.add_argument("--dynamic", action="store_true",
+                    help="fly missions/paper_scenario2_dynamic.toml: threats appear in flight, the touched "
+                         "vehicles are re-planned and their missions swapped while they fly (replay.gif)")
     _common(sp)
     sp.set_defaults(func=cmd_demo)
 

@@ -119,6 +119,24 @@ def _warm() -> None:
     import planner.replan  # noqa: F401  (the worker imports numpy and the planner once, early)
 
 
+def rehearse(scenario, plan) -> float:
+    """Wall seconds of one re-plan on this machine, measured before any threat is known: a
+    synthetic threat (0.5 km) on the longest path's middle, known at a third of the flight.  It
+    only sizes the latency (no result of it is used), so the first real re-plan starts from
+    states predicted far enough ahead."""
+    from planner.replan import Threat, replan, state_on_plan
+
+    vp = max(plan.vehicles, key=lambda v: v.length_km)
+    p = np.asarray(vp.path_km, float)
+    mid = p[len(p) // 2]
+    t = vp.arrival_s / 3.0
+    th = Threat("rehearsal", float(mid[0]), float(mid[1]), 0.5, float(scenario.airspace.z_max_km), t)
+    states = {v.sysid: state_on_plan(plan, v.sysid, t) for v in plan.vehicles}
+    w = time.monotonic()
+    replan(scenario, plan, t, states, [th])
+    return time.monotonic() - w
+
+
 def _worker() -> ProcessPoolExecutor | None:
     # a dead worker (BrokenProcessPool) falls back to a thread of this process: see _start_job
     """One worker process for planner.replan (a fresh interpreter: no lock or thread of this
@@ -152,15 +170,27 @@ class ThreatResponder:
         self.start_s = {vp.sysid: 0.0 for vp in plan.vehicles}   # absolute start of each current path
         self.index_map = {s: nav_vertex_index(m, plan.vehicle(s).path_km, scenario) for s, m in missions.items()}
         self.messages: list[str] = []
+        self.arrival_abs = {vp.sysid: vp.arrival_s for vp in plan.vehicles}  # s after take-off
         self.latency_wall_s = INITIAL_LATENCY_WALL_S
         self.swap_wall_s = 0.5
         self.pool = (_worker() if replan is None else None) or ThreadPoolExecutor(1)
+        self.rehearsal = self.pool.submit(rehearse, scenario, plan) if replan is None and self.threats else None
         self._job = None
         self._event_i = 0
         self._known_wall = None
         self.held: dict = {}
 
     # ---------------------------------------------------------------------------- the loop
+    def absolute_plan(self):
+        """The plan flown at the end with every vehicle's ``arrival_s`` its absolute arrival
+        (s after take-off; a re-planned path's own arrival_s counts from its re-plan) and the
+        spread the last re-plan reported: what the checks compare the flight with."""
+        import dataclasses
+
+        vs = tuple(dataclasses.replace(vp, arrival_s=self.arrival_abs.get(vp.sysid, vp.arrival_s))
+                   for vp in self.plan.vehicles)
+        return dataclasses.replace(self.plan, vehicles=vs)
+
     def close(self) -> None:
         """The flight is over: an event still open is reported as such; the worker stops."""
         for ev in self.events[self._event_i:]:
@@ -203,6 +233,10 @@ class ThreatResponder:
         return min(rates) if rates else max(r.st.speedup for r in runs.values())
 
     def _start_job(self, ev: ReplanEvent, t: float, runs) -> None:
+        r = self.rehearsal
+        if r is not None and r.done() and r.exception() is None:
+            self.latency_wall_s = max(self.latency_wall_s, 1.3 * r.result() + self.swap_wall_s)
+            self.rehearsal = None
         latency = self.latency_wall_s * self._rate(runs)  # vehicle seconds
         states = {s: self._state(r, t, latency) for s, r in runs.items()}
         known = [th for th in self.threats if th.known_s <= t]  # what the ground station knows now
@@ -278,6 +312,7 @@ class ThreatResponder:
         ev.arrival_spread_s = res.arrival_spread_s
         ev.swaps += self._swap_all(ev, res, runs, links)
         self.plan = res.plan
+        self.arrival_abs.update({s: t for s, t in res.arrival_abs_s.items() if math.isfinite(t)})
         self._close(ev, now, None)
 
     def _swap_all(self, ev: ReplanEvent, res, runs, links) -> list[SwapRecord]:

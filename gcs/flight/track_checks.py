@@ -123,7 +123,8 @@ def _column_mask(track, path, scenario, tol: Tolerances) -> np.ndarray:
 
 def check_tracks(scenario, plan, missions: dict[int, Mission], tracks: dict[int, np.ndarray],
                  tol: Tolerances = Tolerances(), takeoff_end_s: dict[int, float] | None = None,
-                 segments: dict | None = None, holding: frozenset = frozenset()
+                 segments: dict | None = None, holding: frozenset = frozenset(),
+                 hold_end_s: dict[int, float] | None = None
                  ) -> tuple[list[Check], dict[int, float | None]]:
     """The five checks of the module docstring on flown ``tracks``; returns (checks, arrivals).
 
@@ -137,6 +138,9 @@ def check_tracks(scenario, plan, missions: dict[int, Mission], tracks: dict[int,
     spread), ``segments`` {sysid: [(t_from_s, path_km), ...]} the path flown from each time on
     (path_deviation judges a sample against the path in effect), ``holding`` the vehicles sent to
     hold (their "goal" is the hold circle: arrived, but not part of the arrival spread).
+    ``hold_end_s``: {sysid: track time (s) when it left its start-delay hold (NAV_LOITER_TIME)}:
+    it circles there (the autopilot's loiter radius, not the plan's point), so path_deviation
+    counts its samples from when it is back within the allowance after that on.
     """
     takeoff_end_s = takeoff_end_s or {}
     cons = scenario.constraints
@@ -238,6 +242,12 @@ def check_tracks(scenario, plan, missions: dict[int, Mission], tracks: dict[int,
             continue
         dev = _deviation_km(tr, (segments or {}).get(s) or [(-math.inf, vps[s].path_km)]) * 1000.0
         allow = _max_acceptance_m(missions.get(s)) + tol.deviation_m
+        if hold_end_s and s in hold_end_s:  # from its start-delay hold until back on its path
+            back = np.nonzero((tr[:, 0] > hold_end_s[s]) & (dev <= allow))[0]
+            keep = tr[:, 0] >= (tr[back[0], 0] if len(back) else math.inf)
+            tr, dev = tr[keep], dev[keep]
+            if len(tr) == 0:
+                continue
         i = int(np.argmax(dev - allow))
         if dev[i] - allow > worst[0]:
             worst = (float(dev[i] - allow), (s, float(dev[i]), allow, float(tr[i, 0])))
