@@ -157,6 +157,11 @@ def main(argv=None) -> int:
     except (ValueError, OSError) as exc:
         print(f"sitl-mock: error: {exc}", file=sys.stderr)
         return 2
+    done = threading.Event()
+    # Ctrl-C / SIGTERM set the event from here on: a signal right after the ports are printed
+    # (before the wait below) used to raise KeyboardInterrupt outside it (exit 1, a traceback)
+    signal.signal(signal.SIGINT, lambda *_: done.set())
+    signal.signal(signal.SIGTERM, lambda *_: done.set())
     try:
         fleet.set_faults(None, "both", loss=args.loss, duplicate=args.duplicate,
                          reorder=args.reorder, latency_ms=args.latency_ms,
@@ -171,15 +176,10 @@ def main(argv=None) -> int:
         if extras:
             print("; ".join(extras), flush=True)
         print("running; Ctrl-C to stop", flush=True)
-        done = threading.Event()
-        signal.signal(signal.SIGTERM, lambda *_: done.set())
-        try:
-            while not done.wait(0.5):
-                if fleet.errors:
-                    print(fleet.errors[-1], file=sys.stderr)
-                    return 1
-        except KeyboardInterrupt:
-            pass
+        while not done.wait(0.5):
+            if fleet.errors:
+                print(fleet.errors[-1], file=sys.stderr)
+                return 1
     finally:
         fleet.stop()
     print("stopped", flush=True)
