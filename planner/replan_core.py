@@ -367,7 +367,8 @@ class _Job:
     def repair(self, new, speeds, seeds):
         """Clear every breach that involves a new path: local repair, else a new walk (weight x4)."""
         weight = self.sc.algorithm.separation_weight
-        for _ in range(self.sc.algorithm.max_repairs):
+        walked = set()  # one new walk per vehicle: a re-plan in flight must stay quick
+        for _ in range(min(4, self.sc.algorithm.max_repairs)):
             bad = [c for c in self.conflicts(new, speeds) if c[0] in new or c[1] in new]
             if not bad:
                 return
@@ -376,7 +377,8 @@ class _Job:
             sp, e, _, _ = self.spaces[k]
             sf = shortfall_fn(self.sc.replace(vehicles=(self.sc.vehicle(k),)), self.others(k, new))
             q = resolve_locally(sp, self.sc, e, new[k], sf)
-            if q is None:
+            if q is None and k not in walked:
+                walked.add(k)
                 weight *= 4.0
                 q, _ = self.plan_vehicle(k, {s: p for s, p in new.items() if s != k}, seeds[k], weight)
             if q is None:
