@@ -18,8 +18,11 @@ API (stable; exported from ``planner``)::
                  start_s, arrival_abs_s, touched, min_threat_distance_km)
         plan: a PlanResult; re-planned (and held) vehicles get a new path_km that STARTS at their
             state's position and runs to the goal (held ones: to their hold point), with the
-            speed_m_s to fly it and arrival_s = length / speed (time along that path); every
-            other vehicle keeps its VehiclePlan object unchanged (same path, speed, arrival).
+            speed_m_s to fly it and arrival_s = start_delay_s + length / speed (time along that
+            path); start_delay_s is 0 unless the vehicle was still holding out (or had yet to hold
+            out) its plan's start delay: then what is left of it (possibly shortened for the
+            common arrival) is held at hold_vertex (0: the start, 1: the top of a vertical take-off
+            leg still being climbed).  Every other vehicle keeps its VehiclePlan object unchanged.
         replanned: sysids given a new path to the goal, ascending.
         holds: {sysid: Hold(x_km, y_km, z_km, radius_km, reason)} for vehicles that cannot
             avoid a threat (e.g. it covers the goal): a loiter circle outside every threat
@@ -44,10 +47,13 @@ How (the planner's own stages on the remaining flight): the touched vehicles are
 their current positions with MMACO-DE colonies on a lattice of the free airspace minus the
 threats (grown by ``margin_km``); a moving threat excludes the points it can occupy at any time
 the vehicle could be there (not before ``t_s + distance / v_max``), a conservative space-time
-cover.  The path then leaves along the current heading (its first leg keeps the course, for at
-least ``lead_s`` s or twice the turn radius), so the turn limit (eq. 18) and the turn radius
-hold from the current heading; smoothing, segment (eq. 17), climb and clearance limits are the
-planner's.  Separation (eqs. 1-2) is checked exactly in time against every vehicle, re-planned or
+cover.  The route runs to where the old path is clear again (1 km past its last leg in the cover)
+and follows the old path from there, or, when that cannot be flown, to the goal.  The path
+leaves along the leg being flown / the current heading (its first leg keeps the course for at
+least ``lead_s`` s or twice the turn radius; only when that is blocked it turns at the state
+within the turn limit, or takes two or three legs that turn 0.9 of the limit each), so the turn
+limit (eq. 18) and the turn radius hold from the current heading; smoothing, segment (eq. 17),
+climb and clearance limits are the planner's.  Separation (eqs. 1-2) is checked exactly in time against every vehicle, re-planned or
 not, each on its own timing from ``t_s``; conflicts are repaired as in ``planner.plan``.  Speeds
 of the re-planned vehicles are re-timed for the common arrival (eqs. 3-5) at the kept vehicles'
 arrival time, within their speed limits; else the smallest spread is reported.  Every new path is
