@@ -91,7 +91,7 @@ def walk(nbr, tau, eta, dgoal, colony_of_ant, start, goal, alpha, beta, rng, max
     tgt = np.asarray(goal)[col]
     ar = np.arange(A)
     visited[ar, cur] = True
-    cap = min(max_steps, N) + 1
+    cap = min(max_steps, N, 256) + 1  # grown on demand: routes are far shorter than N steps
     nodes = np.full((A, cap), -1, dtype=int)
     dirs = np.full((A, cap), -1, dtype=int)
     nodes[:, 0] = cur
@@ -120,6 +120,9 @@ def walk(nbr, tau, eta, dgoal, colony_of_ant, start, goal, alpha, beta, rng, max
         if len(mv):
             km = k[~dead]
             nxt = cand[~dead, km]
+            if depth[mv].max() + 2 >= nodes.shape[1]:
+                nodes = np.concatenate([nodes, np.full_like(nodes, -1)], axis=1)
+                dirs = np.concatenate([dirs, np.full_like(dirs, -1)], axis=1)
             depth[mv] += 1
             nodes[mv, depth[mv]] = nxt
             dirs[mv, depth[mv] - 1] = km

@@ -350,10 +350,11 @@ class _Ctx:
         ids = list(ids)
         for it in range(iterations):
             others = obstacles if obstacles is not None else self._current_others()
-            w1, ac1 = self._walk(ids, self.tau[ids])
+            whole = ids == list(range(len(self.colonies)))  # no copy of the pheromone when all walk
+            w1, ac1 = self._walk(ids, self.tau if whole else self.tau[ids])
             J1, L1 = self._costs(w1, ac1, ids, others, weight)
             if a.name == "mmaco-de":
-                trials = np.empty_like(self.tau[ids])
+                trials = np.empty((len(ids),) + self.tau.shape[1:])
                 for j, i in enumerate(ids):
                     if len(self.colonies) >= 3:
                         mut, _ = col.de_mutation(self.tau, i, a.de_f, self.de_rng)

@@ -388,8 +388,11 @@ def smooth_route(space: Space, scenario: Scenario, ends: Ends, core: np.ndarray,
     mid = relax(space, mid, coop=f)
     if coop is None and taut and len(mid) > 2:
         q = polish(space, mid)
+        # a plane climbs out along its first leg: lengthen it where the sight line is free, else
+        # keep the shortcut's first leg (a free sight line)
+        while len(q) > 2 and np.linalg.norm(q[1] - q[0]) < ends.climb_out_km and space.segments_ok(q[:1], q[2:3])[0]:
+            q = np.delete(q, 1, axis=0)
         if np.linalg.norm(q[1] - q[0]) < ends.climb_out_km:
-            # a plane climbs out along its first leg: keep the shortcut's (a free sight line)
             q = np.concatenate([mid[:1], polish(space, mid[1:])])
         if space.segments_ok(q[:-1], q[1:]).all():  # the polish samples every 20 m: re-check at 10 m
             q, why = _corners(space, q, c.max_turn_deg, ends.turn_radius_km)
