@@ -136,14 +136,17 @@ def schedules(plan, scenario, missions: dict[int, Mission]) -> dict:
     return out
 
 
-def default_swap(signing_key=None):
+def default_swap(signing_key=None, settings=None):
     """The swap call of a replay: :func:`gcs.link.swap.swap_missions` over the vehicles' flight
     links (upload verified, MISSION_SET_CURRENT confirmed; on failure the old mission restored,
-    else a hold at ``hold_at``)."""
+    else a hold at ``hold_at``); ``settings`` the uploader's (None: its defaults)."""
+    from .link.settings import UploadSettings
     from .link.swap import swap_missions
 
+    st = settings or UploadSettings()
+
     def swap(links, swaps, old, hold_at):
-        return swap_missions(dict(links), swaps, old=old, hold_at=hold_at, signing_key=signing_key,
+        return swap_missions(dict(links), swaps, st, old=old, hold_at=hold_at, signing_key=signing_key,
                              max_seconds=60.0)
 
     return swap

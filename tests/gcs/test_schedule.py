@@ -50,3 +50,19 @@ def test_no_command_near_the_goal_or_when_on_schedule():
     assert k.update(50.0, 250.0) is None  # inside final_m: the approach is the vehicle's own
     k = ScheduleKeeper(1100.0, 20.0, 14.0, 28.0)
     assert k.update(100.0, 20_000.0) is None  # exactly on schedule: nothing to correct
+
+
+def test_retime_after_a_swap_aims_at_the_new_arrival_and_keeps_the_measured_ratio():
+    from gcs.flight.schedule import ScheduleKeeper
+
+    k = ScheduleKeeper(600.0, 20.0, 14.0, 28.0)
+    for _ in range(200):
+        k.sample(22.0)  # flies 10 % faster than commanded
+    ratio = k.ratio
+    assert k.update(100.0, 10_000.0) is not None
+    k.retime(700.0, 21.0)  # a re-planned path: 700 s after take-off, commanded 21 m/s
+    assert k.ratio == ratio and k.cmd_m_s == 21.0
+    cmd = k.update(101.0, 12_000.0)  # at once (no wait for update_s): 12 km in 599 s at ratio 1.1
+    assert cmd == pytest.approx(12_000.0 / 599.0 / ratio)
+    k.retime(None, 15.0)  # a hold: no schedule any more
+    assert k.update(200.0, 5_000.0) is None

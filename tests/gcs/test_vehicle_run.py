@@ -182,3 +182,34 @@ def test_an_unanswered_speed_correction_is_dropped_not_fatal():
         sim.telemetry()
         run.poll(sim.t)
     assert not run.queue and not run.done
+
+
+def _resume_mission():
+    def it(seq, cmd, x=LAT, y=LON, z=100.0, frame=mav.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT):
+        return MissionItem(seq, frame, cmd, 0, 1, 0.0, 0.0, 0.0, 0.0, x, y, z, 0)
+    return Mission(1, (it(0, mav.MAV_CMD_NAV_WAYPOINT, z=584.0, frame=mav.MAV_FRAME_GLOBAL_INT),
+                       it(1, mav.MAV_CMD_DO_CHANGE_SPEED, 0, 0, 0.0, mav.MAV_FRAME_MISSION),
+                       it(2, mav.MAV_CMD_NAV_WAYPOINT, x=LAT + 12000, y=LON + 3000),
+                       it(3, mav.MAV_CMD_NAV_WAYPOINT, x=LAT + 15000, y=LON + 6000),
+                       it(4, mav.MAV_CMD_NAV_WAYPOINT, x=LAT + 30000, y=LON + 6000),
+                       it(5, mav.MAV_CMD_NAV_LOITER_UNLIM, x=LAT + 30000, y=LON + 6000)))
+
+
+def test_a_mission_swapped_in_flight_becomes_the_run_s_route_and_goal():
+    """gcs.flight.dynamic hands a new mission to a flying run: its goal is the new last waypoint,
+    the speed is commanded, a MISSION_CURRENT of the old mission still on its way is not taken for
+    progress on the new one, and the goal reached is the new one's."""
+    sim = Sim(mav.MAV_TYPE_FIXED_WING)
+    run = sim.start()
+    assert run.phase == "flying" and run.log.goal_seq == 3
+    sim.commands.clear()
+    run.adopt(_resume_mission(), 2, 23.5, 900.0)
+    assert run.log.goal_seq == 4 and run.log.current_seq == 2 and run.goal_e7 == (LAT + 30000, LON + 6000)
+    assert [seq for seq, _, _ in run.route] == [2, 3, 4]
+    sim.step()  # Sim's telemetry reports MISSION_CURRENT 0: the old mission's, not counted
+    assert run.log.current_seq == 2 and not run.log.arrived
+    assert (mav.MAV_CMD_DO_CHANGE_SPEED, 23) in [(c, int(p)) for c, p in sim.commands]
+    assert run.log.speed_commands[-1][1] == 23.5 and len(run.log.swaps) == 1
+    run.on_message(mav.MAVLink_mission_current_message(2, 6, 0, 0), sim.t)  # the resume item confirmed
+    run.on_message(mav.MAVLink_mission_item_reached_message(4), sim.t)
+    assert run.log.arrived and run.log.reached == {4: run.log.last_time_s}
