@@ -44,7 +44,7 @@ def neighbour_offsets(grid_km: float, grid_z_km: float, max_slope: float) -> np.
     climbs = np.array([(R * dx, R * dy, dz) for dx in (-1, 0, 1) for dy in (-1, 0, 1) if (dx, dy) != (0, 0)
                        for dz in (-1, 1)], dtype=int)
     return np.concatenate([flat, climbs])
-KNIGHTS = False  # [choice] 16 compass directions instead of 8: lattice lengths within 2.7 % of straight, not 8.2 %
+KNIGHTS = False  # off: 16 compass directions (lattice lengths within 2.7 % of straight, not 8.2 %) tripled the lattice cost and changed no route side on the three hard scenarios tried
 
 
 def _with_knights(o, grid_km, grid_z_km, max_slope):
