@@ -7,7 +7,8 @@ on the paths of n different vehicles (spread over the fleet), where the plan has
 55 % of the flight, known at 35 % of the flight: odd-numbered threats are static (radius 0.8 km),
 even-numbered ones move at 6 m/s across the vehicle's course (radius 0.7 km, centre on the path
 at the vehicle's time).  Every vehicle's state is the plan's at the known time; ``replan`` runs
-once per re-planning seed.  CPU is process time (``time.process_time``), so a loaded machine
+once per re-planning seed, cold (without the threat-free lattice replan keeps between calls on
+the same scenario), and once more warm (with it).  CPU is process time (``time.process_time``), so a loaded machine
 counts only this process's work.  Target: <= 1 s CPU for 3 UAVs and one threat.
 
     .venv/bin/python bench/replan_bench.py [--seeds 1 2 3] [--out bench/results/replan_bench.txt]
@@ -27,6 +28,7 @@ sys.path.insert(0, ROOT)
 sys.path.insert(0, os.path.join(ROOT, "bench"))
 
 import planner  # noqa: E402
+from planner import replan_core  # noqa: E402
 from oracle import threats as oracle  # noqa: E402
 
 SCENARIOS = {3: os.path.join(ROOT, "missions", "paper_scenario2.toml"),
@@ -52,9 +54,13 @@ def threats_for(p, n: int, known_frac=0.35, hit_frac=0.55):
     return known, out
 
 
-def one(sc, p, n, seed):
+def one(sc, p, n, seed, cold=True):
+    """(CPU s, ReplanResult, new paths inside a threat by the oracle); ``cold``: without the
+    lattice replan keeps from an earlier call on the same scenario."""
     t, ths = threats_for(p, n)
     states = {v.sysid: planner.state_on_plan(p, v.sysid, t) for v in p.vehicles}
+    if cold:
+        replan_core.clear_cache()
     c0 = time.process_time()
     res = planner.replan(sc, p, t, states, ths, rng=seed)
     cpu = time.process_time() - c0
@@ -114,7 +120,7 @@ def main(argv=None) -> int:
         return 0
     lines = [f"replan_bench: planner.replan CPU s (process time), seeds {' '.join(map(str, a.seeds))}; "
              f"threats known at 35 % of the flight, on the paths at 55 %",
-             f"{'UAVs':>4} {'threats':>7} {'median s':>8} {'max s':>6} {'replanned':>9} {'holds':>5} "
+             f"{'UAVs':>4} {'threats':>7} {'median s':>8} {'max s':>6} {'warm s':>6} {'replanned':>9} {'holds':>5} "
              f"{'success':>7} {'in threat':>9} {'spread s':>8}"]
     print(lines[0])
     print(lines[1])
@@ -128,12 +134,13 @@ def main(argv=None) -> int:
         for n in (1, 2, 4):
             runs = [one(sc, p, n, s) for s in a.seeds]
             cpus = [r[0] for r in runs]
+            warm = one(sc, p, n, a.seeds[0], cold=False)[0]  # the lattice kept from the call before
             rep = statistics.mean(len(r[1].replanned) for r in runs)
             holds = statistics.mean(len(r[1].holds) for r in runs)
             ok = sum(r[1].success for r in runs)
             inside = sum(r[2] for r in runs)
             spread = max(r[1].arrival_spread_s for r in runs)
-            lines.append(f"{V:>4} {n:>7} {statistics.median(cpus):>8.3f} {max(cpus):>6.3f} {rep:>9.1f} {holds:>5.1f} "
+            lines.append(f"{V:>4} {n:>7} {statistics.median(cpus):>8.3f} {max(cpus):>6.3f} {warm:>6.3f} {rep:>9.1f} {holds:>5.1f} "
                          f"{ok:>4}/{len(runs):<2} {inside:>9} {spread:>8.1f}")
             print(lines[-1], flush=True)
     target = [ln for ln in lines[2:] if ln.split()[:2] == ["3", "1"]]

@@ -29,6 +29,14 @@ from .result import VehiclePlan
 from .validity import Space
 
 
+_LATTICES: dict = {}  # threat-free lattices of recent scenarios (a cache: results do not depend on it)
+
+
+def clear_cache() -> None:
+    """Forget the cached lattices (the benchmark measures cold calls)."""
+    _LATTICES.clear()
+
+
 def run(scenario, plan, t_s, states, threats, *, rng=None, margin_km=0.1, lead_s=10.0) -> ReplanResult:
     cpu0 = time.process_time()
     known = [th for th in threats if th.known_s <= t_s + 1e-9 and th.until_s > t_s]
@@ -114,15 +122,21 @@ class _Job:
         self.pending0 = {s: _pending_hold(*f) for s, f in fl.items()}  # (vertex, seconds) of a start delay left
         self.pending = dict(self.pending0)
         self.scale = {}  # speed factors that clear a conflict no path change could (stage 4)
-        self._lat = None
         self.spaces = {}
 
     # ------------------------------------------------------------ stage 2
     def lattice(self, max_slope):
-        if self._lat is None or self._lat[0] != max_slope:
-            a = self.sc.algorithm
-            self._lat = (max_slope, build_lattice(self.base_space, a.grid_km, a.grid_z_km, max_slope=max_slope))
-        return self._lat[1]
+        """The threat-free lattice (planner.lattice), kept between calls for the same scenario:
+        re-planning the same flight again (the next threat) need not rebuild it."""
+        sc, a = self.sc, self.sc.algorithm
+        key = (id(sc.terrain), sc.airspace, sc.constraints.clearance_km, sc.no_fly, a.grid_km, a.grid_z_km, max_slope)
+        hit = _LATTICES.get(key)
+        if hit is None:
+            hit = (sc.terrain, build_lattice(self.base_space, a.grid_km, a.grid_z_km, max_slope=max_slope))
+            while len(_LATTICES) >= 4:
+                _LATTICES.pop(next(iter(_LATTICES)))
+            _LATTICES[key] = hit  # the terrain is kept with it, so its id is not reused meanwhile
+        return hit[1]
 
     def ends_and_space(self, sysid):
         v, st = self.sc.vehicle(sysid), self.states[sysid]
@@ -595,4 +609,4 @@ def threat_distance_km(times_s, points_km, threat, step_s: float = 0.5) -> float
     return float(d.min()) if len(d) else math.inf
 
 
-__all__ = ["run", "threat_distance_km"]
+__all__ = ["run", "threat_distance_km", "clear_cache"]
