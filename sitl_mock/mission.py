@@ -312,6 +312,10 @@ class MissionServer:
             self._on_request(msg, src)
         elif mid == m.MAVLINK_MSG_ID_MISSION_CLEAR_ALL:
             self._on_clear(msg, src)
+        elif mid == m.MAVLINK_MSG_ID_MISSION_WRITE_PARTIAL_LIST:
+            if not self.p.is_ardupilot:
+                return False  # PX4 does not implement it
+            self._on_partial(msg, src, now_s)
         elif mid == m.MAVLINK_MSG_ID_MISSION_SET_CURRENT:
             self.set_current(int(msg.seq))
         elif mid == m.MAVLINK_MSG_ID_MISSION_ACK:
@@ -325,6 +329,24 @@ class MissionServer:
 
     def _other_uploader(self, src) -> bool:
         return self._upload is not None and self._upload.src != src
+
+    def _on_partial(self, msg, src, now_s: float) -> None:
+        """ArduPilot's MISSION_WRITE_PARTIAL_LIST: items start..end (end at most the count, so
+        one may be appended) are requested and replaced in place; nothing is truncated."""
+        mt = int(getattr(msg, "mission_type", MISSION))
+        n = len(self.store[mt]) if mt in MISSION_TYPES else 0
+        start, end = int(msg.start_index), int(msg.end_index)
+        if mt not in MISSION_TYPES or self._other_uploader(src):
+            self._ack(src, m.MAV_MISSION_DENIED, mt)
+            return
+        if not 0 <= start <= end <= n:
+            self._statustext(m.MAV_SEVERITY_WARNING, "Flight plan update rejected")
+            self._ack(src, m.MAV_MISSION_ERROR, mt)
+            return
+        self._done = None
+        self._upload = _Upload(src, mt, end + 1, start, [], now_s, now_s)
+        self.stats.uploads_started += 1
+        self._request(self._upload, now_s)
 
     def _on_count(self, msg, src, now_s: float) -> None:
         mt = int(getattr(msg, "mission_type", MISSION))

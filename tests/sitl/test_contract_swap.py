@@ -198,3 +198,30 @@ def test_shorter_mission_finishes_the_loaded_item_then_ends(fresh, source, kind)
     else:  # ArduPlane: RTL, circling home
         assert "Mission complete, changing mode to RTL" in texts
         assert (end[:, 5] == 11).all() and dist(end, 0.0, 0.0).max() <= 200.0
+
+
+@pytest.mark.parametrize("source,kind", CASES)
+def test_partial_write_replaces_items_in_flight(fresh, source, kind):
+    """MISSION_WRITE_PARTIAL_LIST 2..3 while item 2 is flown: only those two are replaced
+    (requested with MISSION_REQUEST, ACK ACCEPTED); out of range: MAV_MISSION_ERROR."""
+    b = fresh(f"{source}-{kind}", **MOCK)
+    old, new = mission(kind, A_POINTS), mission(kind, B_POINTS)
+    with ContractClient(b.urls[0], 1) as c:
+        assert c.wait_heartbeat() is not None
+        take_off(c, kind, old)
+        c.mav.mission_write_partial_list_send(1, 1, 2, 3, M.MAV_MISSION_TYPE_MISSION)
+        asked = []
+        while True:
+            msg = c.recv(["MISSION_REQUEST", "MISSION_REQUEST_INT", "MISSION_ACK"], 5.0)
+            assert msg is not None
+            if msg.get_type() == "MISSION_ACK":
+                break
+            asked.append((msg.get_type(), msg.seq))
+            c.send_item(new[msg.seq])
+        assert msg.type == M.MAV_MISSION_ACCEPTED and asked == [("MISSION_REQUEST", 2),
+                                                               ("MISSION_REQUEST", 3)]
+        c.mav.mission_write_partial_list_send(1, 1, 3, len(old) + 1, M.MAV_MISSION_TYPE_MISSION)
+        bad = c.recv("MISSION_ACK", 5.0)
+        assert bad is not None and bad.type == M.MAV_MISSION_ERROR
+        got = c.download()
+    assert same_points(got, old[:2] + new[2:4] + old[4:])
