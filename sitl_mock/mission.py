@@ -25,6 +25,10 @@ Protocol (MAVLink mission microservice, vehicle side):
   (MISSION_REQUEST -> MISSION_ITEM with float degrees).
 * clear: MISSION_CLEAR_ALL -> MISSION_ACK; a MISSION_COUNT of 0 also clears.
 * set current: MISSION_SET_CURRENT -> MISSION_CURRENT.
+* partial write (ArduPilot only): MISSION_WRITE_PARTIAL_LIST start..end (end at most the count)
+  -> those items requested and replaced in place, nothing truncated; out of range
+  MAV_MISSION_ERROR.  ArduPilot's MISSION_COUNT truncates the stored mission at once and
+  ``on_written`` reports each item stored, for a vehicle flying it (sitl_mock.ardupilot_vehicle).
 """
 from __future__ import annotations
 
