@@ -44,18 +44,36 @@ def _oracle_worst(doc: dict):
     return vs[i]["sysid"], vs[j]["sysid"], t, d, need
 
 
+def _edits(doc: dict):
+    """Hand edits a person might make, each keeping speeds within limits and arrivals consistent:
+    the start delays removed, then one UAV flown faster or slower."""
+    e = json.loads(json.dumps(doc))
+    for v in e["vehicles"]:
+        if v.get("start_delay_s"):
+            v["arrival_s"] -= v["start_delay_s"]
+            v["start_delay_s"] = 0.0
+    yield "start delays removed", e
+    for sysid in (2, 1, 3):
+        for speed in (25.0, 15.0):
+            e = json.loads(json.dumps(doc))
+            _edit_speed(e, sysid, speed)
+            yield f"UAV {sysid} at {speed} m/s", e
+
+
 @pytest.fixture
 def edited(tmp_path):
-    """A copy of the golden folder whose plan.json has UAV 2 at 25 m/s: it reaches the goals'
-    area early and sits within d of UAV 1 (the checker finds the breach)."""
+    """A copy of the golden folder whose plan.json was edited so that two UAVs come too close:
+    the first of :func:`_edits` for which the independent checker finds a separation breach
+    (which one depends on the golden plan of the day)."""
     d = tmp_path / "edited"
     shutil.copytree(GOLDEN, d)
     doc = json.loads((d / "plan.json").read_text())
-    _edit_speed(doc, 2, 25.0)
-    (d / "plan.json").write_text(json.dumps(doc))
-    worst = _oracle_worst(doc)
-    assert worst is not None, "the edit must break separation by the independent checker"
-    return d, worst
+    for what, e in _edits(doc):
+        worst = _oracle_worst(e)
+        if worst is not None:
+            (d / "plan.json").write_text(json.dumps(e))
+            return d, worst
+    pytest.fail("no hand edit breaks separation by the independent checker")
 
 
 def _check_refusal(line: str, prog: str, worst) -> None:
