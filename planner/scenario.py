@@ -327,7 +327,8 @@ def scenario_from_dict(doc: dict, source: str = "<scenario>") -> Scenario:
     cons = Constraints(
         clearance_km=r.get(c, "clearance_km", "[constraints]", float, default=0.1, lo=0, hi=zmax, hi_open=True),
         max_turn_deg=r.get(c, "max_turn_deg", "[constraints]", float, default=60.0, lo=0, hi=180, lo_open=True),
-        max_segment_km=r.get(c, "max_segment_km", "[constraints]", float, default=2.0, lo=0, lo_open=True),
+        # at least the finest lattice spacing: paths are split into legs this long (1e-300 never ended)
+        max_segment_km=r.get(c, "max_segment_km", "[constraints]", float, default=2.0, lo=0.05),
         safe_distance_km=r.get(c, "safe_distance_km", "[constraints]", float, default=1.0, lo=0),
         final_safe_distance_km=r.get(c, "final_safe_distance_km", "[constraints]", float, default=0.2, lo=0),
         final_phase_fraction=r.get(c, "final_phase_fraction", "[constraints]", float, default=0.85, lo=0, hi=1),
@@ -549,9 +550,11 @@ def _vehicles(r: _Reader, doc, airspace: Airspace, terrain, cons: Constraints):
         cruise = r.get(v, "cruise_speed_m_s", w, float, lo=0, hi=200, lo_open=True)
         if not vmin <= cruise <= vmax:
             r.fail(f"{w} cruise_speed_m_s", f"= {cruise} must lie in [min_speed_m_s, max_speed_m_s] = [{vmin}, {vmax}]")
-        bank = r.get(v, "max_bank_deg", w, float, default=30.0, lo=0, hi=80, lo_open=True)
-        climb = r.get(v, "max_climb_m_s", w, float, default=5.0, lo=0, hi=50, lo_open=True)
-        descent = r.get(v, "max_descent_m_s", w, float, default=climb, lo=0, hi=50, lo_open=True)
+        # floors, not just > 0: a bank of 1e-300 deg gives a turn radius of 1e300 m, a climb rate of
+        # 1e-300 m/s overflowed the planner (OverflowError, found by probing the ranges)
+        bank = r.get(v, "max_bank_deg", w, float, default=30.0, lo=1, hi=80)
+        climb = r.get(v, "max_climb_m_s", w, float, default=5.0, lo=0.1, hi=50)
+        descent = r.get(v, "max_descent_m_s", w, float, default=climb, lo=0.1, hi=50)
         kind = r.get(v, "type", w, str, default="plane", choices=VEHICLE_TYPES)
         if math.dist(pts["start_km"], pts["goal_km"]) < 1e-6:
             r.fail(f"{w} goal_km", "is the same point as start_km")

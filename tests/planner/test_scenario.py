@@ -185,7 +185,7 @@ def test_descent_limit_defaults_to_climb_limit(tmp_path, small_toml):
     v = load_scenario(_write(tmp_path, small_toml("max_climb_m_s = 3.0\nmax_descent_m_s = 1.5"))).vehicles[0]
     assert v.max_descent_m_s == 1.5
     msg = _err(tmp_path, small_toml("max_descent_m_s = 0"))
-    assert msg.endswith("[[vehicle]] sysid 1 max_descent_m_s = 0.0 is out of range (valid: (0, 50])")
+    assert msg.endswith("[[vehicle]] sysid 1 max_descent_m_s = 0.0 is out of range (valid: [0.1, 50])")
 
 
 def test_takeoff_pitch_range(tmp_path, small_toml):
