@@ -343,3 +343,21 @@ def test_fuzz_scenario_every_accepted_key_is_read(table, key):
     err = _scenario_refused(doc)
     assert err is not None, f"{table} {key} = {{junk = 1}} was accepted"
     assert key in err or table.strip("[]") in err, err
+
+
+@pytest.mark.parametrize("table, key", [("constraints", "max_segment_km"), ("[vehicle]", "max_climb_m_s"),
+                                        ("[vehicle]", "max_descent_m_s"), ("[vehicle]", "max_bank_deg")])
+def test_fuzz_scenario_tiny_positive_is_refused(table, key):
+    """Found by probing the open ranges: 1e-300 in these keys made planning run without end
+    (max_segment_km), raise OverflowError (climb / descent) or a 1e300 m turn radius (bank)."""
+    import copy
+
+    count("scenario")
+    doc = copy.deepcopy(SCENARIO_DOC)
+    if table.startswith("["):
+        for v in doc["vehicle"]:
+            v[key] = 1e-300
+    else:
+        doc[table][key] = 1e-300
+    err = _scenario_refused(doc)
+    assert err is not None and f"{key} = 1e-300 is out of range" in err
