@@ -119,29 +119,11 @@ def _warm() -> None:
     import planner.replan  # noqa: F401  (the worker imports numpy and the planner once, early)
 
 
-def rehearse(scenario, plan) -> float:
-    """Wall seconds of one re-plan on this machine, measured before any threat is known: a
-    synthetic threat (0.5 km) on the longest path's middle, known at a third of the flight.  It
-    only sizes the latency (no result of it is used), so the first real re-plan starts from
-    states predicted far enough ahead."""
-    from planner.replan import Threat, replan, state_on_plan
-
-    vp = max(plan.vehicles, key=lambda v: v.length_km)
-    p = np.asarray(vp.path_km, float)
-    mid = p[len(p) // 2]
-    t = vp.arrival_s / 3.0
-    th = Threat("rehearsal", float(mid[0]), float(mid[1]), 0.5, float(scenario.airspace.z_max_km), t)
-    states = {v.sysid: state_on_plan(plan, v.sysid, t) for v in plan.vehicles}
-    w = time.monotonic()
-    replan(scenario, plan, t, states, [th])
-    return time.monotonic() - w
-
-
 def _worker() -> ProcessPoolExecutor | None:
-    # a dead worker (BrokenProcessPool) falls back to a thread of this process: see _start_job
     """One worker process for planner.replan (a fresh interpreter: no lock or thread of this
     process copied), started and warmed now so the first re-plan does not pay for the imports.
-    It runs beside the receive loop and the in-process mock, not under their GIL."""
+    It runs beside the receive loop and the in-process mock, not under their GIL; a dead worker
+    (BrokenProcessPool) falls back to a thread of this process (see _start_job)."""
     try:
         pool = ProcessPoolExecutor(1, mp_context=multiprocessing.get_context("spawn"))
         pool.submit(_warm)
@@ -174,7 +156,6 @@ class ThreatResponder:
         self.latency_wall_s = INITIAL_LATENCY_WALL_S
         self.swap_wall_s = 0.5
         self.pool = (_worker() if replan is None else None) or ThreadPoolExecutor(1)
-        self.rehearsal = self.pool.submit(rehearse, scenario, plan) if replan is None and self.threats else None
         self._job = None
         self._event_i = 0
         self._known_wall = None
@@ -233,13 +214,9 @@ class ThreatResponder:
         return min(rates) if rates else max(r.st.speedup for r in runs.values())
 
     def _start_job(self, ev: ReplanEvent, t: float, runs) -> None:
-        r = self.rehearsal
-        if r is not None and r.done() and r.exception() is None:
-            self.latency_wall_s = max(self.latency_wall_s, 1.3 * r.result() + self.swap_wall_s)
-            self.rehearsal = None
-        latency = self.latency_wall_s * self._rate(runs)  # vehicle seconds
-        states = {s: self._state(r, t, latency) for s, r in runs.items()}
         known = [th for th in self.threats if th.known_s <= t]  # what the ground station knows now
+        latency = min(self.latency_wall_s * self._rate(runs), self._latency_cap(runs, t, known))  # vehicle s
+        states = {s: self._state(r, t, latency) for s, r in runs.items()}
         lead = max(MIN_LEAD_S, latency)
         args = (self.scenario, self.plan, t + latency, states, known)
         try:
@@ -250,6 +227,24 @@ class ThreatResponder:
         job = {"t_s": t + latency, "wall0": time.monotonic(), "future": fut}
         ev.attempts += 1
         self._job = job
+
+    def _latency_cap(self, runs, t: float, known) -> float:
+        """The furthest ahead (vehicle s) a state may be predicted: a third of the least time any
+        vehicle needs to reach any known threat's wall (straight at its ground speed), at least
+        MIN_LEAD_S.  A slow re-plan on a sped-up simulation must not plan from a point the vehicle
+        reaches only after it met the threat (a late re-plan is re-planned from fresh states)."""
+        need = math.inf
+        for r in runs.values():
+            g = r.last.get("GLOBAL_POSITION_INT")
+            if g is None:
+                continue
+            x, y = latlon_e7_to_local(g.lat, g.lon, self.scenario.origin)
+            v = max(math.hypot(g.vx, g.vy) / 100.0, 1.0)
+            for th in known:
+                cx, cy = th.centre_at(t)
+                d = max(math.hypot(float(x) - cx, float(y) - cy) - th.radius_km, 0.0)
+                need = min(need, 1000.0 * d / v)
+        return max(MIN_LEAD_S, need / 3.0)
 
     def _state(self, run, t: float, latency_s: float):
         """planner.replan.VehicleState of a run, predicted ``latency_s`` vehicle seconds ahead."""

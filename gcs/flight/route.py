@@ -32,6 +32,9 @@ class RouteMixin:
         log = self.log
         flown = (log.last_time_s or 0.0) - (log.start_s or 0.0)
         log.swaps.append((flown, resume_seq, log.goal_seq, log.samples[-1]))
+        if log.hold_seq >= 0 and log.hold_end_s is None:  # swapped while leaving its start-delay hold
+            log.hold_end_s = log.last_time_s
+        log.hold_seq = -1  # the old mission's item numbers mean nothing in the new one
         log.goal_seq, log.takeoff_seq = goal_seq(mission), -1
         log.reached, log.current_seq = {}, resume_seq
         self.tail_until_s = None

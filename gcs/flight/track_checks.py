@@ -138,9 +138,10 @@ def check_tracks(scenario, plan, missions: dict[int, Mission], tracks: dict[int,
     spread), ``segments`` {sysid: [(t_from_s, path_km), ...]} the path flown from each time on
     (path_deviation judges a sample against the path in effect), ``holding`` the vehicles sent to
     hold (their "goal" is the hold circle: arrived, but not part of the arrival spread).
-    ``hold_end_s``: {sysid: track time (s) when it left its start-delay hold (NAV_LOITER_TIME)}:
-    it circles there (the autopilot's loiter radius, not the plan's point), so path_deviation
-    counts its samples from when it is back within the allowance after that on.
+    ``hold_end_s``: {sysid: track time (s) when it reached the item after its start-delay hold
+    (NAV_LOITER_TIME)}: it circles there (the autopilot's loiter radius, not the plan's point) and
+    turns out of the circle onto its path, so path_deviation counts its samples from when it is
+    back within the allowance after that on.
     """
     takeoff_end_s = takeoff_end_s or {}
     cons = scenario.constraints

@@ -80,7 +80,7 @@ class FlightLog:
     finished_wall: float | None = None
     speed_commands: list[tuple[float, float]] = field(default_factory=list)  # (s since start, m/s)
     hold_seq: int = -1                # its start-delay NAV_LOITER_TIME item (-1: none)
-    hold_end_s: float | None = None   # its time when it left that item
+    hold_end_s: float | None = None   # its time when it reached the item after it (back on its path)
     swaps: list[tuple] = field(default_factory=list)  # (s since start, resume seq, old goal seq, sample)
     speedup: float | None = None
     message: str = ""
@@ -171,7 +171,7 @@ class VehicleRun(RouteMixin):
                 seq = int(msg.seq)
                 if 0 <= log.takeoff_seq < seq and log.takeoff_end_s is None:
                     log.takeoff_end_s = log.last_time_s
-                if 0 <= log.hold_seq < seq and log.hold_end_s is None and not log.swaps:
+                if 0 <= log.hold_seq and seq > log.hold_seq + 1 and log.hold_end_s is None:
                     log.hold_end_s = log.last_time_s
                 log.current_seq = max(log.current_seq, seq)
                 self._check_arrival()
