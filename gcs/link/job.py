@@ -30,7 +30,7 @@ __all__ = ["VehicleJob", "SIGNING_GRACE_S", "UNANSWERED_SIGNED_S"]
 _ANSWERS = frozenset({"MISSION_COUNT", "MISSION_REQUEST", "MISSION_REQUEST_INT", "MISSION_ACK",
                       "MISSION_ITEM_INT", "MISSION_ITEM", "COMMAND_ACK"})
 SIGNING_GRACE_S = 1.0  # after the first rejected frame, time for a frame that verifies
-UNANSWERED_SIGNED_S = 2.0  # a signing vehicle silent to our unsigned requests this long
+UNANSWERED_SIGNED_S = 1.5  # a signing vehicle silent to our unsigned requests this long (s)
 
 
 class VehicleJob(UploadPhases):
