@@ -39,7 +39,8 @@ class UploadSettings:
     mid-mission re-send carries the items from k on, one more for each re-send in a row (at
     most ``lookahead_max``): whichever of our item or the vehicle's request was lost, the
     vehicle goes on at once instead of on its own timer (MAVSDK 0.5 s, restarted by every
-    duplicate item; ArduPilot 1 s).  Downloads stay in order: MAVSDK's server ends a
+    duplicate item; ArduPilot 1 s); on a lossy link (below) every answer carries the next item
+    too.  Downloads stay in order: MAVSDK's server ends a
     download when asked out of order (measured); but on a lossy link (more than
     ``lossy_above`` of recent exchanges needed a re-send) a download sends each first request
     twice (with ``lookahead``): one lost request or item then costs no timeout, and MAVSDK's

@@ -134,6 +134,10 @@ class UploadOp(Transfer):
         self.requested.add(seq)
         self.state = "items"
         self.answered_at[seq] = now
+        if self.lookahead and self.rtt.lossy and seq == self.highest and seq + 1 < self.count:
+            # a lossy link: the next item goes along, so a lost request costs no timeout
+            self.presented.add(seq + 1)
+            return self._items_out([seq, seq + 1])
         return self._items_out([seq])
 
     def _on_ack(self, msg, now) -> list:

@@ -61,7 +61,8 @@ def test_lookahead_resend_carries_the_next_items_and_counts_them_taken():
     assert sent == [[1, 2], [1, 2, 3]]  # one more ahead per re-send in a row
     # the vehicle took 2 and 3 (its requests were lost) and now asks for 4
     out = op.on_message(req(4), t + 0.001)
-    assert [m.seq for m in out] == [4]
+    assert op.rtt.lossy  # two re-sends in a few exchanges
+    assert [m.seq for m in out] == [4, 5]  # on a lossy link the next item goes along
     assert {2, 3} <= op.requested
     op.on_message(req(5), t + 0.002)
     op.on_message(ack(0), t + 0.003)
@@ -84,7 +85,7 @@ def test_final_ack_after_the_last_item_sent_ahead_is_accepted_but_not_a_stale_on
 
 
 def test_without_lookahead_only_the_requested_item_is_resent():
-    """PX4 aborts an upload on an item it did not ask for."""
+    """PX4 aborts an upload on an item it did not ask for: never one ahead, lossy or not."""
     op = UploadOp(1, items(5), S, lookahead=False)
     op.start(0.0)
     op.on_message(req(0), 0.001)
@@ -96,6 +97,8 @@ def test_without_lookahead_only_the_requested_item_is_resent():
         if out:
             break
     assert [m.seq for m in out] == [1]
+    op.rtt.loss = 1.0
+    assert [m.seq for m in op.on_message(req(2), t + 0.01)] == [2]
 
 
 def test_px4_job_uploads_without_lookahead_and_ardupilot_with():
