@@ -99,31 +99,43 @@ def land_airborne(connection, sysids, *, speedup: float = 1.0, signing_key=None,
         if armed:
             _listen(links, state, 3.0, until=lambda: all("pos" in state[s] and "home" in state[s] for s in armed))
         for s in armed:
-            st, kind = state[s], vehicle_kind(state[s]["hb"])
+            kind = vehicle_kind(state[s]["hb"])
             if kind != "copter":
                 raise ControlError(
-                    f"vehicle {s} ({kind}) is still armed in the air ({_where(st)}), likely from an earlier flight; "
-                    "a replay starts on the ground at home and a plane does not land by itself: restart its SITL "
-                    "or sitl-mock (or land it), then run the replay again", s)
-            notes.append(_land(links, state, s, speedup))
+                    f"vehicle {s} ({kind}) is still armed in the air ({_where(state[s])}), likely from an earlier "
+                    "flight; a replay starts on the ground at home and a plane does not land by itself: restart its "
+                    "SITL or sitl-mock (or land it), then run the replay again", s)
+        if armed:
+            notes = _land(links, state, armed, speedup)
     return notes
 
 
-def _land(links, state, s: int, speedup: float) -> str:
-    """RTL for one armed copter and wait until it disarms; the note saying so."""
-    st = state[s]
-    where = _where(st)
-    mode = (mavutil.mode_mapping_byname(st["hb"].type) or {}).get("RTL")
-    links[s].send(mavlink2.MAVLink_command_long_message(
-        s, 1, MAV.MAV_CMD_DO_SET_MODE, 0, MAV.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, mode, 0, 0, 0, 0, 0))
-    t0 = st["pos"].time_boot_ms / 1000.0 if "pos" in st else None
-    bound = _bound_s(st)
-    wall = bound / max(speedup, 1e-3) + 30.0
-    _listen(links, state, wall, until=lambda: not (st["hb"].base_mode & ARMED)
-            or (t0 is not None and "pos" in st and st["pos"].time_boot_ms / 1000.0 - t0 > bound))
-    took = st["pos"].time_boot_ms / 1000.0 - t0 if t0 is not None and "pos" in st else math.nan
-    if st["hb"].base_mode & ARMED:
-        raise ControlError(f"vehicle {s} was still armed in the air ({where}); sent RTL, but it had not landed and "
-                           f"disarmed after {took:.0f} s of its time ({wall:.0f} s wall)", s)
-    return (f"vehicle {s} was still armed in the air ({where}), likely from an earlier flight: sent RTL; "
-            f"it landed at home and disarmed after {took:.0f} s of its time")
+def _vehicle_s(st: dict) -> float | None:
+    return st["pos"].time_boot_ms / 1000.0 if "pos" in st else None
+
+
+def _land(links, state, armed: list[int], speedup: float) -> list[str]:
+    """RTL for every armed copter at once, then wait until each disarms; one note each."""
+    where, t0, bound = {}, {}, {}
+    for s in armed:
+        st = state[s]
+        where[s], t0[s], bound[s] = _where(st), _vehicle_s(st), _bound_s(st)
+        mode = (mavutil.mode_mapping_byname(st["hb"].type) or {}).get("RTL")
+        links[s].send(mavlink2.MAVLink_command_long_message(
+            s, 1, MAV.MAV_CMD_DO_SET_MODE, 0, MAV.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, mode, 0, 0, 0, 0, 0))
+
+    def down(s):  # disarmed, or out of its own time
+        now = _vehicle_s(state[s])
+        return not state[s]["hb"].base_mode & ARMED or (t0[s] is not None and now - t0[s] > bound[s])
+
+    wall = max(bound.values()) / max(speedup, 1e-3) + 30.0
+    _listen(links, state, wall, until=lambda: all(down(s) for s in armed))
+    notes = []
+    for s in armed:
+        took = _vehicle_s(state[s]) - t0[s] if t0[s] is not None else math.nan
+        if state[s]["hb"].base_mode & ARMED:
+            raise ControlError(f"vehicle {s} was still armed in the air ({where[s]}); sent RTL, but it had not "
+                               f"landed and disarmed after {took:.0f} s of its time ({wall:.0f} s wall)", s)
+        notes.append(f"vehicle {s} was still armed in the air ({where[s]}), likely from an earlier flight: sent "
+                     f"RTL; it landed at home and disarmed after {took:.0f} s of its time")
+    return notes
