@@ -308,6 +308,7 @@ class ThreatResponder:
         ev.swaps += self._swap_all(ev, res, runs, links)
         self.plan = res.plan
         self.arrival_abs.update({s: t for s, t in res.arrival_abs_s.items() if math.isfinite(t)})
+        self._retime_kept(res, runs, {w.sysid for w in ev.swaps})
         self._close(ev, now, None)
 
     def _swap_all(self, ev: ReplanEvent, res, runs, links) -> list[SwapRecord]:
@@ -332,6 +333,17 @@ class ThreatResponder:
         for s, (mission, resume) in todo.items():
             out.append(self._adopted(ev, res, s, runs[s], mission, resume, reports[s], wall))
         return out
+
+    def _retime_kept(self, res, runs, swapped: set) -> None:
+        """The vehicles that keep their missions fly them to the arrival the re-plan timed them at
+        (its separation check assumed it): their schedule keepers aim there from now on."""
+        for s, r in runs.items():
+            t = res.arrival_abs_s.get(s)
+            k = r.schedule
+            if s in swapped or k is None or t is None or not math.isfinite(t) or s in self.held:
+                continue
+            if abs(t - k.arrival_s) > 0.5:
+                k.arrival_s, k.last_s = t, None
 
     def _safe_point(self, res, s: int) -> tuple[float, float, float]:
         """(lat deg, lon deg, m above home) to hold at if the swap and its restore fail: the hold
