@@ -192,18 +192,7 @@ def replay(scenario, plan, missions: dict[int, Mission], connection, out_dir, *,
     finally:
         if dyn:
             dyn.close()
-    os.makedirs(out_dir, exist_ok=True)
-    tracks, files, msgs, takeoff, rejoin = {}, [], [], {}, {}
-    for s, log in logs.items():
-        tr, raw = log_to_track(log, scenario)
-        tracks[s] = tr
-        if log.takeoff_end_s is not None and log.start_s is not None:
-            takeoff[s] = log.takeoff_end_s - log.start_s
-        if log.hold_end_s is not None and log.start_s is not None:
-            rejoin[s] = log.hold_end_s - log.start_s
-        files.append(write_track_csv(os.path.join(out_dir, f"track_uav{s}.csv"), tr, raw))
-        if log.message:
-            msgs.append(log.message)
+    tracks, files, msgs, takeoff, rejoin = _record(logs, scenario, out_dir)
     final = dyn.absolute_plan() if dyn else plan
     flown_missions = dyn.missions if dyn else missions
     segs = flown_segments(plan, dyn.events) if dyn else None
@@ -222,6 +211,24 @@ def replay(scenario, plan, missions: dict[int, Mission], connection, out_dir, *,
                         speedup=min(speed) if speed else None, time_limit_s=limit,
                         speed_commands={s: list(lg.speed_commands) for s, lg in logs.items()},
                         events=dyn.events if dyn else [], final_plan=final if dyn else None)
+
+
+def _record(logs, scenario, out_dir):
+    """(tracks, CSV files written, messages, {sysid: take-off end s}, {sysid: start-delay hold end
+    s}) of the flight logs, times from each vehicle's start."""
+    os.makedirs(out_dir, exist_ok=True)
+    tracks, files, msgs, takeoff, rejoin = {}, [], [], {}, {}
+    for s, log in logs.items():
+        tr, raw = log_to_track(log, scenario)
+        tracks[s] = tr
+        if log.takeoff_end_s is not None and log.start_s is not None:
+            takeoff[s] = log.takeoff_end_s - log.start_s
+        if log.hold_end_s is not None and log.start_s is not None:
+            rejoin[s] = log.hold_end_s - log.start_s
+        files.append(write_track_csv(os.path.join(out_dir, f"track_uav{s}.csv"), tr, raw))
+        if log.message:
+            msgs.append(log.message)
+    return tracks, files, msgs, takeoff, rejoin
 
 
 def flown_segments(plan, events) -> dict[int, list]:
