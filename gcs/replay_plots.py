@@ -172,9 +172,10 @@ def plot_tracks(scenario, plan, tracks, path, **kw) -> str:
 
 def plan_separation_km(plan, t_s) -> dict[tuple[int, int], np.ndarray]:
     """Distance (km) between every pair of UAVs at times ``t_s`` (s), flying their planned paths
-    at their planned speeds (:func:`planner.cooperation.positions_at`).  Keys ``(a, b)``, a < b."""
+    at their planned speeds with their start delays (:func:`planner.cooperation.positions_at`).
+    Keys ``(a, b)``, a < b."""
     t = np.asarray(t_s, dtype=float)
-    pos = {v.sysid: positions_at(v.path_km, v.speed_m_s, t) for v in plan.vehicles}
+    pos = {v.sysid: positions_at(v.path_km, v.speed_m_s, t, v.start_delay_s, v.hold_vertex) for v in plan.vehicles}
     return {(a, b): np.linalg.norm(pos[a] - pos[b], axis=-1) for a, b in itertools.combinations(sorted(pos), 2)}
 
 

@@ -105,3 +105,30 @@ def test_top_view_zone_outline_over_paths_below_its_top(scenario):
     inside = [ln for ln in mine(2) if np.max(np.abs(np.asarray(ln.get_ydata()) - 10.0)) <= CYL.radius_km + 0.1]
     assert inside and min(ln.zorder for ln in inside) > oz
     plots.plt.close(fig)
+
+
+def test_planned_separation_holds_the_start_delays():
+    """separation.png's planned curves fly each plan as planned, start delays included: on the
+    golden plan of scenario 2 (UAV 2 waits at the top of its take-off) the pictured distances are
+    the independent checker's positions', and the smallest is the checker's minimum."""
+    import sys
+
+    from gcs import replay_plots
+
+    root = Path(__file__).resolve().parents[2]
+    sys.path.insert(0, str(root / "bench"))
+    from oracle import checker
+
+    plan = PlanResult.load(root / "missions" / "paper_scenario2" / "plan.json")
+    sc = load_scenario(SCENARIO2)
+    vs = plan.vehicles
+    t = np.linspace(0.0, max(v.arrival_s for v in vs), 4001)
+    got = replay_plots.plan_separation_km(plan, t)
+    paths = [np.asarray(v.path_km) for v in vs]
+    for i, j in [(0, 1), (0, 2), (1, 2)]:
+        pa = checker._pos(paths[i], vs[i].speed_m_s, t, vs[i].start_delay_s, vs[i].hold_vertex)[0]
+        pb = checker._pos(paths[j], vs[j].speed_m_s, t, vs[j].start_delay_s, vs[j].hold_vertex)[0]
+        assert np.allclose(got[(vs[i].sysid, vs[j].sysid)], np.linalg.norm(pa - pb, axis=1), atol=1e-9)
+    dmin, _, _ = checker.separation(sc, paths, [v.speed_m_s for v in vs], [v.start_delay_s for v in vs],
+                                    [v.hold_vertex for v in vs])
+    assert min(d.min() for d in got.values()) >= dmin - 1e-6
