@@ -30,6 +30,8 @@ from matplotlib.ticker import MaxNLocator  # noqa: E402
 
 from planner.cooperation import arc_lengths_km  # noqa: E402
 
+from .plot_depth import hidden_by_cylinders, over_cylinders, runs, view_direction_km  # noqa: E402
+
 DPI = 100
 SIZE_3D = (11.0, 8.0)  # inches; 1100 x 800 px at DPI
 SIZE_TOP = (9.5, 8.0)
@@ -141,10 +143,10 @@ def fig_terrain_3d(scenario, plan, *, elev: float = 32.0, azim: float = -125.0, 
         c = colors[v.sysid]
         r, g = resample_path(p, 0.1)
         g[:, 2] = scenario.terrain.height_km(g[:, 0], g[:, 1])
-        for run, hidden in _runs(g, hidden_by_cylinders(g, scenario.no_fly, eye)):
+        for run, hidden in runs(g, hidden_by_cylinders(g, scenario.no_fly, eye)):
             ax.plot(run[:, 0], run[:, 1], run[:, 2], color=c, lw=1.2, ls=":", alpha=0.9, zorder=1.6 if hidden else 3)
         _, q = resample_path(p, 0.05)
-        for k, (run, hidden) in enumerate(_runs(q, hidden_by_cylinders(q, scenario.no_fly, eye))):
+        for k, (run, hidden) in enumerate(runs(q, hidden_by_cylinders(q, scenario.no_fly, eye))):
             # behind a cylinder: under its translucent wall (zorder 2), else in front of it
             z0 = 1.7 if hidden else 4
             ax.plot(run[:, 0], run[:, 1], run[:, 2], color="white", lw=4.5, zorder=z0, solid_capstyle="round")
@@ -169,48 +171,6 @@ def fig_terrain_3d(scenario, plan, *, elev: float = 32.0, azim: float = -125.0, 
         Line2D([], [], color="gray", ls=":", lw=1.2, label="ground track (on the terrain)")], loc="upper left", fontsize=9)
     ax.set_title(title or _plan_title(plan, "paths over the terrain"))
     return fig
-
-
-def view_direction_km(elev: float, azim: float, box_aspect, ranges_km) -> np.ndarray:
-    """Unit vector (data km) from the scene toward the viewer of a 3-D axes at ``elev`` / ``azim``
-    (deg, matplotlib's view_init), whose box has ``box_aspect`` for data ``ranges_km``."""
-    e, a = math.radians(elev), math.radians(azim)
-    d_box = np.array([math.cos(e) * math.cos(a), math.cos(e) * math.sin(a), math.sin(e)])
-    d = d_box * np.asarray(ranges_km, float) / np.asarray(box_aspect, float)
-    return d / np.linalg.norm(d)
-
-
-def hidden_by_cylinders(pts, cylinders, eye) -> np.ndarray:
-    """For points (N, 3) km: True where the line of sight toward the viewer (direction ``eye``)
-    passes through a no-fly cylinder (ground to ``top_km``), i.e. the point is behind it.
-
-    Per cylinder, the sight line p + t e (t > 0) is inside the disk for t in [t1, t2] (roots of
-    |p_xy + t e_xy - c|^2 = r^2); its height z + t e_z over that interval must meet [0, top]."""
-    pts = np.asarray(pts, float)
-    out = np.zeros(len(pts), bool)
-    exy = np.asarray(eye[:2], float)
-    a = float(exy @ exy)
-    if a < 1e-12:
-        return out  # looking straight down: nothing is behind a wall
-    for nf in cylinders:
-        rel = pts[:, :2] - (nf.x_km, nf.y_km)
-        b = 2.0 * rel @ exy
-        c = np.einsum("ij,ij->i", rel, rel) - nf.radius_km ** 2
-        disc = b * b - 4 * a * c
-        ok = disc > 0
-        sq = np.sqrt(np.where(ok, disc, 0.0))
-        t1, t2 = np.maximum((-b - sq) / (2 * a), 0.0), (-b + sq) / (2 * a)
-        z1, z2 = pts[:, 2] + t1 * eye[2], pts[:, 2] + t2 * eye[2]
-        out |= ok & (t2 > 0) & (np.minimum(z1, z2) <= nf.top_km) & (np.maximum(z1, z2) >= 0.0) & (c > 0)
-    return out
-
-
-def _runs(pts, flags):
-    """Consecutive pieces of a polyline with one flag each: [(points, flag)], neighbours sharing
-    their boundary point so the pieces join."""
-    cut = np.nonzero(np.diff(flags.astype(int)))[0] + 1
-    bounds = np.concatenate([[0], cut, [len(pts)]])
-    return [(pts[max(i - 1, 0):j], bool(flags[i])) for i, j in zip(bounds[:-1], bounds[1:])]
 
 
 def plot_terrain_3d(scenario, plan, path, **kw) -> str:
@@ -254,15 +214,6 @@ def _draw_top(ax, scenario, *, filled: bool = True, levels: int = 10):
     return cf
 
 
-def over_cylinders(pts, cylinders, margin_km: float = 0.05) -> np.ndarray:
-    """True for points (N, 3) km above a no-fly cylinder's top within ``margin_km`` of its disk."""
-    pts = np.asarray(pts, float)
-    out = np.zeros(len(pts), bool)
-    for nf in cylinders:
-        out |= (np.hypot(pts[:, 0] - nf.x_km, pts[:, 1] - nf.y_km) <= nf.radius_km + margin_km) & (pts[:, 2] > nf.top_km)
-    return out
-
-
 def _draw_start_goal(ax, p, c):
     ax.plot(*p[0, :2], ls="none", marker="o", ms=8, mfc=c, mec="black", zorder=6, clip_on=False)
     ax.plot(*p[-1, :2], ls="none", marker="*", ms=15, mfc=c, mec="black", zorder=6, clip_on=False)
@@ -283,7 +234,7 @@ def fig_top_view(scenario, plan, *, title: str | None = None):
         ax.plot(p[:, 0], p[:, 1], color=c, lw=2.2, marker=".", ms=5, zorder=5,
                 label=f"{_label(plan, v.sysid)}: {v.length_km:.2f} km, {v.speed_m_s:.1f} m/s")
         _, q = resample_path(p, 0.02)
-        for run, over in _runs(q, over_cylinders(q, scenario.no_fly)):
+        for run, over in runs(q, over_cylinders(q, scenario.no_fly)):
             if over:  # above a zone's top: drawn over its outline too
                 ax.plot(run[:, 0], run[:, 1], color="white", lw=4, zorder=5.6)
                 ax.plot(run[:, 0], run[:, 1], color=c, lw=2.2, zorder=5.7)
