@@ -28,5 +28,6 @@ nav:
   - Replay and checks: replay.md
   - Real SITL: sitl.md
   - Pictures: pictures.md
+  - Tests: tests.md
   - The gcs command: cli.md
   - Where the code is: modules.md
