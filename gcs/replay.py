@@ -10,7 +10,7 @@ clearance, ceiling, path deviation).
 Track times: each vehicle's time (``time_boot_ms``, simulated seconds on a sped-up mock or
 SITL) minus its time when its start (MISSION_START / arming) was acknowledged, so t = 0 is the start of each
 vehicle's mission, as in the plan.  Local coordinates: x, y from latitude/longitude
-(:func:`gcs.mission.build.latlon_e7_to_local`), z = (altitude AMSL - origin altitude) / 1000, the
+(:func:`gcs.mission.geodesy.latlon_e7_to_local`), z = (altitude AMSL - origin altitude) / 1000, the
 project's convention.
 """
 from __future__ import annotations
@@ -25,7 +25,7 @@ import numpy as np
 from .flight.control import FlightLog, fly_missions
 from .mission.items import Mission
 from .link.connection import mavutil
-from .mission.build import latlon_e7_to_local
+from .mission.geodesy import latlon_e7_to_local
 from .flight.track_checks import (Check, Tolerances, arrival_time, check_tracks,  # noqa: F401  (re-exported)
                            distance_to_path_km)
 

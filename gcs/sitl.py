@@ -253,7 +253,7 @@ def plan_homes(plan, scenario) -> dict[int, tuple[float, float, float, float]]:
 
     import numpy as np
 
-    from .mission.build import mission_home
+    from .mission.geodesy import mission_home
 
     out = {}
     for vp in plan.vehicles:

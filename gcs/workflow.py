@@ -26,7 +26,8 @@ import planner
 from planner import PlanResult, Scenario, ScenarioError
 
 from .mission.items import Mission
-from .mission.build import build_missions, mission_home
+from .mission.build import build_missions
+from .mission.geodesy import mission_home
 
 FORMATS = ("waypoints", "plan", "geojson")
 PLAN_FILE = "plan.json"

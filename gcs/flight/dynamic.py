@@ -38,7 +38,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..mission.build import latlon_e7_to_local
+from ..mission.geodesy import latlon_e7_to_local
 from ..mission.resume import nav_vertex_index, resume_mission
 
 INITIAL_LATENCY_WALL_S = 2.0  # a first guess of re-plan + swap wall time, replaced by measurement
@@ -348,7 +348,7 @@ class ThreatResponder:
     def _safe_point(self, res, s: int) -> tuple[float, float, float]:
         """(lat deg, lon deg, m above home) to hold at if the swap and its restore fail: the hold
         centre, else where the new path starts (outside every threat, checked by the re-plan)."""
-        from ..mission.build import home_z_km, local_to_latlon_e7
+        from ..mission.geodesy import home_z_km, local_to_latlon_e7
 
         h = res.holds.get(s)
         x, y, z = (h.x_km, h.y_km, h.z_km) if h else tuple(np.asarray(res.plan.vehicle(s).path_km, float)[0])

@@ -29,7 +29,9 @@ import math
 
 import numpy as np
 
-from .build import MissionError, f32, home_z_km, latlon_e7_to_local, local_to_latlon_e7, turn_radius_m
+from .build import MissionError
+from .encoding import f32, turn_radius_m
+from .geodesy import home_z_km, latlon_e7_to_local, local_to_latlon_e7
 from .items import Mission, MissionItem
 
 from pymavlink.dialects.v20 import common as MAV  # noqa: E402  (enums only, as build.py)

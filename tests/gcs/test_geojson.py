@@ -132,7 +132,7 @@ def test_round_trip_anywhere(x, y, z, lat, lon):
 
 
 def test_default_agrees_with_the_missions_the_vehicles_fly(plan, scenario):
-    from gcs.mission.build import local_to_latlon_e7
+    from gcs.mission.geodesy import local_to_latlon_e7
 
     doc = plan_to_geojson(plan, scenario)
     paths = [f for f in doc["features"] if f["properties"]["role"] == "path"]

@@ -10,7 +10,8 @@ import pytest
 from pymavlink import mavutil
 
 import planner
-from gcs.mission.build import build_missions, latlon_e7_to_local
+from gcs.mission.build import build_missions
+from gcs.mission.geodesy import latlon_e7_to_local
 from gcs.mission.waypoints import write_waypoints
 
 from mission_helpers import MISSIONS, mavwp_loader

@@ -10,10 +10,9 @@ import pytest
 from pymavlink.dialects.v20 import common as mavlink2
 
 from gcs.mission.items import Mission, MissionItem
-from gcs.mission.build import (
-    FRAMES, MissionError, build_missions, home_z_km, item_local_km, latlon_e7_to_local,
-    local_to_latlon_e7, mission_home, turn_radius_m,
-)
+from gcs.mission.build import MissionError, build_missions
+from gcs.mission.encoding import FRAMES, turn_radius_m
+from gcs.mission.geodesy import home_z_km, item_local_km, latlon_e7_to_local, local_to_latlon_e7, mission_home
 
 from mission_helpers import climb_cruise_path, hand_plan, make_plan
 

@@ -9,7 +9,8 @@ import numpy as np
 import pytest
 
 import planner
-from gcs.mission.build import build_missions, home_z_km, item_local_km
+from gcs.mission.build import build_missions
+from gcs.mission.geodesy import home_z_km, item_local_km
 
 from mission_helpers import MISSIONS
 

@@ -16,7 +16,8 @@ from hypothesis import strategies as st
 from pymavlink.dialects.v20 import common as mav2
 
 from gcs.mission.items import Mission, MissionItem
-from gcs.mission.build import MissionError, build_missions, home_z_km, item_local_km
+from gcs.mission.build import MissionError, build_missions
+from gcs.mission.geodesy import home_z_km, item_local_km
 from gcs.mission.waypoints import (
     KNOWN_COMMANDS, KNOWN_FRAMES, WaypointsFileError, parse_waypoints, plan_dict, waypoints_text,
 )

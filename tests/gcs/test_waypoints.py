@@ -9,7 +9,8 @@ import pytest
 from pymavlink.dialects.v20 import common as mav2
 
 from gcs.mission.items import Mission, MissionItem
-from gcs.mission.build import build_missions, mission_home
+from gcs.mission.build import build_missions
+from gcs.mission.geodesy import mission_home
 from gcs.mission.waypoints import (
     WaypointsFileError, file_frame, format_e7, format_f32, parse_e7, parse_waypoints, plan_dict,
     read_plan, read_waypoints, waypoints_text, write_plan, write_waypoints,
