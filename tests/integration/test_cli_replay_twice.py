@@ -22,7 +22,7 @@ from gcs.workflow import load_inputs
 
 from cli_helpers import SMALL_TOML, error_line, run, run_json, small_plan_dir
 
-SPEEDUP = 300
+SPEEDUP = 100  # with the mock's 25 Hz wall telemetry cap: a sample per 4 s of its time
 
 
 def copter_plan_dir(folder):
