@@ -170,8 +170,9 @@ def _fleet_child(n, conn):
             conn.send({s: list(fleet.mission(s)) for s in sysids})
 
 
-def trial_fleet(n, n_items):
-    """N mock vehicles on one router port, loss-free: (all verified and held, s, re-sends)."""
+def trial_fleet(n, n_items, settings=None):
+    """N mock vehicles on one router port, loss-free: (all verified and held, s, re-sends).
+    ``settings``: our UploadSettings (default: the defaults)."""
     ours, theirs = multiprocessing.Pipe()
     child = multiprocessing.get_context("spawn").Process(target=_fleet_child, args=(n, theirs))
     child.start()
@@ -181,7 +182,8 @@ def trial_fleet(n, n_items):
         port = ours.recv()
         missions = {s: make_mission(s, n_items) for s in range(1, n + 1)}
         t0 = time.monotonic()
-        reps = upload_missions(f"udpout:127.0.0.1:{port}", missions, max_seconds=120)
+        reps = upload_missions(f"udpout:127.0.0.1:{port}", missions, max_seconds=120,
+                               **({"settings": settings} if settings else {}))
         secs = time.monotonic() - t0
         ours.send("stop")
         stored = ours.recv() if ours.poll(30) else {}
