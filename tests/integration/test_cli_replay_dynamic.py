@@ -129,6 +129,7 @@ def _checks(doc):
     return {c["name"]: c for c in doc["replay"]["checks"]}
 
 
+@pytest.mark.timeout(1800)  # a whole flight at 10x: 1-3 min wall, several times that under load
 def test_shipped_dynamic_scenario_replays_with_every_check_passing(tmp_path, capsys):
     scen = REPO / "missions" / "paper_scenario2_dynamic.toml"
     code, doc, err = _replay(capsys, scen, tmp_path)
@@ -150,6 +151,7 @@ def test_shipped_dynamic_scenario_replays_with_every_check_passing(tmp_path, cap
     assert (tmp_path / "replay_tracks.png").exists()
 
 
+@pytest.mark.timeout(1200)  # a whole flight at 10x: 1-3 min wall, several times that under load
 def test_static_and_moving_threats_elsewhere_on_the_paths(tmp_path, capsys):
     """A static threat ahead of UAV 1 (known at 200 s, ~4.7 km ahead of it) and one moving south
     across UAV 3's path (known at 300 s): both re-planned around, every check passes."""
@@ -166,6 +168,7 @@ def test_static_and_moving_threats_elsewhere_on_the_paths(tmp_path, capsys):
     _assert_clear_of_threats(scen, out, doc)
 
 
+@pytest.mark.timeout(1200)  # a whole flight at 10x: 1-3 min wall, several times that under load
 def test_threat_over_a_goal_sends_that_vehicle_to_hold_outside_it(tmp_path, capsys):
     """A threat over UAV 2's goal (the others' goals are 0.4 km away, outside it and its margin):
     UAV 2 cannot reach its goal, it is sent to a hold circle outside the threat, reported, and
@@ -188,6 +191,7 @@ def test_threat_over_a_goal_sends_that_vehicle_to_hold_outside_it(tmp_path, caps
     assert code == 0, (err, checks)
 
 
+@pytest.mark.timeout(1200)  # a whole flight at 10x: 1-3 min wall, several times that under load
 def test_failed_swap_leaves_the_old_mission_and_says_so(tmp_path):
     """The link to UAV 1 drops everything the ground station sends while its mission is swapped
     (sitl_mock's fault injection): the swap fails, UAV 1 still holds and flies its old mission
