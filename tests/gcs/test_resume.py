@@ -3,7 +3,6 @@ to.  Item positions are decoded with pymap3d here (the oracle), not with the mod
 from __future__ import annotations
 
 import dataclasses
-import math
 
 import numpy as np
 import pymap3d
