@@ -17,7 +17,7 @@ from sitl_mock import MockFleet
 
 from cli_helpers import error_line, run, run_json, small_plan_dir
 
-SPEEDUP = 300
+SPEEDUP = 100  # at 300x a starved mock thread sent too few positions: "never reached its goal" under load
 
 
 @pytest.fixture(scope="module")
@@ -58,7 +58,7 @@ def test_replay_connect_to_running_vehicles(planned_dir, tmp_path, capsys):
         rows = list(csv.reader(open(d / f"track_uav{v['sysid']}.csv")))
         assert rows[0] == ["t_s", "x_km", "y_km", "z_km", "lat_deg", "lon_deg", "alt_amsl_m", "rel_alt_m"]
         a = np.array(rows[1:], dtype=float)
-        # the mock caps its telemetry at 200 Hz of wall time (1.5 s of its time at 300x): ~170 samples,
+        # the mock caps its telemetry at 200 Hz of wall time (0.5 s of its time at 100x): hundreds of samples,
         # fewer on a loaded machine
         assert len(a) > 50 and np.all(np.diff(a[:, 0]) >= 0)
         assert a[0, 1:4] == pytest.approx(v["path_km"][0], abs=0.02)  # starts where the plan starts
