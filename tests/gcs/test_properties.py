@@ -221,7 +221,8 @@ def test_random_plans_build_or_fail_cleanly():
     (derandomized: the same examples every run, so the counts cannot flake)."""
     counts: Counter = Counter()
 
-    @settings(max_examples=PLAN_CASES, deadline=None, derandomize=True, database=None)
+    @settings(max_examples=PLAN_CASES, deadline=None, derandomize=True, database=None,
+              suppress_health_check=list(HealthCheck))  # too_slow is a wall-clock check: flaky under load
     @given(st.one_of(walks(), clean_walks(),
                      st.lists(st.tuples(st.floats(0, 20), st.floats(0, 20), st.floats(0.0, 2.2)), min_size=2, max_size=8)),
            st.one_of(st.floats(14.0, 28.0), st.floats(10.0, 32.0)), st.sampled_from(["relative", "amsl", "terrain"]),

@@ -5,7 +5,7 @@ import sys
 
 import numpy as np
 import pytest
-from hypothesis import given, settings, strategies as st
+from hypothesis import HealthCheck, given, settings, strategies as st
 
 import planner
 from planner.core import equal_arrival_speeds
@@ -268,7 +268,8 @@ def test_property_paths_keep_every_constraint():
     (derandomized: the same examples every run, so the counts cannot flake)."""
     counts: dict[str, int] = {}
 
-    @settings(max_examples=PROPERTY_CASES, deadline=None, derandomize=True, database=None)
+    @settings(max_examples=PROPERTY_CASES, deadline=None, derandomize=True, database=None,
+              suppress_health_check=list(HealthCheck))  # too_slow is a wall-clock check: flaky under load
     @given(peaks=st.lists(peak, min_size=1, max_size=4), seed=st.integers(0, 2**31),
            turn=st.sampled_from([45.0, 60.0, 90.0]), zmax=st.sampled_from([0.9, 1.2]))
     def case(peaks, seed, turn, zmax):
