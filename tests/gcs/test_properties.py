@@ -169,6 +169,18 @@ def clean_walks(draw):
     return pts
 
 
+def _loiter_dips(sc, v, goal, speed, frame) -> bool:
+    """Whether a plane's loiter circle at ``goal`` (km) dips under terrain + clearance, judged here
+    on its own (720 samples): radius = max([mission] loiter_radius_m, v^2 / (g tan(max bank))) m rounded up, at
+    the goal's altitude (in the terrain frame the circle follows the ground, so it never dips)."""
+    if sc.mission.end != "loiter" or v.type != "plane" or frame == "terrain":
+        return False
+    r_km = np.ceil(max(sc.mission.loiter_radius_m, speed ** 2 / (9.80665 * np.tan(np.radians(v.max_bank_deg))))) / 1000.0  # whole m, as param3 carries it
+    ang = np.linspace(0.0, 2 * np.pi, 720, endpoint=False)
+    g = np.asarray(sc.terrain.height_km(goal[0] + r_km * np.sin(ang), goal[1] + r_km * np.cos(ang)), float)
+    return bool(np.any(g + sc.constraints.clearance_km > goal[2]))
+
+
 def _build_case(pts, speed, frame, firmware) -> tuple[str, str]:
     """Build the mission of one random one-vehicle plan over scenario 2 and check the outcome;
     returns (``clean`` | ``unclean`` by the independent checker, ``built`` | ``refused``).
@@ -184,7 +196,7 @@ def _build_case(pts, speed, frame, firmware) -> tuple[str, str]:
     path = np.array(pts, float)
     plan = make_plan(sc, {1: path}, speeds={1: speed})
     v = sc.vehicle(1)
-    bad = checker.check_path(sc, v, path, skip=("ends",))
+    bad = checker.check_path(sc, v, path, skip=("ends",)) or _loiter_dips(sc, v, path[-1], speed, frame)
     clean = "unclean" if bad or not v.min_speed_m_s <= speed <= v.max_speed_m_s else "clean"
     try:
         m = build_missions(plan, sc)[1]
