@@ -5,6 +5,7 @@ copters, the paper scenario fitting default planes, and --set-params written and
 from __future__ import annotations
 
 import dataclasses
+import json
 import os
 import subprocess
 import sys
@@ -125,7 +126,9 @@ def test_copter_scenario_passes_and_the_paper_plan_is_refused_before_upload(copt
     line = r.stderr.strip().splitlines()[-1]
     assert line.startswith("gcs upload: error: check failed, nothing uploaded: UAV 1: HEARTBEAT type "
                            "MAV_TYPE_QUADROTOR (2) is a copter but the mission is built for a plane")
-    for s, speed in ((1, 22.3), (2, 19.6), (3, 17.6)):
+    # the planned speeds, read from the golden plan.json (json, not the code under test)
+    planned = {v["sysid"]: v["speed_m_s"] for v in json.loads((PAPER / "plan.json").read_text())["vehicles"]}
+    for s, speed in sorted(planned.items()):
         assert (f"UAV {s}: ANGLE_MAX = 3000 cdeg (30 deg) allows about 10.3 m/s but the plan flies {speed:.1f} m/s"
                 in line)
     assert "upload UAV" not in r.stderr and "accepted" not in r.stdout
