@@ -144,11 +144,23 @@ def check_tracks(scenario, plan, missions: dict[int, Mission], tracks: dict[int,
     back within the allowance after that on.
     """
     takeoff_end_s = takeoff_end_s or {}
+    vps = {vp.sysid: vp for vp in plan.vehicles}
+    checks = _check_altitudes(scenario, tracks, vps, tol, takeoff_end_s, segments)
+    arrivals = {s: arrival_time(tr, np.asarray(vps[s].path_km)[-1], _goal_radius_km(missions.get(s)))
+                for s, tr in tracks.items()}
+    got = [a for s, a in arrivals.items() if a is not None and s not in holding]
+    checks += _check_arrival_spread(plan, arrivals, got, holding, tol)
+    checks += _check_separation(scenario, plan, tracks, got, tol)
+    checks += _check_path_deviation(missions, tracks, vps, arrivals, tol, takeoff_end_s, segments,
+                                    holding, hold_end_s)
+    return checks, arrivals
+
+
+def _check_altitudes(scenario, tracks, vps, tol: Tolerances, takeoff_end_s, segments) -> list[Check]:
+    """terrain_clearance (m above terrain, take-off / goal columns and take-off legs exempt) and
+    z_max (km) over every sample."""
     cons = scenario.constraints
     checks: list[Check] = []
-    vps = {vp.sysid: vp for vp in plan.vehicles}
-
-    # terrain clearance and z_max
     worst_clr = (math.inf, None, None)
     worst_top = (-math.inf, None, None)
     for s, tr in tracks.items():
@@ -179,86 +191,107 @@ def check_tracks(scenario, plan, missions: dict[int, Mission], tracks: dict[int,
         checks.append(Check("z_max", v <= zlim, v, zlim, "km",
                             f"highest {v:.3f} km (UAV {s} at t = {p[0]:.1f} s); required <= {zlim:.3f} km "
                             f"(z_max {scenario.airspace.z_max_km:g} km + {tol.alt_m:g} m tolerance)"))
+    return checks
 
-    # arrivals
-    arrivals: dict[int, float | None] = {}
-    for s, tr in tracks.items():
-        goal = np.asarray(vps[s].path_km)[-1]
-        arrivals[s] = arrival_time(tr, goal, _goal_radius_km(missions.get(s)))
+
+def _check_arrival_spread(plan, arrivals: dict[int, float | None], got: list[float], holding,
+                          tol: Tolerances) -> list[Check]:
+    """arrival_spread: every vehicle arrived (times in s), max - min of ``got`` (the arrivals not
+    at a hold) within the plan's spread + tolerance (s)."""
     missing = [s for s, a in arrivals.items() if a is None]
-    got = [a for s, a in arrivals.items() if a is not None and s not in holding]
     planned_spread = plan.arrival_spread_s if math.isfinite(plan.arrival_spread_s) else 0.0
     lim = planned_spread + tol.spread_s
     if missing:
-        checks.append(Check("arrival_spread", False, math.inf, lim, "s",
-                            f"UAV {', '.join(map(str, missing))} never reached its goal"))
-    elif got:
-        spread = max(got) - min(got)
-        arr = ", ".join(f"UAV {s} {a:.1f} s" + (" (at its hold)" if s in holding else "") for s, a in arrivals.items())
-        planned = ", ".join(f"{vp.arrival_s:.1f}" for vp in plan.vehicles)
-        checks.append(Check("arrival_spread", spread <= lim, spread, lim, "s",
-                            f"spread {spread:.1f} s ({arr}; planned {planned} s); required <= {lim:.1f} s "
-                            f"(planned spread {planned_spread:.1f} s + {tol.spread_s:g} s)"))
+        return [Check("arrival_spread", False, math.inf, lim, "s",
+                      f"UAV {', '.join(map(str, missing))} never reached its goal")]
+    if not got:
+        return []
+    spread = max(got) - min(got)
+    arr = ", ".join(f"UAV {s} {a:.1f} s" + (" (at its hold)" if s in holding else "") for s, a in arrivals.items())
+    planned = ", ".join(f"{vp.arrival_s:.1f}" for vp in plan.vehicles)
+    return [Check("arrival_spread", spread <= lim, spread, lim, "s",
+                  f"spread {spread:.1f} s ({arr}; planned {planned} s); required <= {lim:.1f} s "
+                  f"(planned spread {planned_spread:.1f} s + {tol.spread_s:g} s)")]
 
-    # separation against d_ss(t)
+
+def _check_separation(scenario, plan, tracks, got: list[float], tol: Tolerances) -> list[Check]:
+    """separation: every pair's distance (km) against d_ss(t) of eq. (2) on a 0.5 s grid from
+    t = 0 s to the latest arrival in ``got`` (s; the tracks' end when none)."""
+    cons = scenario.constraints
     ids = sorted(s for s, tr in tracks.items() if len(tr) >= 2)
-    if len(ids) >= 2:
-        T = max(vp.arrival_s for vp in plan.vehicles)  # d_ss(t) is the plan's schedule (eq. 2)
-        t_end = max(got) if got else max(float(tracks[s][-1, 0]) for s in ids)
-        t = np.arange(0.0, t_end + 1e-9, 0.5)
-        need_t = required_separation_km(t, T, cons.safe_distance_km, cons.final_safe_distance_km,
-                                        cons.final_phase_fraction)
-        pos = {s: np.stack([np.interp(t, tracks[s][:, 0], tracks[s][:, j]) for j in (1, 2, 3)], axis=-1)
-               for s in ids}
-        worst = (math.inf, None)
-        dmin = math.inf
-        for a, b in itertools.combinations(ids, 2):
-            d = np.linalg.norm(pos[a] - pos[b], axis=1)
-            m = d - need_t
-            i = int(np.argmin(m))
-            dmin = min(dmin, float(d.min()))
-            if m[i] < worst[0]:
-                worst = (float(m[i]), (a, b, float(t[i]), float(d[i]), float(need_t[i])))
-        margin, (a, b, ti, di, ni) = worst
-        checks.append(Check("separation", margin >= -tol.separation_km, margin, -tol.separation_km, "km",
-                            f"closest to d_ss: UAV {a} and UAV {b} {di:.3f} km apart at t = {ti:.1f} s where "
-                            f"d_ss = {ni:.3f} km (margin {1000 * margin:+.0f} m, tolerance "
-                            f"{1000 * tol.separation_km:g} m); min distance {dmin:.3f} km"))
+    if len(ids) < 2:
+        return []
+    T = max(vp.arrival_s for vp in plan.vehicles)  # d_ss(t) is the plan's schedule (eq. 2)
+    t_end = max(got) if got else max(float(tracks[s][-1, 0]) for s in ids)
+    t = np.arange(0.0, t_end + 1e-9, 0.5)
+    need_t = required_separation_km(t, T, cons.safe_distance_km, cons.final_safe_distance_km,
+                                    cons.final_phase_fraction)
+    pos = {s: np.stack([np.interp(t, tracks[s][:, 0], tracks[s][:, j]) for j in (1, 2, 3)], axis=-1)
+           for s in ids}
+    worst = (math.inf, None)
+    dmin = math.inf
+    for a, b in itertools.combinations(ids, 2):
+        d = np.linalg.norm(pos[a] - pos[b], axis=1)
+        m = d - need_t
+        i = int(np.argmin(m))
+        dmin = min(dmin, float(d.min()))
+        if m[i] < worst[0]:
+            worst = (float(m[i]), (a, b, float(t[i]), float(d[i]), float(need_t[i])))
+    margin, (a, b, ti, di, ni) = worst
+    return [Check("separation", margin >= -tol.separation_km, margin, -tol.separation_km, "km",
+                  f"closest to d_ss: UAV {a} and UAV {b} {di:.3f} km apart at t = {ti:.1f} s where "
+                  f"d_ss = {ni:.3f} km (margin {1000 * margin:+.0f} m, tolerance "
+                  f"{1000 * tol.separation_km:g} m); min distance {dmin:.3f} km")]
 
-    # deviation from the planned path
+
+def _check_path_deviation(missions, tracks, vps, arrivals, tol: Tolerances, takeoff_end_s,
+                          segments, holding, hold_end_s) -> list[Check]:
+    """path_deviation: the largest distance (m) of a judged sample from the path in effect,
+    against the acceptance radius + tolerance (m)."""
     worst = (-math.inf, None)
     for s, tr in tracks.items():
-        if len(tr) == 0:
+        got = _judged_deviation(s, tr, missions, vps, arrivals, tol, takeoff_end_s, segments,
+                                holding, hold_end_s)
+        if got is None:
             continue
-        arr = arrivals.get(s)
-        if arr is not None:
-            tr = tr[tr[:, 0] <= arr]  # after the goal the vehicle flies its end item (loiter / land)
-        if s in takeoff_end_s:
-            # a plane climbs out along its runway heading to its take-off altitude, which the plan
-            # models as the vertical column at its start; the legs are checked from there on
-            tr = tr[tr[:, 0] > takeoff_end_s[s]]
-        if s in holding:  # circling its hold (the hold check judges it) from its swap on
-            tr = tr[tr[:, 0] < (segments or {}).get(s, [(math.inf, None)])[-1][0]]
-        if len(tr) == 0:
-            continue
-        dev = _deviation_km(tr, (segments or {}).get(s) or [(-math.inf, vps[s].path_km)]) * 1000.0
-        allow = _max_acceptance_m(missions.get(s)) + tol.deviation_m
-        if hold_end_s and s in hold_end_s:  # from its start-delay hold until back on its path
-            back = np.nonzero((tr[:, 0] > hold_end_s[s]) & (dev <= allow))[0]
-            keep = tr[:, 0] >= (tr[back[0], 0] if len(back) else math.inf)
-            tr, dev = tr[keep], dev[keep]
-            if len(tr) == 0:
-                continue
+        tr, dev, allow = got
         i = int(np.argmax(dev - allow))
         if dev[i] - allow > worst[0]:
             worst = (float(dev[i] - allow), (s, float(dev[i]), allow, float(tr[i, 0])))
-    if worst[1] is not None:
-        ex, (s, dv, allow, ti) = worst
-        checks.append(Check("path_deviation", ex <= 0, dv, allow, "m",
-                            f"largest {dv:.0f} m from the planned path (UAV {s} at t = {ti:.1f} s); allowed "
-                            f"{allow:.0f} m (acceptance radius + {tol.deviation_m:g} m)"
-                            + ("; take-off climb-outs not counted" if takeoff_end_s else "")))
-    return checks, arrivals
+    if worst[1] is None:
+        return []
+    ex, (s, dv, allow, ti) = worst
+    return [Check("path_deviation", ex <= 0, dv, allow, "m",
+                  f"largest {dv:.0f} m from the planned path (UAV {s} at t = {ti:.1f} s); allowed "
+                  f"{allow:.0f} m (acceptance radius + {tol.deviation_m:g} m)"
+                  + ("; take-off climb-outs not counted" if takeoff_end_s else ""))]
+
+
+def _judged_deviation(s, tr, missions, vps, arrivals, tol: Tolerances, takeoff_end_s, segments,
+                      holding, hold_end_s):
+    """(samples judged, their deviation (m), allowance (m)) of vehicle ``s``; None when none is."""
+    if len(tr) == 0:
+        return None
+    arr = arrivals.get(s)
+    if arr is not None:
+        tr = tr[tr[:, 0] <= arr]  # after the goal the vehicle flies its end item (loiter / land)
+    if s in takeoff_end_s:
+        # a plane climbs out along its runway heading to its take-off altitude, which the plan
+        # models as the vertical column at its start; the legs are checked from there on
+        tr = tr[tr[:, 0] > takeoff_end_s[s]]
+    if s in holding:  # circling its hold (the hold check judges it) from its swap on
+        tr = tr[tr[:, 0] < (segments or {}).get(s, [(math.inf, None)])[-1][0]]
+    if len(tr) == 0:
+        return None
+    dev = _deviation_km(tr, (segments or {}).get(s) or [(-math.inf, vps[s].path_km)]) * 1000.0
+    allow = _max_acceptance_m(missions.get(s)) + tol.deviation_m
+    if hold_end_s and s in hold_end_s:  # from its start-delay hold until back on its path
+        back = np.nonzero((tr[:, 0] > hold_end_s[s]) & (dev <= allow))[0]
+        keep = tr[:, 0] >= (tr[back[0], 0] if len(back) else math.inf)
+        tr, dev = tr[keep], dev[keep]
+        if len(tr) == 0:
+            return None
+    return tr, dev, allow
 
 
 def _first_path(segments, sysid, vps):
