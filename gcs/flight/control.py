@@ -103,54 +103,74 @@ def fly_missions(connection, missions: Mapping[int, Mission], *, homes: Mapping 
     stack = contextlib.ExitStack()  # closes what open_links opened, a partial open too
     try:
         links = stack.enter_context(open_links(connection, sysids, signing_key=signing_key))
-        unique = list({id(lk): lk for lk in links.values()}.values())
         homes = homes or {}
         schedules = schedules or {}
         runs = {s: VehicleRun(s, missions[s], homes.get(s), settings, sitl_hint,
                               _name(connection, sysids, s), schedules.get(s)) for s in sysids}
-        wrong: dict[int, str] = {}
-        first_wrong = None
-        next_hb = 0.0
-        started = False
-        while True:
-            now = time.monotonic()
-            if now >= next_hb:
-                for lk in unique:
-                    lk.send(gcs_heartbeat())
-                next_hb = now + 1.0
-            for lk in unique:
-                for msg in lk.poll():
-                    r = runs.get(msg.get_srcSystem())
-                    if r is not None and links[r.sysid] is lk:
-                        r.on_message(msg, now, progress)
-            if not started and all(r.waiting_for_start for r in runs.values()):
-                started = True  # everyone armable: the common start, in this one iteration
-                for r in runs.values():
-                    r.release(now)
-            for r in runs.values():
-                try:
-                    for msg in r.poll(now):
-                        links[r.sysid].send(msg)
-                except HomeMismatch as e:
-                    wrong[r.sysid], r.done = str(e), True
-                    first_wrong = first_wrong or now
-            if wrong and (all(r.home_ok or r.sysid in wrong for r in runs.values())
-                          or now - first_wrong > HOME_WAIT_S):
-                hint = f" (or run: {sitl_hint})" if sitl_hint else ""
-                raise HomeMismatch("; ".join(wrong[s] for s in sorted(wrong)) + hint, min(wrong))
-            if not wrong and all(r.home_ok for r in runs.values()):
-                for r in runs.values():
-                    r.cleared = True
-            if dynamic is not None:
-                dynamic.poll(now, runs, links)
-            if all(r.done for r in runs.values()):
-                break
-            wait_readable(unique, 0.01)
+        _fly(runs, links, sitl_hint, progress, dynamic)
         for r in runs.values():
             r.log.finished_wall = time.monotonic()
         return {s: runs[s].log for s in sysids}
     finally:
         stack.close()
+
+
+def _fly(runs: dict, links: dict, sitl_hint: str | None, progress, dynamic) -> None:
+    """The flight loop: heartbeats every 1 s, telemetry to the runs, the common start, the runs'
+    commands to their links, the home check; returns when every run is done."""
+    unique = list({id(lk): lk for lk in links.values()}.values())
+    wrong: dict[int, str] = {}
+    first_wrong = None
+    next_hb = 0.0
+    started = False
+    while True:
+        now = time.monotonic()
+        if now >= next_hb:
+            for lk in unique:
+                lk.send(gcs_heartbeat())
+            next_hb = now + 1.0
+        for lk in unique:
+            for msg in lk.poll():
+                r = runs.get(msg.get_srcSystem())
+                if r is not None and links[r.sysid] is lk:
+                    r.on_message(msg, now, progress)
+        if not started and all(r.waiting_for_start for r in runs.values()):
+            started = True  # everyone armable: the common start, in this one iteration
+            for r in runs.values():
+                r.release(now)
+        first_wrong = _poll_runs(runs, links, now, wrong, first_wrong)
+        _check_homes(runs, wrong, first_wrong, now, sitl_hint)
+        if dynamic is not None:
+            dynamic.poll(now, runs, links)
+        if all(r.done for r in runs.values()):
+            return
+        wait_readable(unique, 0.01)
+
+
+def _poll_runs(runs: dict, links: dict, now: float, wrong: dict[int, str], first_wrong):
+    """Send each run's due commands; a wrong home goes into ``wrong`` and ends that run.  Returns
+    the monotonic time (s) of the first wrong home (None while there is none)."""
+    for r in runs.values():
+        try:
+            for msg in r.poll(now):
+                links[r.sysid].send(msg)
+        except HomeMismatch as e:
+            wrong[r.sysid], r.done = str(e), True
+            first_wrong = first_wrong or now
+    return first_wrong
+
+
+def _check_homes(runs: dict, wrong: dict[int, str], first_wrong, now: float,
+                 sitl_hint: str | None) -> None:
+    """Raise :class:`HomeMismatch` once every home is known (or HOME_WAIT_S s after the first
+    wrong one); clear the runs to fly when every home is right."""
+    if wrong and (all(r.home_ok or r.sysid in wrong for r in runs.values())
+                  or now - first_wrong > HOME_WAIT_S):
+        hint = f" (or run: {sitl_hint})" if sitl_hint else ""
+        raise HomeMismatch("; ".join(wrong[s] for s in sorted(wrong)) + hint, min(wrong))
+    if not wrong and all(r.home_ok for r in runs.values()):
+        for r in runs.values():
+            r.cleared = True
 
 
 def _name(connection, sysids, sysid):
