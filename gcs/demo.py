@@ -52,12 +52,7 @@ def run_demo(scenario_path, out_dir, *, speedup: float | None = None, plan_step=
     and check passed; on failure ``summary["error"]`` and ``summary["exit_code"]`` (1 check,
     3 vehicle) say why.
     """
-    import planner
-
-    from .plots import plot_plan
-    from .replay import ReplayOutcome, Tolerances, mock_homes, replay, start_mock_fleet
-    from .link.uploader import upload_missions
-    from .workflow import export, load_missions, load_scenario, save_plan
+    from .workflow import load_scenario
 
     stage = on_stage or (lambda name, **info: None)
     t0 = time.monotonic()
@@ -78,6 +73,30 @@ def run_demo(scenario_path, out_dir, *, speedup: float | None = None, plan_step=
         summary["summary_file"] = _write_summary(summary, out_dir)
         return summary
 
+    plan = _plan_step(scenario, plan_step, out_dir, summary, timings, stage)
+    if not plan.success:
+        return finish(f"plan failed: {plan.message}", 1)
+    from .plots import plot_plan
+    t = time.monotonic()
+    summary["pictures"] += plot_plan(scenario, plan, out_dir)
+    timings["plan_pictures"] = time.monotonic() - t
+    missions, error = _export_step(plan, scenario, out_dir, summary, stage)
+    if error:
+        return finish(error, 1)
+    done, reports, res = _fly_step(scenario, plan, missions, out_dir, speedup, summary, timings,
+                                   stage, finish)
+    if done is not None:
+        return done
+    return _judge_step(reports, res, summary, finish)
+
+
+def _plan_step(scenario, plan_step, out_dir, summary: dict, timings: dict, stage):
+    """Plan (``plan_step`` or ``planner.plan``; its CPU wall time in ``timings["plan"]``, s), save
+    plan.json and record the plan (km, s, m/s) in ``summary``; returns the PlanResult."""
+    import planner
+
+    from .workflow import save_plan
+
     t = time.monotonic()
     plan = plan_step(scenario) if plan_step else planner.plan(scenario)
     timings["plan"] = time.monotonic() - t
@@ -89,24 +108,34 @@ def run_demo(scenario_path, out_dir, *, speedup: float | None = None, plan_step=
                                      "ratio": v.efficiency, "speed_m_s": v.speed_m_s, "arrival_s": v.arrival_s}
                                     for v in plan.vehicles]}
     stage("planned", plan=plan, scenario=scenario)
-    if not plan.success:
-        return finish(f"plan failed: {plan.message}", 1)
-    t = time.monotonic()
-    summary["pictures"] += plot_plan(scenario, plan, out_dir)
-    timings["plan_pictures"] = time.monotonic() - t
+    return plan
 
+
+def _export_step(plan, scenario, out_dir, summary: dict, stage):
+    """Export the missions to out_dir/missions and read them back; returns (missions, None) or
+    (None, the error)."""
     from .mission.build import MissionError
+    from .workflow import export, load_missions
 
     mdir = os.path.join(out_dir, "missions")
     try:
         built, files = export(plan, scenario, mdir)
     except MissionError as e:
-        return finish(f"mission check failed: {e}", 1)
+        return None, f"mission check failed: {e}"
     summary["files"] += files
     missions = load_missions([mdir])  # fly what was written: the files round-trip
     if missions != built:
-        return finish("the exported .waypoints files do not read back as the built missions", 1)
+        return None, "the exported .waypoints files do not read back as the built missions"
     stage("exported", files=files, dir=mdir)
+    return missions, None
+
+
+def _fly_step(scenario, plan, missions, out_dir, speedup: float, summary: dict, timings: dict,
+              stage, finish):
+    """Start the mock fleet (``speedup`` x), upload, fly and check (timings in s); returns
+    (None, reports, replay result), or (the finished summary, None, None) when a step failed."""
+    from .link.uploader import upload_missions
+    from .replay import Tolerances, mock_homes, replay, start_mock_fleet
 
     fleet = start_mock_fleet(scenario, list(missions), speedup=speedup, homes=mock_homes(plan, scenario))
     try:
@@ -121,10 +150,10 @@ def run_demo(scenario_path, out_dir, *, speedup: float | None = None, plan_step=
         stage("uploaded", reports=reports)
         bad = [f"UAV {s}: {r.result.value}: {r.message}" for s, r in reports.items() if not r.ok]
         if bad:
-            return finish("upload failed: " + "; ".join(bad), 3)
+            return finish("upload failed: " + "; ".join(bad), 3), None, None
         stored_ok = all(len(fleet.mission(s)) == len(m) for s, m in missions.items())
         if not stored_ok:
-            return finish("a mock vehicle does not hold the uploaded mission", 1)
+            return finish("a mock vehicle does not hold the uploaded mission", 1), None, None
         progress = stage("flying", plan=plan)
         t = time.monotonic()
         try:
@@ -135,6 +164,14 @@ def run_demo(scenario_path, out_dir, *, speedup: float | None = None, plan_step=
         timings["flight_and_checks"] = time.monotonic() - t
     finally:
         fleet.stop()
+    return None, reports, res
+
+
+def _judge_step(reports, res, summary: dict, finish) -> dict:
+    """Record the replay's checks and files in ``summary`` and finish it (exit code 1 on a failed
+    check)."""
+    from .replay import ReplayOutcome
+
     outcome = ReplayOutcome(reports, res)
     summary["replay"] = res.to_dict()
     summary["pictures"] += [f for f in res.files if f.endswith((".png", ".gif"))]
@@ -175,7 +212,7 @@ def _write_summary(summary: dict, out_dir) -> str:
         L += [f"Error: {summary['error']}", ""]
     p = summary.get("plan")
     if p:
-        L += [f"## Plan", "", p["message"], "",
+        L += ["## Plan", "", p["message"], "",
               "| UAV | length km | straight km | ratio | speed m/s | arrival s |", "|---|---|---|---|---|---|"]
         L += [f"| {v['sysid']} | {v['length_km']:.3f} | {v['straight_km']:.3f} | {v['ratio']:.4f} | "
               f"{v['speed_m_s']:.2f} | {v['arrival_s']:.1f} |" for v in p["vehicles"]]
