@@ -113,29 +113,11 @@ def fig_tracks(scenario, plan, tracks: Mapping[int, np.ndarray], *, title: str |
         az = fig.add_subplot(gs[row, 1], sharex=first)
         first = first or az
         if k in tr:
-            a = tr[k]
-            ax.plot(a[:, 1], a[:, 2], color=c, lw=3.2, alpha=0.75, solid_capstyle="round", label=f"UAV {k}")
-            s = arc_lengths_km(a[:, 1:4])
-            g = np.asarray(scenario.terrain.height_km(a[:, 1], a[:, 2]), dtype=float)
-            az.fill_between(s, 0, g, color="tan", alpha=0.8)
-            az.plot(s, g + clr, color="saddlebrown", ls="--", lw=0.9)
-            az.plot(s, a[:, 3], color=c, lw=3.0, alpha=0.75)
-            agl = a[:, 3] - g
-            summary = f"UAV {k} flown: {s[-1]:.2f} km in {a[-1, 0] - a[0, 0]:.0f} s"
-            if k in colors:  # lowest point between the end of take-off and the start of the last leg
-                sv = arc_lengths_km(np.asarray(plan.vehicle(k).path_km))
-                inner = (s >= sv[1]) & (s <= sv[-2]) if len(sv) > 3 else np.ones_like(s, dtype=bool)
-                if inner.any():
-                    summary += f", lowest {int(round(1000 * agl[inner].min()))} m above terrain after take-off"
+            summary = _draw_flown(ax, az, scenario, plan if k in colors else None, k, tr[k], c)
         else:
             summary = f"UAV {k}: no track"
         if k in colors:
-            p = np.asarray(plan.vehicle(k).path_km)
-            ax.plot(p[:, 0], p[:, 1], color="black", lw=1.1, ls="--", zorder=5)
-            _draw_start_goal(ax, p, c)
-            ax.annotate(f"{k}", p[0, :2], xytext=(6, 4), textcoords="offset points", fontsize=10,
-                        fontweight="bold", zorder=7)
-            az.plot(arc_lengths_km(p), p[:, 2], color="black", lw=1.1, ls="--")
+            _draw_planned(ax, az, np.asarray(plan.vehicle(k).path_km), k, c)
         az.axhline(zmax, color="red", ls="-.", lw=1.1)
         az.set_ylim(0, zmax * 1.08)
         az.set_ylabel("alt. (km)")
@@ -148,6 +130,43 @@ def fig_tracks(scenario, plan, tracks: Mapping[int, np.ndarray], *, title: str |
     if scenario.threats:
         draw_threats(ax, scenario)
         draw_swaps(ax, events, colors)
+    _tracks_legends(fig, ax, clr, zmax)
+    fig.suptitle(title or f"{plan.scenario}: replayed tracks against the plan (altitudes in km above datum)")
+    return fig
+
+
+def _draw_flown(ax, az, scenario, plan, k: int, a: np.ndarray, c) -> str:
+    """UAV ``k``'s flown track ``a`` (t_s, x_km, y_km, z_km) on the top view ``ax`` and its
+    altitude profile (km against km flown) with the terrain under it on ``az``; returns the panel's
+    title (km, s, and with ``plan`` the lowest m above terrain between take-off and the last leg)."""
+    clr = scenario.constraints.clearance_km
+    ax.plot(a[:, 1], a[:, 2], color=c, lw=3.2, alpha=0.75, solid_capstyle="round", label=f"UAV {k}")
+    s = arc_lengths_km(a[:, 1:4])
+    g = np.asarray(scenario.terrain.height_km(a[:, 1], a[:, 2]), dtype=float)
+    az.fill_between(s, 0, g, color="tan", alpha=0.8)
+    az.plot(s, g + clr, color="saddlebrown", ls="--", lw=0.9)
+    az.plot(s, a[:, 3], color=c, lw=3.0, alpha=0.75)
+    agl = a[:, 3] - g
+    summary = f"UAV {k} flown: {s[-1]:.2f} km in {a[-1, 0] - a[0, 0]:.0f} s"
+    if plan is not None:  # lowest point between the end of take-off and the start of the last leg
+        sv = arc_lengths_km(np.asarray(plan.vehicle(k).path_km))
+        inner = (s >= sv[1]) & (s <= sv[-2]) if len(sv) > 3 else np.ones_like(s, dtype=bool)
+        if inner.any():
+            summary += f", lowest {int(round(1000 * agl[inner].min()))} m above terrain after take-off"
+    return summary
+
+
+def _draw_planned(ax, az, p: np.ndarray, k: int, c) -> None:
+    """UAV ``k``'s planned path ``p`` (km) on the top view and on its altitude profile."""
+    ax.plot(p[:, 0], p[:, 1], color="black", lw=1.1, ls="--", zorder=5)
+    _draw_start_goal(ax, p, c)
+    ax.annotate(f"{k}", p[0, :2], xytext=(6, 4), textcoords="offset points", fontsize=10,
+                fontweight="bold", zorder=7)
+    az.plot(arc_lengths_km(p), p[:, 2], color="black", lw=1.1, ls="--")
+
+
+def _tracks_legends(fig, ax, clr: float, zmax: float) -> None:
+    """The top view's legend and the figure's (clearance ``clr`` and ``zmax`` in km)."""
     style = [Line2D([], [], color="gray", lw=3.2, alpha=0.75, label="flown (UAV colour)"),
              Line2D([], [], color="black", lw=1.1, ls="--", label="planned")]
     h, _ = ax.get_legend_handles_labels()
@@ -158,8 +177,6 @@ def fig_tracks(scenario, plan, tracks: Mapping[int, np.ndarray], *, title: str |
         Line2D([], [], color="saddlebrown", ls="--", lw=0.9, label=f"clearance line: terrain + {1000 * clr:.0f} m"),
         Line2D([], [], color="red", ls="-.", lw=1.1, label=f"ceiling z_max = {zmax:g} km"),
     ], loc="outside lower right", ncol=5, fontsize=8, frameon=False)
-    fig.suptitle(title or f"{plan.scenario}: replayed tracks against the plan (altitudes in km above datum)")
-    return fig
 
 
 def plot_tracks(scenario, plan, tracks, path, **kw) -> str:
@@ -220,6 +237,20 @@ def fig_separation(scenario, plan, *, tracks: Mapping[int, np.ndarray] | None = 
                   f"after T_lm = {cons.final_phase_fraction:g} T = {cons.final_phase_fraction * T:.0f} s")
     pal = itertools.cycle(_PALETTE[3:] + _PALETTE[:3])
     pair_color = {}
+    worst = _draw_pair_distances(ax, t, dss, seps, tracks, pal, pair_color)
+    if worst[1] is not None:
+        ok = worst[0] >= 0
+        ax.plot(worst[1], worst[2], marker="v", ms=10, ls="none", color="green" if ok else "red", mec="black",
+                label=f"smallest planned margin over d_ss: {int(round(1000 * worst[0])):+d} m at {worst[1]:.0f} s")
+    _separation_axes(ax, t, T, floor, checked_until_s)
+    fig.legend(loc="outside lower center", ncol=2, fontsize=8, frameon=False)
+    ax.set_title(title or _plan_title(plan, "separation over time"))
+    return fig
+
+
+def _draw_pair_distances(ax, t, dss, seps, tracks, pal, pair_color) -> tuple:
+    """Each pair's planned distance (km, solid) and, with ``tracks``, flown distance (dashed) at
+    times ``t`` (s); returns (smallest planned margin over ``dss`` in km, its time s, distance km)."""
     worst = (math.inf, None, None)
     for (a, b), dist in seps.items():
         c = pair_color.setdefault((a, b), next(pal))
@@ -234,10 +265,11 @@ def fig_separation(scenario, plan, *, tracks: Mapping[int, np.ndarray] | None = 
             c = pair_color.setdefault((a, b), next(pal))
             ax.plot(t, dist, color=c, lw=1.5, ls="--", gid=f"track {a}-{b}",
                     label=f"UAV {a} - UAV {b} flown (min {dist.min():.2f} km)")
-    if worst[1] is not None:
-        ok = worst[0] >= 0
-        ax.plot(worst[1], worst[2], marker="v", ms=10, ls="none", color="green" if ok else "red", mec="black",
-                label=f"smallest planned margin over d_ss: {int(round(1000 * worst[0])):+d} m at {worst[1]:.0f} s")
+    return worst
+
+
+def _separation_axes(ax, t, T: float, floor: float, checked_until_s: float | None) -> None:
+    """T (s), the unchecked span after ``checked_until_s`` (s), limits (``floor`` km) and labels."""
     ax.axvline(T, color="gray", ls=":", lw=1.2, label=f"T = last planned arrival, {T:.0f} s")
     if checked_until_s is not None and checked_until_s < t[-1]:
         ax.axvspan(checked_until_s, t[-1], color="0.55", alpha=0.25, lw=0,
@@ -250,9 +282,6 @@ def fig_separation(scenario, plan, *, tracks: Mapping[int, np.ndarray] | None = 
     ax.set_xlabel("time since start (s)")
     ax.set_ylabel("distance between UAVs (km, log scale)")
     ax.grid(True, alpha=0.3)
-    fig.legend(loc="outside lower center", ncol=2, fontsize=8, frameon=False)
-    ax.set_title(title or _plan_title(plan, "separation over time"))
-    return fig
 
 
 def plot_separation(scenario, plan, path, **kw) -> str:
