@@ -16,7 +16,7 @@ from mpl_toolkits.mplot3d.art3d import Line3D, Poly3DCollection
 
 from planner import NoFly, PlanResult, VehiclePlan, load_scenario
 
-from gcs import plots
+from gcs import convergence_plots, plots
 
 SCENARIO2 = Path(__file__).resolve().parents[2] / "missions" / "paper_scenario2.toml"
 CYL = NoFly(x_km=10.0, y_km=10.0, radius_km=1.5, top_km=1.8)
@@ -44,7 +44,7 @@ def _diagonal(c: float, z: float) -> np.ndarray:
 def test_convergence_legends_do_not_cover_the_axes(scenario):
     hist = {1: list(np.linspace(40, 30, 25)), 2: list(np.linspace(35, 26, 25)), 3: list(np.linspace(30, 22, 25))}
     plan = _plan(scenario, {s: _diagonal(20.0 + 4 * s, 1.0) for s in hist}, history=hist)
-    for fig in (plots.fig_convergence(plan), plots.fig_convergence_comparison({"A": plan, "B": plan})):
+    for fig in (convergence_plots.fig_convergence(plan), convergence_plots.fig_convergence_comparison({"A": plan, "B": plan})):
         fig.canvas.draw()
         ax = fig.axes[0]
         box, leg = ax.get_window_extent(), ax.get_legend().get_window_extent()

@@ -14,7 +14,7 @@ import pytest
 from planner import PlanResult, VehiclePlan, load_scenario
 from planner.cooperation import arc_lengths_km, positions_at, required_separation_km
 
-from gcs import plots, replay_plots
+from gcs import convergence_plots, plots, replay_plots
 
 ROOT = Path(__file__).resolve().parents[2]
 SCENARIO2 = ROOT / "missions" / "paper_scenario2.toml"
@@ -85,8 +85,8 @@ def test_each_picture_is_a_png_of_the_promised_size(scenario, plan, tmp_path):
         (plots.plot_terrain_3d(scenario, plan, tmp_path / "a" / "t3d.png"), (1100, 800)),
         (plots.plot_top_view(scenario, plan, tmp_path / "top.png"), (950, 800)),
         (plots.plot_altitude_profiles(scenario, plan, tmp_path / "alt.png"), (1100, int(round(100 * (2.6 * 3 + 1.2))))),
-        (plots.plot_convergence(plan, tmp_path / "conv.png"), (1200, 600)),
-        (plots.plot_convergence_comparison({"ACO": plan, "MMACO-DE": plan}, tmp_path / "cmp.png"), (1200, 600)),
+        (convergence_plots.plot_convergence(plan, tmp_path / "conv.png"), (1200, 600)),
+        (convergence_plots.plot_convergence_comparison({"ACO": plan, "MMACO-DE": plan}, tmp_path / "cmp.png"), (1200, 600)),
         (replay_plots.plot_tracks(scenario, plan, tracks, tmp_path / "tracks.png"), (1500, 750)),
         (replay_plots.plot_separation(scenario, plan, tmp_path / "sep.png", tracks=tracks), (1200, 600)),
     ]
@@ -186,7 +186,7 @@ def test_convergence_lines_are_the_history(scenario):
     import matplotlib.pyplot as plt
 
     p = hand_plan(scenario, replan=True)
-    fig = plots.fig_convergence(p, iterations_per_run=25)
+    fig = convergence_plots.fig_convergence(p, iterations_per_run=25)
     try:
         ax = fig.axes[0]
         data = [ln for ln in ax.get_lines() if ln.get_label().startswith("colony of UAV")]

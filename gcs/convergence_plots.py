@@ -1,0 +1,96 @@
+"""The planner's convergence pictures (matplotlib, headless Agg backend): the best route cost per
+colony against the iteration (:func:`fig_convergence`, figures 7 and 9 of the paper, one of the
+plan's pictures) and several plans overlaid (:func:`fig_convergence_comparison`).
+
+Same two forms as :mod:`gcs.plots`: ``fig_*`` returns the figure, ``plot_*(..., path)`` writes a
+PNG of a fixed pixel size.  Costs in km, iterations counted from 1.
+"""
+from __future__ import annotations
+
+import itertools
+from collections.abc import Mapping, Sequence
+
+import matplotlib.pyplot as plt
+import numpy as np
+
+from .plots import DPI, LEGEND_OUTSIDE, SIZE_WIDE, _PALETTE, _plan_title, _save, vehicle_colors
+
+
+def fig_convergence(plan, *, title: str | None = None, bounds_km: Mapping[int, float] | None = None,
+                    iterations_per_run: int | None = None):
+    """Best route cost (km) after each iteration, one line per colony (figures 7 and 9).
+
+    ``bounds_km`` (default: each vehicle's straight-line length |goal - start|) is drawn dotted
+    as the lower bound no route can beat.  The planner appends a separation re-plan's
+    iterations to the colony's history (its best cost restarts, judged against the others'
+    final paths); given ``iterations_per_run`` (the scenario's Nc_max) each restart is marked.
+    """
+    fig, ax = plt.subplots(figsize=SIZE_WIDE, dpi=DPI, layout="constrained")
+    colors = vehicle_colors(plan)
+    if bounds_km is None:
+        bounds_km = {v.sysid: v.straight_km for v in plan.vehicles}
+    extra = itertools.cycle(_PALETTE[len(colors):] or _PALETTE)
+    for k, h in sorted(plan.history.items()):
+        h = np.asarray(h, dtype=float)
+        c = colors.get(k) or next(extra)
+        it = np.arange(1, len(h) + 1)
+        lab = f"colony of UAV {k}" + (" (best colony)" if k == plan.best_sysid else "")
+        if len(h):
+            lab += f": {h[-1]:.2f} km"
+        ax.plot(it, h, color=c, lw=2, marker="o", ms=4, label=lab)
+        if k in bounds_km:
+            ax.axhline(bounds_km[k], color=c, ls=":", lw=1.2)
+    if bounds_km:
+        ax.plot([], [], color="gray", ls=":", label="straight-line bound (per colour)")
+    longest = max((len(h) for h in plan.history.values()), default=0)
+    if iterations_per_run and longest > iterations_per_run:
+        for j, b in enumerate(range(iterations_per_run, longest, iterations_per_run)):
+            ax.axvline(b + 0.5, color="gray", ls="--", lw=1, label="separation re-plan starts" if j == 0 else None)
+    ax.set_xlabel("iteration")
+    ax.set_ylabel("best route cost so far (km)")
+    ax.grid(True, alpha=0.3)
+    ax.xaxis.get_major_locator().set_params(integer=True)
+    ax.legend(**LEGEND_OUTSIDE)  # beside the axes: it never hides a curve
+    ax.set_title(title or _plan_title(plan, "convergence per colony"))
+    return fig
+
+
+def plot_convergence(plan, path, **kw) -> str:
+    """Write :func:`fig_convergence` as a PNG (1200 x 600 px); returns the path."""
+    return _save(fig_convergence(plan, **kw), path)
+
+
+def fig_convergence_comparison(results: Mapping[str, object] | Sequence, *, title: str | None = None):
+    """Overlay the convergence of several plans, e.g. ``{"ACO": r1, "MMACO-DE": r2}``.
+
+    A sequence of PlanResults is labelled by each result's ``algorithm``.  One line style per
+    result, one colour per (result, colony); costs in km against the iteration.
+    """
+    if not isinstance(results, Mapping):
+        results = {f"{r.algorithm or 'plan'} #{i + 1}" if [x.algorithm for x in results].count(r.algorithm) > 1
+                   else (r.algorithm or f"plan #{i + 1}"): r for i, r in enumerate(results)}
+    fig, ax = plt.subplots(figsize=SIZE_WIDE, dpi=DPI, layout="constrained")
+    styles = itertools.cycle(["-", "--", "-.", ":"])
+    markers = itertools.cycle(["o", "s", "^", "D"])
+    colours = itertools.cycle(_PALETTE)
+    for name, r in results.items():
+        ls, mk = next(styles), next(markers)
+        for k, h in sorted(r.history.items()):
+            h = np.asarray(h, dtype=float)
+            lab = f"{name}, colony of UAV {k}" + (f": {h[-1]:.2f} km" if len(h) else "")
+            ax.plot(np.arange(1, len(h) + 1), h, ls=ls, marker=mk, ms=4, lw=2, color=next(colours), label=lab)
+    bounds = sorted({round(v.straight_km, 6) for r in results.values() for v in r.vehicles})
+    for j, b in enumerate(bounds):
+        ax.axhline(b, color="gray", ls=":", lw=1.2, label="straight-line bound |goal - start|" if j == 0 else None)
+    ax.set_xlabel("iteration")
+    ax.set_ylabel("best route cost so far (km)")
+    ax.grid(True, alpha=0.3)
+    ax.xaxis.get_major_locator().set_params(integer=True)
+    ax.legend(**LEGEND_OUTSIDE)
+    ax.set_title(title or "convergence: " + " vs ".join(results))
+    return fig
+
+
+def plot_convergence_comparison(results, path, **kw) -> str:
+    """Write :func:`fig_convergence_comparison` as a PNG (1200 x 600 px); returns the path."""
+    return _save(fig_convergence_comparison(results, **kw), path)
