@@ -12,7 +12,7 @@ API (stable; exported from ``planner``)::
         next_index: index into the vehicle's current path_km (in ``plan``) of the next vertex it
         flies to (1 .. len(path_km) - 1; len(path_km) when it has arrived).
     state_on_plan(plan, sysid, t_s) -> VehicleState     # where the plan puts it at t_s
-    replan(scenario, plan, t_s, states, threats, *, rng=None, margin_km=0.1, lead_s=10.0)
+    replan(scenario, plan, t_s, states, threats, *, rng=None, margin_km=0.1, lead_s=10.0, arrival_abs_s=None)
         -> ReplanResult
     ReplanResult(plan, replanned, holds, arrival_spread_s, message, cpu_s, success,
                  start_s, arrival_abs_s, touched, min_threat_distance_km)
@@ -151,12 +151,18 @@ def state_on_plan(plan: PlanResult, sysid: int, t_s: float, start_s: float = 0.0
 
 
 def replan(scenario, plan: PlanResult, t_s: float, states: Mapping[int, VehicleState], threats: Sequence[Threat], *,
-           rng=None, margin_km: float = 0.1, lead_s: float = 10.0) -> ReplanResult:
+           rng=None, margin_km: float = 0.1, lead_s: float = 10.0,
+           arrival_abs_s: Mapping[int, float] | None = None) -> ReplanResult:
     """Re-plan the remaining flight of the vehicles whose flight a known threat touches (see the
     module docstring).  ``states[sysid]`` for every vehicle of ``plan``; ``t_s`` s after take-off;
     ``rng`` None (the scenario's seed), an int seed or a numpy Generator; ``margin_km`` the
     distance kept from every threat's wall and top; ``lead_s`` the least time the first leg keeps
-    the current heading.  Never raises for a threat it cannot avoid: that vehicle holds."""
+    the current heading.  ``arrival_abs_s[sysid]`` (s after take-off): the arrival a vehicle's
+    schedule keeper steers it to; a vehicle that keeps its mission is timed to make it (within its
+    speed limits) instead of at its planned speed, so a vehicle seconds off its schedule does not
+    carry that lag into the common arrival.  Never raises for a threat it cannot avoid: that
+    vehicle holds."""
     from .replan_core import run
 
-    return run(scenario, plan, t_s, states, threats, rng=rng, margin_km=margin_km, lead_s=lead_s)
+    return run(scenario, plan, t_s, states, threats, rng=rng, margin_km=margin_km, lead_s=lead_s,
+               arrival_abs_s=arrival_abs_s)

@@ -38,10 +38,13 @@ def clear_cache() -> None:
     _LATTICES.clear()
 
 
-def run(scenario, plan, t_s, states, threats, *, rng=None, margin_km=0.1, lead_s=10.0) -> ReplanResult:
+def run(scenario, plan, t_s, states, threats, *, rng=None, margin_km=0.1, lead_s=10.0,
+        arrival_abs_s=None) -> ReplanResult:
     cpu0 = time.process_time()
     known = [th for th in threats if th.known_s <= t_s + 1e-9 and th.until_s > t_s]
-    fl = {vp.sysid: _remaining(vp, _state(states, vp.sysid, t_s), t_s) for vp in plan.vehicles}
+    target = dict(arrival_abs_s or {})
+    fl = {vp.sysid: _remaining(vp, _state(states, vp.sysid, t_s), t_s, scenario.vehicle(vp.sysid),
+                               target.get(vp.sysid)) for vp in plan.vehicles}
     touched = {}
     for vp in plan.vehicles:
         tv, pts = fl[vp.sysid]
@@ -84,25 +87,38 @@ def _state(states, sysid, t_s) -> VehicleState:
     return states[sysid]
 
 
-def _remaining(vp: VehiclePlan, st: VehicleState, t_s: float):
+def _remaining(vp: VehiclePlan, st: VehicleState, t_s: float, vehicle=None, arrival_s=None):
     """The rest of the flight as (vertex times s, points km): the state's position at ``t_s``,
-    then path_km from next_index on at the planned speed, with what is left of a start delay
-    held at its hold vertex (the plan's own timing says how much is left)."""
+    then path_km from next_index on, with what is left of a start delay held at its hold vertex
+    (the plan's own timing says how much is left).
+
+    [choice] Given ``arrival_s`` (s after take-off: where the ground station's schedule keeper
+    steers the vehicle, eqs. 3-5), the speed (m/s) is the one that still makes it, within
+    ``vehicle``'s speed limits; else the planned speed.  Timing a vehicle at its planned speed
+    would carry its lag (a real autopilot is seconds off its schedule mid-flight) into the
+    re-plan's common arrival and its separation checks."""
     p = np.asarray(vp.path_km, float)
     if not 1 <= st.next_index <= len(p):
         raise ValueError(f"replan: UAV {vp.sysid} next_index {st.next_index} outside 1..{len(p)}")
     pts = np.concatenate([st.position_km[None], p[st.next_index:]])
     keep = np.concatenate([[True], np.linalg.norm(np.diff(pts, axis=0), axis=1) > 1e-9])
     pts = pts[keep]
-    tv = timed_path(pts, t_s, vp.speed_m_s)
+    ptv, _ = flight_of(vp)
     delay, h = float(getattr(vp, "start_delay_s", 0.0) or 0.0), int(getattr(vp, "hold_vertex", 0) or 0)
+    left, j = 0.0, 0
     if delay > 0 and st.next_index <= h + 1:
-        ptv, _ = flight_of(vp)
         left = delay if st.next_index <= h else min(delay, max(0.0, ptv[h + 1] - t_s))
         j = 0 if st.next_index == h + 1 else int(np.argmin(np.linalg.norm(pts - p[h], axis=1)))
-        if left > 0:
-            tv = np.concatenate([tv[:j + 1], [tv[j] + left], tv[j + 1:] + left])
-            pts = np.concatenate([pts[:j + 1], pts[j:]])
+    speed = float(vp.speed_m_s)
+    if vehicle is not None and arrival_s is not None and math.isfinite(arrival_s):
+        budget_s = float(arrival_s) - t_s - left
+        length_m = 1000.0 * path_length_km(pts)
+        speed = float(np.clip(length_m / budget_s, vehicle.min_speed_m_s, vehicle.max_speed_m_s)) \
+            if budget_s > 1e-6 else float(vehicle.max_speed_m_s)
+    tv = timed_path(pts, t_s, speed)
+    if left > 0:
+        tv = np.concatenate([tv[:j + 1], [tv[j] + left], tv[j + 1:] + left])
+        pts = np.concatenate([pts[:j + 1], pts[j:]])
     return tv, pts
 
 

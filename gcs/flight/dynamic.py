@@ -220,10 +220,10 @@ class ThreatResponder:
         lead = max(MIN_LEAD_S, latency)
         args = (self.scenario, self.plan, t + latency, states, known)
         try:
-            fut = self.pool.submit(self.replan, *args, lead_s=lead)
+            fut = self.pool.submit(self.replan, *args, lead_s=lead, arrival_abs_s=dict(self.arrival_abs))
         except BrokenProcessPool:  # no worker process (e.g. a script without a __main__ guard)
             self.pool = ThreadPoolExecutor(1)
-            fut = self.pool.submit(self.replan, *args, lead_s=lead)
+            fut = self.pool.submit(self.replan, *args, lead_s=lead, arrival_abs_s=dict(self.arrival_abs))
         job = {"t_s": t + latency, "wall0": time.monotonic(), "future": fut}
         ev.attempts += 1
         self._job = job

@@ -284,3 +284,22 @@ def test_compass_heading_conversion():
     assert planner.heading_from_compass_deg(0.0) == pytest.approx(math.pi / 2)  # north
     assert planner.heading_from_compass_deg(90.0) == pytest.approx(0.0)  # east
     assert planner.heading_from_compass_deg(180.0) == pytest.approx(-math.pi / 2)
+
+
+def test_a_kept_vehicle_behind_its_schedule_is_timed_to_its_target_arrival():
+    """UAV 2 keeps its mission but flies 30 s behind its schedule (its state is the plan's at
+    t - 30 s): told where its schedule keeper steers it (arrival_abs_s), the re-plan times it to
+    make that arrival within its speed limits, so the common arrival does not inherit the lag."""
+    sc = load_scenario(DYNAMIC)
+    p0 = plan(sc)
+    t = sc.threats[0].known_s
+    states = _states(p0, t)
+    lag = state_on_plan(p0, 2, t - 30.0)
+    states[2] = dataclasses.replace(lag, t_s=t)
+    target = {vp.sysid: vp.arrival_s for vp in p0.vehicles}
+    lagging = replan(sc, p0, t, states, sc.threats[:1])
+    kept = replan(sc, p0, t, states, sc.threats[:1], arrival_abs_s=target)
+    assert lagging.replanned == kept.replanned == (1,)
+    assert lagging.arrival_abs_s[2] > target[2] + 25.0  # timed at its planned speed it stays 30 s late
+    assert abs(kept.arrival_abs_s[2] - target[2]) < 1.0
+    assert kept.arrival_spread_s < 1.0 and kept.success, kept.message
