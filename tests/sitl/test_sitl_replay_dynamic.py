@@ -92,6 +92,10 @@ def test_dynamic_replay_three_planes(tmp_path):
     _replay("plane", REPO / "missions" / "paper_scenario2_dynamic.toml", tmp_path)
 
 
-@pytest.mark.timeout(2400)  # 3300 s of flight: ~330 s wall at 10x
+@pytest.mark.timeout(2400)  # 3955 s of flight: ~400 s wall at 10x
+@pytest.mark.skipif(os.environ.get("GCS_SITL_LONG") != "1",
+                    reason="a 3955 s copter flight (about 7 min at 10x) keeps CI over its time budget: "
+                           "set GCS_SITL_LONG=1 to run it (passed on 3 ArduCopter SITL on 2026-12-15); "
+                           "the planes' dynamic replay runs by default")
 def test_dynamic_replay_three_copters(tmp_path):
     _replay("copter", _copter_dynamic(tmp_path), tmp_path)
