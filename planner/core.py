@@ -17,6 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import colony as col
+from . import pheromone as ph
 from .conflicts import (Timing, closest_spread, equal_arrival_speeds, path_for, schedule, separation_conflict,
                         separation_summary, shortfall_fn, try_resolve)
 from .cooperation import arc_lengths_km
@@ -290,6 +291,7 @@ class _Ctx:
         self.starts = np.array([c.start for c in colonies])
         self.holds = tuple(1 if e.takeoff else 0 for e in ends)  # where a start delay is held
         self.goal_nodes = np.array([c.goal for c in colonies])
+        self.active = ph.ActiveEntries(tau.shape, uniform=scenario.algorithm.tau_init != "random")
 
     def de_figures(self) -> dict:
         """DE's effect: mean fraction of entries a trial matrix changes, share of trials kept, ant evaluations."""
@@ -307,7 +309,9 @@ class _Ctx:
 
     def _walk(self, ids, taus):
         ant_col = np.concatenate([np.full(self.colonies[i].ants, j) for j, i in enumerate(ids)])
-        w = col.walk(self.lat.nbr, taus, self.eta[ids], self.dgoal[ids], ant_col, self.starts[ids],
+        every = ids == list(range(len(self.colonies)))  # no copy of the heuristics when all walk
+        w = col.walk(self.lat.nbr, taus, self.eta if every else self.eta[ids], self.dgoal if every else self.dgoal[ids],
+                     ant_col, self.starts[ids],
                      self.goal_nodes[ids], self.algo.alpha, self.algo.beta, self.walk_rng)
         self.evaluations += len(ant_col)
         return w, ant_col
@@ -353,16 +357,13 @@ class _Ctx:
             whole = ids == list(range(len(self.colonies)))  # no copy of the pheromone when all walk
             w1, ac1 = self._walk(ids, self.tau if whole else self.tau[ids])
             J1, L1 = self._costs(w1, ac1, ids, others, weight)
-            if a.name == "mmaco-de":
-                trials = np.empty((len(ids),) + self.tau.shape[1:])
-                for j, i in enumerate(ids):
-                    if len(self.colonies) >= 3:
-                        mut, _ = col.de_mutation(self.tau, i, a.de_f, self.de_rng)
-                    else:
-                        mut = self.tau[i]
-                    trials[j] = col.de_crossover(self.tau[i], mut, a.de_cr, a.tau_min, a.tau_max, self.de_rng)
-                    self.de_changed.append(float(np.mean(np.abs(trials[j] - self.tau[i]) > 1e-12)))
-                w2, ac2 = self._walk(ids, trials)
+            if a.name == "mmaco-de":  # eqs. (14)-(15) on the entries where colonies can differ (planner.pheromone)
+                act = self.active.index(whole)
+                trials = [col.de_trial_values(self.tau, i, act, a.de_f, a.de_cr, a.tau_min, a.tau_max, self.de_rng,
+                                              mutate=len(self.colonies) >= 3) for i in ids]
+                self.de_changed += [ph.changed_fraction(self.tau, i, act, v) for i, v in zip(ids, trials)]
+                with ph.trial_matrices(self.tau, ids, act, trials):
+                    w2, ac2 = self._walk(ids, self.tau if whole else self.tau[ids])
                 J2, L2 = self._costs(w2, ac2, ids, others, weight)
             for j, i in enumerate(ids):
                 c = self.colonies[i]
@@ -375,12 +376,14 @@ class _Ctx:
                     self.de_trials += 1
                     if col.de_select(J1[b1], J2[b2]):  # eq. (16)
                         self.de_accepted += 1
-                        self.tau[i] = trials[j]
+                        ph.put(self.tau, i, act, trials[j])
                         sel_w, sel_b, sel_J, sel_L = w2, b2, J2[b2], L2[b2]
                 if a.name == "aco":
                     col.classical_update(self.tau[i], w1, mine, J1, a.rho, a.q)
                 else:
                     col.maxmin_update(self.tau[i], sel_w, sel_b, sel_J, a.rho, a.q, a.tau_min, a.tau_max)
+                    if np.isfinite(sel_J):
+                        self.active.deposited(sel_w.nodes[sel_b, :sel_w.steps[sel_b]], sel_w.dirs[sel_b, :sel_w.steps[sel_b]])
                 if np.isfinite(sel_J) and sel_J < c.best_cost:
                     c.best_cost, c.best_len = float(sel_J), float(sel_L)
                     c.best_route = sel_w.route(sel_b).copy()

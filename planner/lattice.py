@@ -3,7 +3,7 @@
 Nodes sit at ``x0 + i*grid_km``, ``y0 + j*grid_km``, ``k*grid_z_km`` (k >= 1) and are free when
 above terrain + clearance, below z_max and outside no-fly zones.  An edge is kept only when the
 straight segment between its nodes is free on the continuous terrain: a coarse pass samples every
-50 m, and edges that come within 20 m of the limit there are re-checked every 10 m.
+50 m, and around the samples that come within 20 m of the limit the edge is re-checked every 10 m.
 """
 from __future__ import annotations
 
@@ -100,9 +100,15 @@ def build_lattice(space: Space, grid_km: float, grid_z_km: float, max_slope: flo
     xs = np.clip(xs, space.x_km[0] + inset, space.x_km[1] - inset)
     ys = np.clip(ys, space.y_km[0] + inset, space.y_km[1] - inset)
     nx, ny, nz = len(xs), len(ys), len(zs)
+    fast = type(space).margin_km is Space.margin_km  # no subclass adds to the margin: share columns
     gx, gy, gz = np.meshgrid(xs, ys, zs, indexing="ij")
     pos_all = np.stack([gx.ravel(), gy.ravel(), gz.ravel()], axis=1)
-    free = space.margin_km(pos_all) >= NODE_MARGIN_KM
+    if fast:
+        cx, cy = np.meshgrid(xs, ys, indexing="ij")
+        parts = space.column_parts(cx[..., None], cy[..., None])
+        free = (space.margin_at(parts, zs[None, None, :]) >= NODE_MARGIN_KM).ravel()
+    else:
+        free = space.margin_km(pos_all) >= NODE_MARGIN_KM
     # compact index of free nodes
     compact = np.full(len(pos_all), -1, dtype=int)
     compact[free] = np.arange(int(free.sum()))
@@ -117,23 +123,86 @@ def build_lattice(space: Space, grid_km: float, grid_z_km: float, max_slope: flo
     # check each undirected edge once (half of the offsets), then mirror
     half = [k for k, d in enumerate(offs) if tuple(d) > (0, 0, 0)]
     opposite = {k: int(np.nonzero((offs == -offs[k]).all(axis=1))[0][0]) for k in range(len(offs))}
-    for k in half:
-        t = ijk + offs[k]
-        inb = ((t >= 0) & (t < dims)).all(axis=1)
-        src = np.nonzero(inb)[0]
-        flat = np.ravel_multi_index(tuple(t[src].T), (nx, ny, nz))
-        dst = compact[flat]
-        keep = dst >= 0
-        src, dst = src[keep], dst[keep]
-        if len(src) == 0:
-            continue
-        m = space.segments_margin(pos[src], pos[dst], step_km=0.05, refine=False)
-        ok = m >= 0.02
+    groups: dict = {}
+    for k in half:  # offsets sharing a horizontal move share the terrain under their edges
+        groups.setdefault((int(offs[k, 0]), int(offs[k, 1])), []).append(k)
+    for (dx, dy), ks in groups.items():
+        cols = _ColumnSamples(space, xs, ys, dx, dy, max(edge_km[k] for k in ks)) if fast else None
+        for k in ks:
+            t = ijk + offs[k]
+            inb = ((t >= 0) & (t < dims)).all(axis=1)
+            src = np.nonzero(inb)[0]
+            flat = np.ravel_multi_index(tuple(t[src].T), (nx, ny, nz))
+            dst = compact[flat]
+            keep = dst >= 0
+            src, dst = src[keep], dst[keep]
+            if len(src) == 0:
+                continue
+            ok = _free_edges(space, cols, pos[src], pos[dst], ijk[src])
+            s, d = src[ok], dst[ok]
+            nbr[s, k] = d
+            nbr[d, opposite[k]] = s
+    return Lattice(pos, nbr, edge_km, (nx, ny, nz), offs)
+
+
+COARSE_KM = 0.05  # the first pass over the edges samples every 50 m
+BAND_KM = 0.02  # samples of that pass within 20 m of a limit are looked at again every 10 m
+
+
+def _free_edges(space, cols, pa, pb, ij):
+    """Which edges pa[i] -> pb[i] are free: sampled every ``COARSE_KM`` (from ``cols``, the
+    column samples, when given); an edge with a sample under ``BAND_KM`` is sampled again every
+    ``SAMPLE_KM`` (with the golden-section refinement) between the coarse samples either side of
+    each run of such samples, as the rest of it is trusted like an edge whose every sample is over the band."""
+    if cols is None:
+        m = space.segments_margin(pa, pb, step_km=COARSE_KM, refine=False)
+        ok = m >= BAND_KM
         near = (~ok) & (m >= -TOL_KM)
         if near.any():
-            fine = space.segments_margin(pos[src[near]], pos[dst[near]], step_km=SAMPLE_KM) >= -TOL_KM
-            ok[np.nonzero(near)[0][fine]] = True
-        s, d = src[ok], dst[ok]
-        nbr[s, k] = d
-        nbr[d, opposite[k]] = s
-    return Lattice(pos, nbr, edge_km, (nx, ny, nz), offs)
+            ok[np.nonzero(near)[0][space.segments_margin(pa[near], pb[near], step_km=SAMPLE_KM) >= -TOL_KM]] = True
+        return ok
+    M = cols.samples(ij[:, 0], ij[:, 1], pa[:, 2], pb[:, 2])  # (E, nt)
+    m = M.min(axis=1)
+    ok = m >= BAND_KM
+    near = np.nonzero((~ok) & (m >= -TOL_KM))[0]
+    if len(near):
+        low = np.pad(M[near] < BAND_KM, ((0, 0), (1, 1)))
+        r, i = np.nonzero(low[:, 1:-1] & ~low[:, :-2])  # runs of low samples: first ...
+        _, j = np.nonzero(low[:, 1:-1] & ~low[:, 2:])  # ... and last, row by row in the same order
+        t, e = cols.t, near[r]
+        t0, t1 = t[np.maximum(i - 1, 0)], t[np.minimum(j + 1, len(t) - 1)]
+        d = pb[e] - pa[e]
+        sub = space.segments_margin(pa[e] + d * t0[:, None], pa[e] + d * t1[:, None], step_km=SAMPLE_KM)
+        low = np.full(len(pa), np.inf)
+        np.minimum.at(low, e, sub)
+        ok[near] = low[near] >= -TOL_KM
+    return ok
+
+
+class _ColumnSamples:
+    """The z-independent margin parts (``Space.column_parts``) sampled along the horizontal move
+    (dx, dy) cells from every lattice column, at most ``COARSE_KM`` apart on the longest edge
+    (``longest_km``) of the group: every edge over that move, at any level, reuses them."""
+
+    def __init__(self, space, xs, ys, dx, dy, longest_km):
+        self.space = space
+        nt = max(2, int(np.ceil(longest_km / COARSE_KM)) + 1)
+        self.t = np.linspace(0.0, 1.0, nt)
+        nx, ny = len(xs), len(ys)
+        self.i0, self.j0 = max(0, -dx), max(0, -dy)
+        i = np.arange(self.i0, nx - max(0, dx))
+        j = np.arange(self.j0, ny - max(0, dy))
+        x0, x1 = xs[i], xs[i + dx]
+        y0, y1 = ys[j], ys[j + dy]
+        X = x0[:, None, None] + (x1 - x0)[:, None, None] * self.t
+        Y = y0[None, :, None] + (y1 - y0)[None, :, None] * self.t
+        X, Y = np.broadcast_arrays(X, Y)
+        self.parts = space.column_parts(X, Y)  # arrays (ni, nj, nt)
+
+    def samples(self, i, j, za, zb):
+        """Margins (km) at the samples ``t`` of the edges from columns (i, j) at height za to height zb."""
+        ii, jj = i - self.i0, j - self.j0
+        z = za[:, None] + (zb - za)[:, None] * self.t[None, :]
+        floor, hb, outs = self.parts
+        sub = (floor[ii, jj], hb[ii, jj], [o[ii, jj] for o in outs])
+        return self.space.margin_at(sub, z)

@@ -39,14 +39,23 @@ class Space:
         and height above its top.
         """
         p = np.asarray(p, float)
-        x, y, z = p[..., 0], p[..., 1], p[..., 2]
-        m = z - (self.terrain.height_km(x, y) + self.clearance_km)
-        m = np.minimum(m, self.z_max_km - z)
-        m = np.minimum(m, np.minimum(x - self.x_km[0], self.x_km[1] - x))
-        m = np.minimum(m, np.minimum(y - self.y_km[0], self.y_km[1] - y))
-        for cx, cy, r, top in self._nf:
-            outside = np.hypot(x - cx, y - cy) - r
-            m = np.minimum(m, np.maximum(outside, z - top))
+        return self.margin_at(self.column_parts(p[..., 0], p[..., 1]), p[..., 2])
+
+    def column_parts(self, x, y):
+        """The z-independent parts of :meth:`margin_km` at (x, y) km: (terrain + clearance, margin
+        inside the x/y bounds, per no-fly cylinder the horizontal distance outside its radius).
+        Points above one another share them, so the lattice computes them once per column."""
+        floor = self.terrain.height_km(x, y) + self.clearance_km
+        hb = np.minimum(np.minimum(x - self.x_km[0], self.x_km[1] - x), np.minimum(y - self.y_km[0], self.y_km[1] - y))
+        outs = [np.hypot(x - cx, y - cy) - r for cx, cy, r, _top in self._nf]
+        return floor, hb, outs
+
+    def margin_at(self, parts, z):
+        """:meth:`margin_km` from :meth:`column_parts` (broadcast against heights ``z`` km)."""
+        floor, hb, outs = parts
+        m = np.minimum(np.minimum(z - floor, self.z_max_km - z), hb)
+        for out, top in zip(outs, self._nf[:, 3]):
+            m = np.minimum(m, np.maximum(out, z - top))
         return m
 
     def points_ok(self, p: np.ndarray) -> np.ndarray:
@@ -65,13 +74,14 @@ class Space:
         length = np.linalg.norm(b - a, axis=1)
         counts = np.maximum(2, np.ceil(length / step_km).astype(int) + 1)
         order = np.argsort(counts)
+        sc = counts[order]
         i = 0
         while i < n:
             # group segments of similar sample count so the padded block stays small
-            c = counts[order[i]]
-            j = i + 1
-            while j < n and counts[order[j]] <= max(c * 2, c + 8) and (j - i + 1) * counts[order[j]] <= chunk:
-                j += 1
+            c = sc[i]
+            j = max(i + 1, int(np.searchsorted(sc, max(c * 2, c + 8), side="right")))
+            big = np.nonzero((np.arange(i + 1, j) - i + 1) * sc[i + 1:j] > chunk)[0]
+            j = i + 1 + int(big[0]) if len(big) else j
             idx = order[i:j]
             k = counts[idx].max()
             t = np.linspace(0.0, 1.0, k)

@@ -1,0 +1,71 @@
+"""Where the colonies' pheromone can differ, so DE (eqs. 14-15) works on those entries only.
+
+[choice] With ``tau_init = "max"`` every colony starts with the same matrix; evaporation and the
+clamp of eq. (13) treat every entry of every colony alike while all colonies iterate together, and
+only deposits (eq. 12, on a best ant's route) and accepted DE trials make entries differ.  So
+outside the entries some best ant has deposited on, all colonies hold the same value and a trial
+matrix equals its target there (:func:`planner.colony.de_trial_values`).  The trial is walked by
+writing its values into the colony's matrix and restoring them afterwards: no copy of a (N, K)
+matrix per colony and iteration.  When that equality cannot be assumed (random initial
+pheromone, or a re-plan iterating only some colonies, which evaporate alone), every entry is active.
+"""
+from __future__ import annotations
+
+from contextlib import contextmanager
+
+import numpy as np
+
+
+class ActiveEntries:
+    """Flat indices (node * K + direction) into one colony's (N, K) pheromone matrix that some
+    best ant has deposited on, or None (every entry) once colonies may differ anywhere."""
+
+    def __init__(self, shape, uniform: bool):
+        self.K = int(shape[2])
+        self.mask = np.zeros(int(shape[1]) * self.K, dtype=bool)
+        self.dense = not uniform
+        self._idx = None
+
+    def index(self, all_colonies: bool):
+        """The active entries for an iteration (``all_colonies``: every colony iterates)."""
+        if not all_colonies:
+            self.dense = True  # only some colonies evaporate from here on
+        if self.dense:
+            return None
+        if self._idx is None:
+            self._idx = np.flatnonzero(self.mask)
+        return self._idx
+
+    def deposited(self, nodes: np.ndarray, dirs: np.ndarray) -> None:
+        """Record the edges (nodes[i] along direction dirs[i]) a deposit touched."""
+        self.mask[np.asarray(nodes) * self.K + np.asarray(dirs)] = True
+        self._idx = None
+
+
+def put(tau: np.ndarray, i: int, active, values: np.ndarray) -> None:
+    """Write ``values`` at the entries ``active`` (None: all) of colony i's matrix, in place."""
+    flat = tau.reshape(len(tau), -1)
+    flat[i, slice(None) if active is None else active] = values
+
+
+def changed_fraction(tau: np.ndarray, i: int, active, values: np.ndarray) -> float:
+    """Share of colony i's entries that ``values`` (at ``active``) would change (the DE figure)."""
+    flat = tau.reshape(len(tau), -1)
+    old = flat[i, slice(None) if active is None else active]
+    return float(np.count_nonzero(np.abs(values - old) > 1e-12)) / flat.shape[1]
+
+
+@contextmanager
+def trial_matrices(tau: np.ndarray, ids, active, values):
+    """Colonies ``ids`` hold their trial values (``values[j]`` at ``active``) inside the block,
+    their own pheromone again after it."""
+    flat = tau.reshape(len(tau), -1)
+    sel = slice(None) if active is None else active
+    saved = [flat[i, sel].copy() for i in ids]
+    try:
+        for i, v in zip(ids, values):
+            flat[i, sel] = v
+        yield tau
+    finally:
+        for i, v in zip(ids, saved):
+            flat[i, sel] = v
