@@ -1,4 +1,4 @@
-"""MAVLink commands of a flight (COMMAND_LONG with its retry state), the start sequence by
+"""MAVLink commands of a flight (:mod:`gcs.flight.command_op` ops), the start sequence by
 autopilot and vehicle type, and the small helpers on missions and homes that
 :mod:`gcs.flight.vehicle_run` uses."""
 from __future__ import annotations
@@ -6,7 +6,8 @@ from __future__ import annotations
 import math
 
 from ..mission.items import Mission
-from ..link.connection import mavlink2, mavutil
+from ..link.connection import mavutil
+from .command_op import CommandOp, ModeOp, result_name
 
 MAV = mavutil.mavlink
 COPTER_TYPES = {MAV.MAV_TYPE_QUADROTOR, MAV.MAV_TYPE_HEXAROTOR, MAV.MAV_TYPE_OCTOROTOR,
@@ -41,25 +42,11 @@ def home_distance_m(a, b) -> tuple[float, float]:
     return math.hypot(dn, de), abs(b[2] - a[2])
 
 
-class _Cmd:
-    """One COMMAND_LONG waiting for its ACK; ``optional``: a refusal is no failure."""
-
-    def __init__(self, sysid, command, params, what, optional=False):
-        self.sysid, self.command, self.params, self.what = sysid, command, list(params), what
-        self.optional = optional
-        self.attempts = 0
-        self.next_s = 0.0
-
-    def message(self):
-        p = self.params + [0.0] * (7 - len(self.params))
-        return mavlink2.MAVLink_command_long_message(self.sysid, 1, self.command,
-                                                     min(self.attempts, 255), *p)
+_Cmd = CommandOp  # one COMMAND_LONG waiting for its ACK (gcs.flight.command_op)
 
 
-def _mode_cmd(sysid, hb, name) -> _Cmd:
-    mode = mavutil.mode_mapping_byname(hb.type)[name]
-    return _Cmd(sysid, MAV.MAV_CMD_DO_SET_MODE, [MAV.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, mode],
-                f"mode {name}")
+def _mode_cmd(sysid, hb, name, confirm=True) -> ModeOp:
+    return ModeOp(sysid, hb.type, name, confirm=confirm)
 
 
 def start_sequence(sysid: int, heartbeat) -> tuple[list[_Cmd], list[_Cmd]]:
@@ -75,12 +62,11 @@ def start_sequence(sysid: int, heartbeat) -> tuple[list[_Cmd], list[_Cmd]]:
     if heartbeat.autopilot == MAV.MAV_AUTOPILOT_ARDUPILOTMEGA:
         kind = vehicle_kind(heartbeat)
         if kind == "copter":
-            return [_mode_cmd(sysid, heartbeat, "GUIDED")], [arm, _mode_cmd(sysid, heartbeat, "AUTO"), go]
+            # the start's AUTO on its ACK alone: a HEARTBEAT wait there eats into DISARM_DELAY
+            return [_mode_cmd(sysid, heartbeat, "GUIDED")], [arm, _mode_cmd(sysid, heartbeat, "AUTO", False), go]
         if kind == "plane":
             return [_mode_cmd(sysid, heartbeat, "AUTO")], [arm]
     return [], [arm, go]
 
 
-def _result_name(result: int) -> str:
-    e = MAV.enums["MAV_RESULT"].get(result)
-    return e.name.removeprefix("MAV_RESULT_") if e is not None else str(result)
+_result_name = result_name

@@ -24,6 +24,7 @@ from .vehicle_run import ControlError, home_distance_m, vehicle_kind
 
 MAV = mavutil.mavlink
 ARMED = MAV.MAV_MODE_FLAG_SAFETY_ARMED
+AUTOPILOT = MAV.MAV_COMP_ID_AUTOPILOT1
 RTL_SPEED_M_S = 5.0    # the slowest return speed allowed for (ArduCopter's default is 10 m/s)
 LAND_SPEED_M_S = 0.5   # and descent (its LAND_SPEED below 10 m; 1.5 m/s above)
 SLACK_S = 120.0        # vehicle seconds on top (RTL_LOIT_TIME, the touch-down, the disarm delay)
@@ -32,7 +33,7 @@ SLACK_S = 120.0        # vehicle seconds on top (RTL_LOIT_TIME, the touch-down, 
 def _state(msg, st: dict) -> None:
     """Keep the last HEARTBEAT (autopilot) and GLOBAL_POSITION_INT of one vehicle in ``st``."""
     t = msg.get_type()
-    if t == "HEARTBEAT" and msg.get_srcComponent() == 1 and msg.type != MAV.MAV_TYPE_GCS:
+    if t == "HEARTBEAT" and msg.get_srcComponent() == AUTOPILOT and msg.type != MAV.MAV_TYPE_GCS:
         st["hb"] = msg
     elif t == "GLOBAL_POSITION_INT":
         st["pos"] = msg
@@ -93,9 +94,9 @@ def land_airborne(connection, sysids, *, speedup: float = 1.0, signing_key=None,
         armed = [s for s in sysids if "hb" in state[s] and state[s]["hb"].base_mode & ARMED]
         for s in armed:  # where it is: position (2 Hz) and home
             links[s].send(mavlink2.MAVLink_command_long_message(
-                s, 1, MAV.MAV_CMD_SET_MESSAGE_INTERVAL, 0, MAV.MAVLINK_MSG_ID_GLOBAL_POSITION_INT, 5e5, 0, 0, 0, 0, 0))
+                s, AUTOPILOT, MAV.MAV_CMD_SET_MESSAGE_INTERVAL, 0, MAV.MAVLINK_MSG_ID_GLOBAL_POSITION_INT, 5e5, 0, 0, 0, 0, 0))
             links[s].send(mavlink2.MAVLink_command_long_message(
-                s, 1, MAV.MAV_CMD_REQUEST_MESSAGE, 0, MAV.MAVLINK_MSG_ID_HOME_POSITION, 0, 0, 0, 0, 0, 0))
+                s, AUTOPILOT, MAV.MAV_CMD_REQUEST_MESSAGE, 0, MAV.MAVLINK_MSG_ID_HOME_POSITION, 0, 0, 0, 0, 0, 0))
         if armed:
             _listen(links, state, 3.0, until=lambda: all("pos" in state[s] and "home" in state[s] for s in armed))
         for s in armed:
@@ -122,7 +123,7 @@ def _land(links, state, armed: list[int], speedup: float) -> list[str]:
         where[s], t0[s], bound[s] = _where(st), _vehicle_s(st), _bound_s(st)
         mode = (mavutil.mode_mapping_byname(st["hb"].type) or {}).get("RTL")
         links[s].send(mavlink2.MAVLink_command_long_message(
-            s, 1, MAV.MAV_CMD_DO_SET_MODE, 0, MAV.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, mode, 0, 0, 0, 0, 0))
+            s, AUTOPILOT, MAV.MAV_CMD_DO_SET_MODE, 0, MAV.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, mode, 0, 0, 0, 0, 0))
 
     def down(s):  # disarmed, or out of its own time
         now = _vehicle_s(state[s])

@@ -32,7 +32,10 @@ import numpy as np
 
 from planner.cooperation import required_separation_km
 
+from ..link.connection import mavutil
 from ..mission.items import Mission
+
+MAV = mavutil.mavlink
 
 
 @dataclass(frozen=True)
@@ -316,7 +319,7 @@ def _deviation_km(tr: np.ndarray, segments) -> np.ndarray:
 def _goal_radius_km(mission: Mission | None) -> float:
     if mission is None:
         return 0.05
-    wps = [it for it in mission.items if it.command == 16 and it.seq > 0]
+    wps = [it for it in mission.items if it.command == MAV.MAV_CMD_NAV_WAYPOINT and it.seq > 0]
     r = wps[-1].param2 if wps else 0.0
     return max(r, 10.0) / 1000.0
 
@@ -324,6 +327,6 @@ def _goal_radius_km(mission: Mission | None) -> float:
 def _max_acceptance_m(mission: Mission | None) -> float:
     if mission is None:
         return 0.0
-    return max([it.param2 for it in mission.items if it.command == 16 and it.seq > 0] + [0.0])
+    return max([it.param2 for it in mission.items if it.command == MAV.MAV_CMD_NAV_WAYPOINT and it.seq > 0] + [0.0])
 
 

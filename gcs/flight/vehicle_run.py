@@ -12,12 +12,11 @@ from dataclasses import dataclass, field
 from ..mission.items import Mission
 from ..link.connection import mavlink2, mavutil
 from .route import RouteMixin
+from .command_op import drive, feed
 from .commands import (_Cmd, goal_seq, home_distance_m, start_sequence, takeoff_seq,  # noqa: F401
-                       vehicle_kind, _result_name)
+                       vehicle_kind)
 
 MAV = mavutil.mavlink
-CMD_RETRY_S = 0.5  # wall seconds between repeats of an unanswered command
-CMD_ATTEMPTS = 6
 START_ATTEMPTS = 3
 HOME_REQUEST_S = 1.0  # wall seconds between HOME_POSITION requests until one comes
 TELEMETRY_LOSS_S = 10.0  # wall seconds without GLOBAL_POSITION_INT that end a vehicle's run
@@ -103,7 +102,7 @@ class VehicleRun(RouteMixin):
         self.sysid, self.st, self.hint, self.url = sysid, st, hint, url
         self.schedule = schedule  # a gcs.flight.schedule.ScheduleKeeper, or None: the mission's speed as is
         self.speed_type = next((int(it.param1) for it in mission.items
-                                if it.command == MAV.MAV_CMD_DO_CHANGE_SPEED), 1)
+                                if it.command == MAV.MAV_CMD_DO_CHANGE_SPEED), MAV.SPEED_TYPE_GROUNDSPEED)
         self.home = home  # (lat, lon, alt m AMSL, heading) the vehicle must have, or None
         self.log = FlightLog(sysid, goal_seq(mission), takeoff_seq(mission),
                              hold_seq=next((it.seq for it in mission.items
@@ -142,14 +141,14 @@ class VehicleRun(RouteMixin):
     def on_message(self, msg, now: float, progress=None) -> None:
         t = msg.get_type()
         log = self.log
+        if t in ("COMMAND_ACK", "HEARTBEAT"):
+            feed(self.queue, msg, now, self._ended)  # an ACK, or a HEARTBEAT showing a mode
         if t == "HEARTBEAT":
             if msg.type == MAV.MAV_TYPE_GCS or msg.autopilot == MAV.MAV_AUTOPILOT_INVALID:
                 return
             self.hb = msg
             if self.phase == "flying":
                 self._check_still_started(msg, now)
-        elif t == "COMMAND_ACK":
-            self._on_ack(msg, now)
         elif t == "STATUSTEXT":
             text = msg.text.rstrip("\x00")
             if text.startswith(("PreArm:", "Arm:")):
@@ -182,20 +181,17 @@ class VehicleRun(RouteMixin):
         if t in STREAMS or t == "GLOBAL_POSITION_INT":
             self.last[t] = msg
 
-    def _on_ack(self, msg, now: float) -> None:
-        if not self.queue or msg.command != self.queue[0].command or self.queue[0].attempts == 0:
-            return
-        c = self.queue[0]
-        if msg.result == MAV.MAV_RESULT_IN_PROGRESS:
-            c.next_s = now + 5 * CMD_RETRY_S
-            return
-        if msg.result != MAV.MAV_RESULT_ACCEPTED and not c.optional:
-            why = f": {self.arm_text}" if c.what == "arm" and self.arm_text else ""
-            self.fail(f"{c.what} refused ({_result_name(msg.result)}){why}")
-        if msg.result == MAV.MAV_RESULT_ACCEPTED and c.command == MAV.MAV_CMD_SET_MESSAGE_INTERVAL:
-            name = MAV.mavlink_map[int(c.params[0])].msgname
-            self.expect.add(name)
-        self.queue.pop(0)
+    def _ended(self, c: _Cmd, now: float) -> None:
+        """One command of the queue ended (gcs.flight.command_op): a refusal or silence fails
+        the run, unless the command is optional (silence too, once flying)."""
+        if not c.ok:
+            if c.unanswered and not (c.optional and self.phase == "flying"):
+                self.fail(f"{c.message}", unreachable=True)
+            if not c.unanswered and not c.optional:
+                why = f": {self.arm_text}" if c.what == "arm" and self.arm_text else ""
+                self.fail(f"{c.message}{why}")
+        if c.ok and c.command == MAV.MAV_CMD_SET_MESSAGE_INTERVAL:
+            self.expect.add(MAV.mavlink_map[int(c.params[0])].msgname)
         if not self.queue and self.phase == "starting":
             self.log.start_s = self.log.last_time_s
             self.log.started_wall = self.start_ack_wall = now
@@ -230,20 +226,10 @@ class VehicleRun(RouteMixin):
         if self.done:
             return []
         getattr(self, f"_phase_{self.phase}")(now)
-        out = []
-        if self.queue and now >= self.queue[0].next_s:
-            c = self.queue[0]
-            if c.attempts >= CMD_ATTEMPTS and c.optional and self.phase == "flying":
-                self.queue.pop(0)  # an unanswered speed correction: the next one will follow
-                return out
-            if c.attempts >= CMD_ATTEMPTS:
-                self.fail(f"no COMMAND_ACK to {c.what} after {CMD_ATTEMPTS} attempts", unreachable=True)
-            out.append(c.message())
-            c.attempts += 1
-            c.next_s = now + CMD_RETRY_S
+        out = drive(self.queue, now, self._ended)
         if self.phase == "ready" and now >= self.next_home_req and "HOME_POSITION" not in self.last:
             out.append(mavlink2.MAVLink_command_long_message(
-                self.sysid, 1, MAV.MAV_CMD_REQUEST_MESSAGE, 0, MAV.MAVLINK_MSG_ID_HOME_POSITION, 0, 0, 0, 0, 0, 0))
+                self.sysid, MAV.MAV_COMP_ID_AUTOPILOT1, MAV.MAV_CMD_REQUEST_MESSAGE, 0, MAV.MAVLINK_MSG_ID_HOME_POSITION, 0, 0, 0, 0, 0, 0))
             self.next_home_req = now + HOME_REQUEST_S
         return out
 

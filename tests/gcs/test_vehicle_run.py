@@ -22,9 +22,9 @@ def _mission():
                        it(3, mav.MAV_CMD_NAV_WAYPOINT, x=LAT + 20000)))
 
 
-def _hb(mav_type, armed=False):
+def _hb(mav_type, armed=False, mode=0):
     base = mav.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED | (mav.MAV_MODE_FLAG_SAFETY_ARMED if armed else 0)
-    return mav.MAVLink_heartbeat_message(mav_type, mav.MAV_AUTOPILOT_ARDUPILOTMEGA, base, 0, 3, 3)
+    return mav.MAVLink_heartbeat_message(mav_type, mav.MAV_AUTOPILOT_ARDUPILOTMEGA, base, mode, 3, 3)
 
 
 class Sim:
@@ -62,6 +62,8 @@ class Sim:
             self.commands.append((m.command, int(m.param2)))
             res = self.refuse.get(m.command, mav.MAV_RESULT_ACCEPTED)
             self.run.on_message(mav.MAVLink_command_ack_message(m.command, res, 0, 0, 255, 190), self.t)
+            if m.command == mav.MAV_CMD_DO_SET_MODE and res == mav.MAV_RESULT_ACCEPTED:  # as SITL's next
+                self.run.on_message(_hb(self.type, mode=int(m.param2)), self.t)  # HEARTBEAT shows it
 
     def start(self, **telemetry):
         self.run.on_message(_hb(self.type), self.t)
