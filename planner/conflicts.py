@@ -9,6 +9,7 @@ import numpy as np
 
 from dataclasses import dataclass
 
+from .bow import bow_repair
 from .cooperation import arc_lengths_km, pair_separation, positions_at
 from .postprocess import (altitude_offset, assemble, check_path, limit_turns, path_length_km, push_apart, relax,
                           smooth_route, split_long, vehicle_space)
@@ -118,8 +119,14 @@ def _at_fractions(path, f):
 def try_resolve(space, scenario, ends, paths, conflict, tm=None) -> bool:
     """Resolve a conflict without a new search: climb/descend or push one of the two UAVs (the
     later first) until it is clear of everyone (eq. 1 is a 3D distance), judged on the schedule
-    ``tm`` (a :class:`Timing`; None: equal-arrival speeds from t = 0).  True if a path changed."""
+    ``tm`` (a :class:`Timing`; None: equal-arrival speeds from t = 0).  First the cheapest bow
+    of both (:func:`planner.bow.bow_repair`).  True if a path changed."""
     a, b = conflict[0], conflict[1]
+    if tm is not None:
+        new = bow_repair(space, scenario, ends, paths, tm, conflict, lambda ps, holds: schedule(scenario, ps, holds))
+        if new is not None:
+            paths[:] = new
+            return True
     for k in (max(a, b), min(a, b)):
         idx = [j for j in range(len(paths)) if j != k]
         timing = None if tm is None else (tm.T, [(tm.speeds[j], tm.delays[j], tm.holds[j]) for j in idx],
