@@ -41,16 +41,18 @@ def heuristic(pos: np.ndarray, goal: np.ndarray, floor_km: float = 1e-3) -> np.n
     return 1.0 / np.maximum(d, floor_km)
 
 
-def cost_to_go(nbr: np.ndarray, edge_km: np.ndarray, goal: int) -> np.ndarray:
+def cost_to_go(nbr: np.ndarray, edge_km: np.ndarray, goal) -> np.ndarray:
     """Shortest lattice distance (km) from every node to ``goal`` (inf where none), by Dijkstra
-    (scipy.sparse.csgraph) on the reversed edges: the **[choice]** cost-to-go heuristic."""
+    (scipy.sparse.csgraph) on the reversed edges: the **[choice]** cost-to-go heuristic.  ``goal``
+    an int: (N,); a sequence of goals: (G, N), one graph built for all."""
     from scipy.sparse import csr_matrix
     from scipy.sparse.csgraph import dijkstra
 
     N, K = nbr.shape
     a, k = np.nonzero(nbr >= 0)
     g = csr_matrix((edge_km[k], (nbr[a, k], a)), shape=(N, N))  # reversed: b -> a for edge a -> b
-    return dijkstra(g, directed=True, indices=int(goal))
+    many = np.ndim(goal) > 0
+    return dijkstra(g, directed=True, indices=np.asarray(goal, int) if many else int(goal))
 
 
 def edge_heuristic(nbr: np.ndarray, edge_km: np.ndarray, h: np.ndarray, grid_km: float) -> np.ndarray:
@@ -80,7 +82,7 @@ def walk(nbr, tau, eta, dgoal, colony_of_ant, start, goal, alpha, beta, rng, max
     col = np.asarray(colony_of_ant)
     if max_steps is None:
         max_steps = 2 * N + 2
-    nb = np.where(nbr < 0, N, nbr)  # index N: a sentinel that is always "visited"
+    nb = nbr  # no edge is -1: the last column of the padded arrays below, a sentinel always "visited"
     per_edge = eta.ndim == 3
     if not per_edge:
         eta = np.concatenate([eta, np.zeros((eta.shape[0], 1))], axis=1)
@@ -98,47 +100,63 @@ def walk(nbr, tau, eta, dgoal, colony_of_ant, start, goal, alpha, beta, rng, max
     depth = np.zeros(A, dtype=int)
     done = cur == tgt
     failed = np.zeros(A, dtype=bool)
+    live = ~(done | failed)
     for _ in range(max_steps):
-        act = np.nonzero(~(done | failed))[0]
+        act = np.flatnonzero(live)
         if len(act) == 0:
             break
         c = cur[act]
         ca = col[act]
         cand = nb[c]  # (a, K)
         allowed = ~visited[act[:, None], cand]
-        closer = dg[ca[:, None], cand] < dg[ca, c][:, None]
-        prog = allowed & closer
+        prog = allowed & (dg[ca[:, None], cand] < dg[ca, c][:, None])
         use = np.where(prog.any(axis=1)[:, None], prog, allowed)
-        eta_row = eta[ca, c] if per_edge else eta[ca[:, None], cand]
-        p = transition_probabilities(tau[ca, c], eta_row, use, alpha, beta)  # eq. (6)
-        cs = np.cumsum(p, axis=1)
-        dead = cs[:, -1] <= 0
-        u = (1.0 - rng.random(len(act))) * cs[:, -1]  # in (0, 1]
+        # eq. (6) unnormalised: the draw below scales by the row total instead
+        w = _pow(tau[ca, c], alpha) * _pow(eta[ca, c] if per_edge else eta[ca[:, None], cand], beta)
+        w[~use] = 0.0
+        cs = np.cumsum(w, axis=1)
+        tot = cs[:, -1]
+        u = (1.0 - rng.random(len(act))) * tot  # in (0, tot]
         k = np.argmax(cs >= u[:, None], axis=1)
-        # moves
-        mv = act[~dead]
+        dead = tot <= 0
+        if dead.any():
+            mv, km, nxt = act[~dead], k[~dead], cand[~dead, k[~dead]]
+        else:
+            mv, km, nxt = act, k, cand[np.arange(len(act)), k]
         if len(mv):
-            km = k[~dead]
-            nxt = cand[~dead, km]
             if depth[mv].max() + 2 >= nodes.shape[1]:
                 nodes = np.concatenate([nodes, np.full_like(nodes, -1)], axis=1)
                 dirs = np.concatenate([dirs, np.full_like(dirs, -1)], axis=1)
-            depth[mv] += 1
-            nodes[mv, depth[mv]] = nxt
-            dirs[mv, depth[mv] - 1] = km
+            d = depth[mv] + 1
+            depth[mv] = d
+            nodes[mv, d] = nxt
+            dirs[mv, d - 1] = km
             visited[mv, nxt] = True
             cur[mv] = nxt
-            done[mv] = nxt == tgt[mv]
-        # dead ends: step back
-        bk = act[dead]
-        if len(bk):
+            arrived = mv[nxt == tgt[mv]]
+            done[arrived] = True
+            live[arrived] = False
+        if dead.any():  # dead ends: step back
+            bk = act[dead]
             depth[bk] -= 1
             gone = depth[bk] < 0
             failed[bk[gone]] = True
-            live = bk[~gone]
-            cur[live] = nodes[live, depth[live]]
+            live[bk[gone]] = False
+            back = bk[~gone]
+            cur[back] = nodes[back, depth[back]]
     used = int(np.nonzero((nodes >= 0).any(axis=0))[0][-1]) + 1  # columns ever written
     return Walks(nodes[:, :used].copy(), dirs[:, :used].copy(), depth.copy(), done & ~failed)
+
+
+def _pow(x, e):
+    """x ** e, by products for the small integer exponents of the paper's alpha, beta."""
+    if e == 1:
+        return x
+    if e == 2:
+        return x * x
+    if e == 3:
+        return x * x * x
+    return np.power(x, e)
 
 
 def route_lengths(walks: Walks, edge_km: np.ndarray) -> np.ndarray:

@@ -407,11 +407,10 @@ def _heuristics(lat: Lattice, colonies, algo):
         eta = np.stack([col.heuristic(lat.pos, lat.pos[g]) for g in goals])
         dgoal = np.stack([np.linalg.norm(lat.pos - lat.pos[g], axis=1) for g in goals])
         return eta, dgoal
+    distinct = sorted(set(goals))
     cache = {}
-    for g in goals:
-        if g not in cache:
-            h = col.cost_to_go(lat.nbr, lat.edge_km, g)
-            cache[g] = (col.edge_heuristic(lat.nbr, lat.edge_km, h, algo.grid_km), h)
+    for g, h in zip(distinct, col.cost_to_go(lat.nbr, lat.edge_km, distinct)):  # one graph for every goal
+        cache[g] = (col.edge_heuristic(lat.nbr, lat.edge_km, h, algo.grid_km), h)
     return np.stack([cache[g][0] for g in goals]), np.stack([cache[g][1] for g in goals])
 
 

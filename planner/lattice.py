@@ -161,12 +161,15 @@ def _free_edges(space, cols, pa, pb, ij):
         if near.any():
             ok[np.nonzero(near)[0][space.segments_margin(pa[near], pb[near], step_km=SAMPLE_KM) >= -TOL_KM]] = True
         return ok
-    M = cols.samples(ij[:, 0], ij[:, 1], pa[:, 2], pb[:, 2])  # (E, nt)
+    ok = cols.lower_bound(ij[:, 0], ij[:, 1], pa[:, 2], pb[:, 2]) >= BAND_KM  # every sample over the band
+    rest = np.nonzero(~ok)[0]
+    M = cols.samples(ij[rest, 0], ij[rest, 1], pa[rest, 2], pb[rest, 2])  # (E', nt)
     m = M.min(axis=1)
-    ok = m >= BAND_KM
-    near = np.nonzero((~ok) & (m >= -TOL_KM))[0]
+    ok[rest] = m >= BAND_KM
+    near = rest[(m < BAND_KM) & (m >= -TOL_KM)]
+    M = M[(m < BAND_KM) & (m >= -TOL_KM)]
     if len(near):
-        low = np.pad(M[near] < BAND_KM, ((0, 0), (1, 1)))
+        low = np.pad(M < BAND_KM, ((0, 0), (1, 1)))
         r, i = np.nonzero(low[:, 1:-1] & ~low[:, :-2])  # runs of low samples: first ...
         _, j = np.nonzero(low[:, 1:-1] & ~low[:, 2:])  # ... and last, row by row in the same order
         t, e = cols.t, near[r]
@@ -198,6 +201,19 @@ class _ColumnSamples:
         Y = y0[None, :, None] + (y1 - y0)[None, :, None] * self.t
         X, Y = np.broadcast_arrays(X, Y)
         self.parts = space.column_parts(X, Y)  # arrays (ni, nj, nt)
+        floor, hb, outs = self.parts
+        self.worst = (floor.max(axis=2), hb.min(axis=2), [o.min(axis=2) for o in outs])  # over each move
+
+    def lower_bound(self, i, j, za, zb):
+        """A lower bound (km) of every sample's margin on the edges from columns (i, j) at height
+        za to height zb: the highest floor under the edge against its lowest end, and so on."""
+        ii, jj = i - self.i0, j - self.j0
+        fmax, hbmin, omins = self.worst
+        lo, hi = np.minimum(za, zb), np.maximum(za, zb)
+        m = np.minimum(np.minimum(lo - fmax[ii, jj], self.space.z_max_km - hi), hbmin[ii, jj])
+        for om, top in zip(omins, self.space._nf[:, 3]):
+            m = np.minimum(m, np.maximum(om[ii, jj], lo - top))
+        return m
 
     def samples(self, i, j, za, zb):
         """Margins (km) at the samples ``t`` of the edges from columns (i, j) at height za to height zb."""

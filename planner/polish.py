@@ -61,7 +61,9 @@ def _push_out(space, q, rounds: int = 3):
         if not bad.any():
             break
         qb = q[bad]
-        g = np.stack([(base.margin_km(qb + d) - base.margin_km(qb - d)) / (2 * e) for d in np.eye(3) * e], axis=1)
+        d = np.eye(3) * e
+        mm = base.margin_km(np.concatenate([qb[None] + d[:, None], qb[None] - d[:, None]]))  # (6, n) in one call
+        g = ((mm[:3] - mm[3:]) / (2 * e)).T
         n2 = np.maximum((g * g).sum(axis=1), 1e-9)
         q[bad] = qb + ((2 * PAD_KM - m[bad]) / n2)[:, None] * g
     return q
@@ -71,34 +73,48 @@ def _band(space, p, sweeps):
     p = p.copy()
     n = len(p)
     last = np.inf
+    moved = np.ones(n, dtype=bool)  # vertices moved since their neighbours' last try
     for _ in range(sweeps):
         for parity in (1, 2):
             i = np.arange(parity, n - 1, 2)
+            # a vertex whose neighbours and itself stayed put would fail its move again: skip it
+            i = i[moved[i - 1] | moved[i] | moved[i + 1]]
+            moved[i] = False
             if not len(i):
                 continue
-            a, b = p[i - 1], p[i + 1]
-            old = np.linalg.norm(a - p[i], axis=1) + np.linalg.norm(p[i] - b, axis=1)
-            target = 0.5 * (a + b)
-            best = p[i].copy()
-            frac = np.ones(len(i))
-            for _ in range(5):
-                live = frac > 0
-                if not live.any():
-                    break
-                q = _push_out(space, p[i][live] + (target[live] - p[i][live]) * frac[live, None])
-                al, bl = a[live], b[live]
-                ok = _free(space, al, q) & _free(space, q, bl)
-                ok &= np.linalg.norm(al - q, axis=1) + np.linalg.norm(q - bl, axis=1) < old[live] - 1e-9
-                idx = np.nonzero(live)[0]
-                best[idx[ok]] = q[ok]
-                frac[idx[ok]] = 0.0
-                frac[idx[~ok]] *= 0.5
-            p[i] = best
+            ok, q = _move(space, p, i)
+            p[i[ok]] = q[ok]
+            moved[i[ok]] = True
         L = float(np.linalg.norm(np.diff(p, axis=0), axis=1).sum())
-        if last - L < STOP_KM:
+        if last - L < STOP_KM or not moved.any():
             break
         last = L
     return p
+
+
+def _move(space, p, i):
+    """Moves of vertices i toward their neighbours' midpoint, halved up to
+    four times until both legs are free and shorter: (found, new positions)."""
+    a, b = p[i - 1], p[i + 1]
+    old = np.linalg.norm(a - p[i], axis=1) + np.linalg.norm(p[i] - b, axis=1)
+    step = 0.5 * (a + b) - p[i]
+    best = p[i].copy()
+    frac = np.ones(len(i))
+    found = np.zeros(len(i), dtype=bool)
+    for _ in range(5):
+        live = np.nonzero(~found)[0]
+        if not len(live):
+            break
+        q = _push_out(space, p[i[live]] + step[live] * frac[live, None])
+        al, bl = a[live], b[live]
+        ok = np.linalg.norm(al - q, axis=1) + np.linalg.norm(q - bl, axis=1) < old[live] - 1e-9
+        s = np.nonzero(ok)[0]  # only shorter legs are worth the free-space check
+        free = _free(space, np.concatenate([al[s], q[s]]), np.concatenate([q[s], bl[s]]))
+        ok[s] = free[: len(s)] & free[len(s):]
+        best[live[ok]] = q[ok]
+        found[live[ok]] = True
+        frac[live[~ok]] *= 0.5
+    return found, best
 
 
 def drop_seen(space, p):

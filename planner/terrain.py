@@ -16,6 +16,9 @@ import numpy as np
 from scipy.interpolate import RegularGridInterpolator
 
 
+FAR = 50.0  # a peak's exponent beyond which its contribution is dropped (exp(-50) = 2e-22)
+
+
 @dataclass(frozen=True)
 class Peak:
     """One Gaussian peak: centre (km), height above datum (km), spreads (km)."""
@@ -35,13 +38,32 @@ class PeaksTerrain:
     kind: str = field(default="peaks", init=False)
 
     def height_km(self, x, y):
-        """Terrain height in km above the datum at local (x, y) km; arrays broadcast."""
+        """Terrain height in km above the datum at local (x, y) km; arrays broadcast.
+
+        Peaks whose exponent exceeds ``FAR`` over the bounding box of the points (a contribution
+        under exp(-FAR) = 2e-22 of their height) are left out: a query around a path leg meets a
+        few of many peaks."""
         x = np.asarray(x, dtype=float)
         y = np.asarray(y, dtype=float)
         z = np.zeros(np.broadcast(x, y).shape)
-        for p in self.peaks:
-            z = z + p.height_km * np.exp(-(((x - p.x_km) / p.sx_km) ** 2) - (((y - p.y_km) / p.sy_km) ** 2))
+        if z.size == 0:
+            return z
+        P = self._table()
+        if len(P) and z.size > 1:
+            dx = np.maximum(0.0, np.maximum(x.min() - P[:, 0], P[:, 0] - x.max())) / P[:, 3]
+            dy = np.maximum(0.0, np.maximum(y.min() - P[:, 1], P[:, 1] - y.max())) / P[:, 4]
+            P = P[dx * dx + dy * dy <= FAR]
+        for px, py, h, sx, sy in P:
+            z = z + h * np.exp(-(((x - px) / sx) ** 2) - (((y - py) / sy) ** 2))
         return z
+
+    def _table(self):
+        """The peaks as an array (n, 5): x, y, height, sx, sy (km), built once."""
+        t = self.__dict__.get("_peak_table")
+        if t is None:
+            t = np.array([[p.x_km, p.y_km, p.height_km, p.sx_km, p.sy_km] for p in self.peaks], float).reshape(-1, 5)
+            object.__setattr__(self, "_peak_table", t)
+        return t
 
     def max_height_km(self) -> float:
         """An upper bound of the terrain height (km), used for sizing pictures."""

@@ -102,16 +102,19 @@ class Space:
         sample): a clip of a cylinder's rim or a terrain crest between two samples is found too."""
         g = 0.5 * (np.sqrt(5.0) - 1.0)
         d = b - a
-        best = np.full(len(a), np.inf)
-        for _ in range(iters):
-            t1 = hi - g * (hi - lo)
-            t2 = lo + g * (hi - lo)
-            m1 = self.margin_km(a + d * t1[:, None])
-            m2 = self.margin_km(a + d * t2[:, None])
-            best = np.minimum(best, np.minimum(m1, m2))
+        t1, t2 = hi - g * (hi - lo), lo + g * (hi - lo)
+        m1 = self.margin_km(a + d * t1[:, None])
+        m2 = self.margin_km(a + d * t2[:, None])
+        best = np.minimum(m1, m2)
+        for _ in range(iters):  # one new point per step: the other inner point is kept
             left = m1 < m2
             hi = np.where(left, t2, hi)
             lo = np.where(left, lo, t1)
+            tn = np.where(left, hi - g * (hi - lo), lo + g * (hi - lo))
+            mn = self.margin_km(a + d * tn[:, None])
+            best = np.minimum(best, mn)
+            t1, t2 = np.where(left, tn, t2), np.where(left, t1, tn)
+            m1, m2 = np.where(left, mn, m2), np.where(left, m1, mn)
         return best
 
     def segments_ok(self, a, b, step_km: float = SAMPLE_KM) -> np.ndarray:
