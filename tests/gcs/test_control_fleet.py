@@ -41,7 +41,8 @@ class Scripted:
     ``script[command]``: what happens to its successive COMMAND_LONGs: "pass" (the vehicle
     gets it), "drop" (lost on the way), "lose_ack" (the vehicle gets it, its ACK is lost),
     "in_progress" (an IN_PROGRESS ACK, then the vehicle gets it), "fake_accept" (ACCEPTED by
-    the script, the vehicle never gets it), or a MAV_RESULT the script answers with; once the
+    the script, the vehicle never gets it), "elsewhere" (lost, and an ACCEPTED addressed to
+    another ground station comes), or a MAV_RESULT the script answers with; once the
     list is used up, "pass" (or ``default``).  ``silent``: no HEARTBEAT, no answer at all."""
 
     def __init__(self, net, sysid=1, home=HOME, default="pass"):
@@ -64,8 +65,8 @@ class Scripted:
             return
         self.net.to_gcs(buf)
 
-    def _ack(self, command, result):
-        self.net.to_gcs(mav.MAVLink_command_ack_message(command, result, 0, 0, 255, 190).pack(self.tx))
+    def _ack(self, command, result, gcs=255):
+        self.net.to_gcs(mav.MAVLink_command_ack_message(command, result, 0, 0, gcs, 190).pack(self.tx))
 
     def receive(self, buf, now):
         if self.silent:
@@ -84,6 +85,8 @@ class Scripted:
                 self._ack(c, mav.MAV_RESULT_IN_PROGRESS)
             elif act == "fake_accept":
                 return self._ack(c, mav.MAV_RESULT_ACCEPTED)
+            elif act == "elsewhere":
+                return self._ack(c, mav.MAV_RESULT_ACCEPTED, gcs=254)
             elif act != "pass":
                 return self._ack(c, act)
         self.v.receive(buf, now)
@@ -151,6 +154,13 @@ def test_temporarily_rejected_and_in_progress_are_waited_out():
     log = fly(clock, net)[1]
     assert log.arrived
     assert v.flow() == [(MODE, 4), (ARM, 1), (ARM, 1), (ARM, 1), (MODE, 3), (START, 0)]
+
+
+def test_an_ack_to_another_ground_station_does_not_count():
+    clock, net, (v,) = fleet()
+    v.script[ARM] = ["elsewhere"]
+    assert fly(clock, net)[1].arrived
+    assert v.flow() == [(MODE, 4), (ARM, 1), (ARM, 1), (MODE, 3), (START, 0)]
 
 
 def test_arm_denied_ends_the_flight_before_anything_flies():
