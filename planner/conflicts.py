@@ -26,7 +26,7 @@ def path_for(ctx, space: Space, ends, k: int, others=()):
     b = ctx.vehicle_best(k)
     route = ctx.lat.pos[b.best_route]
     if not len(others):
-        return smooth_route(space, ctx.sc, ends[k], route)
+        return _shortest_own(ctx, space, ends[k], k)
     coop = shortfall_fn(ctx.sc, others)
     cands = [smooth_route(space, ctx.sc, ends[k], route, coop=coop)]
     free, why = smooth_route(space, ctx.sc, ends[k], route)
@@ -41,6 +41,24 @@ def path_for(ctx, space: Space, ends, k: int, others=()):
         return (bool(w) or bool(check_path(space, ctx.sc, ends[k], p)), coop(p) > 0, path_length_km(p))
 
     return min(cands, key=rank)
+
+
+def _shortest_own(ctx, space, e, k, within: float = 0.05):
+    """[choice] Vehicle k's shortest flyable path alone: every colony's best route of k (the
+    colonies of one vehicle may end on routes of equal cost, or nearly, whose smoothed lengths
+    differ by percent: another corridor, another side of a peak) within ``within`` of the best
+    cost is smoothed, and the shortest path that keeps every flight limit wins (ties: the best cost)."""
+    cs = sorted((c for c in ctx.colonies if c.vehicle == k and c.best_route is not None), key=lambda c: c.best_cost)
+    best, seen = None, []
+    for c in cs:
+        if c.best_cost > (1.0 + within) * cs[0].best_cost or any(np.array_equal(c.best_route, r) for r in seen):
+            continue
+        seen.append(c.best_route)
+        p, why = smooth_route(space, ctx.sc, e, ctx.lat.pos[c.best_route])
+        key = (bool(why), path_length_km(p))
+        if best is None or key < best[0]:
+            best = (key, p, why)
+    return best[1], best[2]
 
 
 def resolve_locally(space, scenario, e, path, sf):
