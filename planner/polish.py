@@ -15,16 +15,17 @@ import numpy as np
 
 PAD_KM = 0.002  # 2 m inside the limits: more than the margin can dip between two samples 20 m apart
 POLISH_STEP_KM = 0.02  # leg sampling while polishing (the final check samples every 10 m)
-STOP_KM = 1e-4  # a sweep that shortens the path by under 10 cm ends a level
+STOP_KM = 1e-4  # a sweep that shortens the path by under 10 cm ends the last level
+COARSE_STOP_KM = 1e-3  # earlier levels end under 1 m a sweep: the next level goes on tightening
 
 
 def polish(space, pts: np.ndarray, levels=(1.0, 0.5), sweeps: int = 60) -> np.ndarray:
     """``pts`` (N, 3) km, ends fixed, pulled taut inside ``space`` (a VehicleSpace: legs also
     keep the climb / descent slopes).  Never longer than ``pts``."""
     p = np.asarray(pts, float)
-    for seg in levels:
+    for n, seg in enumerate(levels):
         p = _split(p, seg)
-        p = _band(space, p, sweeps)
+        p = _band(space, p, sweeps, STOP_KM if n == len(levels) - 1 else COARSE_STOP_KM)
         p = drop_seen(space, p)
     return p
 
@@ -69,7 +70,7 @@ def _push_out(space, q, rounds: int = 3):
     return q
 
 
-def _band(space, p, sweeps):
+def _band(space, p, sweeps, stop_km=STOP_KM):
     p = p.copy()
     n = len(p)
     last = np.inf
@@ -86,7 +87,7 @@ def _band(space, p, sweeps):
             p[i[ok]] = q[ok]
             moved[i[ok]] = True
         L = float(np.linalg.norm(np.diff(p, axis=0), axis=1).sum())
-        if last - L < STOP_KM or not moved.any():
+        if last - L < stop_km or not moved.any():
             break
         last = L
     return p

@@ -17,6 +17,8 @@ from scipy.interpolate import RegularGridInterpolator
 
 
 FAR = 50.0  # a peak's exponent beyond which its contribution is dropped (exp(-50) = 2e-22)
+BLOCK = 1 << 15  # up to this many points x peaks in one block, beyond peak by peak
+CULL_FROM = 8  # with fewer peaks the bounding-box test costs more than it saves
 
 
 @dataclass(frozen=True)
@@ -40,28 +42,43 @@ class PeaksTerrain:
     def height_km(self, x, y):
         """Terrain height in km above the datum at local (x, y) km; arrays broadcast.
 
-        Peaks whose exponent exceeds ``FAR`` over the bounding box of the points (a contribution
-        under exp(-FAR) = 2e-22 of their height) are left out: a query around a path leg meets a
-        few of many peaks."""
+        Small queries (most are a few hundred points) go as one (peaks, points) block; peaks
+        whose exponent exceeds ``FAR`` over the bounding box of the points (a contribution under
+        exp(-FAR) = 2e-22 of their height) are left out."""
         x = np.asarray(x, dtype=float)
         y = np.asarray(y, dtype=float)
-        z = np.zeros(np.broadcast(x, y).shape)
-        if z.size == 0:
-            return z
+        shape = np.broadcast(x, y).shape
+        xf = np.broadcast_to(x, shape).ravel()
+        yf = np.broadcast_to(y, shape).ravel()
+        out = np.zeros(len(xf))
         P = self._table()
-        if len(P) and z.size > 1:
-            dx = np.maximum(0.0, np.maximum(x.min() - P[:, 0], P[:, 0] - x.max())) / P[:, 3]
-            dy = np.maximum(0.0, np.maximum(y.min() - P[:, 1], P[:, 1] - y.max())) / P[:, 4]
+        if len(xf) == 0 or len(P) == 0:
+            return out.reshape(shape)
+        if len(P) > CULL_FROM:
+            dx = np.maximum(0.0, np.maximum(xf.min() - P[:, 0], P[:, 0] - xf.max())) * P[:, 3]
+            dy = np.maximum(0.0, np.maximum(yf.min() - P[:, 1], P[:, 1] - yf.max())) * P[:, 4]
             P = P[dx * dx + dy * dy <= FAR]
-        for px, py, h, sx, sy in P:
-            z = z + h * np.exp(-(((x - px) / sx) ** 2) - (((y - py) / sy) ** 2))
-        return z
+        if len(xf) * len(P) > BLOCK:  # long arrays: peak by peak
+            for px, py, h, ix, iy in P:
+                out += h * np.exp(-(((xf - px) * ix) ** 2) - (((yf - py) * iy) ** 2))
+            return out.reshape(shape)
+        px, py, h, ix, iy = (c[:, None] for c in P.T)
+        u = (xf[None] - px) * ix  # (peaks, points)
+        v = (yf[None] - py) * iy
+        u *= u
+        v *= v
+        u += v
+        np.negative(u, out=u)
+        np.exp(u, out=u)
+        u *= h
+        return u.sum(axis=0).reshape(shape)
 
     def _table(self):
-        """The peaks as an array (n, 5): x, y, height, sx, sy (km), built once."""
+        """The peaks as an array (n, 5): x, y, height (km), 1 / sx, 1 / sy (1/km), built once."""
         t = self.__dict__.get("_peak_table")
         if t is None:
-            t = np.array([[p.x_km, p.y_km, p.height_km, p.sx_km, p.sy_km] for p in self.peaks], float).reshape(-1, 5)
+            t = np.array([[p.x_km, p.y_km, p.height_km, 1.0 / p.sx_km, 1.0 / p.sy_km] for p in self.peaks],
+                         float).reshape(-1, 5)
             object.__setattr__(self, "_peak_table", t)
         return t
 
