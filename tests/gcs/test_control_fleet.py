@@ -8,7 +8,7 @@ from __future__ import annotations
 import pytest
 from pymavlink.dialects.v20 import ardupilotmega as mav
 
-from gcs.flight.control import ControlError, FlightSettings, discover, fly_missions
+from gcs.flight.control import ControlError, FlightSettings, HomeMismatch, discover, fly_missions
 from gcs.link.job import VehicleJob
 from gcs.link.routing import run_jobs
 from gcs.link.settings import UploadSettings
@@ -45,7 +45,7 @@ class Scripted:
     another ground station comes), or a MAV_RESULT the script answers with; once the
     list is used up, "pass" (or ``default``).  ``silent``: no HEARTBEAT, no answer at all."""
 
-    def __init__(self, net, sysid=1, home=HOME, default="pass"):
+    def __init__(self, net, sysid=1, home=HOME, default="pass", vehicle="copter"):
         self.net, self.sysid, self.default = net, sysid, default
         self.script: dict[int, list] = {}
         self.got: list[tuple[int, int]] = []  # (command, custom mode or param1) the GCS sent
@@ -53,7 +53,7 @@ class Scripted:
         self._lose = 0
         self.tx = mav.MAVLink(None, srcSystem=sysid, srcComponent=mav.MAV_COMP_ID_AUTOPILOT1)
         self.parser = mav.MAVLink(None)
-        self.v = MockVehicle(sysid, get_personality("ardupilot", "copter"), 100, home, SPEEDUP, None,
+        self.v = MockVehicle(sysid, get_personality("ardupilot", vehicle), 100, home, SPEEDUP, None,
                              None, self._emit, net.clock.t)
 
     def _emit(self, buf):
@@ -101,7 +101,7 @@ class Scripted:
 def fleet(n=1, **kw):
     clock = FakeClock()
     net = FakeNet(clock, latency_s=0.002)
-    vs = [Scripted(net, s, home=(HOME[0] + 0.01 * (s - 1), HOME[1], HOME[2]), **kw) for s in range(1, n + 1)]
+    vs = [Scripted(net, s, home=home_of(s), **kw) for s in range(1, n + 1)]
     for v in vs:
         net.add(v)
     return clock, net, vs
@@ -113,10 +113,21 @@ def upload(clock, net, ms):
     assert all(j.report.ok for j in jobs.values()), [j.report for j in jobs.values()]
 
 
-def fly(clock, net, settings=ST):
-    upload(clock, net, {1: mission()})
-    return fly_missions(net, {1: mission()}, homes={1: HOME + (0.0,)}, settings=settings,
-                        clock=clock, wait=net.wait)
+def home_of(sysid):
+    return (HOME[0] + 0.01 * (sysid - 1), HOME[1], HOME[2])
+
+
+def mission_at(sysid):
+    m = mission(sysid)
+    dlat = round(0.01 * (sysid - 1) * 1e7)
+    return Mission(sysid, tuple(MissionItem(**{**it.__dict__, "x": it.x + dlat}) for it in m.items))
+
+
+def fly(clock, net, settings=ST, sysids=(1,), homes=None):
+    ms = {s: mission_at(s) for s in sysids}
+    upload(clock, net, ms)
+    homes = homes or {s: home_of(s) + (0.0,) for s in sysids}
+    return fly_missions(net, ms, homes=homes, settings=settings, clock=clock, wait=net.wait)
 
 
 COPTER_FLOW = [(MODE, 4), (ARM, 1), (MODE, 3), (START, 0)]  # GUIDED, arm, AUTO, MISSION_START
@@ -201,6 +212,31 @@ def test_a_mode_accepted_but_not_taken_is_resent_then_fails():
     with pytest.raises(ControlError, match="vehicle 1: mode GUIDED accepted, but HEARTBEAT shows mode STABILIZE"):
         fly(clock, net)
     assert v.flow() == [(MODE, 4)] * 6 and not v.v.armed
+
+
+def test_plane_auto_confirmed_by_heartbeat_then_arm():
+    clock, net, (v,) = fleet(vehicle="plane")
+    log = fly(clock, net)[1]
+    assert log.arrived and log.kind == "plane"
+    assert v.flow() == [(MODE, 10), (ARM, 1)]  # ArduPlane AUTO (10), then arm: it launches
+
+
+def test_two_copters_start_together_and_both_arrive():
+    clock, net, vs = fleet(2)
+    vs[1].script[MODE] = ["drop"] * 3  # vehicle 2's GUIDED takes 3 re-sends (1.5 s) more
+    logs = fly(clock, net, sysids=(1, 2))
+    assert all(lg.arrived for lg in logs.values())
+    assert vs[0].flow() == COPTER_FLOW and vs[1].flow() == [(MODE, 4)] * 3 + COPTER_FLOW
+    assert abs(logs[1].started_wall - logs[2].started_wall) < 0.2  # vehicle 1 waited for the common start
+
+
+def test_a_wrong_home_commands_nothing_and_names_the_home():
+    clock, net, vs = fleet(2)
+    homes = {1: home_of(1) + (0.0,), 2: (home_of(2)[0] + 0.045, HOME[1], HOME[2], 0.0)}  # 5 km north
+    with pytest.raises(HomeMismatch, match=r"^vehicle 2: its home .* is 500\d m .*--home -35\.3082610,149") as e:
+        fly(clock, net, sysids=(1, 2), homes=homes)
+    assert e.value.sysid == 2
+    assert all(v.flow() == [] for v in vs)  # no mode, no arm, no start
 
 
 def test_discover_finds_the_fleet_on_fake_time():
