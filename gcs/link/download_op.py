@@ -26,7 +26,18 @@ class DownloadOp(Transfer):
     """Download the mission of one vehicle: REQUEST_LIST, COUNT, REQUEST_INT each, final ACK.
 
     Out-of-sequence and duplicate items are dropped; the expected seq is re-requested after a
-    timeout.  An empty mission (count 0) is a success with no items.
+    timeout.  An empty mission (count 0) is a success with no items.  The final ACK goes out
+    twice: a vehicle whose ACK was lost stays busy (MAVSDK: 2.5 s, holding back the upload
+    after a backup) and a second copy is cheaper than its re-sent MISSION_COUNT.
+
+    With ``lookahead`` on a lossy link the download is windowed: up to ``window`` requests
+    in flight, always in order from the first missing item (MAVSDK serves a request for its
+    next item and ignores one beyond it); an item past a gap shows the gap's item was lost
+    and the window is asked again from the gap at once (and on a timeout).  A window that
+    starts below the vehicle's next item also renews MAVSDK's limit of 5 copies per item
+    (its count restarts with every request for its next item), so lost copies no longer end
+    its side of the transfer.  Items past a gap are dropped: a window always starts at or
+    below the vehicle's next item (MAVSDK ignores a request above it).
     """
 
     name = "download"
@@ -41,6 +52,10 @@ class DownloadOp(Transfer):
         self.state = "idle"
         self.restarts = 0
         self.lookahead = lookahead  # the vehicle answers a repeated request (not PX4)
+        self.req_hi = -1  # highest seq requested since the window last started over
+        self.req_sends: dict[int, int] = {}  # seq -> requests sent
+        self.req_at: dict[int, float] = {}  # seq -> when last requested (s)
+        self._gap_asked = False
 
     def _request_list(self):
         return mavlink2.MAVLink_mission_request_list_message(self.sysid, self.comp,
@@ -50,10 +65,45 @@ class DownloadOp(Transfer):
         return mavlink2.MAVLink_mission_request_int_message(self.sysid, self.comp, seq,
                                                             self.mission_type)
 
-    def _first_request(self, seq) -> list:
-        """The request for the next item: twice on a lossy link (see UploadSettings)."""
-        msg = self._request(seq)
-        return [msg, msg] if self.lookahead and self.rtt.lossy else [msg]
+    def _arm(self, now: float, fresh: bool) -> None:
+        super()._arm(now, fresh)
+        if self.state == "list" and self.rtt.srtt is None:
+            # Nothing measured yet: MISSION_REQUEST_LIST changes nothing, so ask again soon
+            # rather than after the 1.5 s default (a vehicle busy with it ignores a copy).
+            soon = max(self.s.rto_min_s, self.s.list_retry_s)
+            soon *= self.s.backoff ** self._consecutive
+            self.deadline = min(self.deadline, now + soon)
+
+    def _rto_floor(self) -> float | None:
+        # windowed, a re-send early is harmless (a duplicate the vehicle drops or answers)
+        return self.s.window_rto_min_s if self._windowed() else None
+
+    def _windowed(self) -> bool:
+        return self.lookahead and self.rtt.lossy
+
+    def _requests(self, seqs, now) -> list:
+        out = []
+        for seq in seqs:
+            out.append(self._request(seq))
+            self.req_sends[seq] = self.req_sends.get(seq, 0) + 1
+            self.req_at[seq] = now
+            self.req_hi = seq
+        return out
+
+    def _ask(self, now, again: bool) -> list:
+        """Requests for the next item (and, windowed, the window after it).  ``again``: start
+        the window over from the first missing item, else only extend it."""
+        first = len(self.items)
+        if not self._windowed():
+            return self._requests([first], now)
+        end = min(self.count - 1, first + self.s.window - 1)
+        if again:
+            # From one item earlier when only the last is missing: a request for the item
+            # after one already sent renews MAVSDK's copy limit.
+            start = min(first, max(0, self.count - 2))
+        else:
+            start = max(first, self.req_hi + 1)
+        return self._requests(range(start, end + 1), now)
 
     def ack(self):
         return mavlink2.MAVLink_mission_ack_message(self.sysid, self.comp,
@@ -99,39 +149,55 @@ class DownloadOp(Transfer):
             # Still re-sent: our first MISSION_REQUEST_INT was lost.  Ask again now
             # rather than at our timeout (the vehicle's own retries are limited).
             self._arm(now, fresh=False)
-            return [self._request(0)]
+            return self._ask(now, again=True)
         return []  # a late duplicate
 
     def _on_item(self, msg, now) -> list:
-        if int(msg.seq) != len(self.items):
-            return []  # out of sequence or duplicate: dropped, re-requested on timeout
+        seq, first = int(msg.seq), len(self.items)
+        if seq != first:
+            # Out of sequence or a duplicate: dropped.  Keeping an item past a gap could start
+            # a later window above MAVSDK's next item (it may have served it before going
+            # back), and MAVSDK ignores a request above its next item.
+            if seq < first or seq >= self.count or not self._windowed() or self._gap_asked:
+                return []
+            self._gap_asked = True  # items come in order: the one at the gap was lost
+            self._arm(now, fresh=False)
+            return self._ask(now, again=True)
+        self._sent_at = self.req_at.get(seq, self._sent_at)
+        self._sent_fresh = self.req_sends.get(seq) == 1  # Karn: a request sent once
         self._progress(now)
         self.items.append(item_from_message(msg))
+        self._gap_asked = False
         if len(self.items) == self.count:
             self._finish(UploadResult.ACCEPTED, f"{self.count} items downloaded")
-            return [self.ack()]
+            return [self.ack(), self.ack()]
         self._arm(now, fresh=True)
-        return self._first_request(len(self.items))
+        return self._ask(now, again=False)
 
     def _take_count(self, msg, now) -> list:
         self.count = int(msg.count)
         self.opaque_id = opaque_id_of(msg)
-        self.items = []
+        self.items, self._gap_asked = [], False
         if self.count == 0:
             self._finish(UploadResult.ACCEPTED, "vehicle has no mission")
-            return [self.ack()]
+            return [self.ack(), self.ack()]
         self.state = "items"
         self._arm(now, fresh=True)
-        return self._first_request(0)
+        return self._ask(now, again=True)
 
     def poll(self, now):
         if self.done or now < self.deadline:
             return []
         if (self.state == "items" and self._consecutive >= self.s.download_restart_after
-                and self.restarts < self.s.download_restarts):
+                and self.restarts < self.s.download_restarts
+                and (not self._windowed()
+                     or now - self._progress_at >= self.s.download_restart_s)):
             # Nothing answers the re-requests: the vehicle may have timed out its side of the
             # transfer (MAVSDK gives up after 5 x 0.5 s, or after 5 copies of one item, and
             # then ignores MISSION_REQUEST_INT).  Start over with MISSION_REQUEST_LIST.
+            # Windowed, the copies are renewed and the re-requests come quickly: only a
+            # silence of ``download_restart_s`` says so (MAVSDK, still busy with the
+            # transfer, would ignore the REQUEST_LIST until its side timed out).
             self.restarts += 1
             self._retry(now)
             self._consecutive = 0
@@ -145,4 +211,7 @@ class DownloadOp(Transfer):
                                 + (f" after {self.restarts} restarts" if self.restarts else ""))
         self._retry(now)
         self._arm(now, fresh=False)
-        return [self._request_list() if self.state == "list" else self._request(len(self.items))]
+        if self.state == "list":
+            return [self._request_list()]
+        self._gap_asked = False
+        return self._ask(now, again=True)

@@ -119,6 +119,7 @@ class VehicleJob(UploadPhases):
         self.started_at = now
         self.discover_deadline = now + self.s.discover_timeout_s
         out = [request_heartbeat(self.sysid, self.s.target_component)]
+        out = self._with_ping(out, now)  # a first RTT sample from the vehicles that answer
         if self.kind == "upload" and self.s.backup:
             self.early = self._download()
             out += self.early.start(now)
@@ -156,6 +157,9 @@ class VehicleJob(UploadPhases):
             self.answered = True
         if kind == "HEARTBEAT":
             return self._on_heartbeat(msg, now)
+        if kind == "PING":
+            self.rtt.on_ping(msg, now)
+            return []
         if self.phase == "discover" and self.early is not None:
             out = self.early.on_message(msg, now)
             if self.early.done and self.early.result.ok:
@@ -171,7 +175,16 @@ class VehicleJob(UploadPhases):
         out = list(self.op.on_message(msg, now))
         if not out and not self.op.done:
             out = self._answer_stray(msg)
-        return out + self._advance(now)
+        return self._with_ping(out + self._advance(now), now)
+
+    def _with_ping(self, out: list, now: float) -> list:
+        """``out`` and, while the RTT rests on upper bounds only, a PING that measures it
+        (only with other traffic, such as re-sends: ``out`` empty, nothing added)."""
+        if out:
+            ping = self.rtt.ping(now)
+            if ping is not None:
+                out.append(ping)
+        return out
 
     def _on_signature_reject(self, msg, now) -> list:
         self.sig_rejects[bool(msg.signed)] += 1
@@ -247,7 +260,7 @@ class VehicleJob(UploadPhases):
             self.op.done = True
             return self._end(UploadResult.ERROR, "no answer", now)  # named by _end
         out = list(self.op.poll(now))
-        return out + self._advance(now)
+        return self._with_ping(out + self._advance(now), now)
 
     def _ignored_unsigned(self) -> bool:
         """A vehicle that signs, heard, and not one answer to our unsigned messages."""

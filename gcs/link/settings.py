@@ -58,11 +58,12 @@ class UploadSettings:
     upload_attempts: int = 3
     final_ack_attempts: int = 4
     fast_resends: int = 4
-    slow_resends: int = 6
+    slow_resends: int = 4
     final_resends: int = 6
-    slow_resend_s: float = 0.75
+    slow_resend_s: float = 1.2
     download_restart_after: int = 8
     download_restarts: int = 3
+    download_restart_s: float = 1.0
     no_space_retry_s: float = 8.0
     no_space_backoff_s: float = 0.5
     verify: bool = True
@@ -78,6 +79,11 @@ class UploadSettings:
     duplicate_window_s: float = 0.1
     lookahead: bool | None = None  # None: from the HEARTBEAT (all but PX4)
     lookahead_max: int = 4
+    window: int = 8
+    window_rto_min_s: float = 0.003
+    list_retry_s: float = 0.25
+    vehicle_timer_s: float = 0.45
+    ping_period_s: float = 0.2
     lossy_above: float = 0.05
     atomic: bool | None = None  # None: from the HEARTBEAT (PX4 atomic, others not)
     ardupilot: bool | None = None  # None: from the HEARTBEAT autopilot field

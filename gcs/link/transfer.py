@@ -93,7 +93,11 @@ class Transfer(abc.ABC):
     def _arm(self, now: float, fresh: bool) -> None:
         self._sent_at = now
         self._sent_fresh = fresh
-        self.deadline = now + self.rtt.rto(self._consecutive)
+        self.deadline = now + self.rtt.rto(self._consecutive, self._rto_floor())
+
+    def _rto_floor(self) -> float | None:
+        """The timeout's floor (s) for this transfer's next re-send (None: ``rto_min_s``)."""
+        return None
 
     def _progress(self, now: float, upper_bound: bool = False) -> None:
         # Karn's rule, except while nothing was measured yet: then the time since the last

@@ -4,6 +4,7 @@ Pure: fed messages and times (seconds of an injected clock), returns the message
 """
 from __future__ import annotations
 
+import math
 from dataclasses import replace
 from typing import Callable, Sequence
 
@@ -28,6 +29,10 @@ class UploadOp(Transfer):
     too; a request the vehicle makes after such an item counts it as taken (vehicles take
     items in order), and the final ACK after it is accepted.  A request for the item sent
     less than the duplicate window ago is not answered again (see :class:`UploadSettings`).
+    With ``lookahead`` on a lossy link the upload is windowed (:meth:`_window_request`): up
+    to ``window`` items ahead of the vehicle's latest request are in flight, and a timeout
+    re-sends from that request on (go-back-N), so the item the vehicle waits for is in every
+    re-send and a lost request costs nothing.
     """
 
     name = "upload"
@@ -54,6 +59,9 @@ class UploadOp(Transfer):
         self.lookahead = lookahead
         self.answered_at: dict[int, float] = {}  # seq -> when last sent to a request (s)
         self.presented: set[int] = set()  # items sent ahead, unasked
+        self.sent_hi = -1  # highest seq sent so far
+        self.sends: dict[int, int] = {}  # seq -> copies sent
+        self.sent_at: dict[int, float] = {}  # seq -> when its last copy went out (s)
 
     @property
     def count(self) -> int:
@@ -70,8 +78,34 @@ class UploadOp(Transfer):
             self.sysid, self.comp, it.seq, it.frame, it.command, it.current, it.autocontinue,
             it.param1, it.param2, it.param3, it.param4, it.x, it.y, it.z, it.mission_type)
 
-    def _items_out(self, seqs) -> list:
-        return [self.item_msg(seq) for seq in seqs]
+    def _items_out(self, seqs, now: float | None = None) -> list:
+        out = []
+        for seq in seqs:
+            out.append(self.item_msg(seq))
+            self.sends[seq] = self.sends.get(seq, 0) + 1
+            self.sent_hi = max(self.sent_hi, seq)
+            if now is not None:
+                self.sent_at[seq] = now
+        return out
+
+    def _arm(self, now: float, fresh: bool) -> None:
+        super()._arm(now, fresh)
+        if self.state == "count" and (self.rtt.srtt is None or self.rtt.provisional):
+            # No clean RTT yet: MISSION_COUNT again soon rather than at a timeout made of
+            # upper bounds (a vehicle already receiving ignores it, MAVSDK, or asks for
+            # item 0 again, ArduPilot).
+            soon = max(self.s.rto_min_s, self.s.list_retry_s)
+            soon *= self.s.backoff ** self._consecutive
+            self.deadline = min(self.deadline, now + soon)
+
+    def _rto_floor(self) -> float | None:
+        # windowed, a re-send early is harmless (a duplicate the vehicle drops or answers)
+        return self.s.window_rto_min_s if self._windowed() else None
+
+    def _windowed(self) -> bool:
+        """Go-back-N (several items in flight): a vehicle that takes items in order, on a link
+        that needs re-sends."""
+        return self.lookahead and self.rtt.lossy
 
     def _duplicate_window(self) -> float:
         srtt = self.rtt.srtt
@@ -83,6 +117,8 @@ class UploadOp(Transfer):
         if len(self.requested) == self.count:
             return True
         last = self.count - 1
+        if self.lookahead and self.sent_hi == last:
+            return True  # items go out in order: every one was sent (ahead or asked for)
         return (last in self.presented and len(self.requested) == last
                 and last not in self.requested)
 
@@ -109,6 +145,8 @@ class UploadOp(Transfer):
         if seq >= self.count:
             return self._finish(UploadResult.PROTOCOL_ERROR,
                                 f"vehicle requested seq {seq} of a {self.count}-item mission")
+        if self._windowed():
+            return self._window_request(seq, now)
         if seq == self.highest and seq in self.requested \
                 and now - self.answered_at.get(seq, -1e9) < self._duplicate_window():
             return []  # the vehicle saw our item twice (a spurious re-send): no new chain
@@ -120,7 +158,7 @@ class UploadOp(Transfer):
                 # come on the vehicle's retry timer (ours or its request lost): a bound.
                 self._progress(now, upper_bound=self.highest < 0)
             else:
-                self._consecutive, self._progress_at = 0, now
+                self._progress_unsampled(now)
             self.highest = seq
             self.last_sent = seq
             self._arm(now, fresh=True)
@@ -134,11 +172,49 @@ class UploadOp(Transfer):
         self.requested.add(seq)
         self.state = "items"
         self.answered_at[seq] = now
-        if self.lookahead and self.rtt.lossy and seq == self.highest and seq + 1 < self.count:
-            # a lossy link: the next item goes along, so a lost request costs no timeout
-            self.presented.add(seq + 1)
-            return self._items_out([seq, seq + 1])
-        return self._items_out([seq])
+        return self._items_out([seq], now)
+
+    def _window_request(self, seq: int, now: float) -> list:
+        """A request on a lossy link to a vehicle that takes items in order: a request for a
+        new seq says it holds every item below (a cumulative ACK); the window slides on.  A
+        request for an item whose last copy went out more than a timeout ago means that copy
+        was lost: re-send from it.  Echoes (a vehicle that re-requests on every item out of
+        order) come within a timeout of our copy and change nothing."""
+        self.state = "items"
+        stale = now - self.sent_at.get(seq, -math.inf) >= min(self.rtt.rto(),
+                                                              self.s.vehicle_timer_s)
+        if seq > self.highest:
+            prev = seq - 1
+            self.requested.update(range(self.highest + 1, seq + 1))
+            if self.highest < 0:
+                self._progress(now, upper_bound=True)  # perhaps on the vehicle's timer
+            elif self.sends.get(prev) == 1:  # Karn: only an item sent once is a sample
+                self._sent_at, self._sent_fresh = self.sent_at[prev], True
+                self._progress(now)
+            else:
+                self._progress_unsampled(now)
+            self.highest = self.last_sent = seq
+            self._arm(now, fresh=True)
+            if self.progress:
+                self.progress(seq, self.count)
+            if stale:
+                return self._go_back(now)
+            end = min(self.count - 1, seq + self.s.window - 1)
+            return self._items_out(range(max(seq, self.sent_hi + 1), end + 1), now)
+        if seq == self.highest and stale:
+            self._arm(now, fresh=False)  # the vehicle's own re-request: no RTT sample
+            return self._go_back(now)
+        return []
+
+    def _progress_unsampled(self, now: float) -> None:
+        self._consecutive, self._progress_at = 0, now
+
+    def _go_back(self, now: float) -> list:
+        """Items from the vehicle's latest request on, through one past the highest sent: the
+        item it waits for is among them even when all its later requests were lost."""
+        start = max(self.highest, 0)
+        end = min(self.count - 1, max(self.sent_hi + 1, start + self.s.window - 1))
+        return self._items_out(range(start, end + 1), now)
 
     def _on_ack(self, msg, now) -> list:
         ack = int(msg.type)
@@ -192,7 +268,11 @@ class UploadOp(Transfer):
         self._retry(now)
         self._arm(now, fresh=False)
         if self.state == "count" or self.last_sent is None:
+            # No item before the vehicle asked us for one: until then it may be in a transfer
+            # with another ground station (MAVSDK would take our items into it).
             return [self._count_msg()]
+        if self._windowed():
+            return self._go_back(now)
         return self._resend(now)
 
     def _stalled(self) -> list:
@@ -206,8 +286,11 @@ class UploadOp(Transfer):
     def _give_up(self, now) -> list | None:
         """The end of this attempt when its re-sends are spent (a list), else None."""
         items = self.state == "items"
+        # One more re-send for each item after the vehicle's latest request: the more of its
+        # requests would have been lost, the likelier it still waits for one of those items.
+        final = self.s.final_resends + max(0, self.count - 1 - self.highest)
         if (items and self.all_taken()
-                and self._consecutive >= self.s.final_resends and not self.premature_ack):
+                and self._consecutive >= final and not self.premature_ack):
             # Every item was taken and the last one re-sent unanswered: the final ACK was
             # lost and this vehicle does not repeat it (MAVSDK).
             return self._finish(UploadResult.TIMEOUT,
@@ -234,11 +317,11 @@ class UploadOp(Transfer):
             ahead = range(k + 1, min(self.count, k + 1 + min(self._consecutive,
                                                              self.s.lookahead_max)))
             self.presented.update(ahead)
-            return self._items_out([k, *ahead])
+            return self._items_out([k, *ahead], now)
         if k < self.count - 1 and self._consecutive >= self.s.fast_resends:
             # Still no request for the next item: more likely that request was lost than
             # our copies.  A vehicle that drops the duplicate and restarts its own re-request
             # timer on every item it receives (MAVSDK: 0.5 s) would never re-request while
             # we keep re-sending quickly, so give it room (its timer plus a reply).
             self.deadline = max(self.deadline, now + self.s.slow_resend_s)
-        return self._items_out([k])
+        return self._items_out([k], now)

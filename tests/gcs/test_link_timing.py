@@ -45,27 +45,35 @@ def test_timeout_follows_the_rtt_with_floors_for_bursts_shared_links_and_upper_b
 
 # -------------------------------------------------------------------- the re-send rule ----
 
-def test_lookahead_resend_carries_the_next_items_and_counts_them_taken():
-    """MAVSDK drops a duplicate item and restarts its 0.5 s timer on it: when its request for
-    k+1 is lost, only an unasked k+1 moves it on at once."""
-    op = UploadOp(1, items(6), S, lookahead=True)
-    op.start(0.0)
-    op.on_message(req(0), 0.001)
-    op.on_message(req(1), 0.002)
-    t, sent = 0.002, []
-    while len(sent) < 2:
+def _first_resend(op, t):
+    while True:
         t += 0.001
         out = op.poll(t)
         if out:
-            sent.append([m.seq for m in out])
-    assert sent == [[1, 2], [1, 2, 3]]  # one more ahead per re-send in a row
-    # the vehicle took 2 and 3 (its requests were lost) and now asks for 4
+            return [m.seq for m in out], t
+
+
+def test_lossy_resend_goes_back_to_the_latest_request_with_the_window():
+    """MAVSDK drops a duplicate item and restarts its 0.5 s timer on it: a re-send after its
+    request was lost must carry the item it waits for.  On a lossy link the upload is
+    windowed: ``window`` items ahead of the latest request, a re-send goes back to it."""
+    op = UploadOp(1, items(8), UploadSettings(window=3), lookahead=True)
+    op.start(0.0)
+    op.on_message(req(0), 0.001)  # loss-free so far: one item per request
+    assert [m.seq for m in op.on_message(req(1), 0.002)] == [1]
+    sent, t = _first_resend(op, 0.002)
+    assert op.rtt.lossy  # a re-send in a few exchanges
+    assert sent == [1, 2, 3]  # from the latest request, the window
+    # the vehicle took 1..3 (its requests for 2 and 3 lost) and asks for 4: the window slides
     out = op.on_message(req(4), t + 0.001)
-    assert op.rtt.lossy  # two re-sends in a few exchanges
-    assert [m.seq for m in out] == [4, 5]  # on a lossy link the next item goes along
-    assert {2, 3} <= op.requested
-    op.on_message(req(5), t + 0.002)
-    op.on_message(ack(0), t + 0.003)
+    assert {1, 2, 3} <= op.requested and [m.seq for m in out] == [4, 5, 6]
+    # it took 4..6, all its requests lost: the re-send reaches one past the highest sent
+    sent, t = _first_resend(op, t + 0.001)
+    assert sent == [4, 5, 6, 7]
+    assert op.on_message(req(4), t + 0.0001) == []  # an echo of the copy just sent
+    late = op.on_message(req(4), t + S.vehicle_timer_s)  # the vehicle's own timer: go back
+    assert [m.seq for m in late] == [4, 5, 6, 7]
+    op.on_message(ack(0), t + 0.6)  # it took 7 as well: every item was sent, in order
     assert op.done and op.result.ok
 
 
@@ -76,10 +84,8 @@ def test_final_ack_after_the_last_item_sent_ahead_is_accepted_but_not_a_stale_on
     assert not op.done
     op.on_message(req(0), 0.001)
     op.on_message(req(1), 0.002)
-    t = 0.002
-    while not op.poll(t):
-        t += 0.001
-    assert 2 in op.presented  # re-send of 1 carried 2; the vehicle's request for 2 was lost
+    sent, t = _first_resend(op, 0.002)
+    assert sent == [1, 2] and 2 not in op.requested  # the request for 2 was lost
     op.on_message(ack(0), t + 0.001)
     assert op.done and op.result.ok
 
@@ -128,9 +134,9 @@ def test_duplicate_request_right_after_its_answer_is_not_answered_again():
 
 def test_backup_download_starts_with_discovery_and_not_without_backup():
     job = VehicleJob(1, S, mission=missions(5)[1])
-    assert types(job.start(0.0)) == ["COMMAND_LONG", "MISSION_REQUEST_LIST"]
+    assert types(job.start(0.0)) == ["COMMAND_LONG", "PING", "MISSION_REQUEST_LIST"]
     job = VehicleJob(1, UploadSettings(backup=False), mission=missions(5)[1])
-    assert types(job.start(0.0)) == ["COMMAND_LONG"]
+    assert types(job.start(0.0)) == ["COMMAND_LONG", "PING"]
 
 
 def test_lost_final_ack_is_checked_by_one_download_not_a_second_upload():

@@ -355,14 +355,14 @@ def test_download_drops_out_of_sequence_and_rerequests():
     assert re[0].get_type() == "MISSION_REQUEST_INT" and re[0].seq == 1
     op.on_message(item_msg(its[1]), t)
     fin = op.on_message(item_msg(its[2]), t)
-    assert types(fin) == ["MISSION_ACK"] and fin[0].type == 0
+    assert types(fin) == ["MISSION_ACK"] * 2 and fin[0].type == 0  # twice: see DownloadOp
     assert op.result is UploadResult.ACCEPTED and compare_items(its, op.items) == []
 
 
 def test_download_empty_and_error_and_timeout():
     op = DownloadOp(1, S)
     op.start(0)
-    assert types(op.on_message(count_msg(0), 0.1)) == ["MISSION_ACK"] and op.result.ok
+    assert types(op.on_message(count_msg(0), 0.1)) == ["MISSION_ACK"] * 2 and op.result.ok
     op = DownloadOp(1, S)
     op.start(0)
     op.on_message(ack(3), 0.1)
@@ -398,7 +398,7 @@ def test_download_restarts_when_the_vehicle_gave_up_its_side():
     assert op.on_message(count_msg(3), t + 0.001)[0].seq == 0  # from the start
     for it in its:
         out = op.on_message(item_msg(it), t + 0.002)
-    assert types(out) == ["MISSION_ACK"] and op.result.ok
+    assert types(out) == ["MISSION_ACK"] * 2 and op.result.ok
     assert compare_items(its, op.items) == []
 
 
@@ -425,7 +425,7 @@ def test_download_duplicate_count_rerequests_first_item_at_once():
     assert types(again) == ["MISSION_REQUEST_INT"] and again[0].seq == 0
     op.on_message(item_msg(its[0]), 0.501)
     assert op.on_message(count_msg(2), 0.502) == []  # late duplicate once items flow
-    assert types(op.on_message(item_msg(its[1]), 0.503)) == ["MISSION_ACK"]
+    assert types(op.on_message(item_msg(its[1]), 0.503)) == ["MISSION_ACK"] * 2
     assert op.result.ok
 
 
@@ -810,7 +810,7 @@ def test_late_invalid_sequence_nak_does_not_end_a_download():
     op.on_message(count_msg(2), 0.02)
     op.on_message(item_msg(its[0]), 0.03)
     fin = op.on_message(item_msg(its[1]), 0.04)
-    assert types(fin) == ["MISSION_ACK"] and op.result is UploadResult.ACCEPTED
+    assert types(fin) == ["MISSION_ACK"] * 2 and op.result is UploadResult.ACCEPTED
 
 
 # ------------------------------------------------------------- never leave a vehicle worse off ----
