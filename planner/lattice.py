@@ -78,11 +78,16 @@ class Lattice:
 
     def nearest_free(self, p, k: int = 64) -> np.ndarray:
         """Indices of up to ``k`` nodes (with at least one edge) nearest to point p, nearest first."""
-        has_edge = (self.nbr >= 0).any(axis=1)
-        idx = np.nonzero(has_edge)[0]
+        idx = self.__dict__.get("_linked")
+        if idx is None:  # nodes with an edge, found once
+            idx = np.nonzero((self.nbr >= 0).any(axis=1))[0]
+            object.__setattr__(self, "_linked", idx)
         d = np.linalg.norm(self.pos[idx] - np.asarray(p, float), axis=1)
-        o = np.argsort(d, kind="stable")[:k]
-        return idx[o]
+        if len(d) > k:  # the k nearest, ties in index order as a stable sort of all would give
+            cut = np.partition(d, k - 1)[k - 1]
+            sub = np.nonzero(d <= cut)[0]
+            return idx[sub[np.argsort(d[sub], kind="stable")[:k]]]
+        return idx[np.argsort(d, kind="stable")]
 
 
 def build_lattice(space: Space, grid_km: float, grid_z_km: float, max_slope: float = np.inf) -> Lattice:
