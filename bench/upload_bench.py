@@ -19,6 +19,8 @@ three sitl_mock vehicles at several loss levels.
 
     python bench/upload_bench.py --trials 10      # mavsdk, fleet, signing, gone
     python bench/upload_bench.py --quick          # 3 trials per level
+    python bench/upload_bench.py --sections mavsdk --levels 30 --trials 3 --no-mavsdk --trace
+                                                  # where the time goes, transfer by transfer
 """
 from __future__ import annotations
 
@@ -33,6 +35,7 @@ import time
 
 from gcs.mission.items import Mission, MissionItem
 from gcs.link.compare import compare_items
+from gcs.link.job import VehicleJob
 from gcs.link.uploader import upload_missions
 
 from sitl_mock import MockFleet
@@ -43,6 +46,39 @@ from mavsdk_side import MavsdkVehicle, held_by, mavsdk_upload  # noqa: E402
 
 SYSIDS = (1, 2, 3)
 FAILURES: list[str] = []  # our failed reports, printed after the table
+TRACE: list | None = None  # with --trace: (sysid, phase, start s, op) of every transfer begun
+
+
+def _traced_begin(begin):
+    """``VehicleJob._begin`` that also notes each transfer (bench instrument, --trace)."""
+    def wrapped(job, op, phase, now):
+        if TRACE is not None:
+            TRACE.append((job.sysid, phase, now, op))
+        return begin(job, op, phase, now)
+    return wrapped
+
+
+def _traced_start(start):
+    """``VehicleJob.start`` that also notes the backup download begun with discovery."""
+    def wrapped(job, now):
+        out = start(job, now)
+        if TRACE is not None and job.early is not None:
+            TRACE.append((job.sysid, "backup", now, job.early))
+        return out
+    return wrapped
+
+
+def _print_trace(t0, reps):
+    """Per vehicle: each transfer's seconds (to the next one or the report), its re-sends
+    (our timer fired) and how it ended."""
+    for s in SYSIDS:
+        rows = [r for r in TRACE if r[0] == s]
+        end = t0 + reps[s].seconds
+        for i, (_, phase, start, op) in enumerate(rows):
+            stop = rows[i + 1][2] if i + 1 < len(rows) else end
+            print(f"    UAV {s} {phase:13s} {start - t0:6.2f} +{stop - start:5.2f} s, "
+                  f"{op.retries:4d} re-sends: {op.message}")
+    TRACE.clear()
 
 
 def make_mission(variant: int, n: int, sysid: int | None = None) -> Mission:
@@ -139,6 +175,10 @@ def trial_mavsdk_vehicles(loss, seed, n_items, mavsdk, timeout_s):
                 if who == "ours":
                     reps = upload_missions({s: r.url for s, r in relays.items()}, missions,
                                            max_seconds=timeout_s)
+                    if TRACE is not None:
+                        print(f"  {loss * 100:.0f} % trial {seed}: "
+                              f"{time.monotonic() - t0:.2f} s", flush=True)
+                        _print_trace(t0, reps)
                     ok = {s: reps[s].ok for s in SYSIDS}
                     FAILURES.extend(f"{loss * 100:.0f}% trial {seed} UAV {s}: "
                                     f"{reps[s].result.value} after {reps[s].seconds:.1f} s: "
@@ -299,7 +339,14 @@ def main(argv=None):
     ap.add_argument("--no-mavsdk", action="store_true", help="skip MAVSDK's uploader")
     ap.add_argument("--mavsdk-timeout", type=float, default=60.0,
                     help="seconds before a trial counts as failed (ours and MAVSDK's)")
+    ap.add_argument("--trace", action="store_true",
+                    help="mavsdk section: print each transfer's time and re-sends per trial")
     a = ap.parse_args(argv)
+    if a.trace:
+        global TRACE
+        TRACE = []
+        VehicleJob._begin = _traced_begin(VehicleJob._begin)
+        VehicleJob.start = _traced_start(VehicleJob.start)
     if a.quick:
         a.trials = 3
     sections = set(a.sections.split(","))

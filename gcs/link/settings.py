@@ -31,20 +31,30 @@ class UploadSettings:
 
     While the RTT estimate rests only on upper-bound samples (replies that may have come on the
     vehicle's own timer), the timeout is at least ``rto_provisional_s``: on a link shared by
-    many vehicles the first clean samples come under the full load.  A request for the item
+    many vehicles the first clean samples come under the full load.  A sample at least
+    ``vehicle_timer_s`` long on a link not known to be that slow counts as an upper bound (the
+    vehicle may have answered on its own re-request timer, MAVSDK 0.5 s); a PING, every
+    ``ping_period_s`` with other traffic while only upper bounds are known, measures the RTT
+    without ambiguity (MAVSDK and PX4 answer it).  Before any RTT is known, MISSION_REQUEST_LIST
+    and MISSION_COUNT are re-sent after ``list_retry_s`` (at least ``rto_min_s``), not
+    ``rto_initial_s``: a copy changes nothing.  A request for the item
     last sent that comes within ``min(duplicate_window_s, srtt / 2)`` of sending it answers a
     duplicate (the vehicle saw our item twice), not a loss: it is not answered again, so one
     spurious re-send cannot start an endless chain of duplicates.  With ``lookahead`` (the
-    vehicle takes items and serves requests out of order: ArduPilot, MAVSDK; not PX4), a
-    mid-mission re-send carries the items from k on, one more for each re-send in a row (at
-    most ``lookahead_max``): whichever of our item or the vehicle's request was lost, the
-    vehicle goes on at once instead of on its own timer (MAVSDK 0.5 s, restarted by every
-    duplicate item; ArduPilot 1 s); on a lossy link (below) every answer carries the next item
-    too.  Downloads stay in order: MAVSDK's server ends a
-    download when asked out of order (measured); but on a lossy link (more than
-    ``lossy_above`` of recent exchanges needed a re-send) a download sends each first request
-    twice (with ``lookahead``): one lost request or item then costs no timeout, and MAVSDK's
-    limit of 5 copies of an item counts lost copies either way.
+    vehicle takes items in order and serves requests out of order: ArduPilot, MAVSDK; not
+    PX4), a mid-mission re-send carries the items from k on, one more for each re-send in a
+    row (at most ``lookahead_max``): whichever of our item or the vehicle's request was lost,
+    the vehicle goes on at once instead of on its own timer (MAVSDK 0.5 s, restarted by every
+    item it receives, duplicates too; ArduPilot 1 s).  On a lossy link (more than
+    ``lossy_above`` of recent exchanges needed a re-send) with ``lookahead`` both transfers
+    are windowed, with a timeout floor of ``window_rto_min_s`` (an early re-send is a
+    duplicate the vehicle drops): the upload keeps ``window`` items in flight past the
+    vehicle's latest request (its requests are cumulative ACKs) and a re-send goes back to that
+    request, through one past the highest item sent; the download keeps ``window`` requests in
+    flight, always in order from the first missing item (MAVSDK serves a request for its next
+    item and ignores one above it; a request for the item after one it sent renews its limit of
+    5 copies per item), and asks again at once when an item past a gap arrives.  Windowed, a
+    download restarts only after ``download_restart_s`` without an item.
     """
 
     discover_timeout_s: float = 5.0
