@@ -52,9 +52,9 @@ class CommandOp:
     ``what`` names it in messages; ``optional``: a refusal is no failure to the caller (kept
     here only as a label).  States: idle -> sent (-> in_progress | busy) -> done (a mode also
     confirm, retake).  ``on_message`` never sends (its caller may not be able to): a re-send
-    falls due at once and goes out with the next ``poll``.  ``ok`` when
-    ACCEPTED; ``unanswered`` when every send went without an answer; ``result`` the last
-    MAV_RESULT heard (None: none).
+    falls due at once and goes out with the next ``poll``.  ``ok`` when ACCEPTED;
+    ``unanswered`` when it ended waiting for an answer (no ACK, or no final one after
+    IN_PROGRESS, to its last send); ``result`` the last MAV_RESULT heard (None: none).
     """
 
     def __init__(self, sysid: int, command: int, params, what: str, optional: bool = False,
