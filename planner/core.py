@@ -291,7 +291,7 @@ class _Ctx:
         self.starts = np.array([c.start for c in colonies])
         self.holds = tuple(1 if e.takeoff else 0 for e in ends)  # where a start delay is held
         self.goal_nodes = np.array([c.goal for c in colonies])
-        self.active = ph.ActiveEntries(tau.shape, uniform=scenario.algorithm.tau_init != "random")
+        self.active = ph.ActiveEntries(tau.shape, uniform=scenario.algorithm.tau_init != "random", nbr=lat.nbr)
 
     def de_figures(self) -> dict:
         """DE's effect: mean fraction of entries a trial matrix changes, share of trials kept, ant evaluations."""
@@ -381,9 +381,8 @@ class _Ctx:
                 if a.name == "aco":
                     col.classical_update(self.tau[i], w1, mine, J1, a.rho, a.q)
                 else:
-                    col.maxmin_update(self.tau[i], sel_w, sel_b, sel_J, a.rho, a.q, a.tau_min, a.tau_max)
-                    if np.isfinite(sel_J):
-                        self.active.deposited(sel_w.nodes[sel_b, :sel_w.steps[sel_b]], sel_w.dirs[sel_b, :sel_w.steps[sel_b]])
+                    ph.maxmin_update(self.tau, i, self.active, sel_w, sel_b, sel_J, a.rho, a.q, a.tau_min, a.tau_max,
+                                     sparse=a.name == "mmaco-de")
                 if np.isfinite(sel_J) and sel_J < c.best_cost:
                     c.best_cost, c.best_len = float(sel_J), float(sel_L)
                     c.best_route = sel_w.route(sel_b).copy()

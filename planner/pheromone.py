@@ -15,16 +15,21 @@ from contextlib import contextmanager
 
 import numpy as np
 
+from . import colony as col
+
 
 class ActiveEntries:
     """Flat indices (node * K + direction) into one colony's (N, K) pheromone matrix that some
     best ant has deposited on, or None (every entry) once colonies may differ anywhere."""
 
-    def __init__(self, shape, uniform: bool):
+    def __init__(self, shape, uniform: bool, nbr=None):
         self.K = int(shape[2])
         self.mask = np.zeros(int(shape[1]) * self.K, dtype=bool)
         self.dense = not uniform
         self._idx = None
+        # an entry of no lattice edge: never deposited on, so it holds every colony's common value
+        ghost = np.flatnonzero(np.asarray(nbr).ravel() < 0)[:1] if nbr is not None else []
+        self.ghost = int(ghost[0]) if len(ghost) else None
 
     def index(self, all_colonies: bool):
         """The active entries for an iteration (``all_colonies``: every colony iterates)."""
@@ -69,3 +74,26 @@ def trial_matrices(tau: np.ndarray, ids, active, values):
     finally:
         for i, v in zip(ids, saved):
             flat[i, sel] = v
+
+
+def maxmin_update(tau, i, entries: ActiveEntries, walks, best, best_cost, rho, q, tau_min, tau_max, sparse=True):
+    """Eqs. (12)-(13) for colony i (:func:`planner.colony.maxmin_update`), recording the edges the
+    best ant deposits on.  Once the common value outside the active entries has evaporated down to
+    tau_min it stays there (tau_min (1 - rho) is clamped back up), so with ``sparse`` only the
+    active entries are updated then: the same arithmetic on the entries that can change."""
+    if np.isfinite(best_cost):
+        s = walks.steps[best]
+        entries.deposited(walks.nodes[best, :s], walks.dirs[best, :s])
+    row = tau[i]
+    if not sparse or entries.dense or entries.ghost is None or row.flat[entries.ghost] != tau_min:
+        col.maxmin_update(row, walks, best, best_cost, rho, q, tau_min, tau_max)
+        return
+    idx = entries.index(True)
+    flat = row.reshape(-1)
+    v = flat[idx] * (1.0 - rho)
+    if np.isfinite(best_cost):
+        s = walks.steps[best]
+        if s > 0:
+            at = np.searchsorted(idx, walks.nodes[best, :s] * entries.K + walks.dirs[best, :s])
+            np.add.at(v, at, q / best_cost)
+    flat[idx] = np.clip(v, tau_min, tau_max, out=v)

@@ -114,3 +114,14 @@ def test_trial_matrices_restore_the_pheromone():
         assert (tau[1].ravel()[act] == [-1, -2, -3]).all()
         assert (tau[0] == keep[0]).all()
     assert (tau == keep).all()
+
+
+def test_update_on_active_entries_equals_the_dense_update(tmp_path, small_toml):
+    sc = _scenario(tmp_path, small_toml)
+    a, b = _set_up(sc, None), _set_up(sc, None)
+    b.active.ghost = None  # no entry known to hold the common value: every update dense
+    for ctx in (a, b):
+        ctx.iterate(list(range(len(ctx.colonies))), 6, obstacles={}, weight=0.0, callback=None)
+    assert a.active.ghost is not None and a.tau[0].flat[a.active.ghost] == sc.algorithm.tau_min  # sparse updates ran
+    np.testing.assert_array_equal(a.tau, b.tau)
+    assert [c.best_cost for c in a.colonies] == [c.best_cost for c in b.colonies]
