@@ -26,7 +26,9 @@ BASES_KM = (np.inf, 6.0, 3.0, 1.5)  # half-widths of the tent tried (inf: as far
 SHARES = (0.5, 1.0, 0.0)  # part of the offset UAV a takes (b takes the rest)
 N_DIRS = 12  # directions across the track, 30 deg apart
 N_HEIGHTS = 48  # heights tried at once per candidate (up to 1.5 D)
-MAX_TRIES = 40  # candidates checked exactly: separation, flight limits, a new schedule
+MAX_TRIES = 40  # candidates checked exactly: separation and flight limits
+MAX_SCHEDULES = 3  # of those, re-scheduled (a schedule of many UAVs that finds no timing costs seconds)
+MANY_UAVS = 4  # above this, a bow is designed on the conflict's timing only (the others hold theirs)
 N_SAMPLES = 600  # times per timing at which the approximate margin is judged
 
 
@@ -235,13 +237,17 @@ def bow_repair(space, scenario, ends, paths, tm, conflict, schedule_fn):
     c = scenario.constraints
     ps = (np.asarray(paths[a], float), np.asarray(paths[b], float))
     cands = []
-    for delays, flights, horizon in timings(scenario, paths, tm, a, b):
+    tms = timings(scenario, paths, tm, a, b)
+    for delays, flights, horizon in (tms if len(paths) <= MANY_UAVS else tms[:1]):
         pair = _Pair(scenario, ps, (ends[a], ends[b]), delays, (tm.holds[a], tm.holds[b]), flights, horizon)
         if pair.separation(*ps)[1] >= 1e-6:
             continue  # this timing already keeps them apart; the schedule is to find it
         cands += [(x, pair) for x in _candidates(space, scenario, pair)]
     cands.sort(key=lambda x: x[0][0])
+    scheduled = 0
     for cand, pair in cands[:MAX_TRIES]:
+        if scheduled >= MAX_SCHEDULES:
+            break
         q = _exact(pair, cand)
         if q is None:
             continue
@@ -251,6 +257,7 @@ def bow_repair(space, scenario, ends, paths, tm, conflict, schedule_fn):
         trial = list(paths)
         trial[a], trial[b] = qa, qb
         new = schedule_fn(trial, tm.holds)
+        scheduled += 1
         if new.conflict is None:
             return trial
         m = pair_separation(qa, new.speeds[a], qb, new.speeds[b], float(new.arrivals.max()), c.safe_distance_km,
