@@ -56,6 +56,8 @@ class DownloadOp(Transfer):
         self.req_sends: dict[int, int] = {}  # seq -> requests sent
         self.req_at: dict[int, float] = {}  # seq -> when last requested (s)
         self._gap_asked = False
+        self._window_start = 0  # where the latest window started over
+        self._passed = 0  # the start of the latest window we have passed since
 
     def _request_list(self):
         return mavlink2.MAVLink_mission_request_list_message(self.sysid, self.comp,
@@ -67,12 +69,8 @@ class DownloadOp(Transfer):
 
     def _arm(self, now: float, fresh: bool) -> None:
         super()._arm(now, fresh)
-        if self.state == "list" and self.rtt.srtt is None:
-            # Nothing measured yet: MISSION_REQUEST_LIST changes nothing, so ask again soon
-            # rather than after the 1.5 s default (a vehicle busy with it ignores a copy).
-            soon = max(self.s.rto_min_s, self.s.list_retry_s)
-            soon *= self.s.backoff ** self._consecutive
-            self.deadline = min(self.deadline, now + soon)
+        if self.state == "list":
+            self._opener_soon(now)  # a vehicle busy with the download ignores a copy
 
     def _rto_floor(self) -> float | None:
         # windowed, a re-send early is harmless (a duplicate the vehicle drops or answers)
@@ -101,6 +99,13 @@ class DownloadOp(Transfer):
             # From one item earlier when only the last is missing: a request for the item
             # after one already sent renews MAVSDK's copy limit.
             start = min(first, max(0, self.count - 2))
+            if self._consecutive >= self.s.download_rewind_after and self._consecutive % 2:
+                # Every other time after several silent windows: from where an earlier
+                # window started.  A window sent while items were still in flight (a timeout
+                # that came early) that lost a request on the way leaves MAVSDK's next item
+                # below ours, and it ignores every request above its next item.
+                start = min(start, self._passed)
+            self._window_start = start
         else:
             start = max(first, self.req_hi + 1)
         return self._requests(range(start, end + 1), now)
@@ -167,6 +172,8 @@ class DownloadOp(Transfer):
         self._sent_fresh = self.req_sends.get(seq) == 1  # Karn: a request sent once
         self._progress(now)
         self.items.append(item_from_message(msg))
+        if self._window_start < len(self.items):
+            self._passed = self._window_start  # the vehicle may have gone back there
         self._gap_asked = False
         if len(self.items) == self.count:
             self._finish(UploadResult.ACCEPTED, f"{self.count} items downloaded")
@@ -178,6 +185,7 @@ class DownloadOp(Transfer):
         self.count = int(msg.count)
         self.opaque_id = opaque_id_of(msg)
         self.items, self._gap_asked = [], False
+        self._window_start = self._passed = 0  # a new transfer: the vehicle starts at 0
         if self.count == 0:
             self._finish(UploadResult.ACCEPTED, "vehicle has no mission")
             return [self.ack(), self.ack()]
@@ -200,7 +208,7 @@ class DownloadOp(Transfer):
             # transfer, would ignore the REQUEST_LIST until its side timed out).
             self.restarts += 1
             self._retry(now)
-            self._consecutive = 0
+            self._consecutive, self._progress_at = 0, now  # MAVSDK may stay busy 2.5 s
             self.state = "list"
             self._arm(now, fresh=False)
             return [self._request_list()]

@@ -53,8 +53,11 @@ class UploadSettings:
     request, through one past the highest item sent; the download keeps ``window`` requests in
     flight, always in order from the first missing item (MAVSDK serves a request for its next
     item and ignores one above it; a request for the item after one it sent renews its limit of
-    5 copies per item), and asks again at once when an item past a gap arrives.  Windowed, a
-    download restarts only after ``download_restart_s`` without an item.
+    5 copies per item), and asks again at once when an item past a gap arrives; after
+    ``download_rewind_after`` silent windows in a row, every other one starts where an
+    earlier window started (one sent while items were in flight may have taken MAVSDK's next
+    item below ours).  Windowed, a download restarts only after ``download_restart_s``
+    without an item.
     """
 
     discover_timeout_s: float = 5.0
@@ -74,6 +77,7 @@ class UploadSettings:
     download_restart_after: int = 8
     download_restarts: int = 3
     download_restart_s: float = 1.0
+    download_rewind_after: int = 4
     no_space_retry_s: float = 8.0
     no_space_backoff_s: float = 0.5
     verify: bool = True

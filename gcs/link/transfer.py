@@ -95,6 +95,17 @@ class Transfer(abc.ABC):
         self._sent_fresh = fresh
         self.deadline = now + self.rtt.rto(self._consecutive, self._rto_floor())
 
+    def _opener_soon(self, now: float) -> None:
+        """While no clean RTT is known, bring the deadline of an opening message
+        (MISSION_REQUEST_LIST, MISSION_COUNT) forward to ``list_retry_s`` (at least
+        ``rto_min_s``, more on a shared link), x ``backoff`` per retry: a copy of it changes
+        nothing, and a timeout made of upper bounds (or the 1.5 s default) would wait long."""
+        if self.rtt.srtt is not None and not self.rtt.provisional:
+            return
+        soon = (max(self.s.rto_min_s, self.s.list_retry_s)
+                + (self.rtt.share - 1) * self.s.rto_per_vehicle_s)
+        self.deadline = min(self.deadline, now + soon * self.s.backoff ** self._consecutive)
+
     def _rto_floor(self) -> float | None:
         """The timeout's floor (s) for this transfer's next re-send (None: ``rto_min_s``)."""
         return None

@@ -90,13 +90,9 @@ class UploadOp(Transfer):
 
     def _arm(self, now: float, fresh: bool) -> None:
         super()._arm(now, fresh)
-        if self.state == "count" and (self.rtt.srtt is None or self.rtt.provisional):
-            # No clean RTT yet: MISSION_COUNT again soon rather than at a timeout made of
-            # upper bounds (a vehicle already receiving ignores it, MAVSDK, or asks for
-            # item 0 again, ArduPilot).
-            soon = max(self.s.rto_min_s, self.s.list_retry_s)
-            soon *= self.s.backoff ** self._consecutive
-            self.deadline = min(self.deadline, now + soon)
+        if self.state == "count":
+            # a vehicle already receiving ignores a copy (MAVSDK) or asks for item 0 again
+            self._opener_soon(now)
 
     def _rto_floor(self) -> float | None:
         # windowed, a re-send early is harmless (a duplicate the vehicle drops or answers)
