@@ -19,7 +19,7 @@ from __future__ import annotations
 import numpy as np
 
 from .cooperation import arc_lengths_km, flown_km, pair_separation, positions_at
-from .postprocess import check_path, path_length_km, split_long
+from .postprocess import check_path, path_length_km, slope_limits, slopes, split_long
 
 SNAP_KM = 0.35  # a break point this close to a vertex moves onto it (no leg shorter than a turn needs)
 BASES_KM = (np.inf, 6.0, 3.0, 1.5)  # half-widths of the tent tried (inf: as far as the path allows)
@@ -173,10 +173,20 @@ def _candidates(space, scenario, pair: _Pair):
                     continue
                 qa = tent(pa, sa, ba, share * h * u) if share > 0 else pa
                 qb = tent(pb, sb, bb, (1.0 - share) * h * ub) if share < 1 else pb
-                if qa is None or qb is None or _moved_bad(space, pa, qa, pb, qb):
+                if qa is None or qb is None or _moved_bad(space, pa, qa, pb, qb) or _too_steep(qa, pair.ea) \
+                        or _too_steep(qb, pair.eb):
                     continue
                 out.append((path_length_km(qa) + path_length_km(qb) - L0, h, qa, qb, (u, ub, share, ba, bb)))
     return out
+
+
+def _too_steep(q, e):
+    """True if a leg of ``q`` (take-off and landing legs aside) climbs or sinks beyond the
+    vehicle's limits (a vertical bow next to a climb-out or a descent can)."""
+    first = 1 if e.takeoff else 0
+    last = len(q) - 2 if e.landing else len(q) - 1
+    a, b = q[first:last], q[first + 1:last + 1]
+    return bool(len(a)) and bool((slopes(a, b) > slope_limits(a, b, e.max_slope, e.max_descent_slope) + 1e-6).any())
 
 
 def _moved_bad(space, pa, qa, pb, qb):

@@ -14,12 +14,12 @@ sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."
 from oracle import checker  # noqa: E402
 
 
-def head_on(z_max_km=1.0, pairs=1):
+def head_on(z_max_km=1.0, pairs=1, z_km=0.5):
     """UAVs with swapped goals on one line (and, with pairs=2, a second pair on the crossing
     line): on one line they meet at any timing, so the schedule alone cannot separate them."""
-    veh = [((0.5, 4.0, 0.5), (11.5, 4.0, 0.5)), ((11.5, 4.0, 0.5), (0.5, 4.0, 0.5))]
+    veh = [((0.5, 4.0, z_km), (11.5, 4.0, z_km)), ((11.5, 4.0, z_km), (0.5, 4.0, z_km))]
     if pairs == 2:
-        veh += [((6.0, 0.5, 0.5), (6.0, 7.5, 0.5)), ((6.0, 7.5, 0.5), (6.0, 0.5, 0.5))]
+        veh += [((6.0, 0.5, z_km), (6.0, 7.5, z_km)), ((6.0, 7.5, z_km), (6.0, 0.5, z_km))]
     return planner.scenario_from_dict({
         "name": "headon", "origin": {"lat_deg": 0.0, "lon_deg": 0.0, "alt_m": 0.0},
         "airspace": {"x_km": [0.0, 12.0], "y_km": [0.0, 8.0], "z_max_km": z_max_km},
@@ -42,6 +42,14 @@ def test_head_on_pairs_separate_for_a_fraction_of_a_percent(pairs):
     # the repairs before the bow (altitude offset, vertex pushes, a re-plan around the other)
     # cost 0.4 % (one pair) and 1.3 % (two pairs) here; the bow 0.11 % and 0.17 %
     assert total <= 1.0025 * straight, [round(v.length_km / v.straight_km, 4) for v in r.vehicles]
+
+
+def test_planes_taking_off_from_the_ground_bow_within_their_climb_and_descent_limits():
+    # their paths climb out and descend at the limits: a vertical bow next to those legs is refused
+    sc = head_on(pairs=2, z_km=0.0)
+    r = planner.plan(sc)
+    assert r.success, r.message
+    assert checker.check_plan(sc, r) == []
 
 
 def test_tent_moves_only_inside_its_base_and_the_apex_by_the_offset():
