@@ -136,16 +136,21 @@ def walk(nbr, tau, eta, dgoal, colony_of_ant, start, goal, alpha, beta, rng, max
             arrived = mv[nxt == tgt[mv]]
             done[arrived] = True
             live[arrived] = False
-        if dead.any():  # dead ends: step back
-            bk = act[dead]
-            depth[bk] -= 1
-            gone = depth[bk] < 0
-            failed[bk[gone]] = True
-            live[bk[gone]] = False
-            back = bk[~gone]
-            cur[back] = nodes[back, depth[back]]
+        if dead.any():
+            _step_back(act[dead], depth, failed, live, cur, nodes)
     used = int(np.nonzero((nodes >= 0).any(axis=0))[0][-1]) + 1  # columns ever written
     return Walks(nodes[:, :used].copy(), dirs[:, :used].copy(), depth.copy(), done & ~failed)
+
+
+def _step_back(bk, depth, failed, live, cur, nodes):
+    """Ants ``bk`` in a dead end step back along their own route (in place); one that backs out of
+    its start has failed."""
+    depth[bk] -= 1
+    gone = depth[bk] < 0
+    failed[bk[gone]] = True
+    live[bk[gone]] = False
+    back = bk[~gone]
+    cur[back] = nodes[back, depth[back]]
 
 
 def _pow(x, e):
