@@ -146,7 +146,10 @@ def test_vehicle_silent_mid_upload_times_out():
             if done == 10:
                 f.set_faults(1, silent=True)
         r = upload_missions(connection(f, False), {1: mission(1, 40)}, progress=progress)[1]
-        assert r.result is UploadResult.TIMEOUT and not r.ok and r.seconds < 10
+        # no wall-clock bound here (it took 11.1 s once beside a CPU hog and another test run):
+        # how soon it gives up is held on virtual time in test_upload_state.py
+        # (test_vehicle_gone_mid_upload_fails_within_10_s)
+        assert r.result is UploadResult.TIMEOUT and not r.ok
         assert "partial" in r.message
 
 
