@@ -203,16 +203,21 @@ def test_clear_and_set_current_over_udp():
 
 def test_fixed_base_port_per_vehicle_is_base_plus_sysid():
     import socket
-    probe = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-    probe.bind(("127.0.0.1", 0))
-    base = probe.getsockname()[1]
-    probe.close()
-    if base > 65000:
-        base -= 1000
-    try:
-        fleet = MockFleet(boot_no_space_s=0, sysids=(1, 2), port=base, port_per_vehicle=True).start()
-    except OSError:
-        pytest.skip("port range taken")
+    fleet = None
+    for _ in range(10):  # base + 1, base + 2 may be taken by another test run: another free base
+        probe = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        probe.bind(("127.0.0.1", 0))
+        base = probe.getsockname()[1]
+        probe.close()
+        if base > 65000:
+            base -= 1000
+        try:
+            fleet = MockFleet(boot_no_space_s=0, sysids=(1, 2), port=base, port_per_vehicle=True).start()
+            break
+        except OSError:
+            continue
+    if fleet is None:
+        pytest.skip("10 port ranges taken")
     try:
         assert fleet.ports == {1: base + 1, 2: base + 2}
     finally:
