@@ -16,8 +16,9 @@ class UploadSettings:
     (the second term matters where queueing makes the RTT long and bursty: many vehicles on
     one port, where every vehicle's reply waits behind the others' in the same burst).  On a
     link shared by N vehicles the floor is ``rto_min_s + (N - 1) * rto_per_vehicle_s``: each
-    has one exchange in flight and a stall of either side delays all of them at once.  A transfer gives up after ``max_retries``
-    consecutive re-sends or ``stall_timeout_s`` without progress, whichever comes first.
+    has one exchange in flight and a stall of either side delays all of them at once.  A
+    transfer gives up after ``max_retries`` consecutive re-sends or ``stall_timeout_s``
+    without progress, whichever comes first.
     Without ``lookahead``, a mid-mission item is re-sent unasked ``fast_resends`` times at
     that timeout, then ``slow_resends`` times at least ``slow_resend_s`` apart (the vehicle's
     own re-request should come first); then the attempt ends (the vehicle forgot the

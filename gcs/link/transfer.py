@@ -137,7 +137,8 @@ class Transfer(abc.ABC):
 
     def _mine(self, msg) -> bool:
         sysid, comp = src_of(msg)
-        return sysid == self.sysid and comp == self.comp and mission_type_of(msg) == self.mission_type
+        return (sysid == self.sysid and comp == self.comp
+                and mission_type_of(msg) == self.mission_type)
 
     @abc.abstractmethod
     def start(self, now: float) -> list:
