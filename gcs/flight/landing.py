@@ -9,17 +9,23 @@ not restart a running mission), so a second replay would "fly" from the goal.  A
 flies home, lands and disarms by itself ("SIM Hit ground", "Disarming motors", EXTENDED_SYS_STATE
 ON_GROUND); ArduPlane in RTL circles home for ever.
 
-:func:`land_airborne` therefore reads each vehicle's HEARTBEAT: an armed copter is sent RTL and
-awaited until it reports disarmed (a bounded wait in its own time); an armed plane (or another
+:func:`land_airborne` therefore reads each vehicle's HEARTBEAT: an armed copter is sent RTL (a
+:class:`~gcs.flight.command_op.ModeOp`: re-sent until a HEARTBEAT shows RTL, its ACK lost or not)
+and awaited until it reports disarmed (a bounded wait in its own time); an armed plane (or another
 kind) is a :class:`ControlError` that says what to do.  Nothing is uploaded or flown here.
+:class:`Landing` is the pure state machine (injected clock, as :mod:`gcs.flight.fleet`), driven
+by :func:`gcs.flight.fleet.run_loop`; tests run it on fake time (tests/gcs/test_landing_ops.py).
 """
 from __future__ import annotations
 
 import math
 import time
+from typing import Mapping
 
-from ..link.connection import gcs_heartbeat, mavlink2, mavutil, wait_readable
+from ..link.connection import mavutil, wait_readable
 from ..link.routing import open_links
+from .command_op import DEFAULT, CommandOp, CommandSettings, ModeOp, drive, feed
+from .fleet import run_loop
 from .vehicle_run import ControlError, home_distance_m, vehicle_kind
 
 MAV = mavutil.mavlink
@@ -28,6 +34,8 @@ AUTOPILOT = MAV.MAV_COMP_ID_AUTOPILOT1
 RTL_SPEED_M_S = 5.0    # the slowest return speed allowed for (ArduCopter's default is 10 m/s)
 LAND_SPEED_M_S = 0.5   # and descent (its LAND_SPEED below 10 m; 1.5 m/s above)
 SLACK_S = 120.0        # vehicle seconds on top (RTL_LOIT_TIME, the touch-down, the disarm delay)
+LOCATE_S = 3.0         # s (injected clock) to hear where the armed ones are, before RTL
+WALL_SLACK_S = 30.0    # s on top of the wall bound of the wait (the RTL bound / speed-up)
 
 
 def _state(msg, st: dict) -> None:
@@ -60,83 +68,134 @@ def _bound_s(st: dict) -> float:
     return up / LAND_SPEED_M_S + away / RTL_SPEED_M_S + SLACK_S
 
 
-def _listen(links: dict, state: dict, seconds: float, until=None) -> None:
-    """Read every link for ``seconds`` wall (our HEARTBEAT each 0.5 s), or until ``until()``."""
-    end, next_hb = time.monotonic() + seconds, 0.0
-    unique = list({id(lk): lk for lk in links.values()}.values())
-    while time.monotonic() < end and not (until and until()):
-        if time.monotonic() >= next_hb:
-            for lk in unique:
-                lk.send(gcs_heartbeat())
-            next_hb = time.monotonic() + 0.5
-        for lk in unique:
-            for msg in lk.poll():
-                s = msg.get_srcSystem()
-                if s in state:
-                    _state(msg, state[s])
-        wait_readable(unique, 0.05)
-
-
-def land_airborne(connection, sysids, *, speedup: float = 1.0, signing_key=None,
-                  timeout_s: float = 5.0) -> list[str]:
-    """Bring armed copters home before a replay; returns one note per vehicle brought down.
-
-    ``connection``: a URL or one per vehicle (as :func:`gcs.flight.control.fly_missions`);
-    ``speedup``: the expected vehicle s per wall s (the wall bound of the wait is the RTL bound in
-    vehicle time divided by it, plus 30 s).  Raises :class:`ControlError` for an armed plane or
-    other vehicle, and for a copter not disarmed in time.  A vehicle not heard within
-    ``timeout_s`` is left to the replay (which names it)."""
-    sysids = list(sysids)
-    state = {s: {} for s in sysids}
-    notes = []
-    with open_links(connection, sysids, signing_key=signing_key) as links:
-        _listen(links, state, timeout_s, until=lambda: all("hb" in st for st in state.values()))
-        armed = [s for s in sysids if "hb" in state[s] and state[s]["hb"].base_mode & ARMED]
-        for s in armed:  # where it is: position (2 Hz) and home
-            links[s].send(mavlink2.MAVLink_command_long_message(
-                s, AUTOPILOT, MAV.MAV_CMD_SET_MESSAGE_INTERVAL, 0, MAV.MAVLINK_MSG_ID_GLOBAL_POSITION_INT, 5e5, 0, 0, 0, 0, 0))
-            links[s].send(mavlink2.MAVLink_command_long_message(
-                s, AUTOPILOT, MAV.MAV_CMD_REQUEST_MESSAGE, 0, MAV.MAVLINK_MSG_ID_HOME_POSITION, 0, 0, 0, 0, 0, 0))
-        if armed:
-            _listen(links, state, 3.0, until=lambda: all("pos" in state[s] and "home" in state[s] for s in armed))
-        for s in armed:
-            kind = vehicle_kind(state[s]["hb"])
-            if kind != "copter":
-                raise ControlError(
-                    f"vehicle {s} ({kind}) is still armed in the air ({_where(state[s])}), likely from an earlier "
-                    "flight; a replay starts on the ground at home and a plane does not land by itself: restart its "
-                    "SITL or sitl-mock (or land it), then run the replay again", s)
-        if armed:
-            notes = _land(links, state, armed, speedup)
-    return notes
-
-
 def _vehicle_s(st: dict) -> float | None:
     return st["pos"].time_boot_ms / 1000.0 if "pos" in st else None
 
 
-def _land(links, state, armed: list[int], speedup: float) -> list[str]:
-    """RTL for every armed copter at once, then wait until each disarms; one note each."""
-    where, t0, bound = {}, {}, {}
-    for s in armed:
-        st = state[s]
-        where[s], t0[s], bound[s] = _where(st), _vehicle_s(st), _bound_s(st)
-        mode = (mavutil.mode_mapping_byname(st["hb"].type) or {}).get("RTL")
-        links[s].send(mavlink2.MAVLink_command_long_message(
-            s, AUTOPILOT, MAV.MAV_CMD_DO_SET_MODE, 0, MAV.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, mode, 0, 0, 0, 0, 0))
+def _armed(st: dict) -> bool:
+    return "hb" in st and bool(st["hb"].base_mode & ARMED)
 
-    def down(s):  # disarmed, or out of its own time
-        now = _vehicle_s(state[s])
-        return not state[s]["hb"].base_mode & ARMED or (t0[s] is not None and now - t0[s] > bound[s])
 
-    wall = max(bound.values()) / max(speedup, 1e-3) + 30.0
-    _listen(links, state, wall, until=lambda: all(down(s) for s in armed))
-    notes = []
-    for s in armed:
-        took = _vehicle_s(state[s]) - t0[s] if t0[s] is not None else math.nan
-        if state[s]["hb"].base_mode & ARMED:
-            raise ControlError(f"vehicle {s} was still armed in the air ({where[s]}); sent RTL, but it had not "
-                               f"landed and disarmed after {took:.0f} s of its time ({wall:.0f} s wall)", s)
-        notes.append(f"vehicle {s} was still armed in the air ({where[s]}), likely from an earlier flight: sent "
-                     f"RTL; it landed at home and disarmed after {took:.0f} s of its time")
-    return notes
+class Landing:
+    """The armed vehicles among ``sysids`` found and their copters brought down, as one machine
+    for :func:`run_loop` (``on_message(msg, link, now)``, ``poll(now)``, ``done``).
+
+    Phases: *listen* (every HEARTBEAT, ``timeout_s`` at most), *locate* (position at 2 Hz and
+    HOME_POSITION asked of the armed ones, ``LOCATE_S`` at most), then a plane or other armed
+    kind is a :class:`ControlError`; *rtl*: a :class:`ModeOp` RTL to each armed copter, done when
+    each is disarmed.  A refused or unanswered RTL is a :class:`ControlError` at once; one still
+    armed after its bound (:func:`_bound_s` of its own time, or that bound / ``speedup`` +
+    ``WALL_SLACK_S`` on the injected clock) is one at the end.  ``notes``: one per copter down.
+    """
+
+    heartbeat_s = 0.5  # our HEARTBEAT (s)
+    wait_s = 0.05
+
+    def __init__(self, sysids, links: Mapping, speedup: float = 1.0, timeout_s: float = 5.0,
+                 settings: CommandSettings = DEFAULT):
+        self.sysids, self.links = list(sysids), links
+        self.speedup, self.timeout_s, self.settings = max(speedup, 1e-3), timeout_s, settings
+        self.state: dict[int, dict] = {s: {} for s in self.sysids}
+        self.queues: dict[int, list] = {}
+        self.phase, self.t_end = "listen", math.inf
+        self.armed: list[int] = []
+        self.where: dict[int, str] = {}
+        self.t0: dict[int, float | None] = {}
+        self.bound: dict[int, float] = {}
+        self.wall_s = 0.0
+        self.notes: list[str] = []
+        self.done = False
+
+    def on_message(self, msg, link, now: float) -> None:
+        s = msg.get_srcSystem()
+        if s not in self.state or self.links[s] is not link:
+            return
+        _state(msg, self.state[s])
+        if self.queues.get(s):
+            feed(self.queues[s], msg, now, self._ended)  # (an op's on_message sends nothing)
+
+    def poll(self, now: float) -> list:
+        if self.t_end == math.inf:
+            self.t_end = now + self.timeout_s
+        st = self.state
+        if self.phase == "listen" and (now >= self.t_end or all("hb" in x for x in st.values())):
+            self._locate(now)
+        if self.phase == "locate" and (now >= self.t_end or all("pos" in st[s] and "home" in st[s] for s in self.armed)):
+            self._rtl(now)
+        if self.phase == "rtl" and (now >= self.t_end or all(self._down(s) for s in self.armed)):
+            self._finish()
+        out = []
+        for s, q in self.queues.items():
+            out += [(s, m) for m in drive(q, now, self._ended)]
+        return out
+
+    def _locate(self, now: float) -> None:
+        self.armed = [s for s in self.sysids if _armed(self.state[s])]
+        self.phase, self.t_end = "locate", now + LOCATE_S
+        for s in self.armed:  # where it is: position (2 Hz) and home
+            self.queues[s] = [
+                CommandOp(s, MAV.MAV_CMD_SET_MESSAGE_INTERVAL, [MAV.MAVLINK_MSG_ID_GLOBAL_POSITION_INT, 5e5],
+                          "position interval", optional=True, settings=self.settings),
+                CommandOp(s, MAV.MAV_CMD_REQUEST_MESSAGE, [MAV.MAVLINK_MSG_ID_HOME_POSITION], "home request",
+                          optional=True, settings=self.settings)]
+        if not self.armed:
+            self.phase, self.done = "done", True
+
+    def _rtl(self, now: float) -> None:
+        for s in self.armed:
+            kind = vehicle_kind(self.state[s]["hb"])
+            if kind != "copter":
+                raise ControlError(
+                    f"vehicle {s} ({kind}) is still armed in the air ({_where(self.state[s])}), likely from an earlier "
+                    "flight; a replay starts on the ground at home and a plane does not land by itself: restart its "
+                    "SITL or sitl-mock (or land it), then run the replay again", s)
+        for s in self.armed:
+            st = self.state[s]
+            self.where[s], self.t0[s], self.bound[s] = _where(st), _vehicle_s(st), _bound_s(st)
+            self.queues[s] = [ModeOp(s, st["hb"].type, "RTL", settings=self.settings)]
+        self.wall_s = max(self.bound.values()) / self.speedup + WALL_SLACK_S
+        self.phase, self.t_end = "rtl", now + self.wall_s
+
+    def _ended(self, op: CommandOp, now: float) -> None:
+        s = op.sysid
+        if isinstance(op, ModeOp) and not op.ok and _armed(self.state[s]):
+            raise ControlError(f"vehicle {s} was still armed in the air ({self.where[s]}), likely from an earlier "
+                               f"flight: sent RTL, but {op.message}", s, unreachable=op.unanswered)
+
+    def _took(self, s: int) -> float:
+        now = _vehicle_s(self.state[s])
+        return now - self.t0[s] if self.t0[s] is not None and now is not None else math.nan
+
+    def _down(self, s: int) -> bool:
+        """Disarmed, or out of its own time."""
+        return not _armed(self.state[s]) or self._took(s) > self.bound[s]
+
+    def _finish(self) -> None:
+        for s in self.armed:
+            if _armed(self.state[s]):
+                raise ControlError(f"vehicle {s} was still armed in the air ({self.where[s]}); sent RTL, but it had "
+                                   f"not landed and disarmed after {self._took(s):.0f} s of its time "
+                                   f"({self.wall_s:.0f} s wall)", s)
+            self.notes.append(f"vehicle {s} was still armed in the air ({self.where[s]}), likely from an earlier "
+                              f"flight: sent RTL; it landed at home and disarmed after {self._took(s):.0f} s of its time")
+        self.queues.clear()
+        self.done = True
+
+
+def land_airborne(connection, sysids, *, speedup: float = 1.0, signing_key=None,
+                  timeout_s: float = 5.0, settings: CommandSettings = DEFAULT,
+                  clock=time.monotonic, wait=wait_readable) -> list[str]:
+    """Bring armed copters home before a replay; returns one note per vehicle brought down.
+
+    ``connection``: a URL or one per vehicle (as :func:`gcs.flight.control.fly_missions`), or
+    links; ``speedup``: the expected vehicle s per wall s (the wall bound of the wait is the RTL
+    bound in vehicle time divided by it, plus 30 s).  Raises :class:`ControlError` for an armed
+    plane or other vehicle, for an RTL refused or unanswered, and for a copter not disarmed in
+    time.  A vehicle not heard within ``timeout_s`` is left to the replay (which names it).
+    ``clock`` (s) and ``wait(links, s)``: the loop's time and bounded wait (fakes in tests)."""
+    sysids = list(sysids)
+    with open_links(connection, sysids, signing_key=signing_key) as links:
+        machine = Landing(sysids, links, speedup, timeout_s, settings)
+        run_loop(links, machine, clock=clock, wait=wait)
+    return machine.notes
+

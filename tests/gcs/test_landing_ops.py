@@ -1,0 +1,87 @@
+"""gcs.flight.landing on fake time: a sitl_mock ArduCopter flown up first (fly_missions, as in
+test_control_fleet), left armed in the air at its goal, then land_airborne over the same fake link
+and clock, the vehicle behind a script that loses ACKs or refuses RTL (no sockets, no sleeps)."""
+from __future__ import annotations
+
+import dataclasses
+
+import pytest
+from pymavlink.dialects.v20 import ardupilotmega as mav
+
+from gcs.flight.control import ControlError
+from gcs.flight.landing import WALL_SLACK_S, land_airborne
+
+from test_control_fleet import MODE, SPEEDUP, fleet, fly
+
+RTL = 6  # ArduCopter's custom_mode (pymavlink's mode_mapping_acm)
+
+
+def airborne(**kw):
+    """A copter that flew its mission and is armed in the air at its goal (fake clock, net)."""
+    clock, net, (v,) = fleet(**kw)
+    assert fly(clock, net)[1].arrived
+    assert v.v.armed and v.v.flight.u > 20.0  # still up there (m above home)
+    v.got.clear()
+    return clock, net, v
+
+
+def land(clock, net):
+    return land_airborne(net, [1], speedup=SPEEDUP, clock=clock, wait=net.wait)
+
+
+def rtl_sends(v):
+    return [p for c, p in v.got if c == MODE]
+
+
+def test_lands_and_disarms_one_note():
+    clock, net, v = airborne()
+    notes = land(clock, net)
+    assert len(notes) == 1 and notes[0].startswith("vehicle 1 was still armed in the air (mode AUTO, 30 m above home)")
+    assert "sent RTL; it landed at home and disarmed after" in notes[0]
+    assert rtl_sends(v) == [RTL] and v.v.mode == "RTL" and not v.v.armed
+    assert abs(v.v.flight.e) < 5.0 and abs(v.v.flight.n) < 5.0 and v.v.flight.u < 1.0  # at home
+
+
+def test_a_disarmed_fleet_is_left_alone():
+    clock, net, v = airborne()
+    land(clock, net)
+    v.got.clear()
+    assert land(clock, net) == [] and v.got == []  # nothing commanded
+
+
+def test_rtl_ack_lost_but_heartbeat_shows_rtl():
+    clock, net, v = airborne()
+    v.script[MODE] = ["lose_ack"] * 100  # every ACK to a mode change lost; only HEARTBEATs tell
+    notes = land(clock, net)
+    assert len(notes) == 1 and "it landed at home and disarmed" in notes[0]
+    assert not v.v.armed
+    # the HEARTBEAT (1 Hz) showing RTL confirmed it: at most the sends of 1 s, not all 6
+    assert 1 <= len(rtl_sends(v)) <= 3 and set(rtl_sends(v)) == {RTL}
+
+
+def test_rtl_refused_says_so_at_once():
+    clock, net, v = airborne()
+    v.script[MODE] = [mav.MAV_RESULT_DENIED]
+    t0 = clock.t
+    with pytest.raises(ControlError, match=r"^vehicle 1 was still armed in the air \(mode AUTO, 30 m above home\), "
+                                           r"likely from an earlier flight: sent RTL, but mode RTL refused \(DENIED\)$") as e:
+        land(clock, net)
+    assert e.value.sysid == 1 and not e.value.unreachable
+    assert rtl_sends(v) == [RTL] and v.v.armed and v.v.mode == "AUTO"
+    assert clock.t - t0 < 5.0  # no wait for a landing that was never asked
+
+
+def test_never_lands_is_bounded_and_says_so():
+    clock, net, v = airborne()
+    # an RTL that ends hovering over home (as ArduCopter with RTL_ALT_FINAL > 0): it never lands
+    v.v.flight.params = dataclasses.replace(v.v.flight.params, kind="generic")
+    t0 = clock.t
+    with pytest.raises(ControlError, match=r"^vehicle 1 was still armed in the air \(mode AUTO, 30 m above home\); "
+                                           r"sent RTL, but it had not landed and disarmed after (\d+) s of its time "
+                                           r"\((\d+) s wall\)$") as e:
+        land(clock, net)
+    took = int(str(e.value).split("after ")[1].split(" s")[0])
+    bound = 30.0 / 0.5 + 120.0  # its height / LAND_SPEED + slack (it is within 25 m of home)
+    assert bound <= took <= bound + 10.0  # ended by its own time's bound
+    assert clock.t - t0 < (bound + 10.0) / SPEEDUP + WALL_SLACK_S / 2  # before the wall bound
+    assert rtl_sends(v) == [RTL] and v.v.mode == "RTL" and v.v.armed and v.v.flight.u > 20.0
