@@ -11,6 +11,7 @@ from dataclasses import dataclass
 
 from .bow import bow_repair
 from .cooperation import arc_lengths_km, pair_separation, positions_at
+from .corridors import pool_routes, sight_length_km, worth_looking
 from .postprocess import (altitude_offset, assemble, check_path, limit_turns, path_length_km, push_apart, relax,
                           smooth_route, split_long, vehicle_space)
 from .scenario import Scenario
@@ -43,22 +44,39 @@ def path_for(ctx, space: Space, ends, k: int, others=()):
     return min(cands, key=rank)
 
 
-def _shortest_own(ctx, space, e, k, within: float = 0.05):
-    """[choice] Vehicle k's shortest flyable path alone: every colony's best route of k (the
-    colonies of one vehicle may end on routes of equal cost, or nearly, whose smoothed lengths
-    differ by percent: another corridor, another side of a peak) within ``within`` of the best
-    cost is smoothed, and the shortest path that keeps every flight limit wins (ties: the best cost)."""
+def _shortest_own(ctx, space, e, k, within: float = 0.05, smooth: int = 2):
+    """[choice] Vehicle k's shortest flyable path alone.  Candidates: every colony's best route of
+    k within ``within`` of the best cost (the colonies of one vehicle may end on routes of equal
+    cost, or nearly, whose smoothed lengths differ by percent: another corridor, another side of a
+    peak) and, when their string-pulled length is over the straight-line bound by more than
+    :data:`planner.corridors.GATE`, the pool's best other corridor (:func:`planner.corridors.pool_routes`).
+    They are ranked by string-pulled length (:func:`planner.corridors.sight_length_km`); the first
+    ``smooth`` are smoothed (more while none keeps every flight limit) and the shortest path that
+    keeps every flight limit wins (ties: the better rank)."""
     cs = sorted((c for c in ctx.colonies if c.vehicle == k and c.best_route is not None), key=lambda c: c.best_cost)
-    best, seen = None, []
+    vs = vehicle_space(space, e)
+    cands = []  # (sight length km, rank, lattice route)
     for c in cs:
-        if c.best_cost > (1.0 + within) * cs[0].best_cost or any(np.array_equal(c.best_route, r) for r in seen):
+        if c.best_cost > (1.0 + within) * cs[0].best_cost or any(np.array_equal(c.best_route, r) for _, _, r in cands):
             continue
-        seen.append(c.best_route)
-        p, why = smooth_route(space, ctx.sc, e, ctx.lat.pos[c.best_route])
+        cands.append((sight_length_km(vs, _mid(ctx, e, c.best_route)), len(cands), c.best_route))
+    if worth_looking(e, min(L for L, _, _ in cands)):  # another corridor may be shorter once smoothed
+        cands += [(L, len(cands) + n, r) for n, (L, r) in
+                  enumerate(pool_routes(ctx, k, vs, e, ctx.pool_rng, exclude=[r for _, _, r in cands]))]
+    best = None
+    for n, (_, _, r) in enumerate(sorted(cands, key=lambda t: t[:2])):
+        if n >= smooth and best is not None and not best[0][0]:
+            break
+        p, why = smooth_route(space, ctx.sc, e, ctx.lat.pos[r])
         key = (bool(why), path_length_km(p))
         if best is None or key < best[0]:
             best = (key, p, why)
     return best[1], best[2]
+
+
+def _mid(ctx, e, route):
+    """Lattice ``route`` of vehicle ends ``e`` between its top of climb and approach point (km)."""
+    return np.concatenate([[e.top], ctx.lat.pos[route], [e.approach]])
 
 
 def resolve_locally(space, scenario, e, path, sf):

@@ -79,6 +79,9 @@ def _set_up(scenario: Scenario, rng) -> "_Ctx":
     walk_rng, de_rng = (np.random.default_rng(s) for s in gen.bit_generator.seed_seq.spawn(2)) if hasattr(
         gen.bit_generator, "seed_seq"
     ) else (gen, gen)
+    # a third stream for the corridor pool (planner.corridors): the search's draws stay as they were
+    pool_rng = np.random.default_rng(gen.bit_generator.seed_seq.spawn(1)[0]) if hasattr(
+        gen.bit_generator, "seed_seq") else gen
     space = Space(scenario)
     V = len(scenario.vehicles)
     ends = [vehicle_ends(space, v) for v in scenario.vehicles]
@@ -115,7 +118,9 @@ def _set_up(scenario: Scenario, rng) -> "_Ctx":
         for c in colonies
     ])
     history = {v.sysid: [] for v in scenario.vehicles}
-    return _Ctx(scenario, space, ends, lat, colonies, tau, eta, dgoal, const_km, walk_rng, de_rng, history)
+    ctx = _Ctx(scenario, space, ends, lat, colonies, tau, eta, dgoal, const_km, walk_rng, de_rng, history)
+    ctx.pool_rng = pool_rng
+    return ctx
 
 
 # ---------------------------------------------------------------- stage 2: search

@@ -1,0 +1,60 @@
+"""planner.corridors: the string-pulled ranking length and the corridor pool of a vehicle's own path."""
+import os
+
+import numpy as np
+
+import planner
+from planner import core, corridors
+from planner.conflicts import _shortest_own
+from planner.postprocess import path_length_km, vehicle_space
+from planner.validity import Space
+
+ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+
+
+def _small(tmp_path, small_toml):
+    p = tmp_path / "scenario.toml"
+    p.write_text(small_toml())
+    return planner.load_scenario(str(p))
+
+
+def test_sight_length_pulls_a_free_zigzag_straight_and_not_through_the_peak(tmp_path, small_toml):
+    sc = _small(tmp_path, small_toml)
+    space = Space(sc)
+    # high over everything: a zigzag of 7 points pulls to its chord
+    zig = np.array([[0.5 + i * 0.8, 0.5 + i * 0.8 + (0.3 if i % 2 else -0.3), 0.9] for i in range(7)])
+    chord = float(np.linalg.norm(zig[-1] - zig[0]))
+    assert abs(corridors.sight_length_km(space, zig, stride=1) - chord) < 1e-9
+    # low, around the 0.6 km peak at (3, 3): the chord through it is not in sight
+    around = np.array([[1.0, 1.0, 0.3], [2.0, 4.5, 0.3], [3.0, 5.0, 0.3], [5.0, 5.0, 0.3]])
+    assert not space.segments_ok(around[:1], around[-1:])[0]
+    L = corridors.sight_length_km(space, around, stride=1)
+    assert float(np.linalg.norm(around[-1] - around[0])) < L <= path_length_km(around) + 1e-9
+
+
+def test_gate_compares_with_the_straight_legs(tmp_path, small_toml):
+    sc = _small(tmp_path, small_toml)
+    space = Space(sc)
+    e = planner.postprocess.vehicle_ends(space, sc.vehicles[0])
+    lb = corridors.lower_bound_km(e)
+    assert lb >= float(np.linalg.norm(e.goal - e.start)) - 1e-9
+    assert not corridors.worth_looking(e, lb * (1 + 0.5 * corridors.GATE))
+    assert corridors.worth_looking(e, lb * (1 + 2 * corridors.GATE))
+
+
+def test_pool_finds_the_shorter_corridor_of_dense_cross_seed_1():
+    # seed 1: the colonies' best routes of UAV 2 smooth to 37.7 km (reference optimum 36.83 km,
+    # bench/oracle/reference.py); the pool's corridor smooths within 1 % of it
+    sc = planner.load_scenario(os.path.join(ROOT, "bench", "scenarios", "dense_cross_30x20.toml"))
+    ctx = core._set_up(sc, 1)
+    core._search(ctx, None)
+    e = ctx.ends[1]
+    p, why = _shortest_own(ctx, ctx.space, e, 1)
+    assert not why
+    own = [c.best_route for c in ctx.colonies if c.vehicle == 1]
+    vs = vehicle_space(ctx.space, e)
+    pool = corridors.pool_routes(ctx, 1, vs, e, np.random.default_rng(0), exclude=own)
+    assert pool and all(not any(np.array_equal(r, o) for o in own) for _, r in pool)
+    first = planner.postprocess.smooth_route(ctx.space, sc, e, ctx.lat.pos[own[0]])[0]
+    assert path_length_km(p) < path_length_km(first) - 0.3
+    assert path_length_km(p) < 1.01 * 36.827
