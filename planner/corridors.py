@@ -1,13 +1,14 @@
 """Other corridors for a vehicle's own path: ant routes ranked by a cheap smoothed length.
 
-[choice] Beside the paper: routes are compared by lattice length (eq. 7), but the 26-neighbour
-lattice's length is up to 8 % over the straight line off its axes and diagonals, so the route of
-least lattice length may lie in a corridor whose smoothed (flown) length is percent longer than
-another's (issue 9: dense_cross_30x20, paper2_10uav).  When a vehicle's smoothed path is more than
-``GATE`` over its straight-line lower bound (so another corridor could matter at all), one more walk
-walks of its colonies on their final pheromone give a pool of routes; each is string-pulled with coarse
-sight checks (:func:`sight_length_km`, 100 m samples) and the few shortest go on to the full
-smoothing, which judges them by their flown length.  Lengths km.
+[choice] Beside the paper: ants' routes are compared by lattice length (the route cost J_l), but
+the 26-neighbour lattice's length is up to 8 % over the straight line off its axes and diagonals,
+so the route of least lattice length may lie in a corridor whose smoothed (flown) length is percent
+longer than another's (issue 9: dense_cross_30x20, paper2_10uav).  When the string-pulled length of
+a vehicle's best routes is more than ``GATE`` over its straight-line lower bound (else no corridor
+can be much shorter), ``WALKS`` more walks of its colonies on their final pheromone give a pool of
+routes; each is string-pulled with coarse sight checks (:func:`sight_length_km`, 100 m samples) and
+the shortest joins the colonies' best routes; :func:`planner.conflicts._shortest_own` smooths the
+first two by that length and keeps the shortest flown path.  Lengths km.
 """
 from __future__ import annotations
 
