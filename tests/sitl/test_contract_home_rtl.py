@@ -127,7 +127,7 @@ def _home(c: ContractClient):
 @pytest.mark.parametrize("name", ["mock-copter", "sitl-copter", "mock-plane", pytest.param("sitl-plane", marks=pytest.mark.skipif(
     os.environ.get("GCS_SITL_FLAKY") != "1",
     reason="flaky: in a full CI run the ArduPlane SITL was 'never airborne' within 180 s once; since _airborne waits "
-           "for home, fix and EKF before arming: 45 of 46 passed beside 2-3 CPU hogs (load 7-9), the one failure "
+           "for home, fix and EKF before arming: 45 of 46 passed beside 4-6 busy-loop processes (load 7-9), the one failure "
            "(19 s) not captured. GCS_SITL_FLAKY=1 runs it"))])
 def test_set_home_in_the_air_is_accepted_and_moves_home(fresh, name):
     b = fresh(name, **(MOCK if name.startswith("mock") else {}))
