@@ -63,14 +63,18 @@ def _shortest_own(ctx, space, e, k, within: float = 0.05, smooth: int = 2):
     if worth_looking(e, min(L for L, _, _ in cands)):  # another corridor may be shorter once smoothed
         cands += [(L, len(cands) + n, r) for n, (L, r) in
                   enumerate(pool_routes(ctx, k, vs, e, ctx.pool_rng, exclude=[r for _, _, r in cands]))]
-    best = None
-    for n, (_, _, r) in enumerate(sorted(cands, key=lambda t: t[:2])):
+    best, own, n_own = None, None, sum(1 for c in cs if any(r is c.best_route for _, _, r in cands))
+    for n, (_, rank, r) in enumerate(sorted(cands, key=lambda t: t[:2])):
         if n >= smooth and best is not None and not best[0][0]:
             break
         p, why = smooth_route(space, ctx.sc, e, ctx.lat.pos[r])
-        key = (bool(why), path_length_km(p))
+        key = (bool(why), path_length_km(p), rank >= n_own)
         if best is None or key < best[0]:
             best = (key, p, why)
+        if rank < n_own and (own is None or key < own[0]):
+            own = (key, p, why)
+    if best[0][2] and own is not None:  # the pool's corridor won: keep the colonies' own in reserve
+        ctx.plain_paths[k] = (own[1], own[2])
     return best[1], best[2]
 
 

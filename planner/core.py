@@ -154,11 +154,15 @@ def _flyable_paths(ctx: "_Ctx"):
     """Each vehicle's smoothed path on its own (separation is stage 4's); returns (paths, reasons)
     with reason "" where the path keeps every flight limit."""
     paths, reasons = [], []
+    ctx.plain_paths = {}  # vehicle -> (path, why) from its colonies' routes where the pool's corridor won
     for k in range(len(ctx.sc.vehicles)):
         p, why = path_for(ctx, ctx.space, ctx.ends, k, others=())
         paths.append(p)
         reasons.append(why)
     return paths, reasons
+
+
+POOL_REPAIRS = 2  # re-plans spent on the pool's corridors' conflicts before their reserve paths take over
 
 
 # ---------------------------------------------------------------- stage 4: conflict resolution
@@ -172,12 +176,22 @@ def _resolve_conflicts(ctx: "_Ctx", paths, reasons) -> int:
     sc, V = ctx.sc, len(ctx.sc.vehicles)
     weight = ctx.algo.separation_weight
     repairs = 0
+    reserve = dict(ctx.plain_paths)
+    first = list(paths), list(reasons)  # stage 3's paths: the fallback starts again from them
     while repairs < ctx.algo.max_repairs:
         tm = schedule(sc, paths, ctx.holds)
         conflict = tm.conflict
         broken = [k for k in range(V) if reasons[k] or check_path(ctx.space, sc, ctx.ends[k], paths[k])]
         if conflict is None and not broken:
             break
+        if reserve and repairs >= POOL_REPAIRS:
+            # [choice] a shorter corridor from the pool (planner.corridors) that meets the others where
+            # re-plans cannot part them costs more than it saves: back to the colonies' own paths
+            paths[:], reasons[:] = first  # the re-plans' detours around those corridors go too
+            for k, (p, why) in reserve.items():
+                paths[k], reasons[k] = p, why
+            reserve = {}
+            continue
         repairs += 1
         if not broken and try_resolve(ctx.space, sc, ctx.ends, paths, conflict, tm):
             continue
@@ -296,6 +310,7 @@ class _Ctx:
         self.starts = np.array([c.start for c in colonies])
         self.holds = tuple(1 if e.takeoff else 0 for e in ends)  # where a start delay is held
         self.goal_nodes = np.array([c.goal for c in colonies])
+        self.plain_paths = {}  # vehicle -> (path, why) in reserve where the pool's corridor won (stage 3)
         self.active = ph.ActiveEntries(tau.shape, uniform=scenario.algorithm.tau_init != "random", nbr=lat.nbr)
 
     def de_figures(self) -> dict:
