@@ -64,7 +64,9 @@ class UploadPhases:
             items = tuple(wire_item(it, fw) for it in items)
         op = UploadOp(self.sysid, items, self.s, self.rtt, self.mission_type,
                       boot_retry=self.ardupilot or self.autopilot is None,  # (may boot)
-                      ardupilot=self.ardupilot, progress=prog,
+                      # INVALID_SEQUENCE not terminal unless the vehicle is known not to be
+                      # ArduPilot: with its HEARTBEAT lost it ended all 3 attempts at 20 % loss
+                      ardupilot=self.ardupilot or self.autopilot is None, progress=prog,
                       lookahead=self.lookahead)
         self.last_upload = op
         return op

@@ -25,7 +25,7 @@ class UploadOp(Transfer):
     MISSION_ITEM_INT; MISSION_COUNT is re-sent while no request comes; the last item is re-sent
     after a stall; NO_SPACE before any request is retried for ``no_space_retry_s`` when the
     vehicle may still be booting (``boot_retry``); INVALID_SEQUENCE is not terminal on
-    ArduPilot (``ardupilot``).  With ``lookahead`` a mid-mission re-send carries the next item
+    ArduPilot or a vehicle whose autopilot is not yet known (``ardupilot``).  With ``lookahead`` a mid-mission re-send carries the next item
     too; a request the vehicle makes after such an item counts it as taken (vehicles take
     items in order), and the final ACK after it is accepted.  A request for the item sent
     less than the duplicate window ago is not answered again (see :class:`UploadSettings`).

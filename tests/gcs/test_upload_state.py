@@ -132,6 +132,22 @@ def test_invalid_sequence_not_terminal_on_ardupilot_but_terminal_otherwise():
     assert other.result is UploadResult.INVALID_SEQUENCE
 
 
+def test_invalid_sequence_not_terminal_while_the_autopilot_is_unknown():
+    """A job whose vehicle's HEARTBEAT (naming the autopilot) was lost: an INVALID_SEQUENCE (an
+    ArduPilot NAK of a duplicate item) must not end the upload; at 20 % loss it ended all three
+    attempts of a vehicle once (tests/integration/test_upload_sitl.py in a test loop)."""
+    mission = Mission(1, items(3))
+    for autopilot, terminal in ((None, False), (mavlink2.MAV_AUTOPILOT_ARDUPILOTMEGA, False),
+                                (mavlink2.MAV_AUTOPILOT_PX4, True)):
+        job = VehicleJob(1, S, mission=mission)
+        job.autopilot = autopilot
+        op = job._upload_op(mission.items)
+        op.start(0)
+        op.on_message(req(0), 0.01)
+        op.on_message(ack(13), 0.02)
+        assert op.done is terminal, autopilot
+
+
 def test_count_resent_when_no_request_then_timeout_bounded():
     s = UploadSettings(max_retries=4, stall_timeout_s=100)
     op = UploadOp(1, items(2), s)
