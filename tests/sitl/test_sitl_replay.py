@@ -153,7 +153,14 @@ def test_gcs_sitl_boots_at_the_plan_homes_until_ctrl_c(tmp_path):
             assert abs(got[0] - homes[s - 1][0]) < 1e-5 and abs(got[1] - homes[s - 1][1]) < 1e-5, (got, homes)
     finally:
         p.send_signal(signal.SIGINT)
-        out, err = p.communicate(timeout=60)
+        try:
+            # stopping waits up to 10 s per SITL; 60 s was not enough once in a CI run beside
+            # two test loops and a CPU hog (load 4-5)
+            out, err = p.communicate(timeout=180)
+        except subprocess.TimeoutExpired:
+            p.kill()
+            out, err = p.communicate(timeout=30)
+            pytest.fail(f"gcs sitl still running 180 s after Ctrl-C; stderr: {err[-500:]}")
     assert p.returncode == 0, err
     assert "stopping SITL" in out
 
