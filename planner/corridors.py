@@ -15,6 +15,7 @@ from __future__ import annotations
 import numpy as np
 
 from . import colony as col
+from .polish import legs_free
 
 GATE = 0.01  # a path within 1 % of its straight-line lower bound leaves no corridor worth looking for
 COARSE_KM = 0.1  # sight checks of the ranking sample every 100 m (the full smoothing checks every 10 m)
@@ -36,14 +37,7 @@ def worth_looking(e, length_km: float) -> bool:
 
 def _sight(space, a, b) -> np.ndarray:
     """Legs a[i] -> b[i] free at 100 m samples and within the vehicle's climb / descent slopes."""
-    base = space.space if hasattr(space, "space") else space
-    ok = base.segments_margin(a, b, COARSE_KM, refine=False) >= 0.0
-    if hasattr(space, "max_slope"):
-        d = b - a
-        h = np.hypot(d[:, 0], d[:, 1])
-        lim = np.where(d[:, 2] < 0, space.max_descent_slope, space.max_slope)
-        ok &= np.abs(d[:, 2]) <= lim * h + 1e-9
-    return ok
+    return legs_free(space, a, b, COARSE_KM, 0.0)
 
 
 def sight_length_km(space, pts: np.ndarray, stride: int = STRIDE) -> float:

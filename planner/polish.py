@@ -42,8 +42,14 @@ def _free(space, a, b):
     """Legs a[i] -> b[i] free with PAD_KM to spare (sampled every POLISH_STEP_KM) and no steeper
     than the vehicle's climb / descent slopes."""
     a, b = np.broadcast_arrays(np.atleast_2d(a), np.atleast_2d(b))
+    return legs_free(space, a, b, POLISH_STEP_KM, PAD_KM)
+
+
+def legs_free(space, a, b, step_km: float, pad_km: float) -> np.ndarray:
+    """Legs a[i] -> b[i] (n x 3 km) with ``pad_km`` to spare, sampled every ``step_km``, and no
+    steeper than the vehicle's climb / descent slopes where ``space`` has them."""
     base = space.space if hasattr(space, "space") else space
-    ok = base.segments_margin(a, b, POLISH_STEP_KM, refine=False) >= PAD_KM
+    ok = base.segments_margin(a, b, step_km, refine=False) >= pad_km
     if hasattr(space, "max_slope"):
         d = b - a
         h = np.hypot(d[:, 0], d[:, 1])
