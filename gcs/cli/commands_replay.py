@@ -1,9 +1,12 @@
 """``gcs replay``, ``gcs sitl`` and ``gcs demo``: flying missions and checking the flown tracks."""
 from __future__ import annotations
 
+import contextlib
 import json
 import math
 import os
+import signal
+import threading
 import time
 
 from .output import EXIT_CHECK, EXIT_INPUT, EXIT_OK, EXIT_VEHICLE, _Fail, _Out, _f, _table
@@ -161,6 +164,26 @@ def _sitl_hint(args, scenario) -> str:
     return f"gcs sitl {args.input} --vehicle {kind} --speedup {args.speedup:g}"
 
 
+@contextlib.contextmanager
+def _interrupt_on_stop_signals():
+    """SIGINT and SIGTERM raise KeyboardInterrupt while inside, whatever was inherited: a shell
+    starts background jobs with SIGINT ignored, and a supervisor stops with SIGTERM; either way
+    the SITL children (in their own sessions) must be stopped, not orphaned."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def interrupt(*_):
+        raise KeyboardInterrupt
+
+    old = {s: signal.signal(s, interrupt) for s in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        yield
+    finally:
+        for s, h in old.items():
+            signal.signal(s, h)
+
+
 def cmd_sitl(args, out: _Out) -> int:
     """Start real ArduPilot SITL vehicles at the homes of a scenario's or plan's missions and run
     until Ctrl-C."""
@@ -177,6 +200,13 @@ def cmd_sitl(args, out: _Out) -> int:
             raise _Fail(EXIT_CHECK, f"plan failed, no home to start SITL at: {plan.message}")
     homes = plan_homes(plan, scenario)
     sysids = sorted(homes)
+    with _interrupt_on_stop_signals():
+        return _run_sitl(args, out, homes, sysids)
+
+
+def _run_sitl(args, out: _Out, homes, sysids) -> int:
+    from ..sitl import SitlError, SitlFleet
+
     try:
         fleet = SitlFleet(args.vehicle, sysids, homes=[homes[s] for s in sysids], speedup=args.speedup,
                           folder=args.sitl_dir).start()
@@ -204,6 +234,9 @@ def cmd_sitl(args, out: _Out) -> int:
             out.print("stopping SITL")
         return EXIT_OK
     finally:
+        if threading.current_thread() is threading.main_thread():
+            for s in (signal.SIGINT, signal.SIGTERM):  # a second Ctrl-C must not orphan a SITL
+                signal.signal(s, signal.SIG_IGN)
         fleet.stop()
 
 

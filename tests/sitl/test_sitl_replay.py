@@ -12,6 +12,7 @@ import csv
 import json
 import os
 import signal
+import socket
 import subprocess
 import sys
 import time
@@ -124,15 +125,22 @@ def test_gcs_sitl_missing_folder(tmp_path):
                                   "(set ARDUPILOT_SITL_DIR to a folder with arducopter / arduplane)")
 
 
-def test_gcs_sitl_boots_at_the_plan_homes_until_ctrl_c(tmp_path):
+def _ignore_sigint():
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["ctrl-c", "sigterm"])
+def test_gcs_sitl_boots_at_the_plan_homes_until_ctrl_c(tmp_path, sig):
     """``gcs sitl``: vehicles at the plan's homes (read back over MAVLink), the replay command
-    printed, exit 0 on Ctrl-C and no SITL left running."""
+    printed, exit 0 on Ctrl-C or SIGTERM and no SITL left listening.  It starts with SIGINT
+    ignored, as a shell starts a background job (``gcs sitl ... &``): Ctrl-C must still stop it."""
     need_sitl("plane")
     homes, _ = _homes("paper_scenario2.toml")
-    env = dict(os.environ, GCS_PROGRESS="never", PYTHONUNBUFFERED="1")
+    env = dict(os.environ, GCS_PROGRESS="never", PYTHONUNBUFFERED="1", PYTHONFAULTHANDLER="1")
     p = subprocess.Popen([sys.executable, "-m", "gcs", "sitl", "missions/paper_scenario2.toml", "--vehicle",
                           "plane", "--speedup", "10"], cwd=REPO, env=env, stdout=subprocess.PIPE,
-                         stderr=subprocess.PIPE, text=True)
+                         stderr=subprocess.PIPE, text=True, preexec_fn=_ignore_sigint)
+    urls = []
     try:
         lines = []
         end = time.monotonic() + 120
@@ -152,17 +160,21 @@ def test_gcs_sitl_boots_at_the_plan_homes_until_ctrl_c(tmp_path):
             got = _home_of(url, s)
             assert abs(got[0] - homes[s - 1][0]) < 1e-5 and abs(got[1] - homes[s - 1][1]) < 1e-5, (got, homes)
     finally:
-        p.send_signal(signal.SIGINT)
+        p.send_signal(sig)
         try:
-            # stopping waits up to 10 s per SITL; 60 s was not enough once in a CI run beside
-            # two test loops and a CPU hog (load 4-5)
+            # stopping waits up to 10 s per SITL
             out, err = p.communicate(timeout=180)
         except subprocess.TimeoutExpired:
-            p.kill()
+            p.send_signal(signal.SIGABRT)  # PYTHONFAULTHANDLER: where it is stuck, on stderr
             out, err = p.communicate(timeout=30)
-            pytest.fail(f"gcs sitl still running 180 s after Ctrl-C; stderr: {err[-500:]}")
+            pytest.fail(f"gcs sitl still running 180 s after {sig.name}; stderr: {err[-1500:]}")
     assert p.returncode == 0, err
     assert "stopping SITL" in out
+    for url in urls:
+        host, port = url.split(":")[1:]
+        with socket.socket() as s:
+            s.settimeout(2.0)
+            assert s.connect_ex((host, int(port))) != 0, f"a SITL still listens on {url} after {sig.name}"
 
 
 def _home_of(url, sysid, timeout_s=60.0):
