@@ -7,7 +7,6 @@ Every wait is bounded; nothing sleeps for a fixed time.
 """
 from __future__ import annotations
 
-import os
 import time
 
 import pymap3d
@@ -124,11 +123,10 @@ def _home(c: ContractClient):
     return c.recv("HOME_POSITION", 5.0)
 
 
-@pytest.mark.parametrize("name", ["mock-copter", "sitl-copter", "mock-plane", pytest.param("sitl-plane", marks=pytest.mark.skipif(
-    os.environ.get("GCS_SITL_FLAKY") != "1",
-    reason="flaky: in a full CI run the ArduPlane SITL was 'never airborne' within 180 s once; since _airborne waits "
-           "for home, fix and EKF before arming: 45 of 46 passed beside 4-6 busy-loop processes (load 7-9), the one failure "
-           "(19 s) not captured. GCS_SITL_FLAKY=1 runs it"))])
+# sitl-plane was opt-in after one 'never airborne' in a full CI run (its cause not captured); since
+# _airborne waits for home, fix and EKF and a failure prints the vehicle's story: 95 of 96 passed
+# under load (50 of 50 on 2026-12-15 at load 2-5), so it runs by default again
+@pytest.mark.parametrize("name", ["mock-copter", "sitl-copter", "mock-plane", "sitl-plane"])
 def test_set_home_in_the_air_is_accepted_and_moves_home(fresh, name):
     b = fresh(name, **(MOCK if name.startswith("mock") else {}))
     with ContractClient(b.urls[0], 1) as c:
