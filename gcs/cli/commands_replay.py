@@ -168,17 +168,19 @@ def _sitl_hint(args, scenario) -> str:
 def _interrupt_on_stop_signals():
     """SIGINT and SIGTERM raise KeyboardInterrupt while inside, whatever was inherited: a shell
     starts background jobs with SIGINT ignored, and a supervisor stops with SIGTERM; either way
-    the SITL children (in their own sessions) must be stopped, not orphaned."""
+    the SITL children (in their own sessions) must be stopped, not orphaned.  Yields ``shield()``,
+    which ignores both from then on (while stopping).  Outside the main thread: no change."""
+    names = (signal.SIGINT, signal.SIGTERM)
     if threading.current_thread() is not threading.main_thread():
-        yield
+        yield lambda: None
         return
 
     def interrupt(*_):
         raise KeyboardInterrupt
 
-    old = {s: signal.signal(s, interrupt) for s in (signal.SIGINT, signal.SIGTERM)}
+    old = {s: signal.signal(s, interrupt) for s in names}
     try:
-        yield
+        yield lambda: [signal.signal(s, signal.SIG_IGN) for s in names]
     finally:
         for s, h in old.items():
             signal.signal(s, h)
@@ -187,7 +189,7 @@ def _interrupt_on_stop_signals():
 def cmd_sitl(args, out: _Out) -> int:
     """Start real ArduPilot SITL vehicles at the homes of a scenario's or plan's missions and run
     until Ctrl-C."""
-    from ..sitl import SitlError, SitlFleet, find_build, plan_homes
+    from ..sitl import find_build, plan_homes
     from ..workflow import load_inputs
 
     build, why = find_build(args.vehicle, args.sitl_dir)
@@ -200,11 +202,13 @@ def cmd_sitl(args, out: _Out) -> int:
             raise _Fail(EXIT_CHECK, f"plan failed, no home to start SITL at: {plan.message}")
     homes = plan_homes(plan, scenario)
     sysids = sorted(homes)
-    with _interrupt_on_stop_signals():
-        return _run_sitl(args, out, homes, sysids)
+    with _interrupt_on_stop_signals() as shield:
+        return _run_sitl(args, out, homes, sysids, shield)
 
 
-def _run_sitl(args, out: _Out, homes, sysids) -> int:
+def _run_sitl(args, out: _Out, homes, sysids, shield) -> int:
+    """Boot the SITL fleet at ``homes`` and run until a stop signal (``shield``: see
+    :func:`_interrupt_on_stop_signals`) or a vehicle exits."""
     from ..sitl import SitlError, SitlFleet
 
     try:
@@ -234,9 +238,7 @@ def _run_sitl(args, out: _Out, homes, sysids) -> int:
             out.print("stopping SITL")
         return EXIT_OK
     finally:
-        if threading.current_thread() is threading.main_thread():
-            for s in (signal.SIGINT, signal.SIGTERM):  # a second Ctrl-C must not orphan a SITL
-                signal.signal(s, signal.SIG_IGN)
+        shield()  # a second Ctrl-C must not orphan a SITL
         fleet.stop()
 
 
