@@ -16,16 +16,21 @@ import numpy as np
 PAD_KM = 0.002  # 2 m inside the limits: more than the margin can dip between two samples 20 m apart
 POLISH_STEP_KM = 0.02  # leg sampling while polishing (the final check samples every 10 m)
 STOP_KM = 1e-4  # a sweep that shortens the path by under 10 cm ends the last level
+MIN_STEP_KM = 1e-5  # a move under 1 cm is not tried
 COARSE_STOP_KM = 1e-3  # earlier levels end under 1 m a sweep: the next level goes on tightening
 
 
-def polish(space, pts: np.ndarray, levels=(1.0, 0.5), sweeps: int = 60) -> np.ndarray:
+def polish(space, pts: np.ndarray, levels=(1.0, 0.5), sweeps: int = 60, omega: float = 1.0,
+           stop_km: float = STOP_KM) -> np.ndarray:
     """``pts`` (N, 3) km, ends fixed, pulled taut inside ``space`` (a VehicleSpace: legs also
-    keep the climb / descent slopes).  Never longer than ``pts``."""
+    keep the climb / descent slopes).  ``omega``: each move's first try goes ``omega`` times the
+    way to the neighbours' midpoint (over-relaxation: above 1 the band, which otherwise creeps
+    like a diffusion, converges in far fewer sweeps).  The last level ends when a sweep gains under
+    ``stop_km``, the others under ``COARSE_STOP_KM``.  Never longer than ``pts``."""
     p = np.asarray(pts, float)
     for n, seg in enumerate(levels):
         p = _split(p, seg)
-        p = _band(space, p, sweeps, STOP_KM if n == len(levels) - 1 else COARSE_STOP_KM)
+        p = _band(space, p, sweeps, stop_km if n == len(levels) - 1 else COARSE_STOP_KM, omega)
         p = drop_seen(space, p)
     return p
 
@@ -76,7 +81,17 @@ def _push_out(space, q, rounds: int = 3):
     return q
 
 
-def _band(space, p, sweeps, stop_km=STOP_KM):
+def _gradient(space, q, e: float = 1e-4):
+    """Unit gradient of the free-space margin at point q (3,) km (zero where it is flat)."""
+    base = space.space if hasattr(space, "space") else space
+    d = np.eye(3) * e
+    mm = base.margin_km(np.concatenate([q[None] + d, q[None] - d]))
+    g = (mm[:3] - mm[3:]) / (2 * e)
+    n = float(np.linalg.norm(g))
+    return g / n if n > 0 else g
+
+
+def _band(space, p, sweeps, stop_km=STOP_KM, omega: float = 1.0):
     p = p.copy()
     n = len(p)
     last = np.inf
@@ -89,7 +104,7 @@ def _band(space, p, sweeps, stop_km=STOP_KM):
             moved[i] = False
             if not len(i):
                 continue
-            ok, q = _move(space, p, i)
+            ok, q = _move(space, p, i, omega)
             p[i[ok]] = q[ok]
             moved[i[ok]] = True
         L = float(np.linalg.norm(np.diff(p, axis=0), axis=1).sum())
@@ -99,17 +114,20 @@ def _band(space, p, sweeps, stop_km=STOP_KM):
     return p
 
 
-def _move(space, p, i):
-    """Moves of vertices i toward their neighbours' midpoint, halved up to
+def _move(space, p, i, omega: float = 1.0):
+    """Moves of vertices i toward (``omega`` times the way to) their neighbours' midpoint, halved up to
     four times until both legs are free and shorter: (found, new positions)."""
     a, b = p[i - 1], p[i + 1]
     old = np.linalg.norm(a - p[i], axis=1) + np.linalg.norm(p[i] - b, axis=1)
-    step = 0.5 * (a + b) - p[i]
+    step = omega * (0.5 * (a + b) - p[i])
     best = p[i].copy()
     frac = np.ones(len(i))
     found = np.zeros(len(i), dtype=bool)
+    # a vertex already (nearly) on its neighbours' chord, as the splits of a straight leg are, has
+    # nothing to gain: skip its five halvings and their margin evaluations
+    idle = np.linalg.norm(step, axis=1) < MIN_STEP_KM
     for _ in range(5):
-        live = np.nonzero(~found)[0]
+        live = np.nonzero(~found & ~idle)[0]
         if not len(live):
             break
         q = _push_out(space, p[i[live]] + step[live] * frac[live, None])
@@ -139,4 +157,45 @@ def drop_seen(space, p):
         if not drop.any():
             break
         p = p[~drop]
+    return p
+
+
+def merge_close(space, p, min_km: float, rounds: int = 200):
+    """Legs of ``p`` (km) shorter than ``min_km`` merged away: the two vertices of the shortest such
+    leg become one, the first of their midpoint (pushed back into the free space, as the band's
+    moves are), either vertex, the midpoint moved 5-40 m outward, whose two legs are free; an end of ``p``
+    stays where it is (its neighbour goes).  A finer band leaves legs shorter than a plane's turn
+    radius where it hugs a flank, and there a vertex cannot simply be dropped (the chord would cut
+    the flank)."""
+    p = np.asarray(p, float).copy()
+    stuck = set()
+    for _ in range(rounds):
+        if len(p) <= 2:
+            break
+        leg = np.linalg.norm(np.diff(p, axis=0), axis=1)
+        order = [j for j in np.argsort(leg) if leg[j] < min_km and j not in stuck]
+        if not order:
+            break
+        j = int(order[0])  # leg j joins p[j] and p[j + 1]
+        if j == 0 or j + 1 == len(p) - 1:  # an end is fixed: its neighbour goes
+            k = 1 if j == 0 else len(p) - 2
+            if len(p) > 3 and _free(space, p[k - 1], p[k + 1])[0]:
+                p = np.delete(p, k, axis=0)
+                stuck = set()
+            else:
+                stuck.add(j)
+            continue
+        mid = _push_out(space, (0.5 * (p[j] + p[j + 1]))[None])[0]
+        # the midpoint, either vertex alone, then the midpoint moved 5-40 m out along the margin's
+        # gradient (the longer legs' chords sag into a flank or a cylinder's rim by up to ~8 m)
+        g = _gradient(space, mid)
+        cands = np.stack([mid, p[j], p[j + 1]] + [mid + g * d for d in (0.005, 0.01, 0.02, 0.04)])
+        a, b = np.repeat(p[j - 1][None], len(cands), 0), np.repeat(p[j + 2][None], len(cands), 0)
+        ok = _free(space, a, cands) & _free(space, cands, b)
+        if ok.any():
+            m = cands[int(np.argmax(ok))]
+            p = np.concatenate([p[:j], m[None], p[j + 2:]])
+            stuck = set()
+        else:
+            stuck.add(j)
     return p

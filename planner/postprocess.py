@@ -17,12 +17,16 @@ from dataclasses import dataclass
 import numpy as np
 
 from .corners import merge_short_legs, reroute_corner
-from .polish import polish
+from .corridors import GATE
+from .polish import merge_close, polish
 from .scenario import Scenario, Vehicle
 from .validity import SAMPLE_KM, TOL_KM, Space
 
 
 G_M_S2 = 9.80665
+FINE_LEVELS_KM = (0.25,)  # the band's extra level (km) for a path still well over its straight line
+FINE_SWEEPS, FINE_OMEGA = 20, 1.9  # over-relaxed: the fine band converges in ~20 sweeps, not 60+
+FINE_STOP_KM = 1e-3  # ... and ends when a sweep gains under 1 m
 
 
 @dataclass(frozen=True)
@@ -388,17 +392,17 @@ def smooth_route(space: Space, scenario: Scenario, ends: Ends, core: np.ndarray,
     mid = relax(space, mid, coop=f)
     if coop is None and taut and len(mid) > 2:
         q = polish(space, mid)
-        # a plane climbs out along its first leg: lengthen it where the sight line is free, else
-        # keep the shortcut's first leg (a free sight line)
-        while len(q) > 2 and np.linalg.norm(q[1] - q[0]) < ends.climb_out_km and space.segments_ok(q[:1], q[2:3])[0]:
-            q = np.delete(q, 1, axis=0)
-        if np.linalg.norm(q[1] - q[0]) < ends.climb_out_km:
-            q = np.concatenate([mid[:1], polish(space, mid[1:])])
-        if space.segments_ok(q[:-1], q[1:]).all():  # the polish samples every 20 m: re-check at 10 m
-            q, why = _corners(space, q, c.max_turn_deg, ends.turn_radius_km)
-            path = split_long(assemble(ends, q), c.max_segment_km)
-            if not why and not check_path(space, scenario, ends, path):
-                return path, ""
+        tries = [q]
+        if path_length_km(q) > (1.0 + GATE) * float(np.linalg.norm(ends.approach - ends.top)):
+            # [choice] still more than GATE over its straight line: the 0.5 km band rests where the
+            # lattice route put it (e.g. low round a flank); a 0.25 km level, over-relaxed, lets it
+            # climb over (paper2_10uav UAV 8: 20.57 -> 20.45 km)
+            fine = polish(space, q, levels=FINE_LEVELS_KM, sweeps=FINE_SWEEPS, omega=FINE_OMEGA, stop_km=FINE_STOP_KM)
+            # its 125-250 m legs may be shorter than a plane's turn radius: merge those first
+            tries.append(merge_close(space, fine, 1.25 * ends.turn_radius_km) if ends.turn_radius_km > 0 else fine)
+        done = [p for p in (_taut_path(space, scenario, ends, mid, q) for q in tries) if p is not None]
+        if done:  # the finer band's path may break a limit the coarser one keeps, or fly longer once eased
+            return min(done, key=path_length_km), ""
     if f(mid) > 0 and coop is not None and hasattr(coop, "region"):
         # climbing or descending over the conflict costs less length than a detour: try it first
         full = assemble(ends, mid)
@@ -420,6 +424,25 @@ def smooth_route(space: Space, scenario: Scenario, ends: Ends, core: np.ndarray,
     path = assemble(ends, mid)
     path = split_long(path, c.max_segment_km)
     return path, why
+
+
+def _taut_path(space, scenario, ends, mid, q):
+    """The full path from the polished ``q`` (the smoothed ``mid`` before it), or None when it
+    breaks a flight limit."""
+    c = scenario.constraints
+    # a plane climbs out along its first leg: lengthen it where the sight line is free, else
+    # keep the shortcut's first leg (a free sight line)
+    while len(q) > 2 and np.linalg.norm(q[1] - q[0]) < ends.climb_out_km and space.segments_ok(q[:1], q[2:3])[0]:
+        q = np.delete(q, 1, axis=0)
+    if np.linalg.norm(q[1] - q[0]) < ends.climb_out_km:
+        q = np.concatenate([mid[:1], polish(space, mid[1:])])
+    if not space.segments_ok(q[:-1], q[1:]).all():  # the polish samples every 20 m: re-check at 10 m
+        return None
+    q, why = _corners(space, q, c.max_turn_deg, ends.turn_radius_km)
+    path = split_long(assemble(ends, q), c.max_segment_km)
+    if why or check_path(space, scenario, ends, path):
+        return None
+    return path
 
 
 def _corners(space, mid, max_turn_deg: float, radius_km: float):

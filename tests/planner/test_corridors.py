@@ -1,5 +1,6 @@
 """planner.corridors: the string-pulled ranking length and the corridor pool of a vehicle's own path."""
 import os
+import sys
 
 import numpy as np
 
@@ -58,3 +59,22 @@ def test_pool_finds_the_shorter_corridor_of_dense_cross_seed_1():
     first = planner.postprocess.smooth_route(ctx.space, sc, e, ctx.lat.pos[own[0]])[0]
     assert path_length_km(p) < path_length_km(first) - 0.3
     assert path_length_km(p) < 1.01 * 36.827
+
+
+def test_ten_uavs_over_paper_terrain_plan_within_2_percent_of_the_optimum_each():
+    # paper2_10uav seeds 4 and 7: UAV 8 flew 1.022 x its reference optimum (its colony's path north of
+    # the 1.2 km peak, which the 0.5 km band left 0.5 % longer than a finer band does, and a pool
+    # corridor low round the flank that met UAVs 7 and 9); the references are bench/oracle/reference.py's
+    # (bench/results/hard_bench_issue9_final10.txt), the verdict the independent checker's
+    sys.path.insert(0, os.path.join(ROOT, "bench"))
+    from oracle import checker
+
+    sc = planner.load_scenario(os.path.join(ROOT, "bench", "scenarios", "paper2_10uav.toml"))
+    ref = {1: 25.429, 2: 24.202, 3: 23.101, 4: 22.141, 5: 21.338, 6: 20.711, 7: 20.278, 8: 20.125, 9: 20.062,
+           10: 20.177}
+    for seed in (4, 7):
+        r = planner.plan(sc, rng=seed)
+        assert r.success, r.message
+        assert not checker.check_plan(sc, r)
+        worst = max(r.vehicles, key=lambda vp: vp.length_km / ref[vp.sysid])
+        assert worst.length_km <= 1.02 * ref[worst.sysid], (seed, worst.sysid, worst.length_km / ref[worst.sysid])
