@@ -41,3 +41,11 @@ def _strays(space, u, w) -> bool:
     g = np.asarray(space.ground_km(x, y), float)
     z = g + (u[2] - g[0]) + t * ((w[2] - g[-1]) - (u[2] - g[0]))
     return bool((z > space.z_max_km - SLACK_KM).any() or (z < g + space.clearance_km - SLACK_KM).any())
+
+
+def terrain_frame_strays(space, path: np.ndarray, first: int, last: int, min_leg_km: float) -> bool:
+    """True when a terrain-frame flight of ``path``, split by :func:`terrain_frame_split`, still
+    crosses the ceiling or the clearance surface on some leg (legs first..last)."""
+    p = terrain_frame_split(space, path, first, last, min_leg_km)
+    n = len(p) - (len(path) - 1 - last)  # the legs after ``last`` are not terrain-followed
+    return any(_strays(space, p[i], p[i + 1]) for i in range(first, n - 1))

@@ -18,6 +18,7 @@ import numpy as np
 
 from .corners import merge_short_legs, reroute_corner
 from .corridors import GATE
+from .frames import terrain_frame_strays
 from .polish import merge_close, polish
 from .scenario import Scenario, Vehicle
 from .validity import SAMPLE_KM, TOL_KM, Space
@@ -442,6 +443,9 @@ def _taut_path(space, scenario, ends, mid, q):
     path = split_long(assemble(ends, q), c.max_segment_km)
     if why or check_path(space, scenario, ends, path):
         return None
+    if scenario.mission.frame == "terrain" and terrain_frame_strays(
+            space, path, 1 if ends.takeoff else 0, len(path) - (2 if ends.landing else 1), 3 * ends.turn_radius_km):
+        return None  # a taut path hugs the ceiling or a flank: terrain following would cross it
     return path
 
 

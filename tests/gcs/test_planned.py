@@ -18,8 +18,10 @@ SCENARIOS = ["paper_scenario1", "paper_scenario2", "low_ceiling"]
 
 
 @functools.cache
-def planned(name):
+def planned(name, terrain_frame=False):
     sc = planner.load_scenario(MISSIONS / f"{name}.toml")
+    if terrain_frame:  # the plan splits the legs where terrain following would stray: planned in that frame
+        sc = sc.replace(mission=dataclasses.replace(sc.mission, frame="terrain"))
     return sc, planner.plan(sc)
 
 
@@ -27,7 +29,7 @@ def planned(name):
 @pytest.mark.parametrize("frame", ["relative", "amsl", "terrain"])
 @pytest.mark.parametrize("end", ["loiter", "land", "none"])
 def test_planner_output_builds(name, frame, end):
-    sc, plan = planned(name)
+    sc, plan = planned(name, frame == "terrain")
     assert plan.success, plan.message
     sc = sc.replace(mission=dataclasses.replace(sc.mission, frame=frame, end=end))
     ms = build_missions(plan, sc)
