@@ -3,11 +3,20 @@ followed, re-planned at each threat's known_s and their missions swapped while t
 
 What a user relies on: the replay exits 0 with every check passed (the five of a replay and
 threat_clearance, reaction, hold), the re-plans are reported (--json ``replans``), no flown sample
-is inside a threat after known_s + the measured reaction (checked here again with the test's own
-geometry on the track CSVs, not the tool's), a threat over a goal sends that vehicle to hold
-outside it, and a swap that fails (a fault injected on the mock's link) leaves the vehicle on its
-old mission and the tool says so.  The mock flies at 10x (the replay's default with threats is 20x;
-half that leaves room for a loaded machine); no wall-clock bound is asserted.
+is inside a threat after known_s + the measured reaction (the tool's check; checked here again with
+the test's own geometry on the track CSVs, from known_s itself: every vehicle is 3.4 km or more
+from every threat's wall at its known_s, over 100 s of flight at 28 m/s straight at it, so the
+test's check does not widen with the reaction in vehicle seconds, which grows with the speed-up:
+4.5-5.8 s at 10x, 14.6-17.6 s at 40x on the shipped scenario), a threat over a goal sends that
+vehicle to hold outside it, and a swap that fails (a fault injected on the mock's link) leaves the
+vehicle on its old mission and the tool says so. The mock flies at 40x (the replay's default with
+threats is 20x); no wall-clock bound is asserted. What the speed-up costs is room for the re-plan:
+at a threat's known_s no vehicle is less than 100 s of its time from the threat's wall (3.4 km,
+closing at 28 m/s plus the threat's speed), 2.5 s wall at 40x (10 s at 10x), and by the plan's
+timing the re-planned vehicles are some 170 s or more from it, against re-plans of 0.4-0.6 s CPU and
+swaps of 0.01 s wall; the vehicles' time and telemetry are the mock's own (4 Hz of vehicle time,
+160 Hz wall per vehicle at 40x, under the 200 Hz cap): 5066 samples per vehicle on the shipped
+scenario at 40x, 5104 at 10x.
 """
 from __future__ import annotations
 
@@ -88,7 +97,7 @@ THREAT_CHECKS = {"threat_clearance", "reaction"}
 REPLAY_CHECKS = {"terrain_clearance", "z_max", "separation", "arrival_spread", "path_deviation"}
 
 
-SPEEDUP = 10  # the re-plan's wall seconds on a loaded 2-core machine are vehicle seconds x this
+SPEEDUP = 40  # the re-plan's wall seconds are vehicle seconds x this (module docstring: the room left)
 
 
 def _replay(capsys, scenario, out, *extra):
@@ -119,9 +128,9 @@ def _assert_clear_of_threats(scenario_path, out, doc):
     reaction = {r["known_s"]: r["reaction_s"] for r in doc["replay"]["replans"]}
     tracks = _tracks(out, [1, 2, 3])
     for th in threats:
-        t_from = th["known_s"] + reaction[th["known_s"]]
+        assert reaction[th["known_s"]] is not None, doc["replay"]["replans"]
         for s, tr in tracks.items():
-            bad = _inside(tr, th, t_from)
+            bad = _inside(tr, th, th["known_s"])  # from known_s, not known_s + reaction (docstring)
             assert len(bad) == 0, f"UAV {s} inside {th['name']} at t = {bad[0, 0]:.1f} s"
 
 
@@ -129,7 +138,7 @@ def _checks(doc):
     return {c["name"]: c for c in doc["replay"]["checks"]}
 
 
-@pytest.mark.timeout(1800)  # a whole flight at 10x: 1-3 min wall, several times that under load
+@pytest.mark.timeout(1800)  # a whole flight at 40x: 20-45 s wall, several times that under load
 def test_shipped_dynamic_scenario_replays_with_every_check_passing(tmp_path, capsys):
     scen = REPO / "missions" / "paper_scenario2_dynamic.toml"
     code, doc, err = _replay(capsys, scen, tmp_path)
@@ -151,7 +160,7 @@ def test_shipped_dynamic_scenario_replays_with_every_check_passing(tmp_path, cap
     assert (tmp_path / "replay_tracks.png").exists()
 
 
-@pytest.mark.timeout(1200)  # a whole flight at 10x: 1-3 min wall, several times that under load
+@pytest.mark.timeout(1200)  # a whole flight at 40x: 20-45 s wall, several times that under load
 def test_static_and_moving_threats_elsewhere_on_the_paths(tmp_path, capsys):
     """A static threat ahead of UAV 1 (known at 200 s, ~4.7 km ahead of it) and one moving south
     across UAV 3's path (known at 300 s): both re-planned around, every check passes."""
@@ -168,7 +177,7 @@ def test_static_and_moving_threats_elsewhere_on_the_paths(tmp_path, capsys):
     _assert_clear_of_threats(scen, out, doc)
 
 
-@pytest.mark.timeout(1200)  # a whole flight at 10x: 1-3 min wall, several times that under load
+@pytest.mark.timeout(1200)  # a whole flight at 40x: 20-45 s wall, several times that under load
 def test_threat_over_a_goal_sends_that_vehicle_to_hold_outside_it(tmp_path, capsys):
     """A threat over UAV 2's goal (the others' goals are 0.4 km away, outside it and its margin):
     UAV 2 cannot reach its goal, it is sent to a hold circle outside the threat, reported, and
@@ -191,7 +200,7 @@ def test_threat_over_a_goal_sends_that_vehicle_to_hold_outside_it(tmp_path, caps
     assert code == 0, (err, checks)
 
 
-@pytest.mark.timeout(1200)  # a whole flight at 10x: 1-3 min wall, several times that under load
+@pytest.mark.timeout(1200)  # a whole flight at 40x: 20-45 s wall, several times that under load
 def test_failed_swap_leaves_the_old_mission_and_says_so(tmp_path):
     """The link to UAV 1 drops everything the ground station sends while its mission is swapped
     (sitl_mock's fault injection): the swap fails, UAV 1 still holds and flies its old mission
