@@ -73,20 +73,22 @@ def _push_out(space, q, rounds: int = 3):
         if not bad.any():
             break
         qb = q[bad]
-        d = np.eye(3) * e
-        mm = base.margin_km(np.concatenate([qb[None] + d[:, None], qb[None] - d[:, None]]))  # (6, n) in one call
-        g = ((mm[:3] - mm[3:]) / (2 * e)).T
+        g = _margin_gradient(base, qb, e)
         n2 = np.maximum((g * g).sum(axis=1), 1e-9)
         q[bad] = qb + ((2 * PAD_KM - m[bad]) / n2)[:, None] * g
     return q
 
 
-def _gradient(space, q, e: float = 1e-4):
-    """Unit gradient of the free-space margin at point q (3,) km (zero where it is flat)."""
-    base = space.space if hasattr(space, "space") else space
+def _margin_gradient(base, q, e: float = 1e-4):
+    """Central-difference gradient (n, 3) of the free-space margin at points q (n, 3) km, in one call."""
     d = np.eye(3) * e
-    mm = base.margin_km(np.concatenate([q[None] + d, q[None] - d]))
-    g = (mm[:3] - mm[3:]) / (2 * e)
+    mm = base.margin_km(np.concatenate([q[None] + d[:, None], q[None] - d[:, None]]))  # (6, n)
+    return ((mm[:3] - mm[3:]) / (2 * e)).T
+
+
+def _outward(space, q):
+    """Unit gradient of the free-space margin at point q (3,) km (zero where it is flat)."""
+    g = _margin_gradient(space.space if hasattr(space, "space") else space, q[None])[0]
     n = float(np.linalg.norm(g))
     return g / n if n > 0 else g
 
@@ -163,8 +165,8 @@ def drop_seen(space, p):
 def merge_close(space, p, min_km: float, rounds: int = 200):
     """Legs of ``p`` (km) shorter than ``min_km`` merged away: the two vertices of the shortest such
     leg become one, the first of their midpoint (pushed back into the free space, as the band's
-    moves are), either vertex, the midpoint moved 5-40 m outward, whose two legs are free; an end of ``p``
-    stays where it is (its neighbour goes).  A finer band leaves legs shorter than a plane's turn
+    moves are), either vertex, the midpoint moved 5-40 m outward, whose two legs are free; an end
+    of ``p`` stays where it is (its neighbour goes).  A finer band leaves legs shorter than a plane's turn
     radius where it hugs a flank, and there a vertex cannot simply be dropped (the chord would cut
     the flank)."""
     p = np.asarray(p, float).copy()
@@ -188,7 +190,7 @@ def merge_close(space, p, min_km: float, rounds: int = 200):
         mid = _push_out(space, (0.5 * (p[j] + p[j + 1]))[None])[0]
         # the midpoint, either vertex alone, then the midpoint moved 5-40 m out along the margin's
         # gradient (the longer legs' chords sag into a flank or a cylinder's rim by up to ~8 m)
-        g = _gradient(space, mid)
+        g = _outward(space, mid)
         cands = np.stack([mid, p[j], p[j + 1]] + [mid + g * d for d in (0.005, 0.01, 0.02, 0.04)])
         a, b = np.repeat(p[j - 1][None], len(cands), 0), np.repeat(p[j + 2][None], len(cands), 0)
         ok = _free(space, a, cands) & _free(space, cands, b)
