@@ -6,7 +6,7 @@ vehicle's length / reference (bench/oracle/reference.py), the independent checke
 every returned success (bench/oracle/checker.py), and BIT* (optional ``bench`` extra) planning each
 UAV alone with the planner's own CPU time per UAV: its ratio, and whether its paths keep the turn
 limit and, flown at equal-arrival speeds, the separation d_ss(t).  Lengths in km, times in s.
-Run: ``python bench/hard_bench.py [--full] [--scenarios NAME ...]`` (progress goes to stderr).
+Run: ``python -m bench.hard_bench [--full] [--scenarios NAME ...]`` (progress goes to stderr).
 """
 from __future__ import annotations
 
@@ -24,13 +24,11 @@ import time
 import numpy as np
 
 HERE = os.path.dirname(os.path.abspath(__file__))
-sys.path.insert(0, os.path.dirname(HERE))
-sys.path.insert(0, HERE)
 
 import planner  # noqa: E402
-from oracle import bitstar as bit  # noqa: E402
-from oracle import checker  # noqa: E402
-from oracle.reference import reference  # noqa: E402
+from bench.oracle import bitstar as bit  # noqa: E402
+from bench.oracle import checker  # noqa: E402
+from bench.oracle.reference import reference  # noqa: E402
 
 
 def equal_arrival(scenario, paths):
@@ -125,7 +123,7 @@ def main(argv=None):
     if a.scenarios:
         files = [f for f in files if os.path.splitext(os.path.basename(f))[0] in a.scenarios]
     use_bit = bit.AVAILABLE and not a.no_bitstar
-    print(f"# command: python bench/hard_bench.py {' '.join(argv if argv is not None else sys.argv[1:])}".rstrip())
+    print(f"# command: python -m bench.hard_bench {' '.join(argv if argv is not None else sys.argv[1:])}".rstrip())
     print(f"# {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}, {platform.python_version()}, {os.cpu_count()} cores; "
           f"seeds {seeds[0]}..{seeds[-1]}; BIT*: {'OMPL BIT* at the planner CPU time per UAV' if use_bit else 'skipped: ' + (bit.WHY or '--no-bitstar')}")
     print("# ratio = length / reference (per vehicle, over successful runs); ok = feasible by bench/oracle/checker.py")

@@ -1,7 +1,7 @@
 """Write the hard benchmark set: bench/scenarios/*.toml (and the ridge's height grid .npy).
 
 Seeded (``--seed``, default 2026), so the committed files are reproducible: run
-``python bench/make_hard_set.py`` and ``git diff bench/scenarios`` shows nothing.  Every file is
+``python -m bench.make_hard_set`` and ``git diff bench/scenarios`` shows nothing.  Every file is
 loaded back through ``planner.load_scenario`` so a bad one fails here, not in the benchmark.
 Units as in missions/*.toml: km, m/s, degrees.
 """
@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import argparse
 import os
-import sys
 
 import numpy as np
 
@@ -152,7 +151,6 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seed", type=int, default=2026)
     a = ap.parse_args(argv)
-    sys.path.insert(0, os.path.dirname(HERE))
     import planner
 
     os.makedirs(OUT, exist_ok=True)

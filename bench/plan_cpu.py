@@ -5,7 +5,7 @@ over seeds of the summed path lengths (km), then the load average.  ``--root DIR
 ``planner`` package of another tree (e.g. a ``git archive`` of an older commit), so two versions can
 be timed one after the other under the same load.  Scenario names are looked up in
 bench/scenarios/ (``paper2_grid0.25``) unless they are paths.
-Run: ``python bench/plan_cpu.py missions/paper_scenario2.toml paper2_grid0.25 --seeds 10``.
+Run: ``python -m bench.plan_cpu missions/paper_scenario2.toml paper2_grid0.25 --seeds 10``.
 """
 from __future__ import annotations
 

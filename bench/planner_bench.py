@@ -7,24 +7,21 @@ plan (process time), ant evaluations per plan, and for MMACO-DE the mean fractio
 entries a DE trial changes and the share of trials greedy selection keeps.  The paper's reported
 lengths are printed beside ours.  ``--equal-evals``: ACO and MMACO walk twice the ants per
 iteration (MMACO-DE walks every colony twice, once on its trial matrix), so all three spend the
-same ant evaluations.  Run: ``python bench/planner_bench.py [--equal-evals]``.
+same ant evaluations.  Run: ``python -m bench.planner_bench [--equal-evals]``.
 """
 from __future__ import annotations
 
 import argparse
 import os
 import statistics
-import sys
 import time
 
 import numpy as np
 
 HERE = os.path.dirname(os.path.abspath(__file__))
-sys.path.insert(0, os.path.dirname(HERE))
-sys.path.insert(0, HERE)  # bench/oracle, the independent checker
 
 import planner  # noqa: E402
-from oracle import checker  # noqa: E402
+from bench.oracle import checker  # noqa: E402
 
 SCENARIOS = ["paper_scenario1.toml", "paper_scenario2.toml", "low_ceiling.toml"]
 ALGOS = ["aco", "mmaco", "mmaco-de"]

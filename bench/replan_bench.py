@@ -11,8 +11,8 @@ once per re-planning seed, cold (without the threat-free lattice replan keeps be
 the same scenario), and once more warm (with it).  CPU is process time (``time.process_time``), so a loaded machine
 counts only this process's work.  Target: <= 1 s CPU for 3 UAVs and one threat.
 
-    .venv/bin/python bench/replan_bench.py [--seeds 1 2 3] [--out bench/results/replan_bench.txt]
-    .venv/bin/python bench/replan_bench.py --shipped     # the shipped dynamic scenario's re-plans
+    .venv/bin/python -m bench.replan_bench [--seeds 1 2 3] [--out bench/results/replan_bench.txt]
+    .venv/bin/python -m bench.replan_bench --shipped     # the shipped dynamic scenario's re-plans
 """
 from __future__ import annotations
 
@@ -24,12 +24,10 @@ import sys
 import time
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-sys.path.insert(0, ROOT)
-sys.path.insert(0, os.path.join(ROOT, "bench"))
 
 import planner  # noqa: E402
 from planner import replan_core  # noqa: E402
-from oracle import threats as oracle  # noqa: E402
+from bench.oracle import threats as oracle  # noqa: E402
 
 SCENARIOS = {3: os.path.join(ROOT, "missions", "paper_scenario2.toml"),
              5: os.path.join(ROOT, "bench", "scenarios", "paper2_5uav.toml"),

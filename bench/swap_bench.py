@@ -8,8 +8,8 @@ Printed: median, 90th percentile and worst per vehicle, the whole call's median,
 ``--sitl copter|plane`` does the same on ArduPilot SITL (``gcs.sitl``; speed-up 10).  The
 issue's target: <= 0.5 s on mock vehicles loss-free.
 
-    python bench/swap_bench.py                     # mock, 3 / 5 / 10 vehicles
-    python bench/swap_bench.py --sitl copter --sizes 3 --trials 5
+    python -m bench.swap_bench                     # mock, 3 / 5 / 10 vehicles
+    python -m bench.swap_bench --sitl copter --sizes 3 --trials 5
 """
 from __future__ import annotations
 

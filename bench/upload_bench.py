@@ -17,9 +17,9 @@ three sitl_mock vehicles at several loss levels.
 * ``signing``: the three signing cases (bad signature, no key, unsigned vehicle) on the mock.
 * ``gone``: time to a clear failure when a vehicle is gone (silent from the start / mid-way).
 
-    python bench/upload_bench.py --trials 10      # mavsdk, fleet, signing, gone
-    python bench/upload_bench.py --quick          # 3 trials per level
-    python bench/upload_bench.py --sections mavsdk --levels 30 --trials 3 --no-mavsdk --trace
+    python -m bench.upload_bench --trials 10      # mavsdk, fleet, signing, gone
+    python -m bench.upload_bench --quick          # 3 trials per level
+    python -m bench.upload_bench --sections mavsdk --levels 30 --trials 3 --no-mavsdk --trace
                                                   # where the time goes, transfer by transfer
 """
 from __future__ import annotations
@@ -29,7 +29,6 @@ import math
 import multiprocessing
 import os
 import statistics
-import sys
 import threading
 import time
 
@@ -40,9 +39,8 @@ from gcs.link.uploader import upload_missions
 
 from sitl_mock import MockFleet
 
-sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from udp_relay import UdpRelay  # noqa: E402
-from mavsdk_side import MavsdkVehicle, held_by, mavsdk_upload  # noqa: E402
+from bench.udp_relay import UdpRelay  # noqa: E402
+from bench.mavsdk_side import MavsdkVehicle, held_by, mavsdk_upload  # noqa: E402
 
 SYSIDS = (1, 2, 3)
 FAILURES: list[str] = []  # our failed reports, printed after the table

@@ -20,7 +20,7 @@ import sys
 from hypothesis import given
 from hypothesis import strategies as st
 
-from fuzz_helpers import GOLDEN, ROOT, SCENARIO, count, fuzz_settings, one_line, paths, set_at, json_values
+from tests.support.fuzz_helpers import GOLDEN, ROOT, SCENARIO, count, fuzz_settings, one_line, paths, set_at, json_values
 from gcs.cli import build_parser, main
 
 DEAD = "udpout:127.0.0.1:9"  # discard port: nothing answers

@@ -17,7 +17,7 @@ import pytest
 from hypothesis import assume, given
 from hypothesis import strategies as st
 
-from fuzz_helpers import (GOLDEN, SCENARIO, count, delete_at, fuzz_settings, is_number, json_values, one_line,
+from tests.support.fuzz_helpers import (GOLDEN, SCENARIO, count, delete_at, fuzz_settings, is_number, json_values, one_line,
                           paths, set_at, toml_values)
 from gcs.mission.waypoints import WaypointsFileError
 from gcs.workflow import InputError, load_missions, load_plan

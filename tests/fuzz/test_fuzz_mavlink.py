@@ -17,7 +17,7 @@ import threading
 from hypothesis import given
 from hypothesis import strategies as st
 
-from fuzz_helpers import count, fuzz_settings, one_line
+from tests.support.fuzz_helpers import count, fuzz_settings, one_line
 from gcs.mission.items import Mission, MissionItem
 from sitl_mock import ARDUPILOT, PX4, FlightParams, MockVehicle
 from sitl_mock._mav import MAVLink, mavlink2 as m

@@ -1,7 +1,7 @@
 """Fixtures of the mission tests (helpers live in mission_helpers.py, imported by name)."""
 import pytest
 
-from mission_helpers import hand_plan, load
+from tests.support.mission_helpers import hand_plan, load
 
 
 @pytest.fixture(scope="session")

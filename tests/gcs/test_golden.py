@@ -20,7 +20,7 @@ import planner
 from gcs.mission.build import export_missions, export_scenario
 from planner.result import PlanResult
 
-from mission_helpers import MISSIONS, mavwp_loader
+from tests.support.mission_helpers import MISSIONS, mavwp_loader
 
 GOLDEN = MISSIONS / "paper_scenario2"
 SCENARIO = MISSIONS / "paper_scenario2.toml"
@@ -119,13 +119,11 @@ def _local(lat, lon, origin) -> tuple[float, float]:
 def expected_lines(golden, scenario_toml, sysid) -> list[tuple]:
     """The twelve fields of every line of ``uav<sysid>.waypoints``, derived from the plan."""
     import json
-    import sys
 
     import numpy as np
     from pymavlink.dialects.v20 import common as MAV
 
-    sys.path.insert(0, str(MISSIONS.parent / "bench"))
-    from oracle.checker import FreeSpace
+    from bench.oracle.checker import FreeSpace
 
     doc = _toml(scenario_toml)
     origin, ms = doc["origin"], doc.get("mission", {})
@@ -177,7 +175,7 @@ def _close_f32(got: float, want: float) -> bool:
 def test_golden_waypoints_field_by_field(golden, scenario_toml, sysid, monkeypatch):
     """Every field of every line of the golden .waypoints equals the value derived from the plan;
     pymavlink's own loader (another reader) reads the same numbers."""
-    from wpl_reader import read_wpl
+    from tests.support.wpl_reader import read_wpl
 
     got = read_wpl(golden / f"uav{sysid}.waypoints")
     want = expected_lines(golden, scenario_toml, sysid)
@@ -206,7 +204,7 @@ def _decoded_path(golden, scenario_toml, sysid):
     import numpy as np
     from pymavlink.dialects.v20 import common as MAV
 
-    from wpl_reader import read_wpl
+    from tests.support.wpl_reader import read_wpl
 
     origin = _toml(scenario_toml)["origin"]
     lines = read_wpl(golden / f"uav{sysid}.waypoints")
@@ -237,12 +235,10 @@ def test_golden_positions_pass_the_independent_checker(golden, scenario_toml):
     T_lm must not move with that."""
     import dataclasses
     import json
-    import sys
 
     import numpy as np
 
-    sys.path.insert(0, str(MISSIONS.parent / "bench"))
-    from oracle import checker
+    from bench.oracle import checker
 
     sc = planner.load_scenario(scenario_toml)
     paths, speeds, delays, holds = [], [], [], []

@@ -11,7 +11,7 @@ from pymavlink.dialects.v20 import ardupilotmega as mav
 from gcs.flight.control import ControlError
 from gcs.flight.landing import WALL_SLACK_S, land_airborne
 
-from test_control_fleet import MODE, SPEEDUP, fleet, fly
+from tests.gcs.test_control_fleet import MODE, SPEEDUP, fleet, fly
 
 RTL = 6  # ArduCopter's custom_mode (pymavlink's mode_mapping_acm)
 

@@ -14,7 +14,7 @@ from gcs.mission.build import build_missions
 from gcs.mission.geodesy import latlon_e7_to_local
 from gcs.mission.waypoints import write_waypoints
 
-from mission_helpers import MISSIONS, mavwp_loader
+from tests.support.mission_helpers import MISSIONS, mavwp_loader
 
 M = mavutil.mavlink
 

@@ -11,7 +11,7 @@ import pytest
 
 from gcs.mission.build import MissionError, build_missions, export_missions
 
-from mission_helpers import climb_cruise_path, make_plan
+from tests.support.mission_helpers import climb_cruise_path, make_plan
 
 
 def one(s2, pts, speed=20.0, **mission):

@@ -15,7 +15,7 @@ from gcs.link.rtt import RttEstimator
 from gcs.link.settings import UploadSettings
 from gcs.link.upload_op import UploadOp
 
-from test_upload_state import (FakeClock, FakeNet, FakeVehicle, ack, fleet, items, missions,
+from tests.gcs.test_upload_state import (FakeClock, FakeNet, FakeVehicle, ack, fleet, items, missions,
                                req, run, types)
 
 S = UploadSettings()

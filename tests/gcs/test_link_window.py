@@ -17,7 +17,7 @@ from gcs.link.rtt import RttEstimator
 from gcs.link.settings import UploadSettings
 from gcs.mission.items import MissionItem
 
-from test_upload_state import FakeClock, FakeNet, item_msg, items, missions, wire
+from tests.gcs.test_upload_state import FakeClock, FakeNet, item_msg, items, missions, wire
 
 S = UploadSettings()
 TIMER_S, RETRIES = 0.5, 5  # MAVSDK: DEFAULT_TIMEOUT_S and the transfer server's retries

@@ -9,12 +9,12 @@ import pymap3d
 import pytest
 from pymavlink.dialects.v20 import common as mavlink2
 
-from gcs.mission.items import Mission, MissionItem
+from gcs.mission.items import Mission
 from gcs.mission.build import MissionError, build_missions
 from gcs.mission.encoding import FRAMES, turn_radius_m
 from gcs.mission.geodesy import home_z_km, item_local_km, latlon_e7_to_local, local_to_latlon_e7, mission_home
 
-from mission_helpers import climb_cruise_path, hand_plan, make_plan
+from tests.support.mission_helpers import climb_cruise_path, hand_plan, make_plan
 
 MAV = mavlink2
 
@@ -205,7 +205,7 @@ def test_items_survive_float32(s2, s2_plan):
 
 
 def test_all_three_scenarios_build(s2):
-    from mission_helpers import load
+    from tests.support.mission_helpers import load
     for name in ("paper_scenario1.toml", "paper_scenario2.toml"):
         sc = load(name)
         ms = build_missions(hand_plan(sc), sc)
@@ -225,7 +225,7 @@ def mavwp_items(m: Mission, tmp_path, monkeypatch):
     """The mission written as .waypoints and loaded by pymavlink's MAVWPLoader: its items."""
     from gcs.mission.waypoints import write_waypoints
 
-    from mission_helpers import mavwp_loader
+    from tests.support.mission_helpers import mavwp_loader
 
     path = tmp_path / f"uav{m.sysid}.waypoints"
     write_waypoints(m, path)

@@ -12,7 +12,7 @@ import planner
 from gcs.mission.build import build_missions
 from gcs.mission.geodesy import home_z_km, item_local_km
 
-from mission_helpers import MISSIONS
+from tests.support.mission_helpers import MISSIONS
 
 SCENARIOS = ["paper_scenario1", "paper_scenario2", "low_ceiling"]
 

@@ -111,13 +111,11 @@ def test_planned_separation_holds_the_start_delays():
     """separation.png's planned curves fly each plan as planned, start delays included: on the
     golden plan of scenario 2 (UAV 2 waits at the top of its take-off) the pictured distances are
     the independent checker's positions', and the smallest is the checker's minimum."""
-    import sys
 
     from gcs import replay_plots
 
     root = Path(__file__).resolve().parents[2]
-    sys.path.insert(0, str(root / "bench"))
-    from oracle import checker
+    from bench.oracle import checker
 
     plan = PlanResult.load(root / "missions" / "paper_scenario2" / "plan.json")
     sc = load_scenario(SCENARIO2)

@@ -4,8 +4,6 @@ missions whose items decode back onto the path or fail with a MissionError (coun
 independent checker's clean plans must all be built)."""
 from __future__ import annotations
 
-import os
-import sys
 import tempfile
 from collections import Counter
 from pathlib import Path
@@ -22,10 +20,9 @@ from gcs.mission.waypoints import (
     KNOWN_COMMANDS, KNOWN_FRAMES, WaypointsFileError, parse_waypoints, plan_dict, waypoints_text,
 )
 
-from mission_helpers import load, make_plan
+from tests.support.mission_helpers import load, make_plan
 
-sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "bench"))
-from oracle import checker  # noqa: E402
+from bench.oracle import checker  # noqa: E402
 
 MAV = mav2
 # a Mission carries MISSION_ITEM_INT frames: the plain global frames (0, 3, 10) are file-only

@@ -13,7 +13,7 @@ from gcs.mission.build import MissionError, build_mission
 from gcs.mission.resume import check_resume_path, nav_vertex_index, resume_mission
 from planner.replan import Hold
 
-from mission_helpers import hand_plan, load
+from tests.support.mission_helpers import hand_plan, load
 
 
 @pytest.fixture(scope="module")

@@ -12,11 +12,11 @@ from gcs.mission.items import Mission, MissionItem
 from gcs.mission.build import build_missions
 from gcs.mission.geodesy import mission_home
 from gcs.mission.waypoints import (
-    WaypointsFileError, file_frame, format_e7, format_f32, parse_e7, parse_waypoints, plan_dict,
+    WaypointsFileError, file_frame, format_e7, format_f32, parse_e7, plan_dict,
     read_plan, read_waypoints, waypoints_text, write_plan, write_waypoints,
 )
 
-from mission_helpers import mavwp_loader
+from tests.support.mission_helpers import mavwp_loader
 
 MAV = mav2
 

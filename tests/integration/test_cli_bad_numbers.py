@@ -7,7 +7,7 @@ import sys
 
 import pytest
 
-from cli_helpers import error_line, run
+from tests.support.cli_helpers import error_line, run
 
 M = "missions/paper_scenario2"
 DEAD = "udpout:127.0.0.1:9"  # nothing is sent: the arguments are refused first

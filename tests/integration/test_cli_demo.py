@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import json
 
-from cli_helpers import error_line, run, run_json
+from tests.support.cli_helpers import error_line, run, run_json
 
 
 def test_demo_runs_the_whole_job(tmp_path, capsys):

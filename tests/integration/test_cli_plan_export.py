@@ -3,13 +3,12 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
-import shutil
 
 import pytest
 
 from gcs.mission.waypoints import read_plan, read_waypoints
 
-from cli_helpers import SCENARIO2, error_line, run, run_json, run_subprocess
+from tests.support.cli_helpers import SCENARIO2, error_line, run, run_json, run_subprocess
 
 
 @pytest.fixture(scope="module")

@@ -9,16 +9,14 @@ from __future__ import annotations
 import json
 import re
 import shutil
-import sys
 
 import numpy as np
 import planner
 import pytest
 
-from cli_helpers import REPO, SCENARIO2, error_line, run
+from tests.support.cli_helpers import REPO, SCENARIO2, error_line, run
 
-sys.path.insert(0, str(REPO / "bench"))
-from oracle import checker  # noqa: E402
+from bench.oracle import checker  # noqa: E402
 
 GOLDEN = REPO / "missions" / "paper_scenario2"
 

@@ -5,7 +5,7 @@ import re
 
 import planner
 
-from cli_helpers import SMALL_TOML, run_subprocess
+from tests.support.cli_helpers import SMALL_TOML, run_subprocess
 
 
 def test_planning_bar_reaches_every_iteration(tmp_path):

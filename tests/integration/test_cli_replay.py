@@ -15,7 +15,7 @@ from gcs.workflow import load_inputs
 from gcs.mission.waypoints import read_waypoints, write_waypoints
 from sitl_mock import MockFleet
 
-from cli_helpers import error_line, run, run_json, small_plan_dir
+from tests.support.cli_helpers import error_line, run, run_json, small_plan_dir
 
 SPEEDUP = 100  # at 300x a starved mock thread sent too few positions: "never reached its goal" under load
 

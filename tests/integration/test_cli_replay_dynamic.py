@@ -26,7 +26,7 @@ import math
 import numpy as np
 import pytest
 
-from cli_helpers import REPO, run_json
+from tests.support.cli_helpers import REPO, run_json
 
 SMALL = """
 name = "small-dynamic"

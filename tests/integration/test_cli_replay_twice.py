@@ -20,7 +20,7 @@ import pytest
 from gcs.sitl import plan_homes
 from gcs.workflow import load_inputs
 
-from cli_helpers import SMALL_TOML, error_line, run, run_json, small_plan_dir
+from tests.support.cli_helpers import SMALL_TOML, error_line, run, run_json, small_plan_dir
 
 SPEEDUP = 100  # with the mock's 25 Hz wall telemetry cap: a sample per 4 s of its time
 

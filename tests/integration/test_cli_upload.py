@@ -7,8 +7,8 @@ import pytest
 from gcs.mission.waypoints import read_waypoints
 from sitl_mock import MockFleet
 
-from cli_helpers import SCENARIO2, error_line, run, run_json, run_subprocess
-from firmware_oracle import ardupilot_diffs
+from tests.support.cli_helpers import SCENARIO2, error_line, run, run_json, run_subprocess
+from tests.support.firmware_oracle import ardupilot_diffs
 
 KEY = "42" * 32
 

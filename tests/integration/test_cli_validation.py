@@ -6,7 +6,7 @@ import json
 
 import pytest
 
-from cli_helpers import REPO, error_line, run
+from tests.support.cli_helpers import REPO, error_line, run
 
 GOLDEN = REPO / "missions" / "paper_scenario2"
 SCENARIO = REPO / "missions" / "paper_scenario2.toml"

@@ -10,14 +10,12 @@ a timer survives a CPU stall on a loaded machine (the bench measures that).
 from __future__ import annotations
 
 import os
-import sys
 
 import pytest
 
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
-sys.path.insert(0, os.path.join(ROOT, "bench"))
 
-from upload_bench import trial_fleet  # noqa: E402
+from bench.upload_bench import trial_fleet  # noqa: E402
 
 from gcs.link.settings import UploadSettings  # noqa: E402
 

@@ -15,7 +15,7 @@ from gcs.link.compare import compare_items  # noqa: E402
 from gcs.link.uploader import (UploadResult, UploadSettings,  # noqa: E402
                                download_mission, set_current_item, upload_missions)
 
-from upload_helpers import LossyProxy, free_udp_port, mavsdk_vehicles, wait_for  # noqa: E402
+from tests.support.upload_helpers import LossyProxy, free_udp_port, mavsdk_vehicles, wait_for  # noqa: E402
 
 pytestmark = pytest.mark.timeout(60)
 

@@ -10,7 +10,7 @@ from gcs.mission.items import Mission, MissionItem
 from gcs.link.compare import compare_items
 from gcs.link.uploader import Holds, UploadResult, UploadSettings, upload_missions
 
-from firmware_oracle import ardupilot_diffs
+from tests.support.firmware_oracle import ardupilot_diffs
 
 sitl_mock = pytest.importorskip("sitl_mock")
 MockFleet = sitl_mock.MockFleet

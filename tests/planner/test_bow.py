@@ -1,7 +1,5 @@
 """Head-on pairs: separation by a shallow bow where they meet, not by a detour.  Verdicts by
 bench/oracle/checker.py (its own geometry and continuous-time separation with the holds)."""
-import os
-import sys
 
 import numpy as np
 import pytest
@@ -10,8 +8,7 @@ import planner
 from planner.bow import tent, tent_breaks
 from planner.cooperation import arc_lengths_km
 
-sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "bench"))
-from oracle import checker  # noqa: E402
+from bench.oracle import checker  # noqa: E402
 
 
 def head_on(z_max_km=1.0, pairs=1, z_km=0.5):

@@ -1,6 +1,5 @@
 """planner.corridors: the string-pulled ranking length and the corridor pool of a vehicle's own path."""
 import os
-import sys
 
 import numpy as np
 
@@ -66,8 +65,7 @@ def test_ten_uavs_over_paper_terrain_plan_within_2_percent_of_the_optimum_each()
     # the 1.2 km peak, which the 0.5 km band left 0.5 % longer than a finer band does, and a pool
     # corridor low round the flank that met UAVs 7 and 9); the references are bench/oracle/reference.py's
     # (bench/results/hard_bench_issue9_final10.txt), the verdict the independent checker's
-    sys.path.insert(0, os.path.join(ROOT, "bench"))
-    from oracle import checker
+    from bench.oracle import checker
 
     sc = planner.load_scenario(os.path.join(ROOT, "bench", "scenarios", "paper2_10uav.toml"))
     ref = {1: 25.429, 2: 24.202, 3: 23.101, 4: 22.141, 5: 21.338, 6: 20.711, 7: 20.278, 8: 20.125, 9: 20.062,

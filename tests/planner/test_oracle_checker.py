@@ -2,7 +2,6 @@
 import ast
 import dataclasses
 import os
-import sys
 
 import numpy as np
 import pytest
@@ -10,8 +9,7 @@ import pytest
 import planner
 
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
-sys.path.insert(0, os.path.join(ROOT, "bench"))
-from oracle import checker  # noqa: E402
+from bench.oracle import checker  # noqa: E402
 
 
 def scenario(**over):
@@ -159,7 +157,7 @@ def test_oracle_imports_nothing_from_planner():
 
 
 def test_reference_goes_around_a_wall_and_is_verified():
-    from oracle.reference import reference
+    from bench.oracle.reference import reference
 
     # a no-fly wall up to the ceiling from y = 0 to 4.5 km at x = 3: the route must pass north of it
     sc = scenario(no_fly=[{"x_km": 3.0, "y_km": y, "radius_km": 0.3, "top_km": 1.0} for y in np.arange(0.0, 4.6, 0.3)],

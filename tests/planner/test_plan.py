@@ -1,7 +1,5 @@
 """plan(): constraints always kept, failures reported, same seed same plan, plan.json round trip."""
-import math
 import os
-import sys
 
 import numpy as np
 import pytest
@@ -12,8 +10,7 @@ from planner.core import equal_arrival_speeds
 from planner.postprocess import check_path, vehicle_ends
 from planner.validity import Space
 
-sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "bench"))
-from oracle import checker  # noqa: E402
+from bench.oracle import checker  # noqa: E402
 
 
 @pytest.fixture(scope="module")

@@ -4,7 +4,6 @@ bench/oracle/threats.py (dense space-time sampling of threats and separation; no
 import dataclasses
 import math
 import os
-import sys
 
 import numpy as np
 import pytest
@@ -13,9 +12,8 @@ import planner
 from planner import ScenarioError, Threat, load_scenario, plan, replan, scenario_from_dict, state_on_plan
 
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
-sys.path.insert(0, os.path.join(ROOT, "bench"))
-from oracle import checker  # noqa: E402
-from oracle import threats as oracle  # noqa: E402
+from bench.oracle import checker  # noqa: E402
+from bench.oracle import threats as oracle  # noqa: E402
 
 PAPER2 = os.path.join(ROOT, "missions", "paper_scenario2.toml")
 DYNAMIC = os.path.join(ROOT, "missions", "paper_scenario2_dynamic.toml")

@@ -1,8 +1,6 @@
 """Separation in time: a crossing resolved by a start delay, the closest alternative when no
 common arrival keeps d_ss(t), and corners re-routed.  Verdicts by bench/oracle/checker.py (its
 own geometry and its own continuous-time separation with the holds), not by planner code."""
-import os
-import sys
 
 import numpy as np
 import pytest
@@ -12,8 +10,7 @@ from planner.corners import merge_short_legs, reroute_corner
 from planner.postprocess import turn_angles_deg, vehicle_space
 from planner.validity import Space
 
-sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "bench"))
-from oracle import checker  # noqa: E402
+from bench.oracle import checker  # noqa: E402
 
 
 def crossing(vmin=14.0, vmax=28.0, repairs=10):

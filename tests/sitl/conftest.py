@@ -10,20 +10,13 @@ import os
 
 import pytest
 
-from gcs.sitl import CMAC, SitlFleet, find_build
+from gcs.sitl import CMAC, SitlFleet
+from tests.support.sitl_builds import need_sitl
 
 os.environ.setdefault("MAVLINK20", "1")
 
 # Simulated seconds per wall second for the protocol fleets (flight tests choose their own).
 SPEEDUP = float(os.environ.get("SITL_SPEEDUP", "10"))
-
-
-def need_sitl(kind: str):
-    """The SitlBuild for ``kind``, or skip the test with the reason it is missing."""
-    build, why = find_build(kind)
-    if build is None:
-        pytest.skip(f"ArduPilot SITL {kind} not available: {why}")
-    return build
 
 
 def _fleet(kind: str):

@@ -12,7 +12,7 @@ import time
 import pymap3d
 import pytest
 
-from contract_client import CMAC, M, ContractClient, fresh, item  # noqa: F401
+from tests.support.contract_client import CMAC, M, ContractClient, fresh, item  # noqa: F401
 
 R = M.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT
 MOCK = {"boot_no_space_s": 0.0, "max_wall_rate_hz": 400.0}

@@ -11,7 +11,7 @@ import time
 
 import pytest
 
-from contract_client import BACKENDS, CMAC, M, ContractClient, backend, fresh, item  # noqa: F401
+from tests.support.contract_client import BACKENDS, CMAC, M, ContractClient, backend, fresh, item  # noqa: F401
 
 LAT, LON = CMAC[0], CMAC[1]
 R, A, T = (M.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT, M.MAV_FRAME_GLOBAL_INT,

@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import pytest
 
-from contract_client import M, ContractClient, _pid, backend  # noqa: F401
+from tests.support.contract_client import M, ContractClient, _pid, backend  # noqa: F401
 
 I8, I16, I32, F32 = (M.MAV_PARAM_TYPE_INT8, M.MAV_PARAM_TYPE_INT16, M.MAV_PARAM_TYPE_INT32,
                      M.MAV_PARAM_TYPE_REAL32)

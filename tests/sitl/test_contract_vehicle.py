@@ -6,7 +6,7 @@ import os
 
 import pytest
 
-from contract_client import BACKENDS, M, ContractClient, backend, fresh  # noqa: F401
+from tests.support.contract_client import BACKENDS, M, ContractClient, backend, fresh  # noqa: F401
 
 TYPES = {"copter": M.MAV_TYPE_QUADROTOR, "plane": M.MAV_TYPE_FIXED_WING}
 # custom modes to switch through (no position needed), and the mode a fresh vehicle settles in

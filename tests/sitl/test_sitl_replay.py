@@ -24,7 +24,7 @@ from pymavlink import mavutil
 from gcs.sitl import SitlFleet, plan_homes
 from gcs.workflow import load_scenario, run_plan
 
-from conftest import need_sitl
+from tests.support.sitl_builds import need_sitl
 
 REPO = Path(__file__).resolve().parents[2]
 SPEEDUP = float(os.environ.get("SITL_REPLAY_SPEEDUP", "20"))

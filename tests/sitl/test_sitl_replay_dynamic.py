@@ -18,8 +18,8 @@ import pytest
 from gcs.sitl import SitlFleet, plan_homes
 from gcs.workflow import load_scenario, run_plan
 
-from conftest import need_sitl
-from test_sitl_replay import _gcs
+from tests.support.sitl_builds import need_sitl
+from tests.sitl.test_sitl_replay import _gcs
 
 REPO = Path(__file__).resolve().parents[2]
 SPEEDUP = float(os.environ.get("SITL_DYNAMIC_SPEEDUP", "10"))

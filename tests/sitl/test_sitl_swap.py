@@ -12,10 +12,10 @@ from __future__ import annotations
 
 import pytest
 
-from contract_client import CMAC, M, ContractClient  # noqa: F401
+from tests.support.contract_client import CMAC, M, ContractClient  # noqa: F401
 from gcs.link.swap import SwapAction, swap_missions
 from gcs.mission.items import Mission, MissionItem
-from test_contract_swap import (A_POINTS, AUTO, B_POINTS, CRUISE, MIN_MPS, dist, ll, mission,
+from tests.sitl.test_contract_swap import (A_POINTS, AUTO, B_POINTS, CRUISE, MIN_MPS, dist, ll, mission,
                                 record, same_points, take_off)
 
 GUIDED = {"copter": 4, "plane": 15}

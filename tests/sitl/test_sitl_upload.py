@@ -10,7 +10,6 @@ from __future__ import annotations
 import json
 import os
 import shutil
-import sys
 import types
 from pathlib import Path
 
@@ -23,8 +22,7 @@ from pymavlink import mavutil, mavwp  # noqa: E402
 from gcs.cli import main  # noqa: E402
 from sitl_mock.relay import LossyRelay  # noqa: E402
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "integration"))
-from firmware_oracle import ardupilot_diffs  # noqa: E402
+from tests.support.firmware_oracle import ardupilot_diffs  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[2]
 PLANE_FILES = ROOT / "missions" / "paper_scenario2"
