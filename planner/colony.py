@@ -23,18 +23,6 @@ class Walks:
         return self.nodes[i, : self.steps[i] + 1]
 
 
-def transition_probabilities(tau_row, eta_row, allowed, alpha, beta):
-    """Eq. (6): p_ab = tau_ab^alpha eta_ab^beta / sum_{e allowed} tau_ae^alpha eta_ae^beta.
-
-    Rows are candidate neighbours b of the current node a; forbidden ones get 0.  A row with no
-    allowed neighbour gets all zeros (a dead end).
-    """
-    w = np.where(allowed, np.power(tau_row, alpha) * np.power(eta_row, beta), 0.0)
-    tot = w.sum(axis=-1, keepdims=True)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        return np.where(tot > 0, w / tot, 0.0)
-
-
 def heuristic(pos: np.ndarray, goal: np.ndarray, floor_km: float = 1e-3) -> np.ndarray:
     """Eq. (8): eta_b = 1 / d(b, goal) (km^-1), floored so the goal node itself is finite."""
     d = np.linalg.norm(pos - goal, axis=1)
@@ -69,7 +57,9 @@ def edge_heuristic(nbr: np.ndarray, edge_km: np.ndarray, h: np.ndarray, grid_km:
 def walk(nbr, tau, eta, dgoal, colony_of_ant, start, goal, alpha, beta, rng, max_steps=None) -> Walks:
     """Every ant walks from its colony's start node to its goal node, all ants in lock-step.
 
-    Moves follow eq. (6) (``transition_probabilities``) over the unvisited free neighbours; among
+    Moves follow eq. (6), p_ab = tau_ab^alpha eta_ab^beta / sum over the allowed e of
+    tau_ae^alpha eta_ae^beta, over the unvisited free neighbours (drawn unnormalised: the draw is
+    scaled by the row total); among
     them only those that bring the ant closer to its goal (smaller ``dgoal``: the straight
     distance, or the cost-to-go) are allowed when there is one (**[choice]** a progress rule, so
     the weak 1/d heuristic of eq. (8) still gives directed walks; with the cost-to-go there is
@@ -195,31 +185,6 @@ def maxmin_update(tau_c, walks, best, best_cost, rho, q, tau_min, tau_max):
     np.clip(tau_c, tau_min, tau_max, out=tau_c)
 
 
-def de_mutation(taus: np.ndarray, n: int, F: float, rng) -> tuple[np.ndarray, tuple[int, int, int]]:
-    """Eq. (14): tau1_n = tau_r1 + F (tau_r2 - tau_r3), r1, r2, r3 distinct colonies at random.
-
-    With exactly three colonies this is a random permutation of the three (the paper's setup);
-    with more, three are drawn without replacement.  ``n`` is the target (unused in the draw but
-    kept for the record of which trial this is).
-    """
-    C = len(taus)
-    if C < 3:
-        raise ValueError("DE mutation needs at least three colonies")
-    r1, r2, r3 = (int(v) for v in rng.choice(C, size=3, replace=False))
-    return taus[r1] + F * (taus[r2] - taus[r3]), (r1, r2, r3)
-
-
-def de_crossover(target: np.ndarray, mutant: np.ndarray, CR: float, tau_min: float, tau_max: float, rng) -> np.ndarray:
-    """Eq. (15): binomial crossover element by element, then clamp to [tau_min, tau_max].
-
-    Take the mutant's value where rand <= CR, the target's elsewhere; one element chosen at
-    random always comes from the mutant.
-    """
-    mask = rng.random(target.shape) <= CR
-    mask.flat[int(rng.integers(target.size))] = True
-    return np.clip(np.where(mask, mutant, target), tau_min, tau_max)
-
-
 def de_trial_values(taus: np.ndarray, i: int, active, F: float, CR: float, tau_min: float, tau_max: float, rng,
                     mutate: bool = True) -> np.ndarray:
     """Eqs. (14)-(15) for colony ``i``'s trial matrix, on the entries ``active`` (flat indices into
@@ -227,7 +192,9 @@ def de_trial_values(taus: np.ndarray, i: int, active, F: float, CR: float, tau_m
     no best ant of any colony has used), the mutant equals the target, t + F (t - t) = t, so the
     trial does too whatever the crossover draws: only the other entries are drawn and computed.
     Returns the trial's values at ``active`` (clamped to [tau_min, tau_max]); ``mutate`` False
-    (fewer than three colonies) takes the target as the mutant."""
+    (fewer than three colonies) takes the target as the mutant.  The draws, in this order: r1, r2,
+    r3 (``rng.choice``, distinct; none without ``mutate``), one uniform per active entry (crossed
+    where <= CR), the forced entry (``rng.integers`` over the whole matrix)."""
     flat = taus.reshape(len(taus), -1)
     sel = slice(None) if active is None else active
     tgt = flat[i, sel]

@@ -5,7 +5,7 @@ item's ``frame``.  Frozen so a mission built and checked cannot change on its wa
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 
 MISSION_TYPE_MISSION = 0
 MISSION_TYPE_FENCE = 1
@@ -27,9 +27,6 @@ class MissionItem:
     y: int
     z: float
     mission_type: int = MISSION_TYPE_MISSION
-
-    def with_seq(self, seq: int) -> "MissionItem":
-        return replace(self, seq=seq)
 
     def to_message(self, mav, target_system: int, target_component: int = 1):
         """The pymavlink MISSION_ITEM_INT message for this item (``mav`` is a MAVLink object)."""

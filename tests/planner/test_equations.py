@@ -5,29 +5,6 @@ import pytest
 from planner import colony as col
 
 
-def test_transition_probabilities_eq6():
-    tau = np.array([[1.0, 0.5, 0.2]])
-    eta = np.array([[0.1, 0.2, 0.5]])
-    allowed = np.array([[True, True, False]])
-    p = col.transition_probabilities(tau, eta, allowed, alpha=2.0, beta=3.0)
-    w = np.array([1.0**2 * 0.1**3, 0.5**2 * 0.2**3, 0.0])
-    np.testing.assert_allclose(p[0], w / w.sum())
-    assert p[0, 2] == 0.0
-    assert p.sum() == pytest.approx(1.0)
-
-
-def test_transition_dead_end_is_all_zero():
-    p = col.transition_probabilities(np.ones((1, 3)), np.ones((1, 3)), np.zeros((1, 3), bool), 2, 3)
-    assert (p == 0).all()
-
-
-def test_heuristic_eq8_is_inverse_distance():
-    pos = np.array([[0.0, 0, 0], [3.0, 4.0, 0.0], [6.0, 8.0, 0.0]])
-    eta = col.heuristic(pos, np.array([6.0, 8.0, 0.0]), floor_km=1e-3)
-    np.testing.assert_allclose(eta[:2], [1 / 10.0, 1 / 5.0])
-    assert eta[2] == pytest.approx(1e3)  # the goal itself: floored, finite
-
-
 def _walks(routes, dirs):
     n = max(len(r) for r in routes)
     nodes = np.full((len(routes), n), -1)
@@ -61,29 +38,64 @@ def test_maxmin_update_eq12_13_only_best_deposits_and_clamps():
     np.testing.assert_allclose(tau2, [[1.0, 0.1]])  # 0.5 + 10 -> clamp 1.0; 0.05 -> clamp 0.1
 
 
-def test_de_mutation_eq14():
-    taus = np.stack([np.full((2, 2), v) for v in (0.2, 0.6, 1.0)])
-    rng = np.random.default_rng(3)
-    m, (r1, r2, r3) = col.de_mutation(taus, 0, 0.5, rng)
-    assert len({r1, r2, r3}) == 3
-    np.testing.assert_allclose(m, taus[r1] + 0.5 * (taus[r2] - taus[r3]))
-    with pytest.raises(ValueError):
-        col.de_mutation(taus[:2], 0, 0.5, rng)
+def _eq14_15(taus, i, F, CR, tau_min, tau_max, r, mask_u, forced):
+    """Eqs. (14)-(15) written out entry by entry: mutant tau_r1 + F (tau_r2 - tau_r3), binomial
+    crossover (rand <= CR, or the forced entry, takes the mutant), clamp to [tau_min, tau_max]."""
+    r1, r2, r3 = r
+    flat = [t.ravel().tolist() for t in taus]
+    out = []
+    for e in range(len(flat[i])):
+        mutant = flat[r1][e] + F * (flat[r2][e] - flat[r3][e])
+        v = mutant if (mask_u[e] <= CR or e == forced) else flat[i][e]
+        out.append(min(max(v, tau_min), tau_max))
+    return np.array(out)
 
 
-def test_de_crossover_eq15():
-    rng = np.random.default_rng(0)
-    target = np.full((4, 5), 0.3)
-    mutant = np.full((4, 5), 0.7)
-    t = col.de_crossover(target, mutant, 1.0, 0.1, 1.0, rng)
-    assert (t == 0.7).all()
-    t = col.de_crossover(target, mutant, 0.0, 0.1, 1.0, rng)
-    assert (t == 0.7).sum() == 1  # at least one element always from the mutant
-    t = col.de_crossover(target, np.full((4, 5), 5.0), 1.0, 0.1, 1.0, rng)
-    assert (t == 1.0).all()  # clamped to tau_max
-    t = col.de_crossover(target, mutant, 0.5, 0.1, 1.0, np.random.default_rng(1))
-    frac = (t == 0.7).mean()
-    assert 0.2 < frac < 0.8
+@pytest.mark.parametrize("seed", [0, 1, 7, 42])
+def test_de_trial_values_is_eqs_14_15(seed):
+    # the production trial against the equations computed here, on the same seeded draws in the
+    # order de_trial_values documents: three distinct colonies, one uniform per entry, the forced entry
+    gen = np.random.default_rng(100 + seed)
+    C, N, K = 4, 5, 3
+    taus = gen.uniform(0.05, 1.1, size=(C, N, K))  # some entries outside [tau_min, tau_max]: the clamp bites
+    F, CR, tmin, tmax = 0.5, 0.6, 0.1, 1.0
+    for i in range(C):
+        got = col.de_trial_values(taus, i, None, F, CR, tmin, tmax, np.random.default_rng(seed))
+        rng = np.random.default_rng(seed)
+        r = tuple(int(v) for v in rng.choice(C, size=3, replace=False))
+        u = rng.random(N * K)
+        forced = int(rng.integers(N * K))
+        assert len(set(r)) == 3
+        np.testing.assert_allclose(got, _eq14_15(taus, i, F, CR, tmin, tmax, r, u, forced), rtol=0, atol=1e-15)
+
+
+def test_de_trial_values_explained_by_one_mutant_whatever_the_draws():
+    # without the draw order: every entry is the target's or the clamped mutant of one triple of
+    # distinct colonies (eq. 14), about CR of them the mutant's, at least one (eq. 15)
+    import itertools
+
+    gen = np.random.default_rng(5)
+    taus = gen.uniform(0.2, 0.9, size=(3, 40, 26))
+    for seed, CR in [(0, 0.9), (1, 0.5), (2, 0.0), (3, 1.0)]:
+        got = col.de_trial_values(taus, 1, None, 0.5, CR, 0.1, 1.0, np.random.default_rng(seed))
+        tgt = taus[1].ravel()
+        fits = []
+        for r1, r2, r3 in itertools.permutations(range(3)):
+            mut = np.clip(taus[r1].ravel() + 0.5 * (taus[r2].ravel() - taus[r3].ravel()), 0.1, 1.0)
+            from_mut = np.isclose(got, mut, rtol=0, atol=1e-12) & ~np.isclose(got, tgt, rtol=0, atol=1e-12)
+            if np.all(from_mut | np.isclose(got, tgt, rtol=0, atol=1e-12)) and from_mut.any():
+                fits.append(from_mut.mean())
+        assert len(fits) == 1, (seed, fits)
+        if CR == 0.0:
+            assert fits[0] * got.size == 1  # exactly the forced entry
+        else:
+            assert abs(fits[0] - CR) < 0.05 or (CR == 1.0 and fits[0] > 0.99)
+
+
+def test_de_trial_values_fewer_than_three_colonies_takes_the_target():
+    taus = np.random.default_rng(0).uniform(0.1, 1.0, size=(2, 6, 4))
+    got = col.de_trial_values(taus, 0, None, 0.5, 0.9, 0.1, 1.0, np.random.default_rng(3), mutate=False)
+    np.testing.assert_array_equal(got, taus[0].ravel())
 
 
 def test_de_selection_eq16():

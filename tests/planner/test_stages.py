@@ -97,7 +97,8 @@ def test_walk_first_moves_follow_eq6():
                  np.random.default_rng(11))
     assert w.ok.all()
     freq = np.bincount(w.nodes[:, 1], minlength=4)[1:] / A
-    p = col.transition_probabilities(tau[0, 0], eta[0, 0], np.ones(3, bool), 2.0, 3.0)
+    w6 = tau[0, 0] ** 2 * eta[0, 0] ** 3  # eq. (6): tau^alpha eta^beta over the allowed moves, normalised
+    p = w6 / w6.sum()
     sigma = np.sqrt(p * (1 - p) / A)
     assert np.all(np.abs(freq - p) < 5 * sigma), (freq, p)
 
