@@ -15,12 +15,9 @@ complete, changing mode to RTL"); ArduCopter hovers in AUTO.
 """
 from __future__ import annotations
 
-import time
-
-from ._mav import mavlink2 as m, signing_timestamp_now
+from ._mav import mavlink2 as m
 from .limits import ardupilot_flight
 from .mission import Item
-from .signing import SigningGuard
 
 
 class ArduPilotMixin:
@@ -47,23 +44,6 @@ class ArduPilotMixin:
             self.flight_params = ardupilot_flight(self.p.vehicle, self.params,
                                                   self.flight_params.step_s)
             self.flight.params = self.flight_params
-
-    def _setup_signing(self, msg) -> None:
-        """SETUP_SIGNING: install the key (all zeros removes it); the first port still takes
-        unsigned messages, as ArduPilot's channel 0 does."""
-        key = bytes(msg.secret_key)
-        if not any(key):
-            self.guard = None
-            self.tx.signing.sign_outgoing = False
-            return
-        self.guard = SigningGuard(key)
-        self.unsigned_port0 = True
-        self.tx.signing.secret_key = key
-        self.tx.signing.sign_outgoing = True
-        self.tx.signing.link_id = 0
-        # the frame carries 48 bits of timestamp: a larger initial_timestamp would overflow the packing
-        self.tx.signing.timestamp = max(min(int(msg.initial_timestamp), 2**48 - 1),
-                                        signing_timestamp_now(time.time()))
 
     def _on_item_written(self, mission_type: int, seq: int) -> None:
         """ArduPilot stored item ``seq`` (-1: truncated) of the mission it may be flying."""

@@ -79,6 +79,29 @@ class FaultyPipe:
         self._counter = itertools.count()
         self.stats = PipeStats()
 
+    @property
+    def settings(self) -> FaultSettings:
+        """The faults applied from now on."""
+        return self._settings
+
+    @settings.setter
+    def settings(self, value: FaultSettings) -> None:
+        self._settings = value
+        self._clean = not (value.silent or value.loss or value.duplicate or value.reorder
+                           or value.latency_ms or value.jitter_ms)
+
+    @property
+    def idle(self) -> bool:
+        """No faults and nothing queued: :meth:`offer` would deliver at once without drawing a
+        random number, so :meth:`pass_by` is the same as offering (and delivering nothing)."""
+        return self._clean and not self._heap
+
+    def pass_by(self) -> None:
+        """Count one datagram as offered and delivered, when the receiver would ignore it
+        anyway (only while :attr:`idle`: the random draws are the same as :meth:`offer`'s)."""
+        self.stats.offered += 1
+        self.stats.delivered += 1
+
     def _delay_s(self) -> float:
         s = self.settings
         d = s.latency_ms

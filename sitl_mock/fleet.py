@@ -19,65 +19,32 @@ datagrams.
 """
 from __future__ import annotations
 
-import selectors
-import socket
 import threading
 import time
-import traceback
 from collections.abc import Mapping
 from dataclasses import asdict
 
 import numpy as np
 import pymap3d
 
+from .endpoint import LOCALHOST, Endpoint
 from .faults import DIRECTIONS, FaultSettings, FaultyPipe
 from .flight import FlightParams
 from .mission import MISSION, Item
 from .params import ParamServer
 from .personality import Personality, get_personality, with_vehicle
+from .router import Router
 from .signing import parse_key
 from .vehicle import MockVehicle, TrackSample
 
-LOCALHOST = "127.0.0.1"
 #: Default home of vehicle 1 (deg, deg, m AMSL); vehicle k sits 20 m * (k - 1) east of it.
 DEFAULT_HOME = (47.397742, 8.545594, 488.0)
-PEER_TIMEOUT_S = 120.0
-MAX_PEERS = 16
 
 
 def default_home(sysid: int) -> tuple[float, float, float]:
     """Home of vehicle ``sysid`` when none is given: 20 m per sysid east of DEFAULT_HOME."""
     lat, lon, _ = pymap3d.enu2geodetic(20.0 * (sysid - 1), 0.0, 0.0, *DEFAULT_HOME)
     return float(lat), float(lon), DEFAULT_HOME[2]
-
-
-class _Endpoint:
-    """One bound UDP socket and the ground-station addresses it has heard from."""
-
-    def __init__(self, port: int):
-        self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-        self.sock.bind((LOCALHOST, port))
-        self.sock.setblocking(False)
-        self.port = self.sock.getsockname()[1]
-        self.peers: dict[tuple[str, int], float] = {}
-        self.vehicles: list[int] = []
-        self.port_index = 0  # 0: the vehicle's first port; n: its SERIALn-like port
-
-    def note_peer(self, addr, now: float) -> None:
-        self.peers[addr] = now
-        if len(self.peers) > MAX_PEERS:
-            oldest = min(self.peers, key=self.peers.get)
-            del self.peers[oldest]
-
-    def send(self, data: bytes, now: float) -> None:
-        for addr, seen in list(self.peers.items()):
-            if now - seen > PEER_TIMEOUT_S:
-                del self.peers[addr]
-                continue
-            try:
-                self.sock.sendto(data, addr)
-            except OSError:
-                pass
 
 
 class MockFleet:
@@ -161,9 +128,10 @@ class MockFleet:
         self._lock = threading.RLock()
         self._thread: threading.Thread | None = None
         self._stop = threading.Event()
-        self._endpoints: dict[int, _Endpoint] = {}
+        self._endpoints: dict[int, Endpoint] = {}
         self.serial_ports = int(serial_ports)
-        self._serial: dict[tuple[int, int], _Endpoint] = {}
+        self._serial: dict[tuple[int, int], Endpoint] = {}
+        self._router: Router | None = None
         self._vehicles: dict[int, MockVehicle] = {}
         self._pipes: dict[tuple[int, str], FaultyPipe] = {}
         self.errors: list[str] = []
@@ -173,27 +141,12 @@ class MockFleet:
         """Bind the sockets and start the vehicles' thread; returns self."""
         if self._thread is not None:
             return self
-        now = time.monotonic()
         try:
-            if self.port_per_vehicle:
-                for s in self.sysids:
-                    ep = _Endpoint(self._base_port + s if self._base_port else 0)
-                    ep.vehicles.append(s)
-                    self._endpoints[s] = ep
-            else:
-                ep = _Endpoint(self._base_port)
-                ep.vehicles.extend(self.sysids)
-                for s in self.sysids:
-                    self._endpoints[s] = ep
-            for s in self.sysids:
-                for n in range(1, self.serial_ports + 1):
-                    sep = _Endpoint(0)
-                    sep.vehicles.append(s)
-                    sep.port_index = n
-                    self._serial[(s, n)] = sep
+            self._bind()
         except OSError:
             self._close_sockets()
             raise
+        now = time.monotonic()
         for s in self.sysids:
             eps = [self._endpoints[s]] + [self._serial[(s, n)]
                                           for n in range(1, self.serial_ports + 1)]
@@ -204,15 +157,31 @@ class MockFleet:
                               lambda d, p=to_gcs: p.offer(d, time.monotonic()), now,
                               self.max_wall_rate_hz, params=self.params[s] or None,
                               ready_s=self.ready_s, home_set_s=self.home_set_s)
-            from_gcs = FaultyPipe(lambda d, v=veh: v.receive(d, time.monotonic()),
+            from_gcs = FaultyPipe(lambda msgs, v=veh: v.accept(msgs, time.monotonic()),
                                   f"{self.seed}/{s}/from_gcs")
             self._vehicles[s] = veh
             self._pipes[(s, "to_gcs")] = to_gcs
             self._pipes[(s, "from_gcs")] = from_gcs
+        self._router = Router(self._vehicles, {s: self._pipes[(s, "from_gcs")] for s in self.sysids},
+                              {s: self._pipes[(s, "to_gcs")] for s in self.sysids},
+                              self._all_endpoints(), time.monotonic)
         self._stop.clear()
-        self._thread = threading.Thread(target=self._run, name="sitl_mock", daemon=True)
+        self._thread = threading.Thread(target=self._router.serve, name="sitl_mock", daemon=True,
+                                        args=(self._stop, self._lock, self.errors))
         self._thread.start()
         return self
+
+    def _bind(self) -> None:
+        if self.port_per_vehicle:
+            for s in self.sysids:
+                self._endpoints[s] = Endpoint(self._base_port + s if self._base_port else 0, [s])
+        else:
+            ep = Endpoint(self._base_port, self.sysids)
+            for s in self.sysids:
+                self._endpoints[s] = ep
+        for s in self.sysids:
+            for n in range(1, self.serial_ports + 1):
+                self._serial[(s, n)] = Endpoint(0, [s], port_index=n)
 
     def stop(self) -> None:
         """Stop the thread and close the sockets (idempotent)."""
@@ -224,14 +193,11 @@ class MockFleet:
 
     def _all_endpoints(self):
         eps = list(self._endpoints.values()) + list(self._serial.values())
-        return {id(e): e for e in eps}.values()
+        return list({id(e): e for e in eps}.values())
 
     def _close_sockets(self) -> None:
         for ep in self._all_endpoints():
-            try:
-                ep.sock.close()
-            except OSError:
-                pass
+            ep.close()
 
     def __enter__(self) -> "MockFleet":
         return self.start()
@@ -240,52 +206,6 @@ class MockFleet:
         self.stop()
         if self.errors and exc[0] is None:
             raise RuntimeError("sitl_mock thread failed:\n" + "\n".join(self.errors))
-
-    def _run(self) -> None:
-        sel = selectors.DefaultSelector()
-        for ep in self._all_endpoints():
-            sel.register(ep.sock, selectors.EVENT_READ, ep)
-        try:
-            while not self._stop.is_set():
-                timeout = 0.005
-                with self._lock:
-                    dues = [p.next_due() for p in self._pipes.values()]
-                dues = [d for d in dues if d is not None]
-                if dues:
-                    timeout = max(0.0, min(timeout, min(dues) - time.monotonic()))
-                ready = sel.select(timeout)
-                with self._lock:
-                    now = time.monotonic()
-                    try:
-                        for key, _ in ready:
-                            self._drain(key.data, now)
-                        for p in self._pipes.values():
-                            p.run_due(now)
-                        for v in self._vehicles.values():
-                            v.tick(now)
-                    except Exception:  # keep the vehicles alive, report at exit
-                        self.errors.append(traceback.format_exc())
-                        if len(self.errors) > 20:
-                            raise
-        finally:
-            sel.close()
-
-    def _drain(self, ep: _Endpoint, now: float) -> None:
-        while True:
-            try:
-                data, addr = ep.sock.recvfrom(65535)
-            except (BlockingIOError, InterruptedError):
-                return
-            except OSError:
-                return
-            if addr[0] != LOCALHOST:
-                continue
-            ep.note_peer(addr, now)
-            for s in ep.vehicles:
-                if ep.port_index:
-                    self._vehicles[s].receive(data, now, port=ep.port_index)
-                else:
-                    self._pipes[(s, "from_gcs")].offer(data, now)
 
     # --- API -----------------------------------------------------------------------------
     def _vehicle(self, sysid: int) -> MockVehicle:
@@ -391,7 +311,8 @@ class MockFleet:
             return {"mission": asdict(v.mission.stats),
                     "to_gcs": asdict(self._pipes[(sysid, "to_gcs")].stats),
                     "from_gcs": asdict(self._pipes[(sysid, "from_gcs")].stats),
-                    "received": v.received, "ignored_other_target": v.ignored_other_target}
+                    "received": v.link.received,
+                    "ignored_other_target": v.link.ignored_other_target}
 
     def state(self, sysid: int) -> dict:
         """A snapshot: armed, mode, current seq, lat/lon (deg), alt_amsl_m, rel_alt_m,

@@ -15,20 +15,19 @@ MAV_CMD_SET_MESSAGE_INTERVAL), capped at ``max_wall_rate_hz`` of wall time.
 from __future__ import annotations
 
 import math
-import time
 from dataclasses import dataclass
 from typing import Callable
 
 from . import ardupilot as ap
-from ._mav import MAVLink, mavlink2 as m, signing_timestamp_now
+from ._mav import mavlink2 as m
 from .ardupilot_vehicle import ArduPilotMixin
 from .flight import Flight, FlightParams
 from .limits import ardupilot_flight
 from .mission import MISSION, Item, MissionServer
 from .params import ParamServer
 from .personality import Personality
-from .signing import SigningGuard, is_signed
 from .telemetry import TelemetryMixin
+from .vehicle_link import VehicleLink, parse_datagram
 
 MSG_POS = m.MAVLINK_MSG_ID_GLOBAL_POSITION_INT
 MSG_CUR = m.MAVLINK_MSG_ID_MISSION_CURRENT
@@ -58,14 +57,6 @@ class TrackSample:
     seq: int
     armed: bool
     mode: str
-
-
-class _Writer:
-    def __init__(self, emit):
-        self.emit = emit
-
-    def write(self, buf: bytes) -> None:
-        self.emit(bytes(buf))
 
 
 class MockVehicle(TelemetryMixin, ArduPilotMixin):
@@ -103,20 +94,11 @@ class MockVehicle(TelemetryMixin, ArduPilotMixin):
         self.flight_params = flight
         self.max_wall_rate_hz = max_wall_rate_hz
         self.home = tuple(float(v) for v in home)
-        self.tx = MAVLink(_Writer(emit), srcSystem=sysid, srcComponent=1)
-        self.guard = SigningGuard(signing_key) if signing_key else None
-        if signing_key:
-            self.tx.signing.secret_key = signing_key
-            self.tx.signing.sign_outgoing = True
-            self.tx.signing.link_id = 0
-            self.tx.signing.timestamp = signing_timestamp_now(time.time())
-        self.unsigned_port0 = False  # after SETUP_SIGNING the first port still takes unsigned
+        self.link = VehicleLink(sysid, emit, signing_key)
         self.mission = MissionServer(personality, capacity, self.send, self._home_int,
                                      self.statustext, self._on_mission_change,
                                      self._on_set_current, self._on_item_written)
         self.track_samples: list[tuple] = []
-        self.ignored_other_target = 0
-        self.received = 0
         self._down_until: float | None = None
         self._boot(now)
 
@@ -156,14 +138,10 @@ class MockVehicle(TelemetryMixin, ArduPilotMixin):
 
     # --- sending -------------------------------------------------------------------------
     def send(self, msg) -> None:
-        """Frame (and sign) one message with our sysid/compid and emit it, unless rebooting.
-        The signing timestamp follows the clock (never behind it), as a real vehicle's does."""
+        """Frame (and sign) one message with our sysid/compid and emit it, unless rebooting."""
         if self._down_until is not None:
             return
-        if self.tx.signing.sign_outgoing:
-            self.tx.signing.timestamp = max(self.tx.signing.timestamp,
-                                            signing_timestamp_now(time.time()))
-        self.tx.send(msg)
+        self.link.send(msg)
 
     def statustext(self, severity: int, text: str) -> None:
         """Send a STATUSTEXT (text cut to 50 characters)."""
@@ -180,33 +158,30 @@ class MockVehicle(TelemetryMixin, ArduPilotMixin):
     def receive(self, data: bytes, now: float, port: int = 0) -> None:
         """Handle one datagram from the ground side (after the from_gcs faults); ``port`` 0 is
         the first port (SERIAL0-like), others are further ports (SERIAL1-like)."""
+        self.accept(parse_datagram(data), now, port)
+
+    def accept(self, msgs, now: float, port: int = 0) -> None:
+        """Handle the parsed messages of one datagram (:func:`~sitl_mock.vehicle_link.parse_datagram`)."""
         if self._down_until is not None:
             return
         if self.contact_sim_s is None:
             self._first_contact(now)
-        # UDP: a frame never spans datagrams, so a truncated frame must not eat the next one
-        rx = MAVLink(None)
-        rx.robust_parsing = True
-        msgs = rx.parse_buffer(data) or []
-        for msg in msgs:
-            if msg.get_type() == "BAD_DATA":
-                continue
-            tgt = getattr(msg, "target_system", None)
-            addressed = tgt is None or tgt in (0, self.sysid)
-            tcomp = getattr(msg, "target_component", None)
-            if addressed and tcomp is not None and tcomp not in (0, 1):
-                addressed = False
-            if self.guard is not None and not (self.unsigned_port0 and port == 0
-                                               and not is_signed(msg)) \
-                    and not self.guard.judge(msg, count=addressed):
-                continue
-            if not addressed:
-                self.ignored_other_target += 1
-                continue
-            if msg.get_srcSystem() == self.sysid:
-                continue
-            self.received += 1
+        for msg in self.link.take(msgs, port):
             self._dispatch(msg, now)
+
+    def overhear(self, n_msgs: int, now: float) -> None:
+        """A datagram on our port with nothing for us (and no signing to judge): the same
+        effect as :meth:`accept` of it, without looking at the messages."""
+        if self._down_until is not None:
+            return
+        if self.contact_sim_s is None:
+            self._first_contact(now)
+        self.link.overheard(n_msgs)
+
+    @property
+    def guard(self):
+        """The signing judge (None without a key)."""
+        return self.link.guard
 
     def _dispatch(self, msg, now: float) -> None:
         src = (msg.get_srcSystem(), msg.get_srcComponent())
@@ -216,7 +191,7 @@ class MockVehicle(TelemetryMixin, ArduPilotMixin):
             return
         t = msg.get_type()
         if t == "SETUP_SIGNING" and self.p.is_ardupilot:
-            self._setup_signing(msg)
+            self.link.setup_signing(msg)
             return
         if t == "COMMAND_LONG":
             self._command(src, msg.command, [msg.param1, msg.param2, msg.param3, msg.param4,

@@ -156,7 +156,7 @@ def test_signing_timestamp_follows_the_clock(monkeypatch):
     link = Link()
     v = MockVehicle(1, PLANE, 100, HOME, 1.0, key, None, link.emit, 0.0)
     later = time.time() + 600.0  # ten minutes after the vehicle started
-    monkeypatch.setattr("sitl_mock.vehicle.time.time", lambda: later)
+    monkeypatch.setattr("sitl_mock.vehicle_link.time.time", lambda: later)
     v.send(v.heartbeat())
     (hb,) = link.take("HEARTBEAT")
     ts = int.from_bytes(hb.get_msgbuf()[-12:-6], "little")

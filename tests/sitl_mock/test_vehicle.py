@@ -49,7 +49,7 @@ def test_ignores_other_targets_and_components():
     v, link = make()
     v.receive(link.pack(m.MAVLink_mission_request_list_message(8, 1, 0)), 0.0)
     v.receive(link.pack(m.MAVLink_mission_request_list_message(7, 42, 0)), 0.0)
-    assert link.take() == [] and v.ignored_other_target == 2
+    assert link.take() == [] and v.link.ignored_other_target == 2
     v.receive(link.pack(m.MAVLink_mission_request_list_message(7, 0, 0)), 0.0)
     (cnt,) = link.take()
     assert cnt.get_type() == "MISSION_COUNT" and cnt.target_system == 255
