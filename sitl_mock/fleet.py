@@ -21,12 +21,14 @@ from __future__ import annotations
 
 import threading
 import time
+from contextlib import contextmanager
 from collections.abc import Mapping
 from dataclasses import asdict
 
 import numpy as np
 import pymap3d
 
+from .clock import VehicleClock
 from .endpoint import LOCALHOST, Endpoint
 from .faults import DIRECTIONS, FaultSettings, FaultyPipe
 from .flight import FlightParams
@@ -132,6 +134,7 @@ class MockFleet:
         self.serial_ports = int(serial_ports)
         self._serial: dict[tuple[int, int], Endpoint] = {}
         self._router: Router | None = None
+        self._clock = VehicleClock()
         self._vehicles: dict[int, MockVehicle] = {}
         self._pipes: dict[tuple[int, str], FaultyPipe] = {}
         self.errors: list[str] = []
@@ -146,7 +149,7 @@ class MockFleet:
         except OSError:
             self._close_sockets()
             raise
-        now = time.monotonic()
+        now = self._clock.now()
         for s in self.sysids:
             eps = [self._endpoints[s]] + [self._serial[(s, n)]
                                           for n in range(1, self.serial_ports + 1)]
@@ -157,14 +160,14 @@ class MockFleet:
                               lambda d, p=to_gcs: p.offer(d, time.monotonic()), now,
                               self.max_wall_rate_hz, params=self.params[s] or None,
                               ready_s=self.ready_s, home_set_s=self.home_set_s)
-            from_gcs = FaultyPipe(lambda msgs, v=veh: v.accept(msgs, time.monotonic()),
+            from_gcs = FaultyPipe(lambda msgs, v=veh: v.accept(msgs, self._clock.now()),
                                   f"{self.seed}/{s}/from_gcs")
             self._vehicles[s] = veh
             self._pipes[(s, "to_gcs")] = to_gcs
             self._pipes[(s, "from_gcs")] = from_gcs
         self._router = Router(self._vehicles, {s: self._pipes[(s, "from_gcs")] for s in self.sysids},
                               {s: self._pipes[(s, "to_gcs")] for s in self.sysids},
-                              self._all_endpoints(), time.monotonic)
+                              self._all_endpoints(), self._clock)
         self._stop.clear()
         self._thread = threading.Thread(target=self._router.serve, name="sitl_mock", daemon=True,
                                         args=(self._stop, self._lock, self.errors))
@@ -206,6 +209,40 @@ class MockFleet:
         self.stop()
         if self.errors and exc[0] is None:
             raise RuntimeError("sitl_mock thread failed:\n" + "\n".join(self.errors))
+
+    # --- pausing -------------------------------------------------------------------------
+    def pause(self) -> None:
+        """Freeze the vehicles' time: from now until :meth:`resume` no vehicle moves, and
+        ``time_boot_ms``, the telemetry streams and every timer of theirs (upload re-request /
+        stall, boot window, ready_s, home_set_s, a reboot's downtime) stand still, while the
+        sockets are still served: messages are answered (with the frozen state), commands and
+        uploads taken, HEARTBEATs sent at 1 Hz of wall time, so a link stays up.  For a ground
+        station in the same process that computes (a re-plan) without its wall time becoming
+        vehicle time.  Pauses nest (each needs its resume); thread-safe."""
+        with self._lock:
+            if not self._clock.paused and self._router is not None:
+                self._router.tick(self._clock.wall())  # every vehicle up to the pause instant
+            self._clock.pause()
+
+    def resume(self) -> None:
+        """Undo one :meth:`pause`; after the last the vehicles go on exactly where they stood
+        (their flight continues as if the pause had not been)."""
+        with self._lock:
+            self._clock.resume()
+
+    @contextmanager
+    def paused(self):
+        """``with fleet.paused(): ...``: :meth:`pause` for the block, :meth:`resume` after it."""
+        self.pause()
+        try:
+            yield self
+        finally:
+            self.resume()
+
+    @property
+    def is_paused(self) -> bool:
+        """True between :meth:`pause` and its :meth:`resume`."""
+        return self._clock.paused
 
     # --- API -----------------------------------------------------------------------------
     def _vehicle(self, sysid: int) -> MockVehicle:
@@ -290,9 +327,10 @@ class MockFleet:
 
     def reboot(self, sysid: int, downtime_s: float = 0.0) -> None:
         """Reboot one vehicle now: transfers, arming, flight, streams and in-flight datagrams
-        are lost, stored missions kept; silent and deaf for ``downtime_s`` wall seconds."""
+        are lost, stored missions kept; silent and deaf for ``downtime_s`` seconds (of the
+        vehicle clock: a pause stops them too)."""
         with self._lock:
-            now = time.monotonic()
+            now = self._clock.now()
             self._vehicle(sysid).reboot(now, downtime_s)
             for d in DIRECTIONS:
                 self._pipes[(sysid, d)].clear()

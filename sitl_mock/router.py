@@ -18,6 +18,7 @@ import threading
 import traceback
 from typing import Callable
 
+from .clock import VehicleClock
 from .endpoint import Endpoint
 from .faults import FaultyPipe
 from .vehicle_link import OUR_COMPONENTS, parse_datagram
@@ -47,34 +48,42 @@ class Router:
     """The sockets, pipes and vehicles of one fleet, and the loop that serves them.
 
     vehicles: {sysid: MockVehicle}; from_gcs / to_gcs: {sysid: FaultyPipe} (from_gcs delivers
-    a list of parsed messages to the vehicle); endpoints: every bound socket; clock: wall
-    seconds (monotonic).
+    a list of parsed messages to the vehicle); endpoints: every bound socket; clock: the
+    vehicles' :class:`~sitl_mock.clock.VehicleClock` (its ``wall`` times sockets and pipes).
     """
 
     def __init__(self, vehicles: dict, from_gcs: dict[int, FaultyPipe],
-                 to_gcs: dict[int, FaultyPipe], endpoints, clock: Callable[[], float]):
+                 to_gcs: dict[int, FaultyPipe], endpoints, clock: VehicleClock):
         self.vehicles = vehicles
         self.from_gcs = from_gcs
         self.to_gcs = to_gcs
         self.endpoints: list[Endpoint] = list(endpoints)
         self.clock = clock
+        self.wall: Callable[[], float] = clock.wall
         self._pipes = list(from_gcs.values()) + list(to_gcs.values())
 
     def route(self, ep: Endpoint, data: bytes, now: float) -> None:
         """One datagram that reached ``ep`` at wall time ``now``."""
         msgs = parse_datagram(data)
+        vnow = self.clock.now()
         if ep.port_index:  # a vehicle's further port: no faults, every message judged
             for s in ep.vehicles:
-                self.vehicles[s].accept(msgs, now, port=ep.port_index)
+                self.vehicles[s].accept(msgs, vnow, port=ep.port_index)
             return
         everyone, sysids = audience(msgs)
         for s in ep.vehicles:
             pipe, veh = self.from_gcs[s], self.vehicles[s]
             if not everyone and s not in sysids and veh.guard is None and pipe.idle:
                 pipe.pass_by()
-                veh.overhear(len(msgs), now)
+                veh.overhear(len(msgs), vnow)
             else:
                 pipe.offer(msgs, now)
+
+    def tick(self, wall: float) -> None:
+        """Every vehicle to the vehicle clock's now (HEARTBEATs to ``wall``)."""
+        vnow = self.clock.now()
+        for v in self.vehicles.values():
+            v.tick(vnow, wall)
 
     def _timeout(self, next_tick: float) -> float:
         due = next_tick
@@ -82,7 +91,7 @@ class Router:
             d = p.next_due()
             if d is not None and d < due:
                 due = d
-        return max(0.0, due - self.clock())
+        return max(0.0, due - self.wall())
 
     def serve(self, stop: threading.Event, lock, errors: list[str]) -> None:
         """Serve until ``stop`` is set; exceptions are appended to ``errors`` (the vehicles
@@ -90,12 +99,12 @@ class Router:
         sel = selectors.DefaultSelector()
         for ep in self.endpoints:
             sel.register(ep.sock, selectors.EVENT_READ, ep)
-        next_tick = self.clock()
+        next_tick = self.wall()
         try:
             while not stop.is_set():
                 ready = sel.select(self._timeout(next_tick))
                 with lock:
-                    now = self.clock()
+                    now = self.wall()
                     try:
                         for key, _ in ready:
                             for data in key.data.datagrams(now):
@@ -103,8 +112,7 @@ class Router:
                         for p in self._pipes:
                             p.run_due(now)
                         if now >= next_tick:
-                            for v in self.vehicles.values():
-                                v.tick(now)
+                            self.tick(now)
                             next_tick = now + TICK_S
                     except Exception:  # keep the vehicles alive, report at exit
                         errors.append(traceback.format_exc())

@@ -4,8 +4,9 @@ A :class:`MockVehicle` knows nothing of sockets.  The fleet hands it received da
 (:meth:`MockVehicle.receive`) and calls :meth:`MockVehicle.tick` with the wall clock; it sends
 by calling ``emit(bytes)`` with each framed (and, with a key, signed) MAVLink 2 packet.
 
-Clocks: ``now`` arguments are wall seconds (monotonic).  Protocol timers (re-request, stall,
-boot window, heartbeat at 1 Hz) run on wall time.  Flight runs on simulated time
+Clocks: ``now`` arguments are vehicle seconds (the wall clock less the fleet's pauses,
+:mod:`sitl_mock.clock`).  Protocol timers (re-request, stall, boot window) run on it; the
+HEARTBEAT at 1 Hz on the wall clock (``tick``'s ``wall``), so a paused vehicle's link stays up.  Flight runs on simulated time
 ``sim_s = (now - boot) * speedup``, integrated in fixed ``FlightParams.step_s`` steps; every
 telemetry message carries ``time_boot_ms = sim_s * 1000`` of the state it reports, so positions
 and times in the telemetry are consistent at any speed-up.  Telemetry rates are in simulated
@@ -118,7 +119,7 @@ class MockVehicle(TelemetryMixin, ArduPilotMixin):
         plane = self.p.is_ardupilot and self.p.vehicle == "plane"
         self.rates_hz = dict(PLANE_RATES_HZ if plane else DEFAULT_RATES_HZ)
         self.streaming = not self.p.telemetry_on_request
-        self._next_hb = now
+        self._next_hb: float | None = None  # wall time of the next HEARTBEAT (None: at once)
         self._next_sim = {k: 0.0 for k in self.rates_hz}
         self._next_wall = {k: now for k in self.rates_hz}
         self.track_samples = []
@@ -428,8 +429,10 @@ class MockVehicle(TelemetryMixin, ArduPilotMixin):
                                    self.mission.current_seq, self.armed, self.mode, self.home))
 
     # --- time ----------------------------------------------------------------------------
-    def tick(self, now: float) -> None:
-        """Advance protocol timers, simulated flight and telemetry to wall time ``now``."""
+    def tick(self, now: float, wall: float | None = None) -> None:
+        """Advance protocol timers, simulated flight and telemetry to vehicle time ``now``
+        (:class:`~sitl_mock.clock.VehicleClock`; it stands still while the fleet is paused) and
+        the HEARTBEAT to wall time ``wall`` (default ``now``)."""
         if self._down_until is not None:
             if now < self._down_until:
                 return
@@ -451,9 +454,11 @@ class MockVehicle(TelemetryMixin, ArduPilotMixin):
                 self._mission_end()
                 self._record()
             self._telemetry(now)
-        if now >= self._next_hb:
+        wall = now if wall is None else wall
+        if self._next_hb is None or wall >= self._next_hb:
             self.send(self.heartbeat())
-            self._next_hb = max(self._next_hb + 1.0, now + 0.5)
+            self._next_hb = wall + 1.0 if self._next_hb is None \
+                else max(self._next_hb + 1.0, wall + 0.5)
 
     def _telemetry(self, now: float) -> None:
         if not self.streaming:

@@ -5,6 +5,7 @@ from types import SimpleNamespace
 from sitl_mock import PX4, FlightParams, MockVehicle
 from sitl_mock import router as router_mod
 from sitl_mock._mav import MAVLink, mavlink2 as m
+from sitl_mock.clock import VehicleClock
 from sitl_mock.faults import FaultSettings, FaultyPipe
 from sitl_mock.router import Router, audience
 
@@ -23,7 +24,7 @@ def fleet_of(sysids, faults=None):
         from_gcs[s] = FaultyPipe(lambda msgs, v=vehicles[s]: v.accept(msgs, 0.0), f"0/{s}/from",
                                  (faults or {}).get(s))
     ep = SimpleNamespace(port_index=0, vehicles=list(sysids))
-    return Router(vehicles, from_gcs, to_gcs, [], lambda: 0.0), ep, sent
+    return Router(vehicles, from_gcs, to_gcs, [], VehicleClock(lambda: 0.0)), ep, sent
 
 
 def test_parsed_once_and_only_the_target_answers(monkeypatch):
