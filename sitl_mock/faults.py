@@ -53,13 +53,22 @@ class FaultSettings:
 
 @dataclass
 class PipeStats:
-    """Datagram counters of one pipe."""
+    """Datagram counters of one pipe, and the shortest / longest delay it gave one (ms, None
+    before the first delayed datagram)."""
 
     offered: int = 0
     dropped: int = 0
     duplicated: int = 0
     reordered: int = 0
     delivered: int = 0
+    min_delay_ms: float | None = None
+    max_delay_ms: float | None = None
+
+    def note_delay(self, delay_s: float) -> None:
+        """One datagram scheduled ``delay_s`` after it was offered."""
+        ms = delay_s * 1000.0
+        self.min_delay_ms = ms if self.min_delay_ms is None else min(self.min_delay_ms, ms)
+        self.max_delay_ms = ms if self.max_delay_ms is None else max(self.max_delay_ms, ms)
 
 
 class FaultyPipe:
@@ -129,6 +138,7 @@ class FaultyPipe:
                 self.stats.delivered += 1
                 self._deliver(data)
             else:
+                self.stats.note_delay(delay)
                 heapq.heappush(self._heap, (now + delay, next(self._counter), data))
 
     def next_due(self) -> float | None:

@@ -48,6 +48,8 @@ def test_duplication_and_reordering_do_not_corrupt_the_mission():
 
 
 def test_latency_with_jitter_shows_in_round_trip_time():
+    """Each way every datagram is held latency +- jitter (as the pipes, on their clock, record),
+    so a round trip takes at least twice the shortest (a lower bound no load can break)."""
     with MockFleet(boot_no_space_s=0, sysids=(1,), personality="px4") as fleet, GroundSide(fleet.ports[1]) as gs:
         gs.hello()
         fleet.set_faults(1, "both", latency_ms=50, jitter_ms=10)
@@ -58,7 +60,11 @@ def test_latency_with_jitter_shows_in_round_trip_time():
                              retries=1, timeout=2)
             assert ack is not None
             rtts.append(time.monotonic() - t0)
-        assert min(rtts) >= 0.080 and max(rtts) < 0.5, rtts
+        st = fleet.stats(1)
+    assert min(rtts) >= 0.080, rtts
+    for direction in ("from_gcs", "to_gcs"):
+        assert 40.0 <= st[direction]["min_delay_ms"] <= st[direction]["max_delay_ms"] <= 60.0
+        assert st[direction]["max_delay_ms"] - st[direction]["min_delay_ms"] > 1.0  # jitter
 
 
 def test_silent_to_gcs_then_back():
@@ -120,20 +126,23 @@ def test_reboot_command_over_mavlink():
 
 
 def test_re_request_on_silence_then_cancel_after_stall_over_udp():
-    with MockFleet(boot_no_space_s=0, sysids=(1,), personality="px4", re_request_s=0.1, stall_s=0.6) as fleet, \
+    """Over UDP: re-requests, then the cancel, not before the stall timer (their timing is judged
+    on a fake clock in tests/sitl_mock/test_mission_server.py; here only what a starved thread
+    cannot change: a re-request comes, the cancel comes after the stall time)."""
+    with MockFleet(boot_no_space_s=0, sysids=(1,), personality="px4", re_request_s=0.1, stall_s=1.5) as fleet, \
             GroundSide(fleet.ports[1]) as gs:
         gs.hello()
         t0 = time.monotonic()
         gs.send(m.MAVLink_mission_count_message(1, 1, 5, 0))
         reqs = []
         ack = None
-        while ack is None and time.monotonic() - t0 < 3:
+        while ack is None and time.monotonic() - t0 < 15:
             msg = gs.recv(["MISSION_REQUEST_INT", "MISSION_ACK"], timeout=1, src=1)
             if msg is not None and msg.get_type() == "MISSION_ACK":
                 ack = msg
             elif msg is not None:
                 reqs.append(time.monotonic() - t0)
         assert ack is not None and ack.type == m.MAV_MISSION_OPERATION_CANCELLED
-        assert time.monotonic() - t0 >= 0.55  # not before the stall timer (a lower bound cannot flake)
-        assert len(reqs) >= 4  # the first and re-requests every ~0.1 s
-        assert fleet.stats(1)["mission"]["re_requests"] >= 3
+        assert time.monotonic() - t0 >= 1.45  # not before the stall timer (a lower bound cannot flake)
+        assert len(reqs) >= 2  # the first and re-requests (every 0.1 s of silence)
+        assert fleet.stats(1)["mission"]["re_requests"] >= 1

@@ -68,7 +68,6 @@ def test_short_mission_flown_with_speedup(personality):
                 heartbeats.append(msg)
             elif "Landed" in msg.text:
                 landed = True
-        wall = time.monotonic() - t0
         assert landed
         # ArduPilot (as measured on SITL): no MISSION_ITEM_REACHED for the take-off (1), one
         # for the DO_CHANGE_SPEED (2); PX4: every nav item, DO items not
@@ -83,7 +82,9 @@ def test_short_mission_flown_with_speedup(personality):
         tb = [p.time_boot_ms for p in positions]
         assert all(b > a for a, b in zip(tb, tb[1:]))
         sim_elapsed = (tb[-1] - tb[0]) / 1000.0
-        assert sim_elapsed > 20 * wall  # really sped up (80x nominal)
+        # really sped up (80x nominal): HEARTBEATs come at 1 Hz of the mock's wall clock, so
+        # fewer than sim_elapsed / 20 of them means more than 20 simulated s per wall second
+        assert sim_elapsed > 20 * (len(heartbeats) + 1), (sim_elapsed, len(heartbeats))
         for a, b in zip(positions, positions[1:]):
             ea, na = local(a.lat, a.lon)
             eb, nb = local(b.lat, b.lon)

@@ -95,20 +95,19 @@ def test_autopilot_version_with_mission_int_on_request(command):
         assert av.capabilities & m.MAV_PROTOCOL_CAPABILITY_MAVLINK2
 
 
-def test_heartbeat_at_1_hz_from_each_vehicle():
+def test_heartbeat_from_each_vehicle_at_the_same_rate():
+    """Behind one port both vehicles keep sending HEARTBEATs, in step (by counts: when one has
+    sent four the other has sent three or more); the 1 Hz itself is judged on a fake clock
+    (tests/sitl_mock/test_vehicle.py::test_heartbeat_once_per_wall_second_on_a_fake_clock)."""
     with MockFleet(boot_no_space_s=0, sysids=(1, 2)) as fleet, GroundSide(fleet.ports[1]) as gs:
         assert gs.wait_heartbeat(1) and gs.wait_heartbeat(2)
         gs.drain()
-        times = {1: [], 2: []}
-        deadline = time.monotonic() + 4.0
-        while time.monotonic() < deadline and min(len(v) for v in times.values()) < 2:
-            hb = gs.recv("HEARTBEAT", timeout=1.5)
+        counts = {1: 0, 2: 0}
+        while max(counts.values()) < 4:
+            hb = gs.recv("HEARTBEAT", timeout=3.0)
             assert hb is not None
-            times[hb.get_srcSystem()].append(time.monotonic())
-        for ts in times.values():
-            assert len(ts) >= 2
-            gaps = [b - a for a, b in zip(ts, ts[1:])]
-            assert all(0.7 < g < 1.3 for g in gaps), gaps
+            counts[hb.get_srcSystem()] += 1
+        assert min(counts.values()) >= 3, counts
 
 
 def test_router_routes_by_target_system():
