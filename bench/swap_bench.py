@@ -5,7 +5,7 @@ swaps in a row between two missions of ``--items`` items (resume at item 2), eve
 at once.  A swap's time is ``SwapReport.seconds``: from the call to the new current item
 confirmed by MISSION_CURRENT (upload, verification by download, MISSION_SET_CURRENT).
 Printed: median, 90th percentile and worst per vehicle, the whole call's median, failures.
-``--sitl copter|plane`` does the same on ArduPilot SITL (``gcs.sitl``; speed-up 10).  The
+``--sitl copter|plane`` does the same on ArduPilot SITL (``gcs.app.sitl``; speed-up 10).  The
 issue's target: <= 0.5 s on mock vehicles loss-free.
 
     python -m bench.swap_bench                     # mock, 3 / 5 / 10 vehicles
@@ -97,7 +97,7 @@ def vehicles(n: int, sitl: str | None, separate: bool = False):
     (in this process, or ``separate``: the sitl-mock command), or SITL of kind ``sitl``."""
     sysids = tuple(range(1, n + 1))
     if sitl:
-        from gcs.sitl import SitlFleet
+        from gcs.app.sitl import SitlFleet
         with SitlFleet(sitl, list(sysids), speedup=10.0) as f:
             yield {s: f.by_sysid(s).url for s in sysids}, {s: f.by_sysid(s).serial_url(1)
                                                           for s in sysids}

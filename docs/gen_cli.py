@@ -48,8 +48,8 @@ PREFACE = """\
      Refresh with: {refresh} -->
 
 `gcs COMMAND ...` (or `python -m gcs COMMAND ...`). Each command parses its arguments and calls
-the library (`planner`, `gcs.workflow`, `gcs.link.uploader`, `gcs.flight.control`, `gcs.replay`,
-`gcs.demo`); the package `gcs/cli/` only turns results into tables, JSON and exit codes
+the application layer (`gcs.app`: plan, export, upload, download, replay, demo, SITL); the
+package `gcs/cli/` only turns results into tables, JSON and exit codes
 (`gcs/cli/parser.py` builds the parser, `gcs/cli/entry.py` maps errors to exit codes). This page
 is generated from the parsers and from the exit-code table in `gcs/cli/__init__.py`'s docstring
 (`{refresh}`), so every option below is one the command takes.
@@ -134,7 +134,7 @@ def _options(parser: argparse.ArgumentParser) -> list[str]:
     rows = ["| argument | value | default | what it is |", "|---|---|---|---|"]
     groups = {id(a): g for g in parser._mutually_exclusive_groups for a in g._group_actions}
     for a in parser._actions:
-        if isinstance(a, argparse._HelpAction):
+        if isinstance(a, argparse._HelpAction) or a.help == argparse.SUPPRESS:  # hidden: an old name
             continue
         if a.option_strings:
             name = ", ".join(_code(s) for s in a.option_strings)

@@ -1,9 +1,8 @@
 """The ``gcs`` command: plan, export, upload, download, clear, setup-signing, fly, replay, sitl, demo.
 
-Each subcommand parses its arguments, calls library functions (``planner``, ``gcs.workflow``,
-``gcs.link.uploader``, ``gcs.replay``, ``gcs.demo``) and turns their results into a printed table
-(or, with ``--json``, one JSON document on stdout) and an exit code.  This package is the only
-code that does so.
+Each subcommand parses its arguments, calls the application layer (:mod:`gcs.app`) and turns
+its results into a printed table (or, with ``--json``, one JSON document on stdout) and an exit
+code.  This package is the only code that does so.
 
 Exit codes:
 
@@ -19,10 +18,12 @@ Exit codes:
 
 Every error is one line on stderr (``gcs <command>: error: ...``), never a traceback.
 
-The package: ``parser`` (build_parser, the argparse types), ``output`` (tables, JSON, the failure
-exception), ``steps`` (planning, upload, limit-check steps shared by the commands),
-``commands_plan`` (plan, export), ``commands_vehicle`` (upload, download, clear, setup-signing, fly),
-``commands_replay`` (replay, sitl, demo) and ``entry`` (main: errors to exit codes).
+The package: ``parser`` (build_parser, the argparse types; each command's module is imported
+only when it runs), ``output`` (tables, JSON, the failure exception), ``plan_steps`` (planning
+with a progress bar, the plan's table), ``steps`` (upload, limit-check, key and --sysid steps),
+``commands_plan`` (plan, export, fly), ``commands_upload`` (upload), ``commands_vehicle``
+(download, clear, setup-signing: none loads the planner or matplotlib), ``commands_replay``
+(replay, sitl, demo) and ``entry`` (main: errors to exit codes).
 """
 from __future__ import annotations
 

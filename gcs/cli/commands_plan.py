@@ -1,21 +1,26 @@
-"""``gcs plan`` and ``gcs export``: no vehicle involved."""
+"""``gcs plan``, ``gcs export`` and ``gcs fly``: the commands that plan (``fly`` then uploads)."""
 from __future__ import annotations
 
 import os
 
-from .output import EXIT_CHECK, EXIT_OK, _Fail, _Out, _table
-from .steps import _plan_doc, _plan_step, _print_plan, _stem
+from ..app.export import export, parse_formats
+from ..app.inputs import load_inputs, load_scenario
+from ..app.planning import save_plan, with_overrides
+from ..app.vehicles import connection_arg
+from ..mission.build import MissionError
+from .output import EXIT_CHECK, EXIT_OK, EXIT_VEHICLE, _Fail, _Out, _table
+from .plan_steps import _plan_doc, _plan_step, _print_plan, _stem
+from .steps import _limit_step, _print_uploads, _signing_key, _upload_doc, _upload_failure, _upload_step
 
 
 def cmd_plan(args, out: _Out) -> int:
-    from ..plots import plot_plan
-    from ..workflow import load_scenario, save_plan, with_overrides
-
     scenario = with_overrides(load_scenario(args.scenario), args.algorithm, args.seed)
     out_dir = args.out or os.path.join("out", _stem(args.scenario))
     plan = _plan_step(out, scenario)
     files = [save_plan(plan, os.path.join(out_dir, "plan.json"), scenario)]
     if plan.vehicles and not args.no_pictures:
+        from ..plots import plot_plan  # matplotlib (about 0.5 s) only when pictures are drawn
+
         files += plot_plan(scenario, plan, out_dir)
     out.doc.update(_plan_doc(plan), files=files, ok=plan.success)
     _print_plan(out, plan, scenario)
@@ -26,8 +31,6 @@ def cmd_plan(args, out: _Out) -> int:
 
 
 def cmd_export(args, out: _Out) -> int:
-    from ..workflow import export, load_inputs, parse_formats
-
     formats = parse_formats(args.format)
     scenario, plan, _ = load_inputs(args.input, args.scenario)
     if plan is None:
@@ -38,4 +41,31 @@ def cmd_export(args, out: _Out) -> int:
     out.doc.update(ok=True, files=files, items={str(s): len(m) for s, m in missions.items()})
     out.print(_table([[s, len(m)] for s, m in missions.items()], ["UAV", "items"]))
     out.print(f"wrote {len(files)} files to {args.out}/: " + ", ".join(os.path.basename(f) for f in files))
+    return EXIT_OK
+
+
+def cmd_fly(args, out: _Out) -> int:
+    key = _signing_key(args)
+    scenario = with_overrides(load_scenario(args.scenario), args.algorithm, args.seed)
+    conn = connection_arg(args.connect, [v.sysid for v in scenario.vehicles])
+    out_dir = args.out or os.path.join("out", _stem(args.scenario))
+    plan = _plan_step(out, scenario)
+    files = [save_plan(plan, os.path.join(out_dir, "plan.json"), scenario)]
+    out.doc.update(plan=_plan_doc(plan), files=files, ok=False)
+    _print_plan(out, plan, scenario)
+    if not plan.success:
+        raise _Fail(EXIT_CHECK, f"plan failed, nothing uploaded: {plan.message}")
+    try:
+        missions, written = export(plan, scenario, out_dir, ("waypoints", "plan", "geojson"))
+    except MissionError as e:
+        raise _Fail(EXIT_CHECK, f"mission check failed, nothing uploaded: {e}") from None
+    files += written
+    out.print(f"wrote {len(files)} files to {out_dir}/")
+    _limit_step(out, args, conn, missions, scenario, key)
+    reports = _upload_step(out, conn, missions, key, args.timeout)
+    out.doc.update(ok=all(r.ok for r in reports.values()), vehicles=_upload_doc(reports), files=files)
+    _print_uploads(out, reports)
+    bad = _upload_failure(reports)
+    if bad:
+        raise _Fail(EXIT_VEHICLE, f"upload failed: {bad}")
     return EXIT_OK

@@ -6,23 +6,28 @@ import json
 import math
 import os
 import signal
+import sys
 import threading
 import time
 
+from ..app.demo import find_demo_scenario, run_demo
+from ..app.inputs import load_inputs, missions_to_fly
+from ..app.planning import save_plan
+from ..app.replay import Check, Tolerances, default_speedup, upload_and_replay
+from ..app.sitl import SitlError, SitlFleet, find_build, plan_homes
+from ..app.vehicles import check_url, connection_arg
+from ..link.uploader import UploadSettings
+from ..mission.build import MissionError
 from .output import EXIT_CHECK, EXIT_INPUT, EXIT_OK, EXIT_VEHICLE, _Fail, _Out, _f, _table
-from .steps import (_limit_step, _plan_step, _print_plan, _print_uploads, _signing_key, _stem, _upload_doc,
-                    _upload_failure)
+from .plan_steps import _plan_step, _print_plan, _stem
+from .steps import _limit_step, _print_uploads, _signing_key, _upload_doc, _upload_failure
 
-
-DYNAMIC_MOCK_SPEEDUP = 20.0  # mock speed-up for a scenario with threats unless --speedup says
+SITL_ALIAS_NOTE = "gcs replay: --sitl is now --mock (mock vehicles); real ArduPilot SITL is `gcs sitl`"
 
 
 def _replay_inputs(out: _Out, args):
     """(scenario, plan, missions, out_dir) for replay: a scenario is planned and built, a plan.json
     built, a folder's own mission files used as they are (what would be flown)."""
-    from ..mission.build import build_missions
-    from ..workflow import load_inputs, load_missions, save_plan
-
     scenario, plan, folder = load_inputs(args.input, args.scenario)
     out_dir = args.out or (folder if folder else os.path.join("out", _stem(args.input)))
     if plan is None:
@@ -31,24 +36,7 @@ def _replay_inputs(out: _Out, args):
         _print_plan(out, plan, scenario)
         if not plan.success:
             raise _Fail(EXIT_CHECK, f"plan failed, nothing flown: {plan.message}")
-    missions = None
-    if folder:
-        from ..workflow import mission_files
-
-        try:
-            mission_files([folder])
-            missions = load_missions([folder])
-        except Exception as e:  # no mission files: build them from the plan
-            from ..workflow import InputError
-
-            if not isinstance(e, InputError) or "has no" not in str(e):
-                raise
-    if missions is None:
-        missions = build_missions(plan, scenario)
-    want = {v.sysid for v in plan.vehicles}
-    if set(missions) != want:
-        raise _Fail(EXIT_INPUT, f"mission files are for UAV {sorted(missions)} but the plan has UAV {sorted(want)}")
-    return scenario, plan, missions, out_dir
+    return scenario, plan, missions_to_fly(scenario, plan, folder), out_dir
 
 
 def _flight_bars(out: _Out, plan):
@@ -102,38 +90,33 @@ def _replay_doc(outcome) -> dict:
 
 
 def cmd_replay(args, out: _Out) -> int:
-    from ..mission.build import MissionError
-    from ..replay import Tolerances, upload_and_replay
-    from ..link.uploader import UploadSettings
-
-    if not args.sitl and not args.connect:
-        raise _Fail(EXIT_INPUT, "give --connect URL (vehicles or SITL) or --sitl (mock vehicles in-process)")
-    if args.sitl and args.connect:
-        raise _Fail(EXIT_INPUT, "give either --connect URL (vehicles or SITL) or --sitl (mock vehicles "
+    if args.sitl_alias:  # the old name of --mock
+        print(SITL_ALIAS_NOTE, file=sys.stderr, flush=True)
+        args.mock = True
+    if not args.mock and not args.connect:
+        raise _Fail(EXIT_INPUT, "give --connect URL (vehicles or SITL) or --mock (mock vehicles in-process)")
+    if args.mock and args.connect:
+        raise _Fail(EXIT_INPUT, "give either --connect URL (vehicles or SITL) or --mock (mock vehicles "
                                 "in-process), not both")
     key = _signing_key(args)
     if args.connect:  # the connection strings are checked before anything is planned or written
-        from ..workflow import check_url
-
         for u in args.connect:
             check_url(u)
     try:
         scenario, plan, missions, out_dir = _replay_inputs(out, args)
     except MissionError as e:
         raise _Fail(EXIT_CHECK, f"mission check failed, nothing flown: {e}") from None
-    if args.speedup is None:  # re-planning takes wall seconds in which a sped-up vehicle flies on
-        args.speedup = DYNAMIC_MOCK_SPEEDUP if scenario.threats and args.sitl else 100.0
+    if args.speedup is None:
+        args.speedup = default_speedup(scenario, args.mock)
     conn = None
-    if not args.sitl:
-        from ..workflow import connection_arg
-
+    if not args.mock:
         conn = connection_arg(args.connect, missions)
         _limit_step(out, args, conn, missions, scenario, key)
     bars, progress = _flight_bars(out, plan)
     tol = Tolerances(alt_m=args.alt_tolerance_m, separation_km=args.separation_tolerance_m / 1000.0,
                      spread_s=args.spread_tolerance_s, deviation_m=args.deviation_tolerance_m)
     try:
-        outcome = upload_and_replay(scenario, plan, missions, out_dir, connection=conn, sitl=args.sitl,
+        outcome = upload_and_replay(scenario, plan, missions, out_dir, connection=conn, mock=args.mock,
                                     speedup=args.speedup, signing_key=key, tol=tol,
                                     upload_settings=UploadSettings(discover_timeout_s=args.timeout),
                                     flight_progress=progress, time_limit_s=args.time_limit_s,
@@ -189,9 +172,6 @@ def _interrupt_on_stop_signals():
 def cmd_sitl(args, out: _Out) -> int:
     """Start real ArduPilot SITL vehicles at the homes of a scenario's or plan's missions and run
     until Ctrl-C."""
-    from ..sitl import find_build, plan_homes
-    from ..workflow import load_inputs
-
     build, why = find_build(args.vehicle, args.sitl_dir)
     if build is None:
         raise _Fail(EXIT_INPUT, why)
@@ -209,8 +189,6 @@ def cmd_sitl(args, out: _Out) -> int:
 def _run_sitl(args, out: _Out, homes, sysids, shield) -> int:
     """Boot the SITL fleet at ``homes`` and run until a stop signal (``shield``: see
     :func:`_interrupt_on_stop_signals`) or a vehicle exits."""
-    from ..sitl import SitlError, SitlFleet
-
     try:
         fleet = SitlFleet(args.vehicle, sysids, homes=[homes[s] for s in sysids], speedup=args.speedup,
                           folder=args.sitl_dir).start()
@@ -228,11 +206,9 @@ def _run_sitl(args, out: _Out, homes, sysids, shield) -> int:
         if out.json:
             print(json.dumps(out.doc), flush=True)
             out.json = False  # printed already; main() must not print it again
-        while all(v.alive() for v in fleet.vehicles):
-            time.sleep(0.5)
-        dead = [v for v in fleet.vehicles if not v.alive()]
-        raise _Fail(EXIT_VEHICLE, f"SITL sysid {dead[0].sysid} exited (code {dead[0].proc.returncode}): "
-                    + dead[0].log_tail(2).replace("\n", " | "))
+        dead = fleet.wait_until_one_exits()
+        raise _Fail(EXIT_VEHICLE, f"SITL sysid {dead.sysid} exited (code {dead.proc.returncode}): "
+                    + dead.log_tail(2).replace("\n", " | "))
     except KeyboardInterrupt:
         if not args.json:
             out.print("stopping SITL")
@@ -243,8 +219,6 @@ def _run_sitl(args, out: _Out, homes, sysids, shield) -> int:
 
 
 def cmd_demo(args, out: _Out) -> int:
-    from ..demo import find_demo_scenario, run_demo
-
     if args.dynamic and args.scenario:
         raise _Fail(EXIT_INPUT, "give either --dynamic (missions/paper_scenario2_dynamic.toml) or --scenario FILE, not both")
     scenario_path = find_demo_scenario(args.scenario, dynamic=args.dynamic)
@@ -275,8 +249,6 @@ def cmd_demo(args, out: _Out) -> int:
                   f"reaction {_f(r['reaction_s'], '.1f')} s ({_f(r['reaction_wall_s'], '.2f')} s wall)")
     out.doc.update(summary)
     if summary.get("replay"):
-        from ..replay import Check
-
         for c in summary["replay"]["checks"]:
             out.print(Check(c["name"], c["ok"], c["value"] or math.nan, c["limit"] or math.nan, c["unit"],
                             c["detail"]).line())

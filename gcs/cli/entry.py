@@ -5,24 +5,27 @@ import json
 import os
 import sys
 
+from ..app.errors import InputError
+from ..flight.control import ControlError
+from ..mission.waypoints import WaypointsFileError
 from .output import EXIT_CHECK, EXIT_INPUT, EXIT_INTERNAL, EXIT_OK, EXIT_VEHICLE, _Fail, _Out, _json_default
 from .parser import build_parser
 
 
+def _raised(e: BaseException, module: str, name: str) -> bool:
+    """Whether ``e`` is a ``module.name``, without importing ``module``: an error of a module that
+    was never loaded cannot have been raised (``gcs upload`` must not load the planner to know)."""
+    cls = getattr(sys.modules.get(module), name, None)
+    return isinstance(cls, type) and isinstance(e, cls)
+
+
 def _classify(e: BaseException) -> tuple[int, str] | None:
     """Exit code and message of a library error, None for an unexpected one."""
-    from planner import ScenarioError
-
-    from ..flight.control import ControlError
-    from ..mission.build import MissionError
-    from ..mission.waypoints import WaypointsFileError
-    from ..workflow import InputError
-
     if isinstance(e, _Fail):
         return e.code, str(e)
-    if isinstance(e, (ScenarioError, InputError, WaypointsFileError)):
+    if isinstance(e, (InputError, WaypointsFileError)) or _raised(e, "planner", "ScenarioError"):
         return EXIT_INPUT, str(e)
-    if isinstance(e, MissionError):
+    if _raised(e, "gcs.mission.build", "MissionError"):
         return EXIT_CHECK, f"mission check failed: {e}"
     if isinstance(e, ControlError):
         return EXIT_VEHICLE, str(e)

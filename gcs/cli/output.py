@@ -5,6 +5,9 @@ import math
 import os
 import sys
 
+import numpy as np
+from tqdm import tqdm
+
 EXIT_OK, EXIT_CHECK, EXIT_INPUT, EXIT_VEHICLE, EXIT_INTERNAL = 0, 1, 2, 3, 4
 
 
@@ -27,8 +30,6 @@ class _Out:
             print(text, flush=True)
 
     def bar(self, **kw):
-        from tqdm import tqdm
-
         mode = os.environ.get("GCS_PROGRESS", "auto")
         show = not self.quiet and mode != "never" and (mode == "always" or sys.stderr.isatty())
         return tqdm(file=sys.stderr, disable=not show, leave=True, dynamic_ncols=True, mininterval=0.2, **kw)
@@ -58,8 +59,6 @@ def _metres(km):
 
 
 def _json_default(o):
-    import numpy as np
-
     if isinstance(o, np.generic):
         return o.item()
     if isinstance(o, np.ndarray):

@@ -2,12 +2,10 @@
 from __future__ import annotations
 
 import argparse
+import importlib
 import math
 import os
 
-from .commands_plan import cmd_export, cmd_plan
-from .commands_replay import cmd_demo, cmd_replay, cmd_sitl
-from .commands_vehicle import cmd_clear, cmd_download, cmd_fly, cmd_setup_signing, cmd_upload
 from .output import EXIT_INPUT, _Fail
 
 
@@ -57,6 +55,23 @@ def _out_dir(text: str) -> str:
         raise argparse.ArgumentTypeError(f"{text}: is a file{where}, expected a folder")
     return text
 
+
+def _command(module: str, name: str):
+    """The command function ``gcs.cli.<module>.<name>``, imported when its command runs: the
+    commands that plan or fly load the planner and matplotlib, which ``gcs upload``, ``download``
+    and ``clear`` must not wait for."""
+    def run(args, out):
+        return getattr(importlib.import_module(f"{__package__}.{module}"), name)(args, out)
+
+    run.__name__ = run.__qualname__ = name
+    return run
+
+
+cmd_plan, cmd_export, cmd_fly = (_command("commands_plan", n) for n in ("cmd_plan", "cmd_export", "cmd_fly"))
+cmd_upload = _command("commands_upload", "cmd_upload")
+cmd_download, cmd_clear, cmd_setup_signing = (
+    _command("commands_vehicle", n) for n in ("cmd_download", "cmd_clear", "cmd_setup_signing"))
+cmd_replay, cmd_sitl, cmd_demo = (_command("commands_replay", n) for n in ("cmd_replay", "cmd_sitl", "cmd_demo"))
 
 _POSITIVE = _number(0.0, low_open=True)
 _NONNEG = _number(0.0)
@@ -157,7 +172,11 @@ def _add_replay(sub):
     sp = sub.add_parser("replay", help="upload, fly and check the flown tracks (SITL or mock vehicles)")
     sp.add_argument("input", metavar="SCENARIO|plan.json|DIR",
                     help="a folder's own uav<sysid>.waypoints are flown as they are")
-    sp.add_argument("--sitl", action="store_true", help="fly on mock vehicles started in-process")
+    sp.add_argument("--mock", action="store_true",
+                    help="fly on mock vehicles started in-process (its old name --sitl still works; real "
+                         "ArduPilot SITL: gcs sitl, then --connect)")
+    # the old name of --mock: still works, and says so on stderr
+    sp.add_argument("--sitl", dest="sitl_alias", action="store_true", help=argparse.SUPPRESS)
     sp.add_argument("--speedup", type=_number(0.0, 1e5, low_open=True), default=None,
                     help="simulated seconds per wall second (mock: its speed; SITL: sets the timeouts); default "
                          "100, on mock vehicles 20 for a scenario with [[threat]] tables (a re-plan takes wall "

@@ -5,7 +5,7 @@ latitude in [-90, 90] deg, longitude in [-180, 180] deg as degE7 integers, a fin
 altitude and params, a known MAV_FRAME and MAV_CMD, ``current``/``autocontinue`` 0 or 1, seq 0..n-1
 and at most 65535 items, MAVLink's uint16 seq), and for the ``.plan`` JSON around them
 (:class:`PlanFile`).  ``gcs.mission.waypoints.read_plan`` validates a document with
-:func:`validate_plan_doc`; ``gcs.workflow.load_missions`` checks every mission read, ``.waypoints``
+:func:`validate_plan_doc`; ``gcs.app.missions.load_missions`` checks every mission read, ``.waypoints``
 or ``.plan``, with :func:`check_mission` before anything is sent.  Errors are
 :class:`~gcs.mission.waypoints.WaypointsFileError`-shaped one-liners ``"<file>: <key>: <what>"``.
 

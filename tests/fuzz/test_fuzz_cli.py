@@ -28,12 +28,12 @@ DEAD = "udpout:127.0.0.1:9"  # discard port: nothing answers
 # option -> (argv before it, low, high, low excluded), from docs/cli.md
 NUMERIC = {
     "--timeout": (["upload", GOLDEN, "--connect", DEAD], 0.0, math.inf, True),
-    "--speedup": (["replay", SCENARIO, "--sitl"], 0.0, 1e5, True),
-    "--alt-tolerance-m": (["replay", SCENARIO, "--sitl"], 0.0, math.inf, False),
-    "--separation-tolerance-m": (["replay", SCENARIO, "--sitl"], 0.0, math.inf, False),
-    "--spread-tolerance-s": (["replay", SCENARIO, "--sitl"], 0.0, math.inf, False),
-    "--deviation-tolerance-m": (["replay", SCENARIO, "--sitl"], 0.0, math.inf, False),
-    "--time-limit-s": (["replay", SCENARIO, "--sitl"], 0.0, math.inf, True),
+    "--speedup": (["replay", SCENARIO, "--mock"], 0.0, 1e5, True),
+    "--alt-tolerance-m": (["replay", SCENARIO, "--mock"], 0.0, math.inf, False),
+    "--separation-tolerance-m": (["replay", SCENARIO, "--mock"], 0.0, math.inf, False),
+    "--spread-tolerance-s": (["replay", SCENARIO, "--mock"], 0.0, math.inf, False),
+    "--deviation-tolerance-m": (["replay", SCENARIO, "--mock"], 0.0, math.inf, False),
+    "--time-limit-s": (["replay", SCENARIO, "--mock"], 0.0, math.inf, True),
 }
 SITL_SPEEDUP = (["sitl", SCENARIO], 0.0, 1000.0, True)
 DEMO_SPEEDUP = (["demo"], 0.0, 1e5, True)
@@ -165,9 +165,10 @@ def _url_oracle(url: str) -> bool:
 @fuzz_settings(120)
 @given(url=url_text)
 def test_fuzz_connection_strings(url):
-    """Every --connect string goes through gcs.workflow.check_url: the documented shapes are
+    """Every --connect string goes through gcs.app.vehicles.check_url: the documented shapes are
     taken, anything else is one line of bad input naming the string."""
-    from gcs.workflow import InputError, check_url, connection_arg
+    from gcs.app.errors import InputError
+    from gcs.app.vehicles import check_url, connection_arg
 
     count("connection")
     want = _url_oracle(url)
@@ -264,7 +265,7 @@ def test_fuzz_upload_of_mutated_plan_file(capsys, tmp_path_factory, data):
 
 
 SUBPROCESS_CASES = [
-    ["replay", SCENARIO, "--sitl", "--speedup", "nan"],
+    ["replay", SCENARIO, "--mock", "--speedup", "nan"],
     ["upload", os.path.join(GOLDEN, "uav1.waypoints"), "--connect", "udpout::14550"],
     ["download", "--connect", DEAD, "--sysid", "1,,2", "--json"],
     ["export", os.path.join(ROOT, "README.md"), "--out", "/nonexistent/x"],
@@ -334,7 +335,7 @@ def test_fuzz_cli_scenario_with_a_non_number(capsys, tmp_path_factory, line, bad
     out_dir = d / "out"
     argv = {"plan": ["plan", f, "--out", out_dir], "export": ["export", f, "--out", out_dir],
             "fly": ["fly", f, "--out", out_dir, "--connect", DEAD],
-            "replay": ["replay", f, "--sitl", "--out", out_dir]}[command]
+            "replay": ["replay", f, "--mock", "--out", out_dir]}[command]
     code, out, err = _run(capsys, argv + ["-q"])
     assert code == 2, (command, key, bad, err)
     assert one_line(err) and str(f) in err and key in err

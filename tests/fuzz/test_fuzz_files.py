@@ -1,6 +1,6 @@
 """Fuzz the input files through the loaders every entry point uses: the scenario (TOML and its
-parsed form), ``.waypoints`` and ``.plan`` mission files (``gcs.workflow.load_missions``, the
-upload path) and ``plan.json`` (``gcs.workflow.load_plan``).
+parsed form), ``.waypoints`` and ``.plan`` mission files (``gcs.app.missions.load_missions``, the
+upload path) and ``plan.json`` (``gcs.app.inputs.load_plan``).
 
 Properties: a file is either read or refused with the input error of its kind (one line naming
 the file), never another exception; a file broken on purpose (a latitude of 91, an unknown key,
@@ -20,7 +20,9 @@ from hypothesis import strategies as st
 from tests.support.fuzz_helpers import (GOLDEN, SCENARIO, count, delete_at, fuzz_settings, is_number, json_values, one_line,
                           paths, set_at, toml_values)
 from gcs.mission.waypoints import WaypointsFileError
-from gcs.workflow import InputError, load_missions, load_plan
+from gcs.app.errors import InputError
+from gcs.app.inputs import load_plan
+from gcs.app.missions import load_missions
 from planner import ScenarioError, load_scenario, scenario_from_dict
 
 with open(SCENARIO, "rb") as _f:

@@ -16,7 +16,7 @@ from mpl_toolkits.mplot3d.art3d import Line3D, Poly3DCollection
 
 from planner import NoFly, PlanResult, VehiclePlan, load_scenario
 
-from gcs import convergence_plots, plots
+from gcs.plots import base as plot_base, convergence, plan as plan_plots, separation as separation_plots
 
 SCENARIO2 = Path(__file__).resolve().parents[2] / "missions" / "paper_scenario2.toml"
 CYL = NoFly(x_km=10.0, y_km=10.0, radius_km=1.5, top_km=1.8)
@@ -44,7 +44,7 @@ def _diagonal(c: float, z: float) -> np.ndarray:
 def test_convergence_legends_do_not_cover_the_axes(scenario):
     hist = {1: list(np.linspace(40, 30, 25)), 2: list(np.linspace(35, 26, 25)), 3: list(np.linspace(30, 22, 25))}
     plan = _plan(scenario, {s: _diagonal(20.0 + 4 * s, 1.0) for s in hist}, history=hist)
-    for fig in (convergence_plots.fig_convergence(plan), convergence_plots.fig_convergence_comparison({"A": plan, "B": plan})):
+    for fig in (convergence.fig_convergence(plan), convergence.fig_convergence_comparison({"A": plan, "B": plan})):
         fig.canvas.draw()
         ax = fig.axes[0]
         box, leg = ax.get_window_extent(), ax.get_legend().get_window_extent()
@@ -61,12 +61,12 @@ def test_3d_path_behind_a_cylinder_is_under_its_wall(scenario):
     """Default view (azim -125 deg: the viewer is south-west): UAV 1 flies the far, north-east side
     of the cylinder at 0.5 km, UAV 2 the near, south-west side."""
     plan = _plan(scenario, {1: _diagonal(24.0, 0.5), 2: _diagonal(16.0, 0.5)})
-    fig = plots.fig_terrain_3d(scenario, plan)
+    fig = plan_plots.fig_terrain_3d(scenario, plan)
     ax = fig.axes[0]
     walls = [c for c in ax.collections if isinstance(c, Poly3DCollection) and c.zorder > 1]
     assert walls, "the cylinder is drawn"
     wall_z = max(c.zorder for c in walls)
-    colors = plots.vehicle_colors(plan)
+    colors = plot_base.vehicle_colors(plan)
 
     def pieces(sysid):
         out = []
@@ -84,7 +84,7 @@ def test_3d_path_behind_a_cylinder_is_under_its_wall(scenario):
     assert ends and min(ends) > wall_z
     near = pieces(2)
     assert near and min(z for z, _ in near) > wall_z  # all in front
-    plots.plt.close(fig)
+    plan_plots.plt.close(fig)
 
 
 def test_top_view_zone_outline_over_paths_below_its_top(scenario):
@@ -93,27 +93,24 @@ def test_top_view_zone_outline_over_paths_below_its_top(scenario):
     graze = _diagonal(20.0 + 1.5 * math.sqrt(2) + 0.01, 0.5)  # 7 m outside the circle
     over = np.array([[10.0, 6.0, 1.9], [10.0, 14.0, 1.9]])
     plan = _plan(scenario, {1: graze, 2: over})
-    fig = plots.fig_top_view(scenario, plan)
+    fig = plan_plots.fig_top_view(scenario, plan)
     ax = fig.axes[0]
     outline = [p for p in ax.patches if not p.get_fill()]
     assert len(outline) == 1
     oz = outline[0].zorder
-    colors = plots.vehicle_colors(plan)
+    colors = plot_base.vehicle_colors(plan)
     mine = lambda s: [ln for ln in ax.get_lines() if to_rgba(ln.get_color()) == to_rgba(colors[s])  # noqa: E731
                       and ln.get_linestyle() == "-" and len(ln.get_xdata()) > 1]  # path lines, not markers
     assert max(ln.zorder for ln in mine(1)) < oz
     inside = [ln for ln in mine(2) if np.max(np.abs(np.asarray(ln.get_ydata()) - 10.0)) <= CYL.radius_km + 0.1]
     assert inside and min(ln.zorder for ln in inside) > oz
-    plots.plt.close(fig)
+    plan_plots.plt.close(fig)
 
 
 def test_planned_separation_holds_the_start_delays():
     """separation.png's planned curves fly each plan as planned, start delays included: on the
     golden plan of scenario 2 (UAV 2 waits at the top of its take-off) the pictured distances are
     the independent checker's positions', and the smallest is the checker's minimum."""
-
-    from gcs import replay_plots
-
     root = Path(__file__).resolve().parents[2]
     from bench.oracle import checker
 
@@ -121,7 +118,7 @@ def test_planned_separation_holds_the_start_delays():
     sc = load_scenario(SCENARIO2)
     vs = plan.vehicles
     t = np.linspace(0.0, max(v.arrival_s for v in vs), 4001)
-    got = replay_plots.plan_separation_km(plan, t)
+    got = separation_plots.plan_separation_km(plan, t)
     paths = [np.asarray(v.path_km) for v in vs]
     for i, j in [(0, 1), (0, 2), (1, 2)]:
         pa = checker._pos(paths[i], vs[i].speed_m_s, t, vs[i].start_delay_s, vs[i].hold_vertex)[0]

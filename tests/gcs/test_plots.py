@@ -14,7 +14,8 @@ import pytest
 from planner import PlanResult, VehiclePlan, load_scenario
 from planner.cooperation import arc_lengths_km, positions_at, required_separation_km
 
-from gcs import convergence_plots, plots, replay_plots
+from gcs.plots import base as plot_base, convergence
+from gcs.plots import plan as plan_plots, separation as separation_plots, tracks as track_plots
 
 ROOT = Path(__file__).resolve().parents[2]
 SCENARIO2 = ROOT / "missions" / "paper_scenario2.toml"
@@ -82,13 +83,13 @@ def test_backend_is_headless_without_display():
 def test_each_picture_is_a_png_of_the_promised_size(scenario, plan, tmp_path):
     tracks = fake_tracks(plan)
     cases = [
-        (plots.plot_terrain_3d(scenario, plan, tmp_path / "a" / "t3d.png"), (1100, 800)),
-        (plots.plot_top_view(scenario, plan, tmp_path / "top.png"), (950, 800)),
-        (plots.plot_altitude_profiles(scenario, plan, tmp_path / "alt.png"), (1100, int(round(100 * (2.6 * 3 + 1.2))))),
-        (convergence_plots.plot_convergence(plan, tmp_path / "conv.png"), (1200, 600)),
-        (convergence_plots.plot_convergence_comparison({"ACO": plan, "MMACO-DE": plan}, tmp_path / "cmp.png"), (1200, 600)),
-        (replay_plots.plot_tracks(scenario, plan, tracks, tmp_path / "tracks.png"), (1500, 750)),
-        (replay_plots.plot_separation(scenario, plan, tmp_path / "sep.png", tracks=tracks), (1200, 600)),
+        (plan_plots.plot_terrain_3d(scenario, plan, tmp_path / "a" / "t3d.png"), (1100, 800)),
+        (plan_plots.plot_top_view(scenario, plan, tmp_path / "top.png"), (950, 800)),
+        (plan_plots.plot_altitude_profiles(scenario, plan, tmp_path / "alt.png"), (1100, int(round(100 * (2.6 * 3 + 1.2))))),
+        (convergence.plot_convergence(plan, tmp_path / "conv.png"), (1200, 600)),
+        (convergence.plot_convergence_comparison({"ACO": plan, "MMACO-DE": plan}, tmp_path / "cmp.png"), (1200, 600)),
+        (track_plots.plot_tracks(scenario, plan, tracks, tmp_path / "tracks.png"), (1500, 750)),
+        (separation_plots.plot_separation(scenario, plan, tmp_path / "sep.png", tracks=tracks), (1200, 600)),
     ]
     for path, size in cases:
         assert isinstance(path, str) and os.path.exists(path)
@@ -96,8 +97,8 @@ def test_each_picture_is_a_png_of_the_promised_size(scenario, plan, tmp_path):
 
 
 def test_plot_plan_writes_the_plan_pictures(scenario, plan, tmp_path):
-    out = plots.plot_plan(scenario, plan, tmp_path / "pics")
-    assert [os.path.basename(p) for p in out] == list(plots.PLAN_PICTURES)
+    out = plan_plots.plot_plan(scenario, plan, tmp_path / "pics")
+    assert [os.path.basename(p) for p in out] == list(plan_plots.PLAN_PICTURES)
     for p in out:
         assert png_size(p)[0] >= 900
 
@@ -105,10 +106,10 @@ def test_plot_plan_writes_the_plan_pictures(scenario, plan, tmp_path):
 def test_plot_plan_single_vehicle_skips_separation(scenario, plan, tmp_path):
     one = PlanResult(plan.scenario, plan.algorithm, True, "", plan.vehicles[:1], 1, float("inf"), float("inf"), 0.0,
                      {1: plan.history[1]}, 25, 0.1)
-    out = plots.plot_plan(scenario, one, tmp_path)
+    out = plan_plots.plot_plan(scenario, one, tmp_path)
     assert "separation.png" not in [os.path.basename(p) for p in out]
     with pytest.raises(ValueError, match="two vehicles"):
-        replay_plots.fig_separation(scenario, one)
+        separation_plots.fig_separation(scenario, one)
 
 
 def _lines(fig):
@@ -118,7 +119,7 @@ def _lines(fig):
 def test_separation_plot_data_are_positions_at_distances(scenario, plan):
     import matplotlib.pyplot as plt
 
-    fig = replay_plots.fig_separation(scenario, plan, samples=801)
+    fig = separation_plots.fig_separation(scenario, plan, samples=801)
     try:
         lines = _lines(fig)
         c = scenario.constraints
@@ -158,7 +159,7 @@ def test_separation_from_tracks_follows_the_tracks(scenario, plan):
 
     # tracks that fly the plan exactly: flown distances equal the planned ones (to interpolation)
     tracks = fake_tracks(plan, dt=0.5)
-    fig = replay_plots.fig_separation(scenario, plan, tracks=tracks, samples=600)
+    fig = separation_plots.fig_separation(scenario, plan, tracks=tracks, samples=600)
     try:
         lines = _lines(fig)
         for a, b in itertools.combinations([1, 2, 3], 2):
@@ -171,7 +172,7 @@ def test_separation_from_tracks_follows_the_tracks(scenario, plan):
     v1 = plan.vehicle(1)
     t = np.arange(0.0, v1.arrival_s + 230.0, 0.5)
     late[1] = np.column_stack([t, positions_at(v1.path_km, v1.speed_m_s, t - 200.0)])
-    sep = replay_plots.track_separation_km(late, np.array([300.0]))
+    sep = separation_plots.track_separation_km(late, np.array([300.0]))
     p1 = positions_at(v1.path_km, v1.speed_m_s, [100.0])[0]
     p2 = positions_at(plan.vehicle(2).path_km, plan.vehicle(2).speed_m_s, [300.0])[0]
     assert sep[(1, 2)][0] == pytest.approx(np.linalg.norm(p1 - p2), abs=1e-3)
@@ -179,14 +180,14 @@ def test_separation_from_tracks_follows_the_tracks(scenario, plan):
 
 def test_track_shape_is_checked(scenario, plan):
     with pytest.raises(ValueError, match="sysid 2"):
-        replay_plots.fig_tracks(scenario, plan, {2: np.zeros((5, 3))})
+        track_plots.fig_tracks(scenario, plan, {2: np.zeros((5, 3))})
 
 
 def test_convergence_lines_are_the_history(scenario):
     import matplotlib.pyplot as plt
 
     p = hand_plan(scenario, replan=True)
-    fig = convergence_plots.fig_convergence(p, iterations_per_run=25)
+    fig = convergence.fig_convergence(p, iterations_per_run=25)
     try:
         ax = fig.axes[0]
         data = [ln for ln in ax.get_lines() if ln.get_label().startswith("colony of UAV")]
@@ -203,7 +204,7 @@ def test_convergence_lines_are_the_history(scenario):
 
 def test_altitude_profile_samples_terrain_under_the_path(scenario, plan):
     v = plan.vehicles[0]
-    prof = plots.altitude_profile(scenario, v.path_km, step_km=0.1)
+    prof = plan_plots.altitude_profile(scenario, v.path_km, step_km=0.1)
     s = arc_lengths_km(v.path_km)
     assert prof["s_km"][0] == 0.0 and prof["s_km"][-1] == pytest.approx(v.length_km)
     assert np.all(np.diff(prof["s_km"]) > 0) and np.max(np.diff(prof["s_km"])) <= 0.1 + 1e-9
@@ -226,7 +227,7 @@ def test_altitude_picture_flags_a_path_under_the_clearance(scenario, plan):
         high.append(VehiclePlan(w.sysid, q, w.length_km, w.straight_km, w.speed_m_s, w.arrival_s))
     bad = PlanResult(plan.scenario, plan.algorithm, True, "", (VehiclePlan(1, low, v.length_km, v.straight_km,
                      v.speed_m_s, v.arrival_s), *high), 3, 0.2, 0.0, 0.0, plan.history, 25, 0.1)
-    fig = plots.fig_altitude_profiles(scenario, bad)
+    fig = plan_plots.fig_altitude_profiles(scenario, bad)
     try:
         titles = [ax.get_title(loc="left") for ax in fig.axes]
         assert "UNDER CLEARANCE" in titles[0]
@@ -236,7 +237,7 @@ def test_altitude_picture_flags_a_path_under_the_clearance(scenario, plan):
 
 
 def test_contour_levels_are_round(scenario):
-    lv = plots.contour_levels_km(0.0, 1.5, 10)
+    lv = plot_base.contour_levels_km(0.0, 1.5, 10)
     assert lv[0] > 0 and lv[-1] <= 1.5
     np.testing.assert_allclose(np.diff(lv), np.diff(lv)[0])
     assert all(abs(x * 10 - round(x * 10)) < 1e-9 for x in lv)
@@ -246,6 +247,6 @@ def test_plot_plan_with_a_real_plan(scenario, tmp_path):
     import planner
 
     r = planner.plan(scenario)
-    out = plots.plot_plan(scenario, r, tmp_path)
+    out = plan_plots.plot_plan(scenario, r, tmp_path)
     assert len(out) == 5
     check_png(out[0], (1100, 800))

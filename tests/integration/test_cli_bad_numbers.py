@@ -18,10 +18,10 @@ DEAD = "udpout:127.0.0.1:9"  # nothing is sent: the arguments are refused first
     (["upload", M, "--connect", DEAD, "--timeout", "-1"], "argument --timeout: must be a finite number > 0, got -1"),
     (["plan", "missions/paper_scenario2.toml", "--seed", str(2**64)], "argument --seed: must be in 0 .. 2**63 - 1"),
     (["download", "--connect", DEAD, "--sysid", "1,,2"], "--sysid: empty entry in '1,,2'"),
-    (["replay", "missions/paper_scenario2.toml", "--sitl", "--speedup", "nan"], "argument --speedup: must be a finite"),
-    (["replay", "missions/paper_scenario2.toml", "--sitl", "--separation-tolerance-m", "inf"],
+    (["replay", "missions/paper_scenario2.toml", "--mock", "--speedup", "nan"], "argument --speedup: must be a finite"),
+    (["replay", "missions/paper_scenario2.toml", "--mock", "--separation-tolerance-m", "inf"],
      "argument --separation-tolerance-m: must be a finite number >= 0, got inf"),
-    (["replay", "missions/paper_scenario2.toml", "--sitl", "--time-limit-s", "0"], "argument --time-limit-s"),
+    (["replay", "missions/paper_scenario2.toml", "--mock", "--time-limit-s", "0"], "argument --time-limit-s"),
 ])
 def test_bad_number_is_one_line_exit_2(argv, expect, capsys):
     code, out, err = run(capsys, *argv)

@@ -35,7 +35,7 @@ def test_demo_scenario_located_relative_to_package():
     from pathlib import Path
 
     import gcs
-    from gcs.demo import find_demo_scenario
+    from gcs.app.demo import find_demo_scenario
 
     p = Path(find_demo_scenario())
     assert p == Path(gcs.__file__).resolve().parent.parent / "missions" / "paper_scenario2.toml"

@@ -135,7 +135,7 @@ def test_export_bad_format_and_bad_plan(planned, tmp_path, capsys):
 
 
 def test_export_refuses_plan_that_breaks_a_limit(planned, tmp_path, capsys):
-    """A plan edited to fly under the terrain: the plan.json re-check (gcs.plan_checks) refuses it
+    """A plan edited to fly under the terrain: the plan.json re-check (gcs.app.plan_checks) refuses it
     as bad input naming the UAV, nothing is written."""
     doc = json.loads((planned / "plan.json").read_text())
     path = doc["vehicles"][1]["path_km"]

@@ -1,6 +1,6 @@
 """A hand-edited plan.json is checked again when it is exported, uploaded or replayed.
 
-The tool refuses with the planner's own separation check (gcs.plan_checks); these tests decide
+The tool refuses with the planner's own separation check (gcs.app.plan_checks); these tests decide
 what is too close with the independent checker (bench/oracle/checker.py), never with the code
 under test, and compare the refusal's vehicles, time and distance with the checker's.
 """
@@ -117,7 +117,7 @@ def test_upload_of_the_folder_refuses_it_before_any_link(edited, capsys):
 
 def test_replay_refuses_it_before_flying(edited, tmp_path, capsys):
     folder, worst = edited
-    code, out, err = run(capsys, "replay", folder / "plan.json", "--scenario", SCENARIO2, "--sitl",
+    code, out, err = run(capsys, "replay", folder / "plan.json", "--scenario", SCENARIO2, "--mock",
                          "--out", tmp_path / "r")
     assert code == 2
     _check_refusal(error_line(err), "replay", worst)

@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 
 from gcs.mission.items import Mission
-from gcs.replay import mock_homes, start_mock_fleet
-from gcs.workflow import load_inputs
+from gcs.app.inputs import load_inputs
+from gcs.app.mock import mock_homes, start_mock_fleet
 from gcs.mission.waypoints import read_waypoints, write_waypoints
 from sitl_mock import MockFleet
 
@@ -77,7 +77,7 @@ def test_replay_under_terrain_fails_with_numbers(planned_dir, tmp_path, capsys):
     low = tuple(it if it.command != 16 or it.seq == 0 else type(it)(**{**it.__dict__, "z": 150.0})
                 for it in m.items)
     write_waypoints(Mission(3, low), d / "uav3.waypoints")
-    code, doc, err = run_json(capsys, "replay", d, "--sitl", "--speedup", SPEEDUP)
+    code, doc, err = run_json(capsys, "replay", d, "--mock", "--speedup", SPEEDUP)
     assert code == 1
     line = error_line(err)
     assert line.startswith("gcs replay: error: replay check failed: terrain_clearance: lowest -")
@@ -92,11 +92,11 @@ def test_replay_under_terrain_fails_with_numbers(planned_dir, tmp_path, capsys):
 def test_replay_separation_broken_fails(planned_dir, tmp_path, capsys):
     """Missions edited so UAV 1 and UAV 2 meet half-way (a flat V each, touching at its apex at
     the same time and height, each still ending at its own goal), beside the
-    folder's unedited plan.json (``gcs export`` refuses such a plan.json: gcs.plan_checks): the
+    folder's unedited plan.json (``gcs export`` refuses such a plan.json: gcs.app.plan_checks): the
     mission builder does not judge separation, the replay of the flown tracks catches it."""
     from planner import PlanResult
 
-    from gcs.workflow import export
+    from gcs.app.export import export
 
     doc = json.loads((planned_dir / "plan.json").read_text())
     v1, v2 = doc["vehicles"][0]["path_km"], doc["vehicles"][1]["path_km"]
@@ -108,7 +108,7 @@ def test_replay_separation_broken_fails(planned_dir, tmp_path, capsys):
     d = _copy(planned_dir, tmp_path / "d")
     scenario, _, _ = load_inputs(d)
     export(PlanResult.from_dict(doc), scenario, d, ("waypoints",))  # the meeting missions
-    code, doc, err = run_json(capsys, "replay", d, "--sitl", "--speedup", SPEEDUP)
+    code, doc, err = run_json(capsys, "replay", d, "--mock", "--speedup", SPEEDUP)
     assert code == 1
     line = error_line(err)
     assert line.startswith("gcs replay: error: replay check failed: ")
@@ -126,7 +126,7 @@ def test_replay_separation_broken_fails(planned_dir, tmp_path, capsys):
 
 def test_replay_plan_json_builds_missions(planned_dir, tmp_path, capsys):
     """A plan.json (not a folder): the missions are built from the plan; outputs go to --out."""
-    code, out, err = run(capsys, "replay", planned_dir / "plan.json", "--sitl", "--speedup", SPEEDUP,
+    code, out, err = run(capsys, "replay", planned_dir / "plan.json", "--mock", "--speedup", SPEEDUP,
                          "--out", tmp_path)
     assert code == 0, err
     assert "arrival_spread: ok" in out and "path_deviation: ok" in out
@@ -136,7 +136,7 @@ def test_replay_plan_json_builds_missions(planned_dir, tmp_path, capsys):
 
 def test_replay_tolerances_are_applied(planned_dir, tmp_path, capsys):
     """The arrival check compares against the plan: with no slack the 15 s take-off climb fails it."""
-    code, doc, err = run_json(capsys, "replay", planned_dir / "plan.json", "--sitl", "--speedup", SPEEDUP,
+    code, doc, err = run_json(capsys, "replay", planned_dir / "plan.json", "--mock", "--speedup", SPEEDUP,
                               "--out", tmp_path, "--spread-tolerance-s", "0", "--alt-tolerance-m", "0")
     arr = {c["name"]: c for c in doc["replay"]["checks"]}["arrival_spread"]
     assert arr["limit"] == 0.0
@@ -144,17 +144,31 @@ def test_replay_tolerances_are_applied(planned_dir, tmp_path, capsys):
     assert arr["value"] < 2.0  # the three climb alike, so they still arrive together
 
 
+def test_replay_sitl_is_the_old_name_of_mock(planned_dir, tmp_path, capsys):
+    """``--sitl`` (the old name of ``--mock``) still flies the mock vehicles, and says so in one
+    line on stderr before anything else."""
+    note = "gcs replay: --sitl is now --mock (mock vehicles); real ArduPilot SITL is `gcs sitl`"
+    d = _copy(planned_dir, tmp_path / "d")
+    code, doc, err = run_json(capsys, "replay", d, "--sitl", "--speedup", SPEEDUP)
+    assert code == 0, (err, doc)
+    assert err.splitlines() == [note]
+    assert doc["ok"] and all(c["ok"] for c in doc["replay"]["checks"])
+    code, out, err = run(capsys, "replay", d, "--sitl", "--connect", "udpout:127.0.0.1:9")
+    assert code == 2 and err.splitlines() == [note, "gcs replay: error: give either --connect URL (vehicles or "
+                                              "SITL) or --mock (mock vehicles in-process), not both"]
+
+
 def test_replay_bad_input_and_unreachable(planned_dir, tmp_path, capsys):
     code, out, err = run(capsys, "replay", planned_dir)
     assert code == 2
-    assert error_line(err) == ("gcs replay: error: give --connect URL (vehicles or SITL) or --sitl "
+    assert error_line(err) == ("gcs replay: error: give --connect URL (vehicles or SITL) or --mock "
                                "(mock vehicles in-process)")
-    code, out, err = run(capsys, "replay", planned_dir, "--sitl", "--speedup", "0")
+    code, out, err = run(capsys, "replay", planned_dir, "--mock", "--speedup", "0")
     assert code == 2 and error_line(err).startswith("gcs replay: error: argument --speedup: must be a finite "
                                                     "number > 0 and <= 100000, got 0")
-    code, out, err = run(capsys, "replay", planned_dir, "--sitl", "--connect", "udpout:127.0.0.1:9")
+    code, out, err = run(capsys, "replay", planned_dir, "--mock", "--connect", "udpout:127.0.0.1:9")
     assert code == 2 and error_line(err) == ("gcs replay: error: give either --connect URL (vehicles or SITL) "
-                                             "or --sitl (mock vehicles in-process), not both")
+                                             "or --mock (mock vehicles in-process), not both")
     with MockFleet(sysids=(1,)) as fleet:
         url = fleet.urls[1]
     code, out, err = run(capsys, "replay", planned_dir, "--connect", url, "--timeout", "1", "--out", tmp_path)
@@ -184,14 +198,14 @@ def test_replay_vehicle_at_wrong_home_told_what_to_do(planned_dir, tmp_path, cap
 
 def test_replay_time_limit_names_what_did_not_finish(planned_dir, tmp_path, capsys):
     """--time-limit-s shorter than the flight: exit 1, one line naming each late vehicle and where it was."""
-    code, doc, err = run_json(capsys, "replay", planned_dir / "plan.json", "--sitl", "--speedup", SPEEDUP,
+    code, doc, err = run_json(capsys, "replay", planned_dir / "plan.json", "--mock", "--speedup", SPEEDUP,
                               "--out", tmp_path, "--time-limit-s", "60")
     assert code == 1
     line = error_line(err)
     assert line.startswith("gcs replay: error: replay check failed: UAV 1: did not reach its goal (item ")
     assert "within the time limit of 60 s of its time" in line and "km from its goal" in line
     assert doc["replay"]["time_limit_s"] == 60
-    code, out, err = run(capsys, "replay", planned_dir / "plan.json", "--sitl", "--time-limit-s", "0")
+    code, out, err = run(capsys, "replay", planned_dir / "plan.json", "--mock", "--time-limit-s", "0")
     assert code == 2 and error_line(err).startswith("gcs replay: error: argument --time-limit-s: must be a "
                                                     "finite number > 0, got 0")
 
@@ -206,7 +220,7 @@ def test_px4_firmware_scenario_replays_with_every_check_passing(tmp_path, capsys
     assert 'firmware = "ardupilot"' in text
     sc = tmp_path / "px4.toml"
     sc.write_text(text.replace('firmware = "ardupilot"', 'firmware = "px4"'))
-    code, doc, err = run_json(capsys, "replay", sc, "--sitl", "--speedup", SPEEDUP, "--out", tmp_path / "out")
+    code, doc, err = run_json(capsys, "replay", sc, "--mock", "--speedup", SPEEDUP, "--out", tmp_path / "out")
     assert code == 0, err
     checks = {c["name"]: c for c in doc["replay"]["checks"]}
     assert set(checks) == {"terrain_clearance", "z_max", "separation", "arrival_spread", "path_deviation"}

@@ -101,7 +101,7 @@ SPEEDUP = 40  # the re-plan's wall seconds are vehicle seconds x this (module do
 
 
 def _replay(capsys, scenario, out, *extra):
-    code, doc, err = run_json(capsys, "replay", scenario, "--sitl", "--out", out, "--speedup", SPEEDUP, *extra)
+    code, doc, err = run_json(capsys, "replay", scenario, "--mock", "--out", out, "--speedup", SPEEDUP, *extra)
     assert "Traceback" not in err, err
     return code, doc, err
 
@@ -211,7 +211,8 @@ def test_failed_swap_leaves_the_old_mission_and_says_so(tmp_path):
     from gcs.link.settings import UploadSettings
     from gcs.link.uploader import upload_missions
     from gcs.mission.build import build_missions
-    from gcs.replay import default_swap, mock_homes, replay, start_mock_fleet
+    from gcs.app.mock import mock_homes, start_mock_fleet
+    from gcs.app.replay import default_swap, replay
 
     scen = tmp_path / "s.toml"
     scen.write_text(SMALL + _threat("static A", 6.4, 6.15, 0.5, 200.0))

@@ -17,8 +17,8 @@ import time
 import numpy as np
 import pytest
 
-from gcs.sitl import plan_homes
-from gcs.workflow import load_inputs
+from gcs.app.inputs import load_inputs
+from gcs.app.sitl import plan_homes
 
 from tests.support.cli_helpers import SMALL_TOML, error_line, run, run_json, small_plan_dir
 
@@ -32,7 +32,8 @@ def copter_plan_dir(folder):
 
     from planner import PlanResult, VehiclePlan, scenario_from_dict
 
-    from gcs.workflow import export, save_plan
+    from gcs.app.export import export
+    from gcs.app.planning import save_plan
 
     folder.mkdir(parents=True, exist_ok=True)
     text = (SMALL_TOML.replace("cruise_speed_m_s = 20.0", 'type = "copter"\ncruise_speed_m_s = 8.0')

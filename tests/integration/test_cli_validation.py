@@ -18,7 +18,7 @@ DEAD = "udpout:127.0.0.1:9"  # nothing is sent: the input is refused first
     ["export", GOLDEN / "plan.json", "--scenario", SCENARIO],
     ["download", "--connect", DEAD, "--sysid", "1"],
     ["demo"],
-    ["replay", SCENARIO, "--sitl"],
+    ["replay", SCENARIO, "--mock"],
 ])
 def test_out_an_existing_file_is_bad_input_before_anything_runs(tmp_path, capsys, argv):
     f = tmp_path / "afile"

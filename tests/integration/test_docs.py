@@ -97,6 +97,8 @@ def test_cli_reference_lists_every_command_and_option():
         assert len(section) == 2, f"gcs {name} missing from docs/cli.md"
         body = section[1].split("\n## ", 1)[0]
         for a in sp._actions:
+            if a.help == "==SUPPRESS==":  # hidden on purpose: an old name (gcs replay --sitl, now --mock)
+                continue
             for opt in a.option_strings:
                 if opt not in ("-h", "--help"):
                     assert f"`{opt}`" in body, f"gcs {name} {opt} missing from docs/cli.md"

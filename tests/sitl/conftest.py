@@ -10,7 +10,7 @@ import os
 
 import pytest
 
-from gcs.sitl import CMAC, SitlFleet
+from gcs.app.sitl import CMAC, SitlFleet
 from tests.support.sitl_builds import need_sitl
 
 os.environ.setdefault("MAVLINK20", "1")

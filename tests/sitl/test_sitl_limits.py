@@ -17,7 +17,7 @@ from pymavlink import mavutil
 from gcs.mission.items import Mission
 from gcs.link.params import read_vehicles
 from gcs.link.vehicle_limits import check_vehicles
-from gcs.workflow import load_missions
+from gcs.app.missions import load_missions
 
 ROOT = Path(__file__).resolve().parents[2]
 PAPER = ROOT / "missions" / "paper_scenario2"

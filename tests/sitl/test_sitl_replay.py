@@ -21,8 +21,9 @@ from pathlib import Path
 import pytest
 from pymavlink import mavutil
 
-from gcs.sitl import SitlFleet, plan_homes
-from gcs.workflow import load_scenario, run_plan
+from gcs.app.inputs import load_scenario
+from gcs.app.planning import run_plan
+from gcs.app.sitl import SitlFleet, plan_homes
 
 from tests.support.sitl_builds import need_sitl
 

@@ -82,7 +82,7 @@ max_bank_deg = 30.0
 
 def small_plan_dir(folder: Path) -> Path:
     """A small scenario and a hand-made plan of it (straight, gently climbing paths 2 km apart, over
-    a 250 m hill under UAV 3), saved with ``gcs.workflow.save_plan`` and exported as .waypoints.
+    a 250 m hill under UAV 3), saved with ``gcs.app.planning.save_plan`` and exported as .waypoints.
 
     Hand-made so the replay tests test the replay, not the planner of the day: takeoff to 0.105 km
     (5 m above the clearance at the hill's foot, so the plan.json re-check passes it), a 2.5 % climb to 0.45 km by x = 3 km (over the hill, 0.45 - 0.25 = 200 m above its top), level
@@ -93,7 +93,8 @@ def small_plan_dir(folder: Path) -> Path:
     from planner import PlanResult, VehiclePlan, scenario_from_dict
     import tomllib
 
-    from gcs.workflow import export, save_plan
+    from gcs.app.export import export
+    from gcs.app.planning import save_plan
 
     folder.mkdir(parents=True, exist_ok=True)
     sc_path = folder / "small.toml"

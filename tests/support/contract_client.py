@@ -271,7 +271,7 @@ class MockBackend:
 
 
 class SitlBackend:
-    """A started gcs.sitl.SitlFleet."""
+    """A started gcs.app.sitl.SitlFleet."""
 
     sitl = True
 

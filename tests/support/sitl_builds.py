@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import pytest
 
-from gcs.sitl import find_build
+from gcs.app.sitl import find_build
 
 
 def need_sitl(kind: str):

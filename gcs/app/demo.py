@@ -3,7 +3,7 @@
 Paper scenario 2 (``missions/paper_scenario2.toml``) is planned, its pictures drawn, its missions
 exported (``.waypoints``, ``.plan``, GeoJSON) and read back from the ``.waypoints`` files, uploaded
 to three mock vehicles (``sitl_mock``, verified by download), flown at a speed-up, and the flown
-tracks checked (:mod:`gcs.replay`).  Everything lands in one folder, with ``summary.md`` (for a
+tracks checked (:mod:`gcs.app.replay`).  Everything lands in one folder, with ``summary.md`` (for a
 person) and ``summary.json`` (for a script).
 """
 from __future__ import annotations
@@ -14,11 +14,20 @@ import os
 import time
 from pathlib import Path
 
-from .workflow import InputError
+from ..link.uploader import upload_missions
+from ..mission.build import MissionError
+from ..plots import plot_plan
+from .errors import InputError
+from .export import export
+from .inputs import load_scenario
+from .missions import load_missions
+from .mock import THREAT_SPEEDUP, mock_homes, start_mock_fleet
+from .planning import run_plan, save_plan
+from .replay import ReplayOutcome, Tolerances, replay
 
 DEMO_SCENARIO = "paper_scenario2.toml"
 DYNAMIC_SCENARIO = "paper_scenario2_dynamic.toml"  # gcs demo --dynamic: threats appear in flight
-SPEEDUP, DYNAMIC_SPEEDUP = 200.0, 20.0  # a re-plan takes wall seconds in which a vehicle flies on
+SPEEDUP = 200.0  # with threats THREAT_SPEEDUP: a re-plan takes wall seconds in which a vehicle flies on
 
 
 def find_demo_scenario(explicit=None, dynamic: bool = False) -> str:
@@ -30,7 +39,7 @@ def find_demo_scenario(explicit=None, dynamic: bool = False) -> str:
             raise InputError(f"{explicit}: no such file")
         return str(explicit)
     name = DYNAMIC_SCENARIO if dynamic else DEMO_SCENARIO
-    here = Path(__file__).resolve().parent.parent / "missions" / name
+    here = Path(__file__).resolve().parents[2] / "missions" / name  # gcs/app/demo.py -> the checkout
     cwd = Path.cwd() / "missions" / name
     for p in (here, cwd):
         if p.is_file():
@@ -52,15 +61,13 @@ def run_demo(scenario_path, out_dir, *, speedup: float | None = None, plan_step=
     and check passed; on failure ``summary["error"]`` and ``summary["exit_code"]`` (1 check,
     3 vehicle) say why.
     """
-    from .workflow import load_scenario
-
     stage = on_stage or (lambda name, **info: None)
     t0 = time.monotonic()
     timings = {}
     os.makedirs(out_dir, exist_ok=True)
     scenario = load_scenario(scenario_path)
     if speedup is None:
-        speedup = DYNAMIC_SPEEDUP if scenario.threats else SPEEDUP
+        speedup = THREAT_SPEEDUP if scenario.threats else SPEEDUP
     summary = {"scenario": scenario.name, "scenario_path": str(scenario_path), "out_dir": str(out_dir),
                "speedup": speedup, "ok": False, "pictures": [], "files": []}
 
@@ -76,7 +83,6 @@ def run_demo(scenario_path, out_dir, *, speedup: float | None = None, plan_step=
     plan = _plan_step(scenario, plan_step, out_dir, summary, timings, stage)
     if not plan.success:
         return finish(f"plan failed: {plan.message}", 1)
-    from .plots import plot_plan
     t = time.monotonic()
     summary["pictures"] += plot_plan(scenario, plan, out_dir)
     timings["plan_pictures"] = time.monotonic() - t
@@ -93,12 +99,8 @@ def run_demo(scenario_path, out_dir, *, speedup: float | None = None, plan_step=
 def _plan_step(scenario, plan_step, out_dir, summary: dict, timings: dict, stage):
     """Plan (``plan_step`` or ``planner.plan``; its CPU wall time in ``timings["plan"]``, s), save
     plan.json and record the plan (km, s, m/s) in ``summary``; returns the PlanResult."""
-    import planner
-
-    from .workflow import save_plan
-
     t = time.monotonic()
-    plan = plan_step(scenario) if plan_step else planner.plan(scenario)
+    plan = plan_step(scenario) if plan_step else run_plan(scenario)
     timings["plan"] = time.monotonic() - t
     summary["files"].append(save_plan(plan, os.path.join(out_dir, "plan.json"), scenario))
     summary["plan"] = {"success": plan.success, "message": plan.message, "best_sysid": plan.best_sysid,
@@ -114,9 +116,6 @@ def _plan_step(scenario, plan_step, out_dir, summary: dict, timings: dict, stage
 def _export_step(plan, scenario, out_dir, summary: dict, stage):
     """Export the missions to out_dir/missions and read them back; returns (missions, None) or
     (None, the error)."""
-    from .mission.build import MissionError
-    from .workflow import export, load_missions
-
     mdir = os.path.join(out_dir, "missions")
     try:
         built, files = export(plan, scenario, mdir)
@@ -134,9 +133,6 @@ def _fly_step(scenario, plan, missions, out_dir, speedup: float, summary: dict, 
               stage, finish):
     """Start the mock fleet (``speedup`` x), upload, fly and check (timings in s); returns
     (None, reports, replay result), or (the finished summary, None, None) when a step failed."""
-    from .link.uploader import upload_missions
-    from .replay import Tolerances, mock_homes, replay, start_mock_fleet
-
     fleet = start_mock_fleet(scenario, list(missions), speedup=speedup, homes=mock_homes(plan, scenario))
     try:
         url = fleet.urls[next(iter(missions))]
@@ -170,8 +166,6 @@ def _fly_step(scenario, plan, missions, out_dir, speedup: float, summary: dict, 
 def _judge_step(reports, res, summary: dict, finish) -> dict:
     """Record the replay's checks and files in ``summary`` and finish it (exit code 1 on a failed
     check)."""
-    from .replay import ReplayOutcome
-
     outcome = ReplayOutcome(reports, res)
     summary["replay"] = res.to_dict()
     summary["pictures"] += [f for f in res.files if f.endswith((".png", ".gif"))]

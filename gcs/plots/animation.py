@@ -11,15 +11,13 @@ from __future__ import annotations
 
 import os
 
-import matplotlib
+import matplotlib.pyplot as plt
+import numpy as np
+from matplotlib.lines import Line2D
+from PIL import Image
 
-matplotlib.use("Agg")
-
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-
-from .plots import _draw_start_goal, _draw_top, vehicle_colors  # noqa: E402
-from .replay_plots import draw_threats  # noqa: E402
+from .base import draw_start_goal, draw_top, vehicle_colors
+from .tracks import draw_threats
 
 
 def _positions(tracks, t: float) -> dict:
@@ -43,8 +41,6 @@ def animate_replay(scenario, plan, tracks, events, path, *, frames: int = 120, f
     frame restores it and draws only what moves (matplotlib's blitting), so a frame costs a few
     artists, not a whole figure (a full redraw per frame took ~50 s for 120 frames on a loaded
     2-core machine).  Frames are quantised to one shared 64-colour palette and written by Pillow."""
-    from PIL import Image
-
     tracks = {s: np.asarray(a, float) for s, a in tracks.items() if len(a)}
     colors = vehicle_colors(plan)
     fig, ax = plt.subplots(figsize=(8.0, 7.1), dpi=dpi, layout="constrained")
@@ -69,13 +65,11 @@ def animate_replay(scenario, plan, tracks, events, path, *, frames: int = 120, f
 
 def _static(fig, ax, scenario, plan, tracks, colors) -> dict:
     """Draw the background (terrain, planned paths, legend) and create the moving artists."""
-    from matplotlib.lines import Line2D
-
-    _draw_top(ax, scenario, filled=False, levels=6)
+    draw_top(ax, scenario, filled=False, levels=6)
     for vp in plan.vehicles:
         p = np.asarray(vp.path_km)
         ax.plot(p[:, 0], p[:, 1], color="0.5", lw=0.8, ls="--", zorder=4)
-        _draw_start_goal(ax, p, colors[vp.sysid])
+        draw_start_goal(ax, p, colors[vp.sysid])
     lines = {s: ax.plot([], [], color=colors.get(s, "k"), lw=2.4, zorder=6, animated=True)[0] for s in tracks}
     dots = {s: ax.plot([], [], marker="o", ms=9, color=colors.get(s, "k"), mec="black", ls="none", zorder=7,
                        animated=True)[0] for s in tracks}
@@ -115,8 +109,6 @@ def _frame_artists(ax, scenario, tracks, swaps, colors, art, t: float) -> list:
 
 def _write_gif(images, path, fps: int) -> str:
     """The frames as one GIF (a shared 64-colour palette from the last frame, looping)."""
-    from PIL import Image
-
     path = os.fspath(path)
     os.makedirs(os.path.dirname(path) or ".", exist_ok=True)
     pal = images[-1].quantize(colors=64, method=Image.Quantize.MEDIANCUT)
@@ -127,18 +119,3 @@ def _write_gif(images, path, fps: int) -> str:
     os.replace(tmp, path)
     return path
 
-
-def save_frames(path_gif, out_dir, indices=(0, 40, 80, -1)) -> list[str]:
-    """PNG copies of some frames of a GIF (to look at them); returns their paths."""
-    from PIL import Image
-
-    im = Image.open(path_gif)
-    n = im.n_frames
-    out = []
-    for i in indices:
-        k = i % n
-        im.seek(k)
-        p = os.path.join(out_dir, f"{os.path.splitext(os.path.basename(path_gif))[0]}_frame{k:03d}.png")
-        im.convert("RGB").save(p)
-        out.append(p)
-    return out

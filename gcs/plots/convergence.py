@@ -1,8 +1,8 @@
-"""The planner's convergence pictures (matplotlib, headless Agg backend): the best route cost per
+"""The planner's convergence pictures: the best route cost per
 colony against the iteration (:func:`fig_convergence`, figures 7 and 9 of the paper, one of the
 plan's pictures) and several plans overlaid (:func:`fig_convergence_comparison`).
 
-Same two forms as :mod:`gcs.plots`: ``fig_*`` returns the figure, ``plot_*(..., path)`` writes a
+Same two forms as the other pictures (:mod:`gcs.plots`): ``fig_*`` returns the figure, ``plot_*(..., path)`` writes a
 PNG of a fixed pixel size.  Costs in km, iterations counted from 1.
 """
 from __future__ import annotations
@@ -13,7 +13,7 @@ from collections.abc import Mapping, Sequence
 import matplotlib.pyplot as plt
 import numpy as np
 
-from .plots import DPI, LEGEND_OUTSIDE, SIZE_WIDE, _PALETTE, _plan_title, _save, vehicle_colors
+from .base import DPI, LEGEND_OUTSIDE, PALETTE, SIZE_WIDE, plan_title, save_png, vehicle_colors
 
 
 def fig_convergence(plan, *, title: str | None = None, bounds_km: Mapping[int, float] | None = None,
@@ -29,7 +29,7 @@ def fig_convergence(plan, *, title: str | None = None, bounds_km: Mapping[int, f
     colors = vehicle_colors(plan)
     if bounds_km is None:
         bounds_km = {v.sysid: v.straight_km for v in plan.vehicles}
-    extra = itertools.cycle(_PALETTE[len(colors):] or _PALETTE)
+    extra = itertools.cycle(PALETTE[len(colors):] or PALETTE)
     for k, h in sorted(plan.history.items()):
         h = np.asarray(h, dtype=float)
         c = colors.get(k) or next(extra)
@@ -51,13 +51,13 @@ def fig_convergence(plan, *, title: str | None = None, bounds_km: Mapping[int, f
     ax.grid(True, alpha=0.3)
     ax.xaxis.get_major_locator().set_params(integer=True)
     ax.legend(**LEGEND_OUTSIDE)  # beside the axes: it never hides a curve
-    ax.set_title(title or _plan_title(plan, "convergence per colony"))
+    ax.set_title(title or plan_title(plan, "convergence per colony"))
     return fig
 
 
 def plot_convergence(plan, path, **kw) -> str:
     """Write :func:`fig_convergence` as a PNG (1200 x 600 px); returns the path."""
-    return _save(fig_convergence(plan, **kw), path)
+    return save_png(fig_convergence(plan, **kw), path)
 
 
 def fig_convergence_comparison(results: Mapping[str, object] | Sequence, *, title: str | None = None):
@@ -72,7 +72,7 @@ def fig_convergence_comparison(results: Mapping[str, object] | Sequence, *, titl
     fig, ax = plt.subplots(figsize=SIZE_WIDE, dpi=DPI, layout="constrained")
     styles = itertools.cycle(["-", "--", "-.", ":"])
     markers = itertools.cycle(["o", "s", "^", "D"])
-    colours = itertools.cycle(_PALETTE)
+    colours = itertools.cycle(PALETTE)
     for name, r in results.items():
         ls, mk = next(styles), next(markers)
         for k, h in sorted(r.history.items()):
@@ -93,4 +93,4 @@ def fig_convergence_comparison(results: Mapping[str, object] | Sequence, *, titl
 
 def plot_convergence_comparison(results, path, **kw) -> str:
     """Write :func:`fig_convergence_comparison` as a PNG (1200 x 600 px); returns the path."""
-    return _save(fig_convergence_comparison(results, **kw), path)
+    return save_png(fig_convergence_comparison(results, **kw), path)

@@ -1,5 +1,5 @@
 """Depth order of the plan pictures: which pieces of a path a no-fly cylinder hides, or which fly
-over its top (:mod:`gcs.plots` draws them under or over the cylinder accordingly).
+over its top (:mod:`gcs.plots.plan` draws them under or over the cylinder accordingly).
 
 Positions in km in the scenario's local frame (x east, y north, z up above the datum); a cylinder
 is a ``planner.NoFly`` (centre, radius, top; from the ground up).

@@ -23,7 +23,7 @@ from planner.conflicts import separation_summary
 from planner.postprocess import check_path, vehicle_ends
 from planner.validity import Space
 
-from .workflow import InputError
+from .errors import InputError
 
 
 class PlanCheckError(InputError):

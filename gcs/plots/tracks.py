@@ -1,45 +1,29 @@
-"""Pictures of a replay (matplotlib, headless Agg backend): flown tracks against the plan
-(:func:`fig_tracks`) and the distance between vehicles over time against d_ss(t) (eq. 2,
-:func:`fig_separation`, also one of the plan's pictures), and their helpers.
+"""The pictures of a replayed flight: the flown tracks against the plan (``replay_tracks.png``,
+top view and each vehicle's altitude over the terrain under it), with the threats that appeared
+and the missions swapped in flight.
 
-Same two forms as :mod:`gcs.plots`: ``fig_*`` returns the figure, ``plot_*(..., path)`` writes a
+Same two forms as the other pictures: ``fig_*`` returns the figure, ``plot_*(..., path)`` writes a
 PNG of a fixed pixel size.  Units: km in the scenario's local frame, s, m/s.  Replayed tracks are
 ``{sysid: array}`` with columns ``t_s, x_km, y_km, z_km``.
 """
 from __future__ import annotations
 
-import itertools
 import math
 from collections.abc import Mapping
 
 import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.lines import Line2D
-from matplotlib.patches import Patch
-from matplotlib.ticker import FuncFormatter
+from matplotlib.patches import Circle, Patch
 
-from planner.cooperation import arc_lengths_km, positions_at, required_separation_km
+from planner.cooperation import arc_lengths_km
 
-from .plots import (DPI, SIZE_WIDE, _PALETTE, _draw_start_goal, _draw_top, _plan_title, _save,
-                    _start_goal_legend_handles, horizon_s, vehicle_colors)
-
-
-# ------------------------------------------------------------------------- replayed tracks
-
-
-def _check_track(sysid, tr) -> np.ndarray:
-    a = np.asarray(tr, dtype=float)
-    if a.ndim != 2 or a.shape[1] != 4 or len(a) < 1:
-        raise ValueError(f"track of sysid {sysid}: need an (N, 4) array of t_s, x_km, y_km, z_km, got shape {a.shape}")
-    return a[np.argsort(a[:, 0], kind="stable")]
-
+from .base import DPI, draw_start_goal, draw_top, save_png, sorted_track, start_goal_handles, vehicle_colors
 
 def draw_threats(ax, scenario, *, t_s: float | None = None, label: bool = True) -> list:
     """Each ``[[threat]]`` on a top view: at ``t_s`` (s) only those that exist then, where they
     are; ``t_s`` None: where each appears (at known_s, solid) and, for a moving one, its track to
     ``until_s`` (or 600 s on) with its circle at the end dotted.  Returns the artists."""
-    from matplotlib.patches import Circle
-
     out = []
     for i, th in enumerate(scenario.threats):
         if t_s is not None and not th.known_s <= t_s <= th.until_s:
@@ -98,13 +82,13 @@ def fig_tracks(scenario, plan, tracks: Mapping[int, np.ndarray], *, title: str |
     ``events`` (gcs.flight.dynamic.ReplanEvent), :func:`draw_swaps`.
     """
     colors = vehicle_colors(plan)
-    tr = {k: _check_track(k, a) for k, a in tracks.items()}
+    tr = {k: sorted_track(k, a) for k, a in tracks.items()}
     sysids = [v.sysid for v in plan.vehicles] + sorted(k for k in tr if k not in colors)
     n = len(sysids)
     fig = plt.figure(figsize=(15.0, 7.5), dpi=DPI, layout="constrained")
     gs = fig.add_gridspec(n, 2, width_ratios=[1.0, 1.15])
     ax = fig.add_subplot(gs[:, 0])
-    _draw_top(ax, scenario, filled=False)
+    draw_top(ax, scenario, filled=False)
     zmax = scenario.airspace.z_max_km
     clr = scenario.constraints.clearance_km
     first = None
@@ -159,7 +143,7 @@ def _draw_flown(ax, az, scenario, plan, k: int, a: np.ndarray, c) -> str:
 def _draw_planned(ax, az, p: np.ndarray, k: int, c) -> None:
     """UAV ``k``'s planned path ``p`` (km) on the top view and on its altitude profile."""
     ax.plot(p[:, 0], p[:, 1], color="black", lw=1.1, ls="--", zorder=5)
-    _draw_start_goal(ax, p, c)
+    draw_start_goal(ax, p, c)
     ax.annotate(f"{k}", p[0, :2], xytext=(6, 4), textcoords="offset points", fontsize=10,
                 fontweight="bold", zorder=7)
     az.plot(arc_lengths_km(p), p[:, 2], color="black", lw=1.1, ls="--")
@@ -170,7 +154,7 @@ def _tracks_legends(fig, ax, clr: float, zmax: float) -> None:
     style = [Line2D([], [], color="gray", lw=3.2, alpha=0.75, label="flown (UAV colour)"),
              Line2D([], [], color="black", lw=1.1, ls="--", label="planned")]
     h, _ = ax.get_legend_handles_labels()
-    ax.legend(handles=h + style + _start_goal_legend_handles(), loc="lower right", fontsize=8, framealpha=0.9)
+    ax.legend(handles=h + style + start_goal_handles(), loc="lower right", fontsize=8, framealpha=0.9)
     ax.set_title("top view")
     fig.legend(handles=style + [
         Patch(color="tan", label="terrain under the flown track"),
@@ -181,109 +165,4 @@ def _tracks_legends(fig, ax, clr: float, zmax: float) -> None:
 
 def plot_tracks(scenario, plan, tracks, path, **kw) -> str:
     """Write :func:`fig_tracks` as a PNG (1500 x 700 px); returns the path."""
-    return _save(fig_tracks(scenario, plan, tracks, **kw), path)
-
-
-# ------------------------------------------------------------------------------ separation
-
-
-def plan_separation_km(plan, t_s) -> dict[tuple[int, int], np.ndarray]:
-    """Distance (km) between every pair of UAVs at times ``t_s`` (s), flying their planned paths
-    at their planned speeds with their start delays (:func:`planner.cooperation.positions_at`).
-    Keys ``(a, b)``, a < b."""
-    t = np.asarray(t_s, dtype=float)
-    pos = {v.sysid: positions_at(v.path_km, v.speed_m_s, t, v.start_delay_s, v.hold_vertex) for v in plan.vehicles}
-    return {(a, b): np.linalg.norm(pos[a] - pos[b], axis=-1) for a, b in itertools.combinations(sorted(pos), 2)}
-
-
-def track_separation_km(tracks: Mapping[int, np.ndarray], t_s) -> dict[tuple[int, int], np.ndarray]:
-    """Distance (km) between every pair of replayed tracks at times ``t_s`` (s), each track
-    linearly interpolated in time (held at its first/last sample outside its span)."""
-    t = np.asarray(t_s, dtype=float)
-    pos = {}
-    for k, tr in tracks.items():
-        a = _check_track(k, tr)
-        pos[k] = np.stack([np.interp(t, a[:, 0], a[:, j]) for j in (1, 2, 3)], axis=-1)
-    return {(a, b): np.linalg.norm(pos[a] - pos[b], axis=-1) for a, b in itertools.combinations(sorted(pos), 2)}
-
-
-def fig_separation(scenario, plan, *, tracks: Mapping[int, np.ndarray] | None = None, samples: int = 1500,
-                   title: str | None = None, checked_until_s: float | None = None):
-    """Distance between each pair of UAVs over time against the required d_ss(t) (eq. 2).
-
-    Planned (solid): positions from :func:`planner.cooperation.positions_at` at the planned
-    speeds.  Replayed (dashed, optional): from ``tracks`` on their own time axis (s).
-    d_ss(t) = D until T_lm = final_phase_fraction * T, d after, T the latest planned arrival;
-    the shaded area under it is where a pair would be too close.  ``checked_until_s``: the end of
-    the interval a replay's separation check covers (its last arrival); after it the vehicles
-    circle or hover at their goals, which is shaded grey and labelled as not checked.  Distances
-    in km, time in s.
-    """
-    if len(plan.vehicles) < 2:
-        raise ValueError("separation needs at least two vehicles")
-    cons = scenario.constraints
-    T = horizon_s(plan)
-    t_end = T
-    if tracks:
-        t_end = max(t_end, max(float(np.max(np.asarray(a)[:, 0])) for a in tracks.values()))
-    t = np.linspace(0.0, t_end * 1.02, samples)
-    dss = required_separation_km(t, T, cons.safe_distance_km, cons.final_safe_distance_km, cons.final_phase_fraction)
-    fig, ax = plt.subplots(figsize=SIZE_WIDE, dpi=DPI, layout="constrained")
-    seps = plan_separation_km(plan, t)
-    floor = 0.5 * min([float(np.min(dss))] + [float(np.min(x)) for x in seps.values() if np.min(x) > 0])
-    ax.fill_between(t, floor, dss, color="red", alpha=0.12, label="too close (under d_ss)")
-    ax.plot(t, dss, color="black", lw=2.2, gid="d_ss",
-            label=f"required d_ss(t): D = {cons.safe_distance_km:g} km, d = {cons.final_safe_distance_km:g} km "
-                  f"after T_lm = {cons.final_phase_fraction:g} T = {cons.final_phase_fraction * T:.0f} s")
-    pal = itertools.cycle(_PALETTE[3:] + _PALETTE[:3])
-    pair_color = {}
-    worst = _draw_pair_distances(ax, t, dss, seps, tracks, pal, pair_color)
-    if worst[1] is not None:
-        ok = worst[0] >= 0
-        ax.plot(worst[1], worst[2], marker="v", ms=10, ls="none", color="green" if ok else "red", mec="black",
-                label=f"smallest planned margin over d_ss: {int(round(1000 * worst[0])):+d} m at {worst[1]:.0f} s")
-    _separation_axes(ax, t, T, floor, checked_until_s)
-    fig.legend(loc="outside lower center", ncol=2, fontsize=8, frameon=False)
-    ax.set_title(title or _plan_title(plan, "separation over time"))
-    return fig
-
-
-def _draw_pair_distances(ax, t, dss, seps, tracks, pal, pair_color) -> tuple:
-    """Each pair's planned distance (km, solid) and, with ``tracks``, flown distance (dashed) at
-    times ``t`` (s); returns (smallest planned margin over ``dss`` in km, its time s, distance km)."""
-    worst = (math.inf, None, None)
-    for (a, b), dist in seps.items():
-        c = pair_color.setdefault((a, b), next(pal))
-        ax.plot(t, dist, color=c, lw=2, gid=f"plan {a}-{b}", label=f"UAV {a} - UAV {b} planned (min {dist.min():.2f} km)")
-        margin = dist - dss
-        i = int(np.argmin(margin))
-        if margin[i] < worst[0]:
-            worst = (margin[i], t[i], dist[i])
-    if tracks:
-        sep = track_separation_km(tracks, t)
-        for (a, b), dist in sep.items():
-            c = pair_color.setdefault((a, b), next(pal))
-            ax.plot(t, dist, color=c, lw=1.5, ls="--", gid=f"track {a}-{b}",
-                    label=f"UAV {a} - UAV {b} flown (min {dist.min():.2f} km)")
-    return worst
-
-
-def _separation_axes(ax, t, T: float, floor: float, checked_until_s: float | None) -> None:
-    """T (s), the unchecked span after ``checked_until_s`` (s), limits (``floor`` km) and labels."""
-    ax.axvline(T, color="gray", ls=":", lw=1.2, label=f"T = last planned arrival, {T:.0f} s")
-    if checked_until_s is not None and checked_until_s < t[-1]:
-        ax.axvspan(checked_until_s, t[-1], color="0.55", alpha=0.25, lw=0,
-                   label=f"after the last arrival ({checked_until_s:.0f} s): not checked, the vehicles "
-                         f"circle or hover at their goals")
-    ax.set_xlim(0, t[-1])
-    ax.set_yscale("log")
-    ax.set_ylim(bottom=floor)
-    ax.yaxis.set_major_formatter(FuncFormatter(lambda y, _: f"{y:g}"))
-    ax.set_xlabel("time since start (s)")
-    ax.set_ylabel("distance between UAVs (km, log scale)")
-    ax.grid(True, alpha=0.3)
-
-
-def plot_separation(scenario, plan, path, **kw) -> str:
-    """Write :func:`fig_separation` as a PNG (1200 x 600 px); returns the path."""
-    return _save(fig_separation(scenario, plan, **kw), path)
+    return save_png(fig_tracks(scenario, plan, tracks, **kw), path)

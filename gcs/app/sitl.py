@@ -1,4 +1,5 @@
-"""Start and stop ArduPilot SITL vehicles (ArduCopter, ArduPlane) on this machine.
+"""Real ArduPilot SITL vehicles (ArduCopter, ArduPlane) on this machine: where the binaries are,
+starting a fleet at the plan's homes (:func:`plan_homes`), waiting and stopping it.
 
 What ArduPilot's own ``sim_vehicle.py`` does for one vehicle, for a fleet: each instance runs
 in a fresh temporary directory of its own (it writes ``eeprom.bin``, ``logs/`` and ``terrain/``
@@ -15,6 +16,7 @@ reason.
 from __future__ import annotations
 
 import fcntl
+import math
 import os
 import shutil
 import socket
@@ -23,6 +25,10 @@ import tempfile
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
+
+import numpy as np
+
+from ..mission.geodesy import mission_home
 
 ENV_DIR = "ARDUPILOT_SITL_DIR"
 KINDS = {"copter": ("arducopter", "copter.parm", "+"), "plane": ("arduplane", "plane.parm", "plane")}
@@ -57,7 +63,7 @@ def default_folder() -> Path:
     env = os.environ.get(ENV_DIR)
     if env:
         return Path(env).expanduser()
-    return Path(__file__).resolve().parents[2] / "shared" / "ardupilot"
+    return Path(__file__).resolve().parents[3] / "shared" / "ardupilot"  # gcs/app/sitl.py -> ../shared
 
 
 def find_build(kind: str = "copter", folder=None) -> tuple[SitlBuild | None, str]:
@@ -225,6 +231,14 @@ class SitlFleet:
                 return v
         raise KeyError(sysid)
 
+    def wait_until_one_exits(self, poll_s: float = 0.5) -> SitlVehicle:
+        """Block until a vehicle's process exits (returns it); Ctrl-C / a signal interrupts it."""
+        while True:
+            for v in self.vehicles:
+                if not v.alive():
+                    return v
+            time.sleep(poll_s)
+
     def stop(self) -> None:
         for v in self.vehicles:
             if v.alive():
@@ -249,12 +263,6 @@ def plan_homes(plan, scenario) -> dict[int, tuple[float, float, float, float]]:
     """Where each planned vehicle's SITL must boot: {sysid: (lat deg, lon deg, alt m AMSL,
     heading deg)}, the mission's home (item 0) and the heading of the first horizontal leg
     (a plane takes off along its heading)."""
-    import math
-
-    import numpy as np
-
-    from .mission.geodesy import mission_home
-
     out = {}
     for vp in plan.vehicles:
         lat_e7, lon_e7, alt = mission_home(vp, scenario)

@@ -1,0 +1,31 @@
+"""Mock vehicles started in-process (``sitl_mock``) for ``gcs replay --mock`` and ``gcs demo``:
+booted at the plan's mission homes, flying with the scenario's limits, on one ephemeral UDP port."""
+from __future__ import annotations
+
+from sitl_mock import FlightParams, MockFleet
+
+from .sitl import plan_homes
+
+THREAT_SPEEDUP = 20.0  # a scenario with threats: a re-plan takes wall seconds in which a sped-up vehicle flies on
+
+
+def mock_homes(plan, scenario) -> dict[int, tuple[float, float, float]]:
+    """{sysid: (lat deg, lon deg, alt m AMSL)}: each planned vehicle's mission home, where a mock
+    vehicle boots (as a SITL must, :func:`gcs.app.sitl.plan_homes`)."""
+    return {s: h[:3] for s, h in plan_homes(plan, scenario).items()}
+
+
+def start_mock_fleet(scenario, sysids, *, speedup: float, **kw) -> MockFleet:
+    """A started :class:`sitl_mock.MockFleet` (router topology, ephemeral port on 127.0.0.1) of
+    the scenario's firmware personality, flying with the scenario's smallest bank limit and the
+    vehicles' climb limit (``max_climb_m_s``, also used as the sink limit), telemetry capped at
+    200 Hz wall (so a sped-up flight is well sampled).  Pass ``homes=mock_homes(plan, scenario)``
+    so the vehicles boot at their missions' homes."""
+    vs = [scenario.vehicle(s) for s in sysids]
+    flight = FlightParams(max_bank_deg=min(v.max_bank_deg for v in vs),
+                          climb_rate_mps=min(v.max_climb_m_s for v in vs),
+                          sink_rate_mps=min(v.max_climb_m_s for v in vs),
+                          cruise_speed_mps=min(v.cruise_speed_m_s for v in vs))
+    kw.setdefault("max_wall_rate_hz", 200.0)
+    return MockFleet(sysids=tuple(sysids), personality=scenario.mission.firmware, speedup=speedup,
+                     flight=flight, **kw).start()

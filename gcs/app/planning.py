@@ -1,0 +1,48 @@
+"""Planning a scenario: the algorithm and seed overridden from the command line, the plan itself
+(``planner.plan``) and ``plan.json`` written with the scenario's path in it."""
+from __future__ import annotations
+
+import json
+import os
+
+import planner
+from planner import PlanResult, Scenario
+from planner.scenario import ALGORITHMS
+
+from .errors import InputError
+
+
+def with_overrides(scenario: Scenario, algorithm: str | None = None, seed: int | None = None) -> Scenario:
+    """The scenario with ``[algorithm] name`` and/or ``seed`` replaced (validated)."""
+    changes = {}
+    if algorithm is not None:
+        if algorithm not in ALGORITHMS:
+            raise InputError(f"--algorithm must be one of {', '.join(ALGORITHMS)}, got {algorithm!r}")
+        changes["name"] = algorithm
+    if seed is not None:
+        if seed < 0:
+            raise InputError(f"--seed must be >= 0, got {seed}")
+        changes["seed"] = int(seed)
+    return scenario.replace(algorithm=changes) if changes else scenario
+
+
+def run_plan(scenario: Scenario, *, callback=None) -> PlanResult:
+    """``planner.plan(scenario, callback=callback)`` (the seed is the scenario's)."""
+    return planner.plan(scenario, callback=callback)
+
+
+def save_plan(plan: PlanResult, path, scenario: Scenario) -> str:
+    """Write ``plan.json`` (atomically) with ``scenario_path`` = the scenario's absolute path
+    beside the plan's own keys, so ``gcs export plan.json`` and ``gcs replay DIR`` find it
+    (``planner.plan_schema`` knows the key; any other unknown key is refused)."""
+    d = plan.to_dict()
+    if scenario.source:
+        d["scenario_path"] = os.path.abspath(scenario.source)
+    path = os.fspath(path)
+    os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
+    tmp = path + ".tmp"
+    with open(tmp, "w") as f:
+        json.dump(d, f, indent=1)
+        f.write("\n")
+    os.replace(tmp, path)
+    return path

@@ -1,0 +1,29 @@
+"""``gcs upload``: mission files (or a folder of them) to their vehicles, each verified by download,
+after the vehicles' limits are checked against them (matplotlib is never loaded)."""
+from __future__ import annotations
+
+from ..app.missions import load_missions, plan_file_in
+from ..app.vehicles import connection_arg
+from .output import EXIT_OK, EXIT_VEHICLE, _Fail, _Out
+from .steps import _limit_step, _print_uploads, _signing_key, _upload_doc, _upload_failure, _upload_step
+
+
+def cmd_upload(args, out: _Out) -> int:
+    missions = load_missions(args.files)
+    key = _signing_key(args)
+    conn = connection_arg(args.connect, missions)
+    scenario = None
+    if plan_file_in(args.files):
+        # the planner (scipy: about 0.6 s to load) only for a folder with a plan.json: its scenario
+        # gives the vehicle types, and the plan is checked against it before anything is sent
+        from ..app.inputs import scenario_of
+
+        scenario = scenario_of(args.files)
+    _limit_step(out, args, conn, missions, scenario, key)
+    reports = _upload_step(out, conn, missions, key, args.timeout)
+    out.doc.update(ok=all(r.ok for r in reports.values()), vehicles=_upload_doc(reports))
+    _print_uploads(out, reports)
+    bad = _upload_failure(reports)
+    if bad:
+        raise _Fail(EXIT_VEHICLE, f"upload failed: {bad}")
+    return EXIT_OK
