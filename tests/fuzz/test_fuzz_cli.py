@@ -131,7 +131,7 @@ def test_fuzz_sysid(parts):
     want = _sysids_oracle(parts)
     args = argparse.Namespace(sysid=parts, timeout=0.01, connect=[DEAD])
     try:
-        got = _sysids(args, DEAD, None)
+        got = _sysids(args, None)
     except _Fail as e:
         assert want is None and e.code == EXIT_INPUT and one_line(str(e)) and "--sysid" in str(e), (parts, e)
         return
