@@ -12,18 +12,21 @@ Imports only pymavlink (and pymap3d/numpy for flight geodesy), never ``planner``
 """
 from ._mav import MissionAckOpaque, MissionCountOpaque, opaque_id_of
 from .faults import FaultSettings
-from .fleet import DEFAULT_HOME, MockFleet, default_home
-from .flight import FlightParams
-from .limits import ardupilot_flight, copter_top_speed_mps
-from .mission import FENCE, MISSION, RALLY, Item, MissionServer, mission_crc32
+from .fleet import MockFleet
+from .fleet_config import DEFAULT_HOME, default_home
+from .flight_params import FlightParams
+from .items import FENCE, MISSION, RALLY, Item, mission_crc32
+from .limits import ardupilot_flight, copter_top_speed_m_s
+from .mission import MissionServer
 from .params import ParamServer
 from .personality import ARDUPILOT, PX4, Personality, get_personality, with_vehicle
-from .vehicle import MockVehicle, TrackSample
+from .track import TrackSample
+from .vehicle import MockVehicle
 
 __all__ = [
     "MockFleet", "FaultSettings", "FlightParams", "Item", "MissionServer", "MockVehicle",
     "TrackSample", "Personality", "ARDUPILOT", "PX4", "get_personality", "MISSION", "FENCE",
     "RALLY", "mission_crc32", "opaque_id_of", "MissionAckOpaque", "MissionCountOpaque",
     "DEFAULT_HOME", "default_home", "ParamServer", "with_vehicle", "ardupilot_flight",
-    "copter_top_speed_mps",
+    "copter_top_speed_m_s",
 ]

@@ -153,7 +153,7 @@ def main(argv=None) -> int:
                           params=dict(args.param), ready_s=args.ready_s, homes=homes)
         fleet.start()
         for s, _, hdg in args.home:  # boot heading, as SITL's --home
-            fleet.vehicle(s).flight.heading_rad = math.radians(hdg)
+            fleet.vehicle(s).flight.body.heading_rad = math.radians(hdg)
     except (ValueError, OSError) as exc:
         print(f"sitl-mock: error: {exc}", file=sys.stderr)
         return 2

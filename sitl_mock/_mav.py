@@ -1,8 +1,11 @@
-"""The one place sitl_mock loads pymavlink: MAVLink 2, common dialect.
+"""The one place sitl_mock loads pymavlink: MAVLink 2, common dialect, and pymavlink's names.
 
-``MAVLINK20=1`` is set before pymavlink is imported so that any ``mavutil`` use in the same
-process also speaks MAVLink 2; the vehicles themselves use the generated v2.0 common dialect
-directly (``pymavlink.dialects.v20.common``), which is MAVLink 2 whatever the environment says.
+``MAVLINK20=1`` is set here, once, before pymavlink is imported, so that any ``mavutil`` use in
+the same process also speaks MAVLink 2; the vehicles themselves use the generated v2.0 common
+dialect directly (``pymavlink.dialects.v20.common``), which is MAVLink 2 whatever the environment
+says.  Every MAVLink number in sitl_mock is a name from here: the dialect's enums and message
+ids (``mavlink2.MAV_CMD_*``, ``MAV_MISSION_TYPE_*``, ...), and ``mavutil``'s mode mappings
+(ArduPlane / ArduCopter custom modes by name, PX4's main and sub modes).
 
 pymavlink 2.4.x's bundled common dialect predates the ``opaque_id`` extension of MISSION_COUNT
 and MISSION_ACK (uint32, appended after ``mission_type``).  :class:`MissionCountOpaque` and
@@ -13,15 +16,39 @@ dialect lacks the field simply ignores the extra payload bytes, as MAVLink 2 req
 """
 from __future__ import annotations
 
+import inspect
 import os
 import struct
 
 os.environ.setdefault("MAVLINK20", "1")
 
+from pymavlink import mavutil  # noqa: E402
 from pymavlink.dialects.v20 import common as mavlink2  # noqa: E402
 
 MAVLink = mavlink2.MAVLink
 MAVError = mavlink2.MAVError
+
+#: HEARTBEAT.mavlink_version: the dialect's XML version (pymavlink's heartbeat_encode default).
+MAVLINK_XML_VERSION: int = inspect.signature(
+    mavlink2.MAVLink.heartbeat_encode).parameters["mavlink_version"].default
+
+#: Custom modes by name (pymavlink's mappings): ArduPlane (a fixed wing) and ArduCopter.
+PLANE_MODE_NUMBERS: dict[str, int] = mavutil.mode_mapping_byname(mavlink2.MAV_TYPE_FIXED_WING)
+COPTER_MODE_NUMBERS: dict[str, int] = mavutil.mode_mapping_byname(mavlink2.MAV_TYPE_QUADROTOR)
+#: PX4's main modes and AUTO sub modes (px4_custom_mode.h, as pymavlink names them).
+PX4_MAIN_MODES = {"MANUAL": mavutil.PX4_CUSTOM_MAIN_MODE_MANUAL,
+                  "ALTCTL": mavutil.PX4_CUSTOM_MAIN_MODE_ALTCTL,
+                  "POSCTL": mavutil.PX4_CUSTOM_MAIN_MODE_POSCTL,
+                  "AUTO": mavutil.PX4_CUSTOM_MAIN_MODE_AUTO,
+                  "ACRO": mavutil.PX4_CUSTOM_MAIN_MODE_ACRO,
+                  "OFFBOARD": mavutil.PX4_CUSTOM_MAIN_MODE_OFFBOARD,
+                  "STABILIZED": mavutil.PX4_CUSTOM_MAIN_MODE_STABILIZED}
+PX4_AUTO_SUB_MODES = {"READY": mavutil.PX4_CUSTOM_SUB_MODE_AUTO_READY,
+                      "TAKEOFF": mavutil.PX4_CUSTOM_SUB_MODE_AUTO_TAKEOFF,
+                      "LOITER": mavutil.PX4_CUSTOM_SUB_MODE_AUTO_LOITER,
+                      "MISSION": mavutil.PX4_CUSTOM_SUB_MODE_AUTO_MISSION,
+                      "RTL": mavutil.PX4_CUSTOM_SUB_MODE_AUTO_RTL,
+                      "LAND": mavutil.PX4_CUSTOM_SUB_MODE_AUTO_LAND}
 
 #: Seconds from the Unix epoch to the MAVLink signing epoch, 2015-01-01 00:00:00 UTC.
 SIGNING_EPOCH_UNIX_S = 1420070400
@@ -39,7 +66,7 @@ class MissionCountOpaque(mavlink2.MAVLink_mission_count_message):
     _wire = struct.Struct("<HBBBI")
 
     def __init__(self, target_system: int, target_component: int, count: int,
-                 mission_type: int = 0, opaque_id: int = 0):
+                 mission_type: int = mavlink2.MAV_MISSION_TYPE_MISSION, opaque_id: int = 0):
         super().__init__(target_system, target_component, count, mission_type)
         self._fieldnames = MissionCountOpaque.fieldnames
         self.opaque_id = opaque_id
@@ -57,7 +84,7 @@ class MissionAckOpaque(mavlink2.MAVLink_mission_ack_message):
     _wire = struct.Struct("<BBBBI")
 
     def __init__(self, target_system: int, target_component: int, type: int,
-                 mission_type: int = 0, opaque_id: int = 0):
+                 mission_type: int = mavlink2.MAV_MISSION_TYPE_MISSION, opaque_id: int = 0):
         super().__init__(target_system, target_component, type, mission_type)
         self._fieldnames = MissionAckOpaque.fieldnames
         self.opaque_id = opaque_id
@@ -87,7 +114,7 @@ def opaque_id_of(msg) -> int:
     buf = bytes(msg.get_msgbuf() or b"")
     if not buf:
         return 0
-    hlen = 10 if buf[0] == mavlink2.PROTOCOL_MARKER_V2 else 6
+    hlen = mavlink2.HEADER_LEN_V2 if buf[0] == mavlink2.PROTOCOL_MARKER_V2 else mavlink2.HEADER_LEN_V1
     payload = buf[hlen:hlen + buf[1]]
     payload = payload + bytes(max(0, off + 4 - len(payload)))
     return struct.unpack_from("<I", payload, off)[0]

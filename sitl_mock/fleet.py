@@ -3,8 +3,8 @@
 Topologies:
 
 * router (``port_per_vehicle=False``): one socket for all vehicles, as behind a telemetry
-  router.  Every vehicle sees every datagram and keeps only what is addressed to its sysid
-  (target_system 0 = broadcast), so messages are routed by target_system.
+  router: each datagram is parsed once and routed by target_system (0 = broadcast) to the
+  vehicles behind it (:mod:`sitl_mock.router`).
 * one port per vehicle (``port_per_vehicle=True``): vehicle ``sysid`` listens on
   ``port + sysid`` (as SITL instances at 14540 + sysid), or on an ephemeral port when
   ``port == 0``.
@@ -25,29 +25,17 @@ from contextlib import contextmanager
 from collections.abc import Mapping
 from dataclasses import asdict
 
-import numpy as np
-import pymap3d
-
 from .clock import VehicleClock
 from .endpoint import LOCALHOST, Endpoint
 from .faults import DIRECTIONS, FaultSettings, FaultyPipe
-from .flight import FlightParams
-from .mission import MISSION, Item
-from .params import ParamServer
-from .personality import Personality, get_personality, with_vehicle
+from .flight_params import FlightParams
+from .items import MISSION, Item
+from .fleet_config import boot_params, check_sysids, personalities, vehicle_homes
+from .personality import Personality
 from .router import Router
 from .signing import parse_key
-from .vehicle import MockVehicle, TrackSample
-
-#: Default home of vehicle 1 (deg, deg, m AMSL); vehicle k sits 20 m * (k - 1) east of it.
-DEFAULT_HOME = (47.397742, 8.545594, 488.0)
-
-
-def default_home(sysid: int) -> tuple[float, float, float]:
-    """Home of vehicle ``sysid`` when none is given: 20 m per sysid east of DEFAULT_HOME."""
-    lat, lon, _ = pymap3d.enu2geodetic(20.0 * (sysid - 1), 0.0, 0.0, *DEFAULT_HOME)
-    return float(lat), float(lon), DEFAULT_HOME[2]
-
+from .track import TrackSample, to_samples
+from .vehicle import MockVehicle
 
 class MockFleet:
     """Mock MAVLink vehicles for tests and the ``sitl-mock`` command.
@@ -70,8 +58,8 @@ class MockFleet:
     SITL: about 40 s) / home is set.  serial_ports: further UDP ports per vehicle (like SITL's
     SERIAL1, SERIAL2: :meth:`serial_url`); after SETUP_SIGNING they require signed messages,
     while the first port still takes unsigned ones (no faults are applied on them).
-    re_request_s / stall_s: override the personality's upload timers (wall s; tests shorten
-    them).  telemetry_on_request: override whether telemetry waits for REQUEST_DATA_STREAM /
+    re_request_s / stall_s: override the personality's upload timers (vehicle s: wall s
+    outside pauses; tests shorten them).  telemetry_on_request: override whether telemetry waits for REQUEST_DATA_STREAM /
     SET_MESSAGE_INTERVAL (ArduPilot default True, PX4 False).  max_wall_rate_hz: wall-clock
     cap of each telemetry stream.
 
@@ -86,12 +74,7 @@ class MockFleet:
                  telemetry_on_request: bool | None = None, max_wall_rate_hz: float = 25.0,
                  vehicle=None, params: Mapping | None = None, ready_s: float = 0.0,
                  home_set_s: float = 0.0, serial_ports: int = 0):
-        self.sysids = tuple(int(s) for s in sysids)
-        if not self.sysids or len(set(self.sysids)) != len(self.sysids):
-            raise ValueError(f"sysids must be distinct, got {sysids!r}")
-        for s in self.sysids:
-            if not 1 <= s <= 254:
-                raise ValueError(f"sysid {s} outside 1..254")
+        self.sysids = check_sysids(sysids)
         if speedup <= 0:
             raise ValueError(f"speedup must be > 0, got {speedup!r}")
         if capacity < 0:
@@ -104,29 +87,12 @@ class MockFleet:
         self.seed = seed
         self.flight = flight
         self.ready_s, self.home_set_s = float(ready_s), float(home_set_s)
-        params = dict(params or {})
-        if params and all(isinstance(k, int) for k in params):
-            self.params = {s: dict(params.get(s, {})) for s in self.sysids}
-        else:
-            self.params = {s: dict(params) for s in self.sysids}
         self.max_wall_rate_hz = max_wall_rate_hz
-        homes = dict(homes or {})
-        self._homes = {s: tuple(homes.get(s, default_home(s))) for s in self.sysids}
-        self.personalities: dict[int, Personality] = {}
-        for s in self.sysids:
-            p = personality.get(s, "ardupilot") if isinstance(personality, Mapping) else personality
-            p = get_personality(p) if isinstance(p, str) else p
-            kind = vehicle.get(s) if isinstance(vehicle, Mapping) else vehicle
-            p = with_vehicle(p, kind) if p.is_ardupilot or kind not in (None, "plane") else p
-            self.personalities[s] = p.updated(re_request_s=re_request_s, stall_s=stall_s,
-                                              boot_no_space_s=boot_no_space_s,
-                                              telemetry_on_request=telemetry_on_request)
-        for s in self.sysids:  # unknown parameter names fail here, not in the thread
-            if self.params[s]:
-                if not self.personalities[s].is_ardupilot:
-                    raise ValueError(f"vehicle {s}: parameters are served by ArduPilot mock "
-                                     "vehicles only")
-                ParamServer(self.personalities[s].vehicle, s, lambda msg: None, self.params[s])
+        self._homes = vehicle_homes(self.sysids, homes)
+        self.personalities: dict[int, Personality] = personalities(
+            self.sysids, personality, vehicle, re_request_s=re_request_s, stall_s=stall_s,
+            boot_no_space_s=boot_no_space_s, telemetry_on_request=telemetry_on_request)
+        self.params = boot_params(self.sysids, params, self.personalities)
         self._lock = threading.RLock()
         self._thread: threading.Thread | None = None
         self._stop = threading.Event()
@@ -354,15 +320,18 @@ class MockFleet:
 
     def state(self, sysid: int) -> dict:
         """A snapshot: armed, mode, current seq, lat/lon (deg), alt_amsl_m, rel_alt_m,
-        speed_mps, time_boot_ms, airborne, mission_complete, uploading, home, down."""
+        speed_m_s (also as speed_mps, its old name), time_boot_ms, airborne, mission_complete,
+        uploading, home, down."""
         with self._lock:
             v = self._vehicle(sysid)
-            lat, lon, alt = v.flight.geodetic()
+            body = v.flight.body
+            lat, lon, alt = body.geodetic()
             return {"armed": v.armed, "mode": v.mode, "seq": v.mission.current_seq,
                     "lat": lat, "lon": lon, "alt_amsl_m": alt, "rel_alt_m": alt - v.home[2],
-                    "speed_mps": v.flight.speed_mps, "time_boot_ms": v.time_boot_ms(),
-                    "airborne": v.flight.airborne, "mission_complete": v.flight.complete,
-                    "uploading": v.mission.uploading, "home": v.home, "down": v.down}
+                    "speed_m_s": body.speed_m_s, "speed_mps": body.speed_m_s,
+                    "time_boot_ms": v.time_boot_ms(), "airborne": body.airborne,
+                    "mission_complete": v.flight.complete, "uploading": v.mission.uploading,
+                    "home": v.home, "down": v.down}
 
     def set_home(self, sysid: int, lat_deg: float, lon_deg: float, alt_amsl_m: float) -> None:
         """Move a vehicle's home (and, on the ground, the vehicle) to the given position."""
@@ -372,29 +341,10 @@ class MockFleet:
 
     def track(self, sysid: int) -> list[TrackSample]:
         """The flown track since boot, one sample per simulated flight step while moving
-        (plus one at boot / home change): see :class:`~sitl_mock.vehicle.TrackSample`."""
+        (plus one at boot / home change): see :class:`~sitl_mock.track.TrackSample`."""
         with self._lock:
-            raw = list(self._vehicle(sysid).track_samples)
-        if not raw:
-            return []
-        out = []
-        # convert per home (home can change on the ground), vectorised with pymap3d
-        i = 0
-        while i < len(raw):
-            j = i
-            while j < len(raw) and raw[j][10] == raw[i][10]:
-                j += 1
-            chunk = raw[i:j]
-            e = np.array([r[1] for r in chunk])
-            n = np.array([r[2] for r in chunk])
-            u = np.array([r[3] for r in chunk])
-            home = chunk[0][10]
-            lat, lon, h = pymap3d.enu2geodetic(e, n, u, *home)
-            for k, r in enumerate(chunk):
-                out.append(TrackSample(r[0], float(lat[k]), float(lon[k]), float(h[k]),
-                                       float(h[k]) - home[2], r[4], r[5], r[6], r[7], r[8], r[9]))
-            i = j
-        return out
+            raw = list(self._vehicle(sysid).track.samples)
+        return to_samples(raw)
 
     def sim_time_s(self, sysid: int) -> float:
         """Simulated seconds since the vehicle booted."""

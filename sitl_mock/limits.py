@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import math
 
-from .flight import FlightParams
+from .flight_params import FlightParams
 
 
 #: ArduCopter top horizontal speed (m/s) on a level leg against ANGLE_MAX (deg), flown on this
@@ -18,7 +18,7 @@ from .flight import FlightParams
 COPTER_TOP_SPEED = ((30.0, 10.3), (45.0, 15.2), (60.0, 18.6))
 
 
-def copter_top_speed_mps(angle_max_deg: float) -> float:
+def copter_top_speed_m_s(angle_max_deg: float) -> float:
     """Top speed (m/s) at a lean limit (deg): the measured table, linear between its points,
     scaled by sqrt(tan) outside it (drag ~ v^2)."""
     pts = COPTER_TOP_SPEED
@@ -37,22 +37,22 @@ def ardupilot_flight(vehicle: str, params, step_s: float = 0.1) -> FlightParams:
     """Flight limits of an ArduPilot ``vehicle`` ("copter" / "plane") from its parameters
     (``params[name]`` in ArduPilot's units, see :mod:`sitl_mock.params`)."""
     if vehicle == "copter":
-        top = copter_top_speed_mps(params["ANGLE_MAX"] / 100.0)
+        top = copter_top_speed_m_s(params["ANGLE_MAX"] / 100.0)
         return FlightParams(
-            cruise_speed_mps=min(params["WPNAV_SPEED"] / 100.0, top), max_bank_deg=80.0,
-            climb_rate_mps=params["WPNAV_SPEED_UP"] / 100.0,
-            sink_rate_mps=params["WPNAV_SPEED_DN"] / 100.0,
+            cruise_speed_m_s=min(params["WPNAV_SPEED"] / 100.0, top), max_bank_deg=80.0,
+            climb_rate_m_s=params["WPNAV_SPEED_UP"] / 100.0,
+            sink_rate_m_s=params["WPNAV_SPEED_DN"] / 100.0,
             acceptance_radius_m=max(params["WPNAV_RADIUS"] / 100.0, 0.05), loiter_radius_m=10.0,
-            step_s=step_s, kind="copter", max_speed_mps=top,
-            land_speed_mps=params["LAND_SPEED"] / 100.0)
+            step_s=step_s, kind="copter", max_speed_m_s=top,
+            land_speed_m_s=params["LAND_SPEED"] / 100.0)
     lo, hi = params["AIRSPEED_MIN"], params["AIRSPEED_MAX"]
     cruise = min(max(params["AIRSPEED_CRUISE"], lo), hi)
     l1 = params["NAVL1_PERIOD"] * params["NAVL1_DAMPING"]
     return FlightParams(
-        cruise_speed_mps=cruise, max_bank_deg=params["ROLL_LIMIT_DEG"],
-        climb_rate_mps=params["TECS_CLMB_MAX"], sink_rate_mps=params["TECS_SINK_MAX"],
+        cruise_speed_m_s=cruise, max_bank_deg=params["ROLL_LIMIT_DEG"],
+        climb_rate_m_s=params["TECS_CLMB_MAX"], sink_rate_m_s=params["TECS_SINK_MAX"],
         acceptance_radius_m=max(params["WP_RADIUS"], 1.0),
         loiter_radius_m=max(abs(params["WP_LOITER_RAD"]), 1.0), step_s=step_s, kind="plane",
-        min_speed_mps=lo, max_speed_mps=hi,
+        min_speed_m_s=lo, max_speed_m_s=hi,
         turn_rate_cap_rad_s=math.pi / l1 if l1 > 0 else math.inf,
-        takeoff_climb_mps=cruise * math.sin(math.radians(params["PTCH_LIM_MAX_DEG"])))
+        takeoff_climb_m_s=cruise * math.sin(math.radians(params["PTCH_LIM_MAX_DEG"])))

@@ -32,112 +32,15 @@ Protocol (MAVLink mission microservice, vehicle side):
 """
 from __future__ import annotations
 
-import struct
-import zlib
-from dataclasses import asdict, dataclass, replace
+from dataclasses import dataclass, replace
 from typing import Callable
 
 from ._mav import MissionAckOpaque, MissionCountOpaque, mavlink2 as m
+from .items import (DO_COMMANDS, FENCE, GLOBAL_FRAMES, MISSION, MISSION_TYPES, NAV_COMMANDS,  # noqa: F401
+                    RALLY, SUPPORTED_COMMANDS, TERRAIN_FRAMES, Item, mission_crc32)
+from .mission_upload import Uploads, mission_type_of
 from .personality import Personality
 from .storage import NON_INT_FRAME, _alt_cm, _f32, ardupilot_stored
-
-MISSION, FENCE, RALLY = 0, 1, 2
-MISSION_TYPES = (MISSION, FENCE, RALLY)
-
-GLOBAL_FRAMES = {m.MAV_FRAME_GLOBAL, m.MAV_FRAME_GLOBAL_RELATIVE_ALT, m.MAV_FRAME_GLOBAL_INT,
-                 m.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT}
-TERRAIN_FRAMES = {m.MAV_FRAME_GLOBAL_TERRAIN_ALT, m.MAV_FRAME_GLOBAL_TERRAIN_ALT_INT}
-
-NAV_COMMANDS = {m.MAV_CMD_NAV_WAYPOINT, m.MAV_CMD_NAV_LOITER_UNLIM, m.MAV_CMD_NAV_LOITER_TURNS,
-                m.MAV_CMD_NAV_LOITER_TIME, m.MAV_CMD_NAV_RETURN_TO_LAUNCH, m.MAV_CMD_NAV_LAND,
-                m.MAV_CMD_NAV_TAKEOFF, m.MAV_CMD_NAV_LOITER_TO_ALT}
-DO_COMMANDS = {m.MAV_CMD_DO_CHANGE_SPEED, m.MAV_CMD_DO_JUMP, m.MAV_CMD_DO_SET_HOME}
-#: Commands each mission type accepts.
-SUPPORTED_COMMANDS = {
-    MISSION: NAV_COMMANDS | DO_COMMANDS,
-    FENCE: {m.MAV_CMD_NAV_FENCE_RETURN_POINT, m.MAV_CMD_NAV_FENCE_POLYGON_VERTEX_INCLUSION,
-            m.MAV_CMD_NAV_FENCE_POLYGON_VERTEX_EXCLUSION, m.MAV_CMD_NAV_FENCE_CIRCLE_INCLUSION,
-            m.MAV_CMD_NAV_FENCE_CIRCLE_EXCLUSION},
-    RALLY: {m.MAV_CMD_NAV_RALLY_POINT},
-}
-
-
-@dataclass(frozen=True)
-class Item:
-    """One stored mission item: exactly the fields of MISSION_ITEM_INT.
-
-    x, y: latitude and longitude in degE7 (int) for global frames, else the raw local value;
-    z: altitude in metres in ``frame``; param1..4 as the command defines them.
-    """
-
-    seq: int
-    frame: int
-    command: int
-    current: int
-    autocontinue: int
-    param1: float
-    param2: float
-    param3: float
-    param4: float
-    x: int
-    y: int
-    z: float
-    mission_type: int = MISSION
-
-    def as_dict(self) -> dict:
-        """The fields as a dict (the same keys as MISSION_ITEM_INT)."""
-        return asdict(self)
-
-    _crc_struct = struct.Struct("<HBHBBffffiifB")
-
-    def crc_bytes(self) -> bytes:
-        """A canonical packing of all fields, the input of the PX4-style CRC32 opaque_id."""
-        return self._crc_struct.pack(self.seq, self.frame, self.command, self.current,
-                                     self.autocontinue, self.param1, self.param2, self.param3,
-                                     self.param4, self.x, self.y, self.z, self.mission_type)
-
-    @classmethod
-    def from_message(cls, msg, mission_type: int) -> "Item":
-        """From a received MISSION_ITEM_INT (degE7) or MISSION_ITEM (float degrees)."""
-        x, y = msg.x, msg.y
-        if msg.get_msgId() == m.MAVLINK_MSG_ID_MISSION_ITEM:
-            if msg.frame in GLOBAL_FRAMES | TERRAIN_FRAMES:
-                x, y = round(x * 1e7), round(y * 1e7)
-            else:
-                x, y = round(x), round(y)
-        return cls(int(msg.seq), int(msg.frame), int(msg.command), int(msg.current),
-                   int(msg.autocontinue), float(msg.param1), float(msg.param2),
-                   float(msg.param3), float(msg.param4), int(x), int(y), float(msg.z),
-                   int(getattr(msg, "mission_type", mission_type)))
-
-
-def mission_crc32(items) -> int:
-    """CRC32 over the canonical packing of ``items`` (never 0, which means "no id")."""
-    crc = 0
-    for it in items:
-        crc = zlib.crc32(it.crc_bytes(), crc)
-    return crc or 1
-
-
-@dataclass
-class _Upload:
-    src: tuple[int, int]
-    mission_type: int
-    count: int
-    expected: int = 0
-    items: list | None = None
-    last_progress_s: float = 0.0
-    last_request_s: float = 0.0
-
-
-@dataclass
-class _Done:
-    src: tuple[int, int]
-    mission_type: int
-    count: int
-    result: int
-    opaque_id: int
-    until_s: float
 
 
 @dataclass
@@ -157,14 +60,16 @@ class TransferStats:
 class MissionServer:
     """Mission storage and transfer state of one vehicle.
 
-    personality: wire behaviour (timers in wall seconds, see :class:`Personality`).
-    capacity: most items per mission type.
+    personality: wire behaviour (timers in seconds of the injected clock, see
+    :class:`Personality`).  capacity: most items per mission type.
     send: called with each pymavlink message to send to the ground station.
     home: callable returning the home position (lat_degE7, lon_degE7, alt_amsl_m) for
         ArduPilot's item 0 on download.
     statustext: called with (severity, text) for STATUSTEXT messages.
     on_change: called with (mission_type) after the stored mission changed.
     on_current: called with (seq) after MISSION_SET_CURRENT / :meth:`set_current` succeeded.
+    on_written: non-atomic (ArduPilot): called with (mission_type, seq) after each item is
+        written to storage as it arrives, seq -1 after MISSION_COUNT truncated the mission.
     """
 
     def __init__(self, personality: Personality, capacity: int, send: Callable,
@@ -175,42 +80,38 @@ class MissionServer:
                  on_written: Callable[[int, int], None] | None = None):
         self.p = personality
         self.capacity = int(capacity)
-        self._send = send
+        self.send = send
         self._home = home
-        self._statustext = statustext
-        self._on_change = on_change or (lambda mt: None)
+        self.statustext = statustext
+        self.on_change = on_change or (lambda mt: None)
         self._on_current = on_current or (lambda seq: None)
-        #: non-atomic (ArduPilot): (mission_type, seq) after each item is written to storage
-        #: as it arrives, seq -1 after MISSION_COUNT truncated the stored mission
-        self._on_written = on_written or (lambda mt, seq: None)
+        self.on_written = on_written or (lambda mt, seq: None)
         self.store: dict[int, list[Item]] = {t: [] for t in MISSION_TYPES}
         self.current_seq = 0
         self.boot_s = 0.0
-        #: wall seconds until which MISSION_COUNT gets NO_SPACE / no answer (ArduPilot boot)
+        #: seconds until which MISSION_COUNT gets NO_SPACE / no answer (ArduPilot boot)
         self.no_space_until = self.silent_until = float("-inf")
         self.home_valid = not personality.seq0_is_home  # ArduPilot: set once the GPS has home
         self.home_stored = False  # ArduPilot: home written as item 0 (count 1 when empty)
         #: ArduPilot vehicle type whose storage rules apply (None: stored as received)
         self.normalise_for = personality.vehicle if personality.is_ardupilot else None
-        self._upload: _Upload | None = None
-        self._done: _Done | None = None
+        self.uploads = Uploads(self)
         self.stats = TransferStats()
 
     # --- state ---------------------------------------------------------------------------
     @property
     def uploading(self) -> bool:
         """True while an upload is in progress."""
-        return self._upload is not None
+        return self.uploads.active is not None
 
     def reboot(self, now_s: float) -> None:
         """Lose all transfer state (storage survives, as on a real vehicle); boot at now_s."""
-        self._upload = None
-        self._done = None
+        self.uploads.reset()
         self.boot_s = now_s
 
     def open_boot_window(self, now_s: float, no_space_s: float, silent_s: float) -> None:
-        """From ``now_s`` (wall s): NO_SPACE to MISSION_COUNT for ``no_space_s``, then no
-        answer for ``silent_s`` (ArduPilot just after boot)."""
+        """From ``now_s``: NO_SPACE to MISSION_COUNT for ``no_space_s``, then no answer for
+        ``silent_s`` (ArduPilot just after boot)."""
         self.no_space_until = now_s + no_space_s
         self.silent_until = self.no_space_until + silent_s
 
@@ -269,47 +170,18 @@ class MissionServer:
         self.home_valid = True
         self.home_stored = True
 
-    # --- sending -------------------------------------------------------------------------
-    def _ack(self, src, result: int, mission_type: int, opaque_id: int = 0) -> None:
-        self._send(MissionAckOpaque(src[0], src[1], result, mission_type, opaque_id))
-
-    def _request(self, up: _Upload, now_s: float) -> None:
-        if self.p.request_msg_id == m.MAVLINK_MSG_ID_MISSION_REQUEST:
-            msg = m.MAVLink_mission_request_message(up.src[0], up.src[1], up.expected,
-                                                    up.mission_type)
-        else:
-            msg = m.MAVLink_mission_request_int_message(up.src[0], up.src[1], up.expected,
-                                                        up.mission_type)
-        up.last_request_s = now_s
-        self.stats.requests_sent += 1
-        self._send(msg)
-
-    def _finish(self, up: _Upload, result: int, now_s: float) -> None:
-        opaque = 0
-        if result == m.MAV_MISSION_ACCEPTED:
-            if self.p.atomic:
-                self.store[up.mission_type] = list(up.items)
-            opaque = self.opaque_id(up.mission_type)
-            if up.mission_type == MISSION:
-                self.current_seq = 0
-            self.stats.uploads_accepted += 1
-        else:
-            self.stats.uploads_failed += 1
-        if result == m.MAV_MISSION_ACCEPTED or not self.p.atomic:
-            self._on_change(up.mission_type)
-        self._ack(up.src, result, up.mission_type, opaque)
-        self._upload = None
-        self._done = _Done(up.src, up.mission_type, up.count, result, opaque,
-                           now_s + max(self.p.stall_s, 1.0))
+    def ack(self, src, result: int, mission_type: int, opaque_id: int = 0) -> None:
+        """MISSION_ACK ``result`` to ``src`` (sysid, compid), with the opaque_id extension."""
+        self.send(MissionAckOpaque(src[0], src[1], result, mission_type, opaque_id))
 
     # --- receiving -----------------------------------------------------------------------
     def handle(self, msg, src: tuple[int, int], now_s: float) -> bool:
         """Process one message addressed to this vehicle; True if it was a mission message."""
         mid = msg.get_msgId()
         if mid == m.MAVLINK_MSG_ID_MISSION_COUNT:
-            self._on_count(msg, src, now_s)
+            self.uploads.on_count(msg, src, now_s)
         elif mid in (m.MAVLINK_MSG_ID_MISSION_ITEM_INT, m.MAVLINK_MSG_ID_MISSION_ITEM):
-            self._on_item(msg, src, now_s)
+            self.uploads.on_item(msg, src, now_s)
         elif mid == m.MAVLINK_MSG_ID_MISSION_REQUEST_LIST:
             self._on_request_list(msg, src)
         elif mid in (m.MAVLINK_MSG_ID_MISSION_REQUEST_INT, m.MAVLINK_MSG_ID_MISSION_REQUEST):
@@ -319,193 +191,79 @@ class MissionServer:
         elif mid == m.MAVLINK_MSG_ID_MISSION_WRITE_PARTIAL_LIST:
             if not self.p.is_ardupilot:
                 return False  # PX4 does not implement it
-            self._on_partial(msg, src, now_s)
+            self.uploads.on_partial(msg, src, now_s)
         elif mid == m.MAVLINK_MSG_ID_MISSION_SET_CURRENT:
             self.set_current(int(msg.seq))
         elif mid == m.MAVLINK_MSG_ID_MISSION_ACK:
-            up = self._upload
-            if up is not None and up.src == src and msg.type == m.MAV_MISSION_OPERATION_CANCELLED:
-                self._upload = None
-                self.stats.uploads_failed += 1
+            self.uploads.on_cancel(msg, src)
         else:
             return False
         return True
 
-    def _other_uploader(self, src) -> bool:
-        return self._upload is not None and self._upload.src != src
-
-    def _on_partial(self, msg, src, now_s: float) -> None:
-        """ArduPilot's MISSION_WRITE_PARTIAL_LIST: items start..end (end at most the count, so
-        one may be appended) are requested and replaced in place; nothing is truncated."""
-        mt = int(getattr(msg, "mission_type", MISSION))
-        n = len(self.store[mt]) if mt in MISSION_TYPES else 0
-        start, end = int(msg.start_index), int(msg.end_index)
-        if mt not in MISSION_TYPES or self._other_uploader(src):
-            self._ack(src, m.MAV_MISSION_DENIED, mt)
-            return
-        if not 0 <= start <= end <= n:
-            self._statustext(m.MAV_SEVERITY_WARNING, "Flight plan update rejected")
-            self._ack(src, m.MAV_MISSION_ERROR, mt)
-            return
-        self._done = None
-        self._upload = _Upload(src, mt, end + 1, start, [], now_s, now_s)
-        self.stats.uploads_started += 1
-        self._request(self._upload, now_s)
-
-    def _on_count(self, msg, src, now_s: float) -> None:
-        mt = int(getattr(msg, "mission_type", MISSION))
-        count = int(msg.count)
-        if mt not in MISSION_TYPES:
-            self._ack(src, m.MAV_MISSION_UNSUPPORTED, mt)
-            return
-        if self._other_uploader(src):
-            self._ack(src, m.MAV_MISSION_DENIED, mt)
-            return
-        self._upload = None  # the same ground station starting again restarts the upload
-        self._done = None
-        if self.no_space_until <= now_s < self.silent_until:
-            return  # ArduPilot just after its boot window: briefly no answer at all
-        cap = 0 if now_s < self.no_space_until else self.capacity
-        if count > cap:
-            if self.p.name == "ardupilot":
-                self._statustext(m.MAV_SEVERITY_WARNING, f"Only {cap} items are supported")
-            self._ack(src, m.MAV_MISSION_NO_SPACE, mt)
-            return
-        if count == 0:
-            self._clear(mt)
-            self._ack(src, m.MAV_MISSION_ACCEPTED, mt, self.opaque_id(mt))
-            return
-        up = _Upload(src, mt, count, 0, [], now_s, now_s)
-        if not self.p.atomic:  # ArduPilot truncates the stored mission at once
-            truncated = len(self.store[mt]) > count
-            del self.store[mt][count:]
-            if truncated:
-                self._on_written(mt, -1)
-        self._upload = up
-        self.stats.uploads_started += 1
-        self._request(up, now_s)
-
-    def _check_item(self, item: Item, mt: int) -> int:
-        if item.mission_type != mt:
-            return m.MAV_MISSION_INVALID
-        allowed = set(GLOBAL_FRAMES)
-        if mt == MISSION:
-            allowed.add(m.MAV_FRAME_MISSION)
-        if self.p.terrain_frames and mt == MISSION:
-            allowed |= TERRAIN_FRAMES
-        if item.frame not in allowed:
-            return m.MAV_MISSION_UNSUPPORTED_FRAME
-        if item.command not in SUPPORTED_COMMANDS[mt]:
-            return m.MAV_MISSION_UNSUPPORTED
-        if mt == MISSION and item.command in NAV_COMMANDS and item.frame == m.MAV_FRAME_MISSION \
-                and item.command != m.MAV_CMD_NAV_RETURN_TO_LAUNCH:
-            return m.MAV_MISSION_UNSUPPORTED_FRAME
-        return m.MAV_MISSION_ACCEPTED
-
-    def _on_item(self, msg, src, now_s: float) -> None:
-        up = self._upload
-        mt = int(getattr(msg, "mission_type", MISSION))
-        if up is None:
-            d = self._done
-            if d is not None and d.src == src and d.mission_type == mt and now_s <= d.until_s:
-                if self.p.seq0_is_home:  # ArduPilot: no transfer open, so an error
-                    self._ack(src, m.MAV_MISSION_ERROR, mt)
-                else:
-                    self._ack(src, d.result, mt, d.opaque_id)  # our final ACK was lost
-            return
-        if up.src != src:
-            return
-        seq = int(msg.seq)
-        if seq != up.expected:
-            self.stats.out_of_sequence += 1
-            if self.p.nak_invalid_sequence:
-                self._ack(src, m.MAV_MISSION_INVALID_SEQUENCE, up.mission_type)
-            self._request(up, now_s)
-            return
-        item = Item.from_message(msg, up.mission_type)
-        result = self._check_item(item, up.mission_type)
-        if result != m.MAV_MISSION_ACCEPTED:
-            self._finish(up, result, now_s)
-            return
-        if self.p.atomic:
-            up.items.append(item)
-        else:
-            st = self.store[up.mission_type]
-            if seq < len(st):
-                st[seq] = item
-            else:
-                st.append(item)
-            self._on_written(up.mission_type, seq)
-        up.expected += 1
-        up.last_progress_s = now_s
-        if up.expected == up.count:
-            self._finish(up, m.MAV_MISSION_ACCEPTED, now_s)
-        else:
-            self._request(up, now_s)
-
     def _on_request_list(self, msg, src) -> None:
-        mt = int(getattr(msg, "mission_type", MISSION))
+        mt = mission_type_of(msg)
         if mt not in MISSION_TYPES:
-            self._ack(src, m.MAV_MISSION_UNSUPPORTED, mt)
+            self.ack(src, m.MAV_MISSION_UNSUPPORTED, mt)
             return
         self.stats.downloads += 1
-        self._send(MissionCountOpaque(src[0], src[1], self.reported_count(mt), mt,
-                                      self.opaque_id(mt)))
+        self.send(MissionCountOpaque(src[0], src[1], self.reported_count(mt), mt,
+                                     self.opaque_id(mt)))
 
     def _on_request(self, msg, src) -> None:
-        mt = int(getattr(msg, "mission_type", MISSION))
+        mt = mission_type_of(msg)
         if mt not in MISSION_TYPES:
-            self._ack(src, m.MAV_MISSION_UNSUPPORTED, mt)
+            self.ack(src, m.MAV_MISSION_UNSUPPORTED, mt)
             return
         seq = int(msg.seq)
         if not 0 <= seq < self.reported_count(mt):
-            self._ack(src, m.MAV_MISSION_INVALID_SEQUENCE, mt)
+            self.ack(src, m.MAV_MISSION_INVALID_SEQUENCE, mt)
             return
         it = self.reported_item(mt, seq)
-        cur = it.current
-        if msg.get_msgId() == m.MAVLINK_MSG_ID_MISSION_REQUEST and self.p.is_ardupilot:
-            self._statustext(m.MAV_SEVERITY_WARNING, "got MISSION_REQUEST; use MISSION_REQUEST_INT!")
-        if msg.get_msgId() == m.MAVLINK_MSG_ID_MISSION_REQUEST:
+        legacy = msg.get_msgId() == m.MAVLINK_MSG_ID_MISSION_REQUEST
+        if legacy and self.p.is_ardupilot:
+            self.statustext(m.MAV_SEVERITY_WARNING, "got MISSION_REQUEST; use MISSION_REQUEST_INT!")
+        if legacy:
             if it.frame in GLOBAL_FRAMES | TERRAIN_FRAMES:
                 x, y = it.x * 1e-7, it.y * 1e-7
             else:
                 x, y = float(it.x), float(it.y)
             out = m.MAVLink_mission_item_message(
-                src[0], src[1], seq, it.frame, it.command, cur, it.autocontinue, it.param1,
+                src[0], src[1], seq, it.frame, it.command, it.current, it.autocontinue, it.param1,
                 it.param2, it.param3, it.param4, x, y, it.z, mt)
         else:
             out = m.MAVLink_mission_item_int_message(
-                src[0], src[1], seq, it.frame, it.command, cur, it.autocontinue, it.param1,
+                src[0], src[1], seq, it.frame, it.command, it.current, it.autocontinue, it.param1,
                 it.param2, it.param3, it.param4, it.x, it.y, it.z, mt)
-        self._send(out)
+        self.send(out)
 
-    def _clear(self, mt: int) -> None:
+    def clear(self, mt: int) -> None:
+        """Empty mission type ``mt`` (MAV_MISSION_TYPE_ALL: every type)."""
         types = MISSION_TYPES if mt == m.MAV_MISSION_TYPE_ALL else (mt,)
         for t in types:
             self.store[t] = []
-            self._on_change(t)
+            self.on_change(t)
         if MISSION in types:
             self.current_seq = 0
             self.home_stored = False
 
     def _on_clear(self, msg, src) -> None:
-        mt = int(getattr(msg, "mission_type", MISSION))
+        mt = mission_type_of(msg)
         if mt not in MISSION_TYPES and mt != m.MAV_MISSION_TYPE_ALL:
-            self._ack(src, m.MAV_MISSION_UNSUPPORTED, mt)
+            self.ack(src, m.MAV_MISSION_UNSUPPORTED, mt)
             return
-        if self._other_uploader(src):
-            self._ack(src, m.MAV_MISSION_DENIED, mt)
+        if self.uploads.other_uploader(src):
+            self.ack(src, m.MAV_MISSION_DENIED, mt)
             return
-        self._upload = None
-        self._clear(mt)
-        self._ack(src, m.MAV_MISSION_ACCEPTED, mt, 0 if mt == m.MAV_MISSION_TYPE_ALL
-                  else self.opaque_id(mt))
+        self.uploads.active = None
+        self.clear(mt)
+        self.ack(src, m.MAV_MISSION_ACCEPTED, mt, 0 if mt == m.MAV_MISSION_TYPE_ALL
+                 else self.opaque_id(mt))
 
     def set_current(self, seq: int) -> bool:
         """Make ``seq`` the current mission item; False (and a STATUSTEXT) if out of range."""
         n = len(self.store[MISSION])
         if not 0 <= seq < max(n, 1) or n == 0:
-            self._statustext(m.MAV_SEVERITY_WARNING, f"Mission seq {seq} out of range")
+            self.statustext(m.MAV_SEVERITY_WARNING, f"Mission seq {seq} out of range")
             return False
         self.current_seq = seq
         self._on_current(seq)
@@ -513,13 +271,5 @@ class MissionServer:
 
     # --- time ----------------------------------------------------------------------------
     def tick(self, now_s: float) -> None:
-        """Re-request or cancel a stalled upload (``now_s``: wall seconds, injected clock)."""
-        up = self._upload
-        if up is None:
-            return
-        if now_s - up.last_progress_s >= self.p.stall_s:
-            self._statustext(m.MAV_SEVERITY_WARNING, "Mission upload timeout")
-            self._finish(up, m.MAV_MISSION_OPERATION_CANCELLED, now_s)
-        elif now_s - up.last_request_s >= self.p.re_request_s:
-            self.stats.re_requests += 1
-            self._request(up, now_s)
+        """Re-request or cancel a stalled upload (``now_s``: seconds, injected clock)."""
+        self.uploads.tick(now_s)

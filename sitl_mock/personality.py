@@ -7,26 +7,30 @@ from __future__ import annotations
 
 from dataclasses import dataclass, replace
 
-from ._mav import mavlink2 as m
+from ._mav import (COPTER_MODE_NUMBERS, PLANE_MODE_NUMBERS, PX4_AUTO_SUB_MODES, PX4_MAIN_MODES,
+                   mavlink2 as m)
 
-# ArduPlane custom modes (heartbeat custom_mode).
-AP_MODES = {"MANUAL": 0, "CIRCLE": 1, "STABILIZE": 2, "FBWA": 5, "AUTO": 10, "RTL": 11,
-            "LOITER": 12, "TAKEOFF": 13, "GUIDED": 15, "QLAND": 20}
-# ArduCopter custom modes.
-COPTER_MODES = {"STABILIZE": 0, "ALT_HOLD": 2, "AUTO": 3, "GUIDED": 4, "LOITER": 5, "RTL": 6,
-                "CIRCLE": 7, "LAND": 9}
+#: ArduPlane custom modes the mock flies (HEARTBEAT custom_mode, pymavlink's numbers).
+AP_MODES = {name: PLANE_MODE_NUMBERS[name] for name in
+            ("MANUAL", "CIRCLE", "STABILIZE", "FBWA", "AUTO", "RTL", "LOITER", "TAKEOFF", "GUIDED",
+             "QLAND")}
+#: ArduCopter custom modes the mock flies.
+COPTER_MODES = {name: COPTER_MODE_NUMBERS[name] for name in
+                ("STABILIZE", "ALT_HOLD", "AUTO", "GUIDED", "LOITER", "RTL", "CIRCLE", "LAND")}
 #: Vehicle types an ArduPilot mock can be: HEARTBEAT type and custom modes of each.
 VEHICLE_TYPES = ("plane", "copter")
 
-# PX4 custom_mode = main_mode << 16 | sub_mode << 24 (px4_custom_mode.h).
-PX4_MAIN = {"MANUAL": 1, "ALTCTL": 2, "POSCTL": 3, "AUTO": 4, "ACRO": 5, "OFFBOARD": 6,
-            "STABILIZED": 7}
-PX4_AUTO_SUB = {"READY": 1, "TAKEOFF": 2, "LOITER": 3, "MISSION": 4, "RTL": 5, "LAND": 6}
+#: PX4 main modes and AUTO sub modes.
+PX4_MAIN = PX4_MAIN_MODES
+PX4_AUTO_SUB = PX4_AUTO_SUB_MODES
+#: PX4's custom_mode = main_mode << 16 | sub_mode << 24 (px4_custom_mode.h: a union of bytes).
+PX4_MAIN_SHIFT, PX4_SUB_SHIFT = 16, 24
+PX4_BYTE_MASK = 0xFF
 
 
 def px4_custom_mode(main: int, sub: int = 0) -> int:
     """PX4's 32-bit custom_mode from its main and sub mode numbers."""
-    return (main << 16) | (sub << 24)
+    return (main << PX4_MAIN_SHIFT) | (sub << PX4_SUB_SHIFT)
 
 
 @dataclass(frozen=True)
@@ -36,7 +40,7 @@ class Personality:
     re_request_s: wall seconds of silence before the vehicle asks again for the item it waits for.
     stall_s: wall seconds without progress after which an upload is cancelled.
     request_msg_id: message the vehicle uses to ask for items during an upload
-        (40 MISSION_REQUEST or 51 MISSION_REQUEST_INT).
+        (MISSION_REQUEST or MISSION_REQUEST_INT).
     seq0_is_home: download reports the vehicle's home as item 0 (ArduPilot).
     report_non_int_frames: download reports frames without the ``_INT`` suffix (ArduPilot).
     atomic: a new mission replaces the old only once complete (PX4); otherwise items are
@@ -80,9 +84,14 @@ class Personality:
     @property
     def mav_type(self) -> int:
         """HEARTBEAT type: MAV_TYPE_QUADROTOR for an ArduCopter, else MAV_TYPE_FIXED_WING."""
-        if self.is_ardupilot and self.vehicle == "copter":
+        if self.is_copter:
             return m.MAV_TYPE_QUADROTOR
         return m.MAV_TYPE_FIXED_WING
+
+    @property
+    def is_copter(self) -> bool:
+        """True for an ArduCopter."""
+        return self.is_ardupilot and self.vehicle == "copter"
 
     def _ap_modes(self) -> dict:
         return COPTER_MODES if self.vehicle == "copter" else AP_MODES
@@ -111,7 +120,8 @@ class Personality:
                 if v == custom_mode:
                     return "LAND" if k == "QLAND" else k
             return None
-        main, sub = (custom_mode >> 16) & 0xFF, (custom_mode >> 24) & 0xFF
+        main = (custom_mode >> PX4_MAIN_SHIFT) & PX4_BYTE_MASK
+        sub = (custom_mode >> PX4_SUB_SHIFT) & PX4_BYTE_MASK
         if main == PX4_MAIN["AUTO"]:
             for k, v in PX4_AUTO_SUB.items():
                 if v == sub:

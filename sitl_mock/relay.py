@@ -14,16 +14,13 @@ per direction (a client that does not read loses what does not fit, counted as d
 """
 from __future__ import annotations
 
-import os
 import random
 import select
 import socket
 import threading
 from dataclasses import dataclass, field
 
-os.environ.setdefault("MAVLINK20", "1")
-
-from pymavlink.dialects.v20 import common as mavlink2  # noqa: E402
+from ._mav import mavlink2
 
 __all__ = ["LossyRelay", "FrameCutter", "RelayStats"]
 

@@ -12,9 +12,15 @@ import select
 import socket
 import time
 
-from ._mav import MAVLink, mavlink2 as m, signing_timestamp_now
-from .mission import Item
+from ._mav import MAVLINK_XML_VERSION, MAVLink, mavlink2 as m, signing_timestamp_now
+from .items import FENCE, MISSION, RALLY, Item
 from .signing import parse_key
+
+
+#: The system ID a ground station takes by convention.
+GCS_SYSID = 255
+#: The autopilot's component (every mock vehicle is component 1).
+AUTOPILOT = m.MAV_COMP_ID_AUTOPILOT1
 
 
 class _Writer:
@@ -32,7 +38,8 @@ class GroundSide:
     raw datagrams sent (for replay tests), ``log`` every message received.
     """
 
-    def __init__(self, port: int, sysid: int = 255, compid: int = 190, signing_key=None,
+    def __init__(self, port: int, sysid: int = GCS_SYSID, compid: int = m.MAV_COMP_ID_MISSIONPLANNER,
+                 signing_key=None,
                  link_id: int = 0):
         self.addr = ("127.0.0.1", int(port))
         self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
@@ -72,7 +79,8 @@ class GroundSide:
 
     def hello(self) -> None:
         """Send a GCS HEARTBEAT (so the mock learns our address)."""
-        self.send(m.MAVLink_heartbeat_message(m.MAV_TYPE_GCS, m.MAV_AUTOPILOT_INVALID, 0, 0, 0, 3))
+        self.send(m.MAVLink_heartbeat_message(m.MAV_TYPE_GCS, m.MAV_AUTOPILOT_INVALID, 0, 0,
+                                              m.MAV_STATE_UNINIT, MAVLINK_XML_VERSION))
 
     # --- receiving -----------------------------------------------------------------------
     def _fill(self, timeout: float) -> None:
@@ -147,7 +155,7 @@ class GroundSide:
         """COMMAND_LONG to ``target`` (params 1..7, missing ones 0); the COMMAND_ACK or None."""
         p = list(params) + [0.0] * (7 - len(params))
         for attempt in range(retries):
-            self.send(m.MAVLink_command_long_message(target, 1, command, attempt, *p))
+            self.send(m.MAVLink_command_long_message(target, AUTOPILOT, command, attempt, *p))
             ack = self.recv("COMMAND_ACK", timeout=timeout / retries, src=target,
                             cond=lambda a: a.command == command)
             if ack is not None:
@@ -155,12 +163,12 @@ class GroundSide:
         return None
 
     # --- mission transfers ---------------------------------------------------------------
-    def upload(self, target: int, items, mission_type: int = 0, timeout: float = 10.0,
+    def upload(self, target: int, items, mission_type: int = MISSION, timeout: float = 10.0,
                resend_s: float = 0.3):
         """Upload ``items`` (objects with MISSION_ITEM_INT fields); returns
         (final MISSION_ACK or None, set of requested seqs, list of all ACKs seen)."""
         items = list(items)
-        count_msg = m.MAVLink_mission_count_message(target, 1, len(items), mission_type)
+        count_msg = m.MAVLink_mission_count_message(target, AUTOPILOT, len(items), mission_type)
         self.send(count_msg)
         requested: set[int] = set()
         acks = []
@@ -187,18 +195,18 @@ class GroundSide:
             requested.add(seq)
             it = items[seq]
             last_sent = m.MAVLink_mission_item_int_message(
-                target, 1, seq, it.frame, it.command, it.current, it.autocontinue, it.param1,
+                target, AUTOPILOT, seq, it.frame, it.command, it.current, it.autocontinue, it.param1,
                 it.param2, it.param3, it.param4, it.x, it.y, it.z, mission_type)
             self.send(last_sent)
         return None, requested, acks
 
-    def download(self, target: int, mission_type: int = 0, timeout: float = 10.0,
+    def download(self, target: int, mission_type: int = MISSION, timeout: float = 10.0,
                  resend_s: float = 0.3, use_int: bool = True):
         """Download a mission: (list of Item or None on timeout, the MISSION_COUNT message)."""
         deadline = time.monotonic() + timeout
         count = None
         while count is None and time.monotonic() < deadline:
-            self.send(m.MAVLink_mission_request_list_message(target, 1, mission_type))
+            self.send(m.MAVLink_mission_request_list_message(target, AUTOPILOT, mission_type))
             count = self.recv("MISSION_COUNT", timeout=resend_s, src=target,
                               cond=lambda x: x.target_system == self.sysid)
         if count is None:
@@ -208,14 +216,14 @@ class GroundSide:
         rtype = "MISSION_ITEM_INT" if use_int else "MISSION_ITEM"
         while len(items) < count.count and time.monotonic() < deadline:
             seq = len(items)
-            self.send(want(target, 1, seq, mission_type))
+            self.send(want(target, AUTOPILOT, seq, mission_type))
             it = self.recv(rtype, timeout=resend_s, src=target,
                            cond=lambda x: x.seq == seq and x.target_system == self.sysid)
             if it is not None:
                 items.append(Item.from_message(it, mission_type))
         if len(items) < count.count:
             return None, count
-        self.send(m.MAVLink_mission_ack_message(target, 1, m.MAV_MISSION_ACCEPTED, mission_type))
+        self.send(m.MAVLink_mission_ack_message(target, AUTOPILOT, m.MAV_MISSION_ACCEPTED, mission_type))
         return items, count
 
 
@@ -233,10 +241,11 @@ def wait_for(predicate, timeout: float, poll_s: float = 0.01):
 
 def waypoints(n: int, lat0: float = 47.397742, lon0: float = 8.545594, alt_m: float = 50.0,
               spacing_deg: float = 0.001, frame: int = m.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT,
-              mission_type: int = 0) -> list[Item]:
-    """``n`` NAV_WAYPOINT items heading north (test data)."""
-    cmd = {0: m.MAV_CMD_NAV_WAYPOINT, 1: m.MAV_CMD_NAV_FENCE_POLYGON_VERTEX_INCLUSION,
-           2: m.MAV_CMD_NAV_RALLY_POINT}[mission_type]
-    return [Item(i, frame, cmd, 0, 1, 4.0 if mission_type == 1 else 0.0, 0.0, 0.0, 0.0,
+              mission_type: int = MISSION) -> list[Item]:
+    """``n`` NAV_WAYPOINT items heading north (test data; fence vertices of a 4-vertex polygon,
+    rally points for those mission types)."""
+    cmd = {MISSION: m.MAV_CMD_NAV_WAYPOINT, FENCE: m.MAV_CMD_NAV_FENCE_POLYGON_VERTEX_INCLUSION,
+           RALLY: m.MAV_CMD_NAV_RALLY_POINT}[mission_type]
+    return [Item(i, frame, cmd, 0, 1, 4.0 if mission_type == FENCE else 0.0, 0.0, 0.0, 0.0,
                  round((lat0 + spacing_deg * i) * 1e7), round(lon0 * 1e7), alt_m + i,
                  mission_type) for i in range(n)]

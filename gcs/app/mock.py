@@ -23,9 +23,9 @@ def start_mock_fleet(scenario, sysids, *, speedup: float, **kw) -> MockFleet:
     so the vehicles boot at their missions' homes."""
     vs = [scenario.vehicle(s) for s in sysids]
     flight = FlightParams(max_bank_deg=min(v.max_bank_deg for v in vs),
-                          climb_rate_mps=min(v.max_climb_m_s for v in vs),
-                          sink_rate_mps=min(v.max_climb_m_s for v in vs),
-                          cruise_speed_mps=min(v.cruise_speed_m_s for v in vs))
+                          climb_rate_m_s=min(v.max_climb_m_s for v in vs),
+                          sink_rate_m_s=min(v.max_climb_m_s for v in vs),
+                          cruise_speed_m_s=min(v.cruise_speed_m_s for v in vs))
     kw.setdefault("max_wall_rate_hz", 200.0)
     return MockFleet(sysids=tuple(sysids), personality=scenario.mission.firmware, speedup=speedup,
                      flight=flight, **kw).start()

@@ -20,7 +20,7 @@ def airborne(**kw):
     """A copter that flew its mission and is armed in the air at its goal (fake clock, net)."""
     clock, net, (v,) = fleet(**kw)
     assert fly(clock, net)[1].arrived
-    assert v.v.armed and v.v.flight.u > 20.0  # still up there (m above home)
+    assert v.v.armed and v.v.flight.body.u > 20.0  # still up there (m above home)
     v.got.clear()
     return clock, net, v
 
@@ -39,7 +39,7 @@ def test_lands_and_disarms_one_note():
     assert len(notes) == 1 and notes[0].startswith("vehicle 1 was still armed in the air (mode AUTO, 30 m above home)")
     assert "sent RTL; it landed at home and disarmed after" in notes[0]
     assert rtl_sends(v) == [RTL] and v.v.mode == "RTL" and not v.v.armed
-    assert abs(v.v.flight.e) < 5.0 and abs(v.v.flight.n) < 5.0 and v.v.flight.u < 1.0  # at home
+    assert abs(v.v.flight.body.e) < 5.0 and abs(v.v.flight.body.n) < 5.0 and v.v.flight.body.u < 1.0  # at home
 
 
 def test_a_disarmed_fleet_is_left_alone():
@@ -84,4 +84,4 @@ def test_never_lands_is_bounded_and_says_so():
     bound = 30.0 / 0.5 + 120.0  # its height / LAND_SPEED + slack (it is within 25 m of home)
     assert bound <= took <= bound + 10.0  # ended by its own time's bound
     assert clock.t - t0 < (bound + 10.0) / SPEEDUP + WALL_SLACK_S / 2  # before the wall bound
-    assert rtl_sends(v) == [RTL] and v.v.mode == "RTL" and v.v.armed and v.v.flight.u > 20.0
+    assert rtl_sends(v) == [RTL] and v.v.mode == "RTL" and v.v.armed and v.v.flight.body.u > 20.0

@@ -106,7 +106,7 @@ def test_loss_free_swap_flies_the_new_missions(flying):
     for s in SYSIDS:
         assert wait_for(lambda s=s: dist_m(fleet, s, *NEW[0]) < 60.0, 30.0)
         assert dist_m(fleet, s, *OLD[0]) > 2500.0
-        assert fleet.state(s)["speed_mps"] > 15.0
+        assert fleet.state(s)["speed_m_s"] > 15.0
 
 
 def test_refused_mid_upload_restores_the_old_mission_and_its_current_item(flying):

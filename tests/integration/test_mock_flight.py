@@ -37,7 +37,7 @@ def local(lat_e7, lon_e7):
 
 @pytest.mark.parametrize("personality", ["ardupilot", "px4"])
 def test_short_mission_flown_with_speedup(personality):
-    params = FlightParams(cruise_speed_mps=15.0, max_bank_deg=35.0, climb_rate_mps=5.0)
+    params = FlightParams(cruise_speed_m_s=15.0, max_bank_deg=35.0, climb_rate_m_s=5.0)
     with MockFleet(boot_no_space_s=0, sysids=(1,), personality=personality, speedup=80.0, homes={1: HOME},
                    flight=params) as fleet, GroundSide(fleet.ports[1]) as gs:
         gs.hello()
@@ -90,7 +90,7 @@ def test_short_mission_flown_with_speedup(personality):
             eb, nb = local(b.lat, b.lon)
             dt = (b.time_boot_ms - a.time_boot_ms) / 1000.0
             assert math.hypot(eb - ea, nb - na) <= SPEED * dt * 1.02 + 0.5
-            assert abs(b.alt - a.alt) / 1000.0 <= params.climb_rate_mps * dt * 1.02 + 0.01
+            assert abs(b.alt - a.alt) / 1000.0 <= params.climb_rate_m_s * dt * 1.02 + 0.01
         # the flown track passes each waypoint within its acceptance radius
         track = fleet.track(1)
         for it in items[3:6]:
@@ -100,7 +100,7 @@ def test_short_mission_flown_with_speedup(personality):
                                                               (e0, n0))))
                           for s in track)
             assert closest <= 15.0 + 0.5
-        assert max(s.speed_mps for s in track) == pytest.approx(SPEED)
+        assert max(s.speed_m_s for s in track) == pytest.approx(SPEED)
         assert max(s.rel_alt_m for s in track) == pytest.approx(60.0, abs=0.5)
         assert track[-1].rel_alt_m == pytest.approx(0.0, abs=0.05)
         ts = [s.time_s for s in track]
@@ -128,7 +128,7 @@ def test_px4_streams_telemetry_by_default():
 
 
 def test_mode_changes_arming_rules_and_loiter_end():
-    params = FlightParams(cruise_speed_mps=15.0, loiter_radius_m=80.0)
+    params = FlightParams(cruise_speed_m_s=15.0, loiter_radius_m=80.0)
     with MockFleet(boot_no_space_s=0, sysids=(3,), personality="ardupilot", speedup=80.0, homes={3: HOME},
                    flight=params) as fleet, GroundSide(fleet.ports[3]) as gs:
         gs.hello()

@@ -9,7 +9,7 @@ from sitl_mock._mav import mavlink2 as m
 from sitl_mock.testing import GroundSide, wait_for
 
 HOME = (47.397742, 8.545594, 488.0)
-PARAMS = FlightParams(cruise_speed_mps=15.0)
+PARAMS = FlightParams(cruise_speed_m_s=15.0)
 
 
 def mission():
@@ -54,4 +54,4 @@ def test_paused_fleet_stands_still_answers_and_flies_on():
         dt = b.time_s - a.time_s
         assert math.isclose(dt, PARAMS.step_s, abs_tol=1e-6)
         e, n, _ = pymap3d.geodetic2enu(b.lat, b.lon, b.alt_amsl_m, a.lat, a.lon, a.alt_amsl_m)
-        assert math.hypot(e, n) <= PARAMS.cruise_speed_mps * dt * 1.01
+        assert math.hypot(e, n) <= PARAMS.cruise_speed_m_s * dt * 1.01

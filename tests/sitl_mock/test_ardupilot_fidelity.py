@@ -9,7 +9,7 @@ import pytest
 from sitl_mock import ARDUPILOT, Item, MockVehicle
 from sitl_mock._mav import MAVLink, mavlink2 as m, signing_timestamp_now
 from sitl_mock.flight import Flight
-from sitl_mock.limits import ardupilot_flight, copter_top_speed_mps
+from sitl_mock.limits import ardupilot_flight, copter_top_speed_m_s
 from sitl_mock.storage import ardupilot_stored
 from sitl_mock.params import ParamServer
 from sitl_mock.personality import with_vehicle
@@ -100,31 +100,29 @@ def test_stored_form_per_vehicle():
 
 
 def test_copter_limits_follow_parameters():
-    assert copter_top_speed_mps(30) == pytest.approx(10.3)
-    assert copter_top_speed_mps(45) == pytest.approx(15.2)
-    assert copter_top_speed_mps(60) == pytest.approx(18.6)
-    assert 10.3 < copter_top_speed_mps(37.5) < 15.2
+    assert copter_top_speed_m_s(30) == pytest.approx(10.3)
+    assert copter_top_speed_m_s(45) == pytest.approx(15.2)
+    assert copter_top_speed_m_s(60) == pytest.approx(18.6)
+    assert 10.3 < copter_top_speed_m_s(37.5) < 15.2
     out = []
     ps = ParamServer("copter", 1, out.append, {"WPNAV_SPEED": 500, "WPNAV_SPEED_UP": 100})
     fp = ardupilot_flight("copter", ps)
-    assert (fp.cruise_speed_mps, fp.climb_rate_mps, fp.max_speed_mps) == (5.0, 1.0, 10.3)
+    assert (fp.cruise_speed_m_s, fp.climb_rate_m_s, fp.max_speed_m_s) == (5.0, 1.0, 10.3)
     f = Flight(fp, HOME)
-    speed = Item(1, m.MAV_FRAME_MISSION, m.MAV_CMD_DO_CHANGE_SPEED, 0, 1, 1, 25.0, -1, 0, 0, 0, 0)
-    f._change_speed(speed)
-    assert f._cruise() == pytest.approx(10.3)  # capped by ANGLE_MAX, not by the request
+    f.change_speed(m.SPEED_TYPE_GROUNDSPEED, 25.0)
+    assert f.cruise_m_s() == pytest.approx(10.3)  # capped by ANGLE_MAX, not by the request
 
 
 def test_plane_speed_rules():
     out = []
     fp = ardupilot_flight("plane", ParamServer("plane", 1, out.append))
-    assert (fp.min_speed_mps, fp.max_speed_mps, fp.cruise_speed_mps) == (10.0, 30.0, 22.0)
+    assert (fp.min_speed_m_s, fp.max_speed_m_s, fp.cruise_speed_m_s) == (10.0, 30.0, 22.0)
     assert fp.turn_radius_m(22.0) == pytest.approx(22.0 / (math.pi / (15 * 0.75)))
     f = Flight(fp, HOME)
 
     def ask(kind, v):
-        f._change_speed(Item(1, m.MAV_FRAME_MISSION, m.MAV_CMD_DO_CHANGE_SPEED, 0, 1, kind, v,
-                             -1, 0, 0, 0, 0))
-        return f._cruise()
+        f.change_speed(kind, v)
+        return f.cruise_m_s()
 
     assert ask(m.SPEED_TYPE_AIRSPEED, 40.0) == 22.0  # out of range: ignored
     assert ask(m.SPEED_TYPE_AIRSPEED, 15.0) == 15.0
@@ -142,11 +140,11 @@ def test_copter_arming_rules_and_ready_time():
     assert "Arm: Need Position Estimate" in [t.text for t in link.take("STATUSTEXT")]
     for i in range(1, 45):
         v.tick(i * 0.1)  # 44 simulated seconds
-    v._set_mode("AUTO")
+    v.autopilot.set_mode("AUTO")
     v.receive(arm, 4.5)
     assert link.take("COMMAND_ACK")[-1].result == m.MAV_RESULT_FAILED
     assert "Arm: AUTO mode not armable" in [t.text for t in link.take("STATUSTEXT")]
-    v._set_mode("GUIDED")
+    v.autopilot.set_mode("GUIDED")
     v.receive(arm, 4.6)
     assert link.take("COMMAND_ACK")[-1].result == m.MAV_RESULT_ACCEPTED
 
@@ -157,7 +155,7 @@ def test_signing_timestamp_follows_the_clock(monkeypatch):
     v = MockVehicle(1, PLANE, 100, HOME, 1.0, key, None, link.emit, 0.0)
     later = time.time() + 600.0  # ten minutes after the vehicle started
     monkeypatch.setattr("sitl_mock.vehicle_link.time.time", lambda: later)
-    v.send(v.heartbeat())
+    v.send(v.telemetry.heartbeat())
     (hb,) = link.take("HEARTBEAT")
     ts = int.from_bytes(hb.get_msgbuf()[-12:-6], "little")
     # a ground station started now accepts it: not more than a minute behind its clock

@@ -66,14 +66,14 @@ def test_a_paused_vehicle_stands_still_and_then_flies_on_exactly():
         for w, c, v in zip(walls, clocks, (paused, ref)):
             w.t += 0.01
             v.tick(c.now(), w.t)
-    assert paused.flight.airborne
+    assert paused.flight.body.airborne
     clocks[0].pause()
-    before = (paused.sim_s, paused.flight.geodetic(), len(paused.track_samples))
+    before = (paused.sim_s, paused.flight.body.geodetic(), len(paused.track_samples))
     hb = heartbeats(sent[0])
     for _ in range(500):  # 5 wall s paused
         walls[0].t += 0.01
         paused.tick(clocks[0].now(), walls[0].t)
-    assert (paused.sim_s, paused.flight.geodetic(), len(paused.track_samples)) == before
+    assert (paused.sim_s, paused.flight.body.geodetic(), len(paused.track_samples)) == before
     assert heartbeats(sent[0]) >= hb + 4  # HEARTBEAT on the wall clock
     clocks[0].resume()
     for k in range(300):

@@ -116,7 +116,7 @@ def test_command_int_set_home_and_arm_rules():
     (ack,) = link.take("COMMAND_ACK")
     assert ack.command == m.MAV_CMD_DO_SET_HOME and ack.result == m.MAV_RESULT_ACCEPTED
     assert v.home == pytest.approx((lat, lon, 500.0))
-    assert v.flight.geodetic() == pytest.approx((lat, lon, 500.0))  # on the ground: moved too
+    assert v.flight.body.geodetic() == pytest.approx((lat, lon, 500.0))  # on the ground: moved too
     # MISSION_START needs arming and a mission
     v.receive(link.pack(m.MAVLink_command_long_message(7, 1, 300, 0, 0, 0, 0, 0, 0, 0, 0)), 0.0)
     assert link.take("COMMAND_ACK")[0].result == m.MAV_RESULT_DENIED
@@ -132,10 +132,10 @@ def test_do_change_speed_command_follows_the_mission_rules():
     rules: a plane takes an airspeed within its limits and refuses one outside them."""
     link = Link()
     v = MockVehicle(7, with_vehicle(ARDUPILOT, "plane"), 100, HOME, 1.0, None, None, link.emit, 0.0)
-    lo, hi = v.flight.params.min_speed_mps, v.flight.params.max_speed_mps
+    lo, hi = v.flight.params.min_speed_m_s, v.flight.params.max_speed_m_s
     for speed, ok in [((lo + hi) / 2, True), (hi + 10.0, False)]:
         v.receive(link.pack(m.MAVLink_command_long_message(
             7, 1, m.MAV_CMD_DO_CHANGE_SPEED, 0, m.SPEED_TYPE_AIRSPEED, speed, -1, 0, 0, 0, 0)), 0.0)
         (ack,) = link.take("COMMAND_ACK")
         assert ack.result == (m.MAV_RESULT_ACCEPTED if ok else m.MAV_RESULT_FAILED)
-    assert v.flight.commanded_speed_mps == (lo + hi) / 2
+    assert v.flight.commanded_speed_m_s == (lo + hi) / 2
