@@ -1,4 +1,9 @@
-"""Ground-station side: MAVLink missions, mission files, the uploader and the gcs command."""
+"""The ground station, in three floors: the parts (``gcs.mission``: missions and their files;
+``gcs.link``: the MAVLink link and the mission protocol; ``gcs.flight``: flying and checking the
+flown tracks; ``gcs.plots``: the pictures), the application layer above them (``gcs.app``: plan,
+export, upload, download, replay, demo, SITL, as functions) and the ``gcs`` command on top
+(``gcs.cli``: parses, calls ``gcs.app``, prints).  Each floor imports only the ones below it.
+"""
 import os
 
 # pymavlink picks its wire version when mavutil is first imported: MAVLink 2 everywhere in gcs
