@@ -39,9 +39,10 @@ ROOT = Path(__file__).resolve().parents[1]
 TICK_S = os.sysconf("SC_CLK_TCK")
 
 
-def proc_cpu_s(pid: int) -> float:
-    """User + system CPU seconds of process ``pid`` (all its threads)."""
-    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+def proc_cpu_s(pid: int, tid: int | None = None) -> float:
+    """User + system CPU seconds of process ``pid`` (all its threads), or of its thread ``tid``."""
+    path = f"/proc/{pid}/stat" if tid is None else f"/proc/{pid}/task/{tid}/stat"
+    fields = Path(path).read_text().rsplit(")", 1)[1].split()
     return (int(fields[11]) + int(fields[12])) / TICK_S
 
 
@@ -217,21 +218,22 @@ def bench_flight(n: int, speedup: float, seconds: float) -> None:
             gs.command(s, m.MAV_CMD_DO_SET_MODE, m.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, plane_auto)
         assert all(fleet.state(s)["airborne"] for s in sysids) or True
         sim0 = {s: fleet.sim_time_s(s) for s in sysids}
-        c0, t0 = time.process_time(), time.monotonic()
+        tid = fleet._thread.native_id  # the vehicles' thread: its CPU alone, not the ground side's
+        c0, t0 = proc_cpu_s(os.getpid(), tid), time.monotonic()
         received = 0
         while time.monotonic() - t0 < seconds:
             gs._fill(0.05)
             received += len(gs._pending)
             gs._pending.clear()
             gs.log.clear()
-        wall, cpu = time.monotonic() - t0, time.process_time() - c0
+        wall, cpu = time.monotonic() - t0, proc_cpu_s(os.getpid(), tid) - c0
         sim = sum(fleet.sim_time_s(s) - sim0[s] for s in sysids) / n
         flying = sum(fleet.state(s)["airborne"] for s in sysids)
     print(f"flight  {n} ArduPlanes flying ({flying} airborne) at speed-up {speedup:g}, "
           f"4 Hz telemetry (cap 200 Hz wall), {wall:.1f} s wall, {sim:.0f} s simulated each")
-    print(f"  CPU {cpu / wall:5.3f} s per wall s (this process, ground side included): "
-          f"{1000 * cpu / wall / n:5.1f} ms per wall s and vehicle, "
-          f"{1e6 * cpu / (sim * n):6.1f} us per simulated s and vehicle; {received} messages")
+    print(f"  mock thread CPU {cpu / wall:5.3f} s per wall s: {1000 * cpu / wall / n:5.1f} ms per "
+          f"wall s and vehicle, {1e6 * cpu / (sim * n):6.1f} us per simulated s and vehicle; "
+          f"{received / (sim * n):4.1f} messages per simulated s and vehicle")
 
 
 def bench_gcs_upload(n: int) -> None:

@@ -1,8 +1,9 @@
 """Where one mock vehicle is and how it moves: its kinematic state and the physics of a step.
 
-State in local east/north/up metres around the vehicle's home (pymap3d's WGS84 tangent plane, so
-converting a waypoint to local metres and the flown position back gives the same latitude,
-longitude and altitude).  Per step of ``dt`` simulated seconds:
+State in local east/north/up metres around the vehicle's home (the WGS84 tangent plane: pymap3d
+to local metres, :mod:`sitl_mock.geodesy` back, agreeing to under a micrometre, so converting a
+waypoint to local metres and the flown position back gives the same latitude, longitude and
+altitude).  Per step of ``dt`` simulated seconds:
 
 * heading psi (rad, clockwise from north) turns toward a course at most at the coordinated-turn
   rate  omega = g tan(phi_max) / v  (g = 9.80665 m/s^2, phi_max the bank limit, v the horizontal
@@ -15,11 +16,12 @@ longitude and altitude).  Per step of ``dt`` simulated seconds:
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import pymap3d
 
 from .flight_params import FlightParams
+from .geodesy import LocalFrame
 
 
 def wrap_rad(a: float) -> float:
@@ -44,6 +46,8 @@ class Airframe:
     speed_m_s: float = 0.0
     vz_m_s: float = 0.0
     airborne: bool = False
+    _frame: LocalFrame | None = field(default=None, repr=False, compare=False)
+    _geo: tuple | None = field(default=None, repr=False, compare=False)  # ((e, n, u, home), geodetic)
 
     # --- geodesy -------------------------------------------------------------------------
     def to_local(self, lat_deg: float, lon_deg: float, alt_amsl_m: float) -> tuple[float, float, float]:
@@ -52,9 +56,16 @@ class Airframe:
         return float(e), float(n), float(u)
 
     def geodetic(self) -> tuple[float, float, float]:
-        """The current position as (lat_deg, lon_deg, alt_amsl_m)."""
-        lat, lon, h = pymap3d.enu2geodetic(self.e, self.n, self.u, *self.home)
-        return float(lat), float(lon), float(h)
+        """The current position as (lat_deg, lon_deg, alt_amsl_m) (:mod:`sitl_mock.geodesy`:
+        plain floats, it runs for every position message)."""
+        key = (self.e, self.n, self.u, self.home)
+        if self._geo is not None and self._geo[0] == key:
+            return self._geo[1]  # the same state: several messages of one step
+        if self._frame is None or self._frame.home != self.home:
+            self._frame = LocalFrame(self.home)
+        geo = self._frame.to_geodetic(self.e, self.n, self.u)
+        self._geo = (key, geo)
+        return geo
 
     # --- physics -------------------------------------------------------------------------
     def steer(self, course_rad: float, dt: float) -> None:
