@@ -1,5 +1,6 @@
 """Planning a scenario: the algorithm and seed overridden from the command line, the plan itself
-(``planner.plan``) and ``plan.json`` written with the scenario's path in it."""
+(``planner.plan``), and ``plan.json`` written with the scenario's path in it, with the plan's
+pictures beside it."""
 from __future__ import annotations
 
 import json
@@ -10,6 +11,7 @@ from planner import PlanResult, Scenario
 from planner.scenario import ALGORITHMS
 
 from .errors import InputError
+from .missions import PLAN_FILE
 
 
 def with_overrides(scenario: Scenario, algorithm: str | None = None, seed: int | None = None) -> Scenario:
@@ -46,3 +48,14 @@ def save_plan(plan: PlanResult, path, scenario: Scenario) -> str:
         f.write("\n")
     os.replace(tmp, path)
     return path
+
+
+def save_plan_and_pictures(plan: PlanResult, scenario: Scenario, out_dir, *, pictures: bool = True) -> list[str]:
+    """Write ``out_dir/plan.json`` and, with ``pictures`` and a plan that has vehicles, the plan's
+    pictures (:func:`gcs.plots.plot_plan`); returns the files written."""
+    files = [save_plan(plan, os.path.join(out_dir, PLAN_FILE), scenario)]
+    if pictures and plan.vehicles:
+        from ..plots import plot_plan  # matplotlib (about 0.5 s to load) only when pictures are drawn
+
+        files += plot_plan(scenario, plan, out_dir)
+    return files

@@ -5,7 +5,7 @@ import os
 
 from ..app.export import export, parse_formats
 from ..app.inputs import load_inputs, load_scenario
-from ..app.planning import save_plan, with_overrides
+from ..app.planning import save_plan, save_plan_and_pictures, with_overrides
 from ..app.vehicles import connection_arg
 from ..mission.build import MissionError
 from .output import EXIT_CHECK, EXIT_OK, EXIT_VEHICLE, _Fail, _Out, _table
@@ -17,11 +17,7 @@ def cmd_plan(args, out: _Out) -> int:
     scenario = with_overrides(load_scenario(args.scenario), args.algorithm, args.seed)
     out_dir = args.out or os.path.join("out", _stem(args.scenario))
     plan = _plan_step(out, scenario)
-    files = [save_plan(plan, os.path.join(out_dir, "plan.json"), scenario)]
-    if plan.vehicles and not args.no_pictures:
-        from ..plots import plot_plan  # matplotlib (about 0.5 s) only when pictures are drawn
-
-        files += plot_plan(scenario, plan, out_dir)
+    files = save_plan_and_pictures(plan, scenario, out_dir, pictures=not args.no_pictures)
     out.doc.update(_plan_doc(plan), files=files, ok=plan.success)
     _print_plan(out, plan, scenario)
     out.print(f"wrote {len(files)} files to {out_dir}/: " + ", ".join(os.path.basename(f) for f in files))
