@@ -1,19 +1,22 @@
 """Write the generated reference pages: docs/cli.md from the argument parsers, docs/modules.md
-from the modules' docstrings.
+from the modules' docstrings, the key tables of docs/scenario.md from the scenario's tables.
 
 They are generated so they cannot drift from the code: ``gcs.cli.build_parser()`` and
 ``sitl_mock.__main__.build_parser()`` give every command, usage line, option, default and help
-text; the first paragraph of each module's docstring says what the module is.
-``tests/integration/test_docs.py`` regenerates both and fails when a committed file differs.
+text; the first paragraph of each module's docstring says what the module is; the declaration of
+each scenario table (``planner.scenario.TABLES``, read by ``planner.keys.specs``) gives every key's
+type, range, rules, default and meaning (the prose around the tables is written by hand).
+``tests/integration/test_docs.py`` regenerates them and fails when a committed file differs.
 Refresh them with::
 
-    .venv/bin/python docs/gen_cli.py            # writes docs/cli.md and docs/modules.md
-    .venv/bin/python docs/gen_cli.py --check    # exit 1 when either is stale
+    .venv/bin/python docs/gen_cli.py            # writes docs/cli.md, docs/modules.md, docs/scenario.md
+    .venv/bin/python docs/gen_cli.py --check    # exit 1 when one is stale
 """
 from __future__ import annotations
 
 import argparse
 import ast
+import math
 import os
 import pathlib
 import re
@@ -23,6 +26,7 @@ import sys
 HERE = pathlib.Path(__file__).resolve().parent
 OUT = HERE / "cli.md"
 MODULES_OUT = HERE / "modules.md"
+SCENARIO_OUT = HERE / "scenario.md"
 PACKAGES = ("planner", "gcs", "sitl_mock")  # the installed packages (pyproject's packages.find)
 REFRESH = ".venv/bin/python docs/gen_cli.py"
 WIDTH = 100  # usage lines wrapped at a fixed width, whatever the terminal
@@ -233,13 +237,101 @@ def render_modules(root: pathlib.Path = HERE.parent) -> str:
     return "\n".join(lines).rstrip() + "\n"
 
 
+# ---------------------------------------------------------------------------------------------
+# docs/scenario.md: each key table between <!-- keys NAME --> and <!-- /keys -->
+
+_KEYS = re.compile(r"(<!-- keys ([\w.]+) -->\n)(.*?)(<!-- /keys -->)", re.S)
+_HEADER = ["| key | type | required | valid | default | meaning |", "|---|---|---|---|---|---|"]
+
+
+def _number(v) -> str:
+    return "inf" if v == math.inf else f"{v:g}" if isinstance(v, float) else str(v)
+
+
+def _interval(lo, hi, lo_open, hi_open) -> str:
+    """``[0, 10]``, ``(0, inf)``, ``[0, `z_max_km`)``: a name is another key, an open end has no bound."""
+    def end(v, inf):
+        return inf if v is None else f"`{v}`" if isinstance(v, str) else _number(v)
+
+    a, b = "(" if lo_open or lo is None else "[", ")" if hi_open or hi is None else "]"
+    return f"{a}{end(lo, '-inf')}, {end(hi, 'inf')}{b}"
+
+
+def _valid(spec, rules) -> str:
+    parts = []
+    if spec.choices:
+        parts.append(" \\| ".join(f'`"{c}"`' for c in spec.choices))
+    elif spec.bound is not None and spec.bound.within:
+        parts.append(spec.bound.doc)
+    elif spec.kind in ("number", "integer"):
+        parts.append(_interval(spec.lo, spec.hi, spec.lo_open, spec.hi_open) if spec.lo is not None or
+                     spec.hi is not None else "finite")
+    elif spec.min_items:
+        parts.append("at least one")
+    parts += [r.doc for r in rules]
+    if not parts and spec.kind == "vector":
+        parts.append("finite")
+    return ", ".join(parts)
+
+
+def _default_cell(spec) -> str:
+    d = spec.derived
+    if d is not None:
+        return d.doc or (f"the smaller of `{d.name}` and {_number(spec.default)}" if d.smaller else f"`{d.name}`")
+    if spec.required:
+        return ""
+    v = spec.default
+    if spec.kind == "table":
+        return "all defaults"
+    if spec.kind == "tables":
+        return "none"
+    if isinstance(v, str):
+        return f'`"{v}"`'
+    if isinstance(v, tuple):
+        return "[" + ", ".join(_number(x) for x in v) + "]"
+    return _number(v)
+
+
+def _key_rows(specs: dict, rules_under, top: bool) -> list[str]:
+    """The key table of one scenario table, from its keys' ``specs`` and the rules reported under each."""
+    rows = list(_HEADER)
+    for name, spec in specs.items():
+        key = f"[{name}]" if top and spec.kind == "table" else f"[[{name}]]" if top and spec.kind == "tables" else name
+        kind = {"vector": "[" + ", ".join(spec.components) + "]", "tables": "array of tables"}.get(spec.kind, spec.kind)
+        cells = [f"`{key}`", kind, "yes" if spec.required else "no", _valid(spec, rules_under(name)),
+                 _default_cell(spec), " ".join(spec.description.split())]
+        rows.append("|" + "|".join(f" {c} " if c else " " for c in cells) + "|")
+    return rows
+
+
+def render_scenario(page: str | None = None) -> str:
+    """docs/scenario.md with each ``<!-- keys NAME -->`` table regenerated from ``planner.scenario.TABLES``;
+    every table must have its place on the page, and every place a table."""
+    from planner.keys import rules_under, specs
+    from planner.scenario import TABLES
+
+    page = SCENARIO_OUT.read_text() if page is None else page
+    names = [m.group(2) for m in _KEYS.finditer(page)]
+    if sorted(names) != sorted(TABLES):
+        raise SystemExit(f"docs/scenario.md: key tables {sorted(names)} != planner.scenario.TABLES {sorted(TABLES)}")
+
+    def table(m):
+        cls = TABLES[m.group(2)]
+        keys = {k: s for k, s in specs(cls).items() if not (k == "kind" and m.group(2).startswith("terrain."))}
+        rows = _key_rows(keys, lambda k: rules_under(cls, k), top=m.group(2) == "top")
+        return m.group(1) + "\n".join(rows) + "\n" + m.group(4)
+
+    return _KEYS.sub(table, page)
+
+
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(description="write docs/cli.md (from the gcs and sitl-mock parsers) and "
-                                 "docs/modules.md (from the modules' docstrings)")
-    ap.add_argument("--check", action="store_true", help="exit 1 if either page differs, write nothing")
+    ap = argparse.ArgumentParser(description="write docs/cli.md (from the gcs and sitl-mock parsers), "
+                                 "docs/modules.md (from the modules' docstrings) and the key tables of "
+                                 "docs/scenario.md (from planner.scenario's tables)")
+    ap.add_argument("--check", action="store_true", help="exit 1 if a page differs, write nothing")
     args = ap.parse_args(argv)
     stale = 0
-    for out, text in ((OUT, render()), (MODULES_OUT, render_modules())):
+    for out, text in ((OUT, render()), (MODULES_OUT, render_modules()), (SCENARIO_OUT, render_scenario())):
         if args.check:
             if not out.exists() or out.read_text() != text:
                 print(f"{out}: stale; run {REFRESH} to refresh", file=sys.stderr)

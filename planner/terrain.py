@@ -10,10 +10,14 @@ origin's altitude ``alt_m``).  Two kinds:
 """
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass, field
+from typing import Annotated
 
 import numpy as np
 from scipy.interpolate import RegularGridInterpolator
+
+from .keys import Number, Table, key
 
 
 FAR = 50.0  # a peak's exponent beyond which its contribution is dropped (exp(-50) = 2e-22)
@@ -22,14 +26,15 @@ CULL_FROM = 8  # with fewer peaks the bounding-box test costs more than it saves
 
 
 @dataclass(frozen=True)
-class Peak:
-    """One Gaussian peak: centre (km), height above datum (km), spreads (km)."""
+class Peak(Table):
+    """One Gaussian peak: centre (km), height above datum (km), spreads (km); a table of
+    ``[terrain] peaks`` in a scenario file."""
 
-    x_km: float
-    y_km: float
-    height_km: float
-    sx_km: float
-    sy_km: float
+    x_km: Annotated[Number, key("centre, east")]
+    y_km: Annotated[Number, key("centre, north")]
+    height_km: Annotated[Number, key("height Z above the datum", ge=0, le=20)]
+    sx_km: Annotated[Number, key("spread along x", gt=0)]
+    sy_km: Annotated[Number, key("spread along y", gt=0)]
 
 
 @dataclass(frozen=True)
@@ -128,8 +133,6 @@ def read_hgt(path) -> tuple[np.ndarray, float, float]:
     The tile is big-endian int16, square (1201 or 3601 samples), named like ``S36E149.hgt`` after
     its south-west corner; -32768 marks a void (filled here with the tile's minimum).
     """
-    import os
-
     name = os.path.basename(str(path)).upper()
     if len(name) < 11 or name[0] not in "NS" or name[3] not in "EW":
         raise ValueError(f"{path}: an SRTM tile is named like N47E008.hgt (south-west corner)")
@@ -155,7 +158,7 @@ def hgt_to_local_grid(path, origin_lat, origin_lon, origin_alt_m, x_range, y_ran
 
     Heights become km above the datum: ``(h_amsl_m - origin_alt_m) / 1000``.
     """
-    import pymap3d
+    import pymap3d  # here, not at the top: importing it takes 0.36 s, and only .hgt tiles need it
 
     h, lat_sw, lon_sw = read_hgt(path)
     n = h.shape[0]

@@ -310,16 +310,15 @@ def test_fuzz_plan_json_issue_cases(tmp_path_factory, spoil):
 
 
 def _known_keys():
-    """(table, key) for every key the scenario reader accepts, from its own key lists."""
-    import planner.scenario as S
+    """(table, key) for every key the scenario reader accepts, from its own declaration."""
+    from planner.scenario import keys
 
-    out = [("", k) for k in S._TOP_KEYS if k != "name"]
-    for t, keys in (("origin", S._fields(S.Origin)), ("airspace", S._fields(S.Airspace)),
-                    ("constraints", S._fields(S.Constraints)), ("algorithm", S._fields(S.Algorithm)),
-                    ("mission", S._fields(S.MissionSettings)), ("terrain", S._TERRAIN_KEYS),
-                    ("[vehicle]", S._fields(S.Vehicle)), ("[no_fly]", S._fields(S.NoFly)),
-                    ("[threat]", S._THREAT_KEYS)):
-        out += [(t, k) for k in keys]
+    arrays = {"vehicle", "no_fly", "threat"}
+    out = []
+    for t, names in keys().items():
+        if t != "peaks":
+            out += [("" if t == "top" else f"[{t}]" if t in arrays else t, k) for k in names
+                    if (t, k) != ("top", "name")]
     return out
 
 

@@ -85,6 +85,12 @@ def _tracked(path: pathlib.Path) -> bool:
     return r.returncode == 0
 
 
+def test_scenario_key_tables_are_fresh():
+    """docs/scenario.md's key tables are exactly what the generator writes from the scenario's tables."""
+    text = _gen_cli().render_scenario()
+    assert (DOCS / "scenario.md").read_text() == text, f"docs/scenario.md is stale: run {REFRESH} to refresh"
+
+
 def test_cli_reference_lists_every_command_and_option():
     """Every subcommand of gcs and every option of each appears in the page (the generator
     cannot silently skip one)."""
@@ -201,12 +207,9 @@ def _scenario_tables() -> dict[str, dict[str, dict[str, str]]]:
 
 
 def _valid_keys() -> dict[str, tuple[str, ...]]:
-    import planner.scenario as s
+    from planner.scenario import keys
 
-    return {"top": s._TOP_KEYS, "origin": s._fields(s.Origin), "airspace": s._fields(s.Airspace),
-            "terrain": s._TERRAIN_KEYS, "peaks": s._PEAK_KEYS, "constraints": s._fields(s.Constraints),
-            "algorithm": s._fields(s.Algorithm), "mission": s._fields(s.MissionSettings),
-            "vehicle": s._fields(s.Vehicle), "no_fly": s._fields(s.NoFly), "threat": s._THREAT_KEYS}
+    return keys()
 
 
 def test_scenario_page_lists_every_key_the_loader_accepts():
