@@ -195,4 +195,8 @@ def _npy_terrain(read: _Reader, table: NpyTable, fpath: str, origin: Origin) -> 
         h = h / 1000.0
     if table.reference == "amsl":
         h = h - origin.alt_m / 1000.0
-    return GridTerrain(h, table.origin_km[0], table.origin_km[1], table.cell_km, source=fpath)
+    try:
+        return GridTerrain(h, table.origin_km[0], table.origin_km[1], table.cell_km, source=fpath)
+    except ValueError:  # scipy: the cells' coordinates do not ascend, they coincide in floating point
+        read.fail("[terrain] origin_km", f"= {list(table.origin_km)} is too large for cell_km = {table.cell_km}: "
+                  "the grid's cells would have the same coordinates")

@@ -138,6 +138,17 @@ def test_grid_terrain_npy(tmp_path, small_toml):
     assert s.terrain.height_km(0.0, 0.0) == 0.0
 
 
+def test_grid_origin_too_large_for_its_cells_is_a_scenario_error(tmp_path, small_toml):
+    """origin_km = [1e300, 0] made the cells' coordinates coincide: scipy's ValueError reached the user."""
+    np.save(tmp_path / "dem.npy", np.zeros((61, 61)))
+    text = small_toml().replace(
+        'kind = "peaks"\npeaks = [ { x_km = 3.0, y_km = 3.0, height_km = 0.6, sx_km = 1.0, sy_km = 1.0 } ]',
+        'kind = "grid"\nfile = "dem.npy"\ncell_km = 0.1\norigin_km = [1e300, 0.0]',
+    )
+    assert _err(tmp_path, text).endswith("[terrain] origin_km = [1e+300, 0.0] is too large for cell_km = 0.1: "
+                                         "the grid's cells would have the same coordinates")
+
+
 def test_grid_terrain_hgt(tmp_path, small_toml):
     # a synthetic SRTM tile S36E149 (1201 x 1201) covering the origin at CMAC
     n = 1201
