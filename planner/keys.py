@@ -122,8 +122,8 @@ class Rule:
 
 
 def interval(lo, hi, lo_open: bool = False, hi_open: bool = False) -> str:
-    """``[0, 2.0)``; a missing end is ``-inf`` / ``inf``."""
-    a, b = "(" if lo_open else "[", ")" if hi_open else "]"
+    """``[0, 2.0)``; a missing end is ``-inf`` / ``inf``, open (infinity is no number a key takes)."""
+    a, b = "(" if lo_open or lo is None else "[", ")" if hi_open or hi is None else "]"
     return f"{a}{'-inf' if lo is None else lo}, {'inf' if hi is None else hi}{b}"
 
 

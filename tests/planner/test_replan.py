@@ -260,7 +260,7 @@ def test_threat_tables_load(tmp_path, small_toml):
     (("radius_km = 0.4", "radius_km = -1.0"), "[[threat]] #1 radius_km = -1.0 is out of range (valid: (0, 100])"),
     (("top_km = 1.0", "top_km = nan"), "[[threat]] #1 top_km: must be finite, got nan"),
     (("x_km = 3.0", "x_km = 9.0"), "[[threat]] #1 x_km = 9.0 is out of range (valid: [0.0, 6.0])"),
-    (("known_s = 60.0", "known_s = 60.0\nuntil_s = 50.0"), "[[threat]] #1 until_s = 50.0 is out of range (valid: (60.0, inf])"),
+    (("known_s = 60.0", "known_s = 60.0\nuntil_s = 50.0"), "[[threat]] #1 until_s = 50.0 is out of range (valid: (60.0, inf))"),
     (("known_s = 60.0", "known_s = 60.0\nvelocity_km_s = [1, 'a']"), "[[threat]] #1 velocity_km_s: must be a list of 2 finite numbers"),
     (("known_s = 60.0", "known_s = 60.0\nvelocity_km_s = [0.6, 0]"), "[[threat]] #1 velocity_km_s = [0.6, 0.0] is 0.6 km/s; at most 0.5"),
     (("name = 'x'", "name = 3"), "[[threat]] #1 name: must be a string, got 3"),
