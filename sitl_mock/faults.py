@@ -85,6 +85,8 @@ class FaultyPipe:
         self._rng = random.Random(seed_material)
         self.settings = settings or FaultSettings()
         self._heap: list[tuple[float, int, bytes]] = []
+        #: called with the pipe when it queues a datagram (the fleet's loop then watches it)
+        self.on_queue: Callable[["FaultyPipe"], None] | None = None
         self._counter = itertools.count()
         self.stats = PipeStats()
 
@@ -140,6 +142,8 @@ class FaultyPipe:
             else:
                 self.stats.note_delay(delay)
                 heapq.heappush(self._heap, (now + delay, next(self._counter), data))
+                if self.on_queue is not None:
+                    self.on_queue(self)
 
     def next_due(self) -> float | None:
         """Wall time (s) of the next queued delivery, or None."""

@@ -101,17 +101,28 @@ class ParamServer:
             self.values[name] = coerce(float(value), self.types[name])
         self._send = send
         self._on_change = on_change or (lambda n, v: None)
+        self._live: dict[str, Callable[[], float]] = {}
 
     def __getitem__(self, name: str) -> float:
         return self.values[name]
+
+    def live(self, name: str, read: Callable[[], float]) -> None:
+        """Parameter ``name`` reports ``read()`` (the vehicle's own state, e.g. MIS_TOTAL),
+        computed when it is read; a PARAM_SET of it is echoed with the value set."""
+        self._live[name] = read
+
+    def value(self, name: str) -> float:
+        """The value a read of ``name`` reports."""
+        read = self._live.get(name)
+        return coerce(read(), self.types[name]) if read is not None else self.values[name]
 
     def set_local(self, name: str, value: float) -> None:
         """Change a value from inside the vehicle (e.g. MIS_TOTAL), without a message."""
         self.values[name] = coerce(value, self.types[name])
 
-    def _value_msg(self, name: str, index: int):
-        return m.MAVLink_param_value_message(name.encode(), self.values[name], self.types[name],
-                                             len(self.names), index)
+    def _value_msg(self, name: str, index: int, value: float | None = None):
+        return m.MAVLink_param_value_message(name.encode(), self.value(name) if value is None else value,
+                                             self.types[name], len(self.names), index)
 
     def handle(self, msg) -> bool:
         """Answer one PARAM_* message; True if it was one."""
@@ -131,7 +142,7 @@ class ParamServer:
             if name in self.values:
                 self.values[name] = coerce(float(msg.param_value), self.types[name])
                 self._on_change(name, self.values[name])
-                self._send(self._value_msg(name, INDEX_BY_NAME))
+                self._send(self._value_msg(name, INDEX_BY_NAME, self.values[name]))
         else:
             return False
         return True

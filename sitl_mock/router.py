@@ -60,7 +60,9 @@ class Router:
         self.endpoints: list[Endpoint] = list(endpoints)
         self.clock = clock
         self.wall: Callable[[], float] = clock.wall
-        self._pipes = list(from_gcs.values()) + list(to_gcs.values())
+        self._queued: set[FaultyPipe] = set()  # pipes holding datagrams for later
+        for pipe in list(from_gcs.values()) + list(to_gcs.values()):
+            pipe.on_queue = self._queued.add
 
     def route(self, ep: Endpoint, data: bytes, now: float) -> None:
         """One datagram that reached ``ep`` at wall time ``now``."""
@@ -87,11 +89,17 @@ class Router:
 
     def _timeout(self, next_tick: float) -> float:
         due = next_tick
-        for p in self._pipes:
+        for p in self._queued:
             d = p.next_due()
             if d is not None and d < due:
                 due = d
         return max(0.0, due - self.wall())
+
+    def _run_pipes(self, now: float) -> None:
+        for p in list(self._queued):
+            p.run_due(now)
+            if p.next_due() is None:
+                self._queued.discard(p)
 
     def serve(self, stop: threading.Event, lock, errors: list[str]) -> None:
         """Serve until ``stop`` is set; exceptions are appended to ``errors`` (the vehicles
@@ -109,8 +117,7 @@ class Router:
                         for key, _ in ready:
                             for data in key.data.datagrams(now):
                                 self.route(key.data, data, now)
-                        for p in self._pipes:
-                            p.run_due(now)
+                        self._run_pipes(now)
                         if now >= next_tick:
                             self.tick(now)
                             next_tick = now + TICK_S

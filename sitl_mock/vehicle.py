@@ -85,6 +85,8 @@ class MockVehicle:
                                      self.autopilot.on_item_written)
         self.telemetry = Telemetry(self, max_wall_rate_hz)
         self.commands = Commands(self)
+        if self.params is not None:
+            self.params.live("MIS_TOTAL", lambda: self.mission.reported_count(MISSION))
         self.track = Recorder()
         self._down_until: float | None = None
         self._boot(now)
@@ -237,8 +239,6 @@ class MockVehicle:
         self.mission.tick(now)
         if not self.mission.home_valid and 0 <= self.home_set_s <= self._since_contact():
             self.mission.write_home()  # the simulated GPS has set home
-        if self.params is not None:
-            self.params.set_local("MIS_TOTAL", self.mission.reported_count(MISSION))
         target = max(0.0, (now - self.boot_wall) * self.speedup)
         dt = self.flight_params.step_s
         steps = 0

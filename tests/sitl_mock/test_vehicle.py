@@ -139,3 +139,17 @@ def test_do_change_speed_command_follows_the_mission_rules():
         (ack,) = link.take("COMMAND_ACK")
         assert ack.result == (m.MAV_RESULT_ACCEPTED if ok else m.MAV_RESULT_FAILED)
     assert v.flight.commanded_speed_m_s == (lo + hi) / 2
+
+
+def test_mis_total_reports_the_stored_mission_when_read():
+    """MIS_TOTAL (ArduPilot) is the count a download reports, read when asked for."""
+    from sitl_mock.testing import waypoints
+
+    link = Link()
+    v = MockVehicle(7, with_vehicle(ARDUPILOT, "copter"), 100, HOME, 1.0, None, None, link.emit, 0.0)
+    read = m.MAVLink_param_request_read_message(7, 1, b"MIS_TOTAL", -1)
+    v.receive(link.pack(read), 0.0)
+    assert [p.param_value for p in link.take("PARAM_VALUE")] == [0.0]
+    v.mission.store[m.MAV_MISSION_TYPE_MISSION] = waypoints(4)
+    v.receive(link.pack(read), 0.0)
+    assert [p.param_value for p in link.take("PARAM_VALUE")] == [4.0]
