@@ -7,7 +7,7 @@ Which module answers what:
 
 * ``inputs``: what am I asked to plan or fly? (a scenario, a ``plan.json``, a folder);
 * ``plan_checks``: does a ``plan.json`` still keep its scenario's constraints (edited by hand)?
-* ``planning``: plan a scenario (algorithm and seed overrides) and write ``plan.json``;
+* ``planning``: plan a scenario (algorithm and seed overrides), write ``plan.json`` and its pictures;
 * ``export``: a plan's missions checked and written as ``.waypoints``, ``.plan``, GeoJSON;
 * ``missions``: mission files read back into missions (what ``gcs upload`` sends);
 * ``vehicles``: connection strings, which vehicles answer, their limits, upload, download,
