@@ -15,13 +15,14 @@ from pydantic import ValidationError
 __all__ = ["ValidationError", "key_path", "nearest", "one_line"]
 
 
-def nearest(key: str, valid: Iterable[str]) -> str:
-    """`` (did you mean 'x'?)`` for the closest valid key, or the list of valid keys."""
-    valid = sorted(valid)
+def nearest(key: str, valid: Iterable[str], *, listed: str = "valid keys", in_order: bool = False) -> str:
+    """`` (did you mean 'x'?)`` for the closest valid key, or the list of valid keys (sorted, or
+    ``in_order`` given: a scenario table's keys in their declaration order, after ``listed``)."""
+    valid = list(valid) if in_order else sorted(valid)
     close = difflib.get_close_matches(str(key), valid, n=1, cutoff=0.6)
     if close:
         return f" (did you mean {close[0]!r}?)"
-    return f" (valid keys: {', '.join(valid)})" if valid else ""
+    return f" ({listed}: {', '.join(valid)})" if valid else ""
 
 
 def key_path(loc: tuple) -> str:

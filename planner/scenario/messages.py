@@ -9,10 +9,10 @@ other: a misspelled key is both unknown and missing, and naming the unknown one 
 """
 from __future__ import annotations
 
-import difflib
 from collections.abc import Callable
 
 from ..keys import Broken, Known, Spec, specs
+from ..validation import nearest
 
 _UNKNOWN = ("unexpected_keyword_argument", "extra_forbidden")
 _RANGE = ("greater_than", "greater_than_equal", "less_than", "less_than_equal")
@@ -26,9 +26,7 @@ Label = str | Callable[[str | None], str]  # a table's name in messages, or one 
 
 
 def unknown_key(key, valid, where: str) -> str:
-    near = difflib.get_close_matches(str(key), list(valid), n=1, cutoff=0.6)
-    hint = f" (did you mean {near[0]!r}?)" if near else f" (valid: {', '.join(valid)})"
-    return f"unknown key {key!r} in {where or 'the top level'}{hint}"
+    return f"unknown key {key!r} in {where or 'the top level'}{nearest(key, valid, listed='valid', in_order=True)}"
 
 
 def join(name: str, message: str) -> str:

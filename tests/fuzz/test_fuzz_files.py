@@ -8,6 +8,7 @@ NaN where a number belongs, ...) is refused, never read.
 """
 from __future__ import annotations
 
+import copy
 import json
 import math
 import os
@@ -24,6 +25,7 @@ from gcs.app.errors import InputError
 from gcs.app.inputs import load_plan
 from gcs.app.missions import load_missions
 from planner import ScenarioError, load_scenario, scenario_from_dict
+from planner.scenario import keys as scenario_keys
 
 with open(SCENARIO, "rb") as _f:
     SCENARIO_DOC = tomllib.load(_f)
@@ -311,11 +313,9 @@ def test_fuzz_plan_json_issue_cases(tmp_path_factory, spoil):
 
 def _known_keys():
     """(table, key) for every key the scenario reader accepts, from its own declaration."""
-    from planner.scenario import keys
-
     arrays = {"vehicle", "no_fly", "threat"}
     out = []
-    for t, names in keys().items():
+    for t, names in scenario_keys().items():
         if t != "peaks":
             out += [("" if t == "top" else f"[{t}]" if t in arrays else t, k) for k in names
                     if (t, k) != ("top", "name")]
@@ -327,8 +327,6 @@ def test_fuzz_scenario_every_accepted_key_is_read(table, key):
     """Every key the reader accepts is also checked: a table where a number or string belongs is
     refused naming the key (found: [terrain] file / cell_km / units / reference / origin_km were
     accepted and ignored with kind = "peaks")."""
-    import copy
-
     count("scenario")
     doc = copy.deepcopy(SCENARIO_DOC)
     junk = {"junk": 1}
@@ -351,8 +349,6 @@ def test_fuzz_scenario_every_accepted_key_is_read(table, key):
 def test_fuzz_scenario_tiny_positive_is_refused(table, key):
     """Found by probing the open ranges: 1e-300 in these keys made planning run without end
     (max_segment_km), raise OverflowError (climb / descent) or a 1e300 m turn radius (bank)."""
-    import copy
-
     count("scenario")
     doc = copy.deepcopy(SCENARIO_DOC)
     if table.startswith("["):
