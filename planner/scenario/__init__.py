@@ -6,6 +6,9 @@ names the file, the key and the valid range.  Each table is a frozen dataclass d
 (``model``: the data the planner reads; ``file``: the tables only a file has), validated by pydantic
 (``load``) with one-line messages (``messages``); docs/scenario.md's key tables are generated from
 the same declarations (:data:`TABLES`).
+
+A new key is a field of its table's class (type, range, rules and default in its annotation,
+``key("...")`` its meaning); ``.venv/bin/python docs/gen_cli.py`` puts it on docs/scenario.md.
 """
 from ..keys import specs
 from ..terrain import Peak
@@ -24,7 +27,7 @@ TABLES = {
 }
 
 
-def keys() -> dict[str, tuple[str, ...]]:
+def table_keys() -> dict[str, tuple[str, ...]]:
     """Every key a scenario file may hold, per table (``[terrain]``: those of all its kinds)."""
     out = {name: tuple(specs(cls)) for name, cls in TABLES.items() if not name.startswith("terrain.")}
     out["terrain"] = TERRAIN_KEYS
@@ -33,6 +36,6 @@ def keys() -> dict[str, tuple[str, ...]]:
 
 __all__ = [
     "ALGORITHMS", "ENDS", "FIRMWARES", "FRAMES", "HEURISTICS", "TABLES", "TAU_INITS", "VEHICLE_TYPES", "Airspace",
-    "Algorithm", "Constraints", "MissionSettings", "NoFly", "Origin", "Scenario", "ScenarioError", "Vehicle", "keys",
-    "load_scenario", "scenario_from_dict",
+    "Algorithm", "Constraints", "MissionSettings", "NoFly", "Origin", "Scenario", "ScenarioError", "Vehicle",
+    "load_scenario", "scenario_from_dict", "table_keys",
 ]

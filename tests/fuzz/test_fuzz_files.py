@@ -25,7 +25,7 @@ from gcs.app.errors import InputError
 from gcs.app.inputs import load_plan
 from gcs.app.missions import load_missions
 from planner import ScenarioError, load_scenario, scenario_from_dict
-from planner.scenario import keys as scenario_keys
+from planner.scenario import table_keys
 
 with open(SCENARIO, "rb") as _f:
     SCENARIO_DOC = tomllib.load(_f)
@@ -315,7 +315,7 @@ def _known_keys():
     """(table, key) for every key the scenario reader accepts, from its own declaration."""
     arrays = {"vehicle", "no_fly", "threat"}
     out = []
-    for t, names in scenario_keys().items():
+    for t, names in table_keys().items():
         if t != "peaks":
             out += [("" if t == "top" else f"[{t}]" if t in arrays else t, k) for k in names
                     if (t, k) != ("top", "name")]

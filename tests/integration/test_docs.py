@@ -207,9 +207,9 @@ def _scenario_tables() -> dict[str, dict[str, dict[str, str]]]:
 
 
 def _valid_keys() -> dict[str, tuple[str, ...]]:
-    from planner.scenario import keys
+    from planner.scenario import table_keys
 
-    return keys()
+    return table_keys()
 
 
 def test_scenario_page_lists_every_key_the_loader_accepts():
