@@ -26,7 +26,7 @@ import time
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 import planner  # noqa: E402
-from planner import replan_core  # noqa: E402
+from planner.replan import clear_cache  # noqa: E402
 from bench.oracle import threats as oracle  # noqa: E402
 
 SCENARIOS = {3: os.path.join(ROOT, "missions", "paper_scenario2.toml"),
@@ -58,7 +58,7 @@ def one(sc, p, n, seed, cold=True):
     t, ths = threats_for(p, n)
     states = {v.sysid: planner.state_on_plan(p, v.sysid, t) for v in p.vehicles}
     if cold:
-        replan_core.clear_cache()
+        clear_cache()
     c0 = time.process_time()
     res = planner.replan(sc, p, t, states, ths, rng=seed)
     cpu = time.process_time() - c0

@@ -139,7 +139,7 @@ class PlanResult:
         """Build a plan from its JSON form; every key is checked against the schema
         (:mod:`planner.plan_schema`: type, finite, range, unknown keys) and a bad one raises
         ValueError naming ``source`` and the key."""
-        from .plan_schema import validate_plan_json
+        from .plan_schema import validate_plan_json  # deferred: pydantic costs ~0.2 s at import
 
         m = validate_plan_json(d, source)
         vs = tuple(VehiclePlan(v.sysid, np.asarray(v.path_km, dtype=float), v.length_km, v.straight_km, v.speed_m_s,

@@ -167,33 +167,48 @@ def check_path(scenario, vehicle, path, *, skip=()) -> list[Violation]:
     vertical_end[0] |= takeoff and hor[0] < 1e-9
     vertical_end[-1] |= landing and hor[-1] < 1e-9
     for i, (a, b) in enumerate(zip(p[:-1], p[1:])):
-        if L[i] < 1e-9:
-            out.append(Violation("degenerate", i, 0.0, f"leg {i}: zero length"))
-            continue
-        if L[i] > c.max_segment_km + 1e-9:
-            out.append(Violation("segment", i, L[i] - c.max_segment_km, f"leg {i}: {L[i]:.3f} km > L_max {c.max_segment_km} km (eq. 17)"))
-        top = max(a[2], b[2])
-        if top > sp.z_max + TOL_KM:
-            out.append(Violation("ceiling", i, top - sp.z_max, f"leg {i}: reaches {top:.4f} km, above z_max {sp.z_max} km"))
-        lo = min(min(a[0], b[0]) - sp.x[0], sp.x[1] - max(a[0], b[0]), min(a[1], b[1]) - sp.y[0], sp.y[1] - max(a[1], b[1]))
-        if lo < -TOL_KM:
-            out.append(Violation("box", i, -lo, f"leg {i}: leaves the airspace box by {1000 * -lo:.1f} m"))
-        for k, cyl in enumerate(sp.cyl):
-            depth = sp.leg_in_cylinder(a, b, cyl)
-            if depth > TOL_KM:
-                out.append(Violation("no_fly", i, depth, f"leg {i}: {1000 * depth:.1f} m inside no-fly cylinder #{k + 1}"))
-        if not vertical_end[i]:
-            m, t = sp.leg_clearance_min(a, b)
-            if m < -TOL_KM:
-                q = a + (b - a) * t
-                out.append(Violation("clearance", i, -m, f"leg {i} at ({q[0]:.3f}, {q[1]:.3f}, {q[2]:.3f}) km: "
-                                                          f"{1000 * -m:.1f} m under terrain + clearance"))
-            rate_lim = vehicle.max_climb_m_s if b[2] > a[2] else vehicle.max_descent_m_s
-            rate = vehicle.max_speed_m_s * abs(b[2] - a[2]) / L[i]
-            if rate > rate_lim + 1e-6:
-                what = "climbs" if b[2] > a[2] else "sinks"
-                out.append(Violation("slope", i, rate - rate_lim, f"leg {i} {what} at {rate:.2f} m/s at top speed "
-                                                                   f"{vehicle.max_speed_m_s} m/s; limit {rate_lim} m/s"))
+        out += _leg(sp, c, vehicle, i, a, b, L[i], vertical_end[i])
+    out += _turns(p, L, vertical_end, c, vehicle)
+    return [v for v in out if v.kind not in skip]
+
+
+def _leg(sp: FreeSpace, c, vehicle, i, a, b, L, vertical) -> list[Violation]:
+    """Leg i (a -> b, L km): zero length, eq. (17), ceiling, box, no-fly cylinders and, unless it is
+    a vertical take-off / landing leg, clearance and the climb / descent rate at top speed."""
+    out = []
+    if L < 1e-9:
+        return [Violation("degenerate", i, 0.0, f"leg {i}: zero length")]
+    if L > c.max_segment_km + 1e-9:
+        out.append(Violation("segment", i, L - c.max_segment_km, f"leg {i}: {L:.3f} km > L_max {c.max_segment_km} km (eq. 17)"))
+    top = max(a[2], b[2])
+    if top > sp.z_max + TOL_KM:
+        out.append(Violation("ceiling", i, top - sp.z_max, f"leg {i}: reaches {top:.4f} km, above z_max {sp.z_max} km"))
+    lo = min(min(a[0], b[0]) - sp.x[0], sp.x[1] - max(a[0], b[0]), min(a[1], b[1]) - sp.y[0], sp.y[1] - max(a[1], b[1]))
+    if lo < -TOL_KM:
+        out.append(Violation("box", i, -lo, f"leg {i}: leaves the airspace box by {1000 * -lo:.1f} m"))
+    for k, cyl in enumerate(sp.cyl):
+        depth = sp.leg_in_cylinder(a, b, cyl)
+        if depth > TOL_KM:
+            out.append(Violation("no_fly", i, depth, f"leg {i}: {1000 * depth:.1f} m inside no-fly cylinder #{k + 1}"))
+    if not vertical:
+        m, t = sp.leg_clearance_min(a, b)
+        if m < -TOL_KM:
+            q = a + (b - a) * t
+            out.append(Violation("clearance", i, -m, f"leg {i} at ({q[0]:.3f}, {q[1]:.3f}, {q[2]:.3f}) km: "
+                                                      f"{1000 * -m:.1f} m under terrain + clearance"))
+        rate_lim = vehicle.max_climb_m_s if b[2] > a[2] else vehicle.max_descent_m_s
+        rate = vehicle.max_speed_m_s * abs(b[2] - a[2]) / L
+        if rate > rate_lim + 1e-6:
+            what = "climbs" if b[2] > a[2] else "sinks"
+            out.append(Violation("slope", i, rate - rate_lim, f"leg {i} {what} at {rate:.2f} m/s at top speed "
+                                                               f"{vehicle.max_speed_m_s} m/s; limit {rate_lim} m/s"))
+    return out
+
+
+def _turns(p, L, vertical_end, c, vehicle) -> list[Violation]:
+    """Turns over eq. (18) (not at a take-off / landing corner) and legs too short for the
+    coordinated turns at their ends (r tan(theta / 2) each, r from the top speed and bank)."""
+    out = []
     ang = turn_angles_deg(p) if len(p) > 2 else np.zeros(0)
     radius = vehicle.max_speed_m_s ** 2 / (G * math.tan(math.radians(vehicle.max_bank_deg))) / 1000.0
     need = np.zeros(len(p))
@@ -203,12 +218,12 @@ def check_path(scenario, vehicle, path, *, skip=()) -> list[Violation]:
         if th > c.max_turn_deg + 1e-6:
             out.append(Violation("turn", j + 1, th - c.max_turn_deg, f"turn of {th:.1f} deg at vertex {j + 1}, limit {c.max_turn_deg} deg (eq. 18)"))
         need[j + 1] = radius * math.tan(math.radians(min(th, 179.0)) / 2)
-    for i in range(len(seg)):
+    for i in range(len(p) - 1):
         short = need[i] + need[i + 1] - L[i]
         if short > 1e-6:
             out.append(Violation("fillet", i, short, f"leg {i}: {1000 * L[i]:.0f} m, its turns need {1000 * (L[i] + short):.0f} m "
                                                      f"at turn radius {1000 * radius:.0f} m"))
-    return [v for v in out if v.kind not in skip]
+    return out
 
 
 def _timeline(path, speed_m_s, delay_s, hold):

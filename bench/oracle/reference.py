@@ -82,6 +82,35 @@ def legs_free(sp: FreeSpace, a, b, v, step=STEP_KM):
 
 def _grid_route(sp: FreeSpace, v, T, Ga, h):
     """Shortest grid route T -> Ga as (M, 3) km, or None."""
+    P, free, shape = _grid_nodes(sp, T, Ga, h)
+    rows, cols, wts = _grid_edges(sp, v, P, free, shape, h)
+    n = len(P)
+    # the ends join the grid through free legs to nearby nodes
+    extra = []
+    for e, E in enumerate((T, Ga)):
+        near = np.nonzero((np.abs(P[:, 0] - E[0]) <= 2.01 * h) & (np.abs(P[:, 1] - E[1]) <= 2.01 * h)
+                          & (np.abs(P[:, 2] - E[2]) <= 0.3) & free.ravel())[0]
+        ok = legs_free(sp, np.repeat(E[None], len(near), 0), P[near], v) if len(near) else np.zeros(0, bool)
+        near = near[ok]
+        rows.append(np.full(len(near), n + e)); cols.append(near); wts.append(np.linalg.norm(P[near] - E, axis=1))
+        extra.append(E)
+    if legs_free(sp, T, Ga, v)[0]:
+        rows.append(np.array([n])); cols.append(np.array([n + 1])); wts.append(np.array([np.linalg.norm(Ga - T)]))
+    r, c, w = np.concatenate(rows), np.concatenate(cols), np.concatenate(wts)
+    g = coo_matrix((np.concatenate([w, w]), (np.concatenate([r, c]), np.concatenate([c, r]))), shape=(n + 2, n + 2)).tocsr()
+    dist, pred = dijkstra(g, indices=n, return_predecessors=True)
+    if not np.isfinite(dist[n + 1]):
+        return None
+    allp = np.vstack([P, extra])
+    route = [n + 1]
+    while route[-1] != n:
+        route.append(pred[route[-1]])
+    return allp[route[::-1]]
+
+
+def _grid_nodes(sp: FreeSpace, T, Ga, h):
+    """The grid's nodes (M, 3) km, which are free (nx, ny, nz) and the grid's shape with its x, y
+    coordinates: h apart in x / y, 9-25 levels in z from the lowest end or floor to the ceiling."""
     xs = np.arange(sp.x[0], sp.x[1] + 1e-9, h)
     ys = np.arange(sp.y[0], sp.y[1] + 1e-9, h)
     lo = max(0.0, min(T[2], Ga[2], float(sp.ground(xs[:, None], ys[None, :]).min()) + sp.clearance))
@@ -91,6 +120,14 @@ def _grid_route(sp: FreeSpace, v, T, Ga, h):
     X, Y, Z = np.meshgrid(xs, ys, zs, indexing="ij")
     P = np.stack([X, Y, Z], axis=-1).reshape(-1, 3)
     free = (sp.margin(P, box=False) >= MARGIN_KM).reshape(nx, ny, nzl)
+    return P, free, (xs, ys, nzl)
+
+
+def _grid_edges(sp: FreeSpace, v, P, free, shape, h):
+    """(rows, cols, lengths) lists of the grid's free edges: the 16 horizontal moves at the same
+    level and one level up or down, three interior samples free and the rates within limits."""
+    xs, ys, nzl = shape
+    nx, ny = len(xs), len(ys)
     # ground on the h/4 lattice: every interior sample of every edge lies on it
     fx = np.arange(nx * 4 - 3) * (h / 4) + xs[0]
     fy = np.arange(ny * 4 - 3) * (h / 4) + ys[0]
@@ -121,28 +158,7 @@ def _grid_route(sp: FreeSpace, v, T, Ga, h):
                 good &= sp.margin(q, box=False) >= MARGIN_KM
             L = np.linalg.norm(pb - pa, axis=1)
             rows.append(a[good]); cols.append(b[good]); wts.append(L[good])
-    n = len(P)
-    # the ends join the grid through free legs to nearby nodes
-    extra = []
-    for e, E in enumerate((T, Ga)):
-        near = np.nonzero((np.abs(P[:, 0] - E[0]) <= 2.01 * h) & (np.abs(P[:, 1] - E[1]) <= 2.01 * h)
-                          & (np.abs(P[:, 2] - E[2]) <= 0.3) & free.ravel())[0]
-        ok = legs_free(sp, np.repeat(E[None], len(near), 0), P[near], v) if len(near) else np.zeros(0, bool)
-        near = near[ok]
-        rows.append(np.full(len(near), n + e)); cols.append(near); wts.append(np.linalg.norm(P[near] - E, axis=1))
-        extra.append(E)
-    if legs_free(sp, T, Ga, v)[0]:
-        rows.append(np.array([n])); cols.append(np.array([n + 1])); wts.append(np.array([np.linalg.norm(Ga - T)]))
-    r, c, w = np.concatenate(rows), np.concatenate(cols), np.concatenate(wts)
-    g = coo_matrix((np.concatenate([w, w]), (np.concatenate([r, c]), np.concatenate([c, r]))), shape=(n + 2, n + 2)).tocsr()
-    dist, pred = dijkstra(g, indices=n, return_predecessors=True)
-    if not np.isfinite(dist[n + 1]):
-        return None
-    allp = np.vstack([P, extra])
-    route = [n + 1]
-    while route[-1] != n:
-        route.append(pred[route[-1]])
-    return allp[route[::-1]]
+    return rows, cols, wts
 
 
 def _shortcut(sp, v, R):

@@ -8,10 +8,10 @@ becoming missions:
 
 * each path: ends at the vehicle's start and goal, clearance above the terrain, ceiling, airspace
   box, no-fly cylinders (sampled every 10 m), segment length (eq. 17), turns (eq. 18), climb and
-  descent slopes, turn-radius fit (``planner.postprocess.check_path``);
+  descent slopes, turn-radius fit (``planner.path_violations``);
 * each speed within the vehicle's [min, max] (m/s);
 * separation d_ss(t) of every pair, exact in continuous time with the start delays held
-  (eqs. 1-2, ``planner.conflicts.separation_summary``).
+  (eqs. 1-2, ``planner.separation_summary``).
 
 A plan whose ``success`` is false is left to the mission builder, which refuses it as a failed plan.
 """
@@ -19,9 +19,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from planner.conflicts import separation_summary
-from planner.postprocess import check_path, vehicle_ends
-from planner.validity import Space
+from planner import path_violations, separation_summary
 
 from .errors import InputError
 
@@ -34,7 +32,6 @@ def plan_problems(plan, scenario) -> list[str]:
     """Every broken constraint of ``plan``'s paths in ``scenario``, one message per problem naming
     the UAV(s); [] when the plan keeps them all.  Distances in the messages are km, times s from
     the common start."""
-    space = Space(scenario)
     known = {v.sysid: v for v in scenario.vehicles}
     out = [f"UAV {vp.sysid}: not in scenario {scenario.name!r}" for vp in plan.vehicles if vp.sysid not in known]
     if out:
@@ -42,7 +39,7 @@ def plan_problems(plan, scenario) -> list[str]:
     for vp in plan.vehicles:
         v = known[vp.sysid]
         path = np.asarray(vp.path_km, float)
-        out += [f"UAV {vp.sysid}: {why}" for why in check_path(space, scenario, vehicle_ends(space, v), path)]
+        out += [f"UAV {vp.sysid}: {why}" for why in path_violations(scenario, v, path)]
         if not v.min_speed_m_s - 1e-9 <= vp.speed_m_s <= v.max_speed_m_s + 1e-9:
             out.append(f"UAV {vp.sysid}: speed {vp.speed_m_s:.2f} m/s outside [{v.min_speed_m_s}, {v.max_speed_m_s}] m/s")
     if len(plan.vehicles) > 1:

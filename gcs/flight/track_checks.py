@@ -30,7 +30,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from planner.cooperation import required_separation_km
+from planner import required_separation_km
 
 from ..link.connection import mavutil
 from ..mission.items import Mission

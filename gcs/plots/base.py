@@ -16,7 +16,7 @@ from matplotlib.lines import Line2D
 from matplotlib.patches import Circle
 from matplotlib.ticker import MaxNLocator
 
-from planner.cooperation import arc_lengths_km
+from planner import arc_lengths_km
 
 DPI = 100
 SIZE_3D = (11.0, 8.0)  # inches; 1100 x 800 px at DPI

@@ -22,7 +22,7 @@ import numpy as np
 from matplotlib.lines import Line2D
 from matplotlib.patches import Patch
 
-from planner.cooperation import arc_lengths_km
+from planner import arc_lengths_km
 
 from .base import (DPI, SIZE_3D, SIZE_TOP, TERRAIN_CMAP, contour_levels_km, draw_start_goal, draw_top, plan_title,
                    resample_path, save_png, start_goal_handles, terrain_grid, vehicle_colors, vehicle_label)

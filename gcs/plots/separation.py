@@ -16,13 +16,13 @@ import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.ticker import FuncFormatter
 
-from planner.cooperation import positions_at, required_separation_km
+from planner import positions_at, required_separation_km
 
 from .base import DPI, PALETTE, SIZE_WIDE, horizon_s, plan_title, save_png, sorted_track
 
 def plan_separation_km(plan, t_s) -> dict[tuple[int, int], np.ndarray]:
     """Distance (km) between every pair of UAVs at times ``t_s`` (s), flying their planned paths
-    at their planned speeds with their start delays (:func:`planner.cooperation.positions_at`).
+    at their planned speeds with their start delays (:func:`planner.positions_at`).
     Keys ``(a, b)``, a < b."""
     t = np.asarray(t_s, dtype=float)
     pos = {v.sysid: positions_at(v.path_km, v.speed_m_s, t, v.start_delay_s, v.hold_vertex) for v in plan.vehicles}
@@ -44,7 +44,7 @@ def fig_separation(scenario, plan, *, tracks: Mapping[int, np.ndarray] | None = 
                    title: str | None = None, checked_until_s: float | None = None):
     """Distance between each pair of UAVs over time against the required d_ss(t) (eq. 2).
 
-    Planned (solid): positions from :func:`planner.cooperation.positions_at` at the planned
+    Planned (solid): positions from :func:`planner.positions_at` at the planned
     speeds.  Replayed (dashed, optional): from ``tracks`` on their own time axis (s).
     d_ss(t) = D until T_lm = final_phase_fraction * T, d after, T the latest planned arrival;
     the shaded area under it is where a pair would be too close.  ``checked_until_s``: the end of

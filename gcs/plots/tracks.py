@@ -16,7 +16,7 @@ import numpy as np
 from matplotlib.lines import Line2D
 from matplotlib.patches import Circle, Patch
 
-from planner.cooperation import arc_lengths_km
+from planner import arc_lengths_km
 
 from .base import DPI, draw_start_goal, draw_top, save_png, sorted_track, start_goal_handles, vehicle_colors
 

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from planner import PlanResult, VehiclePlan, load_scenario
-from planner.cooperation import arc_lengths_km, positions_at, required_separation_km
+from planner import arc_lengths_km, positions_at, required_separation_km
 
 from gcs.plots import base as plot_base, convergence
 from gcs.plots import plan as plan_plots, separation as separation_plots, tracks as track_plots

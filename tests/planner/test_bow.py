@@ -5,8 +5,8 @@ import numpy as np
 import pytest
 
 import planner
-from planner.bow import tent, tent_breaks
-from planner.cooperation import arc_lengths_km
+from planner.problem.geometry import arc_lengths_km
+from planner.separation.bow import tent, tent_breaks
 
 from bench.oracle import checker  # noqa: E402
 

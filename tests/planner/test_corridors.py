@@ -1,13 +1,17 @@
-"""planner.corridors: the string-pulled ranking length and the corridor pool of a vehicle's own path."""
+"""planner.paths.corridors: the string-pulled ranking length and the corridor pool of a vehicle's own path."""
 import os
 
 import numpy as np
 
 import planner
-from planner import core, corridors
-from planner.conflicts import _shortest_own
-from planner.postprocess import path_length_km, vehicle_space
-from planner.validity import Space
+from planner.paths import corridors
+from planner.paths.flyable import smooth_route
+from planner.paths.own import own_path
+from planner.problem.geometry import path_length_km
+from planner.problem.setup import set_up
+from planner.problem.space import Space
+from planner.problem.vehicle import vehicle_ends, vehicle_space
+from planner.search.stage import search
 
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
@@ -35,7 +39,7 @@ def test_sight_length_pulls_a_free_zigzag_straight_and_not_through_the_peak(tmp_
 def test_gate_compares_with_the_straight_legs(tmp_path, small_toml):
     sc = _small(tmp_path, small_toml)
     space = Space(sc)
-    e = planner.postprocess.vehicle_ends(space, sc.vehicles[0])
+    e = vehicle_ends(space, sc.vehicles[0])
     lb = corridors.lower_bound_km(e)
     assert lb >= float(np.linalg.norm(e.goal - e.start)) - 1e-9
     assert not corridors.worth_looking(e, lb * (1 + 0.5 * corridors.GATE))
@@ -46,16 +50,17 @@ def test_pool_finds_the_shorter_corridor_of_dense_cross_seed_1():
     # seed 1: the colonies' best routes of UAV 2 smooth to 37.7 km (reference optimum 36.83 km,
     # bench/oracle/reference.py); the pool's corridor smooths within 1 % of it
     sc = planner.load_scenario(os.path.join(ROOT, "bench", "scenarios", "dense_cross_30x20.toml"))
-    ctx = core._set_up(sc, 1)
-    core._search(ctx, None)
-    e = ctx.ends[1]
-    p, why = _shortest_own(ctx, ctx.space, e, 1)
+    setup = set_up(sc, 1)
+    col = search(setup)
+    problem = setup.problem
+    e = problem.ends[1]
+    p, why, _ = own_path(problem, col, 1, setup.streams.pool)
     assert not why
-    own = [c.best_route for c in ctx.colonies if c.vehicle == 1]
-    vs = vehicle_space(ctx.space, e)
-    pool = corridors.pool_routes(ctx, 1, vs, e, np.random.default_rng(0), exclude=own)
+    own = [c.best_route for c in col.colonies if c.vehicle == 1]
+    vs = vehicle_space(problem.space, e)
+    pool = corridors.pool_routes(col, 1, vs, e, np.random.default_rng(0), exclude=own)
     assert pool and all(not any(np.array_equal(r, o) for o in own) for _, r in pool)
-    first = planner.postprocess.smooth_route(ctx.space, sc, e, ctx.lat.pos[own[0]])[0]
+    first = smooth_route(problem.space, sc, e, problem.lattice.pos[own[0]])[0]
     assert path_length_km(p) < path_length_km(first) - 0.3
     assert path_length_km(p) < 1.01 * 36.827
 

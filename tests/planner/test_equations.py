@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from planner import colony as col
+from planner.search import ants, de, heuristic, pheromone
 
 
 def _walks(routes, dirs):
@@ -12,14 +12,14 @@ def _walks(routes, dirs):
     for i, (r, k) in enumerate(zip(routes, dirs)):
         nodes[i, : len(r)] = r
         d[i, : len(k)] = k
-    return col.Walks(nodes, d, np.array([len(r) - 1 for r in routes]), np.ones(len(routes), bool))
+    return ants.Walks(nodes, d, np.array([len(r) - 1 for r in routes]), np.ones(len(routes), bool))
 
 
 def test_classical_update_eq9_to_11():
     tau = np.full((3, 2), 1.0)
     w = _walks([[0, 1, 2], [0, 2]], [[0, 1], [1]])
     costs = np.array([2.0, 4.0])
-    col.classical_update(tau, w, [0, 1], costs, rho=0.75, q=10.0)
+    pheromone.classical_update(tau, w, [0, 1], costs, rho=0.75, q=10.0)
     exp = np.full((3, 2), 0.25)
     exp[0, 0] += 10 / 2.0  # ant 0 used (0, dir 0)
     exp[1, 1] += 10 / 2.0  # ant 0 used (1, dir 1)
@@ -30,11 +30,11 @@ def test_classical_update_eq9_to_11():
 def test_maxmin_update_eq12_13_only_best_deposits_and_clamps():
     tau = np.array([[0.9, 0.11], [0.5, 0.5]])
     w = _walks([[0, 1], [0, 1]], [[0], [1]])
-    col.maxmin_update(tau, w, best=1, best_cost=20.0, rho=0.75, q=10.0, tau_min=0.1, tau_max=1.0)
+    pheromone.maxmin_update(tau, w, best=1, best_cost=20.0, rho=0.75, q=10.0, tau_min=0.1, tau_max=1.0)
     # evaporation: *0.25; deposit 10/20 = 0.5 on (0, dir 1) only; then clamp to [0.1, 1]
     np.testing.assert_allclose(tau, [[0.225, 0.11 * 0.25 + 0.5], [0.125, 0.125]])
     tau2 = np.array([[1.0, 0.1]])
-    col.maxmin_update(tau2, _walks([[0, 0]], [[0]]), 0, 1.0, rho=0.5, q=10.0, tau_min=0.1, tau_max=1.0)
+    pheromone.maxmin_update(tau2, _walks([[0, 0]], [[0]]), 0, 1.0, rho=0.5, q=10.0, tau_min=0.1, tau_max=1.0)
     np.testing.assert_allclose(tau2, [[1.0, 0.1]])  # 0.5 + 10 -> clamp 1.0; 0.05 -> clamp 0.1
 
 
@@ -60,7 +60,7 @@ def test_de_trial_values_is_eqs_14_15(seed):
     taus = gen.uniform(0.05, 1.1, size=(C, N, K))  # some entries outside [tau_min, tau_max]: the clamp bites
     F, CR, tmin, tmax = 0.5, 0.6, 0.1, 1.0
     for i in range(C):
-        got = col.de_trial_values(taus, i, None, F, CR, tmin, tmax, np.random.default_rng(seed))
+        got = de.de_trial_values(taus, i, None, F, CR, tmin, tmax, np.random.default_rng(seed))
         rng = np.random.default_rng(seed)
         r = tuple(int(v) for v in rng.choice(C, size=3, replace=False))
         u = rng.random(N * K)
@@ -77,7 +77,7 @@ def test_de_trial_values_explained_by_one_mutant_whatever_the_draws():
     gen = np.random.default_rng(5)
     taus = gen.uniform(0.2, 0.9, size=(3, 40, 26))
     for seed, CR in [(0, 0.9), (1, 0.5), (2, 0.0), (3, 1.0)]:
-        got = col.de_trial_values(taus, 1, None, 0.5, CR, 0.1, 1.0, np.random.default_rng(seed))
+        got = de.de_trial_values(taus, 1, None, 0.5, CR, 0.1, 1.0, np.random.default_rng(seed))
         tgt = taus[1].ravel()
         fits = []
         for r1, r2, r3 in itertools.permutations(range(3)):
@@ -94,14 +94,14 @@ def test_de_trial_values_explained_by_one_mutant_whatever_the_draws():
 
 def test_de_trial_values_fewer_than_three_colonies_takes_the_target():
     taus = np.random.default_rng(0).uniform(0.1, 1.0, size=(2, 6, 4))
-    got = col.de_trial_values(taus, 0, None, 0.5, 0.9, 0.1, 1.0, np.random.default_rng(3), mutate=False)
+    got = de.de_trial_values(taus, 0, None, 0.5, 0.9, 0.1, 1.0, np.random.default_rng(3), mutate=False)
     np.testing.assert_array_equal(got, taus[0].ravel())
 
 
 def test_de_selection_eq16():
-    assert col.de_select(30.0, 29.0) is True
-    assert col.de_select(29.0, 30.0) is False
-    assert col.de_select(29.0, 29.0) is False  # ties keep the original
+    assert de.de_select(30.0, 29.0) is True
+    assert de.de_select(29.0, 30.0) is False
+    assert de.de_select(29.0, 29.0) is False  # ties keep the original
 
 
 def _chain_graph():
@@ -118,10 +118,10 @@ def _chain_graph():
 def test_walk_reaches_goal_never_revisits_and_backs_out_of_dead_ends():
     pos, nbr = _chain_graph()
     goal = np.array([3])
-    eta = col.heuristic(pos, pos[3])[None]
+    eta = heuristic.heuristic(pos, pos[3])[None]
     dg = np.linalg.norm(pos - pos[3], axis=1)[None]
     tau = np.ones((1, 6, 3))
-    w = col.walk(nbr, tau, eta, dg, np.zeros(200, int), np.array([0]), goal, 2.0, 3.0, np.random.default_rng(5))
+    w = ants.walk(nbr, tau, eta, dg, np.zeros(200, int), np.array([0]), goal, 2.0, 3.0, np.random.default_rng(5))
     assert w.ok.all()
     for i in range(200):
         r = w.route(i)
@@ -137,9 +137,9 @@ def test_walk_fails_when_goal_unreachable():
     pos, nbr = _chain_graph()
     nbr[2, 1] = -1
     nbr[3, 0] = -1  # cut 2 - 3
-    eta = col.heuristic(pos, pos[3])[None]
+    eta = heuristic.heuristic(pos, pos[3])[None]
     dg = np.linalg.norm(pos - pos[3], axis=1)[None]
-    w = col.walk(nbr, np.ones((1, 6, 3)), eta, dg, np.zeros(5, int), np.array([0]), np.array([3]), 2, 3,
+    w = ants.walk(nbr, np.ones((1, 6, 3)), eta, dg, np.zeros(5, int), np.array([0]), np.array([3]), 2, 3,
                  np.random.default_rng(0))
     assert not w.ok.any()
-    assert np.isinf(col.route_lengths(w, np.ones(3))).all()
+    assert np.isinf(ants.route_lengths(w, np.ones(3))).all()

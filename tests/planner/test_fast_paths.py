@@ -4,13 +4,14 @@ Table 1, golden-section search, DE computed on the active pheromone entries only
 invariant that makes that exact (outside those entries every colony holds the same value)."""
 import numpy as np
 
-from planner import colony as col
 from planner import load_scenario
-from planner import pheromone as ph
-from planner.core import _set_up
-from planner.lattice import build_lattice
-from planner.postprocess import vehicle_ends
-from planner.validity import Space
+from planner.problem.lattice import build_lattice
+from planner.problem.setup import set_up
+from planner.problem.space import Space
+from planner.problem.vehicle import vehicle_ends
+from planner.search import de
+from planner.search import pheromone as ph
+from planner.search.stage import colonies_for
 
 NO_FLY = "[[no_fly]]\nx_km = 2.0\ny_km = 4.0\nradius_km = 0.6\ntop_km = 0.5\n"
 
@@ -79,8 +80,8 @@ def test_de_on_active_entries_equals_dense_definition():
     act = np.sort(rng.choice(300, size=40, replace=False))
     for c in range(3):
         taus[c].flat[act] = rng.uniform(0.1, 1.0, size=len(act))
-    vals = col.de_trial_values(taus, 0, act, 0.5, 0.9, 0.1, 1.0, np.random.default_rng(7))
-    dense = col.de_trial_values(taus, 0, None, 0.5, 0.9, 0.1, 1.0, np.random.default_rng(7))
+    vals = de.de_trial_values(taus, 0, act, 0.5, 0.9, 0.1, 1.0, np.random.default_rng(7))
+    dense = de.de_trial_values(taus, 0, None, 0.5, 0.9, 0.1, 1.0, np.random.default_rng(7))
     assert vals.shape == (40,) and dense.shape == (300,)
     out = np.delete(dense, act)
     assert (out == 0.1).all()  # outside the active entries the trial equals the target
@@ -93,15 +94,15 @@ def test_de_on_active_entries_equals_dense_definition():
 
 def test_colonies_agree_outside_the_active_entries(tmp_path, small_toml):
     sc = _scenario(tmp_path, small_toml)
-    ctx = _set_up(sc, None)
-    ctx.iterate(list(range(len(ctx.colonies))), 6, obstacles={}, weight=0.0, callback=None)
+    ctx = colonies_for(set_up(sc, None))
+    ctx.iterate(list(range(len(ctx.colonies))), 6, obstacles={}, weight=0.0)
     act = ctx.active.index(True)
     assert act is not None and 0 < len(act) < ctx.tau[0].size
     flat = ctx.tau.reshape(len(ctx.tau), -1)
     rest = np.delete(flat, act, axis=1)
     assert (rest == rest[:1]).all()  # the invariant DE on the active entries relies on
     assert len(np.unique(rest)) == 1
-    assert ctx.de_trials > 0
+    assert ctx.strategy.trials > 0
     ctx.active.index(False)  # a re-plan iterating some colonies: every entry from then on
     assert ctx.active.index(True) is None
 
@@ -118,10 +119,10 @@ def test_trial_matrices_restore_the_pheromone():
 
 def test_update_on_active_entries_equals_the_dense_update(tmp_path, small_toml):
     sc = _scenario(tmp_path, small_toml)
-    a, b = _set_up(sc, None), _set_up(sc, None)
+    a, b = colonies_for(set_up(sc, None)), colonies_for(set_up(sc, None))
     b.active.ghost = None  # no entry known to hold the common value: every update dense
     for ctx in (a, b):
-        ctx.iterate(list(range(len(ctx.colonies))), 6, obstacles={}, weight=0.0, callback=None)
+        ctx.iterate(list(range(len(ctx.colonies))), 6, obstacles={}, weight=0.0)
     assert a.active.ghost is not None and a.tau[0].flat[a.active.ghost] == sc.algorithm.tau_min  # sparse updates ran
     np.testing.assert_array_equal(a.tau, b.tau)
     assert [c.best_cost for c in a.colonies] == [c.best_cost for c in b.colonies]

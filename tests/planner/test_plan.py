@@ -6,9 +6,10 @@ import pytest
 from hypothesis import HealthCheck, given, settings, strategies as st
 
 import planner
-from planner.core import equal_arrival_speeds
-from planner.postprocess import check_path, vehicle_ends
-from planner.validity import Space
+from planner.problem.path_check import check_path
+from planner.problem.space import Space
+from planner.problem.vehicle import vehicle_ends
+from planner.separation.schedule import equal_arrival_speeds
 
 from bench.oracle import checker  # noqa: E402
 

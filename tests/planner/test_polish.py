@@ -1,13 +1,13 @@
-"""planner.polish: the elastic band against the exact shortest path around a no-fly cylinder."""
+"""planner.paths.taut: the elastic band against the exact shortest path around a no-fly cylinder."""
 import math
 
 import numpy as np
 import pytest
 
 import planner
-from planner.postprocess import FINE_LEVELS_KM, FINE_OMEGA, FINE_SWEEPS
-from planner.polish import merge_close, polish
-from planner.validity import Space
+from planner.paths.flyable import FINE_LEVELS_KM, FINE_OMEGA, FINE_SWEEPS
+from planner.paths.taut import merge_close, polish
+from planner.problem.space import Space
 
 CYL = "[[no_fly]]\nx_km = 3.0\ny_km = 3.0\nradius_km = 1.0\ntop_km = 1.0\n"  # up to the ceiling: no way over
 

@@ -236,8 +236,9 @@ def test_planner_keeps_the_descent_limit(missions_dir):
 
 
 def test_check_path_names_the_descent_limit():
-    from planner.postprocess import Ends, check_path
-    from planner.validity import Space
+    from planner.problem.path_check import check_path
+    from planner.problem.vehicle import Ends
+    from planner.problem.space import Space
 
     sc = load_scenario(os.path.join(ROOT_MISSIONS, "paper_scenario2_copter.toml"))
     space = Space(sc)

@@ -8,8 +8,8 @@ import pytest
 
 import planner
 from planner import ScenarioError, load_scenario
-from planner import colony as col
-from planner.core import unrouted_vehicle
+from planner.search import ants, heuristic
+from planner.search.stage import unrouted_vehicle
 
 
 def _load(tmp_path, text):
@@ -93,7 +93,7 @@ def test_walk_first_moves_follow_eq6():
     eta[0, 0] = [0.5, 1.0, 0.8]
     dg = np.array([[2.0, 1.0, 1.0, 1.0, 0.0]])
     A = 40000
-    w = col.walk(nbr, tau, eta, dg, np.zeros(A, int), np.array([0]), np.array([4]), 2.0, 3.0,
+    w = ants.walk(nbr, tau, eta, dg, np.zeros(A, int), np.array([0]), np.array([4]), 2.0, 3.0,
                  np.random.default_rng(11))
     assert w.ok.all()
     freq = np.bincount(w.nodes[:, 1], minlength=4)[1:] / A
@@ -108,9 +108,9 @@ def test_cost_to_go_and_edge_heuristic():
     nbr = np.array([[1, 3, 2], [0, 2, -1], [1, 3, 0], [0, 2, -1]])
     # edge length by offset index: offsets 0, 1 are unit edges, 2 the diagonal
     edge_km = np.array([1.0, 1.0, 1.5])
-    h = col.cost_to_go(nbr, edge_km, 2)
+    h = heuristic.cost_to_go(nbr, edge_km, 2)
     np.testing.assert_allclose(h, [1.5, 1.0, 0.0, 1.0])
-    eta = col.edge_heuristic(nbr, edge_km, h, grid_km=1.0)
+    eta = heuristic.edge_heuristic(nbr, edge_km, h, grid_km=1.0)
     assert eta[0, 2] == pytest.approx(1.0)  # the diagonal is the shortest route
     assert eta[0, 0] == pytest.approx(1.0 / (1.0 + 0.5))  # via node 1: 0.5 km detour
     assert eta[1, 2] == 0.0  # no edge

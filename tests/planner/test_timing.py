@@ -6,9 +6,10 @@ import numpy as np
 import pytest
 
 import planner
-from planner.corners import merge_short_legs, reroute_corner
-from planner.postprocess import turn_angles_deg, vehicle_space
-from planner.validity import Space
+from planner.paths.corners import merge_short_legs, reroute_corner
+from planner.problem.geometry import turn_angles_deg
+from planner.problem.space import Space
+from planner.problem.vehicle import vehicle_ends, vehicle_space
 
 from bench.oracle import checker  # noqa: E402
 
@@ -85,7 +86,7 @@ def test_no_common_arrival_names_why_and_offers_the_closest_feasible_spread():
 
 def open_space():
     sc = crossing()
-    return vehicle_space(Space(sc), planner.postprocess.vehicle_ends(Space(sc), sc.vehicles[0]))
+    return vehicle_space(Space(sc), vehicle_ends(Space(sc), sc.vehicles[0]))
 
 
 def test_a_sharp_corner_is_rerouted_within_the_turn_limit():

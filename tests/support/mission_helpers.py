@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 
 import planner
-from planner.cooperation import arc_lengths_km
+from planner import arc_lengths_km
 from planner.result import PlanResult, VehiclePlan
 
 ROOT = Path(__file__).resolve().parents[2]

@@ -7,15 +7,14 @@ longer than another's (issue 9: dense_cross_30x20, paper2_10uav).  When the stri
 a vehicle's best routes is more than ``GATE`` over its straight-line lower bound (else no corridor
 can be much shorter), ``WALKS`` more walks of its colonies on their final pheromone give a pool of
 routes; each is string-pulled with coarse sight checks (:func:`sight_length_km`, 100 m samples) and
-the shortest joins the colonies' best routes; :func:`planner.conflicts._shortest_own` smooths the
-first two by that length and keeps the shortest flown path.  Lengths km.
+the shortest joins the colonies' best routes; :func:`planner.paths.own.own_path` smooths the
+first two by that length and keeps the shortest flown path (planner.paths.own).  Lengths km.
 """
 from __future__ import annotations
 
 import numpy as np
 
-from . import colony as col
-from .polish import legs_free
+from .taut import legs_free
 
 GATE = 0.01  # a path within 1 % of its straight-line lower bound leaves no corridor worth looking for
 COARSE_KM = 0.1  # sight checks of the ranking sample every 100 m (the full smoothing checks every 10 m)
@@ -59,24 +58,21 @@ def sight_length_km(space, pts: np.ndarray, stride: int = STRIDE) -> float:
     return L
 
 
-def pool_routes(ctx, k: int, space, e, rng, exclude=()) -> list:
+def pool_routes(colonies, k: int, space, e, rng, exclude=()) -> list:
     """Up to ``KEEP`` (sight length km, lattice route) pairs of vehicle k from ``WALKS`` more walks of its
-    colonies on their pheromone (``rng`` drives it), shortest by :func:`sight_length_km` first;
-    routes equal to one in ``exclude`` are left out."""
-    ids = [i for i, c in enumerate(ctx.colonies) if c.vehicle == k]
-    ant_col = np.concatenate([np.full(ctx.colonies[i].ants, j) for j, i in enumerate(ids)])
+    colonies (planner.search.colonies.Colonies) on their pheromone (``rng`` drives it), shortest by
+    :func:`sight_length_km` first; routes equal to one in ``exclude`` are left out."""
+    ids = colonies.ids_of(k)
     seen = [np.asarray(r) for r in exclude]
     scored = []
     for _ in range(WALKS):
-        w = col.walk(ctx.lat.nbr, ctx.tau[ids], ctx.eta[ids], ctx.dgoal[ids], ant_col, ctx.starts[ids],
-                     ctx.goal_nodes[ids], ctx.algo.alpha, ctx.algo.beta, rng)
-        ctx.evaluations += len(ant_col)
+        w, _ = colonies.walk(ids, rng)
         for i in np.nonzero(w.ok)[0]:
             r = w.route(i)
             if any(len(r) == len(s) and np.array_equal(r, s) for s in seen):
                 continue
             seen.append(r)
-            mid = np.concatenate([[e.top], ctx.lat.pos[r], [e.approach]])
+            mid = np.concatenate([[e.top], colonies.lat.pos[r], [e.approach]])
             scored.append((sight_length_km(space, mid), len(scored), r))
     scored.sort(key=lambda t: (t[0], t[1]))
     return [(L, r) for L, _, r in scored[:KEEP]]

@@ -40,12 +40,13 @@ API (stable; exported from ``planner``)::
 
 Which vehicles: a vehicle is touched when its remaining flight (from its state at ``t_s``, at its
 planned speed) comes within ``margin_km`` of a threat while the threat exists, checked in space
-and time (:func:`planner.replan_threat.path_intrusion`, exact).  Only threats with
+and time (:func:`planner.replan.threats.path_intrusion`, exact).  Only threats with
 ``known_s <= t_s`` are known to the ground station; the others are ignored.
 
 How (the planner's own stages on the remaining flight): the touched vehicles are re-planned from
-their current positions with MMACO-DE colonies on a lattice of the free airspace minus the
-threats (grown by ``margin_km``); a moving threat excludes the points it can occupy at any time
+their current positions with the scenario's search strategy (three colonies each, planner.search)
+on the set-up's lattice (planner.problem) of the free airspace minus the threats (grown by
+``margin_km``, :mod:`planner.replan.space`); a moving threat excludes the points it can occupy at any time
 the vehicle could be there (not before ``t_s + distance / v_max``), a conservative space-time
 cover.  The route runs to where the old path is clear again (1 km past its last leg in the cover)
 and follows the old path from there, or, when that cannot be flown, to the goal.  The path
@@ -53,101 +54,38 @@ leaves along the leg being flown / the current heading (its first leg keeps the 
 least ``lead_s`` s or twice the turn radius; only when that is blocked it turns at the state
 within the turn limit, or takes two or three legs that turn 0.9 of the limit each), so the turn
 limit (eq. 18) and the turn radius hold from the current heading; smoothing, segment (eq. 17),
-climb and clearance limits are the planner's.  Separation (eqs. 1-2) is checked exactly in time against every vehicle, re-planned or
+climb and clearance limits are the planner's (planner.paths, planner.separation.repair).  Separation (eqs. 1-2) is checked exactly in time against every vehicle, re-planned or
 not, each on its own timing from ``t_s``; conflicts are repaired as in ``planner.plan``.  Speeds
 of the re-planned vehicles are re-timed for the common arrival (eqs. 3-5) at the kept vehicles'
 arrival time, within their speed limits; else the smallest spread is reported.  Every new path is
 finally checked against every threat in space-time, exactly.  Same ``rng`` (or the scenario's
 seed), same result.
+
+The steps, in order (:func:`replan`): remaining flights and the touched vehicles
+(:mod:`.flights`); a new path per touched vehicle (:mod:`.vehicle`); speeds for the common arrival
+and separation repairs (:mod:`.timing`); the final check of each new path and holds for the
+vehicles left without one (:mod:`.checks`); the result (:mod:`.result`).  :mod:`.job` holds what
+the steps share.
 """
 from __future__ import annotations
 
-import math
-from dataclasses import dataclass, field
+import time
 from typing import Mapping, Sequence
 
 import numpy as np
 
-from .replan_threat import Threat, flight_of, path_intrusion, position_at, timed_path
-from .result import PlanResult
+from ..result import PlanResult
+from .checks import final_check, hold
+from .flights import remaining_flight, state_of, state_on_plan, touched_by
+from .job import Job, clear_cache
+from .result import replan_result, unchanged_result
+from ..replan_threat import Threat, path_intrusion, timed_path
+from .timing import repair, retime
+from .types import Hold, ReplanResult, VehicleState, heading_from_compass_deg
+from .vehicle import plan_vehicle
 
 __all__ = ["Threat", "VehicleState", "Hold", "ReplanResult", "replan", "state_on_plan", "heading_from_compass_deg",
-           "path_intrusion", "timed_path"]
-
-
-@dataclass(frozen=True)
-class VehicleState:
-    """Where a vehicle is at ``t_s`` (s after take-off): position (km, local frame), course over
-    ground ``heading_rad`` (radians from +x east, counter-clockwise), ground speed (m/s) and
-    ``next_index``, the index in its current ``path_km`` of the vertex it flies to next."""
-
-    sysid: int
-    t_s: float
-    x_km: float
-    y_km: float
-    z_km: float
-    heading_rad: float
-    speed_m_s: float
-    next_index: int
-
-    @property
-    def position_km(self) -> np.ndarray:
-        return np.array([self.x_km, self.y_km, self.z_km])
-
-
-def heading_from_compass_deg(deg: float) -> float:
-    """A compass heading (deg, 0 = north, clockwise: MAVLink's hdg / 100) as ``heading_rad``."""
-    return math.atan2(math.cos(math.radians(deg)), math.sin(math.radians(deg)))
-
-
-@dataclass(frozen=True)
-class Hold:
-    """A loiter circle (centre km, radius km) outside every threat, and why the vehicle holds."""
-
-    x_km: float
-    y_km: float
-    z_km: float
-    radius_km: float
-    reason: str
-
-
-@dataclass(frozen=True, eq=False)
-class ReplanResult:
-    """The outcome of :func:`replan` (see the module docstring for every field)."""
-
-    plan: PlanResult
-    replanned: tuple[int, ...]
-    holds: dict[int, Hold]
-    arrival_spread_s: float
-    message: str
-    cpu_s: float
-    success: bool
-    start_s: dict[int, float] = field(default_factory=dict)
-    arrival_abs_s: dict[int, float] = field(default_factory=dict)
-    touched: dict[int, str] = field(default_factory=dict)
-    min_threat_distance_km: float = math.inf
-
-
-def state_on_plan(plan: PlanResult, sysid: int, t_s: float, start_s: float = 0.0) -> VehicleState:
-    """The state the plan gives vehicle ``sysid`` at ``t_s`` (s): flying its path_km from
-    ``start_s`` at its planned speed, holding its start delay (if the plan has one) at its hold
-    vertex; heading along the leg it flies (or will fly next), the last leg once arrived."""
-    vp = plan.vehicle(sysid)
-    p = np.asarray(vp.path_km, float)
-    tv, pts = flight_of(vp, start_s)
-    t = min(max(t_s, tv[0]), tv[-1])
-    i = int(np.clip(np.searchsorted(tv, t, side="right"), 1, len(pts) - 1))  # next flight point
-    dup = len(pts) - len(p)  # 1 when the start delay repeats the hold vertex
-    h = int(getattr(vp, "hold_vertex", 0) or 0)
-    nxt = i if not dup or i <= h else (h + 1 if i == h + 1 else i - 1)
-    if t >= tv[-1]:
-        nxt = len(p)
-    k = min(max(nxt, 1), len(p) - 1)
-    j = next((m for m in range(k - 1, len(p) - 1) if math.hypot(*(p[m + 1] - p[m])[:2]) > 1e-9), k - 1)
-    d = p[j + 1] - p[j]  # the first horizontal leg from here on (a vertical take-off has none)
-    pos = position_at(tv, pts, t)
-    return VehicleState(sysid, float(t_s), float(pos[0]), float(pos[1]), float(pos[2]), math.atan2(d[1], d[0]),
-                        vp.speed_m_s, nxt)
+           "path_intrusion", "timed_path", "clear_cache"]
 
 
 def replan(scenario, plan: PlanResult, t_s: float, states: Mapping[int, VehicleState], threats: Sequence[Threat], *,
@@ -162,7 +100,42 @@ def replan(scenario, plan: PlanResult, t_s: float, states: Mapping[int, VehicleS
     speed limits) instead of at its planned speed, so a vehicle seconds off its schedule does not
     carry that lag into the common arrival.  Never raises for a threat it cannot avoid: that
     vehicle holds."""
-    from .replan_core import run
+    cpu0 = time.process_time()
+    known = [th for th in threats if th.known_s <= t_s + 1e-9 and th.until_s > t_s]
+    target = dict(arrival_abs_s or {})
+    fl = {vp.sysid: remaining_flight(vp, state_of(states, vp.sysid, t_s), t_s, scenario.vehicle(vp.sysid),
+                                     target.get(vp.sysid)) for vp in plan.vehicles}
+    touched = touched_by(fl, known, scenario, margin_km)
+    if not touched:
+        return unchanged_result(plan, fl, t_s, known, cpu0)
+    seeds = _vehicle_seeds(scenario, rng, sorted(touched))
+    job = Job(scenario, plan, t_s, states, known, fl, margin_km, lead_s)
+    new, holds, why = {}, {}, {}
+    for sysid in sorted(touched):
+        path, reason = plan_vehicle(job, sysid, new, seeds[sysid])
+        if path is None:
+            why[sysid] = reason
+        else:
+            new[sysid] = path
+    speeds, spread = retime(job, new)
+    repair(job, new, speeds, seeds)
+    speeds, spread = retime(job, new)
+    for sysid in list(new):
+        bad = final_check(job, sysid, new[sysid], speeds[sysid])
+        if bad:
+            why[sysid] = bad
+            del new[sysid]
+            speeds.pop(sysid)
+    speeds, spread = retime(job, new)
+    for sysid, reason in sorted(why.items()):
+        holds[sysid] = hold(job, sysid, reason, taken=list(holds.values()))
+    return replan_result(job, new, speeds, holds, touched, spread, cpu0)
 
-    return run(scenario, plan, t_s, states, threats, rng=rng, margin_km=margin_km, lead_s=lead_s,
-               arrival_abs_s=arrival_abs_s)
+
+def _vehicle_seeds(scenario, rng, sysids) -> dict:
+    """One generator per re-planned vehicle, spawned from ``rng`` (None: the scenario's seed)."""
+    gen = rng if isinstance(rng, np.random.Generator) else np.random.default_rng(
+        scenario.algorithm.seed if rng is None else rng)
+    if not hasattr(gen.bit_generator, "seed_seq"):
+        return {s: gen for s in sysids}
+    return {s: np.random.default_rng(c) for s, c in zip(sysids, gen.bit_generator.seed_seq.spawn(len(sysids)))}

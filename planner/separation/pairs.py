@@ -1,13 +1,15 @@
-"""Cooperation constraints (1)-(5): positions in time, separation d_ss(t), equal arrival times."""
+"""Cooperation constraints (1)-(2) in continuous time: where a vehicle is at time t (its path at
+constant speed, with a start delay held at a vertex), the required separation d_ss(t), and the
+exact separation of two vehicles and of a whole fleet.  Distances km, times s, speeds m/s."""
 from __future__ import annotations
 
 import numpy as np
 
+from ..problem.geometry import arc_lengths_km, path_length_km
+from ..scenario import Scenario
 
-def arc_lengths_km(path_km: np.ndarray) -> np.ndarray:
-    """Cumulative polyline length (km) at each vertex, starting at 0."""
-    seg = np.linalg.norm(np.diff(np.asarray(path_km, float), axis=0), axis=1)
-    return np.concatenate([[0.0], np.cumsum(seg)])
+
+SEPARATION_TOL_KM = 1e-6  # 1 mm of floating-point slack (goals may sit exactly d apart)
 
 
 def positions_at(path_km: np.ndarray, speed_m_s: float, t_s, delay_s: float = 0.0, hold_vertex: int = 0) -> np.ndarray:
@@ -77,3 +79,33 @@ def pair_separation(path_a, speed_a, path_b, speed_b, horizon_s: float, D_km: fl
     tt = np.concatenate([t[:-1] + u * np.diff(t), t])
     w = int(np.argmin(dd - nn))
     return float(dd.min()), float(dd[w] - nn[w]), float(tt[w]), float(dd[w]), float(nn[w])
+
+
+def pair_rows(scenario: Scenario, paths, speeds, delays=None, holds=None):
+    """(a, b, min distance, worst margin, t, dist, need) per pair, exact in continuous time."""
+    n = len(paths)
+    delays = np.zeros(n) if delays is None else delays
+    holds = (0,) * n if holds is None else holds
+    horizon = max(d + path_length_km(p) * 1000.0 / v for p, v, d in zip(paths, speeds, delays))
+    c = scenario.constraints
+    return [(a, b) + pair_separation(paths[a], speeds[a], paths[b], speeds[b], horizon, c.safe_distance_km,
+                                     c.final_safe_distance_km, c.final_phase_fraction, (delays[a], holds[a]),
+                                     (delays[b], holds[b]))
+            for a in range(n) for b in range(a + 1, n)]
+
+
+def separation_conflict(scenario: Scenario, paths, speeds, delays=None, holds=None):
+    """The worst breach of d_ss(t) (eqs. 1-2) as (a, b, t_s, dist_km, need_km), or None."""
+    if len(paths) < 2:
+        return None
+    a, b, _, m, t, d, need = min(pair_rows(scenario, paths, speeds, delays, holds), key=lambda r: r[3])
+    return (a, b, t, d, need) if m < -SEPARATION_TOL_KM else None
+
+
+def separation_summary(scenario: Scenario, paths, speeds, delays=None, holds=None):
+    """(min distance km over all pairs and times, min of distance - d_ss(t) km, worst conflict)."""
+    if len(paths) < 2:
+        return np.inf, np.inf, None
+    rows = pair_rows(scenario, paths, speeds, delays, holds)
+    a, b, _, m, t, d, need = min(rows, key=lambda r: r[3])
+    return min(r[2] for r in rows), m, ((a, b, t, d, need) if m < -SEPARATION_TOL_KM else None)

@@ -1,10 +1,12 @@
-"""Where the colonies' pheromone can differ, so DE (eqs. 14-15) works on those entries only.
+"""Pheromone on the lattice's directed edges, ``tau[c, a, k]`` for colony c from node a along
+lattice offset k: its initial value, deposits, the classical update (9)-(11), the max-min update
+(12)-(13), and the entries where the colonies can differ, so DE (eqs. 14-15) works on those only.
 
 [choice] With ``tau_init = "max"`` every colony starts with the same matrix; evaporation and the
 clamp of eq. (13) treat every entry of every colony alike while all colonies iterate together, and
 only deposits (eq. 12, on a best ant's route) and accepted DE trials make entries differ.  So
 outside the entries some best ant has deposited on, all colonies hold the same value and a trial
-matrix equals its target there (:func:`planner.colony.de_trial_values`).  The trial is walked by
+matrix equals its target there (:func:`planner.search.de.de_trial_values`).  The trial is walked by
 writing its values into the colony's matrix and restoring them afterwards: no copy of a (N, K)
 matrix per colony and iteration.  When that equality cannot be assumed (random initial
 pheromone, or a re-plan iterating only some colonies, which evaporate alone), every entry is active.
@@ -15,7 +17,39 @@ from contextlib import contextmanager
 
 import numpy as np
 
-from . import colony as col
+from .ants import Walks
+
+
+def initial_pheromone(shape, algo, rng) -> np.ndarray:
+    """Every entry at tau_max, or **[choice]** (``tau_init = "random"``) uniform in [tau_min,
+    tau_max] drawn from ``rng``: colonies that differ from the start, so DE has something to combine."""
+    if algo.tau_init == "random":
+        return rng.uniform(algo.tau_min, algo.tau_max, size=shape)
+    return np.full(shape, algo.tau_max, dtype=float)
+
+
+def deposit(tau_c: np.ndarray, walks: Walks, which: np.ndarray, amount: np.ndarray) -> None:
+    """Add ``amount[j]`` on every edge of route ``which[j]`` (in place, eq. 10-11's sum)."""
+    for j, i in enumerate(which):
+        s = walks.steps[i]
+        if s <= 0 or not np.isfinite(amount[j]):
+            continue
+        np.add.at(tau_c, (walks.nodes[i, :s], walks.dirs[i, :s]), amount[j])
+
+
+def classical_update(tau_c, walks, ants, costs, rho, q):
+    """Eqs. (9)-(11): tau <- (1 - rho) tau + sum_l Q / J_l over the edges ant l used."""
+    tau_c *= 1.0 - rho
+    good = [i for i in ants if np.isfinite(costs[i])]
+    deposit(tau_c, walks, np.array(good, int), q / np.asarray(costs)[good])
+
+
+def maxmin_update(tau_c, walks, best, best_cost, rho, q, tau_min, tau_max):
+    """Eqs. (12)-(13): evaporate, let only the best ant deposit Q / J_best, clamp to [tau_min, tau_max]."""
+    tau_c *= 1.0 - rho
+    if best is not None and np.isfinite(best_cost):
+        deposit(tau_c, walks, np.array([best]), np.array([q / best_cost]))
+    np.clip(tau_c, tau_min, tau_max, out=tau_c)
 
 
 class ActiveEntries:
@@ -76,8 +110,8 @@ def trial_matrices(tau: np.ndarray, ids, active, values):
             flat[i, sel] = v
 
 
-def maxmin_update(tau, i, entries: ActiveEntries, walks, best, best_cost, rho, q, tau_min, tau_max, sparse=True):
-    """Eqs. (12)-(13) for colony i (:func:`planner.colony.maxmin_update`), recording the edges the
+def maxmin_update_tracked(tau, i, entries: ActiveEntries, walks, best, best_cost, rho, q, tau_min, tau_max, sparse=True):
+    """Eqs. (12)-(13) for colony i (:func:`maxmin_update`), recording the edges the
     best ant deposits on.  Once the common value outside the active entries has evaporated down to
     tau_min it stays there (tau_min (1 - rho) is clamped back up), so with ``sparse`` only the
     active entries are updated then: the same arithmetic on the entries that can change."""
@@ -86,7 +120,7 @@ def maxmin_update(tau, i, entries: ActiveEntries, walks, best, best_cost, rho, q
         entries.deposited(walks.nodes[best, :s], walks.dirs[best, :s])
     row = tau[i]
     if not sparse or entries.dense or entries.ghost is None or row.flat[entries.ghost] != tau_min:
-        col.maxmin_update(row, walks, best, best_cost, rho, q, tau_min, tau_max)
+        maxmin_update(row, walks, best, best_cost, rho, q, tau_min, tau_max)
         return
     idx = entries.index(True)
     flat = row.reshape(-1)

@@ -1,4 +1,4 @@
-"""Polish: pull a free polyline taut against the limits it touches (lengths km).
+"""Pull a free polyline taut against the limits it touches: an elastic band (lengths km).
 
 [choice] Beside the paper: the smoothed lattice route keeps the lattice's corridor but not its
 shortest line, it bends wherever the lattice bends (about 3 % on the hard set).  An elastic band
@@ -12,6 +12,8 @@ Every accepted move keeps the legs free, so the result is free; the caller check
 from __future__ import annotations
 
 import numpy as np
+
+from ..problem.geometry import split_long
 
 PAD_KM = 0.002  # 2 m inside the limits: more than the margin can dip between two samples 20 m apart
 POLISH_STEP_KM = 0.02  # leg sampling while polishing (the final check samples every 10 m)
@@ -29,18 +31,10 @@ def polish(space, pts: np.ndarray, levels=(1.0, 0.5), sweeps: int = 60, omega: f
     ``stop_km``, the others under ``COARSE_STOP_KM``.  Never longer than ``pts``."""
     p = np.asarray(pts, float)
     for n, seg in enumerate(levels):
-        p = _split(p, seg)
+        p = split_long(p, seg)
         p = _band(space, p, sweeps, stop_km if n == len(levels) - 1 else COARSE_STOP_KM, omega)
         p = drop_seen(space, p)
     return p
-
-
-def _split(p, max_km):
-    out = [p[0]]
-    for a, b in zip(p[:-1], p[1:]):
-        k = max(1, int(np.ceil(np.linalg.norm(b - a) / max_km - 1e-9)))
-        out.extend(a + (b - a) * (i / k) for i in range(1, k + 1))
-    return np.array(out)
 
 
 def _free(space, a, b):

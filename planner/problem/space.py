@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .scenario import Scenario
+from ..scenario import Scenario
 
 TOL_KM = 1e-6  # 1 mm: floating-point slack on every inequality
 SAMPLE_KM = 0.01  # the 10 m sampling of the final check

@@ -15,9 +15,9 @@ import math
 
 import numpy as np
 
-from .lattice import NODE_MARGIN_KM, Lattice
-from .replan_threat import Threat
-from .validity import SAMPLE_KM, TOL_KM, Space
+from ..problem.lattice import NODE_MARGIN_KM, Lattice
+from ..problem.space import SAMPLE_KM, TOL_KM, Space
+from ..replan_threat import Threat
 
 HEADING_TOL_RAD = 1e-6  # a first leg "keeps the heading" to within a micro-radian (rounding)
 

@@ -4,15 +4,17 @@ Nodes sit at ``x0 + i*grid_km``, ``y0 + j*grid_km``, ``k*grid_z_km`` (k >= 1) an
 above terrain + clearance, below z_max and outside no-fly zones.  An edge is kept only when the
 straight segment between its nodes is free on the continuous terrain: a coarse pass samples every
 50 m, and around the samples that come within 20 m of the limit the edge is re-checked every 10 m.
+A point off the lattice (a start, a goal) is attached to the nearest node a free straight leg joins.
 """
 from __future__ import annotations
 
 from dataclasses import dataclass, field
 from itertools import product
+from math import gcd
 
 import numpy as np
 
-from .validity import SAMPLE_KM, TOL_KM, Space
+from .space import SAMPLE_KM, TOL_KM, Space
 
 OFFSETS = np.array([d for d in product((-1, 0, 1), repeat=3) if d != (0, 0, 0)], dtype=int)  # (26, 3)
 
@@ -22,8 +24,6 @@ def neighbour_offsets(grid_km: float, grid_z_km: float, max_slope: float) -> np.
     leaves no climbing move, primitive "knight" moves up to R = 2, 3 cells sideways per cell up
     are added (smallest R that can climb), and beyond R = 3 straight climbs of R cells along the
     8 compass directions, so the lattice still reaches every altitude."""
-    from math import gcd
-
     for R in (1, 2, 3):
         rng = range(-R, R + 1)
         offs = [d for d in product(rng, rng, (-1, 0, 1)) if d != (0, 0, 0)
@@ -34,7 +34,7 @@ def neighbour_offsets(grid_km: float, grid_z_km: float, max_slope: float) -> np.
         if R > 1:  # beyond the 26-neighbourhood only the climbing moves are needed
             ok &= (np.abs(o[:, 2]) == 1) | (np.abs(o[:, :2]).max(axis=1) <= 1)
         if (ok & (o[:, 2] != 0)).any() or not np.isfinite(max_slope):
-            return _with_knights(o[ok], grid_km, grid_z_km, max_slope) if R == 1 else o[ok]
+            return o[ok]
     # a fine lattice under a tall z step: long straight climbs along the 8 compass directions,
     # R cells per z level (R the smallest that keeps the slope), so every altitude stays reachable
     R = int(np.ceil(grid_z_km / (max_slope * grid_km) - 1e-9)) if max_slope > 0 else 0
@@ -44,19 +44,6 @@ def neighbour_offsets(grid_km: float, grid_z_km: float, max_slope: float) -> np.
     climbs = np.array([(R * dx, R * dy, dz) for dx in (-1, 0, 1) for dy in (-1, 0, 1) if (dx, dy) != (0, 0)
                        for dz in (-1, 1)], dtype=int)
     return np.concatenate([flat, climbs])
-KNIGHTS = False  # off: 16 compass directions (lattice lengths within 2.7 % of straight, not 8.2 %) tripled the lattice cost and changed no route side on the three hard scenarios tried
-
-
-def _with_knights(o, grid_km, grid_z_km, max_slope):
-    """The 26-neighbourhood plus the level and climbable (1, 2) / (2, 1) "knight" moves, so the
-    lattice's shortest routes bend less and pick the side of an obstacle the straight line would."""
-    if not KNIGHTS:
-        return o
-    k = np.array([(a * i, b * j, dz) for i, j in ((1, 2), (2, 1)) for a in (-1, 1) for b in (-1, 1)
-                  for dz in (-1, 0, 1)], dtype=int)
-    hor = np.hypot(k[:, 0] * grid_km, k[:, 1] * grid_km)
-    k = k[np.abs(k[:, 2] * grid_z_km) <= max_slope * hor + 1e-12]
-    return np.concatenate([o, k])
 
 
 NODE_MARGIN_KM = 0.002  # nodes keep 2 m above the clearance surface so edges leaving them can pass
@@ -227,3 +214,14 @@ class _ColumnSamples:
         floor, hb, outs = self.parts
         sub = (floor[ii, jj], hb[ii, jj], [o[ii, jj] for o in outs])
         return self.space.margin_at(sub, z)
+
+
+def attach_node(space: Space, lat: Lattice, p, outgoing: bool):
+    """The nearest lattice node joined to point p by a free straight leg (None if none is)."""
+    cand = lat.nearest_free(p, k=64)
+    if len(cand) == 0:
+        return None
+    P = np.repeat(np.asarray(p, float)[None], len(cand), 0)
+    ok = space.segments_ok(P, lat.pos[cand]) if outgoing else space.segments_ok(lat.pos[cand], P)
+    hit = np.nonzero(ok)[0]
+    return int(cand[hit[0]]) if len(hit) else None

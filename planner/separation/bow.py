@@ -10,16 +10,19 @@ so the search wants the smallest h, the longest B, and the offset shared between
 (each takes h / 2: half the cost of one taking h).  u is any direction across the track (eq. 1 is
 a 3-D distance: lateral, vertical, or between), so a vertical layer is one of the candidates;
 the terrain clearance, the ceiling, the climb / descent slopes and the turn limit (18) are kept
-by :func:`planner.postprocess.check_path` on every candidate.  Candidates are ranked by added
+by :func:`planner.problem.path_check.check_path` on every candidate.  Candidates are ranked by added
 length; the first that keeps every flight limit and leaves this pair clear on a new schedule
-(:func:`planner.conflicts.schedule`) is taken.
+(:func:`planner.separation.schedule.schedule`) is taken.
 """
 from __future__ import annotations
 
 import numpy as np
 
-from .cooperation import arc_lengths_km, flown_km, pair_separation, positions_at
-from .postprocess import check_path, path_length_km, slope_limits, slopes, split_long
+from ..problem.geometry import arc_lengths_km, path_length_km, split_long
+from ..problem.path_check import check_path
+from ..problem.vehicle import slope_limits, slopes
+from .pairs import flown_km, pair_separation, positions_at
+from .schedule import equal_arrival_speeds
 
 SNAP_KM = 0.35  # a break point this close to a vertex moves onto it (no leg shorter than a turn needs)
 BASES_KM = (np.inf, 6.0, 3.0, 1.5)  # half-widths of the tent tried (inf: as far as the path allows)
@@ -34,7 +37,7 @@ N_SAMPLES = 600  # times per timing at which the approximate margin is judged
 
 def _movable(path, e):
     """Arc-length range (km) of ``path`` a bow may move: after the take-off leg and a plane's
-    climb-out, before the landing leg (the fixed ends of :class:`planner.postprocess.Ends`)."""
+    climb-out, before the landing leg (the fixed ends of :class:`planner.problem.vehicle.Ends`)."""
     s = arc_lengths_km(path)
     first = 1 if e.takeoff else 0
     last = len(path) - 2 if e.landing else len(path) - 1
@@ -57,7 +60,7 @@ def tent_breaks(s, lo, hi, s_star, half_km):
 
 
 def tent(path, s, breaks, offset):
-    """``path`` with the tent of :mod:`planner.bow` applied: the vertices between the breaks
+    """``path`` with the tent of :mod:`planner.separation.bow` applied: the vertices between the breaks
     (start, apex, end) moved by w(s) ``offset`` (3-vector km), w = 1 at the apex; None when the
     breaks leave no tent."""
     a, m, c = breaks
@@ -207,8 +210,6 @@ def timings(scenario, paths, tm, a, b, n_grid: int = 16, every: int = 5):
     two waiting (every ``every``-th of the schedule's ``n_grid`` whole-second delays) while the
     other leaves at once: where they meet moves along the paths, so a bow can be placed where the
     terrain and the ceiling leave room."""
-    from .conflicts import equal_arrival_speeds  # here: planner.conflicts imports this module
-
     L = np.array([path_length_km(p) * 1000.0 for p in paths])
     out = [((tm.delays[a], tm.delays[b]), (tm.arrivals[a] - tm.delays[a], tm.arrivals[b] - tm.delays[b]),
             float(tm.arrivals.max()))]

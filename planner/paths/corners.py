@@ -6,11 +6,14 @@ and up to ``span`` vertices on each side are replaced by one new vertex, searche
 the corner (16 bearings, 0.25-2 km, three heights), that keeps both new legs free and every
 turn, including the two neighbours', within the limit; the shortest such detour wins.  A leg too
 short for its turns (or for the waypoint's acceptance radius) is merged away by dropping one of
-its ends where the new leg is free.
+its ends where the new leg is free.  :func:`ease_corners` applies the turn limit, then both.
 """
 from __future__ import annotations
 
 import numpy as np
+
+from ..problem.geometry import turn_angles_deg
+from .smoothing import limit_turns
 
 
 def _angles(p):
@@ -80,3 +83,20 @@ def reroute_corner(space, p: np.ndarray, i: int, max_turn_deg: float, min_leg_km
             if best is not None:
                 return best  # the smallest ring that works: the least detour
     return best
+
+
+def ease_corners(space, mid, max_turn_deg: float, radius_km: float):
+    """The turn limit (18), then corners it could not ease re-routed and legs too short for
+    their turns merged (above); returns (mid, reason or "")."""
+    mid, why = limit_turns(space, mid, max_turn_deg, radius_km=radius_km)
+    for _ in range(4):
+        if not why:
+            break
+        j = int(np.argmax(turn_angles_deg(mid))) + 1
+        q = reroute_corner(space, mid, j, max_turn_deg, min_leg_km=2.5 * radius_km)
+        if q is None:
+            break
+        mid, why = limit_turns(space, q, max_turn_deg, radius_km=radius_km)
+    if radius_km > 0:
+        mid = merge_short_legs(space, mid, 2.5 * radius_km, max_turn_deg)
+    return mid, why

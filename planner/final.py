@@ -1,0 +1,127 @@
+"""The last stages: the paths as the mission frame flies them, the final schedule, the final
+checks constraint by constraint, and the :class:`~planner.result.PlanResult` they make."""
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from .paths.frames import terrain_frame_split
+from .problem.geometry import path_length_km
+from .problem.path_check import check_path
+from .result import PlanResult, VehiclePlan
+from .separation.pairs import separation_summary
+from .separation.schedule import Timing, closest_spread, schedule
+
+
+def frame_paths(setup, separated) -> tuple[np.ndarray, ...]:
+    """Stage 5, terrain frame: in ``[mission] frame = "terrain"``, collinear vertices where terrain
+    following between waypoints would stray over the ceiling or under the clearance
+    (planner.paths.frames); else the paths as they are."""
+    problem = setup.problem
+    if problem.scenario.mission.frame != "terrain":
+        return separated.paths
+    return tuple(terrain_frame_split(problem.space, p, 1 if e.takeoff else 0, len(p) - (2 if e.landing else 1),
+                                     3 * e.turn_radius_km) for p, e in zip(separated.paths, problem.ends))
+
+
+def final_schedule(setup, paths) -> Timing:
+    """Stage 6, schedule: the common arrival, speeds and start delays of the final paths."""
+    return schedule(setup.problem.scenario, list(paths), setup.problem.holds)
+
+
+@dataclass(frozen=True, eq=False)
+class Verdict:
+    """Stage 7's output: the ``timing`` the plan carries (the schedule's, or the closest feasible
+    alternative's when no common arrival keeps d_ss), its minimum separation and margin (km), and
+    every constraint broken (``violations``, one line each; none: success)."""
+
+    timing: Timing
+    min_separation_km: float
+    margin_km: float
+    violations: tuple[str, ...]
+
+
+def final_checks(setup, separated, paths, timing: Timing) -> Verdict:
+    """Stage 7, final checks: every path (planner.problem.path_check), every speed within its
+    limits, the separation d_ss(t) of every pair, exact; when a conflict is left, the closest
+    feasible alternative with spread arrivals (if no other constraint is broken)."""
+    problem = setup.problem
+    sc, tm = problem.scenario, timing
+    min_sep, margin, conflict = separation_summary(sc, list(paths), tm.speeds, tm.delays, tm.holds)
+    violations = []
+    for k, v in enumerate(sc.vehicles):
+        if separated.reasons[k]:
+            violations.append(f"UAV {v.sysid}: {separated.reasons[k]}")
+        violations += [f"UAV {v.sysid}: {why}" for why in check_path(problem.space, sc, problem.ends[k], paths[k])]
+        if not (v.min_speed_m_s - 1e-9 <= tm.speeds[k] <= v.max_speed_m_s + 1e-9):
+            violations.append(f"UAV {v.sysid}: speed {tm.speeds[k]:.2f} m/s outside [{v.min_speed_m_s}, {v.max_speed_m_s}]")
+    if conflict is not None:
+        a, b, t, d, need = conflict
+        why = (f"no cooperative plan with a common arrival: UAV {sc.vehicles[a].sysid} and UAV {sc.vehicles[b].sysid} "
+               f"are {1000 * d:.1f} m apart at t = {t:.1f} s; d_ss requires {1000 * need:.1f} m (after "
+               f"{separated.repairs} re-plans; the speed limits leave no start delay that keeps them apart)")
+        alt = closest_spread(sc, list(paths), tm) if not violations else None
+        if alt is not None:  # the failed plan carries the alternative's timing, so it can be inspected
+            tm = alt
+            min_sep, margin, _ = separation_summary(sc, list(paths), tm.speeds, tm.delays, tm.holds)
+            waits = ", ".join(f"UAV {v.sysid} {tm.delays[k]:.0f} s" for k, v in enumerate(sc.vehicles))
+            why += (f"; closest feasible alternative: arrivals spread over {alt.spread:.0f} s (start delays {waits}; "
+                    "these paths with these delays keep d_ss)")
+        else:
+            why += "; no feasible alternative found by delaying starts either"
+        violations.append(why)
+    return Verdict(tm, min_sep, margin, tuple(violations))
+
+
+def seed_used(scenario, rng):
+    """The seed a plan records: the scenario's for None, the int given, None for a Generator."""
+    return scenario.algorithm.seed if rng is None else (rng if isinstance(rng, (int, np.integer)) else None)
+
+
+def plan_result(run, t0: float) -> PlanResult:
+    """The PlanResult of a pipeline run that went through every stage (``run``: planner.pipeline.PlanRun)."""
+    sc, colonies, paths, verdict = run.scenario, run.search, run.final_paths, run.verdict
+    tm, V = verdict.timing, len(sc.vehicles)
+    vplans = []
+    for k, v in enumerate(sc.vehicles):
+        straight = float(np.linalg.norm(np.subtract(v.goal_km, v.start_km)))
+        vplans.append(VehiclePlan(v.sysid, paths[k], path_length_km(paths[k]), straight, float(tm.speeds[k]),
+                                  float(tm.arrivals[k]), colonies.vehicle_cost(k), float(tm.delays[k]),
+                                  int(tm.holds[k])))
+    success = not verdict.violations
+    if success:
+        msg = f"planned {V} UAV{'s' if V > 1 else ''} with {sc.algorithm.name}"
+        if tm.spread > 1e-6:
+            msg += f"; arrival spread {tm.spread:.1f} s (speed limits do not allow equal arrival)"
+        waits = [f"UAV {v.sysid} {tm.delays[k]:.0f} s" for k, v in enumerate(sc.vehicles) if tm.delays[k] > 0.05]
+        if waits:
+            msg += f"; start delays {', '.join(waits)}"
+        repairs = run.separated.repairs
+        if repairs:
+            msg += f"; {repairs} re-plan{'s' if repairs > 1 else ''} to resolve conflicts"
+    else:
+        n = len(verdict.violations)
+        msg = verdict.violations[0] + (f" (+{n - 1} more)" if n > 1 else "")
+    return PlanResult(
+        scenario=sc.name, algorithm=sc.algorithm.name, success=success, message=msg, vehicles=tuple(vplans),
+        best_sysid=min(vplans, key=lambda p: p.efficiency).sysid, min_separation_km=verdict.min_separation_km,
+        min_separation_margin_km=verdict.margin_km, arrival_spread_s=tm.spread, history=colonies.history,
+        nit=colonies.nit, seconds=time.perf_counter() - t0, seed=seed_used(sc, run.rng),
+        violations=verdict.violations, **colonies.figures(),
+    )
+
+
+def failed_result(run, message: str, t0: float) -> PlanResult:
+    """The PlanResult of a run a stage ended (:class:`planner.problem.setup.PlanFailed`): no paths,
+    the reason, the search's history so far."""
+    sc, col = run.scenario, run.search
+    return PlanResult(
+        scenario=sc.name, algorithm=sc.algorithm.name, success=False, message=message, vehicles=(),
+        best_sysid=None, min_separation_km=math.inf, min_separation_margin_km=math.inf, arrival_spread_s=math.inf,
+        history=col.history if col else {v.sysid: [] for v in sc.vehicles}, nit=col.nit if col else 0,
+        seconds=time.perf_counter() - t0, seed=seed_used(sc, run.rng), violations=(message,),
+        **(col.figures() if col else {}),
+    )
