@@ -43,7 +43,7 @@ class Job:
         self.spaces = {}
 
     def lattice(self, max_slope):
-        """The threat-free lattice (planner.lattice), kept between calls for the same scenario:
+        """The threat-free lattice (planner.problem.lattice), kept between calls for the same scenario:
         re-planning the same flight again (the next threat) need not rebuild it."""
         sc, a = self.sc, self.sc.algorithm
         key = (id(sc.terrain), sc.airspace, sc.constraints.clearance_km, sc.no_fly, a.grid_km, a.grid_z_km, max_slope)

@@ -16,7 +16,7 @@ from .vehicle import plan_vehicle
 def retime(job, new):
     """Speeds for the common arrival: the kept vehicles keep theirs; the new paths are flown at
     L / (T - t_s) within the speed limits, T the kept vehicles' mean arrival (eqs. 3-5); with
-    no kept vehicle, T from the cruise speeds (planner.conflicts.equal_arrival_speeds)."""
+    no kept vehicle, T from the cruise speeds (as planner.separation.schedule.equal_arrival_speeds)."""
     speeds, arr = {}, {}
     for s, (tv, p) in job.fl.items():
         if s not in new and len(p) > 1:
