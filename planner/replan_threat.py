@@ -17,6 +17,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .problem.geometry import closest_approach
+
 
 @dataclass(frozen=True)
 class Threat:
@@ -119,18 +121,7 @@ def timed_separation(fa, fb, t_lm_s: float, D_km: float, d_km: float):
     t = np.unique(np.clip(knots, t0, t1))
     if len(t) == 1:
         t = np.array([t0, t0])
-    r = position_at(*fa, t) - position_at(*fb, t)
-    r0, dv = r[:-1], np.diff(r, axis=0)
-    den = (dv * dv).sum(axis=1)
-    u = np.clip(-(r0 * dv).sum(axis=1) / np.where(den > 0, den, 1.0), 0.0, 1.0)
-    dist = np.linalg.norm(r0 + dv * u[:, None], axis=1)
-    need = np.where(t[:-1] < t_lm_s - 1e-9, D_km, d_km)
-    dk = np.linalg.norm(r, axis=1)
-    needk = np.where(t <= t_lm_s + 1e-9, D_km, d_km)
-    dd, nn = np.concatenate([dist, dk]), np.concatenate([need, needk])
-    tt = np.concatenate([t[:-1] + u * np.diff(t), t])
-    w = int(np.argmin(dd - nn))
-    return float(dd.min()), float(dd[w] - nn[w]), float(tt[w]), float(dd[w]), float(nn[w])
+    return closest_approach(t, position_at(*fa, t) - position_at(*fb, t), t_lm_s, D_km, d_km)
 
 
 def _at(p, tv, t):

@@ -1,5 +1,6 @@
 """Polyline geometry of a path (N, 3) km: lengths, arc lengths, turn angles (eq. 18), the turns'
-room on each leg, and legs split to L_max (eq. 17)."""
+room on each leg, legs split to L_max (eq. 17), and the closest approach of two vehicles whose
+relative motion is piecewise linear (eqs. 1-2).  numpy only: planner.replan_threat uses it too."""
 from __future__ import annotations
 
 import numpy as np
@@ -53,3 +54,21 @@ def split_long(pts: np.ndarray, max_km: float) -> np.ndarray:
         for k in range(1, n + 1):
             out.append(a + (b - a) * (k / n))
     return np.array(out)
+
+
+def closest_approach(t, r, t_lm_s: float, D_km: float, d_km: float):
+    """Exact separation of two vehicles whose relative position ``r[i]`` (km) at knot times ``t[i]``
+    (s) is linear between knots: on each piece the least distance in closed form, and at every
+    knot, against d_ss = D until ``t_lm_s``, d after (a piece ending at t_lm counts as before it).
+    Returns (min distance km, worst margin distance - d_ss km, its time s, its distance km, its d_ss km)."""
+    r0, dv = r[:-1], np.diff(r, axis=0)
+    den = (dv * dv).sum(axis=1)
+    u = np.clip(-(r0 * dv).sum(axis=1) / np.where(den > 0, den, 1.0), 0.0, 1.0)
+    dist = np.linalg.norm(r0 + dv * u[:, None], axis=1)
+    need = np.where(t[:-1] < t_lm_s - 1e-9, D_km, d_km)
+    dk = np.linalg.norm(r, axis=1)
+    needk = np.where(t <= t_lm_s + 1e-9, D_km, d_km)
+    dd, nn = np.concatenate([dist, dk]), np.concatenate([need, needk])
+    tt = np.concatenate([t[:-1] + u * np.diff(t), t])
+    w = int(np.argmin(dd - nn))
+    return float(dd.min()), float(dd[w] - nn[w]), float(tt[w]), float(dd[w]), float(nn[w])

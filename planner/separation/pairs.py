@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..problem.geometry import arc_lengths_km, path_length_km
+from ..problem.geometry import arc_lengths_km, closest_approach, path_length_km
 from ..scenario import Scenario
 
 
@@ -67,18 +67,7 @@ def pair_separation(path_a, speed_a, path_b, speed_b, horizon_s: float, D_km: fl
         knots.extend(vertex_times_s(p, v, *tm))
     t = np.unique(np.clip(knots, 0.0, horizon_s))
     r = positions_at(path_a, speed_a, t, *timing_a) - positions_at(path_b, speed_b, t, *timing_b)
-    r0, dv = r[:-1], np.diff(r, axis=0)
-    den = (dv * dv).sum(axis=1)
-    u = np.clip(-(r0 * dv).sum(axis=1) / np.where(den > 0, den, 1.0), 0.0, 1.0)
-    dist = np.linalg.norm(r0 + dv * u[:, None], axis=1)
-    need = np.where(t[:-1] < t_lm - 1e-9, D_km, d_km)
-    dk = np.linalg.norm(r, axis=1)
-    needk = np.where(t <= t_lm + 1e-9, D_km, d_km)
-    dd = np.concatenate([dist, dk])
-    nn = np.concatenate([need, needk])
-    tt = np.concatenate([t[:-1] + u * np.diff(t), t])
-    w = int(np.argmin(dd - nn))
-    return float(dd.min()), float(dd[w] - nn[w]), float(tt[w]), float(dd[w]), float(nn[w])
+    return closest_approach(t, r, t_lm, D_km, d_km)
 
 
 def pair_rows(scenario: Scenario, paths, speeds, delays=None, holds=None):
