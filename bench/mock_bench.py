@@ -233,7 +233,8 @@ def bench_flight(n: int, speedup: float, seconds: float) -> None:
           f"4 Hz telemetry (cap 200 Hz wall), {wall:.1f} s wall, {sim:.0f} s simulated each")
     print(f"  mock thread CPU {cpu / wall:5.3f} s per wall s: {1000 * cpu / wall / n:5.1f} ms per "
           f"wall s and vehicle, {1e6 * cpu / (sim * n):6.1f} us per simulated s and vehicle; "
-          f"{received / (sim * n):4.1f} messages per simulated s and vehicle")
+          f"{received / (sim * n):4.1f} messages per simulated s and vehicle "
+          f"({1e6 * cpu / max(received, 1):5.1f} us of CPU per message)")
 
 
 def bench_gcs_upload(n: int) -> None:
