@@ -84,11 +84,11 @@ def test_silent_from_gcs_vehicle_is_deaf_but_talks():
     with MockFleet(boot_no_space_s=0, sysids=(1,), personality="px4") as fleet, GroundSide(fleet.ports[1]) as gs:
         gs.hello()
         fleet.set_faults(1, "from_gcs", silent=True)
-        assert gs.command(1, m.MAV_CMD_REQUEST_MESSAGE, 148, timeout=0.6) is None
+        assert gs.command(1, m.MAV_CMD_REQUEST_MESSAGE, m.MAVLINK_MSG_ID_AUTOPILOT_VERSION, timeout=0.6) is None
         assert gs.recv("HEARTBEAT", timeout=1.5, src=1) is not None
         assert fleet.stats(1)["from_gcs"]["dropped"] >= 3
         fleet.clear_faults(1)
-        assert gs.command(1, m.MAV_CMD_REQUEST_MESSAGE, 148).result == m.MAV_RESULT_ACCEPTED
+        assert gs.command(1, m.MAV_CMD_REQUEST_MESSAGE, m.MAVLINK_MSG_ID_AUTOPILOT_VERSION).result == m.MAV_RESULT_ACCEPTED
 
 
 @pytest.mark.parametrize("personality", ["ardupilot", "px4"])

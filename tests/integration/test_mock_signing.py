@@ -35,7 +35,7 @@ def test_unsigned_and_wrong_key_are_ignored_and_counted(kind):
     with MockFleet(boot_no_space_s=0, sysids=(1, 2, 3), personality="px4", signing_key=KEY) as fleet, \
             GroundSide(fleet.ports[1], signing_key=key) as gs:
         gs.hello()  # broadcast: rejected by each vehicle
-        gs.send(m.MAVLink_command_long_message(2, 1, m.MAV_CMD_REQUEST_MESSAGE, 0, 148,
+        gs.send(m.MAVLink_command_long_message(2, 1, m.MAV_CMD_REQUEST_MESSAGE, 0, m.MAVLINK_MSG_ID_AUTOPILOT_VERSION,
                                                0, 0, 0, 0, 0, 0))
         gs.send(m.MAVLink_mission_count_message(2, 1, 3, 0))
         # heartbeats still reach us (the vehicle learnt our address) but nothing is answered
@@ -53,7 +53,7 @@ def test_replayed_messages_are_ignored_and_counted():
     with MockFleet(boot_no_space_s=0, sysids=(1,), personality="px4", signing_key=KEY) as fleet, \
             GroundSide(fleet.ports[1], signing_key=KEY) as gs:
         gs.hello()
-        ack = gs.command(1, m.MAV_CMD_REQUEST_MESSAGE, 148, retries=1)
+        ack = gs.command(1, m.MAV_CMD_REQUEST_MESSAGE, m.MAVLINK_MSG_ID_AUTOPILOT_VERSION, retries=1)
         assert ack is not None and ack.result == m.MAV_RESULT_ACCEPTED
         captured = gs.sent[-1]
         gs.drain()
@@ -67,7 +67,7 @@ def test_old_timestamp_on_a_new_stream_is_a_replay():
     with MockFleet(boot_no_space_s=0, sysids=(1,), personality="px4", signing_key=KEY) as fleet, \
             GroundSide(fleet.ports[1], signing_key=KEY, link_id=7) as gs:
         gs.mav.signing.timestamp -= 100 * 100_000  # 100 s in the past (units of 10 us)
-        gs.send(m.MAVLink_command_long_message(1, 1, m.MAV_CMD_REQUEST_MESSAGE, 0, 148,
+        gs.send(m.MAVLink_command_long_message(1, 1, m.MAV_CMD_REQUEST_MESSAGE, 0, m.MAVLINK_MSG_ID_AUTOPILOT_VERSION,
                                                0, 0, 0, 0, 0, 0))
         deadline = time.monotonic() + 2
         while fleet.rejected(1)["replay"] < 1 and time.monotonic() < deadline:

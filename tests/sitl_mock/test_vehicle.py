@@ -28,6 +28,11 @@ class Link:
         return got
 
 
+def cmd(command, *params):
+    """COMMAND_LONG to vehicle 7 with params 1..7 (missing ones 0)."""
+    return m.MAVLink_command_long_message(7, 1, command, 0, *(list(params) + [0] * (7 - len(params))))
+
+
 def make(pers=PX4, speedup=1.0, **kw):
     link = Link()
     v = MockVehicle(7, pers, 100, HOME, speedup, None, FlightParams(), link.emit, 0.0, **kw)
@@ -58,7 +63,7 @@ def test_ignores_other_targets_and_components():
 def test_garbage_is_ignored():
     v, link = make()
     v.receive(b"\x00\xffnot mavlink at all\xfd\x01", 0.0)
-    v.receive(link.pack(m.MAVLink_command_long_message(7, 1, 512, 0, 148, 0, 0, 0, 0, 0, 0)), 0.0)
+    v.receive(link.pack(cmd(m.MAV_CMD_REQUEST_MESSAGE, m.MAVLINK_MSG_ID_AUTOPILOT_VERSION)), 0.0)
     assert [x.get_type() for x in link.take()] == ["COMMAND_ACK", "AUTOPILOT_VERSION"]
 
 
@@ -118,11 +123,11 @@ def test_command_int_set_home_and_arm_rules():
     assert v.home == pytest.approx((lat, lon, 500.0))
     assert v.flight.body.geodetic() == pytest.approx((lat, lon, 500.0))  # on the ground: moved too
     # MISSION_START needs arming and a mission
-    v.receive(link.pack(m.MAVLink_command_long_message(7, 1, 300, 0, 0, 0, 0, 0, 0, 0, 0)), 0.0)
+    v.receive(link.pack(cmd(m.MAV_CMD_MISSION_START, 0)), 0.0)
     assert link.take("COMMAND_ACK")[0].result == m.MAV_RESULT_DENIED
     # reboot is refused while armed
-    v.receive(link.pack(m.MAVLink_command_long_message(7, 1, 400, 0, 1, 0, 0, 0, 0, 0, 0)), 0.0)
-    v.receive(link.pack(m.MAVLink_command_long_message(7, 1, 246, 0, 1, 0, 0, 0, 0, 0, 0)), 0.0)
+    v.receive(link.pack(cmd(m.MAV_CMD_COMPONENT_ARM_DISARM, 1)), 0.0)
+    v.receive(link.pack(cmd(m.MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN, 1)), 0.0)
     assert [a.result for a in link.take("COMMAND_ACK")] == [m.MAV_RESULT_ACCEPTED,
                                                             m.MAV_RESULT_DENIED]
 
