@@ -1,7 +1,7 @@
 """The vehicle side of the MAVLink mission protocol, as a state machine without sockets.
 
 :class:`MissionServer` is driven by :meth:`MissionServer.handle` (one received, already
-addressed-to-us message plus its source) and :meth:`MissionServer.tick` (the wall clock, in
+addressed-to-us message plus its source) and :meth:`MissionServer.tick` (the vehicle clock, in
 seconds, from an injected clock).  It answers through an injected ``send(msg)`` with pymavlink
 message objects, so it is tested with a fake clock and a list as the link.
 

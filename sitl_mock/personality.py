@@ -37,8 +37,9 @@ def px4_custom_mode(main: int, sub: int = 0) -> int:
 class Personality:
     """Wire behaviour of one autopilot family.
 
-    re_request_s: wall seconds of silence before the vehicle asks again for the item it waits for.
-    stall_s: wall seconds without progress after which an upload is cancelled.
+    re_request_s: seconds (of the vehicle clock: wall time outside pauses) of silence before the
+        vehicle asks again for the item it waits for.
+    stall_s: seconds (vehicle clock) without progress after which an upload is cancelled.
     request_msg_id: message the vehicle uses to ask for items during an upload
         (MISSION_REQUEST or MISSION_REQUEST_INT).
     seq0_is_home: download reports the vehicle's home as item 0 (ArduPilot).
