@@ -8,7 +8,7 @@ a vehicle's best routes is more than ``GATE`` over its straight-line lower bound
 can be much shorter), ``WALKS`` more walks of its colonies on their final pheromone give a pool of
 routes; each is string-pulled with coarse sight checks (:func:`sight_length_km`, 100 m samples) and
 the shortest joins the colonies' best routes; :func:`planner.paths.own.own_path` smooths the
-first two by that length and keeps the shortest flown path (planner.paths.own).  Lengths km.
+first two by that length and keeps the shortest flown path.  Lengths km.
 """
 from __future__ import annotations
 
