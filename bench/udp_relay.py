@@ -16,7 +16,7 @@ import select
 import socket
 import threading
 
-from gcs.link.connection import mavlink2
+from gcs.dialect import MAV
 
 LOCALHOST = "127.0.0.1"
 
@@ -36,7 +36,7 @@ class UdpRelay:
         self.port = self.front.getsockname()[1]
         self.gcs_addr = None
         self.counts = {"up": 0, "down": 0, "dropped": 0}
-        self._parser = mavlink2.MAVLink(None)
+        self._parser = MAV.MAVLink(None)
         self._parser.robust_parsing = True
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._run, name="udp-relay", daemon=True)
@@ -62,7 +62,7 @@ class UdpRelay:
             return self.vehicles.values()
         try:
             msgs = self._parser.parse_buffer(data) or []
-        except mavlink2.MAVError:
+        except MAV.MAVError:
             msgs = []
         ts = getattr(msgs[0], "target_system", 0) if msgs else 0
         if ts and ts in self.vehicles:

@@ -3,9 +3,5 @@
 flown tracks; ``gcs.plots``: the pictures), the application layer above them (``gcs.app``: plan,
 export, upload, download, replay, demo, SITL, as functions) and the ``gcs`` command on top
 (``gcs.cli``: parses, calls ``gcs.app``, prints).  Each floor imports only the ones below it.
+MAVLink 2 and the pymavlink dialect: :mod:`gcs.dialect`, the one module that loads pymavlink.
 """
-import os
-
-# pymavlink picks its wire version when mavutil is first imported: MAVLink 2 everywhere in gcs
-# (MISSION_ITEM_INT extensions, signing), whichever module happens to import pymavlink first.
-os.environ.setdefault("MAVLINK20", "1")

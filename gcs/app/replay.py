@@ -24,7 +24,7 @@ from ..flight.landing import land_airborne
 from ..flight.schedule import ScheduleKeeper
 from ..flight.threat_checks import threat_checks
 from ..flight.track_checks import Check, Tolerances, check_tracks  # Check, Tolerances: part of this API
-from ..link.connection import mavutil
+from ..dialect import MAV
 from ..link.settings import UploadSettings
 from ..link.swap import swap_missions
 from ..link.uploader import upload_missions
@@ -100,7 +100,7 @@ def schedules(plan, scenario, missions: dict[int, Mission]) -> dict:
     planned arrival, that speed and the scenario's speed limits for the vehicle."""
     out = {}
     for s, m in missions.items():
-        speed = [it.param2 for it in m.items if it.command == mavutil.mavlink.MAV_CMD_DO_CHANGE_SPEED]
+        speed = [it.param2 for it in m.items if it.command == MAV.MAV_CMD_DO_CHANGE_SPEED]
         v, vp = scenario.vehicle(s), plan.vehicle(s)
         if speed and math.isfinite(vp.arrival_s):
             out[s] = ScheduleKeeper(vp.arrival_s, float(speed[0]), v.min_speed_m_s, v.max_speed_m_s)

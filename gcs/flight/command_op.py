@@ -18,11 +18,10 @@ import math
 from dataclasses import dataclass
 from typing import Callable
 
-from ..link.connection import mavlink2, mavutil
+from ..dialect import MAV, mavutil
 
 __all__ = ["CommandSettings", "CommandOp", "ModeOp", "drive", "feed", "result_name"]
 
-MAV = mavutil.mavlink
 AUTOPILOT = MAV.MAV_COMP_ID_AUTOPILOT1
 
 
@@ -77,7 +76,7 @@ class CommandOp:
     def command_message(self):
         """The COMMAND_LONG of the next send (confirmation = sends before it, at most 255)."""
         p = self.params + [0.0] * (7 - len(self.params))
-        return mavlink2.MAVLink_command_long_message(self.sysid, AUTOPILOT, self.command,
+        return MAV.MAVLink_command_long_message(self.sysid, AUTOPILOT, self.command,
                                                      min(self.attempts, 255), *p)
 
     def start(self, now: float) -> list:
@@ -99,7 +98,7 @@ class CommandOp:
     def _from_vehicle(msg) -> bool:
         """From the autopilot, not another component (the caller routes by system id; 0 is a
         message that was never on the wire, so has no header)."""
-        return msg.get_srcComponent() in (AUTOPILOT, 0)
+        return msg.get_srcComponent() in (AUTOPILOT, MAV.MAV_COMP_ID_ALL)
 
     def on_message(self, msg, now: float) -> list:
         if self.state in ("idle", "done") or not self._from_vehicle(msg):

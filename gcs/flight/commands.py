@@ -6,10 +6,9 @@ from __future__ import annotations
 import math
 
 from ..mission.items import Mission
-from ..link.connection import mavutil
+from ..dialect import MAV
 from .command_op import CommandOp, ModeOp, result_name
 
-MAV = mavutil.mavlink
 COPTER_TYPES = {MAV.MAV_TYPE_QUADROTOR, MAV.MAV_TYPE_HEXAROTOR, MAV.MAV_TYPE_OCTOROTOR,
                 MAV.MAV_TYPE_TRICOPTER, MAV.MAV_TYPE_COAXIAL, MAV.MAV_TYPE_HELICOPTER,
                 MAV.MAV_TYPE_DODECAROTOR, MAV.MAV_TYPE_DECAROTOR}

@@ -14,13 +14,13 @@ from __future__ import annotations
 import math
 from typing import Callable, Mapping, Sequence
 
-from ..link.connection import GCS_COMPID, GCS_SYSID, gcs_heartbeat, mavutil
+from ..dialect import MAV
+from ..link.connection import GCS_COMPID, GCS_SYSID, gcs_heartbeat
 from ..link.routing import addressed_elsewhere
 from .vehicle_run import HomeMismatch, VehicleRun
 
 __all__ = ["Discovery", "FleetFlight", "run_loop", "HOME_WAIT_S"]
 
-MAV = mavutil.mavlink
 HOME_WAIT_S = 5.0  # s to hear the other vehicles' homes once one is wrong
 
 

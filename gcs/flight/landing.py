@@ -22,13 +22,13 @@ import math
 import time
 from typing import Mapping
 
-from ..link.connection import mavutil, wait_readable
+from ..dialect import MAV, mavutil
+from ..link.connection import wait_readable
 from ..link.routing import open_links
 from .command_op import DEFAULT, CommandOp, CommandSettings, ModeOp, drive, feed
 from .fleet import run_loop
 from .vehicle_run import ControlError, home_distance_m, vehicle_kind
 
-MAV = mavutil.mavlink
 ARMED = MAV.MAV_MODE_FLAG_SAFETY_ARMED
 AUTOPILOT = MAV.MAV_COMP_ID_AUTOPILOT1
 RTL_SPEED_M_S = 5.0    # the slowest return speed allowed for (ArduCopter's default is 10 m/s)

@@ -6,11 +6,10 @@ from __future__ import annotations
 
 import math
 
-from ..link.connection import mavutil
+from ..dialect import MAV
 from ..mission.items import Mission
 from .commands import _Cmd, goal_seq, home_distance_m
 
-MAV = mavutil.mavlink
 
 
 class RouteMixin:

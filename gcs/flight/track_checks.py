@@ -32,10 +32,9 @@ import numpy as np
 
 from planner import required_separation_km
 
-from ..link.connection import mavutil
+from ..dialect import MAV
 from ..mission.items import Mission
 
-MAV = mavutil.mavlink
 
 
 @dataclass(frozen=True)

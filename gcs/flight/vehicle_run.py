@@ -10,20 +10,19 @@ import math
 from dataclasses import dataclass, field
 
 from ..mission.items import Mission
-from ..link.connection import mavlink2, mavutil
+from ..dialect import ARDUPILOT, MAV
 from .route import RouteMixin
 from .command_op import drive, feed
 from .commands import (_Cmd, goal_seq, home_distance_m, start_sequence, takeoff_seq,  # noqa: F401
                        vehicle_kind)
 
-MAV = mavutil.mavlink
 START_ATTEMPTS = 3
 HOME_REQUEST_S = 1.0  # wall seconds between HOME_POSITION requests until one comes
 TELEMETRY_LOSS_S = 10.0  # wall seconds without GLOBAL_POSITION_INT that end a vehicle's run
 ADAPTIVE_CAP = 3.0  # the in-flight extension of the time limit goes no further than this factor
 STREAMS = ("MISSION_CURRENT", "SYS_STATUS", "GPS_RAW_INT", "EKF_STATUS_REPORT", "HOME_POSITION")
 PREARM = MAV.MAV_SYS_STATUS_PREARM_CHECK
-EKF_NEEDED = MAV.EKF_ATTITUDE | MAV.EKF_VELOCITY_HORIZ | MAV.EKF_POS_HORIZ_ABS
+EKF_NEEDED = ARDUPILOT.EKF_ATTITUDE | ARDUPILOT.EKF_VELOCITY_HORIZ | ARDUPILOT.EKF_POS_HORIZ_ABS  # (ArduPilot's)
 
 
 class ControlError(RuntimeError):
@@ -191,7 +190,7 @@ class VehicleRun(RouteMixin):
                 why = f": {self.arm_text}" if c.what == "arm" and self.arm_text else ""
                 self.fail(f"{c.message}{why}")
         if c.ok and c.command == MAV.MAV_CMD_SET_MESSAGE_INTERVAL:
-            self.expect.add(MAV.mavlink_map[int(c.params[0])].msgname)
+            self.expect.add(ARDUPILOT.mavlink_map[int(c.params[0])].msgname)
         if not self.queue and self.phase == "starting":
             self.log.start_s = self.log.last_time_s
             self.log.started_wall = self.start_ack_wall = now
@@ -228,7 +227,7 @@ class VehicleRun(RouteMixin):
         getattr(self, f"_phase_{self.phase}")(now)
         out = drive(self.queue, now, self._ended)
         if self.phase == "ready" and now >= self.next_home_req and "HOME_POSITION" not in self.last:
-            out.append(mavlink2.MAVLink_command_long_message(
+            out.append(MAV.MAVLink_command_long_message(
                 self.sysid, MAV.MAV_COMP_ID_AUTOPILOT1, MAV.MAV_CMD_REQUEST_MESSAGE, 0, MAV.MAVLINK_MSG_ID_HOME_POSITION, 0, 0, 0, 0, 0, 0))
             self.next_home_req = now + HOME_REQUEST_S
         return out
@@ -246,7 +245,7 @@ class VehicleRun(RouteMixin):
         self.queue = [_Cmd(self.sysid, MAV.MAV_CMD_SET_MESSAGE_INTERVAL,
                            [MAV.MAVLINK_MSG_ID_GLOBAL_POSITION_INT, us], "telemetry interval")]
         self.queue += [_Cmd(self.sysid, MAV.MAV_CMD_SET_MESSAGE_INTERVAL,
-                            [getattr(MAV, f"MAVLINK_MSG_ID_{n}"), 1e6], f"{n} interval", optional=True)
+                            [getattr(ARDUPILOT, f"MAVLINK_MSG_ID_{n}"), 1e6], f"{n} interval", optional=True)
                        for n in STREAMS]
         self._goto("setup", now)
 

@@ -6,16 +6,16 @@ from dataclasses import replace
 from typing import Sequence
 
 from ..mission.items import MissionItem
-from .connection import mavlink2
+from ..dialect import MAV
 from ..mission.verify import compare_exact
 
 __all__ = ["compare_items", "ARDUPILOT_FRAME_ALIASES"]
 
 # ArduPilot reports frames without the _INT suffix on download.
 ARDUPILOT_FRAME_ALIASES = {
-    mavlink2.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT: mavlink2.MAV_FRAME_GLOBAL_RELATIVE_ALT,
-    mavlink2.MAV_FRAME_GLOBAL_INT: mavlink2.MAV_FRAME_GLOBAL,
-    mavlink2.MAV_FRAME_GLOBAL_TERRAIN_ALT_INT: mavlink2.MAV_FRAME_GLOBAL_TERRAIN_ALT,
+    MAV.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT: MAV.MAV_FRAME_GLOBAL_RELATIVE_ALT,
+    MAV.MAV_FRAME_GLOBAL_INT: MAV.MAV_FRAME_GLOBAL,
+    MAV.MAV_FRAME_GLOBAL_TERRAIN_ALT_INT: MAV.MAV_FRAME_GLOBAL_TERRAIN_ALT,
 }
 
 

@@ -1,10 +1,9 @@
-"""The transport under the uploader: pymavlink connections, MAVLink 2, signing, bounded waits.
+"""The transport under the uploader: pymavlink connections, signing, bounded waits.
 
-This is the one place in ``gcs`` that selects MAVLink 2 (``MAVLINK20=1`` must be set before
-``pymavlink.mavutil`` is first imported, so every module that needs MAVLink imports it from
-here).  The protocol state machines in :mod:`gcs.link.uploader` never touch a socket: they see
-:class:`Link` objects, which only ``send`` a message, ``poll`` the messages that arrived and
-expose a ``fileno`` to wait on.  Tests substitute their own links and clock.
+MAVLink 2 and the dialect come from :mod:`gcs.dialect`.  The protocol state machines in
+:mod:`gcs.link.uploader` never touch a socket: they see :class:`Link` objects, which only
+``send`` a message, ``poll`` the messages that arrived and expose a ``fileno`` to wait on.
+Tests substitute their own links and clock.
 """
 from __future__ import annotations
 
@@ -14,17 +13,15 @@ import time
 from pathlib import Path
 from typing import Iterable, Protocol
 
-os.environ["MAVLINK20"] = "1"
+from .. import dialect
+from ..dialect import MAV
 
-from pymavlink import mavutil  # noqa: E402  (needs MAVLINK20 first)
-from pymavlink.dialects.v20 import common as mavlink2  # noqa: E402
-
-GCS_SYSID = 255
-GCS_COMPID = 190  # MAV_COMP_ID_MISSIONPLANNER
+GCS_SYSID = 255  # our system id (a ground station's customary one; not a MAVLink enum)
+GCS_COMPID = MAV.MAV_COMP_ID_MISSIONPLANNER
 SIGNING_KEY_BYTES = 32
 
 __all__ = [
-    "GCS_SYSID", "GCS_COMPID", "Link", "MavutilLink", "SignatureReject", "mavlink2", "mavutil",
+    "GCS_SYSID", "GCS_COMPID", "Link", "MavutilLink", "SignatureReject",
     "load_signing_key", "open_connection", "gcs_heartbeat", "wait_readable", "frame_signed",
     "setup_signing_message",
 ]
@@ -92,7 +89,7 @@ def open_connection(url: str, *, gcs_sysid: int = GCS_SYSID, gcs_compid: int = G
     With ``signing_key`` every outgoing message is signed and unsigned or wrongly signed
     incoming messages are dropped by pymavlink.
     """
-    conn = mavutil.mavlink_connection(url, source_system=gcs_sysid, source_component=gcs_compid)
+    conn = dialect.mavutil.mavlink_connection(url, source_system=gcs_sysid, source_component=gcs_compid)
     setup_signing(conn, signing_key)
     return conn
 
@@ -106,7 +103,7 @@ def setup_signing(conn, signing_key) -> None:
 
 def frame_signed(buf) -> bool:
     """Whether a raw MAVLink frame carries a signature (MAVLink 2 incompat flag 0x01)."""
-    return len(buf) >= 10 and buf[0] == 0xFD and bool(buf[2] & mavlink2.MAVLINK_IFLAG_SIGNED)
+    return len(buf) >= 10 and buf[0] == MAV.PROTOCOL_MARKER_V2 and bool(buf[2] & MAV.MAVLINK_IFLAG_SIGNED)
 
 
 class SignatureReject:
@@ -132,12 +129,12 @@ class SignatureReject:
 
 
 def setup_signing_message(target_system: int, key: bytes, timestamp_10us: int | None = None,
-                          target_component: int = 1):
+                          target_component: int = MAV.MAV_COMP_ID_AUTOPILOT1):
     """SETUP_SIGNING installing ``key`` (32 bytes) on a vehicle; ``timestamp_10us``: MAVLink
     signing time (10 us units since 2015-01-01 00:00 UTC), default now."""
     if timestamp_10us is None:
         timestamp_10us = int((time.time() - 1420070400) * 100_000)
-    return mavlink2.MAVLink_setup_signing_message(target_system, target_component, list(key),
+    return MAV.MAVLink_setup_signing_message(target_system, target_component, list(key),
                                                   timestamp_10us)
 
 
@@ -179,8 +176,8 @@ class MavutilLink:
 
 def gcs_heartbeat():
     """Our HEARTBEAT: a ground station (MAV_TYPE_GCS), no autopilot, active."""
-    return mavlink2.MAVLink_heartbeat_message(
-        mavlink2.MAV_TYPE_GCS, mavlink2.MAV_AUTOPILOT_INVALID, 0, 0, mavlink2.MAV_STATE_ACTIVE, 3)
+    return MAV.MAVLink_heartbeat_message(
+        MAV.MAV_TYPE_GCS, MAV.MAV_AUTOPILOT_INVALID, 0, 0, MAV.MAV_STATE_ACTIVE, 3)
 
 
 def wait_readable(links: Iterable[Link], timeout_s: float) -> None:

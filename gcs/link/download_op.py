@@ -5,7 +5,7 @@ Pure: fed messages and times (seconds of an injected clock), returns the message
 from __future__ import annotations
 
 from ..mission.items import MissionItem
-from .connection import mavlink2
+from ..dialect import MAV
 from .results import UploadResult, result_from_ack
 from .transfer import Transfer, mission_type_of, opaque_id_of
 
@@ -42,10 +42,10 @@ class DownloadOp(Transfer):
 
     name = "download"
 
-    def __init__(self, sysid, settings, rtt=None, mission_type=0, late_naks=frozenset(),
+    def __init__(self, sysid, settings, rtt=None, mission_type=MAV.MAV_MISSION_TYPE_MISSION, late_naks=frozenset(),
                  lookahead: bool = False):
         super().__init__(sysid, settings, rtt, mission_type)
-        self.late_naks = frozenset(late_naks) | {mavlink2.MAV_MISSION_INVALID_SEQUENCE}
+        self.late_naks = frozenset(late_naks) | {MAV.MAV_MISSION_INVALID_SEQUENCE}
         self.count: int | None = None
         self.items: list[MissionItem] = []
         self.opaque_id = 0
@@ -60,11 +60,11 @@ class DownloadOp(Transfer):
         self._passed = 0  # the start of the latest window we have passed since
 
     def _request_list(self):
-        return mavlink2.MAVLink_mission_request_list_message(self.sysid, self.comp,
+        return MAV.MAVLink_mission_request_list_message(self.sysid, self.comp,
                                                              self.mission_type)
 
     def _request(self, seq):
-        return mavlink2.MAVLink_mission_request_int_message(self.sysid, self.comp, seq,
+        return MAV.MAVLink_mission_request_int_message(self.sysid, self.comp, seq,
                                                             self.mission_type)
 
     def _arm(self, now: float, fresh: bool) -> None:
@@ -111,8 +111,8 @@ class DownloadOp(Transfer):
         return self._requests(range(start, end + 1), now)
 
     def ack(self):
-        return mavlink2.MAVLink_mission_ack_message(self.sysid, self.comp,
-                                                    mavlink2.MAV_MISSION_ACCEPTED,
+        return MAV.MAVLink_mission_ack_message(self.sysid, self.comp,
+                                                    MAV.MAV_MISSION_ACCEPTED,
                                                     self.mission_type)
 
     def start(self, now):
@@ -129,7 +129,7 @@ class DownloadOp(Transfer):
             return self._on_count(msg, now)
         if kind in ("MISSION_ITEM_INT", "MISSION_ITEM") and self.state == "items":
             return self._on_item(msg, now)
-        if kind == "MISSION_ACK" and int(msg.type) != mavlink2.MAV_MISSION_ACCEPTED \
+        if kind == "MISSION_ACK" and int(msg.type) != MAV.MAV_MISSION_ACCEPTED \
                 and self.state == "list" and self.restarts == 0 \
                 and int(msg.type) not in self.late_naks:
             # Only an answer to the first REQUEST_LIST ends a download; once items flow (or

@@ -13,7 +13,8 @@ from typing import Callable
 
 from ..mission.items import Mission, MissionItem
 from ..mission.verify import Firmware
-from .connection import frame_signed, mavlink2
+from ..dialect import MAV
+from .connection import frame_signed
 from .download_op import DownloadOp
 from .job_upload import UploadPhases
 from .results import DownloadReport, Holds, OperationReport, UploadReport, UploadResult
@@ -42,7 +43,7 @@ class VehicleJob(UploadPhases):
     """
 
     def __init__(self, sysid: int, settings: UploadSettings, *, kind: str = "upload",
-                 mission: Mission | None = None, seq: int = 0, mission_type: int = 0,
+                 mission: Mission | None = None, seq: int = 0, mission_type: int = MAV.MAV_MISSION_TYPE_MISSION,
                  progress: Callable[[int, int, int], None] | None = None,
                  signing: bool = False,
                  op_factory: Callable[["VehicleJob"], Transfer] | None = None):
@@ -84,7 +85,7 @@ class VehicleJob(UploadPhases):
     def ardupilot(self) -> bool:
         if self.s.ardupilot is not None:
             return self.s.ardupilot
-        return self.autopilot == mavlink2.MAV_AUTOPILOT_ARDUPILOTMEGA
+        return self.autopilot == MAV.MAV_AUTOPILOT_ARDUPILOTMEGA
 
     @property
     def firmware(self) -> Firmware:
@@ -92,8 +93,8 @@ class VehicleJob(UploadPhases):
         ArduPilot)."""
         ap = self.autopilot
         if self.s.ardupilot is True:
-            ap = mavlink2.MAV_AUTOPILOT_ARDUPILOTMEGA
-        elif self.s.ardupilot is False and ap == mavlink2.MAV_AUTOPILOT_ARDUPILOTMEGA:
+            ap = MAV.MAV_AUTOPILOT_ARDUPILOTMEGA
+        elif self.s.ardupilot is False and ap == MAV.MAV_AUTOPILOT_ARDUPILOTMEGA:
             ap = None
         return Firmware(ap, self.vehicle_type)
 
@@ -103,13 +104,13 @@ class VehicleJob(UploadPhases):
         the HEARTBEAT told the autopilot)."""
         if self.s.lookahead is not None:
             return self.s.lookahead
-        return self.autopilot is not None and self.autopilot != mavlink2.MAV_AUTOPILOT_PX4
+        return self.autopilot is not None and self.autopilot != MAV.MAV_AUTOPILOT_PX4
 
     @property
     def atomic(self) -> bool:
         if self.s.atomic is not None:
             return self.s.atomic
-        return self.autopilot == mavlink2.MAV_AUTOPILOT_PX4
+        return self.autopilot == MAV.MAV_AUTOPILOT_PX4
 
     # -- driving --------------------------------------------------------------------------
     def start(self, now: float) -> list:
@@ -199,7 +200,7 @@ class VehicleJob(UploadPhases):
 
     def _on_heartbeat(self, msg, now) -> list:
         if msg.get_srcComponent() == self.s.target_component \
-                and int(msg.autopilot) != mavlink2.MAV_AUTOPILOT_INVALID:
+                and int(msg.autopilot) != MAV.MAV_AUTOPILOT_INVALID:
             self.autopilot = int(msg.autopilot)
             self.vehicle_type = int(msg.type)
             try:

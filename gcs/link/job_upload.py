@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from ..mission.items import MissionItem
 from ..mission.verify import compare_mission, summary, wire_item
-from .connection import mavlink2
+from ..dialect import MAV
 from .download_op import DownloadOp
 from .results import Holds, UploadResult
 from .short_ops import ClearOp
@@ -81,7 +81,7 @@ class UploadPhases:
         return now - self.last_heard > self.s.silent_after_s
 
     def _download(self) -> DownloadOp:
-        naks = ({mavlink2.MAV_MISSION_ERROR} if self.ardupilot and self.last_upload is not None
+        naks = ({MAV.MAV_MISSION_ERROR} if self.ardupilot and self.last_upload is not None
                 else ())
         return DownloadOp(self.sysid, self.s, self.rtt, self.mission_type, late_naks=naks,
                           lookahead=self.lookahead)

@@ -16,11 +16,11 @@ from __future__ import annotations
 import time
 from typing import Callable
 
-from .connection import gcs_heartbeat, mavlink2, wait_readable
+from ..dialect import MAV
+from .connection import gcs_heartbeat, wait_readable
 from .routing import open_links
 from .vehicle_limits import OPTIONAL, OPTIONAL_GRACE_S, PARAMS, RESEND_S, Problem, VehicleInfo
 
-MAV = mavlink2
 HEARTBEAT_S = 1.0  # our GCS heartbeat period (s)
 
 
@@ -36,7 +36,7 @@ class _Reader:
 
     def __init__(self, sysid: int):
         self.info = VehicleInfo(sysid)
-        self.compid = 1
+        self.compid = MAV.MAV_COMP_ID_AUTOPILOT1
         self.pending: dict[str, tuple[str, float]] = {}  # param_id -> (logical, scale)
         self.asked = False
         self.sent_s = -1e9
@@ -147,7 +147,7 @@ def read_vehicles(connection, sysids, *, signing_key=None, timeout_s: float = 5.
 
 
 class _Writer:
-    def __init__(self, info: VehicleInfo, changes: dict[str, float], compid: int = 1):
+    def __init__(self, info: VehicleInfo, changes: dict[str, float], compid: int = MAV.MAV_COMP_ID_AUTOPILOT1):
         self.info = info
         self.compid = compid
         self.sent_s = -1e9

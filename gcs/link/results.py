@@ -10,7 +10,7 @@ import enum
 from dataclasses import dataclass
 
 from ..mission.items import MissionItem
-from .connection import mavlink2
+from ..dialect import MAV
 
 __all__ = ["UploadResult", "Holds", "UploadReport", "DownloadReport", "OperationReport",
            "result_from_ack"]
@@ -40,19 +40,19 @@ class UploadResult(str, enum.Enum):
 
 
 _ACK_RESULTS = {
-    mavlink2.MAV_MISSION_ACCEPTED: UploadResult.ACCEPTED,
-    mavlink2.MAV_MISSION_UNSUPPORTED_FRAME: UploadResult.UNSUPPORTED_FRAME,
-    mavlink2.MAV_MISSION_UNSUPPORTED: UploadResult.UNSUPPORTED,
-    mavlink2.MAV_MISSION_NO_SPACE: UploadResult.NO_SPACE,
-    mavlink2.MAV_MISSION_INVALID_SEQUENCE: UploadResult.INVALID_SEQUENCE,
-    mavlink2.MAV_MISSION_DENIED: UploadResult.DENIED,
-    mavlink2.MAV_MISSION_OPERATION_CANCELLED: UploadResult.CANCELLED,
+    MAV.MAV_MISSION_ACCEPTED: UploadResult.ACCEPTED,
+    MAV.MAV_MISSION_UNSUPPORTED_FRAME: UploadResult.UNSUPPORTED_FRAME,
+    MAV.MAV_MISSION_UNSUPPORTED: UploadResult.UNSUPPORTED,
+    MAV.MAV_MISSION_NO_SPACE: UploadResult.NO_SPACE,
+    MAV.MAV_MISSION_INVALID_SEQUENCE: UploadResult.INVALID_SEQUENCE,
+    MAV.MAV_MISSION_DENIED: UploadResult.DENIED,
+    MAV.MAV_MISSION_OPERATION_CANCELLED: UploadResult.CANCELLED,
 }
 
 
 def result_from_ack(ack_type: int) -> UploadResult:
     """Map a MAV_MISSION_RESULT to our enum (MAV_MISSION_INVALID .. _INVALID_PARAM7: INVALID)."""
-    if mavlink2.MAV_MISSION_INVALID <= ack_type <= mavlink2.MAV_MISSION_INVALID_PARAM7:
+    if MAV.MAV_MISSION_INVALID <= ack_type <= MAV.MAV_MISSION_INVALID_PARAM7:
         return UploadResult.INVALID
     return _ACK_RESULTS.get(ack_type, UploadResult.ERROR)
 

@@ -2,7 +2,7 @@
 PING probes that measure it without ambiguity while only upper bounds are known."""
 from __future__ import annotations
 
-from .connection import mavlink2
+from ..dialect import MAV
 from .settings import UploadSettings
 
 __all__ = ["RttEstimator"]
@@ -32,7 +32,7 @@ class RttEstimator:
         self._ping_seq = (self._ping_seq + 1) % 2 ** 32
         usec = max(0, int(now * 1e6))
         self._pings[self._ping_seq] = usec
-        return mavlink2.MAVLink_ping_message(usec, self._ping_seq, 0, 0)
+        return MAV.MAVLink_ping_message(usec, self._ping_seq, 0, 0)
 
     def on_ping(self, msg, now: float) -> None:
         """A PING from the vehicle: the answer to one of ours becomes a clean sample."""

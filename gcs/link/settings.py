@@ -3,6 +3,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from ..dialect import MAV
+
 __all__ = ["UploadSettings"]
 
 
@@ -84,7 +86,7 @@ class UploadSettings:
     verify: bool = True
     backup: bool = True
     restore: bool = True
-    target_component: int = 1
+    target_component: int = MAV.MAV_COMP_ID_AUTOPILOT1
     heartbeat_period_s: float = 1.0
     silent_after_s: float = 3.0
     rto_srtt_factor: float = 3.0

@@ -5,7 +5,7 @@ Pure: fed messages and times (seconds of an injected clock), returns the message
 from __future__ import annotations
 
 from ..mission.items import MissionItem
-from .connection import mavlink2
+from ..dialect import MAV
 from .results import UploadResult, result_from_ack
 from .transfer import Transfer, mission_type_of, src_of, to_us
 
@@ -24,7 +24,7 @@ class ClearOp(Transfer):
         return [self._msg()]
 
     def _msg(self):
-        return mavlink2.MAVLink_mission_clear_all_message(self.sysid, self.comp, self.mission_type)
+        return MAV.MAVLink_mission_clear_all_message(self.sysid, self.comp, self.mission_type)
 
     def on_message(self, msg, now):
         if self.done or not self._mine(msg) or msg.get_type() != "MISSION_ACK":
@@ -51,11 +51,11 @@ class SetCurrentOp(Transfer):
     name = "set current"
 
     def __init__(self, sysid, seq: int, settings, rtt=None):
-        super().__init__(sysid, settings, rtt, mavlink2.MAV_MISSION_TYPE_MISSION)
+        super().__init__(sysid, settings, rtt, MAV.MAV_MISSION_TYPE_MISSION)
         self.seq = seq
 
     def _msg(self):
-        return mavlink2.MAVLink_mission_set_current_message(self.sysid, self.comp, self.seq)
+        return MAV.MAVLink_mission_set_current_message(self.sysid, self.comp, self.seq)
 
     def start(self, now):
         self._progress_at = now
@@ -69,7 +69,8 @@ class SetCurrentOp(Transfer):
         if kind == "MISSION_CURRENT" and int(msg.seq) == self.seq:
             self._progress(now)
             return self._finish(UploadResult.ACCEPTED, f"current item is {self.seq}")
-        if kind == "MISSION_ACK" and int(msg.type) != mavlink2.MAV_MISSION_ACCEPTED and mission_type_of(msg) == 0:
+        if kind == "MISSION_ACK" and int(msg.type) != MAV.MAV_MISSION_ACCEPTED \
+                and mission_type_of(msg) == MAV.MAV_MISSION_TYPE_MISSION:
             res = result_from_ack(int(msg.type))
             return self._finish(res, f"set current {self.seq}: {res.value}")
         return []
@@ -92,16 +93,16 @@ class HomeOp(Transfer):
     name = "home"
 
     def __init__(self, sysid, settings, rtt=None):
-        super().__init__(sysid, settings, rtt, mavlink2.MAV_MISSION_TYPE_MISSION)
+        super().__init__(sysid, settings, rtt, MAV.MAV_MISSION_TYPE_MISSION)
         self.home: MissionItem | None = None
 
     def _msg(self):
         if self.retries % 2:
-            return mavlink2.MAVLink_command_long_message(
-                self.sysid, self.comp, mavlink2.MAV_CMD_GET_HOME_POSITION, 0, 0, 0, 0, 0, 0, 0, 0)
-        return mavlink2.MAVLink_command_long_message(
-            self.sysid, self.comp, mavlink2.MAV_CMD_REQUEST_MESSAGE, 0,
-            mavlink2.MAVLINK_MSG_ID_HOME_POSITION, 0, 0, 0, 0, 0, 0)
+            return MAV.MAVLink_command_long_message(
+                self.sysid, self.comp, MAV.MAV_CMD_GET_HOME_POSITION, 0, 0, 0, 0, 0, 0, 0, 0)
+        return MAV.MAVLink_command_long_message(
+            self.sysid, self.comp, MAV.MAV_CMD_REQUEST_MESSAGE, 0,
+            MAV.MAVLINK_MSG_ID_HOME_POSITION, 0, 0, 0, 0, 0, 0)
 
     def start(self, now):
         self._progress_at = now
@@ -112,7 +113,7 @@ class HomeOp(Transfer):
         if self.done or src_of(msg) != (self.sysid, self.comp) or msg.get_type() != "HOME_POSITION":
             return []
         self._progress(now)
-        self.home = MissionItem(0, mavlink2.MAV_FRAME_GLOBAL, mavlink2.MAV_CMD_NAV_WAYPOINT, 0, 1,
+        self.home = MissionItem(0, MAV.MAV_FRAME_GLOBAL, MAV.MAV_CMD_NAV_WAYPOINT, 0, 1,
                                 0.0, 0.0, 0.0, 0.0, int(msg.latitude), int(msg.longitude),
                                 int(msg.altitude) / 1000.0)
         return self._finish(UploadResult.ACCEPTED, "home position received")

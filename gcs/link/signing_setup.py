@@ -13,7 +13,8 @@ from __future__ import annotations
 import time
 from typing import Callable
 
-from .connection import GCS_COMPID, GCS_SYSID, load_signing_key, mavlink2, setup_signing_message
+from ..dialect import MAV
+from .connection import GCS_COMPID, GCS_SYSID, load_signing_key, setup_signing_message
 from .job import VehicleJob
 from .results import OperationReport, UploadResult
 from .settings import UploadSettings
@@ -25,12 +26,12 @@ __all__ = ["SetupSigningOp", "setup_signing_on_vehicle", "verifies_with"]
 
 def verifies_with(buf: bytes, key: bytes) -> bool:
     """Whether the raw frame ``buf`` is signed and its signature verifies with ``key``."""
-    parser = mavlink2.MAVLink(None)
+    parser = MAV.MAVLink(None)
     parser.signing.secret_key = key
     parser.robust_parsing = False
     try:
         msgs = parser.parse_buffer(bytes(buf)) or []
-    except mavlink2.MAVError:
+    except MAV.MAVError:
         return False
     return bool(msgs) and bool(msgs[0].get_signed())
 
@@ -59,7 +60,7 @@ class SetupSigningOp(Transfer):
             return []
         if msg.get_type() == "SIGNATURE_REJECT":
             buf = msg.buf  # signed with the new key while we still talk with the old one
-            if msg.msgid != mavlink2.MAVLINK_MSG_ID_HEARTBEAT:
+            if msg.msgid != MAV.MAVLINK_MSG_ID_HEARTBEAT:
                 return []
         elif msg.get_type() == "HEARTBEAT":
             try:

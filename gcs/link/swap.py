@@ -28,8 +28,9 @@ import time
 from dataclasses import dataclass, replace
 from typing import Callable, Mapping
 
+from ..dialect import MAV, mavutil
 from ..mission.items import Mission
-from .connection import GCS_COMPID, GCS_SYSID, mavlink2 as M
+from .connection import GCS_COMPID, GCS_SYSID
 from .job import VehicleJob
 from .results import UploadReport, UploadResult
 from .routing import open_links, run_jobs
@@ -39,10 +40,6 @@ from .transfer import Transfer, src_of
 
 __all__ = ["SwapAction", "SwapReport", "SwapJob", "CommandOp", "swap_missions"]
 
-#: custom_mode of LOITER by HEARTBEAT type: ArduCopter (quadrotor etc.) 5, ArduPlane 12
-LOITER_MODE = {M.MAV_TYPE_FIXED_WING: 12}
-COPTER_LOITER = 5
-PX4_AUTO_LOITER = (4, 3)  # PX4 main mode AUTO, sub mode LOITER (px4_custom_mode.h)
 
 
 class SwapAction(str, enum.Enum):
@@ -95,7 +92,7 @@ class CommandOp(Transfer):
                 or int(msg.command) != self.command:
             return []
         self._progress(now)
-        if int(msg.result) == M.MAV_RESULT_ACCEPTED:
+        if int(msg.result) == MAV.MAV_RESULT_ACCEPTED:
             return self._finish(UploadResult.ACCEPTED, "accepted")
         return self._finish(UploadResult.DENIED, f"COMMAND_ACK result {int(msg.result)}")
 
@@ -135,9 +132,9 @@ class SwapJob:
     # -- driving --------------------------------------------------------------------------
     def start(self, now: float) -> list:
         self.started_at = now
-        ask = M.MAVLink_command_long_message(self.sysid, self.s.target_component,
-                                             M.MAV_CMD_REQUEST_MESSAGE, 0,
-                                             M.MAVLINK_MSG_ID_MISSION_CURRENT, 0, 0, 0, 0, 0, 0)
+        ask = MAV.MAVLink_command_long_message(self.sysid, self.s.target_component,
+                                             MAV.MAV_CMD_REQUEST_MESSAGE, 0,
+                                             MAV.MAVLINK_MSG_ID_MISSION_CURRENT, 0, 0, 0, 0, 0, 0)
         # no backup download: the caller gave the old mission; we restore ourselves
         s = replace(self.s, backup=self.old is None, restore=False)
         job = VehicleJob(self.sysid, s, kind="upload", mission=self.new, signing=self.signing)
@@ -251,22 +248,23 @@ class SwapJob:
         return self._run(job, "hold", now)
 
     def _hold_command(self) -> int:
-        return M.MAV_CMD_DO_REPOSITION if self.hold_at is not None else M.MAV_CMD_DO_SET_MODE
+        return MAV.MAV_CMD_DO_REPOSITION if self.hold_at is not None else MAV.MAV_CMD_DO_SET_MODE
 
     def _hold_msg(self):
         comp = self.s.target_component
         if self.hold_at is not None:  # GUIDED to the point (ArduPilot loiters there)
             lat, lon, alt = self.hold_at
-            return M.MAVLink_command_int_message(
-                self.sysid, comp, M.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT, M.MAV_CMD_DO_REPOSITION,
-                0, 0, -1.0, M.MAV_DO_REPOSITION_FLAGS_CHANGE_MODE, 0.0, math.nan,
+            return MAV.MAVLink_command_int_message(
+                self.sysid, comp, MAV.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT, MAV.MAV_CMD_DO_REPOSITION,
+                0, 0, -1.0, MAV.MAV_DO_REPOSITION_FLAGS_CHANGE_MODE, 0.0, math.nan,
                 round(lat * 1e7), round(lon * 1e7), float(alt))
-        if self.autopilot == M.MAV_AUTOPILOT_PX4:  # AUTO (main 4) . LOITER (sub 3)
-            main, sub = PX4_AUTO_LOITER
-        else:
-            main, sub = LOITER_MODE.get(self.vehicle_type, COPTER_LOITER), 0
-        return M.MAVLink_command_long_message(
-            self.sysid, comp, M.MAV_CMD_DO_SET_MODE, 0, M.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED,
+        if self.autopilot == MAV.MAV_AUTOPILOT_PX4:  # main mode AUTO, sub mode LOITER
+            _, main, sub = mavutil.px4_map["LOITER"]
+        else:  # ArduPilot's LOITER of its vehicle type; ArduCopter's for a type without one
+            copter = mavutil.mode_mapping_byname(MAV.MAV_TYPE_QUADROTOR)["LOITER"]
+            main, sub = (mavutil.mode_mapping_byname(self.vehicle_type) or {}).get("LOITER", copter), 0
+        return MAV.MAVLink_command_long_message(
+            self.sysid, comp, MAV.MAV_CMD_DO_SET_MODE, 0, MAV.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED,
             main, sub, 0, 0, 0, 0)
 
     def _hold_text(self) -> str:

@@ -10,7 +10,8 @@ import abc
 import math
 import struct
 
-from .connection import GCS_SYSID, mavlink2
+from ..dialect import MAV
+from .connection import GCS_SYSID
 from .results import UploadResult
 from .rtt import RttEstimator
 from .settings import UploadSettings
@@ -41,7 +42,7 @@ def opaque_id_of(msg) -> int:
         buf = bytes(msg.get_msgbuf())
     except (AttributeError, TypeError):
         return 0
-    if off is None or len(buf) < 10 or buf[0] != mavlink2.PROTOCOL_MARKER_V2:
+    if off is None or len(buf) < 10 or buf[0] != MAV.PROTOCOL_MARKER_V2:
         return 0
     payload = buf[10:10 + buf[1]]
     raw = (payload[off:off + 4] + b"\0\0\0\0")[:4]
@@ -50,8 +51,8 @@ def opaque_id_of(msg) -> int:
 
 def request_heartbeat(sysid: int, comp: int):
     """MAV_CMD_REQUEST_MESSAGE(HEARTBEAT): prompts a vehicle to identify itself at once."""
-    return mavlink2.MAVLink_command_long_message(
-        sysid, comp, mavlink2.MAV_CMD_REQUEST_MESSAGE, 0, mavlink2.MAVLINK_MSG_ID_HEARTBEAT,
+    return MAV.MAVLink_command_long_message(
+        sysid, comp, MAV.MAV_CMD_REQUEST_MESSAGE, 0, MAV.MAVLINK_MSG_ID_HEARTBEAT,
         0, 0, 0, 0, 0, 0)
 
 
@@ -60,7 +61,7 @@ def src_of(msg) -> tuple[int, int]:
 
 
 def mission_type_of(msg) -> int:
-    return int(getattr(msg, "mission_type", 0) or 0)
+    return int(getattr(msg, "mission_type", MAV.MAV_MISSION_TYPE_MISSION) or MAV.MAV_MISSION_TYPE_MISSION)
 
 
 class Transfer(abc.ABC):
@@ -69,7 +70,7 @@ class Transfer(abc.ABC):
     name = "operation"
 
     def __init__(self, sysid: int, settings: UploadSettings, rtt: RttEstimator | None = None,
-                 mission_type: int = 0):
+                 mission_type: int = MAV.MAV_MISSION_TYPE_MISSION):
         self.sysid = sysid
         self.s = settings
         self.comp = settings.target_component

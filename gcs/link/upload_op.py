@@ -9,7 +9,7 @@ from dataclasses import replace
 from typing import Callable, Sequence
 
 from ..mission.items import MissionItem
-from .connection import mavlink2
+from ..dialect import MAV
 from .results import UploadResult, result_from_ack
 from .settings import UploadSettings
 from .transfer import Transfer, opaque_id_of, to_us
@@ -38,7 +38,7 @@ class UploadOp(Transfer):
     name = "upload"
 
     def __init__(self, sysid, items: Sequence[MissionItem], settings: UploadSettings,
-                 rtt=None, mission_type: int = 0, boot_retry: bool = False,
+                 rtt=None, mission_type: int = MAV.MAV_MISSION_TYPE_MISSION, boot_retry: bool = False,
                  ardupilot: bool = False, progress: Callable[[int, int], None] | None = None,
                  lookahead: bool = False):
         super().__init__(sysid, settings, rtt, mission_type)
@@ -68,13 +68,13 @@ class UploadOp(Transfer):
         return len(self.items)
 
     def _count_msg(self):
-        return mavlink2.MAVLink_mission_count_message(self.sysid, self.comp, self.count,
+        return MAV.MAVLink_mission_count_message(self.sysid, self.comp, self.count,
                                                       self.mission_type)
 
     def item_msg(self, seq: int):
         """MISSION_ITEM_INT for ``seq`` (also answers a stray request after this transfer)."""
         it = self.items[seq]
-        return mavlink2.MAVLink_mission_item_int_message(
+        return MAV.MAVLink_mission_item_int_message(
             self.sysid, self.comp, it.seq, it.frame, it.command, it.current, it.autocontinue,
             it.param1, it.param2, it.param3, it.param4, it.x, it.y, it.z, it.mission_type)
 
@@ -214,7 +214,7 @@ class UploadOp(Transfer):
 
     def _on_ack(self, msg, now) -> list:
         ack = int(msg.type)
-        if ack == mavlink2.MAV_MISSION_ACCEPTED:
+        if ack == MAV.MAV_MISSION_ACCEPTED:
             if self.all_taken():
                 self.opaque_id = opaque_id_of(msg)
                 if self.progress:

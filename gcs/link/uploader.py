@@ -23,6 +23,7 @@ from __future__ import annotations
 import time
 from typing import Callable, Mapping
 
+from ..dialect import MAV
 from ..mission.items import Mission
 from .connection import GCS_COMPID, GCS_SYSID
 from .job import VehicleJob
@@ -86,7 +87,7 @@ def _single(kind, connection, sysid, settings, gcs_sysid, gcs_compid, signing_ke
                       signing_key=signing_key, clock=clock)
 
 
-def download_mission(connection, sysid: int, *, mission_type: int = 0,
+def download_mission(connection, sysid: int, *, mission_type: int = MAV.MAV_MISSION_TYPE_MISSION,
                      settings: UploadSettings = UploadSettings(), gcs_sysid: int = GCS_SYSID,
                      gcs_compid: int = GCS_COMPID, signing_key=None,
                      clock: Callable[[], float] = time.monotonic) -> DownloadReport:
@@ -95,7 +96,7 @@ def download_mission(connection, sysid: int, *, mission_type: int = 0,
                    clock, mission_type=mission_type)
 
 
-def clear_mission(connection, sysid: int, *, mission_type: int = 0,
+def clear_mission(connection, sysid: int, *, mission_type: int = MAV.MAV_MISSION_TYPE_MISSION,
                   settings: UploadSettings = UploadSettings(), gcs_sysid: int = GCS_SYSID,
                   gcs_compid: int = GCS_COMPID, signing_key=None,
                   clock: Callable[[], float] = time.monotonic) -> OperationReport:

@@ -34,9 +34,8 @@ from dataclasses import dataclass, field
 from typing import Mapping
 
 from ..mission.items import Mission
-from .connection import mavlink2
+from ..dialect import MAV
 
-MAV = mavlink2
 G_M_S2 = 9.80665
 RESEND_S = 0.5  # wall seconds between re-asks of an unanswered parameter
 

@@ -57,7 +57,8 @@ import numpy as np
 from planner.result import PlanResult, VehiclePlan
 from planner.scenario import Scenario, Vehicle
 
-from .encoding import FRAMES, MAV, command_name, f32, turn_radius_m
+from ..dialect import MAV
+from .encoding import FRAMES, command_name, f32, turn_radius_m
 from .geodesy import alt_in_frame, ground_km, home_z_km, local_to_latlon_e7, mission_home, starts_with_takeoff
 from .items import Mission, MissionItem
 from .limits import check_mission

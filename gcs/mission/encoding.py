@@ -5,11 +5,9 @@ from __future__ import annotations
 import math
 
 import numpy as np
-# the v20 dialect module directly, not mavutil: importing mavutil first would fix its wire
-# protocol before gcs.link.connection selects MAVLink 2 (the enums are the same in every dialect)
-from pymavlink.dialects.v20 import common as mavlink2
 
-MAV = mavlink2
+from ..dialect import MAV
+
 G_M_S2 = 9.80665  # standard gravity, m/s^2
 
 #: ``[mission] frame`` -> the MAV_FRAME of the positional items

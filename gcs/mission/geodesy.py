@@ -12,7 +12,8 @@ import pymap3d
 from planner.result import VehiclePlan
 from planner.scenario import Scenario
 
-from .encoding import MAV, f32
+from ..dialect import MAV
+from .encoding import f32
 from .items import MissionItem
 
 

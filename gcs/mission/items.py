@@ -7,9 +7,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-MISSION_TYPE_MISSION = 0
-MISSION_TYPE_FENCE = 1
-MISSION_TYPE_RALLY = 2
+from ..dialect import MAV
 
 
 @dataclass(frozen=True)
@@ -26,9 +24,9 @@ class MissionItem:
     x: int
     y: int
     z: float
-    mission_type: int = MISSION_TYPE_MISSION
+    mission_type: int = MAV.MAV_MISSION_TYPE_MISSION
 
-    def to_message(self, mav, target_system: int, target_component: int = 1):
+    def to_message(self, mav, target_system: int, target_component: int = MAV.MAV_COMP_ID_AUTOPILOT1):
         """The pymavlink MISSION_ITEM_INT message for this item (``mav`` is a MAVLink object)."""
         return mav.mission_item_int_encode(
             target_system, target_component, self.seq, self.frame, self.command, self.current,
@@ -42,7 +40,7 @@ class MissionItem:
         return cls(
             int(m.seq), int(m.frame), int(m.command), int(m.current), int(m.autocontinue),
             float(m.param1), float(m.param2), float(m.param3), float(m.param4),
-            int(m.x), int(m.y), float(m.z), int(getattr(m, "mission_type", 0)),
+            int(m.x), int(m.y), float(m.z), int(getattr(m, "mission_type", MAV.MAV_MISSION_TYPE_MISSION)),
         )
 
 
@@ -52,7 +50,7 @@ class Mission:
 
     sysid: int
     items: tuple[MissionItem, ...] = field(default_factory=tuple)
-    mission_type: int = MISSION_TYPE_MISSION
+    mission_type: int = MAV.MAV_MISSION_TYPE_MISSION
 
     def __len__(self) -> int:
         return len(self.items)

@@ -14,7 +14,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .encoding import MAV, command_name, turn_radius_m
+from ..dialect import MAV
+from .encoding import command_name, turn_radius_m
 from .geodesy import ground_km, home_z_km, item_local_km
 
 _SEGMENT_SLACK_KM = 5e-5  # 5 cm: the degE7 rounding (about 1 cm) of the items' positions

@@ -29,12 +29,11 @@ import math
 
 import numpy as np
 
+from ..dialect import MAV
 from .build import MissionError
 from .encoding import f32, turn_radius_m
 from .geodesy import home_z_km, latlon_e7_to_local, local_to_latlon_e7
 from .items import Mission, MissionItem
-
-from pymavlink.dialects.v20 import common as MAV  # noqa: E402  (enums only, as build.py)
 
 _END_COMMANDS = (MAV.MAV_CMD_NAV_LOITER_UNLIM, MAV.MAV_CMD_NAV_LAND)
 _NAV_POS = (MAV.MAV_CMD_NAV_WAYPOINT, MAV.MAV_CMD_NAV_TAKEOFF, MAV.MAV_CMD_NAV_LOITER_UNLIM,

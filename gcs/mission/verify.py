@@ -28,11 +28,9 @@ import struct
 from dataclasses import dataclass
 from typing import Sequence
 
-from pymavlink.dialects.v20 import common as mavlink2
-
+from ..dialect import MAV
 from .items import MissionItem
 
-M = mavlink2
 __all__ = ["Firmware", "Difference", "compare_mission", "compare_exact", "expected_item",
            "ALT_PRECISION_M", "ARDUPILOT_FRAME_CLASS", "summary", "ardupilot_wire_z", "wire_item"]
 
@@ -43,37 +41,37 @@ ALT_PRECISION_M = 0.01
 # [AP] frames of location commands: MISSION / GLOBAL / GLOBAL_INT -> relative_alt 0, reported as
 # GLOBAL (0); RELATIVE_ALT(_INT) -> 3; TERRAIN_ALT(_INT) -> 10.  [SITL] 5 -> 0, 6 -> 3, 11 -> 10.
 ARDUPILOT_FRAME_CLASS = {
-    M.MAV_FRAME_MISSION: M.MAV_FRAME_GLOBAL, M.MAV_FRAME_GLOBAL: M.MAV_FRAME_GLOBAL,
-    M.MAV_FRAME_GLOBAL_INT: M.MAV_FRAME_GLOBAL,
-    M.MAV_FRAME_GLOBAL_RELATIVE_ALT: M.MAV_FRAME_GLOBAL_RELATIVE_ALT,
-    M.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT: M.MAV_FRAME_GLOBAL_RELATIVE_ALT,
-    M.MAV_FRAME_GLOBAL_TERRAIN_ALT: M.MAV_FRAME_GLOBAL_TERRAIN_ALT,
-    M.MAV_FRAME_GLOBAL_TERRAIN_ALT_INT: M.MAV_FRAME_GLOBAL_TERRAIN_ALT,
+    MAV.MAV_FRAME_MISSION: MAV.MAV_FRAME_GLOBAL, MAV.MAV_FRAME_GLOBAL: MAV.MAV_FRAME_GLOBAL,
+    MAV.MAV_FRAME_GLOBAL_INT: MAV.MAV_FRAME_GLOBAL,
+    MAV.MAV_FRAME_GLOBAL_RELATIVE_ALT: MAV.MAV_FRAME_GLOBAL_RELATIVE_ALT,
+    MAV.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT: MAV.MAV_FRAME_GLOBAL_RELATIVE_ALT,
+    MAV.MAV_FRAME_GLOBAL_TERRAIN_ALT: MAV.MAV_FRAME_GLOBAL_TERRAIN_ALT,
+    MAV.MAV_FRAME_GLOBAL_TERRAIN_ALT_INT: MAV.MAV_FRAME_GLOBAL_TERRAIN_ALT,
 }
 
 # [AP] ``stored_in_location``: commands whose x / y / z / frame are kept (the ones of this
 # project's missions and the usual NAV commands).  Any other command's x, y, z and frame are not
 # stored and read back as 0 [SITL: DO_CHANGE_SPEED frame 2 -> 0].
 _LOCATION_COMMANDS = frozenset({
-    M.MAV_CMD_NAV_WAYPOINT, M.MAV_CMD_NAV_LOITER_UNLIM, M.MAV_CMD_NAV_LOITER_TURNS,
-    M.MAV_CMD_NAV_LOITER_TIME, M.MAV_CMD_NAV_LAND, M.MAV_CMD_NAV_TAKEOFF,
-    M.MAV_CMD_NAV_CONTINUE_AND_CHANGE_ALT, M.MAV_CMD_NAV_LOITER_TO_ALT,
-    M.MAV_CMD_NAV_SPLINE_WAYPOINT, M.MAV_CMD_NAV_VTOL_TAKEOFF, M.MAV_CMD_NAV_VTOL_LAND,
-    M.MAV_CMD_DO_SET_HOME, M.MAV_CMD_DO_LAND_START, M.MAV_CMD_DO_SET_ROI,
+    MAV.MAV_CMD_NAV_WAYPOINT, MAV.MAV_CMD_NAV_LOITER_UNLIM, MAV.MAV_CMD_NAV_LOITER_TURNS,
+    MAV.MAV_CMD_NAV_LOITER_TIME, MAV.MAV_CMD_NAV_LAND, MAV.MAV_CMD_NAV_TAKEOFF,
+    MAV.MAV_CMD_NAV_CONTINUE_AND_CHANGE_ALT, MAV.MAV_CMD_NAV_LOITER_TO_ALT,
+    MAV.MAV_CMD_NAV_SPLINE_WAYPOINT, MAV.MAV_CMD_NAV_VTOL_TAKEOFF, MAV.MAV_CMD_NAV_VTOL_LAND,
+    MAV.MAV_CMD_DO_SET_HOME, MAV.MAV_CMD_DO_LAND_START, MAV.MAV_CMD_DO_SET_ROI,
 })
-_NO_LOCATION_COMMANDS = frozenset({M.MAV_CMD_DO_CHANGE_SPEED, M.MAV_CMD_DO_JUMP,
-                                   M.MAV_CMD_CONDITION_DELAY, M.MAV_CMD_DO_SET_SERVO})
+_NO_LOCATION_COMMANDS = frozenset({MAV.MAV_CMD_DO_CHANGE_SPEED, MAV.MAV_CMD_DO_JUMP,
+                                   MAV.MAV_CMD_CONDITION_DELAY, MAV.MAV_CMD_DO_SET_SERVO})
 
 # HEARTBEAT types of the ArduCopter build (multirotors, helicopters) and of the ArduPlane build
 # (fixed wing and QuadPlane VTOLs, which ArduPlane reports as MAV_TYPE_VTOL_*).
 _COPTER_TYPES = frozenset({
-    M.MAV_TYPE_QUADROTOR, M.MAV_TYPE_COAXIAL, M.MAV_TYPE_HELICOPTER, M.MAV_TYPE_HEXAROTOR,
-    M.MAV_TYPE_OCTOROTOR, M.MAV_TYPE_TRICOPTER, M.MAV_TYPE_DODECAROTOR, M.MAV_TYPE_DECAROTOR,
-    M.MAV_TYPE_GENERIC_MULTIROTOR})
+    MAV.MAV_TYPE_QUADROTOR, MAV.MAV_TYPE_COAXIAL, MAV.MAV_TYPE_HELICOPTER, MAV.MAV_TYPE_HEXAROTOR,
+    MAV.MAV_TYPE_OCTOROTOR, MAV.MAV_TYPE_TRICOPTER, MAV.MAV_TYPE_DODECAROTOR, MAV.MAV_TYPE_DECAROTOR,
+    MAV.MAV_TYPE_GENERIC_MULTIROTOR})
 _PLANE_TYPES = frozenset({
-    M.MAV_TYPE_FIXED_WING, M.MAV_TYPE_VTOL_DUOROTOR, M.MAV_TYPE_VTOL_QUADROTOR,
-    M.MAV_TYPE_VTOL_TILTROTOR, M.MAV_TYPE_VTOL_RESERVED2, M.MAV_TYPE_VTOL_RESERVED3,
-    M.MAV_TYPE_VTOL_RESERVED4, M.MAV_TYPE_VTOL_RESERVED5})
+    MAV.MAV_TYPE_FIXED_WING, MAV.MAV_TYPE_VTOL_DUOROTOR, MAV.MAV_TYPE_VTOL_QUADROTOR,
+    MAV.MAV_TYPE_VTOL_TILTROTOR, MAV.MAV_TYPE_VTOL_RESERVED2, MAV.MAV_TYPE_VTOL_RESERVED3,
+    MAV.MAV_TYPE_VTOL_RESERVED4, MAV.MAV_TYPE_VTOL_RESERVED5})
 
 
 @dataclass(frozen=True)
@@ -86,7 +84,7 @@ class Firmware:
 
     @property
     def ardupilot(self) -> bool:
-        return self.autopilot == M.MAV_AUTOPILOT_ARDUPILOTMEGA
+        return self.autopilot == MAV.MAV_AUTOPILOT_ARDUPILOTMEGA
 
     @property
     def build(self) -> str:
@@ -101,7 +99,7 @@ class Firmware:
     def name(self) -> str:
         if self.ardupilot:
             return {"copter": "ArduCopter", "plane": "ArduPlane"}.get(self.build, "ArduPilot")
-        if self.autopilot == M.MAV_AUTOPILOT_PX4:
+        if self.autopilot == MAV.MAV_AUTOPILOT_PX4:
             return "PX4"
         return "generic"
 
@@ -163,7 +161,7 @@ def _u8(v: float) -> int:
 def _ardupilot_params(cmd: int, p: tuple, build: str) -> tuple | None:
     """(param1..4) an ArduPilot ``build`` reports after storing ``p``; None: command not modelled."""
     p1, p2, p3, p4 = p
-    if cmd == M.MAV_CMD_NAV_WAYPOINT:
+    if cmd == MAV.MAV_CMD_NAV_WAYPOINT:
         if build == "plane":
             # [AP] Plane: p1 = min(255, passby) << 8 | min(255, acceptance radius); no delay, no yaw.
             # [SITL] (2.5, 87.77, 3.3, 45.6) -> (0, 87, 3, 0); passby -20 -> 255.
@@ -171,18 +169,18 @@ def _ardupilot_params(cmd: int, p: tuple, build: str) -> tuple | None:
         # [AP] Copter (and every non-Plane build): p1 = delay (uint16 s); radius, pass-by and yaw
         # are not stored.  [SITL] (2.5, 87.77, 3.3, 45.6) -> (2, 0, 0, 0).
         return (float(_u16(p1)), 0.0, 0.0, 0.0)
-    if cmd == M.MAV_CMD_NAV_LOITER_UNLIM:
+    if cmd == MAV.MAV_CMD_NAV_LOITER_UNLIM:
         # [AP] p1 = |radius| (uint16 m), loiter_ccw = radius < 0.  [SITL] -80.4 -> -80, yaw -> 0.
         r = float(_u16(abs(p3)))
         return (0.0, 0.0, -r if p3 < 0 else r, 0.0)
-    if cmd == M.MAV_CMD_NAV_LAND:
+    if cmd == MAV.MAV_CMD_NAV_LAND:
         # [AP] p1 = abort altitude (uint16 m), param4 only as its sign (yaw direction, -1 / 1).
         # [SITL] (3, 1, 0, 33) -> (3, 0, 0, 1).
         return (float(_u16(p1)), 0.0, 0.0, -1.0 if p4 < 0 else 1.0)
-    if cmd == M.MAV_CMD_NAV_TAKEOFF:
+    if cmd == MAV.MAV_CMD_NAV_TAKEOFF:
         # [AP] p1 = minimum pitch (uint16 deg); nothing else.  [SITL] 15 -> 15.
         return (float(_u16(p1)), 0.0, 0.0, 0.0)
-    if cmd == M.MAV_CMD_DO_CHANGE_SPEED:
+    if cmd == MAV.MAV_CMD_DO_CHANGE_SPEED:
         # [AP] Change_Speed_Command: uint8 speed_type, float target_ms, float throttle_pct; no
         # param4.  [SITL] (1, 22.292814, -1, 0) -> same; (0, 12.5, 50, 1) -> (0, 12.5, 50, 0).
         return (float(_u8(p1)), _f32(p2), _f32(p3), 0.0)

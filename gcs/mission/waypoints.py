@@ -31,13 +31,11 @@ import re
 from decimal import ROUND_HALF_EVEN, Decimal, InvalidOperation
 
 import numpy as np
-# the v20 dialect module directly, not mavutil: importing mavutil first would fix its wire
-# protocol before gcs.link.connection selects MAVLink 2 (the enums are the same in every dialect)
-from pymavlink.dialects.v20 import common as mavlink2
+
+from ..dialect import MAV
 
 from .items import Mission, MissionItem
 
-MAV = mavlink2
 HEADER = "QGC WPL 110"
 
 _TO_PLAIN = {

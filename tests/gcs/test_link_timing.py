@@ -7,7 +7,7 @@ Messages are packed and parsed by pymavlink; times are seconds of an injected cl
 from __future__ import annotations
 
 from gcs.link.compare import compare_items
-from gcs.link.connection import mavlink2
+from gcs.dialect import MAV
 from gcs.link.job import VehicleJob
 from gcs.link.results import Holds
 from gcs.link.routing import run_jobs
@@ -108,8 +108,8 @@ def test_without_lookahead_only_the_requested_item_is_resent():
 
 
 def test_px4_job_uploads_without_lookahead_and_ardupilot_with():
-    for autopilot, want in ((mavlink2.MAV_AUTOPILOT_PX4, False),
-                            (mavlink2.MAV_AUTOPILOT_ARDUPILOTMEGA, True)):
+    for autopilot, want in ((MAV.MAV_AUTOPILOT_PX4, False),
+                            (MAV.MAV_AUTOPILOT_ARDUPILOTMEGA, True)):
         job = VehicleJob(1, S, mission=missions(5)[1])
         job.autopilot = autopilot
         assert job.lookahead is want
@@ -168,7 +168,7 @@ def test_fifty_vehicles_on_one_link_loss_free_no_resend():
     net = FakeNet(clock, latency_s=0.002)
     sysids = range(1, 51)
     for s in sysids:
-        net.add(FakeVehicle(s, net, autopilot=mavlink2.MAV_AUTOPILOT_ARDUPILOTMEGA))
+        net.add(FakeVehicle(s, net, autopilot=MAV.MAV_AUTOPILOT_ARDUPILOTMEGA))
     from gcs.mission.items import Mission, MissionItem
     ms = {s: Mission(s, tuple(MissionItem(**{**it.__dict__, "x": it.x + s})
                               for it in items(20))) for s in sysids}

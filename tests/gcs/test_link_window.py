@@ -9,7 +9,7 @@ from __future__ import annotations
 import pytest
 
 from gcs.link.compare import compare_items
-from gcs.link.connection import mavlink2
+from gcs.dialect import MAV
 from gcs.link.download_op import DownloadOp
 from gcs.link.job import VehicleJob
 from gcs.link.routing import run_jobs
@@ -36,8 +36,8 @@ class MavsdkLikeVehicle:
 
     def __init__(self, sysid, net):
         self.sysid, self.net = sysid, net
-        self.mav = mavlink2.MAVLink(None, srcSystem=sysid, srcComponent=1)
-        self.parser = mavlink2.MAVLink(None)
+        self.mav = MAV.MAVLink(None, srcSystem=sysid, srcComponent=1)
+        self.parser = MAV.MAVLink(None)
         self.stored: list[MissionItem] = []
         self.rx = None  # [count, next, items, retries, timer deadline]
         self.tx = None  # [next, retries, deadline, counting]
@@ -55,11 +55,11 @@ class MavsdkLikeVehicle:
     def handle(self, m, now):
         k = m.get_type()
         if k == "PING" and m.target_system == 0:
-            self.out(mavlink2.MAVLink_ping_message(m.time_usec, m.seq, 255, 190))
+            self.out(MAV.MAVLink_ping_message(m.time_usec, m.seq, 255, 190))
         elif k == "MISSION_COUNT" and self.rx is None and self.tx is None:
             if m.count == 0:
                 self.stored = []
-                self.out(mavlink2.MAVLink_mission_ack_message(255, 190, 0, 0))
+                self.out(MAV.MAVLink_mission_ack_message(255, 190, 0, 0))
                 return
             self.rx = [m.count, 0, [], 0, 0.0]
             self._request(now)
@@ -71,13 +71,13 @@ class MavsdkLikeVehicle:
             got.append(MissionItem.from_message(m))
             if nxt + 1 == count:
                 self.stored, self.rx = got, None
-                self.out(mavlink2.MAVLink_mission_ack_message(255, 190, 0, 0))
+                self.out(MAV.MAVLink_mission_ack_message(255, 190, 0, 0))
                 return
             self.rx[1], self.rx[3] = nxt + 1, 0
             self._request(now)
         elif k == "MISSION_REQUEST_LIST" and self.tx is None:
             self.tx = [0, 1, now + TIMER_S, True]
-            self.out(mavlink2.MAVLink_mission_count_message(255, 190, len(self.stored), 0))
+            self.out(MAV.MAVLink_mission_count_message(255, 190, len(self.stored), 0))
         elif k == "MISSION_REQUEST_INT" and self.tx is not None:
             self._serve(int(m.seq), now)
         elif k == "MISSION_ACK" and self.tx is not None:
@@ -86,7 +86,7 @@ class MavsdkLikeVehicle:
     def _request(self, now):
         self.rx[3] += 1
         self.rx[4] = now + TIMER_S
-        self.out(mavlink2.MAVLink_mission_request_int_message(255, 190, self.rx[1], 0))
+        self.out(MAV.MAVLink_mission_request_int_message(255, 190, self.rx[1], 0))
 
     def _serve(self, seq, now):
         nxt, retries = self.tx[0], self.tx[1]
@@ -102,7 +102,7 @@ class MavsdkLikeVehicle:
 
     def tick(self, now):
         if now >= self.next_hb:
-            self.out(mavlink2.MAVLink_heartbeat_message(2, 0, 0, 0, 4, 3))
+            self.out(MAV.MAVLink_heartbeat_message(2, 0, 0, 0, 4, 3))
             self.next_hb = now + 1.0
         if self.rx is not None and now >= self.rx[4]:
             if self.rx[3] >= RETRIES:
@@ -115,7 +115,7 @@ class MavsdkLikeVehicle:
             if self.tx[1] > RETRIES:
                 self.tx, self.aborted = None, self.aborted + 1
             elif self.tx[3]:
-                self.out(mavlink2.MAVLink_mission_count_message(255, 190, len(self.stored), 0))
+                self.out(MAV.MAVLink_mission_count_message(255, 190, len(self.stored), 0))
 
 
 def mavsdk_fleet(loss, seed, n_items):
@@ -169,10 +169,10 @@ def test_a_ping_answer_is_a_clean_sample_and_pings_stop_once_measured():
     p = r.ping(1.0)
     assert p is not None and p.get_type() == "PING" and p.target_system == 0
     assert r.ping(1.0 + S.ping_period_s / 2) is None  # one per period
-    own = wire(mavlink2.MAVLink_ping_message(p.time_usec, p.seq, 0, 0))
+    own = wire(MAV.MAVLink_ping_message(p.time_usec, p.seq, 0, 0))
     r.on_ping(own, 1.6)  # the vehicle's own request (target 0), not an answer
     assert r.srtt is None
-    r.on_ping(wire(mavlink2.MAVLink_ping_message(p.time_usec, p.seq, 255, 190)), 1.6)
+    r.on_ping(wire(MAV.MAVLink_ping_message(p.time_usec, p.seq, 255, 190)), 1.6)
     assert r.srtt == pytest.approx(0.6) and not r.provisional  # 0.6 s: echoed, never a bound
     assert r.ping(5.0) is None  # measured: no more pings
 
@@ -183,7 +183,7 @@ def _windowed_download(n, window=4):
     op = DownloadOp(1, UploadSettings(window=window), lookahead=True)
     op.rtt.loss = 1.0  # a lossy link
     op.start(0.0)
-    count = wire(mavlink2.MAVLink_mission_count_message(255, 190, n, 0))
+    count = wire(MAV.MAVLink_mission_count_message(255, 190, n, 0))
     return op, [m.seq for m in op.on_message(count, 0.001)]
 
 

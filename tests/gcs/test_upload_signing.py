@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import pytest
 
-from gcs.link.connection import load_signing_key, mavlink2, open_connection, gcs_heartbeat
+from gcs.dialect import MAV
+from gcs.link.connection import load_signing_key, open_connection, gcs_heartbeat
 
 KEY = bytes(range(32))
 
@@ -25,12 +26,12 @@ def test_key_from_bytes_hex_and_file(tmp_path):
 
 
 def parsed_by(buf, key):
-    p = mavlink2.MAVLink(None)
+    p = MAV.MAVLink(None)
     if key is not None:
         p.signing.secret_key = key
     try:
         return p.parse_buffer(buf) or []
-    except mavlink2.MAVError:
+    except MAV.MAVError:
         return []
 
 
@@ -53,7 +54,7 @@ class _FakeConn:
     """A mavutil-like connection whose recv_msg replays what a keyed parser made of frames."""
 
     def __init__(self, frames, key):
-        self.mav = mavlink2.MAVLink(None)
+        self.mav = MAV.MAVLink(None)
         self.mav.signing.secret_key = key
         self.mav.robust_parsing = True
         self.queue = []
@@ -65,7 +66,7 @@ class _FakeConn:
 
 
 def packed(msg, sysid=7, key=None, stamp=1):
-    mav = mavlink2.MAVLink(None, srcSystem=sysid, srcComponent=1)
+    mav = MAV.MAVLink(None, srcSystem=sysid, srcComponent=1)
     if key is not None:
         mav.signing.secret_key, mav.signing.sign_outgoing, mav.signing.timestamp = key, True, stamp
     return bytes(msg.pack(mav))
@@ -100,7 +101,7 @@ def test_setup_signing_message_and_confirmation_by_signed_heartbeat():
     op = SetupSigningOp(7, KEY, UploadSettings(min_retries=2))
     out = op.start(0.0)
     assert [x.get_type() for x in out] == ["SETUP_SIGNING"]
-    parser = mavlink2.MAVLink(None)
+    parser = MAV.MAVLink(None)
     unsigned_hb = parser.parse_buffer(packed(gcs_heartbeat()))[0]
     assert op.on_message(unsigned_hb, 0.5) == [] and not op.done  # the old, unsigned vehicle
     signed_hb = parser.parse_buffer(packed(gcs_heartbeat(), key=KEY))[0]

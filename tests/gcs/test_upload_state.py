@@ -13,7 +13,7 @@ import random
 import pytest
 
 from gcs.mission.items import Mission, MissionItem
-from gcs.link.connection import mavlink2
+from gcs.dialect import MAV
 from gcs.link.connection import SignatureReject
 from gcs.link.compare import compare_items
 from gcs.link.download_op import DownloadOp
@@ -30,9 +30,9 @@ S = UploadSettings()
 
 def wire(msg, sysid=1, comp=1):
     """Pack ``msg`` as system ``sysid`` would and parse it back (a message with a header)."""
-    enc = mavlink2.MAVLink(None, srcSystem=sysid, srcComponent=comp)
+    enc = MAV.MAVLink(None, srcSystem=sysid, srcComponent=comp)
     buf = msg.pack(enc)
-    dec = mavlink2.MAVLink(None)
+    dec = MAV.MAVLink(None)
     out = dec.parse_buffer(buf)
     assert out and len(out) == 1
     return out[0]
@@ -48,13 +48,13 @@ def items(n):
 
 
 def req(seq, int_=True, sysid=1, target=255, mtype=0):
-    cls = mavlink2.MAVLink_mission_request_int_message if int_ else \
-        mavlink2.MAVLink_mission_request_message
+    cls = MAV.MAVLink_mission_request_int_message if int_ else \
+        MAV.MAVLink_mission_request_message
     return wire(cls(target, 190, seq, mtype), sysid)
 
 
 def ack(t=0, sysid=1, target=255, mtype=0):
-    return wire(mavlink2.MAVLink_mission_ack_message(target, 190, t, mtype), sysid)
+    return wire(MAV.MAVLink_mission_ack_message(target, 190, t, mtype), sysid)
 
 
 def types(msgs):
@@ -137,8 +137,8 @@ def test_invalid_sequence_not_terminal_while_the_autopilot_is_unknown():
     ArduPilot NAK of a duplicate item) must not end the upload; at 20 % loss it ended all three
     attempts of a vehicle once (tests/integration/test_upload_sitl.py in a test loop)."""
     mission = Mission(1, items(3))
-    for autopilot, terminal in ((None, False), (mavlink2.MAV_AUTOPILOT_ARDUPILOTMEGA, False),
-                                (mavlink2.MAV_AUTOPILOT_PX4, True)):
+    for autopilot, terminal in ((None, False), (MAV.MAV_AUTOPILOT_ARDUPILOTMEGA, False),
+                                (MAV.MAV_AUTOPILOT_PX4, True)):
         job = VehicleJob(1, S, mission=mission)
         job.autopilot = autopilot
         op = job._upload_op(mission.items)
@@ -235,7 +235,7 @@ def test_no_space_not_retried_on_non_booting_vehicle_or_real_capacity():
     assert op.result is UploadResult.NO_SPACE
     op = UploadOp(1, items(2), S, boot_retry=True)
     op.start(0)
-    op.on_message(wire(mavlink2.MAVLink_statustext_message(3, b"Only 1 items are supported")),
+    op.on_message(wire(MAV.MAVLink_statustext_message(3, b"Only 1 items are supported")),
                   0.05)
     op.on_message(ack(4), 0.1)
     assert op.result is UploadResult.NO_SPACE
@@ -248,7 +248,7 @@ def test_wrong_target_and_wrong_source_ignored():
     assert op.on_message(req(0, mtype=1), 0.01) == []          # fence, not mission
     assert op.on_message(ack(0, sysid=2), 0.01) == []
     assert op.on_message(ack(14, sysid=2), 0.01) == [] and not op.done
-    assert op.on_message(wire(mavlink2.MAVLink_mission_request_int_message(255, 190, 0, 0),
+    assert op.on_message(wire(MAV.MAVLink_mission_request_int_message(255, 190, 0, 0),
                               1, comp=42), 0.01) == []          # another component
 
 
@@ -348,11 +348,11 @@ def test_lost_final_ack_ends_the_attempt_after_final_resends():
 # --------------------------------------------------------------------------- DownloadOp ----
 
 def count_msg(n, sysid=1, mtype=0):
-    return wire(mavlink2.MAVLink_mission_count_message(255, 190, n, mtype), sysid)
+    return wire(MAV.MAVLink_mission_count_message(255, 190, n, mtype), sysid)
 
 
 def item_msg(it, sysid=1):
-    return wire(it.to_message(mavlink2.MAVLink(None), 255, 190), sysid)
+    return wire(it.to_message(MAV.MAVLink(None), 255, 190), sysid)
 
 
 def test_download_drops_out_of_sequence_and_rerequests():
@@ -449,7 +449,7 @@ def test_download_converts_legacy_mission_item():
     op = DownloadOp(1, S)
     op.start(0)
     op.on_message(count_msg(1), 0.01)
-    legacy = mavlink2.MAVLink_mission_item_message(255, 190, 0, 3, 16, 0, 1, 0, 0, 0, 0,
+    legacy = MAV.MAVLink_mission_item_message(255, 190, 0, 3, 16, 0, 1, 0, 0, 0, 0,
                                                    47.3977, 8.5456, 30.0, 0)
     op.on_message(wire(legacy), 0.02)
     # float32 degrees resolve ~4e-6 deg near 47 deg: 38 degE7
@@ -464,9 +464,9 @@ def test_clear_and_set_current():
     assert op.result.ok and op.retries == 1
     sc = SetCurrentOp(1, 2, S)
     assert types(sc.start(0)) == ["MISSION_SET_CURRENT"]
-    sc.on_message(wire(mavlink2.MAVLink_mission_current_message(1)), 0.1)
+    sc.on_message(wire(MAV.MAVLink_mission_current_message(1)), 0.1)
     assert not sc.done
-    sc.on_message(wire(mavlink2.MAVLink_mission_current_message(2)), 0.2)
+    sc.on_message(wire(MAV.MAVLink_mission_current_message(2)), 0.2)
     assert sc.result.ok
 
 
@@ -511,8 +511,8 @@ class FakeVehicle:
         self.capacity, self.ask_legacy = capacity, ask_legacy
         self.rerequest_s, self.cancel_s = rerequest_s, cancel_s
         self.boot_until = boot_no_space_s
-        self.mav = mavlink2.MAVLink(None, srcSystem=sysid, srcComponent=1)
-        self.parser = mavlink2.MAVLink(None)
+        self.mav = MAV.MAVLink(None, srcSystem=sysid, srcComponent=1)
+        self.parser = MAV.MAVLink(None)
         self.stored = list(initial)
         self.rx = None  # (count, expected, items, last_time)
         self.tx = None  # download in progress
@@ -530,8 +530,8 @@ class FakeVehicle:
             self.net.to_gcs(msg.pack(self.mav))
 
     def request(self, seq):
-        cls = (mavlink2.MAVLink_mission_request_message if self.ask_legacy
-               else mavlink2.MAVLink_mission_request_int_message)
+        cls = (MAV.MAVLink_mission_request_message if self.ask_legacy
+               else MAV.MAVLink_mission_request_int_message)
         self.out(cls(255, 190, seq, 0))
 
     def receive(self, buf, now):
@@ -547,15 +547,15 @@ class FakeVehicle:
         if k == "MISSION_COUNT":
             self.received_counts += 1
             if now < self.boot_until:
-                self.out(mavlink2.MAVLink_statustext_message(6, b"Only 0 items are supported"))
-                self.out(mavlink2.MAVLink_mission_ack_message(255, 190, 4, 0))
+                self.out(MAV.MAVLink_statustext_message(6, b"Only 0 items are supported"))
+                self.out(MAV.MAVLink_mission_ack_message(255, 190, 4, 0))
                 return
             if m.count > self.capacity:
-                self.out(mavlink2.MAVLink_mission_ack_message(255, 190, 4, 0))
+                self.out(MAV.MAVLink_mission_ack_message(255, 190, 4, 0))
                 return
             if m.count == 0:
                 self.stored = []
-                self.out(mavlink2.MAVLink_mission_ack_message(255, 190, 0, 0))
+                self.out(MAV.MAVLink_mission_ack_message(255, 190, 0, 0))
                 return
             self.rx = [m.count, 0, [], now]
             self.last_req = now
@@ -563,7 +563,7 @@ class FakeVehicle:
                 self.stored = []  # ArduPilot-like: not atomic
             self.request(0)
         elif k == "MISSION_ITEM_INT" and not self.rx and self.error_on_late_item:
-            self.out(mavlink2.MAVLink_mission_ack_message(255, 190, mavlink2.MAV_MISSION_ERROR, 0))
+            self.out(MAV.MAVLink_mission_ack_message(255, 190, MAV.MAV_MISSION_ERROR, 0))
         elif k == "MISSION_ITEM_INT" and self.rx:
             count, exp, got, last = self.rx
             if m.seq != exp:  # drop and re-request
@@ -573,7 +573,7 @@ class FakeVehicle:
             it = MissionItem.from_message(m)
             if m.command == self.reject_cmd:
                 self.rx = None
-                self.out(mavlink2.MAVLink_mission_ack_message(255, 190, 3, 0))
+                self.out(MAV.MAVLink_mission_ack_message(255, 190, 3, 0))
                 return
             if self.corrupt:
                 it = MissionItem(**{**it.__dict__, "z": it.z + 1.0})
@@ -587,11 +587,11 @@ class FakeVehicle:
                     self.stored = list(got)
                 self.rx = None
                 if not self.drop_final_ack:
-                    self.out(mavlink2.MAVLink_mission_ack_message(255, 190, 0, 0))
+                    self.out(MAV.MAVLink_mission_ack_message(255, 190, 0, 0))
             else:
                 self.request(exp + 1)
         elif k == "MISSION_REQUEST_LIST":
-            self.out(mavlink2.MAVLink_mission_count_message(255, 190, len(self.stored), 0))
+            self.out(MAV.MAVLink_mission_count_message(255, 190, len(self.stored), 0))
         elif k == "MISSION_REQUEST_INT":
             if 0 <= m.seq < len(self.stored):
                 it = self.stored[m.seq]
@@ -601,24 +601,24 @@ class FakeVehicle:
                 self.out(it.to_message(self.mav, 255, 190))
         elif k == "MISSION_CLEAR_ALL":
             self.stored = []
-            self.out(mavlink2.MAVLink_mission_ack_message(255, 190, 0, 0))
-        elif k == "COMMAND_LONG" and m.command == mavlink2.MAV_CMD_REQUEST_MESSAGE \
-                and int(m.param1) == mavlink2.MAVLINK_MSG_ID_HOME_POSITION and self.home:
+            self.out(MAV.MAVLink_mission_ack_message(255, 190, 0, 0))
+        elif k == "COMMAND_LONG" and m.command == MAV.MAV_CMD_REQUEST_MESSAGE \
+                and int(m.param1) == MAV.MAVLINK_MSG_ID_HOME_POSITION and self.home:
             lat, lon, alt = self.home
-            self.out(mavlink2.MAVLink_home_position_message(lat, lon, alt, 0, 0, 0,
+            self.out(MAV.MAVLink_home_position_message(lat, lon, alt, 0, 0, 0,
                                                             [1, 0, 0, 0], 0, 0, 0))
 
     def tick(self, now):
         if self.silent:
             return
         if now >= self.next_hb:
-            self.out(mavlink2.MAVLink_heartbeat_message(2, self.autopilot, 0, 0, 4, 3))
+            self.out(MAV.MAVLink_heartbeat_message(2, self.autopilot, 0, 0, 4, 3))
             self.next_hb = now + 1.0
         if self.rx:
             count, exp, got, last = self.rx
             if now - last > self.cancel_s:
                 self.rx = None
-                self.out(mavlink2.MAVLink_mission_ack_message(255, 190, 15, 0))
+                self.out(MAV.MAVLink_mission_ack_message(255, 190, 15, 0))
             elif now - self.last_req >= self.rerequest_s:
                 self.request(exp)
                 self.last_req = now
@@ -637,8 +637,8 @@ class FakeNet:
         self.vehicles = {}
         self.inbox = []   # (time, bytes) to the GCS
         self.outbox = []  # (time, bytes) to the vehicles
-        self.gcs_mav = mavlink2.MAVLink(None, srcSystem=255, srcComponent=190)
-        self.gcs_parser = mavlink2.MAVLink(None)
+        self.gcs_mav = MAV.MAVLink(None, srcSystem=255, srcComponent=190)
+        self.gcs_parser = MAV.MAVLink(None)
         self.sent = []
 
     def add(self, v):
@@ -807,7 +807,7 @@ def test_messages_addressed_to_another_gcs_are_ignored():
 
     class Other(FakeVehicle):
         def request(self, seq):  # a vehicle talking to some other GCS (sysid 254)
-            self.out(mavlink2.MAVLink_mission_request_int_message(254, 190, seq, 0))
+            self.out(MAV.MAVLink_mission_request_int_message(254, 190, seq, 0))
     net.vehicles[1] = Other(1, net, autopilot=0)
     reps = run(net, missions(5), clock, settings=UploadSettings(stall_timeout_s=1.0,
                                                                 upload_attempts=1))

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from gcs.mission.items import MissionItem
-from gcs.link.connection import mavlink2 as M
+from gcs.dialect import MAV as M
 from gcs.mission.verify import (Firmware, ardupilot_wire_z, compare_exact, compare_mission, expected_item,
                         summary, wire_item)
 
