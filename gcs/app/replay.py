@@ -26,7 +26,7 @@ from ..flight.threat_checks import threat_checks
 from ..flight.track_checks import Check, Tolerances, check_tracks  # Check, Tolerances: part of this API
 from ..dialect import MAV
 from ..link.settings import UploadSettings
-from ..link.swap import swap_missions
+from ..link.swap import start_swaps
 from ..link.uploader import upload_missions
 from ..mission.items import Mission
 from .mock import THREAT_SPEEDUP, mock_homes, start_mock_fleet
@@ -108,14 +108,14 @@ def schedules(plan, scenario, missions: dict[int, Mission]) -> dict:
 
 
 def default_swap(signing_key=None, settings=None):
-    """The swap call of a replay: :func:`gcs.link.swap.swap_missions` over the vehicles' flight
-    links (upload verified, MISSION_SET_CURRENT confirmed; on failure the old mission restored,
-    else a hold at ``hold_at``); ``settings`` the uploader's (None: its defaults)."""
+    """The swap call of a replay: :func:`gcs.link.swap.start_swaps` with the flight's own loop
+    (upload verified, MISSION_SET_CURRENT confirmed; on failure the old mission restored, else
+    a hold at ``hold_at``; each bounded by 60 s); ``settings`` the uploader's (None: its
+    defaults).  (``signing_key``: the flight's session signs already; kept for callers.)"""
     st = settings or UploadSettings()
 
-    def swap(links, swaps, old, hold_at):
-        return swap_missions(dict(links), swaps, st, old=old, hold_at=hold_at, signing_key=signing_key,
-                             max_seconds=60.0)
+    def swap(dispatcher, swaps, old, hold_at):
+        return start_swaps(dispatcher, swaps, st, old=old, hold_at=hold_at, max_seconds=60.0)
 
     return swap
 

@@ -12,7 +12,8 @@ from ..flight.control import discover
 from ..link.connection import load_signing_key
 from ..link.signing_setup import setup_signing_on_vehicle
 from ..link.uploader import UploadSettings, clear_mission, download_mission, upload_missions
-from ..link.vehicle_limits import check_vehicles, unchecked
+from ..link.limit_check import check_vehicles
+from ..link.vehicle_limits import unchecked
 from ..mission.items import Mission
 from ..mission.waypoints import write_waypoints
 from .errors import InputError
@@ -70,7 +71,7 @@ def find_vehicles(urls: list[str], *, timeout_s: float, signing_key=None) -> lis
 def check_limits(connection, missions: dict[int, Mission], scenario=None, *,
                  set_params: bool = False, signing_key=None, timeout_s: float = 5.0):
     """(problems, {sysid: VehicleInfo}): every vehicle's type and limits read over MAVLink and
-    compared with its mission (``gcs.link.vehicle_limits.check_vehicles``); with ``set_params`` the
+    compared with its mission (``gcs.link.limit_check.check_vehicles``); with ``set_params`` the
     parameters that make it fit are written first.  Nothing is uploaded here."""
     infos: dict = {}
     problems = check_vehicles(connection, missions, scenario, set_params=set_params, signing_key=signing_key,

@@ -29,10 +29,10 @@ The parts are pure state machines on an injected clock, as the uploader's: one c
 (:mod:`gcs.flight.command_op`: COMMAND_ACK awaited, re-sent with the confirmation incremented
 every ``retry_s``, ``attempts`` times at most; IN_PROGRESS and TEMPORARILY_REJECTED waited out;
 a mode confirmed by HEARTBEAT ``custom_mode``), one vehicle (:mod:`gcs.flight.vehicle_run`),
-the fleet (:mod:`gcs.flight.fleet`: :class:`Discovery`, :class:`FleetFlight` and the loop
-:func:`run_loop`).  This module opens the links (one context manager,
-:func:`gcs.link.routing.open_links`) and runs them; ``clock`` and ``wait`` are injectable, so
-tests fly on fake time (tests/gcs/test_control_fleet.py).  Times in a :class:`FlightLog`
+the fleet (:mod:`gcs.flight.fleet`: :class:`Discovery`, :class:`FleetFlight`), all run by the
+session's one loop (:class:`gcs.link.dispatcher.Dispatcher`).  The facades take a
+:class:`gcs.link.session.Session` (or build one from a URL); its ``clock`` and ``wait`` are
+injectable, so tests fly on fake time (tests/gcs/test_control_fleet.py).  Times in a :class:`FlightLog`
 are the vehicle's own ``time_boot_ms`` / 1000 (simulated seconds on a sped-up SITL or mock).
 Bounds: ``time_limit_s`` of each vehicle's own time after its start, and a wall-clock bound
 derived from it and the measured speed-up (vehicle seconds per wall second); nothing here
@@ -40,69 +40,63 @@ blocks without a deadline.
 """
 from __future__ import annotations
 
-import time
 from typing import Callable, Mapping
 
+from ..link.dispatcher import Dispatcher
+from ..link.session import session_for
 from ..mission.items import Mission
-from ..link.connection import wait_readable
-from ..link.routing import open_links
-from .fleet import HOME_WAIT_S, Discovery, FleetFlight, run_loop  # noqa: F401
+from .fleet import HOME_WAIT_S, Discovery, FleetFlight  # noqa: F401
 from .vehicle_run import (ControlError, FlightLog, FlightSettings, HomeMismatch, VehicleRun,  # noqa: F401
                           goal_seq, start_sequence, takeoff_seq, vehicle_kind)
 
 
-def discover(connection, *, timeout_s: float = 3.0, signing_key=None,
-             clock: Callable[[], float] = time.monotonic, wait=wait_readable) -> list[int]:
+def discover(session, *, timeout_s: float = 3.0, **connect) -> list[int]:
     """System ids of the vehicles (not ground stations) heard by HEARTBEAT within ``timeout_s``.
 
     Listens for the whole ``timeout_s`` when nothing was heard, else returns 0.5 s after the
-    last new vehicle (so a fleet is complete).  ``connection``: a URL or a list of URLs (or
-    links: anything with ``poll`` / ``send``).  ``clock`` (s) and ``wait(links, s)``: the
-    time and the bounded wait of the loop (fakes in tests).
+    last new vehicle (so a fleet is complete).  ``session``: a
+    :class:`~gcs.link.session.Session`, a URL or a list of URLs (or links: anything with
+    ``poll`` / ``send``); ``connect``: :func:`gcs.link.session.open_session`'s keywords for those.
     """
-    urls = list(connection) if isinstance(connection, (list, tuple)) else [connection]
     machine = Discovery(timeout_s)
-    with open_links(urls, range(len(urls)), signing_key=signing_key) as links:
-        run_loop(links, machine, clock=clock, wait=wait)
+    with session_for(session, **connect) as ses:
+        d = Dispatcher(ses)
+        d.add(machine)
+        d.run(max_seconds=timeout_s + 1.0)
     return sorted(machine.found)
 
 
-def fly_missions(connection, missions: Mapping[int, Mission], *, homes: Mapping | None = None,
-                 settings: FlightSettings = FlightSettings(), signing_key=None,
-                 sitl_hint: str | None = None, schedules: Mapping | None = None,
+def fly_missions(session, missions: Mapping[int, Mission], *, homes: Mapping | None = None,
+                 settings: FlightSettings = FlightSettings(), sitl_hint: str | None = None,
+                 schedules: Mapping | None = None,
                  progress: Callable[[int, FlightLog], None] | None = None,
-                 dynamic=None, clock: Callable[[], float] = time.monotonic,
-                 wait=wait_readable) -> dict[int, FlightLog]:
+                 dynamic=None, **connect) -> dict[int, FlightLog]:
     """Fly the (already uploaded) missions and record the telemetry; one :class:`FlightLog` each.
 
-    ``connection``: a URL or a list of URLs (one, or one per vehicle in the order of
-    ``missions``), or links (anything with ``poll`` / ``send``).  ``homes``: {sysid: (lat deg,
-    lon deg, alt m AMSL, heading deg)}, the home
-    each vehicle must have (None: not checked).  ``sitl_hint``: the command that starts SITL at
-    the right homes, named when a home is wrong.  ``schedules``: {sysid:
-    :class:`gcs.flight.schedule.ScheduleKeeper`} keep vehicles on the plan's schedule in flight (none:
-    each flies its mission's speed as is).  Raises :class:`ControlError` (a
-    :class:`HomeMismatch` for a wrong home) before anything flies when a vehicle is not heard,
-    never armable, or a command is refused or unanswered; a vehicle that has not arrived when
-    time is up is returned with ``arrived`` False and a message naming where it was.
-    ``dynamic``: a :class:`gcs.flight.dynamic.ThreatResponder`, polled in the loop with the runs
-    and links (re-plans and swaps missions at each threat's known_s).  ``clock`` (s) and
-    ``wait(links, s)``: the loop's time and bounded wait (fakes in tests); the "wall" times of
-    the settings and the log are this clock's.
+    ``session``: a :class:`~gcs.link.session.Session`, or a URL or a list of URLs (one, or one
+    per vehicle in the order of ``missions``), or links (anything with ``poll`` / ``send``;
+    ``connect``: :func:`gcs.link.session.open_session`'s keywords for those).  ``homes``:
+    {sysid: (lat deg, lon deg, alt m AMSL, heading deg)}, the home each vehicle must have (None:
+    not checked).  ``sitl_hint``: the command that starts SITL at the right homes, named when a
+    home is wrong.  ``schedules``: {sysid: :class:`gcs.flight.schedule.ScheduleKeeper`} keep
+    vehicles on the plan's schedule in flight (none: each flies its mission's speed as is).
+    Raises :class:`ControlError` (a :class:`HomeMismatch` for a wrong home) before anything
+    flies when a vehicle is not heard, never armable, or a command is refused or unanswered; a
+    vehicle that has not arrived when time is up is returned with ``arrived`` False and a
+    message naming where it was.  ``dynamic``: a :class:`gcs.flight.dynamic.ThreatResponder`,
+    polled with the runs (re-plans and swaps missions at each threat's known_s, its swaps
+    registered with the same loop).  The "wall" times of the settings and the log are the
+    session's clock's.
     """
     sysids = list(missions)
-    with open_links(connection, sysids, signing_key=signing_key) as links:
+    with session_for(session, sysids, **connect) as ses:
         homes = homes or {}
         schedules = schedules or {}
-        runs = {s: VehicleRun(s, missions[s], homes.get(s), settings, sitl_hint,
-                              _name(connection, sysids, s), schedules.get(s)) for s in sysids}
-        run_loop(links, FleetFlight(runs, links, sitl_hint, progress, dynamic), clock=clock, wait=wait)
+        runs = {s: VehicleRun(s, missions[s], homes.get(s), settings, sitl_hint, ses.name(s),
+                              schedules.get(s)) for s in sysids}
+        d = Dispatcher(ses)
+        d.add(FleetFlight(runs, sitl_hint, progress, dynamic, dispatcher=d))
+        d.run(max_seconds=float("inf"))  # bounded by the runs' own time limits
         for r in runs.values():
-            r.log.finished_wall = clock()
+            r.log.finished_wall = ses.clock()
         return {s: runs[s].log for s in sysids}
-
-
-def _name(connection, sysids, sysid):
-    if isinstance(connection, (list, tuple)):
-        return connection[0] if len(connection) == 1 else connection[sysids.index(sysid)]
-    return connection

@@ -16,9 +16,11 @@ When it passes a threat's ``known_s``:
    loop keeps receiving telemetry and the re-plan does not share the loop's (and an in-process
    mock's) interpreter lock.  When it comes back too late (a vehicle already past the new
    path's first leg) it is re-planned from fresh states with the latency measured.
-3. **swap** (``swap(links, {sysid: (mission, resume_seq)}, old, hold_at) -> {sysid: report}``,
-   reports with ``ok``, ``message``, ``seconds``: :func:`gcs.link.swap.swap_missions` in a
-   replay), all re-planned vehicles at once: each one's resume mission
+3. **swap** (``swap(dispatcher, {sysid: (mission, resume_seq)}, old, hold_at)`` registers the
+   swaps with the flight's own loop and returns a batch with ``done`` and ``reports`` {sysid:
+   report with ``ok``, ``message``, ``seconds``}: :func:`gcs.link.swap.start_swaps` in a replay;
+   telemetry keeps coming while it runs, the swapped vehicles' mission progress held back until
+   their new mission is theirs), all re-planned vehicles at once: each one's resume mission
    (:func:`gcs.mission.resume.resume_mission`), its goal and schedule handed to its
    :class:`gcs.flight.vehicle_run.VehicleRun`.  A vehicle that must hold gets a loiter mission at
    its hold circle.  A failed swap leaves the vehicle on its old mission (the swap restores it,
@@ -34,64 +36,16 @@ import multiprocessing
 import time
 from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor
 from concurrent.futures.process import BrokenProcessPool
-from dataclasses import dataclass, field
 
 import numpy as np
 
 from ..mission.geodesy import latlon_e7_to_local
 from ..mission.resume import nav_vertex_index, resume_mission
+from .threat_events import ReplanEvent, SwapRecord
 
 INITIAL_LATENCY_WALL_S = 2.0  # a first guess of re-plan + swap wall time, replaced by measurement
 MIN_LEAD_S = 10.0             # planner.replan's default: the first leg keeps the course this long
 REPLAN_ATTEMPTS = 3
-
-
-@dataclass
-class SwapRecord:
-    """One vehicle's swap: vehicle time at its end (s since start), wall s it took, result."""
-
-    sysid: int
-    ok: bool
-    t_s: float | None
-    wall_s: float
-    message: str
-    hold: bool = False
-    pos_km: tuple[float, float, float] | None = None  # where the vehicle was when its swap ended
-    attempts: int = 1
-
-
-@dataclass
-class ReplanEvent:
-    """What happened at one ``known_s`` (see :meth:`to_dict`)."""
-
-    known_s: float
-    threats: list[str]
-    t_s: float = math.nan          # the (predicted) time the re-plan started from
-    cpu_s: float = 0.0
-    replan_wall_s: float = 0.0
-    attempts: int = 0
-    message: str = ""
-    success: bool = False
-    replanned: list[int] = field(default_factory=list)
-    holds: dict = field(default_factory=dict)        # {sysid: Hold}
-    swaps: list[SwapRecord] = field(default_factory=list)
-    reaction_s: float | None = None
-    reaction_wall_s: float | None = None
-    arrival_spread_s: float = math.nan
-    old_paths: dict = field(default_factory=dict)    # {sysid: path_km before}
-    new_paths: dict = field(default_factory=dict)    # {sysid: path_km after}
-
-    def to_dict(self) -> dict:
-        n = lambda x: None if x is None or not math.isfinite(x) else round(float(x), 3)  # noqa: E731
-        return {"known_s": self.known_s, "threats": self.threats, "t_s": n(self.t_s), "cpu_s": n(self.cpu_s),
-                "replan_wall_s": n(self.replan_wall_s), "attempts": self.attempts, "message": self.message,
-                "success": self.success, "replanned": self.replanned,
-                "holds": {str(s): {"x_km": h.x_km, "y_km": h.y_km, "z_km": h.z_km, "radius_km": h.radius_km,
-                                   "reason": h.reason} for s, h in self.holds.items()},
-                "swaps": [{"sysid": w.sysid, "ok": w.ok, "t_s": n(w.t_s), "wall_s": n(w.wall_s),
-                           "message": w.message, "hold": w.hold, "attempts": w.attempts} for w in self.swaps],
-                "reaction_s": n(self.reaction_s), "reaction_wall_s": n(self.reaction_wall_s),
-                "arrival_spread_s": n(self.arrival_spread_s)}
 
 
 def advance_along(pos, path, index: int, dist_km: float) -> tuple[np.ndarray, float, int]:
@@ -157,6 +111,7 @@ class ThreatResponder:
         self.swap_wall_s = 0.5
         self.pool = (_worker() if replan is None else None) or ThreadPoolExecutor(1)
         self._job = None
+        self._swapping: dict | None = None  # the swaps under way: batch, event, re-plan, records
         self._event_i = 0
         self._known_wall = None
         self.held: dict = {}
@@ -175,9 +130,11 @@ class ThreatResponder:
     def close(self) -> None:
         """The flight is over: an event still open is reported as such; the worker stops."""
         for ev in self.events[self._event_i:]:
-            busy = self._job is not None and ev is self.events[self._event_i]
-            ev.message = ev.message or ("the re-plan was still running when the flight ended" if busy else
-                                        "the flight ended before this threat became known")
+            current = ev is self.events[self._event_i]
+            why = ("the swap was still running when the flight ended" if current and self._swapping else
+                   "the re-plan was still running when the flight ended" if current and self._job else
+                   "the flight ended before this threat became known")
+            ev.message = ev.message or why
             self.messages.append(f"threat(s) {', '.join(ev.threats)} known at {ev.known_s:g} s: {ev.message}")
         self._event_i = len(self.events)
         if self.pool is not None:
@@ -194,7 +151,11 @@ class ThreatResponder:
             ts.append(lg.last_time_s - lg.start_s)
         return min(ts) if ts else None
 
-    def poll(self, now: float, runs: dict, links: dict) -> None:
+    def poll(self, now: float, runs: dict, dispatcher) -> None:
+        if self._swapping is not None:
+            if self._swapping["batch"].done:
+                self._swaps_done(now, runs)
+            return
         if self._event_i >= len(self.events):
             return
         ev = self.events[self._event_i]
@@ -207,7 +168,7 @@ class ThreatResponder:
             return
         if not self._job["future"].done():
             return
-        self._finish_job(ev, now, runs, links)
+        self._finish_job(ev, now, runs, dispatcher)
 
     def _rate(self, runs) -> float:
         rates = [r.log.speedup for r in runs.values() if r.log.speedup]
@@ -285,7 +246,7 @@ class ThreatResponder:
                 late.append(s)
         return late
 
-    def _finish_job(self, ev: ReplanEvent, now: float, runs, links) -> None:
+    def _finish_job(self, ev: ReplanEvent, now: float, runs, dispatcher) -> None:
         job, self._job = self._job, None
         wall = time.monotonic() - job["wall0"]
         ev.replan_wall_s += wall
@@ -305,14 +266,20 @@ class ThreatResponder:
         ev.t_s, ev.message, ev.success = job["t_s"], res.message, res.success
         ev.replanned, ev.holds = list(res.replanned), dict(res.holds)
         ev.arrival_spread_s = res.arrival_spread_s
-        ev.swaps += self._swap_all(ev, res, runs, links)
-        self.plan = res.plan
-        self.arrival_abs.update({s: t for s, t in res.arrival_abs_s.items() if math.isfinite(t)})
-        self._retime_kept(res, runs, {w.sysid for w in ev.swaps})
-        self._close(ev, now, None)
+        records, todo = self._resume_missions(ev, res)
+        if not todo:
+            self._adopt_plan(ev, res, runs, records, now)
+            return
+        batch = self.swap(dispatcher, todo, {s: self.missions[s] for s in todo},
+                          {s: self._safe_point(res, s) for s in todo})
+        for s in todo:
+            runs[s].begin_swap()
+        self._swapping = {"batch": batch, "ev": ev, "res": res, "todo": todo, "records": records,
+                          "wall0": time.monotonic()}
 
-    def _swap_all(self, ev: ReplanEvent, res, runs, links) -> list[SwapRecord]:
-        """Build every resume mission, swap them all at once, hand the swapped ones to their runs."""
+    def _resume_missions(self, ev: ReplanEvent, res) -> tuple[list[SwapRecord], dict]:
+        """Every re-planned vehicle's resume mission ({sysid: (mission, resume seq)}), and a
+        failed record for each that has none."""
         out, todo = [], {}
         for s in sorted(set(res.replanned) | set(res.holds)):
             vp = res.plan.vehicle(s)
@@ -323,16 +290,26 @@ class ThreatResponder:
                                          self.scenario, hold=res.holds.get(s))
             except ValueError as e:
                 out.append(SwapRecord(s, False, None, 0.0, f"UAV {s}: no resume mission ({e}); it keeps its old mission"))
-        if not todo:
-            return out
-        w0 = time.monotonic()
-        reports = self.swap({s: links[s] for s in todo}, todo, {s: self.missions[s] for s in todo},
-                            {s: self._safe_point(res, s) for s in todo})
-        wall = time.monotonic() - w0
+        return out, todo
+
+    def _swaps_done(self, now: float, runs) -> None:
+        """Every swap of the batch ended: the swapped vehicles take their new missions."""
+        sw, self._swapping = self._swapping, None
+        wall = time.monotonic() - sw["wall0"]
         self.swap_wall_s = wall
-        for s, (mission, resume) in todo.items():
-            out.append(self._adopted(ev, res, s, runs[s], mission, resume, reports[s], wall))
-        return out
+        ev, res, reports = sw["ev"], sw["res"], sw["batch"].reports
+        records = sw["records"]
+        for s, (mission, resume) in sw["todo"].items():
+            runs[s].end_swap()
+            records.append(self._adopted(ev, res, s, runs[s], mission, resume, reports[s], wall))
+        self._adopt_plan(ev, res, runs, records, now)
+
+    def _adopt_plan(self, ev: ReplanEvent, res, runs, records: list[SwapRecord], now: float) -> None:
+        ev.swaps += records
+        self.plan = res.plan
+        self.arrival_abs.update({s: t for s, t in res.arrival_abs_s.items() if math.isfinite(t)})
+        self._retime_kept(res, runs, {w.sysid for w in ev.swaps})
+        self._close(ev, now, None)
 
     def _retime_kept(self, res, runs, swapped: set) -> None:
         """The vehicles that keep their missions fly them to the arrival the re-plan timed them at

@@ -1,37 +1,34 @@
-"""The fleet's side of a flight as pure state machines, and the one loop that drives them.
+"""The fleet's side of a flight as pure state machines: which vehicles answer
+(:class:`Discovery`) and the flight itself (:class:`FleetFlight`).
 
-:class:`Discovery` (which vehicles answer) and :class:`FleetFlight` (one
-:class:`~gcs.flight.vehicle_run.VehicleRun` per vehicle, the home check, the common start) have
-the uploader's shape (:mod:`gcs.link.job`): ``on_message(msg, link, now)`` and ``poll(now)``
-(the messages to send, as ``(sysid, msg)``; sysid None: every link), ``done`` when finished.
-No sockets and no clock of their own: ``now`` is seconds of an injected monotonic clock.
-:func:`run_loop` drives one of them over the links (a :class:`~gcs.link.connection.Link` per
-sysid, or anything with ``poll`` / ``send``) with an injected ``clock`` and ``wait``, so tests
-fly a fleet on fake time (tests/gcs/test_control_fleet.py).
+Both are fleet operations of the session's one loop (:class:`gcs.link.dispatcher.Operation`
+with ``sysid`` None: every vehicle's messages, their messages sent by target_system), with
+``start`` / ``on_message`` / ``poll`` returning the messages to send and ``done`` when finished.
+No sockets and no clock of their own: ``now`` is seconds of the session's (injected) clock, so
+tests fly a fleet on fake time (tests/gcs/test_control_fleet.py).
 """
 from __future__ import annotations
 
 import math
-from typing import Callable, Mapping, Sequence
+from typing import Callable, Mapping
 
 from ..dialect import MAV
-from ..link.connection import GCS_COMPID, GCS_SYSID, gcs_heartbeat
-from ..link.routing import addressed_elsewhere
+from ..link.dispatcher import Operation
 from .vehicle_run import HomeMismatch, VehicleRun
 
-__all__ = ["Discovery", "FleetFlight", "run_loop", "HOME_WAIT_S"]
+__all__ = ["Discovery", "FleetFlight", "HOME_WAIT_S"]
 
 HOME_WAIT_S = 5.0  # s to hear the other vehicles' homes once one is wrong
+POLL_S = 0.01  # a flight is polled this often (its runs' timers are many and short)
 
 
-class Discovery:
+class Discovery(Operation):
     """The system ids of the vehicles (not ground stations) heard by HEARTBEAT.
 
     Done ``timeout_s`` after the start when nothing was heard, else ``settle_s`` after the last
     new vehicle (so a fleet is complete)."""
 
     heartbeat_s = 0.5  # our HEARTBEAT period (s): a vehicle behind udpout learns us from it
-    wait_s = 0.05
 
     def __init__(self, timeout_s: float = 3.0, settle_s: float = 0.5):
         self.timeout_s, self.settle_s = timeout_s, settle_s
@@ -40,44 +37,51 @@ class Discovery:
         self.last_new: float | None = None
         self.done = False
 
-    def on_message(self, msg, link, now: float) -> None:
-        if self.t_end == math.inf:
-            self.t_end = now + self.timeout_s  # (a message before the first poll)
+    def start(self, now: float) -> list:
+        self.t_end = now + self.timeout_s
+        self.deadline = self.t_end
+        return []
+
+    def on_message(self, msg, now: float) -> list:
         if msg.get_type() == "HEARTBEAT" and msg.type != MAV.MAV_TYPE_GCS \
                 and msg.autopilot != MAV.MAV_AUTOPILOT_INVALID \
                 and msg.get_srcSystem() not in self.found:
             self.found.add(msg.get_srcSystem())
             self.last_new = now
+            self.deadline = min(self.t_end, now + self.settle_s)
+        return []
 
     def poll(self, now: float) -> list:
-        if self.t_end == math.inf:
-            self.t_end = now + self.timeout_s
         if now >= self.t_end or (self.last_new is not None and now - self.last_new >= self.settle_s):
             self.done = True
         return []
 
 
-class FleetFlight:
+class FleetFlight(Operation):
     """Every vehicle's run in one machine: telemetry to the runs, the common start once all
     are armable, the runs' commands, the home check (:class:`HomeMismatch` once every home is
-    known, or ``HOME_WAIT_S`` after the first wrong one), the re-planner (``dynamic``)."""
+    known, or ``HOME_WAIT_S`` after the first wrong one), the re-planner (``dynamic``, polled
+    with the runs and the ``dispatcher`` it registers its swaps with)."""
 
-    heartbeat_s = 1.0
-    wait_s = 0.01
-
-    def __init__(self, runs: Mapping[int, VehicleRun], links: Mapping, sitl_hint: str | None = None,
-                 progress: Callable | None = None, dynamic=None):
-        self.runs, self.links = dict(runs), links
+    def __init__(self, runs: Mapping[int, VehicleRun], sitl_hint: str | None = None,
+                 progress: Callable | None = None, dynamic=None, dispatcher=None):
+        self.runs = dict(runs)
         self.sitl_hint, self.progress, self.dynamic = sitl_hint, progress, dynamic
+        self.dispatcher = dispatcher
         self.wrong: dict[int, str] = {}
         self.first_wrong: float | None = None
         self.started = False
         self.done = False
 
-    def on_message(self, msg, link, now: float) -> None:
+    def start(self, now: float) -> list:
+        self.deadline = now  # polled at once, then every POLL_S
+        return []
+
+    def on_message(self, msg, now: float) -> list:
         r = self.runs.get(msg.get_srcSystem())
-        if r is not None and self.links[r.sysid] is link:
+        if r is not None:
             r.on_message(msg, now, self.progress)
+        return []
 
     def poll(self, now: float) -> list:
         runs = self.runs
@@ -88,14 +92,15 @@ class FleetFlight:
         out = []
         for r in runs.values():
             try:
-                out += [(r.sysid, m) for m in r.poll(now)]
+                out += r.poll(now)
             except HomeMismatch as e:
                 self.wrong[r.sysid], r.done = str(e), True
                 self.first_wrong = self.first_wrong or now
         self._check_homes(now)
         if self.dynamic is not None:
-            self.dynamic.poll(now, runs, self.links)
+            self.dynamic.poll(now, runs, self.dispatcher)
         self.done = all(r.done for r in runs.values())
+        self.deadline = now + POLL_S
         return out
 
     def _check_homes(self, now: float) -> None:
@@ -107,30 +112,3 @@ class FleetFlight:
         if not wrong and all(r.home_ok for r in runs.values()):
             for r in runs.values():
                 r.cleared = True
-
-
-def run_loop(links: Mapping[int, object], machine, *, clock: Callable[[], float],
-             wait: Callable[[Sequence, float], None], gcs_sysid: int = GCS_SYSID,
-             gcs_compid: int = GCS_COMPID) -> None:
-    """Drive ``machine`` (:class:`Discovery`, :class:`FleetFlight` or alike) until ``done``:
-    our HEARTBEAT every ``machine.heartbeat_s``, every link read (traffic addressed to another
-    ground station dropped), the machine polled, its messages sent, then a bounded
-    ``wait(links, machine.wait_s)``.  Bounded by the machine's own deadlines."""
-    unique = list({id(lk): lk for lk in links.values()}.values())
-    next_hb = -math.inf
-    while True:
-        now = clock()
-        if now >= next_hb:
-            for lk in unique:
-                lk.send(gcs_heartbeat())
-            next_hb = now + machine.heartbeat_s
-        for lk in unique:
-            for msg in lk.poll():
-                if not addressed_elsewhere(msg, gcs_sysid, gcs_compid):
-                    machine.on_message(msg, lk, now)
-        for sysid, msg in machine.poll(now):
-            for lk in (unique if sysid is None else [links[sysid]]):
-                lk.send(msg)
-        if machine.done:
-            return
-        wait(unique, machine.wait_s)

@@ -13,20 +13,19 @@ ON_GROUND); ArduPlane in RTL circles home for ever.
 :class:`~gcs.flight.command_op.ModeOp`: re-sent until a HEARTBEAT shows RTL, its ACK lost or not)
 and awaited until it reports disarmed (a bounded wait in its own time); an armed plane (or another
 kind) is a :class:`ControlError` that says what to do.  Nothing is uploaded or flown here.
-:class:`Landing` is the pure state machine (injected clock, as :mod:`gcs.flight.fleet`), driven
-by :func:`gcs.flight.fleet.run_loop`; tests run it on fake time (tests/gcs/test_landing_ops.py).
+:class:`Landing` is the pure state machine (injected clock, as :mod:`gcs.flight.fleet`), a fleet
+operation of the session's one loop (:class:`gcs.link.dispatcher.Dispatcher`); tests run it on
+fake time (tests/gcs/test_landing_ops.py).
 """
 from __future__ import annotations
 
+import enum
 import math
-import time
-from typing import Mapping
 
 from ..dialect import MAV, mavutil
-from ..link.connection import wait_readable
-from ..link.routing import open_links
+from ..link.dispatcher import Dispatcher, Operation
+from ..link.session import session_for
 from .command_op import DEFAULT, CommandOp, CommandSettings, ModeOp, drive, feed
-from .fleet import run_loop
 from .vehicle_run import ControlError, home_distance_m, vehicle_kind
 
 ARMED = MAV.MAV_MODE_FLAG_SAFETY_ARMED
@@ -76,9 +75,18 @@ def _armed(st: dict) -> bool:
     return "hb" in st and bool(st["hb"].base_mode & ARMED)
 
 
-class Landing:
-    """The armed vehicles among ``sysids`` found and their copters brought down, as one machine
-    for :func:`run_loop` (``on_message(msg, link, now)``, ``poll(now)``, ``done``).
+class Phase(enum.Enum):
+    """Where :class:`Landing` is."""
+
+    LISTEN = "listen"
+    LOCATE = "locate"
+    RTL = "rtl"
+    DONE = "done"
+
+
+class Landing(Operation):
+    """The armed vehicles among ``sysids`` found and their copters brought down, as one fleet
+    operation (``on_message(msg, now)``, ``poll(now)``, ``done``).
 
     Phases: *listen* (every HEARTBEAT, ``timeout_s`` at most), *locate* (position at 2 Hz and
     HOME_POSITION asked of the armed ones, ``LOCATE_S`` at most), then a plane or other armed
@@ -89,15 +97,15 @@ class Landing:
     """
 
     heartbeat_s = 0.5  # our HEARTBEAT (s)
-    wait_s = 0.05
+    poll_s = 0.05
 
-    def __init__(self, sysids, links: Mapping, speedup: float = 1.0, timeout_s: float = 5.0,
+    def __init__(self, sysids, speedup: float = 1.0, timeout_s: float = 5.0,
                  settings: CommandSettings = DEFAULT):
-        self.sysids, self.links = list(sysids), links
+        self.sysids = list(sysids)
         self.speedup, self.timeout_s, self.settings = max(speedup, 1e-3), timeout_s, settings
         self.state: dict[int, dict] = {s: {} for s in self.sysids}
         self.queues: dict[int, list] = {}
-        self.phase, self.t_end = "listen", math.inf
+        self.phase, self.t_end = Phase.LISTEN, math.inf
         self.armed: list[int] = []
         self.where: dict[int, str] = {}
         self.t0: dict[int, float | None] = {}
@@ -106,32 +114,37 @@ class Landing:
         self.notes: list[str] = []
         self.done = False
 
-    def on_message(self, msg, link, now: float) -> None:
+    def start(self, now: float) -> list:
+        self.t_end = now + self.timeout_s
+        self.deadline = now
+        return []
+
+    def on_message(self, msg, now: float) -> list:
         s = msg.get_srcSystem()
-        if s not in self.state or self.links[s] is not link:
-            return
+        if s not in self.state:
+            return []
         _state(msg, self.state[s])
         if self.queues.get(s):
             feed(self.queues[s], msg, now, self._ended)  # (an op's on_message sends nothing)
+        return []
 
     def poll(self, now: float) -> list:
-        if self.t_end == math.inf:
-            self.t_end = now + self.timeout_s
         st = self.state
-        if self.phase == "listen" and (now >= self.t_end or all("hb" in x for x in st.values())):
+        if self.phase is Phase.LISTEN and (now >= self.t_end or all("hb" in x for x in st.values())):
             self._locate(now)
-        if self.phase == "locate" and (now >= self.t_end or all("pos" in st[s] and "home" in st[s] for s in self.armed)):
+        if self.phase is Phase.LOCATE and (now >= self.t_end or all("pos" in st[s] and "home" in st[s] for s in self.armed)):
             self._rtl(now)
-        if self.phase == "rtl" and (now >= self.t_end or all(self._down(s) for s in self.armed)):
+        if self.phase is Phase.RTL and (now >= self.t_end or all(self._down(s) for s in self.armed)):
             self._finish()
         out = []
-        for s, q in self.queues.items():
-            out += [(s, m) for m in drive(q, now, self._ended)]
+        for q in self.queues.values():
+            out += drive(q, now, self._ended)
+        self.deadline = now + self.poll_s
         return out
 
     def _locate(self, now: float) -> None:
         self.armed = [s for s in self.sysids if _armed(self.state[s])]
-        self.phase, self.t_end = "locate", now + LOCATE_S
+        self.phase, self.t_end = Phase.LOCATE, now + LOCATE_S
         for s in self.armed:  # where it is: position (2 Hz) and home
             self.queues[s] = [
                 CommandOp(s, MAV.MAV_CMD_SET_MESSAGE_INTERVAL, [MAV.MAVLINK_MSG_ID_GLOBAL_POSITION_INT, 5e5],
@@ -139,7 +152,7 @@ class Landing:
                 CommandOp(s, MAV.MAV_CMD_REQUEST_MESSAGE, [MAV.MAVLINK_MSG_ID_HOME_POSITION], "home request",
                           optional=True, settings=self.settings)]
         if not self.armed:
-            self.phase, self.done = "done", True
+            self.phase, self.done = Phase.DONE, True
 
     def _rtl(self, now: float) -> None:
         for s in self.armed:
@@ -154,7 +167,7 @@ class Landing:
             self.where[s], self.t0[s], self.bound[s] = _where(st), _vehicle_s(st), _bound_s(st)
             self.queues[s] = [ModeOp(s, st["hb"].type, "RTL", settings=self.settings)]
         self.wall_s = max(self.bound.values()) / self.speedup + WALL_SLACK_S
-        self.phase, self.t_end = "rtl", now + self.wall_s
+        self.phase, self.t_end = Phase.RTL, now + self.wall_s
 
     def _ended(self, op: CommandOp, now: float) -> None:
         s = op.sysid
@@ -179,23 +192,23 @@ class Landing:
             self.notes.append(f"vehicle {s} was still armed in the air ({self.where[s]}), likely from an earlier "
                               f"flight: sent RTL; it landed at home and disarmed after {self._took(s):.0f} s of its time")
         self.queues.clear()
-        self.done = True
+        self.phase, self.done = Phase.DONE, True
 
 
-def land_airborne(connection, sysids, *, speedup: float = 1.0, signing_key=None,
-                  timeout_s: float = 5.0, settings: CommandSettings = DEFAULT,
-                  clock=time.monotonic, wait=wait_readable) -> list[str]:
+def land_airborne(session, sysids, *, speedup: float = 1.0, timeout_s: float = 5.0,
+                  settings: CommandSettings = DEFAULT, **connect) -> list[str]:
     """Bring armed copters home before a replay; returns one note per vehicle brought down.
 
-    ``connection``: a URL or one per vehicle (as :func:`gcs.flight.control.fly_missions`), or
-    links; ``speedup``: the expected vehicle s per wall s (the wall bound of the wait is the RTL
-    bound in vehicle time divided by it, plus 30 s).  Raises :class:`ControlError` for an armed
-    plane or other vehicle, for an RTL refused or unanswered, and for a copter not disarmed in
-    time.  A vehicle not heard within ``timeout_s`` is left to the replay (which names it).
-    ``clock`` (s) and ``wait(links, s)``: the loop's time and bounded wait (fakes in tests)."""
+    ``session``: a :class:`~gcs.link.session.Session`, or a URL or one per vehicle (as
+    :func:`gcs.flight.control.fly_missions`), or links (``connect``: for those); ``speedup``: the
+    expected vehicle s per wall s (the wall bound of the wait is the RTL bound in vehicle time
+    divided by it, plus 30 s).  Raises :class:`ControlError` for an armed plane or other
+    vehicle, for an RTL refused or unanswered, and for a copter not disarmed in time.  A vehicle
+    not heard within ``timeout_s`` is left to the replay (which names it)."""
     sysids = list(sysids)
-    with open_links(connection, sysids, signing_key=signing_key) as links:
-        machine = Landing(sysids, links, speedup, timeout_s, settings)
-        run_loop(links, machine, clock=clock, wait=wait)
+    machine = Landing(sysids, speedup, timeout_s, settings)
+    with session_for(session, sysids, **connect) as ses:
+        d = Dispatcher(ses)
+        d.add(machine)
+        d.run(max_seconds=float("inf"))  # bounded by its phases' own bounds
     return machine.notes
-

@@ -24,6 +24,15 @@ class RouteMixin:
         self.route = [(it.seq, it.x, it.y) for it in mission.items
                       if it.command in nav and 0 < it.seq <= self.log.goal_seq and (it.x or it.y)]
 
+    def begin_swap(self) -> None:
+        """Its mission is being swapped (gcs.flight.dynamic): positions are still recorded, its
+        mission progress (MISSION_CURRENT, MISSION_ITEM_REACHED: of a mission half old, half new)
+        and the schedule keeper wait until :meth:`end_swap` (and :meth:`adopt`, if it took)."""
+        self.swapping = True
+
+    def end_swap(self) -> None:
+        self.swapping = False
+
     def adopt(self, mission: Mission, resume_seq: int, speed_m_s: float, arrival_s: float | None) -> None:
         """A new mission was swapped in (gcs.flight.dynamic) and is active from ``resume_seq``:
         its last waypoint is the goal from now on; ``arrival_s`` (vehicle s since start, None: no

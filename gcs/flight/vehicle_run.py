@@ -110,6 +110,7 @@ class VehicleRun(RouteMixin):
         self._set_route(mission)
         self.route_t0: float = 0.0  # time flown when the route began (a swapped mission's later)
         self.await_seq: tuple[int, float] | None = None  # (resume seq, wall s) after a swap
+        self.swapping = False  # its mission is being swapped: its progress waits (RouteMixin)
         self.phase = "hello"
         self.hb = None
         self.queue: list[_Cmd] = []
@@ -164,7 +165,7 @@ class VehicleRun(RouteMixin):
                 self.done = True
             if progress is not None and log.started_wall is not None:
                 progress(self.sysid, log)
-        elif t == "MISSION_CURRENT":
+        elif t == "MISSION_CURRENT" and not self.swapping:
             if log.started_wall is not None and not self._stale(int(msg.seq), now):
                 seq = int(msg.seq)
                 if 0 <= log.takeoff_seq < seq and log.takeoff_end_s is None:
@@ -173,7 +174,7 @@ class VehicleRun(RouteMixin):
                     log.hold_end_s = log.last_time_s
                 log.current_seq = max(log.current_seq, seq)
                 self._check_arrival()
-        elif t == "MISSION_ITEM_REACHED":
+        elif t == "MISSION_ITEM_REACHED" and not self.swapping:
             if log.started_wall is not None and self.await_seq is None:
                 log.reached.setdefault(int(msg.seq), log.last_time_s if log.last_time_s is not None else 0.0)
                 self._check_arrival()
@@ -346,7 +347,7 @@ class VehicleRun(RouteMixin):
 
     def _keep_schedule(self, flown: float) -> None:
         """Queue a DO_CHANGE_SPEED when the schedule keeper asks for one (gcs.flight.schedule)."""
-        if self.schedule is None or self.queue or not self._cruising():
+        if self.schedule is None or self.queue or self.swapping or not self._cruising():
             return
         cmd = self.schedule.update(flown, self._remaining_m()[0])
         if cmd is not None:

@@ -15,6 +15,7 @@ from ..mission.items import Mission, MissionItem
 from ..mission.verify import Firmware
 from ..dialect import MAV
 from .connection import frame_signed
+from .dispatcher import Operation
 from .download_op import DownloadOp
 from .job_upload import UploadPhases
 from .results import DownloadReport, Holds, OperationReport, UploadReport, UploadResult
@@ -34,7 +35,7 @@ SIGNING_GRACE_S = 1.0  # after the first rejected frame, time for a frame that v
 UNANSWERED_SIGNED_S = 1.5  # a signing vehicle silent to our unsigned requests this long (s)
 
 
-class VehicleJob(UploadPhases):
+class VehicleJob(UploadPhases, Operation):
     """Everything for one vehicle, as a pure state machine (same interface as the ops).
 
     ``kind`` is ``"upload"`` (discover, back up, upload, verify, restore on failure),
@@ -333,6 +334,9 @@ class VehicleJob(UploadPhases):
         dl = self.downloaded
         note = "" if op.home else f" ({op.message}: the file has no home line)"
         return self._end(dl.result, dl.message + note, now)
+
+    def expire(self, now: float, why: str) -> None:
+        self._end(UploadResult.TIMEOUT, why, now)
 
     def _end(self, result: UploadResult, message: str, now: float) -> list:
         if self.phase == "discover" and self.kind == "upload":

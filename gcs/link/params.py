@@ -13,15 +13,14 @@ parameters, and set parameters, every vehicle in parallel within one bounded wai
 """
 from __future__ import annotations
 
-import time
-from typing import Callable
+import math
 
 from ..dialect import MAV
-from .connection import gcs_heartbeat, wait_readable
-from .routing import open_links
+from .dispatcher import Dispatcher, Operation
+from .session import session_for
 from .vehicle_limits import OPTIONAL, OPTIONAL_GRACE_S, PARAMS, RESEND_S, Problem, VehicleInfo
 
-HEARTBEAT_S = 1.0  # our GCS heartbeat period (s)
+__all__ = ["ParamRead", "ParamWrite", "read_vehicles", "write_params"]
 
 
 def _pid(msg) -> str:
@@ -31,32 +30,82 @@ def _pid(msg) -> str:
     return p.split("\x00", 1)[0]
 
 
-class _Reader:
-    """One vehicle's read: its HEARTBEAT, then its parameters."""
+class _Resending(Operation):
+    """The shared timing of a parameter operation: its messages re-sent every ``RESEND_S``
+    until it is done, everything within ``timeout_s`` of its start."""
 
-    def __init__(self, sysid: int):
+    def __init__(self, sysid: int, timeout_s: float):
+        self.sysid, self.timeout_s = sysid, timeout_s
+        self.sent_s = -math.inf
+        self.t_end = math.inf
+
+    def messages(self, now: float) -> list:
+        """The messages to (re-)send now."""
+        return []
+
+    def finished(self, now: float) -> bool:
+        return False
+
+    def start(self, now: float) -> list:
+        self.t_end = now + self.timeout_s
+        return self.poll(now)
+
+    def poll(self, now: float) -> list:
+        if self.finished(now) or now >= self.t_end:
+            self.done, self.deadline = True, math.inf
+            return []
+        out = self.messages(now) if now - self.sent_s >= RESEND_S else []
+        if out:
+            self.sent_s = now
+        resend = self.sent_s + RESEND_S if self.sent_s > -math.inf else math.inf
+        self.deadline = min(self.t_end, resend, self._wake())
+        return out
+
+    def _wake(self) -> float:
+        return math.inf
+
+
+class ParamRead(_Resending):
+    """One vehicle's read: its HEARTBEAT (the autopilot component), then PARAM_REQUEST_READ for
+    the limits of its type, re-asked until each PARAM_VALUE comes (``info``: what was heard)."""
+
+    def __init__(self, sysid: int, timeout_s: float):
+        super().__init__(sysid, timeout_s)
         self.info = VehicleInfo(sysid)
         self.compid = MAV.MAV_COMP_ID_AUTOPILOT1
         self.pending: dict[str, tuple[str, float]] = {}  # param_id -> (logical, scale)
         self.asked = False
-        self.sent_s = -1e9
         self.required_done_s: float | None = None
 
-    def on_heartbeat(self, msg) -> None:
-        if self.info.mav_type is None:
-            self.info.mav_type, self.info.autopilot = msg.type, msg.autopilot
-            self.compid = msg.get_srcComponent()
+    def on_message(self, msg, now: float) -> list:
+        t = msg.get_type()
+        if t == "HEARTBEAT" and msg.type != MAV.MAV_TYPE_GCS \
+                and msg.autopilot != MAV.MAV_AUTOPILOT_INVALID \
+                and msg.get_srcComponent() == MAV.MAV_COMP_ID_AUTOPILOT1:
+            if self.info.mav_type is None:
+                self.info.mav_type, self.info.autopilot = msg.type, msg.autopilot
+                self.compid = msg.get_srcComponent()
+            if not self.asked:
+                self._ask()
+                self.sent_s = -math.inf  # at once
+                return self.poll(now)
+        elif t == "PARAM_VALUE":
+            self._on_value(msg)
+            if self.finished(now):
+                self.done, self.deadline = True, math.inf
+            else:
+                self.deadline = min(self.deadline, self._wake())
+        return []
 
-    def start_params(self) -> None:
+    def _ask(self) -> None:
         self.asked = True
         if self.info.autopilot != MAV.MAV_AUTOPILOT_ARDUPILOTMEGA:
             return  # ArduPilot's names only: nothing to ask another autopilot
-        kind = self.info.kind
-        for logical, names in (PARAMS.get(kind) or {}).items():
+        for logical, names in (PARAMS.get(self.info.kind) or {}).items():
             for pid, scale in names:
                 self.pending[pid] = (logical, scale)
 
-    def on_value(self, msg) -> None:
+    def _on_value(self, msg) -> None:
         got = self.pending.pop(_pid(msg), None)
         if got is None:
             return
@@ -66,91 +115,34 @@ class _Reader:
         for pid in [p for p, (lg, _) in self.pending.items() if lg == logical]:
             del self.pending[pid]
 
-    def required_pending(self) -> bool:
+    def _required_pending(self) -> bool:
         return any(lg not in OPTIONAL for lg, _ in self.pending.values())
 
-    def done(self, now: float) -> bool:
-        if self.info.mav_type is None or not self.asked:
-            return False
-        if self.required_pending():
+    def finished(self, now: float) -> bool:
+        if self.info.mav_type is None or not self.asked or self._required_pending():
             return False
         if self.required_done_s is None:
             self.required_done_s = now
         return not self.pending or now - self.required_done_s >= OPTIONAL_GRACE_S
 
-    def requests(self):
+    def _wake(self) -> float:
+        """The end of the optional parameters' grace, once the required ones came."""
+        return self.required_done_s + OPTIONAL_GRACE_S if self.required_done_s is not None else math.inf
+
+    def messages(self, now: float) -> list:
         s = self.info.sysid
-        return [MAV.MAVLink_param_request_read_message(s, self.compid, pid.encode(), -1) for pid in self.pending]
+        return [MAV.MAVLink_param_request_read_message(s, self.compid, pid.encode(), -1)
+                for pid in self.pending]
 
 
-def _unique(by_sysid) -> list:
-    out = []
-    for link in by_sysid.values():
-        if all(link is not o for o in out):
-            out.append(link)
-    return out
+class ParamWrite(_Resending):
+    """PARAM_SET of one vehicle's ``changes`` ({logical name: value}), re-sent until each
+    PARAM_VALUE echo; an echo of another value (clamped or refused) is kept in ``wrong``."""
 
-
-def _run(by_sysid, states: dict, timeout_s: float, clock: Callable[[], float], on_msg, messages, done) -> None:
-    """Drive ``states`` until each is ``done(state, now)`` or ``timeout_s`` passes: our
-    heartbeat every second, ``messages(state)`` re-sent every RESEND_S, ``on_msg(state, msg)``
-    for each message from a state's system."""
-    links = _unique(by_sysid)
-    t_end = clock() + timeout_s
-    next_hb = clock()
-    while True:
-        now = clock()
-        if now >= next_hb:
-            for lk in links:
-                lk.send(gcs_heartbeat())
-            next_hb = now + HEARTBEAT_S
-        for lk in links:
-            for msg in lk.poll():
-                st = states.get(msg.get_srcSystem())
-                if st is not None and by_sysid[st.info.sysid] is lk:
-                    on_msg(st, msg)
-        now = clock()
-        if all(done(st, now) for st in states.values()) or now >= t_end:
-            return
-        for st in states.values():
-            if not done(st, now) and now - st.sent_s >= RESEND_S:
-                out = messages(st)
-                if out:
-                    st.sent_s = now
-                for m in out:
-                    by_sysid[st.info.sysid].send(m)
-        wait_readable(links, min(0.05, max(0.0, t_end - clock())))
-
-
-def read_vehicles(connection, sysids, *, signing_key=None, timeout_s: float = 5.0,
-                  clock: Callable[[], float] = time.monotonic) -> dict[int, VehicleInfo]:
-    """{sysid: VehicleInfo} of every vehicle: its HEARTBEAT type and the limit parameters of that
-    type (the vehicle's own type decides what is asked) heard within ``timeout_s`` (wall s, one
-    wait for all).  ``connection`` as for :func:`gcs.link.uploader.upload_missions`."""
-    states = {s: _Reader(s) for s in sysids}
-
-    def on_msg(st: _Reader, msg):
-        t = msg.get_type()
-        if t == "HEARTBEAT" and msg.type != MAV.MAV_TYPE_GCS and msg.autopilot != MAV.MAV_AUTOPILOT_INVALID \
-                and msg.get_srcComponent() == MAV.MAV_COMP_ID_AUTOPILOT1:
-            st.on_heartbeat(msg)
-            if not st.asked:
-                st.start_params()
-                st.sent_s = -1e9  # ask at once
-        elif t == "PARAM_VALUE":
-            st.on_value(msg)
-
-    with open_links(connection, list(sysids), signing_key=signing_key) as links:
-        _run(links, states, timeout_s, clock, on_msg, lambda st: st.requests(),
-             lambda st, now: st.done(now))
-    return {s: st.info for s, st in states.items()}
-
-
-class _Writer:
-    def __init__(self, info: VehicleInfo, changes: dict[str, float], compid: int = MAV.MAV_COMP_ID_AUTOPILOT1):
-        self.info = info
-        self.compid = compid
-        self.sent_s = -1e9
+    def __init__(self, info: VehicleInfo, changes: dict[str, float], timeout_s: float,
+                 compid: int = MAV.MAV_COMP_ID_AUTOPILOT1):
+        super().__init__(info.sysid, timeout_s)
+        self.info, self.compid = info, compid
         self.want = {}  # param_id -> (logical, wire value, type, scale)
         for logical, value in changes.items():
             pid, ptype, scale = info.names[logical]
@@ -158,15 +150,17 @@ class _Writer:
         self.confirmed: dict[str, float] = {}
         self.wrong: dict[str, float] = {}
 
-    def messages(self):
+    def messages(self, now: float) -> list:
         s = self.info.sysid
         return [MAV.MAVLink_param_set_message(s, self.compid, pid.encode(), float(v), t)
                 for pid, (_, v, t, _) in self.want.items() if pid not in self.confirmed and pid not in self.wrong]
 
-    def on_value(self, msg) -> None:
+    def on_message(self, msg, now: float) -> list:
+        if msg.get_type() != "PARAM_VALUE":
+            return []
         pid = _pid(msg)
         if pid not in self.want or pid in self.confirmed:
-            return
+            return []
         logical, v, _, scale = self.want[pid]
         got = float(msg.param_value)
         if abs(got - v) <= 1e-3 * max(1.0, abs(v)):
@@ -175,36 +169,51 @@ class _Writer:
             self.info.params[logical] = got * scale
         else:
             self.wrong[pid] = got  # an echo of the old value may still be in flight: keep listening
+        if self.finished(now):
+            self.done, self.deadline = True, math.inf
+        return []
 
-    def done(self) -> bool:
+    def finished(self, now: float) -> bool:
         return len(self.confirmed) == len(self.want)
 
+    def problems(self) -> list[Problem]:
+        """A problem per value not confirmed."""
+        out = []
+        for pid, (logical, v, _, _) in self.want.items():
+            if pid in self.confirmed:
+                continue
+            if pid in self.wrong:
+                out.append(Problem(self.sysid, pid, f"PARAM_SET {pid} = {v:g} but the vehicle holds "
+                                   f"{self.wrong[pid]:g}", self.wrong[pid], v))
+            else:
+                out.append(Problem(self.sysid, pid, f"PARAM_SET {pid} = {v:g}: no PARAM_VALUE echo within "
+                                   f"{self.timeout_s:g} s", None, v))
+        return out
 
-def write_params(connection, sysids, infos: dict[int, VehicleInfo], writes: dict[int, dict[str, float]], *,
-                 signing_key=None, timeout_s: float = 5.0,
-                 clock: Callable[[], float] = time.monotonic) -> list[Problem]:
+
+def _run(session, ops: list[Operation], timeout_s: float) -> None:
+    d = Dispatcher(session)
+    for op in ops:
+        d.add(op)
+    d.run(max_seconds=timeout_s + 1.0)  # (each ends itself at its own timeout_s)
+
+
+def read_vehicles(session, sysids, *, timeout_s: float = 5.0, **connect) -> dict[int, VehicleInfo]:
+    """{sysid: VehicleInfo} of every vehicle: its HEARTBEAT type and the limit parameters of that
+    type (the vehicle's own type decides what is asked) heard within ``timeout_s`` (s, one
+    wait for all).  ``session`` as for :func:`gcs.link.uploader.upload_missions`."""
+    ops = {s: ParamRead(s, timeout_s) for s in sysids}
+    with session_for(session, list(sysids), **connect) as ses:
+        _run(ses, list(ops.values()), timeout_s)
+    return {s: op.info for s, op in ops.items()}
+
+
+def write_params(session, sysids, infos: dict[int, VehicleInfo], writes: dict[int, dict[str, float]], *,
+                 timeout_s: float = 5.0, **connect) -> list[Problem]:
     """PARAM_SET each {sysid: {logical name: value}} of ``writes`` (values in the unit of
     :data:`gcs.link.vehicle_limits.PARAMS`' first name), confirmed by the echo; ``infos`` is updated
     with the confirmed values.  Returns a problem per value not confirmed."""
-    sysids = list(sysids)
-    states = {s: _Writer(infos[s], ch) for s, ch in writes.items()}
-
-    def on_msg(st: _Writer, msg):
-        if msg.get_type() == "PARAM_VALUE":
-            st.on_value(msg)
-
-    with open_links(connection, sysids, signing_key=signing_key) as links:
-        by = {s: links[s] for s in states}
-        _run(by, states, timeout_s, clock, on_msg, lambda st: st.messages(), lambda st, now: st.done())
-    out = []
-    for s, st in states.items():
-        for pid, (logical, v, _, _) in st.want.items():
-            if pid in st.confirmed:
-                continue
-            if pid in st.wrong:
-                out.append(Problem(s, pid, f"PARAM_SET {pid} = {v:g} but the vehicle holds {st.wrong[pid]:g}",
-                                   st.wrong[pid], v))
-            else:
-                out.append(Problem(s, pid, f"PARAM_SET {pid} = {v:g}: no PARAM_VALUE echo within {timeout_s:g} s",
-                                   None, v))
-    return out
+    ops = [ParamWrite(infos[s], ch, timeout_s) for s, ch in writes.items()]
+    with session_for(session, list(sysids), **connect) as ses:
+        _run(ses, ops, timeout_s)
+    return [p for op in ops for p in op.problems()]

@@ -10,11 +10,8 @@ already requiring signing needs the old key with ``signing_key``).
 """
 from __future__ import annotations
 
-import time
-from typing import Callable
-
 from ..dialect import MAV
-from .connection import GCS_COMPID, GCS_SYSID, load_signing_key, setup_signing_message
+from .connection import load_signing_key, setup_signing_message
 from .job import VehicleJob
 from .results import OperationReport, UploadResult
 from .settings import UploadSettings
@@ -87,19 +84,18 @@ class SetupSigningOp(Transfer):
         return [self._msg()]
 
 
-def setup_signing_on_vehicle(connection, sysid: int, new_key, *, signing_key=None,
+def setup_signing_on_vehicle(session, sysid: int, new_key, *,
                              settings: UploadSettings = UploadSettings(),
-                             gcs_sysid: int = GCS_SYSID, gcs_compid: int = GCS_COMPID,
-                             clock: Callable[[], float] = time.monotonic) -> OperationReport:
+                             **connect) -> OperationReport:
     """Install ``new_key`` (32 bytes, 64 hex digits or a key file) on vehicle ``sysid``.
 
-    ``signing_key``: the key to talk with now (None: unsigned, e.g. ArduPilot's SERIAL0).
+    ``session``: a :class:`~gcs.link.session.Session` or a URL (``connect``: for a URL; its
+    ``signing_key`` is the key to talk with now, None: unsigned, e.g. ArduPilot's SERIAL0).
     ACCEPTED once a HEARTBEAT signed with the new key arrives.
     """
     key = load_signing_key(new_key)
     if key is None:
         raise ValueError("no signing key to install")
-    job = VehicleJob(sysid, settings, kind="op", signing=signing_key is not None,
+    job = VehicleJob(sysid, settings, kind="op",
                      op_factory=lambda j: SetupSigningOp(sysid, key, settings, j.rtt))
-    return run_single(job, connection, gcs_sysid=gcs_sysid, gcs_compid=gcs_compid,
-                      signing_key=signing_key, clock=clock, max_seconds=60.0)
+    return run_single(job, session, max_seconds=60.0, **connect)

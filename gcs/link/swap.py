@@ -24,21 +24,22 @@ from __future__ import annotations
 
 import enum
 import math
-import time
 from dataclasses import dataclass, replace
 from typing import Callable, Mapping
 
 from ..dialect import MAV, mavutil
 from ..mission.items import Mission
-from .connection import GCS_COMPID, GCS_SYSID
+from .dispatcher import Operation
 from .job import VehicleJob
+from .uploader import run_jobs
 from .results import UploadReport, UploadResult
-from .routing import open_links, run_jobs
+from .session import session_for
 from .settings import UploadSettings
 from .short_ops import SetCurrentOp
 from .transfer import Transfer, src_of
 
-__all__ = ["SwapAction", "SwapReport", "SwapJob", "CommandOp", "swap_missions"]
+__all__ = ["SwapAction", "SwapReport", "SwapJob", "SwapBatch", "CommandOp", "swap_missions",
+           "start_swaps", "swap_jobs"]
 
 
 
@@ -106,7 +107,7 @@ class CommandOp(Transfer):
         return [self._make()]
 
 
-class SwapJob:
+class SwapJob(Operation):
     """The swap of one vehicle as a pure state machine (the uploader's job interface:
     ``start`` / ``on_message`` / ``poll`` return messages to send; ``deadline``, ``done``,
     ``report``), a chain of the uploader's own jobs: upload, set current, restore, set back,
@@ -114,7 +115,7 @@ class SwapJob:
 
     def __init__(self, sysid: int, new: Mission, resume_seq: int, settings: UploadSettings,
                  old: Mission | None = None, hold_at: tuple[float, float, float] | None = None,
-                 signing: bool = False):
+                 signing: bool = False, max_seconds: float = 120.0):
         self.sysid, self.new, self.resume_seq, self.old = sysid, new, int(resume_seq), old
         self.s, self.hold_at, self.signing = settings, hold_at, signing
         self.current: int | None = None  # last MISSION_CURRENT seq seen
@@ -127,11 +128,12 @@ class SwapJob:
         self.restore: UploadReport | None = None
         self.done, self.report, self.deadline = False, None, math.inf
         self.started_at = 0.0
+        self.max_seconds, self.t_end = max_seconds, math.inf
         self._why = ""
 
     # -- driving --------------------------------------------------------------------------
     def start(self, now: float) -> list:
-        self.started_at = now
+        self.started_at, self.t_end = now, now + self.max_seconds
         ask = MAV.MAVLink_command_long_message(self.sysid, self.s.target_component,
                                              MAV.MAV_CMD_REQUEST_MESSAGE, 0,
                                              MAV.MAVLINK_MSG_ID_MISSION_CURRENT, 0, 0, 0, 0, 0, 0)
@@ -156,24 +158,26 @@ class SwapJob:
     def poll(self, now: float) -> list:
         if self.done:
             return []
+        if now >= self.t_end:
+            self.expire(now, f"gave up after {self.max_seconds:g} s")
+            return []
         out = self.sub.poll(now)
         return out + self._after(now)
 
-    def _end(self, result, message: str, now: float) -> list:
-        """Called by the receive loop when the whole run timed out."""
+    def expire(self, now: float, why: str) -> None:
+        """The whole run timed out."""
         if not self.done:
-            self._finish(False, SwapAction.UNKNOWN, f"{message} during {self.step}", now)
-        return []
+            self._finish(False, SwapAction.UNKNOWN, f"{why} during {self.step}", now)
 
     def _run(self, job, step: str, now: float) -> list:
         self.sub, self.step = job, step
         out = job.start(now)
-        self.deadline = job.deadline
+        self.deadline = min(job.deadline, self.t_end)
         return out
 
     def _after(self, now: float) -> list:
         if not self.sub.done:
-            self.deadline = self.sub.deadline
+            self.deadline = min(self.sub.deadline, self.t_end)
             return []
         # a VehicleJob's report, or a bare transfer (same result / message)
         return self._next(getattr(self.sub, "report", None) or self.sub, now)
@@ -287,13 +291,11 @@ def _cause(rep: UploadReport) -> str:
     return rep.message.split("; not restored (")[0]
 
 
-def swap_missions(connection, swaps: Mapping[int, tuple[Mission, int]],
+def swap_missions(session, swaps: Mapping[int, tuple[Mission, int]],
                   settings: UploadSettings = UploadSettings(), *,
                   old: Mapping[int, Mission] | None = None,
                   hold_at: Mapping[int, tuple[float, float, float]] | None = None,
-                  gcs_sysid: int = GCS_SYSID, gcs_compid: int = GCS_COMPID, signing_key=None,
-                  clock: Callable[[], float] = time.monotonic,
-                  max_seconds: float = 120.0) -> dict[int, SwapReport]:
+                  max_seconds: float = 120.0, **connect) -> dict[int, SwapReport]:
     """Replace the missions of flying vehicles and make each continue on its new path.
 
     ``swaps``: ``{sysid: (new_mission, resume_seq)}``, ``resume_seq`` the item of the new
@@ -301,23 +303,60 @@ def swap_missions(connection, swaps: Mapping[int, tuple[Mission, int]],
     ``old``: ``{sysid: the mission it flies now}`` as uploaded (then no backup download is
     made; without it the uploader downloads one first).  ``hold_at``: ``{sysid: (lat deg, lon
     deg, alt m above home)}``, a safe point outside the threat used only if the swap and the
-    restore both fail (without one: mode LOITER where it is).  ``connection``: as for
-    :func:`gcs.link.uploader.upload_missions`.  All vehicles in parallel; every wait bounded,
-    the whole run by ``max_seconds`` (wall s).  Returns ``{sysid: SwapReport}``: ``ok`` when the
-    new mission was verified by download and MISSION_CURRENT confirmed ``resume_seq``.
+    restore both fail (without one: mode LOITER where it is).  ``session``: a
+    :class:`~gcs.link.session.Session` or what :func:`gcs.link.uploader.upload_missions` takes
+    (``connect``: for a URL).  All vehicles in parallel; every wait bounded, the whole run by
+    ``max_seconds`` (wall s).  Returns ``{sysid: SwapReport}``: ``ok`` when the new mission was
+    verified by download and MISSION_CURRENT confirmed ``resume_seq``.
     """
-    sysids = list(swaps)
+    with session_for(session, list(swaps), **connect) as ses:
+        jobs = swap_jobs(swaps, settings, old=old, hold_at=hold_at, signing=ses.signing,
+                         max_seconds=max_seconds)
+        run_jobs(ses, jobs, settings, max_seconds)
+        return {s: jobs[s].report for s in swaps}
+
+
+class SwapBatch:
+    """Swaps registered with a running dispatcher (:func:`start_swaps`): ``done`` once every
+    one has ended, ``reports`` {sysid: SwapReport}."""
+
+    def __init__(self, jobs: dict[int, SwapJob]):
+        self.jobs = jobs
+
+    @property
+    def done(self) -> bool:
+        return all(j.done for j in self.jobs.values())
+
+    @property
+    def reports(self) -> dict[int, SwapReport]:
+        return {s: j.report for s, j in self.jobs.items()}
+
+
+def start_swaps(dispatcher, swaps: Mapping[int, tuple[Mission, int]],
+                settings: UploadSettings = UploadSettings(), *,
+                old: Mapping[int, Mission] | None = None,
+                hold_at: Mapping[int, tuple[float, float, float]] | None = None,
+                max_seconds: float = 120.0) -> SwapBatch:
+    """:func:`swap_missions` as operations of a ``dispatcher`` that is running (a flight's):
+    registered now, each bounded by ``max_seconds``; the batch says when all have ended."""
+    jobs = swap_jobs(swaps, settings, old=old, hold_at=hold_at,
+                     signing=dispatcher.session.signing, max_seconds=max_seconds)
+    for job in jobs.values():
+        dispatcher.add(job)
+    return SwapBatch(jobs)
+
+
+def swap_jobs(swaps: Mapping[int, tuple[Mission, int]], settings: UploadSettings, *,
+              old: Mapping[int, Mission] | None = None,
+              hold_at: Mapping[int, tuple[float, float, float]] | None = None,
+              signing: bool = False, max_seconds: float = 120.0) -> dict[int, SwapJob]:
+    """One :class:`SwapJob` per vehicle of ``swaps`` (checked: each mission under its own
+    sysid, each ``resume_seq`` inside its mission), for a dispatcher to run."""
     for s, (m, seq) in swaps.items():
         if m.sysid != s:
             raise ValueError(f"mission for system {m.sysid} given under key {s}")
         if not 0 <= int(seq) < len(m):
             raise ValueError(f"system {s}: resume_seq {seq} outside its mission 0..{len(m) - 1}")
     old, hold_at = old or {}, hold_at or {}
-    with open_links(connection, sysids, gcs_sysid=gcs_sysid, gcs_compid=gcs_compid,
-                    signing_key=signing_key) as links:
-        jobs = {s: SwapJob(s, swaps[s][0], swaps[s][1], settings, old.get(s), hold_at.get(s),
-                           signing=signing_key is not None) for s in sysids}
-        run_jobs(links, jobs, gcs_sysid=gcs_sysid, gcs_compid=gcs_compid,
-                 heartbeat_period_s=settings.heartbeat_period_s, clock=clock,
-                 max_seconds=max_seconds)
-        return {s: jobs[s].report for s in sysids}
+    return {s: SwapJob(s, m, seq, settings, old.get(s), hold_at.get(s), signing=signing,
+                       max_seconds=max_seconds) for s, (m, seq) in swaps.items()}

@@ -6,12 +6,12 @@ monotonic clock; the reply timeout comes from the link's :class:`~gcs.link.rtt.R
 """
 from __future__ import annotations
 
-import abc
 import math
 import struct
 
 from ..dialect import MAV
 from .connection import GCS_SYSID
+from .dispatcher import Operation
 from .results import UploadResult
 from .rtt import RttEstimator
 from .settings import UploadSettings
@@ -64,7 +64,7 @@ def mission_type_of(msg) -> int:
     return int(getattr(msg, "mission_type", MAV.MAV_MISSION_TYPE_MISSION) or MAV.MAV_MISSION_TYPE_MISSION)
 
 
-class Transfer(abc.ABC):
+class Transfer(Operation):
     """Shared bookkeeping of one transfer (pure: no I/O, no clock of its own)."""
 
     name = "operation"
@@ -85,6 +85,9 @@ class Transfer(abc.ABC):
         self._sent_fresh = True  # Karn: may the next reply be sampled?
         self._progress_at = 0.0
         self.deadline = math.inf
+
+    def expire(self, now: float, why: str) -> None:
+        self._finish(UploadResult.TIMEOUT, why)
 
     def _finish(self, result: UploadResult, message: str) -> list:
         self.done, self.result, self.message = True, result, message
@@ -140,15 +143,3 @@ class Transfer(abc.ABC):
         sysid, comp = src_of(msg)
         return (sysid == self.sysid and comp == self.comp
                 and mission_type_of(msg) == self.mission_type)
-
-    @abc.abstractmethod
-    def start(self, now: float) -> list:
-        """The first messages to send (time ``now`` in s)."""
-
-    @abc.abstractmethod
-    def on_message(self, msg, now: float) -> list:
-        """Feed one received message; returns the messages to send."""
-
-    @abc.abstractmethod
-    def poll(self, now: float) -> list:
-        """Advance the clock to ``now``; returns re-sends due by then."""

@@ -1,9 +1,10 @@
 """Verified multi-vehicle mission upload over MAVLink: the facade.
 
 :func:`upload_missions`, :func:`download_mission`, :func:`clear_mission` and
-:func:`set_current_item` open the links (:func:`gcs.link.routing.open_links`), make one
-:class:`~gcs.link.job.VehicleJob` per vehicle and run them in one receive loop
-(:func:`gcs.link.routing.run_jobs`).  The parts, from pure to I/O:
+:func:`set_current_item` take a :class:`~gcs.link.session.Session` (or build one from a URL,
+:func:`gcs.link.session.session_for`), make one :class:`~gcs.link.job.VehicleJob` per vehicle
+and run them in the session's one loop (:class:`gcs.link.dispatcher.Dispatcher`).  The parts,
+from pure to I/O:
 
 * :mod:`gcs.link.results` (results, what a vehicle holds, reports), :mod:`gcs.link.settings`
   (:class:`UploadSettings`), :mod:`gcs.link.rtt` (the round-trip estimate);
@@ -12,103 +13,91 @@
   :mod:`gcs.link.short_ops` (clear, set current, home);
 * the per-vehicle job: :mod:`gcs.link.job` (discovery, signing problems, one operation) and
   :mod:`gcs.link.job_upload` (backup, upload, verify, inspect, restore);
-* :mod:`gcs.link.routing`: the links and the receive loop.
+* :mod:`gcs.link.session` (the links, our ids, signing, clock) and :mod:`gcs.link.dispatcher`
+  (the one receive loop every operation registers with).
 
 The types of these functions' arguments and results (:class:`UploadSettings`,
 :class:`UploadResult`, :class:`UploadReport`, :class:`DownloadReport`,
-:class:`OperationReport`, :class:`Holds`) are importable from here too.
+:class:`OperationReport`, :class:`Holds`) are importable from here too.  ``**connect``: the
+keyword arguments of :func:`gcs.link.session.open_session` (``signing_key``, ``gcs_sysid``,
+``gcs_compid``, ``clock``, ``wait``), for a facade given a URL instead of a session.
 """
 from __future__ import annotations
 
-import time
 from typing import Callable, Mapping
 
 from ..dialect import MAV
 from ..mission.items import Mission
-from .connection import GCS_COMPID, GCS_SYSID
+from .dispatcher import Dispatcher
 from .job import VehicleJob
 from .results import DownloadReport, Holds, OperationReport, UploadReport, UploadResult
-from .routing import open_links, run_jobs
+from .session import session_for
 from .settings import UploadSettings
 
 __all__ = ["upload_missions", "download_mission", "clear_mission", "set_current_item",
-           "UploadSettings", "UploadResult", "UploadReport", "DownloadReport",
+           "run_jobs", "UploadSettings", "UploadResult", "UploadReport", "DownloadReport",
            "OperationReport", "Holds"]
 
 
-def upload_missions(connection, missions: Mapping[int, Mission], *,
+def run_jobs(session, jobs: Mapping, settings: UploadSettings, max_seconds: float) -> None:
+    """Drive ``jobs`` (operations by sysid) to completion in one dispatcher over ``session``;
+    ``max_seconds`` bounds the whole run (the jobs still running end as timeouts)."""
+    d = Dispatcher(session, heartbeat_period_s=settings.heartbeat_period_s)
+    for job in jobs.values():
+        d.add(job)
+    d.run(max_seconds=max_seconds)
+
+
+def upload_missions(session, missions: Mapping[int, Mission], *,
                     settings: UploadSettings = UploadSettings(),
-                    gcs_sysid: int = GCS_SYSID, gcs_compid: int = GCS_COMPID,
-                    signing_key=None,
                     progress: Callable[[int, int, int], None] | None = None,
-                    clock: Callable[[], float] = time.monotonic,
-                    max_seconds: float = 600.0) -> dict[int, UploadReport]:
+                    max_seconds: float = 600.0, **connect) -> dict[int, UploadReport]:
     """Upload each mission to its vehicle, all in parallel; one verified report per sysid.
 
-    ``connection``: a pymavlink connection or URL shared by all vehicles (routed by
-    target_system), or a dict ``{sysid: connection or URL}`` / a list in the order of
-    ``missions``.  ``signing_key``: 32 bytes, 64 hex digits or a key file; signs all
-    outgoing messages.  ``progress(sysid, items_done, items_total)`` is called as items are
-    taken.  A report is ``ok`` only when the vehicle ACKed ACCEPTED after requesting every seq
-    and a download then matched item by item.  ``max_seconds`` bounds the whole run (s).
+    ``session``: a :class:`~gcs.link.session.Session`, or a pymavlink connection or URL shared
+    by all vehicles (routed by target_system), a dict ``{sysid: connection or URL}`` or a list
+    in the order of ``missions``.  ``progress(sysid, items_done, items_total)`` is called as
+    items are taken.  A report is ``ok`` only when the vehicle ACKed ACCEPTED after requesting
+    every seq and a download then matched item by item.  ``max_seconds`` bounds the whole run
+    (s).  ``signing_key`` (in ``connect``, for a URL): 32 bytes, 64 hex digits or a key file.
     """
     sysids = list(missions)
     for s, m in missions.items():
         if m.sysid != s:
             raise ValueError(f"mission for system {m.sysid} given under key {s}")
-    with open_links(connection, sysids, gcs_sysid=gcs_sysid, gcs_compid=gcs_compid,
-                    signing_key=signing_key) as links:
+    with session_for(session, sysids, **connect) as ses:
         jobs = {s: VehicleJob(s, settings, kind="upload", mission=missions[s], progress=progress,
-                              signing=signing_key is not None)
+                              signing=ses.signing)
                 for s in sysids}
-        run_jobs(links, jobs, gcs_sysid=gcs_sysid, gcs_compid=gcs_compid,
-                 heartbeat_period_s=settings.heartbeat_period_s, clock=clock,
-                 max_seconds=max_seconds)
+        run_jobs(ses, jobs, settings, max_seconds)
         return {s: jobs[s].report for s in sysids}
 
 
-def run_single(job: VehicleJob, connection, *, gcs_sysid: int = GCS_SYSID,
-               gcs_compid: int = GCS_COMPID, signing_key=None,
-               clock: Callable[[], float] = time.monotonic, max_seconds: float = 600.0):
-    """Run one vehicle's ``job`` over ``connection`` (opened and closed here); its report.
-    ``max_seconds`` bounds the run (s)."""
-    with open_links(connection, [job.sysid], gcs_sysid=gcs_sysid, gcs_compid=gcs_compid,
-                    signing_key=signing_key) as links:
-        run_jobs(links, {job.sysid: job}, gcs_sysid=gcs_sysid, gcs_compid=gcs_compid,
-                 heartbeat_period_s=job.s.heartbeat_period_s, clock=clock,
-                 max_seconds=max_seconds)
+def run_single(job: VehicleJob, session, *, max_seconds: float = 600.0, **connect):
+    """Run one vehicle's ``job`` over ``session`` (a URL is opened and closed here); its
+    report.  ``max_seconds`` bounds the run (s)."""
+    with session_for(session, [job.sysid], **connect) as ses:
+        job.signing = ses.signing
+        run_jobs(ses, {job.sysid: job}, job.s, max_seconds)
         return job.report
 
 
-def _single(kind, connection, sysid, settings, gcs_sysid, gcs_compid, signing_key, clock,
-            **kw):
-    job = VehicleJob(sysid, settings, kind=kind, signing=signing_key is not None, **kw)
-    return run_single(job, connection, gcs_sysid=gcs_sysid, gcs_compid=gcs_compid,
-                      signing_key=signing_key, clock=clock)
-
-
-def download_mission(connection, sysid: int, *, mission_type: int = MAV.MAV_MISSION_TYPE_MISSION,
-                     settings: UploadSettings = UploadSettings(), gcs_sysid: int = GCS_SYSID,
-                     gcs_compid: int = GCS_COMPID, signing_key=None,
-                     clock: Callable[[], float] = time.monotonic) -> DownloadReport:
+def download_mission(session, sysid: int, *, mission_type: int = MAV.MAV_MISSION_TYPE_MISSION,
+                     settings: UploadSettings = UploadSettings(), **connect) -> DownloadReport:
     """Download the mission (or fence / rally with ``mission_type``) of one vehicle."""
-    return _single("download", connection, sysid, settings, gcs_sysid, gcs_compid, signing_key,
-                   clock, mission_type=mission_type)
+    job = VehicleJob(sysid, settings, kind="download", mission_type=mission_type)
+    return run_single(job, session, **connect)
 
 
-def clear_mission(connection, sysid: int, *, mission_type: int = MAV.MAV_MISSION_TYPE_MISSION,
-                  settings: UploadSettings = UploadSettings(), gcs_sysid: int = GCS_SYSID,
-                  gcs_compid: int = GCS_COMPID, signing_key=None,
-                  clock: Callable[[], float] = time.monotonic) -> OperationReport:
+def clear_mission(session, sysid: int, *, mission_type: int = MAV.MAV_MISSION_TYPE_MISSION,
+                  settings: UploadSettings = UploadSettings(), **connect) -> OperationReport:
     """MISSION_CLEAR_ALL on one vehicle; ACCEPTED when it ACKs so."""
-    return _single("clear", connection, sysid, settings, gcs_sysid, gcs_compid, signing_key,
-                   clock, mission_type=mission_type)
+    job = VehicleJob(sysid, settings, kind="clear", mission_type=mission_type)
+    return run_single(job, session, **connect)
 
 
-def set_current_item(connection, sysid: int, seq: int, *,
-                     settings: UploadSettings = UploadSettings(), gcs_sysid: int = GCS_SYSID,
-                     gcs_compid: int = GCS_COMPID, signing_key=None,
-                     clock: Callable[[], float] = time.monotonic) -> OperationReport:
+def set_current_item(session, sysid: int, seq: int, *,
+                     settings: UploadSettings = UploadSettings(), **connect) -> OperationReport:
     """Make ``seq`` the current mission item; ACCEPTED when MISSION_CURRENT reports it."""
-    return _single("set_current", connection, sysid, settings, gcs_sysid, gcs_compid,
-                   signing_key, clock, seq=seq)
+    job = VehicleJob(sysid, settings, kind="set_current", seq=seq)
+    return run_single(job, session, **connect)

@@ -14,7 +14,8 @@ the mission asks, before anything is uploaded.
 * :func:`param_changes` / :func:`gcs.link.params.write_params`: the parameter values that make it fit
   (PARAM_SET, confirmed by the PARAM_VALUE echo); refused where a parameter's valid range
   cannot hold it.
-* :func:`check_vehicles`: all of it for a fleet, the entry point of ``gcs upload / fly / replay``.
+* :func:`gcs.link.limit_check.check_vehicles`: all of it for a fleet, the entry point of
+  ``gcs upload / fly / replay``.
 
 Limits (ArduPilot parameter names and units, read off ArduCopter / ArduPlane 4.7 SITL):
 
@@ -31,7 +32,6 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Mapping
 
 from ..mission.items import Mission
 from ..dialect import MAV
@@ -330,44 +330,5 @@ def param_changes(info: VehicleInfo, needs: Needs) -> tuple[dict[str, float], li
     return changes, left
 
 
-def check_vehicles(connection, missions: Mapping[int, Mission], scenario=None, *, set_params: bool = False,
-                   signing_key=None, timeout_s: float = 5.0, infos: dict | None = None) -> list[Problem]:
-    """Read every vehicle's type and limits (one parallel round) and check its mission; with
-    ``set_params`` write the parameters that make it fit (each confirmed by its PARAM_VALUE
-    echo).  Returns the problems left (empty: every vehicle can fly its mission as planned).
-
-    ``connection``: a URL, a pymavlink connection or Link, a list (one per vehicle in the order of
-    ``missions``) or a dict {sysid: ...}.  ``scenario`` (optional) gives each vehicle's type;
-    without it the type is the mission's (its DO_CHANGE_SPEED speed type).  ``infos``, when
-    given, is filled with the :class:`VehicleInfo` read (and updated after writes).
-    """
-    from .params import read_vehicles, write_params
-
-    kinds = {}
-    if scenario is not None:
-        for v in scenario.vehicles:
-            kinds[v.sysid] = v.type
-    needs = {s: mission_needs(m, kinds.get(s)) for s, m in missions.items()}
-    read = read_vehicles(connection, list(missions), signing_key=signing_key, timeout_s=timeout_s)
-    if infos is not None:
-        infos.update(read)
-    problems: list[Problem] = []
-    writes: dict[int, dict[str, float]] = {}
-    for s in missions:
-        if not set_params:
-            problems += check_fit(read[s], needs[s])
-            continue
-        changes, left = param_changes(read[s], needs[s])
-        problems += left
-        if changes and not left:
-            writes[s] = changes
-    if writes:
-        problems += write_params(connection, list(missions), read, writes, signing_key=signing_key,
-                                 timeout_s=timeout_s)
-        for s in writes:
-            problems += check_fit(read[s], needs[s])
-    return problems
-
-
-__all__ = ["Needs", "Problem", "VehicleInfo", "check_fit", "unchecked", "check_vehicles", "copter_angle_for_speed",
+__all__ = ["Needs", "Problem", "VehicleInfo", "check_fit", "unchecked", "copter_angle_for_speed",
            "copter_speed_at_angle", "mission_needs", "param_changes"]

@@ -10,13 +10,13 @@ from pymavlink.dialects.v20 import ardupilotmega as mav
 
 from gcs.flight.control import ControlError, FlightSettings, HomeMismatch, discover, fly_missions
 from gcs.link.job import VehicleJob
-from gcs.link.routing import run_jobs
+from gcs.link.uploader import run_jobs
 from gcs.link.settings import UploadSettings
 from gcs.mission.items import Mission, MissionItem
 from sitl_mock.personality import get_personality
 from sitl_mock.vehicle import MockVehicle
 
-from tests.gcs.test_upload_state import FakeClock, FakeNet
+from tests.gcs.test_upload_state import FakeClock, FakeNet, session
 
 HOME = (-35.363261, 149.16523, 584.0)
 LAT, LON = round(HOME[0] * 1e7), round(HOME[1] * 1e7)
@@ -109,7 +109,7 @@ def fleet(n=1, **kw):
 
 def upload(clock, net, ms):
     jobs = {s: VehicleJob(s, UploadSettings(), mission=m) for s, m in ms.items()}
-    run_jobs({s: net for s in ms}, jobs, clock=clock, wait=net.wait, max_seconds=60)
+    run_jobs(session(net), jobs, UploadSettings(), max_seconds=60)
     assert all(j.report.ok for j in jobs.values()), [j.report for j in jobs.values()]
 
 

@@ -10,13 +10,13 @@ from gcs.link.compare import compare_items
 from gcs.dialect import MAV
 from gcs.link.job import VehicleJob
 from gcs.link.results import Holds
-from gcs.link.routing import run_jobs
+from gcs.link.uploader import run_jobs
 from gcs.link.rtt import RttEstimator
 from gcs.link.settings import UploadSettings
 from gcs.link.upload_op import UploadOp
 
 from tests.gcs.test_upload_state import (FakeClock, FakeNet, FakeVehicle, ack, fleet, items, missions,
-                               req, run, types)
+                                         req, run, session, types)
 
 S = UploadSettings()
 
@@ -173,7 +173,7 @@ def test_fifty_vehicles_on_one_link_loss_free_no_resend():
     ms = {s: Mission(s, tuple(MissionItem(**{**it.__dict__, "x": it.x + s})
                               for it in items(20))) for s in sysids}
     jobs = {s: VehicleJob(s, S, mission=m) for s, m in ms.items()}
-    run_jobs({s: net for s in ms}, jobs, clock=clock, wait=net.wait, max_seconds=300)
+    run_jobs(session(net), jobs, S, max_seconds=300)
     reps = {s: j.report for s, j in jobs.items()}
     assert all(r.ok for r in reps.values())
     assert sum(r.retries for r in reps.values()) == 0

@@ -12,12 +12,12 @@ from gcs.link.compare import compare_items
 from gcs.dialect import MAV
 from gcs.link.download_op import DownloadOp
 from gcs.link.job import VehicleJob
-from gcs.link.routing import run_jobs
+from gcs.link.uploader import run_jobs
 from gcs.link.rtt import RttEstimator
 from gcs.link.settings import UploadSettings
 from gcs.mission.items import MissionItem
 
-from tests.gcs.test_upload_state import FakeClock, FakeNet, item_msg, items, missions, wire
+from tests.gcs.test_upload_state import FakeClock, FakeNet, item_msg, items, missions, session, wire
 
 S = UploadSettings()
 TIMER_S, RETRIES = 0.5, 5  # MAVSDK: DEFAULT_TIMEOUT_S and the transfer server's retries
@@ -126,7 +126,7 @@ def mavsdk_fleet(loss, seed, n_items):
         net.add(v)
     ms = missions(n_items)
     jobs = {s: VehicleJob(s, S, mission=m) for s, m in ms.items()}
-    run_jobs({s: net for s in ms}, jobs, clock=clock, wait=net.wait, max_seconds=300)
+    run_jobs(session(net), jobs, S, max_seconds=300)
     return clock, vs, ms, {s: j.report for s, j in jobs.items()}
 
 

@@ -2,7 +2,7 @@
 
 Each op is fed vehicle messages (really packed and parsed by pymavlink, so headers carry the
 source system) and times in seconds; what it emits is inspected.  A small scripted vehicle
-(`FakeVehicle`) over a seeded lossy `FakeNet` drives the whole `VehicleJob` / `run_jobs` loop
+(`FakeVehicle`) over a seeded lossy `FakeNet` drives the whole `VehicleJob` / dispatcher loop
 on virtual time.
 """
 from __future__ import annotations
@@ -19,7 +19,8 @@ from gcs.link.compare import compare_items
 from gcs.link.download_op import DownloadOp
 from gcs.link.job import VehicleJob
 from gcs.link.results import Holds, UploadResult
-from gcs.link.routing import run_jobs
+from gcs.link.session import Session
+from gcs.link.uploader import run_jobs
 from gcs.link.rtt import RttEstimator
 from gcs.link.settings import UploadSettings
 from gcs.link.short_ops import ClearOp, SetCurrentOp
@@ -684,6 +685,11 @@ class FakeNet:
             v.tick(now)
 
 
+def session(net, wait=None) -> Session:
+    """A session of the ground side over the fake net, on its fake clock."""
+    return Session(others=(net,), clock=net.clock, wait=wait or net.wait)
+
+
 def run(net, missions, clock, settings=S, progress=None, hooks=None):
     jobs = {s: VehicleJob(s, settings, mission=m, progress=progress) for s, m in missions.items()}
     wait = net.wait
@@ -692,7 +698,7 @@ def run(net, missions, clock, settings=S, progress=None, hooks=None):
             net.wait(links, timeout_s)
             for h in hooks:
                 h(clock.t)
-    run_jobs({s: net for s in missions}, jobs, clock=clock, wait=wait, max_seconds=300)
+    run_jobs(session(net, wait), jobs, settings, max_seconds=300)
     return {s: j.report for s, j in jobs.items()}
 
 
@@ -886,7 +892,7 @@ def test_cleared_ardupilot_download_gets_home_from_home_position():
     clock, net, vs = fleet(autopilot=3)
     vs[1].home = (-353632621, 1491652374, 584090)
     job = VehicleJob(1, S, kind="download")
-    run_jobs({1: net}, {1: job}, clock=clock, wait=net.wait, max_seconds=60)
+    run_jobs(session(net), {1: job}, S, max_seconds=60)
     r = job.report
     assert r.result.ok and r.items == ()
     h = r.home
@@ -917,7 +923,7 @@ def test_signature_rejects_are_named_not_no_heartbeat(signed, words):
     net = RejectingNet(clock, signed=signed)
     net.add(FakeVehicle(1, net))
     job = VehicleJob(1, S, mission=Mission(1, items(3)), signing=True)
-    run_jobs({1: net}, {1: job}, clock=clock, wait=net.wait, max_seconds=60)
+    run_jobs(session(net), {1: job}, S, max_seconds=60)
     r = job.report
     assert r.result is UploadResult.SIGNING and words in r.message, r
     assert r.holds is Holds.NOT_REACHED

@@ -11,7 +11,8 @@ from pymavlink.dialects.v20 import common as mavlink2
 
 from gcs.mission.items import Mission, MissionItem
 from gcs.link.params import read_vehicles, write_params
-from gcs.link.vehicle_limits import (Needs, VehicleInfo, check_fit, check_vehicles, copter_angle_for_speed,
+from gcs.link.limit_check import check_vehicles
+from gcs.link.vehicle_limits import (Needs, VehicleInfo, check_fit, copter_angle_for_speed,
                                 copter_speed_at_angle, mission_needs, param_changes)
 
 MAV = mavlink2

@@ -224,13 +224,26 @@ def test_failed_swap_leaves_the_old_mission_and_says_so(tmp_path):
     real = default_swap(settings=fast)
     held = {}
 
-    def faulty_swap(links, swaps, old, hold_at):
+    class Faulty:
+        """The swaps of the batch, UAV 1's link silent until they have all ended."""
+
+        def __init__(self, batch):
+            self.batch = batch
+
+        @property
+        def done(self):
+            if self.batch.done and 1 not in held:
+                fleet.set_faults(1, "from_gcs", silent=False)
+                held[1] = [(it.command, it.x, it.y) for it in fleet.mission(1)]
+            return self.batch.done
+
+        @property
+        def reports(self):
+            return self.batch.reports
+
+    def faulty_swap(dispatcher, swaps, old, hold_at):
         fleet.set_faults(1, "from_gcs", silent=True)
-        try:
-            return real(links, swaps, old, hold_at)
-        finally:
-            fleet.set_faults(1, "from_gcs", silent=False)
-            held[1] = [(it.command, it.x, it.y) for it in fleet.mission(1)]
+        return Faulty(real(dispatcher, swaps, old, hold_at))
 
     try:
         url = fleet.urls[1]

@@ -16,7 +16,7 @@ from pymavlink import mavutil
 
 from gcs.mission.items import Mission
 from gcs.link.params import read_vehicles
-from gcs.link.vehicle_limits import check_vehicles
+from gcs.link.limit_check import check_vehicles
 from gcs.app.missions import load_missions
 
 ROOT = Path(__file__).resolve().parents[2]
