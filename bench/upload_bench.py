@@ -35,6 +35,7 @@ import time
 from gcs.mission.items import Mission, MissionItem
 from gcs.link.compare import compare_items
 from gcs.link.job import VehicleJob
+from gcs.link.phases import JobPhase
 from gcs.link.uploader import upload_missions
 
 from sitl_mock import MockFleet
@@ -61,7 +62,7 @@ def _traced_start(start):
     def wrapped(job, now):
         out = start(job, now)
         if TRACE is not None and job.early is not None:
-            TRACE.append((job.sysid, "backup", now, job.early))
+            TRACE.append((job.sysid, JobPhase.BACKUP, now, job.early))
         return out
     return wrapped
 
@@ -74,7 +75,7 @@ def _print_trace(t0, reps):
         end = t0 + reps[s].seconds
         for i, (_, phase, start, op) in enumerate(rows):
             stop = rows[i + 1][2] if i + 1 < len(rows) else end
-            print(f"    UAV {s} {phase:13s} {start - t0:6.2f} +{stop - start:5.2f} s, "
+            print(f"    UAV {s} {phase.value:13s} {start - t0:6.2f} +{stop - start:5.2f} s, "
                   f"{op.retries:4d} re-sends: {op.message}")
     TRACE.clear()
 

@@ -1,4 +1,4 @@
-"""MAVLink commands of a flight (:mod:`gcs.flight.command_op` ops), the start sequence by
+"""MAVLink commands of a flight (:mod:`gcs.link.command_op` ops), the start sequence by
 autopilot and vehicle type, and the small helpers on missions and homes that
 :mod:`gcs.flight.vehicle_run` uses."""
 from __future__ import annotations
@@ -7,7 +7,7 @@ import math
 
 from ..mission.items import Mission
 from ..dialect import MAV
-from .command_op import CommandOp, ModeOp, result_name
+from ..link.command_op import CommandOp, ModeOp, result_name
 
 COPTER_TYPES = {MAV.MAV_TYPE_QUADROTOR, MAV.MAV_TYPE_HEXAROTOR, MAV.MAV_TYPE_OCTOROTOR,
                 MAV.MAV_TYPE_TRICOPTER, MAV.MAV_TYPE_COAXIAL, MAV.MAV_TYPE_HELICOPTER,
@@ -41,7 +41,7 @@ def home_distance_m(a, b) -> tuple[float, float]:
     return math.hypot(dn, de), abs(b[2] - a[2])
 
 
-_Cmd = CommandOp  # one COMMAND_LONG waiting for its ACK (gcs.flight.command_op)
+_Cmd = CommandOp  # one COMMAND_LONG waiting for its ACK (gcs.link.command_op)
 
 
 def _mode_cmd(sysid, hb, name, confirm=True) -> ModeOp:

@@ -26,7 +26,7 @@ The ground side of a flight (the uploader does the mission protocol; this module
    the vehicle reached its goal item and ``tail_s`` more of its time passed.
 
 The parts are pure state machines on an injected clock, as the uploader's: one command
-(:mod:`gcs.flight.command_op`: COMMAND_ACK awaited, re-sent with the confirmation incremented
+(:mod:`gcs.link.command_op`: COMMAND_ACK awaited, re-sent with the confirmation incremented
 every ``retry_s``, ``attempts`` times at most; IN_PROGRESS and TEMPORARILY_REJECTED waited out;
 a mode confirmed by HEARTBEAT ``custom_mode``), one vehicle (:mod:`gcs.flight.vehicle_run`),
 the fleet (:mod:`gcs.flight.fleet`: :class:`Discovery`, :class:`FleetFlight`), all run by the

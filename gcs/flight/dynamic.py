@@ -42,6 +42,7 @@ import numpy as np
 from ..mission.geodesy import latlon_e7_to_local
 from ..mission.resume import nav_vertex_index, resume_mission
 from .threat_events import ReplanEvent, SwapRecord
+from .vehicle_run import RunPhase
 
 INITIAL_LATENCY_WALL_S = 2.0  # a first guess of re-plan + swap wall time, replaced by measurement
 MIN_LEAD_S = 10.0             # planner.replan's default: the first leg keeps the course this long
@@ -146,7 +147,7 @@ class ThreatResponder:
         ts = []
         for r in runs.values():
             lg = r.log
-            if r.phase != "flying" or lg.start_s is None or lg.last_time_s is None:
+            if r.phase is not RunPhase.FLYING or lg.start_s is None or lg.last_time_s is None:
                 return None
             ts.append(lg.last_time_s - lg.start_s)
         return min(ts) if ts else None

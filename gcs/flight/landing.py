@@ -10,7 +10,7 @@ flies home, lands and disarms by itself ("SIM Hit ground", "Disarming motors", E
 ON_GROUND); ArduPlane in RTL circles home for ever.
 
 :func:`land_airborne` therefore reads each vehicle's HEARTBEAT: an armed copter is sent RTL (a
-:class:`~gcs.flight.command_op.ModeOp`: re-sent until a HEARTBEAT shows RTL, its ACK lost or not)
+:class:`~gcs.link.command_op.ModeOp`: re-sent until a HEARTBEAT shows RTL, its ACK lost or not)
 and awaited until it reports disarmed (a bounded wait in its own time); an armed plane (or another
 kind) is a :class:`ControlError` that says what to do.  Nothing is uploaded or flown here.
 :class:`Landing` is the pure state machine (injected clock, as :mod:`gcs.flight.fleet`), a fleet
@@ -25,7 +25,7 @@ import math
 from ..dialect import MAV, mavutil
 from ..link.dispatcher import Dispatcher, Operation
 from ..link.session import session_for
-from .command_op import DEFAULT, CommandOp, CommandSettings, ModeOp, drive, feed
+from ..link.command_op import DEFAULT, CommandOp, CommandSettings, ModeOp, drive, feed
 from .vehicle_run import ControlError, home_distance_m, vehicle_kind
 
 ARMED = MAV.MAV_MODE_FLAG_SAFETY_ARMED

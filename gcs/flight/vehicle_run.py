@@ -6,13 +6,14 @@ Everything here is driven by ``on_message(msg, now)`` and ``poll(now)`` (message
 """
 from __future__ import annotations
 
+import enum
 import math
 from dataclasses import dataclass, field
 
 from ..mission.items import Mission
 from ..dialect import ARDUPILOT, MAV
 from .route import RouteMixin
-from .command_op import drive, feed
+from ..link.command_op import drive, feed
 from .commands import (_Cmd, goal_seq, home_distance_m, start_sequence, takeoff_seq,  # noqa: F401
                        vehicle_kind)
 
@@ -23,6 +24,18 @@ ADAPTIVE_CAP = 3.0  # the in-flight extension of the time limit goes no further 
 STREAMS = ("MISSION_CURRENT", "SYS_STATUS", "GPS_RAW_INT", "EKF_STATUS_REPORT", "HOME_POSITION")
 PREARM = MAV.MAV_SYS_STATUS_PREARM_CHECK
 EKF_NEEDED = ARDUPILOT.EKF_ATTITUDE | ARDUPILOT.EKF_VELOCITY_HORIZ | ARDUPILOT.EKF_POS_HORIZ_ABS  # (ArduPilot's)
+
+
+class RunPhase(enum.Enum):
+    """Where a :class:`VehicleRun` is (its class docstring says what each does)."""
+
+    HELLO = "hello"
+    SETUP = "setup"
+    READY = "ready"
+    PRE = "pre"
+    HOLD = "hold"
+    STARTING = "starting"
+    FLYING = "flying"
 
 
 class ControlError(RuntimeError):
@@ -111,7 +124,7 @@ class VehicleRun(RouteMixin):
         self.route_t0: float = 0.0  # time flown when the route began (a swapped mission's later)
         self.await_seq: tuple[int, float] | None = None  # (resume seq, wall s) after a swap
         self.swapping = False  # its mission is being swapped: its progress waits (RouteMixin)
-        self.phase = "hello"
+        self.phase = RunPhase.HELLO
         self.hb = None
         self.queue: list[_Cmd] = []
         self.final: list[_Cmd] = []
@@ -132,7 +145,7 @@ class VehicleRun(RouteMixin):
 
     @property
     def waiting_for_start(self) -> bool:
-        return self.phase == "hold"
+        return self.phase is RunPhase.HOLD
 
     def fail(self, text: str, unreachable: bool = False):
         raise ControlError(f"vehicle {self.sysid}: {text}", self.sysid, unreachable=unreachable)
@@ -147,7 +160,7 @@ class VehicleRun(RouteMixin):
             if msg.type == MAV.MAV_TYPE_GCS or msg.autopilot == MAV.MAV_AUTOPILOT_INVALID:
                 return
             self.hb = msg
-            if self.phase == "flying":
+            if self.phase is RunPhase.FLYING:
                 self._check_still_started(msg, now)
         elif t == "STATUSTEXT":
             text = msg.text.rstrip("\x00")
@@ -182,20 +195,20 @@ class VehicleRun(RouteMixin):
             self.last[t] = msg
 
     def _ended(self, c: _Cmd, now: float) -> None:
-        """One command of the queue ended (gcs.flight.command_op): a refusal or silence fails
+        """One command of the queue ended (gcs.link.command_op): a refusal or silence fails
         the run, unless the command is optional (silence too, once flying)."""
         if not c.ok:
-            if c.unanswered and not (c.optional and self.phase == "flying"):
+            if c.unanswered and not (c.optional and self.phase is RunPhase.FLYING):
                 self.fail(f"{c.message}", unreachable=True)
             if not c.unanswered and not c.optional:
                 why = f": {self.arm_text}" if c.what == "arm" and self.arm_text else ""
                 self.fail(f"{c.message}{why}")
         if c.ok and c.command == MAV.MAV_CMD_SET_MESSAGE_INTERVAL:
             self.expect.add(ARDUPILOT.mavlink_map[int(c.params[0])].msgname)
-        if not self.queue and self.phase == "starting":
+        if not self.queue and self.phase is RunPhase.STARTING:
             self.log.start_s = self.log.last_time_s
             self.log.started_wall = self.start_ack_wall = now
-            self.phase = "flying"
+            self.phase = RunPhase.FLYING
 
     def _check_arrival(self) -> None:
         if self.tail_until_s is None and self.log.arrived and self.log.goal_seq >= 0:
@@ -218,22 +231,22 @@ class VehicleRun(RouteMixin):
         """The common start: send this vehicle's start commands now."""
         self.queue = list(start_sequence(self.sysid, self.hb)[1])
         self.start_attempts += 1
-        self.phase = "starting"
+        self.phase = RunPhase.STARTING
 
     def poll(self, now: float) -> list:
         if self.t0 is None:
             self.t0 = self.phase_wall = now
         if self.done:
             return []
-        getattr(self, f"_phase_{self.phase}")(now)
+        self._PHASES[self.phase](self, now)
         out = drive(self.queue, now, self._ended)
-        if self.phase == "ready" and now >= self.next_home_req and "HOME_POSITION" not in self.last:
+        if self.phase is RunPhase.READY and now >= self.next_home_req and "HOME_POSITION" not in self.last:
             out.append(MAV.MAVLink_command_long_message(
                 self.sysid, MAV.MAV_COMP_ID_AUTOPILOT1, MAV.MAV_CMD_REQUEST_MESSAGE, 0, MAV.MAVLINK_MSG_ID_HOME_POSITION, 0, 0, 0, 0, 0, 0))
             self.next_home_req = now + HOME_REQUEST_S
         return out
 
-    def _goto(self, phase: str, now: float) -> None:
+    def _goto(self, phase: "RunPhase", now: float) -> None:
         self.phase, self.phase_wall = phase, now
 
     def _phase_hello(self, now: float) -> None:
@@ -248,11 +261,11 @@ class VehicleRun(RouteMixin):
         self.queue += [_Cmd(self.sysid, MAV.MAV_CMD_SET_MESSAGE_INTERVAL,
                             [getattr(ARDUPILOT, f"MAVLINK_MSG_ID_{n}"), 1e6], f"{n} interval", optional=True)
                        for n in STREAMS]
-        self._goto("setup", now)
+        self._goto(RunPhase.SETUP, now)
 
     def _phase_setup(self, now: float) -> None:
         if not self.queue:
-            self._goto("ready", now)
+            self._goto(RunPhase.READY, now)
 
     def _not_ready(self) -> str | None:
         """Why the vehicle cannot arm yet, None when it can (by what it reports)."""
@@ -280,7 +293,7 @@ class VehicleRun(RouteMixin):
         why = "no HOME_POSITION (home not set yet)" if h is None else self._not_ready()
         if why is None and self.cleared:  # every vehicle's home is right: prepare to start
             self.queue = list(start_sequence(self.sysid, self.hb)[0])
-            self._goto("pre", now)
+            self._goto(RunPhase.PRE, now)
             return
         if self.log.samples and self.ready_t0_s is None:
             self.ready_t0_s, self.ready_t0_wall = self.log.samples[0][0], now
@@ -311,7 +324,7 @@ class VehicleRun(RouteMixin):
 
     def _phase_pre(self, now: float) -> None:
         if not self.queue:
-            self._goto("hold", now)
+            self._goto(RunPhase.HOLD, now)
 
     def _phase_hold(self, now: float) -> None:
         """Armable and prepared: waits for the common start (:meth:`release`, by fly_missions)."""
@@ -339,10 +352,14 @@ class VehicleRun(RouteMixin):
             self._stop(f"did not reach its goal (item {log.goal_seq}) within the time limit of {limit:.0f} s of "
                        f"its time ({flown:.0f} s flown, {wall:.0f} s wall at {rate:.1f}x); {self._where()}", now)
 
+    _PHASES = {RunPhase.HELLO: _phase_hello, RunPhase.SETUP: _phase_setup, RunPhase.READY: _phase_ready,
+               RunPhase.PRE: _phase_pre, RunPhase.HOLD: _phase_hold, RunPhase.STARTING: _phase_starting,
+               RunPhase.FLYING: _phase_flying}
+
     def _cruising(self) -> bool:
         """Started, past its take-off item and not yet at its goal."""
         log = self.log
-        return (self.phase == "flying" and self.tail_until_s is None
+        return (self.phase is RunPhase.FLYING and self.tail_until_s is None
                 and (log.takeoff_seq < 0 or log.takeoff_end_s is not None))
 
     def _keep_schedule(self, flown: float) -> None:

@@ -4,12 +4,22 @@ Pure: fed messages and times (seconds of an injected clock), returns the message
 """
 from __future__ import annotations
 
+import enum
 from ..mission.items import MissionItem
 from ..dialect import MAV
 from .results import UploadResult, result_from_ack
 from .transfer import Transfer, mission_type_of, opaque_id_of
 
-__all__ = ["DownloadOp", "item_from_message"]
+__all__ = ["DownloadOp", "DownloadState", "item_from_message"]
+
+
+class DownloadState(enum.Enum):
+    """Where a :class:`DownloadOp` is: not started, MISSION_REQUEST_LIST sent (no count yet),
+    items requested."""
+
+    IDLE = "idle"
+    LIST = "list"
+    ITEMS = "items"
 
 
 def item_from_message(msg) -> MissionItem:
@@ -42,14 +52,15 @@ class DownloadOp(Transfer):
 
     name = "download"
 
-    def __init__(self, sysid, settings, rtt=None, mission_type=MAV.MAV_MISSION_TYPE_MISSION, late_naks=frozenset(),
+    def __init__(self, sysid, settings, rtt=None, mission_type=MAV.MAV_MISSION_TYPE_MISSION,
+                 late_naks=frozenset(),
                  lookahead: bool = False):
         super().__init__(sysid, settings, rtt, mission_type)
         self.late_naks = frozenset(late_naks) | {MAV.MAV_MISSION_INVALID_SEQUENCE}
         self.count: int | None = None
         self.items: list[MissionItem] = []
         self.opaque_id = 0
-        self.state = "idle"
+        self.state = DownloadState.IDLE
         self.restarts = 0
         self.lookahead = lookahead  # the vehicle answers a repeated request (not PX4)
         self.req_hi = -1  # highest seq requested since the window last started over
@@ -69,7 +80,7 @@ class DownloadOp(Transfer):
 
     def _arm(self, now: float, fresh: bool) -> None:
         super()._arm(now, fresh)
-        if self.state == "list":
+        if self.state is DownloadState.LIST:
             self._opener_soon(now)  # a vehicle busy with the download ignores a copy
 
     def _rto_floor(self) -> float | None:
@@ -116,21 +127,21 @@ class DownloadOp(Transfer):
                                                     self.mission_type)
 
     def start(self, now):
-        self.state = "list"
+        self.state = DownloadState.LIST
         self._progress_at = now
         self._arm(now, fresh=True)
         return [self._request_list()]
 
     def on_message(self, msg, now):
-        if self.done or self.state == "idle" or not self._mine(msg):
+        if self.done or self.state is DownloadState.IDLE or not self._mine(msg):
             return []
         kind = msg.get_type()
         if kind == "MISSION_COUNT":
             return self._on_count(msg, now)
-        if kind in ("MISSION_ITEM_INT", "MISSION_ITEM") and self.state == "items":
+        if kind in ("MISSION_ITEM_INT", "MISSION_ITEM") and self.state is DownloadState.ITEMS:
             return self._on_item(msg, now)
         if kind == "MISSION_ACK" and int(msg.type) != MAV.MAV_MISSION_ACCEPTED \
-                and self.state == "list" and self.restarts == 0 \
+                and self.state is DownloadState.LIST and self.restarts == 0 \
                 and int(msg.type) not in self.late_naks:
             # Only an answer to the first REQUEST_LIST ends a download; once items flow (or
             # after a restart), an error ACK is a late duplicate from an earlier transfer
@@ -142,11 +153,11 @@ class DownloadOp(Transfer):
         return []
 
     def _on_count(self, msg, now) -> list:
-        if self.state == "list":
+        if self.state is DownloadState.LIST:
             # The vehicle re-sends MISSION_COUNT on its own timer when ours was lost: a bound.
             self._progress(now, upper_bound=True)
             return self._take_count(msg, now)
-        if self.state != "items":
+        if self.state is not DownloadState.ITEMS:
             return []
         if int(msg.count) != self.count:
             return self._take_count(msg, now)  # the mission changed: start over
@@ -189,14 +200,14 @@ class DownloadOp(Transfer):
         if self.count == 0:
             self._finish(UploadResult.ACCEPTED, "vehicle has no mission")
             return [self.ack(), self.ack()]
-        self.state = "items"
+        self.state = DownloadState.ITEMS
         self._arm(now, fresh=True)
         return self._ask(now, again=True)
 
     def poll(self, now):
         if self.done or now < self.deadline:
             return []
-        if (self.state == "items" and self._consecutive >= self.s.download_restart_after
+        if (self.state is DownloadState.ITEMS and self._consecutive >= self.s.download_restart_after
                 and self.restarts < self.s.download_restarts
                 and (not self._windowed()
                      or now - self._progress_at >= self.s.download_restart_s)):
@@ -209,17 +220,17 @@ class DownloadOp(Transfer):
             self.restarts += 1
             self._retry(now)
             self._consecutive, self._progress_at = 0, now  # MAVSDK may stay busy 2.5 s
-            self.state = "list"
+            self.state = DownloadState.LIST
             self._arm(now, fresh=False)
             return [self._request_list()]
         if not self._retry_allowed(now):
             return self._finish(UploadResult.TIMEOUT,
-                                "no MISSION_COUNT" if self.state == "list" else
+                                "no MISSION_COUNT" if self.state is DownloadState.LIST else
                                 f"download stalled at item {len(self.items)}/{self.count}"
                                 + (f" after {self.restarts} restarts" if self.restarts else ""))
         self._retry(now)
         self._arm(now, fresh=False)
-        if self.state == "list":
+        if self.state is DownloadState.LIST:
             return [self._request_list()]
         self._gap_asked = False
         return self._ask(now, again=True)

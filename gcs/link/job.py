@@ -17,6 +17,7 @@ from ..dialect import MAV
 from .connection import frame_signed
 from .dispatcher import Operation
 from .download_op import DownloadOp
+from .phases import JobKind, JobPhase
 from .job_upload import UploadPhases
 from .results import DownloadReport, Holds, OperationReport, UploadReport, UploadResult
 from .rtt import RttEstimator
@@ -38,12 +39,14 @@ UNANSWERED_SIGNED_S = 1.5  # a signing vehicle silent to our unsigned requests t
 class VehicleJob(UploadPhases, Operation):
     """Everything for one vehicle, as a pure state machine (same interface as the ops).
 
-    ``kind`` is ``"upload"`` (discover, back up, upload, verify, restore on failure),
-    ``"download"``, ``"clear"``, ``"set_current"`` or ``"op"`` (``op_factory(job)`` after
-    discovery).  ``report`` is set when ``done``.
+    ``kind`` (a :class:`~gcs.link.phases.JobKind` or its value) is ``"upload"`` (discover,
+    back up, upload, verify, restore on failure), ``"download"``, ``"clear"``,
+    ``"set_current"`` or ``"op"`` (``op_factory(job)`` after discovery); ``phase`` a
+    :class:`~gcs.link.phases.JobPhase`.  ``report`` is set when ``done``.
     """
 
-    def __init__(self, sysid: int, settings: UploadSettings, *, kind: str = "upload",
+    def __init__(self, sysid: int, settings: UploadSettings, *,
+                 kind: JobKind | str = JobKind.UPLOAD,
                  mission: Mission | None = None, seq: int = 0, mission_type: int = MAV.MAV_MISSION_TYPE_MISSION,
                  progress: Callable[[int, int, int], None] | None = None,
                  signing: bool = False,
@@ -52,14 +55,14 @@ class VehicleJob(UploadPhases, Operation):
         self.op_factory = op_factory
         self.signing = signing  # do we sign (and require signatures)?
         self.s = settings
-        self.kind = kind
+        self.kind = JobKind(kind)
         self.mission = mission
         self.seq = seq
         self.mission_type = mission.mission_type if mission is not None else mission_type
         self.progress = progress
         self.rtt = RttEstimator(settings)
         self.op: Transfer | None = None
-        self.phase = "discover"
+        self.phase = JobPhase.DISCOVER
         self.done = False
         self.report = None
         self.deadline = math.inf
@@ -122,7 +125,7 @@ class VehicleJob(UploadPhases, Operation):
         self.discover_deadline = now + self.s.discover_timeout_s
         out = [request_heartbeat(self.sysid, self.s.target_component)]
         out = self._with_ping(out, now)  # a first RTT sample from the vehicles that answer
-        if self.kind == "upload" and self.s.backup:
+        if self.kind is JobKind.UPLOAD and self.s.backup:
             self.early = self._download()
             out += self.early.start(now)
         self._discover_wake()
@@ -136,7 +139,7 @@ class VehicleJob(UploadPhases, Operation):
     def _elapsed(self, now):
         return now - self.started_at
 
-    def _begin(self, op: Transfer, phase: str, now: float) -> list:
+    def _begin(self, op: Transfer, phase: JobPhase, now: float) -> list:
         self.op, self.phase = op, phase
         out = op.start(now)
         self.deadline = self._wake(op.deadline)
@@ -162,7 +165,7 @@ class VehicleJob(UploadPhases, Operation):
         if kind == "PING":
             self.rtt.on_ping(msg, now)
             return []
-        if self.phase == "discover" and self.early is not None:
+        if self.phase is JobPhase.DISCOVER and self.early is not None:
             out = self.early.on_message(msg, now)
             if self.early.done and self.early.result.ok:
                 # It answers the mission protocol: go on without waiting for its HEARTBEAT
@@ -192,7 +195,7 @@ class VehicleJob(UploadPhases, Operation):
         self.sig_rejects[bool(msg.signed)] += 1
         if self.sig_first is None:
             self.sig_first = now
-        if self.phase == "discover":
+        if self.phase is JobPhase.DISCOVER:
             self.discover_deadline = min(self.discover_deadline, now + SIGNING_GRACE_S)
             self._discover_wake()
             return []
@@ -208,7 +211,7 @@ class VehicleJob(UploadPhases, Operation):
                 self.vehicle_signs = frame_signed(bytes(msg.get_msgbuf()))
             except (AttributeError, TypeError):
                 self.vehicle_signs = False
-            if self.phase == "discover":
+            if self.phase is JobPhase.DISCOVER:
                 self.discovered_at = now
                 # We asked for this HEARTBEAT at start: a first (upper-bound) RTT sample.
                 # An upper bound only: a vehicle that does not answer the request (MAVSDK)
@@ -250,7 +253,7 @@ class VehicleJob(UploadPhases, Operation):
     def poll(self, now: float) -> list:
         if self.done:
             return []
-        if self.phase == "discover":
+        if self.phase is JobPhase.DISCOVER:
             if now >= self.discover_deadline:
                 return self._end(*self._not_discovered(), now)
             out = self.early.poll(now) if self.early is not None else []
@@ -296,29 +299,30 @@ class VehicleJob(UploadPhases, Operation):
     # -- sequencing -----------------------------------------------------------------------
     def _after_discovery(self, now) -> list:
         s, sysid, mt = self.s, self.sysid, self.mission_type
-        if self.kind == "download":
+        if self.kind is JobKind.DOWNLOAD:
             return self._begin(DownloadOp(sysid, s, self.rtt, mt, lookahead=self.lookahead),
-                               "download", now)
-        if self.kind == "clear":
-            return self._begin(ClearOp(sysid, s, self.rtt, mt), "clear", now)
-        if self.kind == "set_current":
-            return self._begin(SetCurrentOp(sysid, self.seq, s, self.rtt), "set_current", now)
-        if self.kind == "op" and self.op_factory is not None:
-            return self._begin(self.op_factory(self), "op", now)
+                               JobPhase.DOWNLOAD, now)
+        if self.kind is JobKind.CLEAR:
+            return self._begin(ClearOp(sysid, s, self.rtt, mt), JobPhase.CLEAR, now)
+        if self.kind is JobKind.SET_CURRENT:
+            return self._begin(SetCurrentOp(sysid, self.seq, s, self.rtt), JobPhase.SET_CURRENT,
+                               now)
+        if self.kind is JobKind.OP and self.op_factory is not None:
+            return self._begin(self.op_factory(self), JobPhase.OP, now)
         return self._begin_upload_job(now)
 
     def _next(self, op: Transfer, now) -> list:
         """The phase after ``op`` ended."""
         phase = self.phase
-        if phase == "download":
+        if phase is JobPhase.DOWNLOAD:
             return self._after_download(op, now)
-        if phase == "home":
+        if phase is JobPhase.HOME:
             return self._after_home(op, now)
-        if phase in ("clear", "set_current", "op"):
+        if phase in (JobPhase.CLEAR, JobPhase.SET_CURRENT, JobPhase.OP):
             return self._end(op.result, op.message, now)
         handler = self._UPLOAD_PHASES.get(phase)
         if handler is None:
-            return self._end(UploadResult.ERROR, f"internal: unknown phase {phase}", now)
+            return self._end(UploadResult.ERROR, f"internal: unknown phase {phase.value}", now)
         return handler(self, op, now)
 
     def _after_download(self, op: DownloadOp, now) -> list:
@@ -326,7 +330,7 @@ class VehicleJob(UploadPhases, Operation):
         self.last_download_ack = op
         if op.result.ok and not op.items and self.ardupilot:
             # A cleared ArduPilot reports 0 items, not even its home (item 0 of a file).
-            return self._begin(HomeOp(self.sysid, self.s, self.rtt), "home", now)
+            return self._begin(HomeOp(self.sysid, self.s, self.rtt), JobPhase.HOME, now)
         return self._end(op.result, op.message, now)
 
     def _after_home(self, op: HomeOp, now) -> list:
@@ -339,7 +343,7 @@ class VehicleJob(UploadPhases, Operation):
         self._end(UploadResult.TIMEOUT, why, now)
 
     def _end(self, result: UploadResult, message: str, now: float) -> list:
-        if self.phase == "discover" and self.kind == "upload":
+        if self.phase is JobPhase.DISCOVER and self.kind is JobKind.UPLOAD:
             self.holds = Holds.NOT_REACHED  # nothing was sent that changes a mission
         if not result.ok and self._ignored_unsigned():
             # Not a timeout: the port requires signing and we sent unsigned messages.
@@ -353,7 +357,7 @@ class VehicleJob(UploadPhases, Operation):
         return []
 
     def _make_report(self, result: UploadResult, message: str, secs: float):
-        if self.kind == "upload":
+        if self.kind is JobKind.UPLOAD:
             up = self.upload_result
             return UploadReport(
                 sysid=self.sysid, result=result, message=message, retries=self.retries,
@@ -361,7 +365,7 @@ class VehicleJob(UploadPhases, Operation):
                 items=len(self.mission), verified=self.verified, restored=self.restored,
                 previous=self.backup, rtt_s=self.rtt.srtt, autopilot=self.autopilot,
                 holds=self.holds, differences=self.differences, vehicle_type=self.vehicle_type)
-        if self.kind == "download":
+        if self.kind is JobKind.DOWNLOAD:
             dl = self.downloaded
             return DownloadReport(
                 self.sysid, result, message, tuple(dl.items) if dl and result.ok else (),

@@ -12,6 +12,7 @@ from ..mission.items import MissionItem
 from ..mission.verify import compare_mission, summary, wire_item
 from ..dialect import MAV
 from .download_op import DownloadOp
+from .phases import JobKind, JobPhase
 from .results import Holds, UploadResult
 from .short_ops import ClearOp
 from .upload_op import UploadOp
@@ -45,13 +46,13 @@ class UploadPhases:
     def _begin_upload_job(self, now) -> list:
         early, self.early = self.early, None
         if early is not None:  # the backup download begun during discovery
-            self.op, self.phase = early, "backup"
+            self.op, self.phase = early, JobPhase.BACKUP
             if early.done:
                 return self._advance(now)
             self.deadline = self._wake(early.deadline)
             return []
         if self.s.backup:
-            return self._begin(self._download(), "backup", now)
+            return self._begin(self._download(), JobPhase.BACKUP, now)
         return self._start_upload(now)
 
     def _upload_op(self, items) -> UploadOp:
@@ -75,7 +76,7 @@ class UploadPhases:
         self.attempts += 1
         if self.attempts > 1:
             self.retries += 1
-        return self._begin(self._upload_op(self.mission.items), "upload", now)
+        return self._begin(self._upload_op(self.mission.items), JobPhase.UPLOAD, now)
 
     def _silent(self, now) -> bool:
         return now - self.last_heard > self.s.silent_after_s
@@ -95,7 +96,7 @@ class UploadPhases:
             self.backup_attempts += 1
             if self.backup_attempts < self.s.upload_attempts and not self._silent(now):
                 self.retries += 1
-                return self._begin(self._download(), "backup", now)
+                return self._begin(self._download(), JobPhase.BACKUP, now)
             self.holds = Holds.PREVIOUS_KEPT
             return self._end(UploadResult.TIMEOUT,
                              f"could not read the current mission first ({op.message}); "
@@ -112,7 +113,7 @@ class UploadPhases:
         if not self.s.verify:
             self.holds = Holds.NEW_UNVERIFIED
             return self._end(UploadResult.ACCEPTED, op.message + " (not verified)", now)
-        return self._begin(self._download(), "verify", now)
+        return self._begin(self._download(), JobPhase.VERIFY, now)
 
     def _after_verify(self, op: DownloadOp, now) -> list:
         self.last_download_ack = op
@@ -129,7 +130,7 @@ class UploadPhases:
                 and self.verify_attempts < self.s.upload_attempts:
             self.verify_attempts += 1
             self.retries += 1
-            return self._begin(self._download(), "verify", now)
+            return self._begin(self._download(), JobPhase.VERIFY, now)
         # Accepted, so never wiped: it most likely holds the new mission, unconfirmed.
         self.holds = Holds.NEW_UNVERIFIED
         return self._end(UploadResult.VERIFY_FAILED if op.result is not UploadResult.TIMEOUT
@@ -154,7 +155,7 @@ class UploadPhases:
             self.holds = Holds.UNKNOWN
             return self._fail(f"restoring the previous mission failed ({op.message}); "
                               f"the vehicle may hold a partial mission", now)
-        return self._begin(self._download(), "restore_check", now)
+        return self._begin(self._download(), JobPhase.RESTORE_CHECK, now)
 
     def _after_restore_check(self, op: DownloadOp, now) -> list:
         self.last_download_ack = op
@@ -169,9 +170,9 @@ class UploadPhases:
         return self._fail("previous mission restored but the download differs: "
                           + summary(compare_mission(self.backup, op.items, self.firmware)), now)
 
-    _UPLOAD_PHASES = {"backup": _after_backup, "upload": _after_upload,
-                      "verify": _after_verify, "inspect": _after_inspect,
-                      "restore": _after_restore, "restore_check": _after_restore_check}
+    _UPLOAD_PHASES = {JobPhase.BACKUP: _after_backup, JobPhase.UPLOAD: _after_upload,
+                      JobPhase.VERIFY: _after_verify, JobPhase.INSPECT: _after_inspect,
+                      JobPhase.RESTORE: _after_restore, JobPhase.RESTORE_CHECK: _after_restore_check}
 
     # -- outcomes -------------------------------------------------------------------------
     def _verified(self, now, how: str) -> list:
@@ -203,7 +204,7 @@ class UploadPhases:
             # again (a second upload over a lossy link can leave it partial).
             self.failure = (result, message)
             self.touched = True
-            return self._begin(self._download(), "inspect", now)
+            return self._begin(self._download(), JobPhase.INSPECT, now)
         if (op is not None and result is UploadResult.TIMEOUT and op.count
                 and op.all_taken()):
             # Every item was taken, only the final MISSION_ACK is missing: lost on the way
@@ -214,7 +215,7 @@ class UploadPhases:
             if held is None and not self._silent(now):
                 self.failure = (result, message)
                 self.touched = True
-                return self._begin(self._download(), "inspect", now)
+                return self._begin(self._download(), JobPhase.INSPECT, now)
         if result in RETRYABLE and self.attempts < self._budget() and not self._silent(now):
             return self._start_upload(now)
         self.failure = (result, message)
@@ -234,7 +235,7 @@ class UploadPhases:
                               "partial mission", now)
         if held is None:
             # What does it hold now?  A lost final ACK may hide a complete, correct mission.
-            return self._begin(self._download(), "inspect", now)
+            return self._begin(self._download(), JobPhase.INSPECT, now)
         return self._decide(held, now)
 
     def _decide(self, held, now) -> list:
@@ -253,5 +254,5 @@ class UploadPhases:
             return self._fail(f"not restored ({why})", now)
         if not self.backup:
             return self._begin(ClearOp(self.sysid, self.s, self.rtt, self.mission_type),
-                               "restore", now)
-        return self._begin(self._upload_op(self.backup), "restore", now)
+                               JobPhase.RESTORE, now)
+        return self._begin(self._upload_op(self.backup), JobPhase.RESTORE, now)

@@ -20,7 +20,6 @@ class ClearOp(Transfer):
     def start(self, now):
         self._progress_at = now
         self._arm(now, fresh=True)
-        self.state = "wait"
         return [self._msg()]
 
     def _msg(self):

@@ -16,7 +16,8 @@ stored item ``seq`` from where it is (MISSION_CURRENT answers at once).
 3. on a failure: the old mission uploaded again (verified) and the current item set back to
    where the vehicle was (its last MISSION_CURRENT), so it keeps flying its old mission;
 4. if that fails too: a hold, DO_REPOSITION to the caller's safe point (GUIDED, ArduPilot
-   loiters there) or, without one, mode LOITER where it is; confirmed by COMMAND_ACK.
+   loiters there; confirmed by COMMAND_ACK) or, without one, mode LOITER where it is (confirmed
+   by HEARTBEAT); both the one command operation of :mod:`gcs.link.command_op`.
 
 Every wait is bounded (the uploader's settings, ``max_seconds`` for the whole run).
 """
@@ -25,20 +26,21 @@ from __future__ import annotations
 import enum
 import math
 from dataclasses import dataclass, replace
-from typing import Callable, Mapping
+from typing import Mapping
 
 from ..dialect import MAV, mavutil
 from ..mission.items import Mission
+from .command_op import CommandOp, ModeOp
 from .dispatcher import Operation
 from .job import VehicleJob
 from .uploader import run_jobs
-from .results import UploadReport, UploadResult
+from .results import Holds, UploadReport, UploadResult
 from .session import session_for
 from .settings import UploadSettings
 from .short_ops import SetCurrentOp
-from .transfer import Transfer, src_of
+from .transfer import src_of
 
-__all__ = ["SwapAction", "SwapReport", "SwapJob", "SwapBatch", "CommandOp", "swap_missions",
+__all__ = ["SwapAction", "SwapStep", "SwapReport", "SwapJob", "SwapBatch", "swap_missions",
            "start_swaps", "swap_jobs"]
 
 
@@ -51,6 +53,18 @@ class SwapAction(str, enum.Enum):
     KEPT = "flies its old mission (the new one never reached it)"
     HOLD = "holds at the safe point / loiters (swap and restore failed)"
     UNKNOWN = "unknown: swap, restore and hold failed"
+
+
+class SwapStep(enum.Enum):
+    """Where a :class:`SwapJob` is: the new mission's upload, setting its resume item, the old
+    mission's restore, setting the old current item back, the hold."""
+
+    IDLE = "idle"
+    UPLOAD = "upload"
+    RESUME = "resume"
+    RESTORE = "restore"
+    SET_BACK = "set back"
+    HOLD = "hold"
 
 
 @dataclass(frozen=True)
@@ -73,40 +87,6 @@ class SwapReport:
     hold_result: UploadResult | None = None
 
 
-class CommandOp(Transfer):
-    """One COMMAND_LONG / COMMAND_INT until its COMMAND_ACK (re-sent on timeout, bounded)."""
-
-    name = "command"
-
-    def __init__(self, sysid, settings, msg_factory: Callable[[], object], command: int,
-                 rtt=None):
-        super().__init__(sysid, settings, rtt, 0)
-        self._make, self.command = msg_factory, command
-
-    def start(self, now):
-        self._progress_at = now
-        self._arm(now, fresh=True)
-        return [self._make()]
-
-    def on_message(self, msg, now):
-        if self.done or src_of(msg) != (self.sysid, self.comp) or msg.get_type() != "COMMAND_ACK" \
-                or int(msg.command) != self.command:
-            return []
-        self._progress(now)
-        if int(msg.result) == MAV.MAV_RESULT_ACCEPTED:
-            return self._finish(UploadResult.ACCEPTED, "accepted")
-        return self._finish(UploadResult.DENIED, f"COMMAND_ACK result {int(msg.result)}")
-
-    def poll(self, now):
-        if self.done or now < self.deadline:
-            return []
-        if not self._retry_allowed(now):
-            return self._finish(UploadResult.TIMEOUT, f"no COMMAND_ACK to command {self.command}")
-        self._retry(now)
-        self._arm(now, fresh=False)
-        return [self._make()]
-
-
 class SwapJob(Operation):
     """The swap of one vehicle as a pure state machine (the uploader's job interface:
     ``start`` / ``on_message`` / ``poll`` return messages to send; ``deadline``, ``done``,
@@ -123,7 +103,7 @@ class SwapJob(Operation):
         self.vehicle_type: int | None = None
         self.autopilot: int | None = None
         self.sub = None
-        self.step = ""
+        self.step = SwapStep.IDLE
         self.upload: UploadReport | None = None
         self.restore: UploadReport | None = None
         self.done, self.report, self.deadline = False, None, math.inf
@@ -140,7 +120,7 @@ class SwapJob(Operation):
         # no backup download: the caller gave the old mission; we restore ourselves
         s = replace(self.s, backup=self.old is None, restore=False)
         job = VehicleJob(self.sysid, s, kind="upload", mission=self.new, signing=self.signing)
-        return [ask] + self._run(job, "upload", now)
+        return [ask] + self._run(job, SwapStep.UPLOAD, now)
 
     def on_message(self, msg, now: float) -> list:
         if self.done:
@@ -148,7 +128,7 @@ class SwapJob(Operation):
         kind = msg.get_type()
         if kind == "MISSION_CURRENT" and src_of(msg)[1] == self.s.target_component:
             self.current = int(msg.seq)
-            if self.step == "upload":  # ArduPilot keeps its current seq through the upload
+            if self.step is SwapStep.UPLOAD:  # ArduPilot keeps its current seq through the upload
                 self.back_to = self.current
         elif kind == "HEARTBEAT" and src_of(msg)[1] == self.s.target_component:
             self.vehicle_type, self.autopilot = int(msg.type), int(msg.autopilot)
@@ -167,9 +147,9 @@ class SwapJob(Operation):
     def expire(self, now: float, why: str) -> None:
         """The whole run timed out."""
         if not self.done:
-            self._finish(False, SwapAction.UNKNOWN, f"{why} during {self.step}", now)
+            self._finish(False, SwapAction.UNKNOWN, f"{why} during {self.step.value}", now)
 
-    def _run(self, job, step: str, now: float) -> list:
+    def _run(self, job, step: SwapStep, now: float) -> list:
         self.sub, self.step = job, step
         out = job.start(now)
         self.deadline = min(job.deadline, self.t_end)
@@ -185,16 +165,16 @@ class SwapJob(Operation):
     # -- the chain ------------------------------------------------------------------------
     def _next(self, rep, now: float) -> list:
         step = self.step
-        if step == "upload":
+        if step is SwapStep.UPLOAD:
             self.upload = rep
             if rep.ok:
-                return self._set_current(self.resume_seq, "resume", now)
+                return self._set_current(self.resume_seq, SwapStep.RESUME, now)
             self._why = f"new mission: {_cause(rep)}"
-            if rep.holds.name in ("NOT_REACHED", "PREVIOUS_KEPT", "PREVIOUS_VERIFIED"):
+            if rep.holds in (Holds.NOT_REACHED, Holds.PREVIOUS_KEPT, Holds.PREVIOUS_VERIFIED):
                 return self._finish(False, SwapAction.KEPT, f"{self._why}; it still flies its "
                                     f"old mission ({rep.holds.value}); nothing to restore", now)
             return self._restore(now)
-        if step == "resume":
+        if step is SwapStep.RESUME:
             if rep.result.ok:
                 self.current = self.resume_seq
                 return self._finish(True, SwapAction.SWAPPED,
@@ -202,16 +182,16 @@ class SwapJob(Operation):
                                     f"item {self.resume_seq} confirmed by MISSION_CURRENT", now)
             self._why = f"new mission verified but set current {self.resume_seq}: {rep.message}"
             return self._restore(now)
-        if step == "restore":
+        if step is SwapStep.RESTORE:
             self.restore = rep
             if rep.ok:
                 back = self.back_to if self.back_to is not None else self.current
                 if back is None:
                     return self._hold(f"old mission restored, but where it was is unknown "
                                       f"(no MISSION_CURRENT seen)", now)
-                return self._set_current(back, "set_back", now)
+                return self._set_current(back, SwapStep.SET_BACK, now)
             return self._hold(f"restoring the old mission failed ({_cause(rep)})", now)
-        if step == "set_back":
+        if step is SwapStep.SET_BACK:
             if rep.result.ok:
                 return self._finish(False, SwapAction.RESTORED,
                                     f"{self._why}; old mission restored (verified) and current "
@@ -219,7 +199,7 @@ class SwapJob(Operation):
                                     f"mission", now)
             return self._hold(f"old mission restored, set current back failed ({rep.message})",
                               now)
-        if step == "hold":
+        if step is SwapStep.HOLD:
             ok = rep.result.ok
             what = self._hold_text()
             if ok:
@@ -227,9 +207,9 @@ class SwapJob(Operation):
             return self._finish(False, SwapAction.UNKNOWN,
                                 f"{self._why}; {what}: {rep.message}; the vehicle flies what it "
                                 f"holds, may be a partial mission: take it over", now)
-        return self._finish(False, SwapAction.UNKNOWN, f"internal: step {step}", now)
+        return self._finish(False, SwapAction.UNKNOWN, f"internal: step {step.value}", now)
 
-    def _set_current(self, seq: int, step: str, now: float) -> list:
+    def _set_current(self, seq: int, step: SwapStep, now: float) -> list:
         # the vehicle answered a moment ago: no discovery again, the upload's RTT estimate
         rtt = getattr(self.sub, "rtt", None)
         return self._run(SetCurrentOp(self.sysid, seq, self.s, rtt), step, now)
@@ -242,34 +222,30 @@ class SwapJob(Operation):
             self.old = Mission(self.sysid, tuple(prev))
         s = replace(self.s, backup=False, restore=False)
         return self._run(VehicleJob(self.sysid, s, kind="upload", mission=self.old,
-                                    signing=self.signing), "restore", now)
+                                    signing=self.signing), SwapStep.RESTORE, now)
 
     def _hold(self, why: str, now: float) -> list:
         self._why = f"{self._why}; {why}" if self._why else why
-        op = CommandOp(self.sysid, self.s, self._hold_msg, self._hold_command())
+        op = self._hold_op()
         job = VehicleJob(self.sysid, self.s, kind="op", op_factory=lambda j: op,
                          signing=self.signing)
-        return self._run(job, "hold", now)
+        return self._run(job, SwapStep.HOLD, now)
 
-    def _hold_command(self) -> int:
-        return MAV.MAV_CMD_DO_REPOSITION if self.hold_at is not None else MAV.MAV_CMD_DO_SET_MODE
-
-    def _hold_msg(self):
-        comp = self.s.target_component
-        if self.hold_at is not None:  # GUIDED to the point (ArduPilot loiters there)
+    def _hold_op(self) -> CommandOp:
+        """DO_REPOSITION to the safe point (COMMAND_INT: GUIDED there, ArduPilot loiters), or
+        mode LOITER where it is in the autopilot's own numbers (pymavlink's mode mappings;
+        ArduCopter's for a vehicle type without a LOITER), confirmed by HEARTBEAT."""
+        if self.hold_at is not None:
             lat, lon, alt = self.hold_at
-            return MAV.MAVLink_command_int_message(
-                self.sysid, comp, MAV.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT, MAV.MAV_CMD_DO_REPOSITION,
-                0, 0, -1.0, MAV.MAV_DO_REPOSITION_FLAGS_CHANGE_MODE, 0.0, math.nan,
-                round(lat * 1e7), round(lon * 1e7), float(alt))
-        if self.autopilot == MAV.MAV_AUTOPILOT_PX4:  # main mode AUTO, sub mode LOITER
-            _, main, sub = mavutil.px4_map["LOITER"]
-        else:  # ArduPilot's LOITER of its vehicle type; ArduCopter's for a type without one
-            copter = mavutil.mode_mapping_byname(MAV.MAV_TYPE_QUADROTOR)["LOITER"]
-            main, sub = (mavutil.mode_mapping_byname(self.vehicle_type) or {}).get("LOITER", copter), 0
-        return MAV.MAVLink_command_long_message(
-            self.sysid, comp, MAV.MAV_CMD_DO_SET_MODE, 0, MAV.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED,
-            main, sub, 0, 0, 0, 0)
+            return CommandOp(self.sysid, MAV.MAV_CMD_DO_REPOSITION,
+                             [-1.0, MAV.MAV_DO_REPOSITION_FLAGS_CHANGE_MODE, 0.0, math.nan,
+                              lat, lon, float(alt)], "hold: DO_REPOSITION",
+                             frame=MAV.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT)
+        mav_type = self.vehicle_type
+        if self.autopilot != MAV.MAV_AUTOPILOT_PX4 \
+                and "LOITER" not in (mavutil.mode_mapping_byname(mav_type) or {}):
+            mav_type = MAV.MAV_TYPE_QUADROTOR
+        return ModeOp(self.sysid, mav_type, "LOITER", autopilot=self.autopilot)
 
     def _hold_text(self) -> str:
         if self.hold_at is not None:
@@ -278,7 +254,7 @@ class SwapJob(Operation):
         return "hold: mode LOITER where it is"
 
     def _finish(self, ok: bool, action: SwapAction, message: str, now: float) -> list:
-        hold = self.sub.report.result if self.step == "hold" and self.sub.report else None
+        hold = self.sub.report.result if self.step is SwapStep.HOLD and self.sub.report else None
         self.done, self.deadline = True, math.inf
         self.report = SwapReport(self.sysid, ok, action, f"{action.value}: {message}",
                                  now - self.started_at, self.resume_seq, self.current,

@@ -4,6 +4,7 @@ Pure: fed messages and times (seconds of an injected clock), returns the message
 """
 from __future__ import annotations
 
+import enum
 import math
 from dataclasses import replace
 from typing import Callable, Sequence
@@ -14,7 +15,17 @@ from .results import UploadResult, result_from_ack
 from .settings import UploadSettings
 from .transfer import Transfer, opaque_id_of, to_us
 
-__all__ = ["UploadOp"]
+__all__ = ["UploadOp", "UploadState"]
+
+
+class UploadState(enum.Enum):
+    """Where an :class:`UploadOp` is: not started, MISSION_COUNT sent (no request yet), items
+    requested, waiting out a booting vehicle's NO_SPACE."""
+
+    IDLE = "idle"
+    COUNT = "count"
+    ITEMS = "items"
+    NO_SPACE_WAIT = "no space wait"
 
 
 class UploadOp(Transfer):
@@ -51,7 +62,7 @@ class UploadOp(Transfer):
         self.requested: set[int] = set()
         self.highest = -1
         self.last_sent: int | None = None
-        self.state = "idle"
+        self.state = UploadState.IDLE
         self.opaque_id = 0
         self.premature_ack = False
         self.no_space_since: float | None = None
@@ -90,7 +101,7 @@ class UploadOp(Transfer):
 
     def _arm(self, now: float, fresh: bool) -> None:
         super()._arm(now, fresh)
-        if self.state == "count":
+        if self.state is UploadState.COUNT:
             # a vehicle already receiving ignores a copy (MAVSDK) or asks for item 0 again
             self._opener_soon(now)
 
@@ -119,13 +130,13 @@ class UploadOp(Transfer):
                 and last not in self.requested)
 
     def start(self, now):
-        self.state = "count"
+        self.state = UploadState.COUNT
         self._progress_at = now
         self._arm(now, fresh=True)
         return [self._count_msg()]
 
     def on_message(self, msg, now):
-        if self.done or self.state == "idle" or not self._mine(msg):
+        if self.done or self.state is UploadState.IDLE or not self._mine(msg):
             return []
         kind = msg.get_type()
         if kind in ("MISSION_REQUEST_INT", "MISSION_REQUEST"):
@@ -166,7 +177,7 @@ class UploadOp(Transfer):
             # rule for the vehicle's retransmissions).
             self._sent_at, self._sent_fresh = now, False
         self.requested.add(seq)
-        self.state = "items"
+        self.state = UploadState.ITEMS
         self.answered_at[seq] = now
         return self._items_out([seq], now)
 
@@ -176,7 +187,7 @@ class UploadOp(Transfer):
         request for an item whose last copy went out more than a timeout ago means that copy
         was lost: re-send from it.  Echoes (a vehicle that re-requests on every item out of
         order) come within a timeout of our copy and change nothing."""
-        self.state = "items"
+        self.state = UploadState.ITEMS
         stale = now - self.sent_at.get(seq, -math.inf) >= min(self.rtt.rto(),
                                                               self.s.vehicle_timer_s)
         if seq > self.highest:
@@ -232,7 +243,7 @@ class UploadOp(Transfer):
             if self.no_space_since is None:
                 self.no_space_since = now
             if now - self.no_space_since < self.s.no_space_retry_s:
-                self.state = "no_space_wait"
+                self.state = UploadState.NO_SPACE_WAIT
                 self.deadline = now + self.s.no_space_backoff_s
                 return []
         return self._finish(res, f"vehicle answered {res.value} (MAV_MISSION_RESULT {ack})")
@@ -252,9 +263,9 @@ class UploadOp(Transfer):
     def poll(self, now):
         if self.done or now < self.deadline:
             return []
-        if self.state == "no_space_wait":
+        if self.state is UploadState.NO_SPACE_WAIT:
             self.retries += 1
-            self.state = "count"
+            self.state = UploadState.COUNT
             self._progress_at = now
             self._arm(now, fresh=False)
             return [self._count_msg()]
@@ -263,7 +274,7 @@ class UploadOp(Transfer):
             return ended
         self._retry(now)
         self._arm(now, fresh=False)
-        if self.state == "count" or self.last_sent is None:
+        if self.state is UploadState.COUNT or self.last_sent is None:
             # No item before the vehicle asked us for one: until then it may be in a transfer
             # with another ground station (MAVSDK would take our items into it).
             return [self._count_msg()]
@@ -281,7 +292,7 @@ class UploadOp(Transfer):
 
     def _give_up(self, now) -> list | None:
         """The end of this attempt when its re-sends are spent (a list), else None."""
-        items = self.state == "items"
+        items = self.state is UploadState.ITEMS
         # One more re-send for each item after the vehicle's latest request: the more of its
         # requests would have been lost, the likelier it still waits for one of those items.
         final = self.s.final_resends + max(0, self.count - 1 - self.highest)
@@ -300,7 +311,7 @@ class UploadOp(Transfer):
             return self._stalled()
         if self._retry_allowed(now):
             return None
-        if self.state == "count" and not self.premature_ack:
+        if self.state is UploadState.COUNT and not self.premature_ack:
             return self._finish(UploadResult.TIMEOUT,
                                 f"no MISSION_REQUEST after {self._consecutive + 1} "
                                 f"MISSION_COUNT")

@@ -33,3 +33,11 @@ def turn_radius_m(speed_m_s: float, bank_deg: float) -> float:
     """Radius (m) of a level coordinated turn at ``speed_m_s`` and bank ``bank_deg``: v^2 / (g tan(bank))."""
     return speed_m_s**2 / (G_M_S2 * math.tan(math.radians(bank_deg)))
 
+
+def _known(enum: str) -> frozenset[int]:
+    """The values of a pymavlink enum, without its ``*_ENUM_END`` sentinel."""
+    return frozenset(k for k, e in MAV.enums[enum].items() if not e.name.endswith("_ENUM_END"))
+
+
+KNOWN_FRAMES = _known("MAV_FRAME")
+KNOWN_COMMANDS = _known("MAV_CMD")

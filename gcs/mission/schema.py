@@ -16,6 +16,7 @@ refuses ``true`` or ``"5"`` where a number belongs, and ``allow_inf_nan=False`` 
 from __future__ import annotations
 
 import math
+import os
 from typing import Annotated, Literal, Optional
 
 import numpy as np
@@ -25,7 +26,19 @@ from pydantic import (AfterValidator, BaseModel, ConfigDict, Field, StrictBool, 
 from planner.validation import one_line
 
 from .items import Mission
-from .waypoints import KNOWN_COMMANDS, KNOWN_FRAMES, MAV
+from ..dialect import MAV
+from .encoding import KNOWN_COMMANDS, KNOWN_FRAMES
+
+
+class WaypointsFileError(ValueError):
+    """A mission file that cannot be read; ``str(e)`` is ``"<path>:<line>: <what>"`` (one line)."""
+
+    def __init__(self, path, line: int | None, what: str):
+        self.path = os.fspath(path)
+        self.line = line
+        self.what = what
+        super().__init__(f"{self.path}:{line}: {what}" if line is not None else f"{self.path}: {what}")
+
 
 MAX_ITEMS = 65535  # MISSION_COUNT.count and MISSION_ITEM_INT.seq are uint16
 F32_MAX = float(np.finfo(np.float32).max)
@@ -74,8 +87,6 @@ class ItemSchema(BaseModel):
 def check_mission(mission: Mission, source: str) -> Mission:
     """``mission`` unchanged when every item obeys :class:`ItemSchema` and seq runs 0..n-1;
     else :class:`WaypointsFileError` naming ``source``, the item and the field."""
-    from .waypoints import WaypointsFileError
-
     if len(mission.items) > MAX_ITEMS:
         raise WaypointsFileError(source, None, f"{len(mission.items)} items; MAVLink missions hold at most "
                                  f"{MAX_ITEMS} (seq is uint16)")
@@ -147,8 +158,6 @@ class PlanFile(BaseModel):
 def validate_plan_doc(doc, source: str) -> PlanFile:
     """The parsed JSON of a ``.plan`` checked against :class:`PlanFile`; a bad one raises
     :class:`WaypointsFileError` ``"<file>: <key path>: <what>, got <value>"``."""
-    from .waypoints import WaypointsFileError
-
     if not isinstance(doc, dict):
         raise WaypointsFileError(source, None, 'must be a JSON object with fileType "Plan"')
     try:

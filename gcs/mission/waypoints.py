@@ -34,7 +34,9 @@ import numpy as np
 
 from ..dialect import MAV
 
+from .encoding import KNOWN_COMMANDS, KNOWN_FRAMES  # noqa: F401  (re-exported)
 from .items import Mission, MissionItem
+from .schema import WaypointsFileError, finite_or_nan, validate_plan_doc  # noqa: F401  (re-exported)
 
 HEADER = "QGC WPL 110"
 
@@ -53,25 +55,10 @@ _QGC_ALT_MODE = {
 }
 
 
-def _known(enum: str) -> frozenset[int]:
-    """The values of a pymavlink enum, without its ``*_ENUM_END`` sentinel."""
-    return frozenset(k for k, e in MAV.enums[enum].items() if not e.name.endswith("_ENUM_END"))
-
-
-KNOWN_FRAMES = _known("MAV_FRAME")
-KNOWN_COMMANDS = _known("MAV_CMD")
 
 _FIRMWARE_TYPE = {"ardupilot": MAV.MAV_AUTOPILOT_ARDUPILOTMEGA, "px4": MAV.MAV_AUTOPILOT_PX4}
 
 
-class WaypointsFileError(ValueError):
-    """A mission file that cannot be read; ``str(e)`` is ``"<path>:<line>: <what>"`` (one line)."""
-
-    def __init__(self, path, line: int | None, what: str):
-        self.path = os.fspath(path)
-        self.line = line
-        self.what = what
-        super().__init__(f"{self.path}:{line}: {what}" if line is not None else f"{self.path}: {what}")
 
 
 def file_frame(frame: int) -> int:
@@ -311,8 +298,6 @@ def read_plan(path, sysid: int | None = None) -> tuple[Mission, tuple[int, int, 
         raise WaypointsFileError(path, None, "not a .plan: JSON nested too deeply") from None
     except OSError as e:
         raise WaypointsFileError(path, None, f"cannot read: {e.strerror or e}") from None
-
-    from .schema import finite_or_nan, validate_plan_doc
 
     m = validate_plan_doc(doc, os.fspath(path)).mission  # every key and range, one line on error
     hp = m.plannedHomePosition

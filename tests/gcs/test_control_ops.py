@@ -1,4 +1,4 @@
-"""One command to one vehicle (gcs.flight.command_op) on fake time, with scripted vehicle replies:
+"""One command to one vehicle (gcs.link.command_op) on fake time, with scripted vehicle replies:
 lost ACKs, DENIED, TEMPORARILY_REJECTED, IN_PROGRESS, a vehicle that never answers, a mode
 confirmed (or contradicted) by HEARTBEAT.  Every reply is packed and parsed by pymavlink, so it
 carries a real header (source system and component); times are seconds of a fake clock."""
@@ -7,7 +7,7 @@ from __future__ import annotations
 import pytest
 from pymavlink.dialects.v20 import ardupilotmega as mav
 
-from gcs.flight.command_op import CommandOp, CommandSettings, ModeOp, drive, feed
+from gcs.link.command_op import CommandOp, CommandSettings, CommandState, ModeOp, drive, feed
 
 S = CommandSettings()
 GUIDED, STABILIZE = 4, 0  # ArduCopter's custom_mode numbers (pymavlink's mode_mapping_acm)
@@ -58,7 +58,7 @@ def test_accepted_at_once_one_send_to_the_autopilot_component():
     assert (m.target_system, m.target_component, m.command, m.confirmation, m.param1) == \
         (1, mav.MAV_COMP_ID_AUTOPILOT1, ARM, 0, 1.0)
     op.on_message(ack(ARM, mav.MAV_RESULT_ACCEPTED), 0.02)
-    assert op.done and op.ok and op.attempts == 1 and op.result == mav.MAV_RESULT_ACCEPTED
+    assert op.done and op.ok and op.attempts == 1 and op.mav_result == mav.MAV_RESULT_ACCEPTED
     assert op.poll(10.0) == []
 
 
@@ -80,7 +80,7 @@ def test_a_vehicle_that_never_answers_ends_unanswered_after_the_attempts():
     op = arm()
     op.start(0.0)
     sent = [0.0] + run_until(op, 60.0)
-    assert op.done and not op.ok and op.unanswered and op.result is None
+    assert op.done and not op.ok and op.unanswered and op.mav_result is None
     assert op.message == f"no COMMAND_ACK to arm after {S.attempts} attempts"
     assert len(sent) == S.attempts and sent[-1] == pytest.approx((S.attempts - 1) * S.retry_s)
     assert op.poll(100.0) == []  # nothing more once ended
@@ -100,7 +100,7 @@ def test_temporarily_rejected_is_tried_again_after_the_busy_wait():
     op = arm()
     op.start(0.0)
     op.on_message(ack(ARM, mav.MAV_RESULT_TEMPORARILY_REJECTED), 0.05)
-    assert not op.done and op.state == "busy"
+    assert not op.done and op.state is CommandState.BUSY
     sent = run_until(op, 3.0, t0=0.06, replies=lambda m, t: [ack(ARM, mav.MAV_RESULT_ACCEPTED)])
     assert sent == [pytest.approx(0.05 + S.busy_retry_s, abs=0.011)]  # not at the 0.5 s re-send
     assert op.ok and op.attempts == 2
@@ -136,7 +136,7 @@ def test_in_progress_then_silence_is_resent_and_ends_unanswered():
 def test_acks_of_another_command_component_or_before_the_start_are_ignored():
     op = arm()
     op.on_message(ack(ARM, mav.MAV_RESULT_ACCEPTED), 0.0)  # before anything was sent
-    assert op.state == "idle"
+    assert op.state is CommandState.IDLE
     op.start(0.0)
     op.on_message(ack(mav.MAV_CMD_MISSION_START, mav.MAV_RESULT_ACCEPTED), 0.01)
     op.on_message(ack(ARM, mav.MAV_RESULT_ACCEPTED, comp=mav.MAV_COMP_ID_CAMERA), 0.02)
@@ -171,7 +171,7 @@ def test_mode_accepted_then_heartbeat_in_another_mode_resends_then_confirms():
     op = guided()
     op.start(0.0)
     op.on_message(ack(mav.MAV_CMD_DO_SET_MODE, mav.MAV_RESULT_ACCEPTED), 0.02)
-    assert op.state == "confirm" and not op.done
+    assert op.state is CommandState.CONFIRM and not op.done
     assert op.on_message(heartbeat(STABILIZE), 0.3) == []  # it did not take the mode
     out = op.poll(0.3)  # the re-send is due at once, before retry_s
     assert [m.get_type() for m in out] == ["COMMAND_LONG"] and out[0].confirmation == 1
@@ -211,6 +211,51 @@ def test_mode_without_confirm_ends_on_its_ack():
     op.start(0.0)
     op.on_message(ack(mav.MAV_CMD_DO_SET_MODE, mav.MAV_RESULT_ACCEPTED), 0.05)
     assert op.ok and not op.confirmed
+
+
+def test_px4_mode_by_main_and_sub_mode_confirmed_by_its_custom_mode():
+    """PX4 numbers its modes as main and sub mode (pymavlink's px4_map), and its HEARTBEAT
+    custom_mode is main << 16 | sub << 24 (px4_custom_mode.h)."""
+    from pymavlink import mavutil
+
+    _, main, sub = mavutil.px4_map["LOITER"]
+    op = ModeOp(1, mav.MAV_TYPE_FIXED_WING, "LOITER", autopilot=mav.MAV_AUTOPILOT_PX4)
+    m = op.start(0.0)[0]
+    assert (m.command, m.param1, m.param2, m.param3) == (mav.MAV_CMD_DO_SET_MODE,
+                                                         mav.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, main, sub)
+    op.on_message(heartbeat(main << 16 | sub << 24), 0.2)
+    assert op.ok and op.confirmed
+
+
+# ------------------------------------------------------------- COMMAND_INT, the result ----
+
+def test_command_int_sends_the_frame_and_degE7():
+    op = CommandOp(3, mav.MAV_CMD_DO_REPOSITION, [-1.0, mav.MAV_DO_REPOSITION_FLAGS_CHANGE_MODE, 0.0, 0.0,
+                                                  -35.1234567, 149.7654321, 120.0], "hold",
+                   frame=mav.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT)
+    m = op.start(0.0)[0]
+    assert m.get_type() == "COMMAND_INT" and m.frame == mav.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT
+    assert (m.target_system, m.command, m.param2) == (3, mav.MAV_CMD_DO_REPOSITION,
+                                                      mav.MAV_DO_REPOSITION_FLAGS_CHANGE_MODE)
+    assert (m.x, m.y, m.z) == (-351234567, 1497654321, 120.0)
+
+
+def test_the_result_enum_says_accepted_refused_or_unanswered():
+    from gcs.link.results import UploadResult
+
+    ok, refused, silent = arm(), arm(), arm()
+    for op in (ok, refused, silent):
+        op.start(0.0)
+    ok.on_message(ack(ARM, mav.MAV_RESULT_ACCEPTED), 0.1)
+    refused.on_message(ack(ARM, mav.MAV_RESULT_FAILED), 0.1)
+    run_until(silent, 10.0)
+    assert (ok.result, refused.result, silent.result) == (UploadResult.ACCEPTED, UploadResult.DENIED,
+                                                          UploadResult.TIMEOUT)
+    assert (ok.retries, silent.retries) == (0, S.attempts - 1)
+    late = arm()
+    late.start(0.0)
+    late.expire(1.0, "gave up after 1 s")
+    assert late.done and late.unanswered and late.result is UploadResult.TIMEOUT
 
 
 # ------------------------------------------------------------------------ drive / feed ----

@@ -216,7 +216,7 @@ def test_loiter_hold_uses_each_autopilots_mode_numbers(autopilot, mav_type, mode
     from sitl_mock.personality import get_personality
     job = SwapJob(1, mission(1, NEW), 2, UploadSettings())
     job.autopilot, job.vehicle_type = autopilot, mav_type
-    msg = job._hold_msg()
+    msg = job._hold_op().command_message()
     assert msg.command == m.MAV_CMD_DO_SET_MODE
     p = get_personality(*mode)
     assert p.mode_from_command(msg.param1, msg.param2, msg.param3) == "LOITER"

@@ -7,7 +7,7 @@ import pytest
 from pymavlink.dialects.v20 import ardupilotmega as mav
 
 from gcs.mission.items import Mission, MissionItem
-from gcs.flight.vehicle_run import ControlError, FlightSettings, HomeMismatch, VehicleRun
+from gcs.flight.vehicle_run import ControlError, FlightSettings, HomeMismatch, RunPhase, VehicleRun
 
 HOME = (-35.363261, 149.16523, 584.0, 38.7)
 LAT, LON = round(HOME[0] * 1e7), round(HOME[1] * 1e7)
@@ -89,7 +89,7 @@ def test_copter_guided_then_arm_auto_start_and_telemetry_asked():
     assert len(asked) == 6  # GLOBAL_POSITION_INT, MISSION_CURRENT, SYS_STATUS, GPS_RAW_INT, EKF, HOME
     # ArduCopter: GUIDED (4) before the common start, then arm, AUTO (3), MISSION_START back to back
     assert _flow(sim.commands) == ["mode 4", "arm", "mode 3", "start"]
-    assert run.phase == "flying" and run.log.kind == "copter" and run.log.start_s is not None
+    assert run.phase is RunPhase.FLYING and run.log.kind == "copter" and run.log.start_s is not None
 
 
 def test_plane_auto_then_arm():
@@ -160,7 +160,7 @@ def test_speed_corrections_while_cruising_by_the_missions_speed_type():
     sim = Sim(mav.MAV_TYPE_FIXED_WING)
     sim.run.schedule = ScheduleKeeper(10.0, 20.0, 14.0, 28.0, final_m=10.0, update_s=0.0)
     run = sim.start()
-    assert run.phase == "flying"
+    assert run.phase is RunPhase.FLYING
     run.log.takeoff_end_s = run.log.last_time_s  # past its take-off item
     for _ in range(5):
         sim.step()
@@ -203,7 +203,7 @@ def test_a_mission_swapped_in_flight_becomes_the_run_s_route_and_goal():
     progress on the new one, and the goal reached is the new one's."""
     sim = Sim(mav.MAV_TYPE_FIXED_WING)
     run = sim.start()
-    assert run.phase == "flying" and run.log.goal_seq == 3
+    assert run.phase is RunPhase.FLYING and run.log.goal_seq == 3
     sim.commands.clear()
     run.adopt(_resume_mission(), 2, 23.5, 900.0)
     assert run.log.goal_seq == 4 and run.log.current_seq == 2 and run.goal_e7 == (LAT + 30000, LON + 6000)
