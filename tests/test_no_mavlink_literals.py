@@ -289,6 +289,10 @@ def test_no_mavlink_number_as_a_literal(path):
     assert not found, "MAVLink numbers as literals (use pymavlink's names):\n" + "\n".join(found)
 
 
+def test_pending_lists_only_modules_that_exist():
+    assert sorted(m for m in PENDING if not (ROOT / m).is_file()) == []
+
+
 def test_the_checker_finds_each_kind():
     """The rules of the module docstring, each on a line of today's kind (the test must fail
     on code like the code it was written against)."""
