@@ -16,7 +16,7 @@ from gcs.mission.items import Mission, MissionItem
 from sitl_mock.personality import get_personality
 from sitl_mock.vehicle import MockVehicle
 
-from tests.gcs.test_upload_state import FakeClock, FakeNet, session
+from tests.support.fake_link import FakeClock, FakeNet, session
 
 HOME = (-35.363261, 149.16523, 584.0)
 LAT, LON = round(HOME[0] * 1e7), round(HOME[1] * 1e7)

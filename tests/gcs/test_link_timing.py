@@ -15,8 +15,8 @@ from gcs.link.rtt import RttEstimator
 from gcs.link.settings import UploadSettings
 from gcs.link.upload_op import UploadOp
 
-from tests.gcs.test_upload_state import (FakeClock, FakeNet, FakeVehicle, ack, fleet, items, missions,
-                                         req, run, session, types)
+from tests.gcs.test_upload_state import GENERIC, ack, fleet, items, missions, req, run, types
+from tests.support.fake_link import FakeClock, FakeNet, MissionVehicle, session
 
 S = UploadSettings()
 
@@ -141,7 +141,7 @@ def test_backup_download_starts_with_discovery_and_not_without_backup():
 
 def test_lost_final_ack_is_checked_by_one_download_not_a_second_upload():
     """MAVSDK sends the final ACK once and answers no re-sent item after it."""
-    clock, net, vs = fleet(autopilot=0)
+    clock, net, vs = fleet(autopilot=GENERIC)
     vs[2].drop_final_ack = True
     ms = missions(30)
     reps = run(net, ms, clock)
@@ -153,7 +153,7 @@ def test_lost_final_ack_is_checked_by_one_download_not_a_second_upload():
 
 def test_lossy_links_every_vehicle_verified_with_lookahead_and_fewer_resends_than_items():
     for seed in range(3):
-        clock, net, vs = fleet(loss=0.2, seed=seed, autopilot=0, rerequest_s=0.5)
+        clock, net, vs = fleet(loss=0.2, seed=seed, autopilot=GENERIC, rerequest_s=0.5)
         ms = missions(60)
         reps = run(net, ms, clock)
         for s, r in reps.items():
@@ -168,7 +168,7 @@ def test_fifty_vehicles_on_one_link_loss_free_no_resend():
     net = FakeNet(clock, latency_s=0.002)
     sysids = range(1, 51)
     for s in sysids:
-        net.add(FakeVehicle(s, net, autopilot=MAV.MAV_AUTOPILOT_ARDUPILOTMEGA))
+        net.add(MissionVehicle(s, net, autopilot=MAV.MAV_AUTOPILOT_ARDUPILOTMEGA))
     from gcs.mission.items import Mission, MissionItem
     ms = {s: Mission(s, tuple(MissionItem(**{**it.__dict__, "x": it.x + s})
                               for it in items(20))) for s in sysids}

@@ -17,7 +17,8 @@ from gcs.link.rtt import RttEstimator
 from gcs.link.settings import UploadSettings
 from gcs.mission.items import MissionItem
 
-from tests.gcs.test_upload_state import FakeClock, FakeNet, item_msg, items, missions, session, wire
+from tests.gcs.test_upload_state import item_msg, items, missions, wire
+from tests.support.fake_link import FakeClock, FakeNet, session
 
 S = UploadSettings()
 TIMER_S, RETRIES = 0.5, 5  # MAVSDK: DEFAULT_TIMEOUT_S and the transfer server's retries

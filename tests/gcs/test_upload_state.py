@@ -1,14 +1,13 @@
 """The uploader's protocol state machines, without sockets: an injected fake link and clock.
 
 Each op is fed vehicle messages (really packed and parsed by pymavlink, so headers carry the
-source system) and times in seconds; what it emits is inspected.  A small scripted vehicle
-(`FakeVehicle`) over a seeded lossy `FakeNet` drives the whole `VehicleJob` / dispatcher loop
-on virtual time.
+source system) and times in seconds; what it emits is inspected.  The mock's own vehicle side
+of the mission protocol (sitl_mock's MissionServer, in tests.support.fake_link.MissionVehicle)
+over a seeded lossy FakeNet drives the whole VehicleJob / dispatcher loop on virtual time.
 """
 from __future__ import annotations
 
 import math
-import random
 
 import pytest
 
@@ -19,12 +18,13 @@ from gcs.link.compare import compare_items
 from gcs.link.download_op import DownloadOp
 from gcs.link.job import VehicleJob
 from gcs.link.results import Holds, UploadResult
-from gcs.link.session import Session
 from gcs.link.uploader import run_jobs
 from gcs.link.rtt import RttEstimator
 from gcs.link.settings import UploadSettings
 from gcs.link.short_ops import ClearOp, SetCurrentOp
 from gcs.link.upload_op import UploadOp
+
+from tests.support.fake_link import FakeClock, FakeNet, MissionVehicle, session
 
 S = UploadSettings()
 
@@ -493,201 +493,10 @@ def test_compare_exact_ints_float32_floats_and_ardupilot_rules():
     assert compare_items(a, a[:2])
 
 
-# ------------------------------------------------------- a fake vehicle on virtual time ----
+# ------------------------------------------- the mock's mission server on virtual time ----
 
-class FakeClock:
-    def __init__(self):
-        self.t = 0.0
-
-    def __call__(self):
-        return self.t
-
-
-class FakeVehicle:
-    """A minimal scripted vehicle (vehicle side of the protocol) for the job tests."""
-
-    def __init__(self, sysid, net, autopilot=3, capacity=1000, ask_legacy=True,
-                 rerequest_s=1.0, cancel_s=8.0, boot_no_space_s=0.0, initial=()):
-        self.sysid, self.net, self.autopilot = sysid, net, autopilot
-        self.capacity, self.ask_legacy = capacity, ask_legacy
-        self.rerequest_s, self.cancel_s = rerequest_s, cancel_s
-        self.boot_until = boot_no_space_s
-        self.mav = MAV.MAVLink(None, srcSystem=sysid, srcComponent=1)
-        self.parser = MAV.MAVLink(None)
-        self.stored = list(initial)
-        self.rx = None  # (count, expected, items, last_time)
-        self.tx = None  # download in progress
-        self.next_hb = 0.0
-        self.silent = False
-        self.received_counts = 0
-        self.corrupt = False  # store a wrong altitude but ACK ACCEPTED
-        self.reject_cmd = 31999  # a command it refuses with UNSUPPORTED (items before are kept)
-        self.drop_final_ack = False  # store everything, never send the final ACK
-        self.error_on_late_item = False  # ArduPilot: an item after the transfer ended gets MISSION_ERROR
-        self.home = None  # (lat, lon, alt_mm) answered to REQUEST_MESSAGE(HOME_POSITION)
-
-    def out(self, msg):
-        if not self.silent:
-            self.net.to_gcs(msg.pack(self.mav))
-
-    def request(self, seq):
-        cls = (MAV.MAVLink_mission_request_message if self.ask_legacy
-               else MAV.MAVLink_mission_request_int_message)
-        self.out(cls(255, 190, seq, 0))
-
-    def receive(self, buf, now):
-        if self.silent:
-            return
-        for m in self.parser.parse_buffer(buf) or []:
-            if getattr(m, "target_system", self.sysid) not in (0, self.sysid):
-                continue
-            self.handle(m, now)
-
-    def handle(self, m, now):
-        k = m.get_type()
-        if k == "MISSION_COUNT":
-            self.received_counts += 1
-            if now < self.boot_until:
-                self.out(MAV.MAVLink_statustext_message(6, b"Only 0 items are supported"))
-                self.out(MAV.MAVLink_mission_ack_message(255, 190, 4, 0))
-                return
-            if m.count > self.capacity:
-                self.out(MAV.MAVLink_mission_ack_message(255, 190, 4, 0))
-                return
-            if m.count == 0:
-                self.stored = []
-                self.out(MAV.MAVLink_mission_ack_message(255, 190, 0, 0))
-                return
-            self.rx = [m.count, 0, [], now]
-            self.last_req = now
-            if self.autopilot == 3:
-                self.stored = []  # ArduPilot-like: not atomic
-            self.request(0)
-        elif k == "MISSION_ITEM_INT" and not self.rx and self.error_on_late_item:
-            self.out(MAV.MAVLink_mission_ack_message(255, 190, MAV.MAV_MISSION_ERROR, 0))
-        elif k == "MISSION_ITEM_INT" and self.rx:
-            count, exp, got, last = self.rx
-            if m.seq != exp:  # drop and re-request
-                self.request(exp)
-                self.last_req = now
-                return
-            it = MissionItem.from_message(m)
-            if m.command == self.reject_cmd:
-                self.rx = None
-                self.out(MAV.MAVLink_mission_ack_message(255, 190, 3, 0))
-                return
-            if self.corrupt:
-                it = MissionItem(**{**it.__dict__, "z": it.z + 1.0})
-            got.append(it)
-            if self.autopilot == 3:
-                self.stored.append(it)
-            self.rx = [count, exp + 1, got, now]
-            self.last_req = now
-            if exp + 1 == count:
-                if self.autopilot != 3:
-                    self.stored = list(got)
-                self.rx = None
-                if not self.drop_final_ack:
-                    self.out(MAV.MAVLink_mission_ack_message(255, 190, 0, 0))
-            else:
-                self.request(exp + 1)
-        elif k == "MISSION_REQUEST_LIST":
-            self.out(MAV.MAVLink_mission_count_message(255, 190, len(self.stored), 0))
-        elif k == "MISSION_REQUEST_INT":
-            if 0 <= m.seq < len(self.stored):
-                it = self.stored[m.seq]
-                if self.autopilot == 3:
-                    it = MissionItem(**{**it.__dict__, "frame": {6: 3, 5: 0}.get(it.frame,
-                                                                                   it.frame)})
-                self.out(it.to_message(self.mav, 255, 190))
-        elif k == "MISSION_CLEAR_ALL":
-            self.stored = []
-            self.out(MAV.MAVLink_mission_ack_message(255, 190, 0, 0))
-        elif k == "COMMAND_LONG" and m.command == MAV.MAV_CMD_REQUEST_MESSAGE \
-                and int(m.param1) == MAV.MAVLINK_MSG_ID_HOME_POSITION and self.home:
-            lat, lon, alt = self.home
-            self.out(MAV.MAVLink_home_position_message(lat, lon, alt, 0, 0, 0,
-                                                            [1, 0, 0, 0], 0, 0, 0))
-
-    def tick(self, now):
-        if self.silent:
-            return
-        if now >= self.next_hb:
-            self.out(MAV.MAVLink_heartbeat_message(2, self.autopilot, 0, 0, 4, 3))
-            self.next_hb = now + 1.0
-        if self.rx:
-            count, exp, got, last = self.rx
-            if now - last > self.cancel_s:
-                self.rx = None
-                self.out(MAV.MAVLink_mission_ack_message(255, 190, 15, 0))
-            elif now - self.last_req >= self.rerequest_s:
-                self.request(exp)
-                self.last_req = now
-
-    def reboot(self, now):
-        """State lost, storage kept (as after a power cycle)."""
-        self.rx = None
-        self.next_hb = now + 0.5
-
-
-class FakeNet:
-    """Links between the GCS and fake vehicles on virtual time, seeded loss per direction."""
-
-    def __init__(self, clock, loss=0.0, seed=0, latency_s=0.002):
-        self.clock, self.loss, self.rng, self.latency = clock, loss, random.Random(seed), latency_s
-        self.vehicles = {}
-        self.inbox = []   # (time, bytes) to the GCS
-        self.outbox = []  # (time, bytes) to the vehicles
-        self.gcs_mav = MAV.MAVLink(None, srcSystem=255, srcComponent=190)
-        self.gcs_parser = MAV.MAVLink(None)
-        self.sent = []
-
-    def add(self, v):
-        self.vehicles[v.sysid] = v
-
-    def to_gcs(self, buf):
-        if self.rng.random() >= self.loss:
-            self.inbox.append((self.clock.t + self.latency, buf))
-
-    # Link interface (the GCS side)
-    def send(self, msg):
-        self.sent.append(msg.get_type())
-        buf = msg.pack(self.gcs_mav)
-        if self.rng.random() >= self.loss:
-            self.outbox.append((self.clock.t + self.latency, buf))
-
-    def poll(self):
-        now = self.clock.t
-        due = [b for t, b in self.inbox if t <= now]
-        self.inbox = [(t, b) for t, b in self.inbox if t > now]
-        out = []
-        for b in due:
-            out += self.gcs_parser.parse_buffer(b) or []
-        return out
-
-    def fileno(self):
-        return None
-
-    def wait(self, links, timeout_s):
-        """Advance virtual time to the next delivery, or by ``timeout_s``."""
-        pending = [t for t, _ in self.inbox + self.outbox]
-        target = self.clock.t + max(timeout_s, 0.001)
-        if pending:
-            target = min(target, max(min(pending), self.clock.t + 1e-4))
-        self.clock.t = target
-        now = self.clock.t
-        due = [b for t, b in self.outbox if t <= now]
-        self.outbox = [(t, b) for t, b in self.outbox if t > now]
-        for b in due:
-            for v in self.vehicles.values():
-                v.receive(b, now)
-        for v in self.vehicles.values():
-            v.tick(now)
-
-
-def session(net, wait=None) -> Session:
-    """A session of the ground side over the fake net, on its fake clock."""
-    return Session(others=(net,), clock=net.clock, wait=wait or net.wait)
+AP, PX4, GENERIC = (MAV.MAV_AUTOPILOT_ARDUPILOTMEGA, MAV.MAV_AUTOPILOT_PX4,
+                    MAV.MAV_AUTOPILOT_GENERIC)
 
 
 def run(net, missions, clock, settings=S, progress=None, hooks=None):
@@ -705,18 +514,25 @@ def run(net, missions, clock, settings=S, progress=None, hooks=None):
 def fleet(loss=0.0, seed=0, **kw):
     clock = FakeClock()
     net = FakeNet(clock, loss=loss, seed=seed)
-    vs = {s: FakeVehicle(s, net, **kw) for s in (1, 2, 3)}
+    vs = {s: MissionVehicle(s, net, **kw) for s in (1, 2, 3)}
     for v in vs.values():
         net.add(v)
     return clock, net, vs
 
 
+def storable(its, **fields):
+    """Items with values ArduPilot stores exactly (whole-cm altitudes, param4 0), so the strict
+    oracle can compare what the mock's ArduPilot holds after a restore of what it reported."""
+    return tuple(MissionItem(**{**it.__dict__, "param4": 0.0, "z": 50.0 + 0.25 * it.seq, **fields})
+                 for it in its)
+
+
 def missions(n=20):
     return {s: Mission(s, tuple(MissionItem(**{**it.__dict__, "x": it.x + s})
-                                for it in items(n))) for s in (1, 2, 3)}
+                                for it in storable(items(n)))) for s in (1, 2, 3)}
 
 
-@pytest.mark.parametrize("autopilot", [3, 12, 0])
+@pytest.mark.parametrize("autopilot", [AP, PX4, GENERIC])
 def test_three_vehicles_in_parallel_verified(autopilot):
     clock, net, vs = fleet(autopilot=autopilot)
     ms = missions()
@@ -724,7 +540,7 @@ def test_three_vehicles_in_parallel_verified(autopilot):
     reps = run(net, ms, clock, progress=lambda s, d, n: prog.append((s, d, n)))
     for s, r in reps.items():
         assert r.ok and r.result is UploadResult.ACCEPTED and r.verified, r
-        assert compare_items(ms[s].items, vs[s].stored, ardupilot=autopilot == 3) == []
+        assert compare_items(ms[s].items, vs[s].stored, ardupilot=autopilot == AP) == []
         assert (s, 20, 20) in prog
     assert net.sent[0] == "HEARTBEAT"
     assert clock.t < 2.0
@@ -750,10 +566,8 @@ def test_no_vehicle_is_a_clear_failure_within_discover_timeout():
 
 def test_vehicle_gone_mid_upload_fails_within_10_s():
     clock, net, vs = fleet()
-    state = {"n": 0}
-
     def hook(now):
-        if vs[1].rx and vs[1].rx[1] >= 5:
+        if vs[1].items_received >= 5:
             vs[1].silent = True
     reps = run(net, missions(50), clock, hooks=[hook])
     r = reps[1]
@@ -762,11 +576,11 @@ def test_vehicle_gone_mid_upload_fails_within_10_s():
 
 
 def test_reboot_mid_upload_recovers():
-    clock, net, vs = fleet(autopilot=12, rerequest_s=0.25, cancel_s=5.0)
+    clock, net, vs = fleet(autopilot=PX4, rerequest_s=0.25, cancel_s=5.0)
     done = {"x": False}
 
     def hook(now):
-        if not done["x"] and vs[2].rx and vs[2].rx[1] >= 10:
+        if not done["x"] and vs[2].items_received >= 10:
             vs[2].reboot(now)
             done["x"] = True
     ms = missions(30)
@@ -785,7 +599,7 @@ def test_boot_no_space_then_accepted():
 
 def test_capacity_no_space_reported_and_old_mission_kept():
     old = items(3)
-    clock, net, vs = fleet(autopilot=0, capacity=10, initial=old)
+    clock, net, vs = fleet(autopilot=GENERIC, capacity=10, initial=old)
     reps = run(net, missions(20), clock)
     r = reps[1]
     assert r.result is UploadResult.NO_SPACE and not r.ok
@@ -795,7 +609,7 @@ def test_capacity_no_space_reported_and_old_mission_kept():
 
 def test_wrong_but_accepted_is_caught_and_previous_restored():
     old = tuple(MissionItem(**{**it.__dict__, "z": 99.0}) for it in items(4))
-    clock, net, vs = fleet(autopilot=3, initial=old)
+    clock, net, vs = fleet(autopilot=AP, initial=old)
     vs[3].corrupt = True
     reps = run(net, missions(10), clock, hooks=[lambda now: setattr(vs[3], "corrupt",
                                                                        vs[3].corrupt)])
@@ -809,12 +623,8 @@ def test_wrong_but_accepted_is_caught_and_previous_restored():
 
 
 def test_messages_addressed_to_another_gcs_are_ignored():
-    clock, net, vs = fleet(autopilot=0)
-
-    class Other(FakeVehicle):
-        def request(self, seq):  # a vehicle talking to some other GCS (sysid 254)
-            self.out(MAV.MAVLink_mission_request_int_message(254, 190, seq, 0))
-    net.vehicles[1] = Other(1, net, autopilot=0)
+    clock, net, vs = fleet(autopilot=GENERIC)
+    vs[1].requests_to = 254  # a vehicle talking to some other GCS
     reps = run(net, missions(5), clock, settings=UploadSettings(stall_timeout_s=1.0,
                                                                 upload_attempts=1))
     assert reps[1].result is UploadResult.TIMEOUT
@@ -841,19 +651,21 @@ def test_lost_final_ack_but_complete_mission_is_kept_and_verified():
     """Every attempt's final ACK is lost, yet the vehicle stored the whole mission: a download
     shows it, so it is reported verified and never wiped by a restore."""
     old = items(4)
-    clock, net, vs = fleet(autopilot=3, initial=old)
+    # a vehicle that answers the re-sent last item with its final ACK again (lost too); ArduPilot
+    # answers MAV_MISSION_ERROR instead (the test after the next)
+    clock, net, vs = fleet(autopilot=GENERIC, initial=old)
     vs[2].drop_final_ack = True
     ms = missions(12)
     reps = run(net, ms, clock)
     r = reps[2]
     assert r.ok and r.verified and r.holds is Holds.NEW_VERIFIED, r
     assert "after: timeout" in r.message and r.restored is None
-    assert compare_items(ms[2].items, vs[2].stored, ardupilot=True) == []
+    assert compare_items(ms[2].items, vs[2].stored) == []
 
 
 def test_refused_item_leaves_partial_mission_which_is_restored_and_checked():
-    old = tuple(MissionItem(**{**it.__dict__, "z": 77.0}) for it in items(6))
-    clock, net, vs = fleet(autopilot=3, initial=old)
+    old = storable(items(6), z=77.0)
+    clock, net, vs = fleet(autopilot=AP, initial=old)
     ms = missions(12)
     bad = list(ms[1].items)
     bad[5] = MissionItem(**{**bad[5].__dict__, "command": 31999})  # ArduPilot keeps items 0..4
@@ -869,7 +681,7 @@ def test_refused_item_leaves_partial_mission_which_is_restored_and_checked():
 
 def test_refused_first_item_changes_nothing_and_no_restore_is_sent():
     old = items(6)
-    clock, net, vs = fleet(autopilot=0, initial=old)  # a generic vehicle, not atomic
+    clock, net, vs = fleet(autopilot=GENERIC, initial=old)  # a generic vehicle, not atomic
     ms = missions(12)
     ms[1] = Mission(1, (MissionItem(**{**ms[1].items[0].__dict__, "command": 31999}),)
                     + ms[1].items[1:])
@@ -881,7 +693,7 @@ def test_refused_first_item_changes_nothing_and_no_restore_is_sent():
 
 
 def test_empty_mission_clears_an_ardupilot_and_says_so():
-    clock, net, vs = fleet(autopilot=3, initial=items(5))
+    clock, net, vs = fleet(autopilot=AP, initial=items(5))
     reps = run(net, {1: Mission(1, ())}, clock)
     r = reps[1]
     assert r.ok and r.holds is Holds.NOTHING and "mission was cleared" in r.message
@@ -889,7 +701,7 @@ def test_empty_mission_clears_an_ardupilot_and_says_so():
 
 
 def test_cleared_ardupilot_download_gets_home_from_home_position():
-    clock, net, vs = fleet(autopilot=3)
+    clock, net, vs = fleet(autopilot=AP)
     vs[1].home = (-353632621, 1491652374, 584090)
     job = VehicleJob(1, S, kind="download")
     run_jobs(session(net), {1: job}, S, max_seconds=60)
@@ -921,7 +733,7 @@ class RejectingNet(FakeNet):
 def test_signature_rejects_are_named_not_no_heartbeat(signed, words):
     clock = FakeClock()
     net = RejectingNet(clock, signed=signed)
-    net.add(FakeVehicle(1, net))
+    net.add(MissionVehicle(1, net))
     job = VehicleJob(1, S, mission=Mission(1, items(3)), signing=True)
     run_jobs(session(net), {1: job}, S, max_seconds=60)
     r = job.report
@@ -931,11 +743,11 @@ def test_signature_rejects_are_named_not_no_heartbeat(signed, words):
 
 
 def test_signing_vehicle_ignoring_our_unsigned_messages_is_named():
-    clock, net, vs = fleet(autopilot=3)
+    clock, net, vs = fleet(autopilot=AP)
     v = vs[1]
-    v.mav.signing.secret_key = bytes(range(32))
-    v.mav.signing.sign_outgoing = True
-    v.handle = lambda m, now: None  # requires signatures: answers nothing of ours
+    v.tx.signing.secret_key = bytes(range(32))
+    v.tx.signing.sign_outgoing = True
+    v.deaf = True  # requires signatures: answers nothing of ours
     reps = run(net, missions(5), clock)
     r = reps[1]
     assert r.result is UploadResult.SIGNING and "give its key with --signing-key" in r.message, r
@@ -945,7 +757,7 @@ def test_signing_vehicle_ignoring_our_unsigned_messages_is_named():
 def test_atomic_vehicle_that_accepted_a_wrong_mission_gets_the_previous_back():
     """Atomic storage does not help once a wrong mission was ACCEPTED: it replaced the old."""
     old = tuple(MissionItem(**{**it.__dict__, "z": 55.0}) for it in items(4))
-    clock, net, vs = fleet(autopilot=12, initial=old)
+    clock, net, vs = fleet(autopilot=PX4, initial=old)
     vs[1].corrupt = True
 
     def hook(now):  # the three upload attempts are corrupted, the restore (4th COUNT) is not
@@ -962,9 +774,8 @@ def test_mission_error_to_a_resent_last_item_after_a_lost_ack_is_checked_not_re_
     mission (its final ACK was lost): the uploader looks at what it holds instead of uploading again
     (a second upload over a lossy link can leave it partial, and then the backup would be restored
     over a mission that was right). Seen on ArduCopter SITL through a 20 % loss relay."""
-    clock, net, vs = fleet(autopilot=3, initial=items(4))
-    vs[2].drop_final_ack = True
-    vs[2].error_on_late_item = True
+    clock, net, vs = fleet(autopilot=AP, initial=items(4))
+    vs[2].drop_final_ack = True  # ArduPilot (the mock's, as measured) answers a late item with MAV_MISSION_ERROR
     ms = missions(12)
     reps = run(net, ms, clock)
     r = reps[2]
