@@ -31,6 +31,8 @@ seconds (the slowest vehicle's own time at its swap's end minus known_s) and wal
 """
 from __future__ import annotations
 
+import dataclasses
+import importlib
 import math
 import multiprocessing
 import time
@@ -39,7 +41,7 @@ from concurrent.futures.process import BrokenProcessPool
 
 import numpy as np
 
-from ..mission.geodesy import latlon_e7_to_local
+from ..mission.geodesy import home_z_km, latlon_e7_to_local, local_to_latlon_e7
 from ..mission.resume import nav_vertex_index, resume_mission
 from .threat_events import ReplanEvent, SwapRecord
 from .vehicle_run import RunPhase
@@ -93,9 +95,9 @@ class ThreatResponder:
     planner.replan (injectable)."""
 
     def __init__(self, scenario, plan, missions: dict, *, swap, replan=None, threats=None):
-        import importlib
-
-        rp = importlib.import_module("planner.replan")  # the module: planner.replan is also the function
+        # the module (planner.replan is also the function), imported here: a flight without
+        # threats never loads the planner (scipy)
+        rp = importlib.import_module("planner.replan")
         self.scenario, self.first, self.plan = scenario, plan, plan
         self.missions = dict(missions)
         self.swap = swap
@@ -122,8 +124,6 @@ class ThreatResponder:
         """The plan flown at the end with every vehicle's ``arrival_s`` its absolute arrival
         (s after take-off; a re-planned path's own arrival_s counts from its re-plan) and the
         spread the last re-plan reported: what the checks compare the flight with."""
-        import dataclasses
-
         vs = tuple(dataclasses.replace(vp, arrival_s=self.arrival_abs.get(vp.sysid, vp.arrival_s))
                    for vp in self.plan.vehicles)
         return dataclasses.replace(self.plan, vehicles=vs)
@@ -326,8 +326,6 @@ class ThreatResponder:
     def _safe_point(self, res, s: int) -> tuple[float, float, float]:
         """(lat deg, lon deg, m above home) to hold at if the swap and its restore fail: the hold
         centre, else where the new path starts (outside every threat, checked by the re-plan)."""
-        from ..mission.geodesy import home_z_km, local_to_latlon_e7
-
         h = res.holds.get(s)
         x, y, z = (h.x_km, h.y_km, h.z_km) if h else tuple(np.asarray(res.plan.vehicle(s).path_km, float)[0])
         lat, lon = local_to_latlon_e7(x, y, self.scenario.origin)

@@ -18,6 +18,7 @@ import math
 from ..dialect import MAV
 from .dispatcher import Dispatcher, Operation
 from .session import session_for
+from .transfer import request_heartbeat
 from .vehicle_limits import OPTIONAL, OPTIONAL_GRACE_S, PARAMS, RESEND_S, Problem, VehicleInfo
 
 __all__ = ["ParamRead", "ParamWrite", "read_vehicles", "write_params"]
@@ -66,8 +67,9 @@ class _Resending(Operation):
 
 
 class ParamRead(_Resending):
-    """One vehicle's read: its HEARTBEAT (the autopilot component), then PARAM_REQUEST_READ for
-    the limits of its type, re-asked until each PARAM_VALUE comes (``info``: what was heard)."""
+    """One vehicle's read: its HEARTBEAT (the autopilot component; asked for with
+    MAV_CMD_REQUEST_MESSAGE, not waited for at 1 Hz), then PARAM_REQUEST_READ for the limits of
+    its type, re-asked until each PARAM_VALUE comes (``info``: what was heard)."""
 
     def __init__(self, sysid: int, timeout_s: float):
         super().__init__(sysid, timeout_s)
@@ -131,6 +133,8 @@ class ParamRead(_Resending):
 
     def messages(self, now: float) -> list:
         s = self.info.sysid
+        if not self.asked:
+            return [request_heartbeat(s, self.compid)]
         return [MAV.MAVLink_param_request_read_message(s, self.compid, pid.encode(), -1)
                 for pid in self.pending]
 

@@ -147,7 +147,7 @@ class VehicleInfo:
 
 def _distance_m(a, b) -> float:
     """Horizontal distance (m) between two items' degE7 positions (WGS84, east/north of ``a``)."""
-    import pymap3d
+    import pymap3d  # (deferred: 0.1-1 s of start-up, needed only by a mission with legs)
 
     e, n, _ = pymap3d.geodetic2enu(b.x / 1e7, b.y / 1e7, 0.0, a.x / 1e7, a.y / 1e7, 0.0)
     return math.hypot(float(e), float(n))

@@ -296,8 +296,6 @@ def export_missions(plan: PlanResult, scenario: Scenario, out_dir, **build_kw) -
 
     Nothing is written unless every vehicle's mission passes its checks.  Returns the paths written.
     """
-    from .waypoints import write_plan, write_waypoints
-
     missions = build_missions(plan, scenario, **build_kw)
     os.makedirs(out_dir, exist_ok=True)
     written = []
@@ -320,7 +318,7 @@ def export_scenario(scenario_path, out_dir, *, plan: PlanResult | None = None, s
     came from.  This regenerates the golden files of paper scenario 2:
     ``export_scenario("missions/paper_scenario2.toml", "missions/paper_scenario2")``.
     """
-    import planner
+    import planner  # (deferred: the planner's search imports scipy; building missions needs none of it)
 
     scenario = planner.load_scenario(scenario_path)
     if plan is None:
