@@ -89,8 +89,7 @@ ALLOWED: dict[tuple[str, str], str] = {
 }
 
 #: sitl_mock modules still holding literals, cleaned on branch ``mock`` (this list only shrinks)
-PENDING: set[str] = {"sitl_mock/_mav.py", "sitl_mock/ardupilot_vehicle.py", "sitl_mock/mission.py",
-                     "sitl_mock/personality.py", "sitl_mock/testing.py"}
+PENDING: set[str] = set()
 
 
 def _int(node) -> bool:
