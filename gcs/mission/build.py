@@ -62,6 +62,7 @@ from .encoding import FRAMES, command_name, f32, turn_radius_m
 from .geodesy import alt_in_frame, ground_km, home_z_km, local_to_latlon_e7, mission_home, starts_with_takeoff
 from .items import Mission, MissionItem
 from .limits import check_mission
+from .waypoints import write_plan, write_waypoints
 
 
 _LAT_E7_MAX = 900_000_000

@@ -23,8 +23,6 @@ import numpy as np
 from pydantic import (AfterValidator, BaseModel, ConfigDict, Field, StrictBool, StrictInt, ValidationError,
                       model_validator)
 
-from planner.validation import one_line
-
 from .items import Mission
 from ..dialect import MAV
 from .encoding import KNOWN_COMMANDS, KNOWN_FRAMES
@@ -38,6 +36,15 @@ class WaypointsFileError(ValueError):
         self.line = line
         self.what = what
         super().__init__(f"{self.path}:{line}: {what}" if line is not None else f"{self.path}: {what}")
+
+
+def _one_line(where: str, e: ValidationError) -> str:
+    """planner.validation's one-line message of a validation error (imported on the error path
+    only: importing planner runs planner/__init__, which loads scipy, 0.6 s of start-up that
+    reading a good mission file does not need)."""
+    from planner.validation import one_line
+
+    return one_line(where, e)
 
 
 MAX_ITEMS = 65535  # MISSION_COUNT.count and MISSION_ITEM_INT.seq are uint16
@@ -96,7 +103,7 @@ def check_mission(mission: Mission, source: str) -> Mission:
         except ValidationError as e:
             names = {"x": "latitude (x, degE7)", "y": "longitude (y, degE7)", "z": "altitude (z, m)"}
             field = str(e.errors()[0]["loc"][0])
-            text = one_line(f"item {k}", e).replace(f"item {k}: {field}:", f"item {k}: {names.get(field, field)}:", 1)
+            text = _one_line(f"item {k}", e).replace(f"item {k}: {field}:", f"item {k}: {names.get(field, field)}:", 1)
             raise WaypointsFileError(source, None, text) from None
         if it.seq != k:
             raise WaypointsFileError(source, None, f"item {k}: seq {it.seq} out of order (expected {k})")
@@ -163,7 +170,7 @@ def validate_plan_doc(doc, source: str) -> PlanFile:
     try:
         return PlanFile.model_validate(doc)
     except ValidationError as e:
-        raise WaypointsFileError(source, None, one_line("", e).removeprefix(": ")) from None
+        raise WaypointsFileError(source, None, _one_line("", e).removeprefix(": ")) from None
 
 
 def finite_or_nan(v) -> float:
