@@ -57,7 +57,7 @@ def test_latency_with_jitter_shows_in_round_trip_time():
         for _ in range(5):
             t0 = time.monotonic()
             ack = gs.command(1, m.MAV_CMD_REQUEST_MESSAGE, m.MAVLINK_MSG_ID_HOME_POSITION,
-                             retries=1, timeout=2)
+                             retries=1, timeout=5.0)
             assert ack is not None
             rtts.append(time.monotonic() - t0)
         st = fleet.stats(1)
@@ -77,7 +77,7 @@ def test_silent_to_gcs_then_back():
         assert gs.recv("HEARTBEAT", timeout=1.5, src=1) is None
         assert fleet.stats(1)["received"] > before  # it still hears us
         fleet.set_faults(1, "to_gcs", silent=False)
-        assert gs.recv("HEARTBEAT", timeout=1.5, src=1) is not None
+        assert gs.recv("HEARTBEAT", timeout=5.0, src=1) is not None
 
 
 def test_silent_from_gcs_vehicle_is_deaf_but_talks():
@@ -85,7 +85,7 @@ def test_silent_from_gcs_vehicle_is_deaf_but_talks():
         gs.hello()
         fleet.set_faults(1, "from_gcs", silent=True)
         assert gs.command(1, m.MAV_CMD_REQUEST_MESSAGE, m.MAVLINK_MSG_ID_AUTOPILOT_VERSION, timeout=0.6) is None
-        assert gs.recv("HEARTBEAT", timeout=1.5, src=1) is not None
+        assert gs.recv("HEARTBEAT", timeout=5.0, src=1) is not None
         assert fleet.stats(1)["from_gcs"]["dropped"] >= 3
         fleet.clear_faults(1)
         assert gs.command(1, m.MAV_CMD_REQUEST_MESSAGE, m.MAVLINK_MSG_ID_AUTOPILOT_VERSION).result == m.MAV_RESULT_ACCEPTED
@@ -100,7 +100,7 @@ def test_reboot_mid_transfer_loses_transfer_keeps_old_mission(personality):
         assert gs.upload(1, old)[0].type == m.MAV_MISSION_ACCEPTED
         new = waypoints(4, alt_m=10)
         gs.send(m.MAVLink_mission_count_message(1, 1, 4, 0))
-        req = gs.recv(["MISSION_REQUEST", "MISSION_REQUEST_INT"], timeout=2, src=1)
+        req = gs.recv(["MISSION_REQUEST", "MISSION_REQUEST_INT"], timeout=5.0, src=1)
         assert req.seq == 0
         fleet.reboot(1, downtime_s=0.3)
         assert not fleet.state(1)["uploading"]

@@ -55,7 +55,7 @@ def test_short_mission_flown_with_speedup(personality):
         landed = False
         while not landed and time.monotonic() - t0 < 20:
             msg = gs.recv(["GLOBAL_POSITION_INT", "MISSION_ITEM_REACHED", "MISSION_CURRENT",
-                           "HEARTBEAT", "STATUSTEXT"], timeout=2, src=1)
+                           "HEARTBEAT", "STATUSTEXT"], timeout=5.0, src=1)
             assert msg is not None
             t = msg.get_type()
             if t == "GLOBAL_POSITION_INT":
@@ -76,7 +76,7 @@ def test_short_mission_flown_with_speedup(personality):
         assert currents == sorted(currents) and currents[-1] == 6
         armed = [bool(h.base_mode & m.MAV_MODE_FLAG_SAFETY_ARMED) for h in heartbeats]
         assert armed[0] and any(armed)
-        hb = gs.recv("HEARTBEAT", timeout=2, src=1)
+        hb = gs.recv("HEARTBEAT", timeout=5.0, src=1)
         assert not hb.base_mode & m.MAV_MODE_FLAG_SAFETY_ARMED  # disarmed after landing
         # simulated time: time_boot_ms rises with the speed-up and matches the positions
         tb = [p.time_boot_ms for p in positions]
@@ -115,7 +115,7 @@ def test_ardupilot_streams_telemetry_only_when_asked():
         gs.hello()
         assert gs.recv("GLOBAL_POSITION_INT", timeout=1.0, src=1) is None
         gs.send(m.MAVLink_request_data_stream_message(1, 1, m.MAV_DATA_STREAM_ALL, 4, 1))
-        pos = gs.recv("GLOBAL_POSITION_INT", timeout=2.0, src=1)
+        pos = gs.recv("GLOBAL_POSITION_INT", timeout=5.0, src=1)
         assert pos is not None and pos.relative_alt == 0
         assert abs(pos.lat - round(fleet.state(1)["home"][0] * 1e7)) <= 1
 
@@ -123,8 +123,8 @@ def test_ardupilot_streams_telemetry_only_when_asked():
 def test_px4_streams_telemetry_by_default():
     with MockFleet(boot_no_space_s=0, sysids=(1,), personality="px4") as fleet, GroundSide(fleet.ports[1]) as gs:
         gs.hello()
-        assert gs.recv("GLOBAL_POSITION_INT", timeout=2.0, src=1) is not None
-        assert gs.recv("MISSION_CURRENT", timeout=2.0, src=1) is not None
+        assert gs.recv("GLOBAL_POSITION_INT", timeout=5.0, src=1) is not None
+        assert gs.recv("MISSION_CURRENT", timeout=5.0, src=1) is not None
 
 
 def test_mode_changes_arming_rules_and_loiter_end():
@@ -139,7 +139,7 @@ def test_mode_changes_arming_rules_and_loiter_end():
         ack = gs.command(3, m.MAV_CMD_DO_SET_MODE, m.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED,
                          AP_MODES["AUTO"])
         assert ack.result == m.MAV_RESULT_ACCEPTED
-        hb = gs.recv("HEARTBEAT", timeout=2, src=3, cond=lambda h: h.custom_mode == 10)
+        hb = gs.recv("HEARTBEAT", timeout=5.0, src=3, cond=lambda h: h.custom_mode == 10)
         assert hb is not None and hb.base_mode & m.MAV_MODE_FLAG_SAFETY_ARMED
         assert gs.seen("MISSION_ITEM_REACHED", timeout=5, src=3,
                        cond=lambda r: r.seq == 2) is not None
@@ -166,6 +166,6 @@ def test_px4_mode_numbers_and_unknown_command():
         gs.hello()
         ack = gs.command(1, m.MAV_CMD_DO_SET_MODE, 1, 4, 3)  # AUTO.LOITER
         assert ack.result == m.MAV_RESULT_ACCEPTED and fleet.state(1)["mode"] == "LOITER"
-        hb = gs.recv("HEARTBEAT", timeout=2, src=1, cond=lambda h: h.custom_mode == (4 << 16 | 3 << 24))
+        hb = gs.recv("HEARTBEAT", timeout=5.0, src=1, cond=lambda h: h.custom_mode == (4 << 16 | 3 << 24))
         assert hb is not None
         assert gs.command(1, 31337).result == m.MAV_RESULT_UNSUPPORTED

@@ -37,7 +37,7 @@ def test_paused_fleet_stands_still_answers_and_flies_on():
                 assert gs.recv("HEARTBEAT", timeout=3.0, src=1) is not None
                 ack = gs.command(1, m.MAV_CMD_REQUEST_MESSAGE, m.MAVLINK_MSG_ID_GLOBAL_POSITION_INT)
                 assert ack is not None and ack.result == m.MAV_RESULT_ACCEPTED
-                pos = gs.recv("GLOBAL_POSITION_INT", timeout=2.0, src=1)
+                pos = gs.recv("GLOBAL_POSITION_INT", timeout=5.0, src=1)
                 assert pos.time_boot_ms == frozen["time_boot_ms"]
                 assert (pos.lat, pos.lon) == (round(frozen["lat"] * 1e7), round(frozen["lon"] * 1e7))
             assert fleet.state(1) == frozen

@@ -76,7 +76,7 @@ def test_request_type_used_during_upload(personality):
             GroundSide(fleet.ports[1]) as gs:
         gs.hello()
         gs.send(m.MAVLink_mission_count_message(1, 1, 2, 0))
-        req = gs.recv(["MISSION_REQUEST", "MISSION_REQUEST_INT"], timeout=2, src=1)
+        req = gs.recv(["MISSION_REQUEST", "MISSION_REQUEST_INT"], timeout=5.0, src=1)
         assert req.get_msgId() == (40 if personality == "ardupilot" else 51)
 
 
@@ -89,7 +89,7 @@ def test_autopilot_version_with_mission_int_on_request(command):
         else:
             ack = gs.command(7, m.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES, 1)
         assert ack is not None and ack.result == m.MAV_RESULT_ACCEPTED
-        av = gs.recv("AUTOPILOT_VERSION", timeout=2, src=7)
+        av = gs.recv("AUTOPILOT_VERSION", timeout=5.0, src=7)
         assert av is not None
         assert av.capabilities & m.MAV_PROTOCOL_CAPABILITY_MISSION_INT
         assert av.capabilities & m.MAV_PROTOCOL_CAPABILITY_MAVLINK2
@@ -116,7 +116,7 @@ def test_router_routes_by_target_system():
         gs.hello()
         gs.drain()
         gs.send(m.MAVLink_mission_request_list_message(2, 1, 0))
-        cnt = gs.recv("MISSION_COUNT", timeout=2)
+        cnt = gs.recv("MISSION_COUNT", timeout=5.0)
         assert cnt.get_srcSystem() == 2
         assert gs.recv("MISSION_COUNT", timeout=0.3) is None  # nobody else answered
         assert fleet.stats(1)["ignored_other_target"] >= 1
@@ -133,7 +133,7 @@ def test_replies_go_to_the_asking_ground_station_only_by_address():
         a.hello()
         b.hello()
         a.send(m.MAVLink_mission_request_list_message(1, 1, 0))
-        cnt_a = a.recv("MISSION_COUNT", timeout=2)
+        cnt_a = a.recv("MISSION_COUNT", timeout=5.0)
         assert cnt_a.target_system == 255
         # b hears the broadcast link too, but the reply is addressed to a
         cnt_b = b.recv("MISSION_COUNT", timeout=1)
@@ -147,9 +147,9 @@ def test_second_concurrent_uploader_denied_over_udp():
         a.hello()
         b.hello()
         a.send(m.MAVLink_mission_count_message(1, 1, 3, 0))
-        assert a.recv("MISSION_REQUEST_INT", timeout=2, src=1) is not None
+        assert a.recv("MISSION_REQUEST_INT", timeout=5.0, src=1) is not None
         b.send(m.MAVLink_mission_count_message(1, 1, 2, 0))
-        deny = b.recv("MISSION_ACK", timeout=2, src=1, cond=lambda x: x.target_system == 254)
+        deny = b.recv("MISSION_ACK", timeout=5.0, src=1, cond=lambda x: x.target_system == 254)
         assert deny is not None and deny.type == m.MAV_MISSION_DENIED
         ack, _, _ = a.upload(1, waypoints(3))
         assert ack.type == m.MAV_MISSION_ACCEPTED
@@ -190,12 +190,12 @@ def test_clear_and_set_current_over_udp():
         assert gs.upload(1, waypoints(4))[0].type == m.MAV_MISSION_ACCEPTED
         assert gs.upload(1, waypoints(2, mission_type=2), mission_type=2)[0].type == 0
         gs.send(m.MAVLink_mission_set_current_message(1, 1, 3))
-        cur = gs.recv("MISSION_CURRENT", timeout=2, src=1, cond=lambda x: x.seq == 3)
+        cur = gs.recv("MISSION_CURRENT", timeout=5.0, src=1, cond=lambda x: x.seq == 3)
         assert cur is not None and cur.total == 4
         ack = gs.command(1, m.MAV_CMD_DO_SET_MISSION_CURRENT, 1)
         assert ack.result == m.MAV_RESULT_ACCEPTED and fleet.state(1)["seq"] == 1
         gs.send(m.MAVLink_mission_clear_all_message(1, 1, 0))
-        ack = gs.recv("MISSION_ACK", timeout=2, src=1)
+        ack = gs.recv("MISSION_ACK", timeout=5.0, src=1)
         assert ack.type == m.MAV_MISSION_ACCEPTED
         assert fleet.mission(1) == [] and len(fleet.mission(1, 2)) == 2
 

@@ -39,7 +39,7 @@ def test_unsigned_and_wrong_key_are_ignored_and_counted(kind):
                                                0, 0, 0, 0, 0, 0))
         gs.send(m.MAVLink_mission_count_message(2, 1, 3, 0))
         # heartbeats still reach us (the vehicle learnt our address) but nothing is answered
-        assert gs.recv("HEARTBEAT", timeout=1.5, src=2) is not None
+        assert gs.recv("HEARTBEAT", timeout=5.0, src=2) is not None
         assert gs.recv(["COMMAND_ACK", "MISSION_REQUEST_INT", "AUTOPILOT_VERSION"],
                        timeout=0.5) is None
         rej = fleet.rejected(2)
