@@ -17,7 +17,7 @@ from matplotlib.lines import Line2D
 from PIL import Image
 
 from .base import draw_start_goal, draw_top, vehicle_colors
-from .tracks import draw_threats
+from .threats import draw_threats_at
 
 
 def _positions(tracks, t: float) -> dict:
@@ -79,7 +79,7 @@ def _static(fig, ax, scenario, plan, tracks, colors) -> dict:
                 Line2D([], [], marker="o", ms=12, mfc=(0.55, 0, 0.55, 0.18), mec="purple", ls="none",
                        label="threat (once known)"),
                 Line2D([], [], marker="X", ms=9, mfc="white", mec="black", ls="none", label="mission swapped")]
-    ax.legend(handles=handles, loc="lower right", fontsize=8, framealpha=0.9)
+    fig.legend(handles=handles, loc="outside lower center", ncol=4, fontsize=8, frameon=False)
     title = ax.set_title(" ", animated=True)
     fig.canvas.draw()
     return {"lines": lines, "dots": dots, "title": title, "dynamic": []}
@@ -93,7 +93,7 @@ def _frame_artists(ax, scenario, tracks, swaps, colors, art, t: float) -> list:
     for s, (x, y) in _positions(tracks, t).items():
         art["dots"][s].set_data([x], [y])
     dyn = art["dynamic"]
-    dyn.extend(draw_threats(ax, scenario, t_s=t, label=False))
+    dyn.extend(draw_threats_at(ax, scenario, t))
     for w, e in swaps:
         if t >= w.t_s:
             c = colors.get(w.sysid, "k")

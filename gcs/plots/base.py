@@ -13,7 +13,7 @@ import matplotlib
 import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.lines import Line2D
-from matplotlib.patches import Circle
+from matplotlib.patches import Circle, Rectangle
 from matplotlib.ticker import MaxNLocator
 
 from planner import arc_lengths_km
@@ -24,6 +24,10 @@ SIZE_TOP = (9.5, 8.0)
 SIZE_WIDE = (12.0, 6.0)
 
 PALETTE = plt.get_cmap("tab10").colors
+# the colours of pairs of vehicles (separation pictures): tab10 without the first vehicles'
+# blue, orange and green and without grey (the pairs not singled out)
+PAIR_PALETTE = tuple(PALETTE[i] for i in (3, 4, 5, 6, 8, 9))
+EDGE_PAD = 0.035  # top views: the margin around the airspace, a fraction of its larger side
 LEGEND_OUTSIDE = dict(loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0, fontsize=9)
 # matplotlib's "terrain" map without its sea-blue lower quarter: height 0 is green lowland
 TERRAIN_CMAP = matplotlib.colors.LinearSegmentedColormap.from_list(
@@ -125,8 +129,11 @@ def draw_top(ax, scenario, *, filled: bool = True, levels: int = 10):
         ax.add_patch(Circle((nf.x_km, nf.y_km), nf.radius_km, fill=False, edgecolor="red", lw=1.5, zorder=5.5))
         ax.annotate(f"no-fly\nto {nf.top_km:.2f} km", (nf.x_km, nf.y_km), ha="center", va="center",
                     fontsize=7, color="darkred", zorder=4)
-    ax.set_xlim(*scenario.airspace.x_km)
-    ax.set_ylim(*scenario.airspace.y_km)
+    (x0, x1), (y0, y1) = scenario.airspace.x_km, scenario.airspace.y_km
+    pad = EDGE_PAD * max(x1 - x0, y1 - y0)  # a margin, so the markers at the edge are whole
+    ax.add_patch(Rectangle((x0, y0), x1 - x0, y1 - y0, fill=False, edgecolor="0.35", lw=0.8, zorder=2))
+    ax.set_xlim(x0 - pad, x1 + pad)
+    ax.set_ylim(y0 - pad, y1 + pad)
     ax.set_aspect("equal")
     ax.set_xlabel("x, east (km)")
     ax.set_ylabel("y, north (km)")
@@ -135,5 +142,23 @@ def draw_top(ax, scenario, *, filled: bool = True, levels: int = 10):
 
 
 def draw_start_goal(ax, p, c):
+    """A path's start (circle) and goal (star) on a top view, never clipped by the axes."""
     ax.plot(*p[0, :2], ls="none", marker="o", ms=8, mfc=c, mec="black", zorder=6, clip_on=False)
-    ax.plot(*p[-1, :2], ls="none", marker="*", ms=15, mfc=c, mec="black", zorder=6, clip_on=False)
+    ax.plot(*p[-1, :2], ls="none", marker="*", ms=12, mfc=c, mec="black", mew=0.8, zorder=6, clip_on=False)
+
+
+def label_goals(ax, goals: dict, colors: dict, near_km: float = 1.0) -> None:
+    """Each goal's sysid beside its star; goals within ``near_km`` of each other get their labels
+    pushed apart, away from the cluster's middle, so stars and labels do not hide each other.
+    ``goals``: {sysid: (x_km, y_km)}."""
+    pts = {s: np.asarray(g[:2], float) for s, g in goals.items()}
+    for s, g in pts.items():
+        near = [q for q in pts.values() if np.hypot(*(q - g)) <= near_km]
+        d = g - np.mean(near, axis=0)
+        if len(near) < 2 or np.hypot(*d) < 1e-9:
+            d = np.array([1.0, -1.0])
+        d = 12.0 * d / np.hypot(*d)
+        ax.annotate(f"{s}", g, xytext=(d[0], d[1]), textcoords="offset points", fontsize=9, fontweight="bold",
+                    color=colors.get(s, "black"), ha="center", va="center", zorder=7,
+                    bbox=dict(boxstyle="round,pad=0.1", fc="white", ec="none", alpha=0.8))
+

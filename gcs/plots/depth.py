@@ -1,5 +1,6 @@
-"""Depth order of the plan pictures: which pieces of a path a no-fly cylinder hides, or which fly
-over its top (:mod:`gcs.plots.plan` draws them under or over the cylinder accordingly).
+"""Paths against the no-fly cylinders in the plan pictures: which pieces of a path a cylinder
+hides from the viewer (drawn lighter, seen through it), which fly over its top, which are inside
+one (drawn as a violation), and the line that says how close the paths come.
 
 Positions in km in the scenario's local frame (x east, y north, z up above the datum); a cylinder
 is a ``planner.NoFly`` (centre, radius, top; from the ground up).
@@ -60,3 +61,38 @@ def over_cylinders(pts, cylinders, margin_km: float = 0.05) -> np.ndarray:
     for nf in cylinders:
         out |= (np.hypot(pts[:, 0] - nf.x_km, pts[:, 1] - nf.y_km) <= nf.radius_km + margin_km) & (pts[:, 2] > nf.top_km)
     return out
+
+
+def inside_cylinders(pts, cylinders) -> np.ndarray:
+    """True for points (N, 3) km inside a no-fly cylinder (within its disk, at or below its top)."""
+    pts = np.asarray(pts, float)
+    out = np.zeros(len(pts), bool)
+    for nf in cylinders:
+        out |= (np.hypot(pts[:, 0] - nf.x_km, pts[:, 1] - nf.y_km) < nf.radius_km) & (pts[:, 2] <= nf.top_km)
+    return out
+
+
+def zone_gap_km(paths: dict, cylinders) -> tuple[float, int | None]:
+    """(smallest horizontal distance km from a path point below a zone's top to that zone's edge,
+    its sysid): negative when a path is inside a zone; (inf, None) without zones.  ``paths``:
+    {sysid: (N, 3) km points}, densely sampled by the caller."""
+    best = (math.inf, None)
+    for s, p in paths.items():
+        p = np.asarray(p, float)
+        for nf in cylinders:
+            below = p[:, 2] <= nf.top_km
+            if below.any():
+                g = float(np.min(np.hypot(p[below, 0] - nf.x_km, p[below, 1] - nf.y_km))) - nf.radius_km
+                if g < best[0]:
+                    best = (g, s)
+    return best
+
+
+def zone_check_text(paths: dict, cylinders) -> tuple[str, bool]:
+    """One line saying what the picture checks of the no-fly zones, and whether it holds."""
+    gap, who = zone_gap_km(paths, cylinders)
+    if who is None:
+        return ("no-fly zones: none in this scenario" if not cylinders else "every path flies over the no-fly zones' tops"), True
+    if gap < 0:
+        return f"no-fly zones: UAV {who} is INSIDE one (by {-1000 * gap:.0f} m)", False
+    return f"no-fly zones: no path enters one (closest: UAV {who}, {1000 * gap:.0f} m outside, below its top)", True

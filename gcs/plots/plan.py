@@ -24,11 +24,13 @@ from matplotlib.patches import Patch
 
 from planner import arc_lengths_km
 
-from .base import (DPI, SIZE_3D, SIZE_TOP, TERRAIN_CMAP, contour_levels_km, draw_start_goal, draw_top, plan_title,
-                   resample_path, save_png, start_goal_handles, terrain_grid, vehicle_colors, vehicle_label)
+from .base import (DPI, SIZE_3D, SIZE_TOP, TERRAIN_CMAP, contour_levels_km, draw_start_goal, draw_top, label_goals,
+                   plan_title, resample_path, save_png, start_goal_handles, terrain_grid, vehicle_colors,
+                   vehicle_label)
 from .convergence import plot_convergence
-from .depth import hidden_by_cylinders, over_cylinders, runs, view_direction_km
+from .depth import hidden_by_cylinders, inside_cylinders, over_cylinders, runs, view_direction_km, zone_check_text
 from .separation import plot_separation
+from .threats import draw_threats
 
 # ------------------------------------------------------------------------------ 3D terrain
 
@@ -37,7 +39,11 @@ def fig_terrain_3d(scenario, plan, *, elev: float = 32.0, azim: float = -125.0, 
     """Terrain surface with every UAV's path (the paper's figures 6, 8 and 10).
 
     Axes in km; z is km above the datum, the vertical axis exaggerated so the relief reads.
-    Each path is coloured and labelled with its sysid; starts are circles, goals stars.
+    Each path is coloured and labelled with its sysid; starts are circles, goals stars.  No-fly
+    cylinders are translucent red with their rims drawn; every path is drawn in front of them,
+    lighter where a cylinder stands between it and the viewer (seen through it), with red
+    crosses where it is inside one; a line under the title says how close the paths come.
+    Threats (unknown to the plan) are purple rings at ``known_s``.
     """
     X, Y, Z = terrain_grid(scenario, 90)
     colors = vehicle_colors(plan)
@@ -48,36 +54,16 @@ def fig_terrain_3d(scenario, plan, *, elev: float = 32.0, azim: float = -125.0, 
         X, Y, Z, cmap=TERRAIN_CMAP, vmin=0.0, vmax=max(Z.max(), 1e-9),
         rstride=1, cstride=1, linewidth=0, antialiased=True, alpha=0.85, zorder=1,
     )
-    for nf in scenario.no_fly:
-        th = np.linspace(0, 2 * np.pi, 60)
-        hz = np.linspace(0, nf.top_km, 2)
-        TH, HZ = np.meshgrid(th, hz)
-        ax.plot_surface(
-            nf.x_km + nf.radius_km * np.cos(TH), nf.y_km + nf.radius_km * np.sin(TH), HZ,
-            color="red", alpha=0.25, linewidth=0, zorder=2,
-        )
+    _draw_cylinders_3d(ax, scenario)
     dx = scenario.airspace.x_km[1] - scenario.airspace.x_km[0]
     dy = scenario.airspace.y_km[1] - scenario.airspace.y_km[0]
     aspect = (dx, dy, 0.35 * max(dx, dy))
     eye = view_direction_km(elev, azim, aspect, (dx, dy, zmax))
+    dense = {}
     for v in plan.vehicles:
         p = np.asarray(v.path_km)
-        c = colors[v.sysid]
-        r, g = resample_path(p, 0.1)
-        g[:, 2] = scenario.terrain.height_km(g[:, 0], g[:, 1])
-        for run, hidden in runs(g, hidden_by_cylinders(g, scenario.no_fly, eye)):
-            ax.plot(run[:, 0], run[:, 1], run[:, 2], color=c, lw=1.2, ls=":", alpha=0.9, zorder=1.6 if hidden else 3)
-        _, q = resample_path(p, 0.05)
-        for k, (run, hidden) in enumerate(runs(q, hidden_by_cylinders(q, scenario.no_fly, eye))):
-            # behind a cylinder: under its translucent wall (zorder 2), else in front of it
-            z0 = 1.7 if hidden else 4
-            ax.plot(run[:, 0], run[:, 1], run[:, 2], color="white", lw=4.5, zorder=z0, solid_capstyle="round")
-            ax.plot(run[:, 0], run[:, 1], run[:, 2], color=c, lw=2.5, zorder=z0 + 0.1 if hidden else 5,
-                    label=f"{vehicle_label(plan, v.sysid)}: {v.length_km:.2f} km" if k == 0 else None)
-        ax.scatter(*p[0], s=60, marker="o", color=c, edgecolor="black", zorder=6, depthshade=False)
-        ax.scatter(*p[-1], s=180, marker="*", color=c, edgecolor="black", zorder=6, depthshade=False)
-        ax.text(p[0, 0], p[0, 1], p[0, 2] + 0.08 * zmax, f" {v.sysid}", color="black", fontsize=10,
-                fontweight="bold", zorder=7)
+        dense[v.sysid] = _draw_path_3d(ax, scenario, v, p, colors[v.sysid], eye, plan)
+    label_goals_3d(ax, plan, colors, zmax)
     ax.set_xlim(*scenario.airspace.x_km)
     ax.set_ylim(*scenario.airspace.y_km)
     ax.set_zlim(0.0, zmax)
@@ -89,10 +75,76 @@ def fig_terrain_3d(scenario, plan, *, elev: float = 32.0, azim: float = -125.0, 
     cb = fig.colorbar(surf, ax=ax, shrink=0.55, pad=0.02)
     cb.set_label("terrain height (km above datum)")
     handles, _ = ax.get_legend_handles_labels()
-    ax.legend(handles=handles + start_goal_handles() + [
-        Line2D([], [], color="gray", ls=":", lw=1.2, label="ground track (on the terrain)")], loc="upper left", fontsize=9)
-    ax.set_title(title or plan_title(plan, "paths over the terrain"))
+    extra = [Line2D([], [], color="gray", ls=":", lw=1.2, label="ground track (on the terrain)")]
+    if scenario.no_fly:
+        extra += [Patch(facecolor=(1, 0, 0, 0.2), edgecolor="red", label="no-fly zone (ground to its top)"),
+                  Line2D([], [], color="gray", lw=2.5, alpha=0.4, label="path behind a zone (seen through it)"),
+                  Line2D([], [], color="red", marker="x", ls="none", label="path INSIDE a zone")]
+    if scenario.threats:
+        extra.append(Line2D([], [], color="purple", ls="--", lw=1.2, label="threat at known_s (not known to the plan)"))
+    ax.legend(handles=handles + start_goal_handles() + extra, loc="upper left", fontsize=8)
+    text, ok = zone_check_text(dense, scenario.no_fly)
+    fig.suptitle(title or plan_title(plan, "paths over the terrain"))
+    fig.text(0.5, 0.01, text + "; heights km above the datum, distances km", ha="center",
+             color="darkgreen" if ok else "red", fontsize=9)
     return fig
+
+
+def _draw_cylinders_3d(ax, scenario) -> None:
+    """No-fly cylinders (translucent walls, red rims at the ground and the top) and threats at
+    their known_s (purple dashed rims): both from the ground up to their top."""
+    th = np.linspace(0, 2 * np.pi, 60)
+    for nf in scenario.no_fly:
+        TH, HZ = np.meshgrid(th, np.linspace(0, nf.top_km, 2))
+        ax.plot_surface(nf.x_km + nf.radius_km * np.cos(TH), nf.y_km + nf.radius_km * np.sin(TH), HZ,
+                        color="red", alpha=0.16, linewidth=0, zorder=2)
+        for z in (0.0, nf.top_km):
+            ax.plot(nf.x_km + nf.radius_km * np.cos(th), nf.y_km + nf.radius_km * np.sin(th), np.full_like(th, z),
+                    color="red", lw=1.0, alpha=0.8, zorder=2.5)
+    for t in scenario.threats:
+        x, y = (float(v) for v in t.centre_at(t.known_s))
+        TH, HZ = np.meshgrid(th, np.linspace(0, t.top_km, 2))
+        ax.plot_surface(x + t.radius_km * np.cos(TH), y + t.radius_km * np.sin(TH), HZ, color="purple", alpha=0.1,
+                        linewidth=0, zorder=2)
+        for z in (0.0, t.top_km):
+            ax.plot(x + t.radius_km * np.cos(th), y + t.radius_km * np.sin(th), np.full_like(th, z),
+                    color="purple", lw=1.2, ls="--", zorder=2.5)
+        ax.text(x, y, t.top_km + 0.03, f"{t.ident} (known {t.known_s:g} s)", color="purple", fontsize=8, zorder=7,
+                bbox=dict(boxstyle="round,pad=0.15", fc="white", ec="none", alpha=0.85))
+
+
+def _draw_path_3d(ax, scenario, v, p, c, eye, plan) -> np.ndarray:
+    """One path in 3-D over its ground track, lighter where a cylinder is between it and the
+    viewer, red crosses where it is inside one; returns its points every 50 m (km)."""
+    r, g = resample_path(p, 0.1)
+    g[:, 2] = scenario.terrain.height_km(g[:, 0], g[:, 1])
+    ax.plot(g[:, 0], g[:, 1], g[:, 2], color=c, lw=1.2, ls=":", alpha=0.9, zorder=3)
+    _, q = resample_path(p, 0.05)
+    for k, (run, hidden) in enumerate(runs(q, hidden_by_cylinders(q, scenario.no_fly, eye))):
+        alpha = 0.4 if hidden else 1.0
+        ax.plot(run[:, 0], run[:, 1], run[:, 2], color="white", lw=4.5, alpha=alpha, zorder=4,
+                solid_capstyle="round")
+        ax.plot(run[:, 0], run[:, 1], run[:, 2], color=c, lw=2.5, alpha=alpha, zorder=5,
+                label=f"{vehicle_label(plan, v.sysid)}: {v.length_km:.2f} km" if k == 0 else None)
+    bad = inside_cylinders(q, scenario.no_fly)
+    if bad.any():
+        ax.scatter(q[bad, 0], q[bad, 1], q[bad, 2], marker="x", color="red", s=25, zorder=6, depthshade=False)
+    ax.scatter(*p[0], s=60, marker="o", color=c, edgecolor="black", zorder=6, depthshade=False)
+    ax.scatter(*p[-1], s=110, marker="*", color=c, edgecolor="black", zorder=6, depthshade=False)
+    ax.text(p[0, 0], p[0, 1], p[0, 2] + 0.08 * scenario.airspace.z_max_km, f" {v.sysid}", color="black",
+            fontsize=10, fontweight="bold", zorder=7)
+    return q
+
+
+def label_goals_3d(ax, plan, colors, zmax: float) -> None:
+    """Goal sysids above the stars, stacked upward where goals are within 1 km of each other."""
+    placed: list[np.ndarray] = []
+    for v in plan.vehicles:
+        g = np.asarray(v.path_km[-1], float)
+        k = sum(1 for q in placed if np.hypot(*(q[:2] - g[:2])) <= 1.0)
+        placed.append(g)
+        ax.text(g[0], g[1], g[2] + (0.06 + 0.07 * k) * zmax, f"{v.sysid}", color=colors[v.sysid], fontsize=9,
+                fontweight="bold", zorder=7, ha="center")
 
 
 def plot_terrain_3d(scenario, plan, path, **kw) -> str:
@@ -104,13 +156,18 @@ def plot_terrain_3d(scenario, plan, path, **kw) -> str:
 
 
 def fig_top_view(scenario, plan, *, title: str | None = None):
-    """Top view: terrain contours labelled in m above the datum, no-fly zones, paths, starts/goals.
+    """Top view: terrain contours labelled in km above the datum, no-fly zones, threats (at
+    known_s, not known to the plan), paths with their waypoints, starts and goals.
 
-    Axes in km (equal scale).  Waypoints are the small dots on each path.
+    Axes in km (equal scale), the airspace's edge a thin grey frame with a margin around it so
+    markers at the edge are whole.  Waypoints are the small dots on each path.  The legend is
+    under the map, never over the terrain; the line under it says how close the paths come to
+    the no-fly zones.
     """
     colors = vehicle_colors(plan)
     fig, ax = plt.subplots(figsize=SIZE_TOP, dpi=DPI, layout="constrained")
     cf = draw_top(ax, scenario)
+    dense = {}
     for v in plan.vehicles:
         p = np.asarray(v.path_km)
         c = colors[v.sysid]
@@ -118,6 +175,7 @@ def fig_top_view(scenario, plan, *, title: str | None = None):
         ax.plot(p[:, 0], p[:, 1], color=c, lw=2.2, marker=".", ms=5, zorder=5,
                 label=f"{vehicle_label(plan, v.sysid)}: {v.length_km:.2f} km, {v.speed_m_s:.1f} m/s")
         _, q = resample_path(p, 0.02)
+        dense[v.sysid] = q
         for run, over in runs(q, over_cylinders(q, scenario.no_fly)):
             if over:  # above a zone's top: drawn over its outline too
                 ax.plot(run[:, 0], run[:, 1], color="white", lw=4, zorder=5.6)
@@ -125,10 +183,13 @@ def fig_top_view(scenario, plan, *, title: str | None = None):
         draw_start_goal(ax, p, c)
         ax.annotate(f"{v.sysid}", p[0, :2], xytext=(6, 4), textcoords="offset points", fontsize=10,
                     fontweight="bold", zorder=7)
+    label_goals(ax, {v.sysid: v.path_km[-1] for v in plan.vehicles}, colors)
+    draw_threats(ax, scenario, planned=True)
     cb = fig.colorbar(cf, ax=ax, shrink=0.8, ticks=contour_levels_km(-1e-9, cf.levels[-1], 10))
     cb.set_label("terrain height (km above datum)")
     handles, _ = ax.get_legend_handles_labels()
-    ax.legend(handles=handles + start_goal_handles(), loc="lower right", fontsize=8, framealpha=0.9)
+    fig.legend(handles=handles + start_goal_handles(), loc="outside lower center", ncol=3, fontsize=8,
+               frameon=False, title=zone_check_text(dense, scenario.no_fly)[0], title_fontsize=8)
     ax.set_title(title or plan_title(plan, "top view"))
     return fig
 

@@ -18,7 +18,7 @@ from matplotlib.ticker import FuncFormatter
 
 from planner import positions_at, required_separation_km
 
-from .base import DPI, PALETTE, SIZE_WIDE, horizon_s, plan_title, save_png, sorted_track
+from .base import DPI, PAIR_PALETTE, SIZE_WIDE, horizon_s, plan_title, save_png, sorted_track
 
 def plan_separation_km(plan, t_s) -> dict[tuple[int, int], np.ndarray]:
     """Distance (km) between every pair of UAVs at times ``t_s`` (s), flying their planned paths
@@ -41,7 +41,7 @@ def track_separation_km(tracks: Mapping[int, np.ndarray], t_s) -> dict[tuple[int
 
 
 def fig_separation(scenario, plan, *, tracks: Mapping[int, np.ndarray] | None = None, samples: int = 1500,
-                   title: str | None = None, checked_until_s: float | None = None):
+                   title: str | None = None, checked_until_s: float | None = None, max_pairs: int = 6):
     """Distance between each pair of UAVs over time against the required d_ss(t) (eq. 2).
 
     Planned (solid): positions from :func:`planner.positions_at` at the planned
@@ -49,8 +49,11 @@ def fig_separation(scenario, plan, *, tracks: Mapping[int, np.ndarray] | None = 
     d_ss(t) = D until T_lm = final_phase_fraction * T, d after, T the latest planned arrival;
     the shaded area under it is where a pair would be too close.  ``checked_until_s``: the end of
     the interval a replay's separation check covers (its last arrival); after it the vehicles
-    circle or hover at their goals, which is shaded grey and labelled as not checked.  Distances
-    in km, time in s.
+    circle or hover at their goals, which is shaded grey and labelled as not checked, and the
+    flown minimum in the legend is taken up to it, as the check takes it.  One colour and one
+    legend entry per pair (planned and flown minimum together); with more than ``max_pairs``
+    pairs the ``max_pairs`` closest to d_ss are coloured and the others drawn thin grey under
+    one entry.  Distances in km, time in s.
     """
     if len(plan.vehicles) < 2:
         raise ValueError("separation needs at least two vehicles")
@@ -68,37 +71,46 @@ def fig_separation(scenario, plan, *, tracks: Mapping[int, np.ndarray] | None = 
     ax.plot(t, dss, color="black", lw=2.2, gid="d_ss",
             label=f"required d_ss(t): D = {cons.safe_distance_km:g} km, d = {cons.final_safe_distance_km:g} km "
                   f"after T_lm = {cons.final_phase_fraction:g} T = {cons.final_phase_fraction * T:.0f} s")
-    pal = itertools.cycle(PALETTE[3:] + PALETTE[:3])
-    pair_color = {}
-    worst = _draw_pair_distances(ax, t, dss, seps, tracks, pal, pair_color)
+    flown = track_separation_km(tracks, t) if tracks else {}
+    checked = t <= (checked_until_s if checked_until_s is not None else math.inf)
+    worst = _draw_pair_distances(ax, t, dss, seps, flown, checked, max_pairs)
     if worst[1] is not None:
         ok = worst[0] >= 0
         ax.plot(worst[1], worst[2], marker="v", ms=10, ls="none", color="green" if ok else "red", mec="black",
                 label=f"smallest planned margin over d_ss: {int(round(1000 * worst[0])):+d} m at {worst[1]:.0f} s")
+    if flown:
+        ax.plot([], [], color="gray", lw=2, label="solid: planned")
+        ax.plot([], [], color="gray", lw=1.5, ls="--", label="dashed: flown")
     _separation_axes(ax, t, T, floor, checked_until_s)
     fig.legend(loc="outside lower center", ncol=2, fontsize=8, frameon=False)
     ax.set_title(title or plan_title(plan, "separation over time"))
     return fig
 
 
-def _draw_pair_distances(ax, t, dss, seps, tracks, pal, pair_color) -> tuple:
-    """Each pair's planned distance (km, solid) and, with ``tracks``, flown distance (dashed) at
-    times ``t`` (s); returns (smallest planned margin over ``dss`` in km, its time s, distance km)."""
-    worst = (math.inf, None, None)
+def _draw_pair_distances(ax, t, dss, seps, flown, checked, max_pairs: int) -> tuple:
+    """Each pair's planned distance (km, solid) and flown distance (``flown``, dashed) at times
+    ``t`` (s), one colour and one legend entry per pair (the flown minimum over ``checked``);
+    the pairs past the ``max_pairs`` closest to ``dss`` thin grey.  Returns (smallest planned
+    margin over ``dss`` in km, its time s, distance km)."""
+    margin = {k: float(np.min(d - dss)) for k, d in seps.items()}
+    order = sorted(seps, key=lambda k: (margin[k], k))
+    shown = set(order[:max_pairs])
+    colours = dict(zip(sorted(shown), itertools.cycle(PAIR_PALETTE)))
+    others = len(seps) - len(shown)
     for (a, b), dist in seps.items():
-        c = pair_color.setdefault((a, b), next(pal))
-        ax.plot(t, dist, color=c, lw=2, gid=f"plan {a}-{b}", label=f"UAV {a} - UAV {b} planned (min {dist.min():.2f} km)")
-        margin = dist - dss
-        i = int(np.argmin(margin))
-        if margin[i] < worst[0]:
-            worst = (margin[i], t[i], dist[i])
-    if tracks:
-        sep = track_separation_km(tracks, t)
-        for (a, b), dist in sep.items():
-            c = pair_color.setdefault((a, b), next(pal))
-            ax.plot(t, dist, color=c, lw=1.5, ls="--", gid=f"track {a}-{b}",
-                    label=f"UAV {a} - UAV {b} flown (min {dist.min():.2f} km)")
-    return worst
+        lab = f"UAV {a} - UAV {b}: planned min {dist.min():.2f} km"
+        if (a, b) in flown:
+            fl = flown[(a, b)][checked] if checked.any() else flown[(a, b)]
+            lab += f", flown min {fl.min():.2f} km" + (" (up to the last arrival)" if not checked.all() else "")
+        c, lw = colours.get((a, b), "0.7"), (2.0 if (a, b) in shown else 0.9)
+        ax.plot(t, dist, color=c, lw=lw, gid=f"plan {a}-{b}", label=lab if (a, b) in shown else None)
+        if (a, b) in flown:
+            ax.plot(t, flown[(a, b)], color=c, lw=0.75 * lw, ls="--", gid=f"track {a}-{b}")
+    if others:
+        ax.plot([], [], color="0.7", lw=0.9, label=f"the {others} other pairs (farther from d_ss), grey")
+    k = order[0]
+    i = int(np.argmin(seps[k] - dss))
+    return margin[k], t[i], seps[k][i]
 
 
 def _separation_axes(ax, t, T: float, floor: float, checked_until_s: float | None) -> None:

@@ -1,5 +1,6 @@
-"""Plan pictures read right: legends beside the curves, no-fly cylinders drawn in depth order with
-the paths (3-D: behind the wall what is behind it; top view: the outline over paths below the top).
+"""Plan pictures read right: legends beside the curves, no-fly cylinders drawn so that a path's
+relation to them shows (3-D: every path over the wall, lighter behind it, red crosses inside it;
+top view: the outline over paths below the top).
 
 Which piece is behind a cylinder is decided here from the geometry of the test's own paths (a
 path on the far side of the cylinder from the viewer, one on the near side), not by the code that
@@ -12,6 +13,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from matplotlib.colors import to_rgba
+from matplotlib.patches import Circle
 from mpl_toolkits.mplot3d.art3d import Line3D, Poly3DCollection
 
 from planner import NoFly, PlanResult, VehiclePlan, load_scenario
@@ -57,9 +59,10 @@ def _lines_of(ax, color):
             and ln.get_linestyle() == "-"]
 
 
-def test_3d_path_behind_a_cylinder_is_under_its_wall(scenario):
+def test_3d_path_behind_a_cylinder_is_seen_through_its_wall(scenario):
     """Default view (azim -125 deg: the viewer is south-west): UAV 1 flies the far, north-east side
-    of the cylinder at 0.5 km, UAV 2 the near, south-west side."""
+    of the cylinder at 0.5 km, UAV 2 the near, south-west side.  Every path is drawn in front of
+    the wall (so nothing hides whether it passes through); the piece behind it is lighter."""
     plan = _plan(scenario, {1: _diagonal(24.0, 0.5), 2: _diagonal(16.0, 0.5)})
     fig = plan_plots.fig_terrain_3d(scenario, plan)
     ax = fig.axes[0]
@@ -72,18 +75,35 @@ def test_3d_path_behind_a_cylinder_is_under_its_wall(scenario):
         out = []
         for ln in _lines_of(ax, colors[sysid]):
             x, y, z = ln.get_data_3d()
-            out.append((ln.zorder, np.column_stack([x, y, z])))
+            out.append((ln.zorder, ln.get_alpha() if ln.get_alpha() is not None else 1.0, np.column_stack([x, y, z])))
         return out
 
-    # UAV 1: the point straight behind the cylinder's centre (12, 12) is under the wall; its ends,
-    # whose lines of sight miss the cylinder, are in front of it
+    # UAV 1: the point straight behind the cylinder's centre (12, 12) is lighter; its ends, whose
+    # lines of sight miss the cylinder, are opaque; all of it over the wall
     far = pieces(1)
-    behind = [z for z, p in far if np.min(np.hypot(p[:, 0] - 12.0, p[:, 1] - 12.0)) < 0.05]
-    assert behind and max(behind) < wall_z
-    ends = [z for z, p in far if np.min(np.hypot(p[:, 0] - 10.0, p[:, 1] - 14.0)) < 0.05]
-    assert ends and min(ends) > wall_z
+    assert min(z for z, _, _ in far) > wall_z
+    behind = [a for _, a, p in far if np.min(np.hypot(p[:, 0] - 12.0, p[:, 1] - 12.0)) < 0.05]
+    assert behind and max(behind) < 1.0
+    ends = [a for _, a, p in far if np.min(np.hypot(p[:, 0] - 10.0, p[:, 1] - 14.0)) < 0.05]
+    assert ends and min(ends) == 1.0
     near = pieces(2)
-    assert near and min(z for z, _ in near) > wall_z  # all in front
+    assert near and min(z for z, _, _ in near) > wall_z and min(a for _, a, _ in near) == 1.0
+    assert "no path enters one" in fig.texts[-1].get_text()
+    plan_plots.plt.close(fig)
+
+
+def test_3d_path_inside_a_cylinder_is_marked(scenario):
+    """A path through the zone below its top gets red crosses there and the line says so."""
+    through = np.array([[6.0, 10.0, 0.5], [14.0, 10.0, 0.5]])
+    plan = _plan(scenario, {1: through, 2: _diagonal(16.0, 0.5)})
+    fig = plan_plots.fig_terrain_3d(scenario, plan)
+    ax = fig.axes[0]
+    crosses = [c for c in ax.collections if c.get_offsets is not None and len(c.get_offsets()) > 2
+               and to_rgba(c.get_facecolor()[0]) == to_rgba("red")]
+    assert crosses
+    xs = np.asarray(crosses[0]._offsets3d[0])
+    assert xs.min() >= 10.0 - CYL.radius_km - 0.06 and xs.max() <= 10.0 + CYL.radius_km + 0.06
+    assert "UAV 1 is INSIDE one" in fig.texts[-1].get_text()
     plan_plots.plt.close(fig)
 
 
@@ -95,7 +115,7 @@ def test_top_view_zone_outline_over_paths_below_its_top(scenario):
     plan = _plan(scenario, {1: graze, 2: over})
     fig = plan_plots.fig_top_view(scenario, plan)
     ax = fig.axes[0]
-    outline = [p for p in ax.patches if not p.get_fill()]
+    outline = [p for p in ax.patches if not p.get_fill() and isinstance(p, Circle)]
     assert len(outline) == 1
     oz = outline[0].zorder
     colors = plot_base.vehicle_colors(plan)

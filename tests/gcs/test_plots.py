@@ -193,7 +193,10 @@ def test_convergence_lines_are_the_history(scenario):
         data = [ln for ln in ax.get_lines() if ln.get_label().startswith("colony of UAV")]
         assert len(data) == 3
         for ln, (k, h) in zip(data, sorted(p.history.items())):
-            np.testing.assert_allclose(ln.get_ydata(), h)
+            # each colony's cost over its own straight-line bound: every bound is the line at 1
+            np.testing.assert_allclose(ln.get_ydata(), np.asarray(h) / p.vehicle(k).straight_km)
+            assert f"route {h[-1]:.2f} km / bound {p.vehicle(k).straight_km:.2f} km" in ln.get_label()
+            assert f"path {p.vehicle(k).length_km:.2f} km" in ln.get_label()
             np.testing.assert_array_equal(ln.get_xdata(), np.arange(1, len(h) + 1))
         assert "(best colony)" in data[2].get_label()
         restarts = [ln for ln in ax.get_lines() if ln.get_label() == "separation re-plan starts"]
