@@ -1,13 +1,15 @@
 """The whole ``gcs upload`` command to N mock vehicles on one port, from start to exit (issue 19:
 50 missions to 50 vehicles <= 2 s).
 
-A ``python -m sitl_mock`` process serves N ArduPilot vehicles behind one UDP port (its router
-topology, as behind mavlink-router), on 127.0.0.1 at an ephemeral port; N copies of
-``missions/paper_scenario2/uav1.waypoints`` (22 items) are written to a temporary folder, one per
-sysid; then ``gcs upload DIR --connect udpout:127.0.0.1:PORT`` runs as a child process, its wall
-time measured from its start to its exit, ``--trials`` times (the vehicles keep what the trial
-before uploaded: each trial replaces a mission).  Printed: every trial's seconds and exit code,
-the median and the load average around the run.
+N copies of ``missions/paper_scenario2/uav1.waypoints`` (22 items) are written to a temporary
+folder, one per sysid.  Each trial starts a fresh ``python -m sitl_mock`` process serving N
+ArduPilot vehicles behind one UDP port (its router topology, as behind mavlink-router) on
+127.0.0.1 at an ephemeral port, booted (``--boot-no-space-s 0``: no NO_SPACE boot window, so the
+figure is the command's, not the vehicles' boot), then runs ``gcs upload DIR --connect
+udpout:127.0.0.1:PORT`` as a child process and measures its wall time from its start to its
+exit.  (A fresh mock each trial: a mock keeps sending to every address it heard from for 120 s,
+so the sockets of earlier commands would load the later trials.)  Printed: every trial's seconds
+and exit code, the median and the load average around the run.
 
     python -m bench.upload_cli_bench                     # 50 vehicles, 5 trials
     python -m bench.upload_cli_bench --vehicles 3 --trials 10
@@ -38,7 +40,8 @@ def write_missions(n: int, out: pathlib.Path) -> None:
 def start_mock(n: int) -> tuple[subprocess.Popen, int]:
     """``python -m sitl_mock`` with N vehicles on one ephemeral port; (process, port)."""
     sysids = ",".join(str(s) for s in range(1, n + 1))
-    proc = subprocess.Popen([sys.executable, "-m", "sitl_mock", "--sysids", sysids, "--port", "0"],
+    proc = subprocess.Popen([sys.executable, "-m", "sitl_mock", "--sysids", sysids, "--port", "0",
+                             "--boot-no-space-s", "0"],
                             stdout=subprocess.PIPE, text=True, cwd=ROOT)
     line = proc.stdout.readline()  # "udp 127.0.0.1:PORT  vehicles ..."
     try:
@@ -68,20 +71,20 @@ def main() -> None:
     if not 1 <= args.vehicles <= 254 or args.trials < 1:
         raise SystemExit("upload_cli_bench: error: --vehicles wants 1..254, --trials at least 1")
     extra = ["--no-limit-check"] if args.no_limit_check else []
-    proc, port = start_mock(args.vehicles)
     load0 = os.getloadavg()[0]
-    try:
-        with tempfile.TemporaryDirectory() as tmp:
-            folder = pathlib.Path(tmp)
-            write_missions(args.vehicles, folder)
-            secs = []
-            for k in range(args.trials):
+    secs = []
+    with tempfile.TemporaryDirectory() as tmp:
+        folder = pathlib.Path(tmp)
+        write_missions(args.vehicles, folder)
+        for k in range(args.trials):
+            proc, port = start_mock(args.vehicles)
+            try:
                 s, code, last = one_upload(folder, port, extra)
-                secs.append(s)
-                print(f"trial {k + 1}: {s:.2f} s, exit {code}" + (f" ({last})" if code else ""), flush=True)
-    finally:
-        proc.terminate()
-        proc.wait(timeout=10)
+            finally:
+                proc.terminate()
+                proc.wait(timeout=10)
+            secs.append(s)
+            print(f"trial {k + 1}: {s:.2f} s, exit {code}" + (f" ({last})" if code else ""), flush=True)
     print(f"gcs upload of {args.vehicles} missions to {args.vehicles} mock vehicles on one port"
           f"{' (--no-limit-check)' if extra else ''}: median {statistics.median(secs):.2f} s, "
           f"min {min(secs):.2f} s, max {max(secs):.2f} s over {len(secs)} trials "

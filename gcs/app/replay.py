@@ -27,6 +27,7 @@ from ..flight.track_checks import Check, Tolerances, check_tracks  # Check, Tole
 from ..dialect import MAV
 from ..link.settings import UploadSettings
 from ..link.swap import start_swaps
+from ..link.session import session_for
 from ..link.uploader import upload_missions
 from ..mission.items import Mission
 from .mock import THREAT_SPEEDUP, mock_homes, start_mock_fleet
@@ -225,13 +226,13 @@ def upload_and_replay(scenario, plan, missions: dict[int, Mission], out_dir, *, 
                                      homes=mock_homes(plan, scenario))
             connection = fleet.urls[next(iter(missions))]
         conn = connection if isinstance(connection, str) or len(connection) > 1 else connection[0]
-        landed = [] if mock else land_airborne(conn, list(missions), speedup=speedup, signing_key=signing_key)
-        reports = upload_missions(conn, missions, settings=settings, signing_key=signing_key,
-                                  progress=upload_progress)
-        if not all(r.ok for r in reports.values()):
-            return ReplayOutcome(reports, None, landed)
-        res = replay(scenario, plan, missions, conn, out_dir, speedup=speedup, signing_key=signing_key,
-                     tol=tol, time_limit_s=time_limit_s, sitl_hint=sitl_hint, progress=flight_progress)
+        with session_for(conn, list(missions), signing_key=signing_key) as ses:  # one for all three
+            landed = [] if mock else land_airborne(ses, list(missions), speedup=speedup)
+            reports = upload_missions(ses, missions, settings=settings, progress=upload_progress)
+            if not all(r.ok for r in reports.values()):
+                return ReplayOutcome(reports, None, landed)
+            res = replay(scenario, plan, missions, ses, out_dir, speedup=speedup, signing_key=signing_key,
+                         tol=tol, time_limit_s=time_limit_s, sitl_hint=sitl_hint, progress=flight_progress)
         return ReplayOutcome(reports, res, landed)
     finally:
         if fleet is not None:

@@ -8,17 +8,19 @@ import os
 import re
 from typing import Callable, Mapping
 
-from ..flight.control import discover
+from ..link.discovery import discover
 from ..link.connection import load_signing_key
 from ..link.signing_setup import setup_signing_on_vehicle
 from ..link.uploader import UploadSettings, clear_mission, download_mission, upload_missions
 from ..link.limit_check import check_vehicles
+from ..link.session import open_session
 from ..link.vehicle_limits import unchecked
 from ..mission.items import Mission
 from ..mission.waypoints import write_waypoints
 from .errors import InputError
 
-__all__ = ["check_url", "connection_arg", "link_of", "find_vehicles", "check_limits", "unchecked", "upload",
+__all__ = ["check_url", "connection_arg", "link_of", "open_vehicles", "find_vehicles", "check_limits", "unchecked",
+           "upload",
            "download_to_file", "clear", "install_signing_key", "load_signing_key"]
 
 _NET = ("udp", "udpin", "udpout", "udpbcast", "tcp", "tcpin")
@@ -60,6 +62,13 @@ def connection_arg(urls: list[str], sysids) -> str | list[str]:
 def link_of(connection, index: int):
     """The connection of the ``index``-th vehicle: the one shared URL, or its own."""
     return connection if isinstance(connection, str) else connection[index]
+
+
+def open_vehicles(connection, sysids, *, signing_key=None):
+    """One MAVLink session (:func:`gcs.link.session.open_session`, a context manager) for every
+    operation of a command with these vehicles: the limit check, the upload, the flight share
+    its links (one socket per --connect) and what it heard of each vehicle."""
+    return open_session(connection, list(sysids), signing_key=signing_key)
 
 
 def find_vehicles(urls: list[str], *, timeout_s: float, signing_key=None) -> list[int]:

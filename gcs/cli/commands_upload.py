@@ -3,7 +3,7 @@ after the vehicles' limits are checked against them (matplotlib is never loaded)
 from __future__ import annotations
 
 from ..app.missions import load_missions, plan_file_in
-from ..app.vehicles import connection_arg
+from ..app.vehicles import connection_arg, open_vehicles
 from .output import EXIT_OK, EXIT_VEHICLE, _Fail, _Out
 from .steps import _limit_step, _print_uploads, _signing_key, _upload_doc, _upload_failure, _upload_step
 
@@ -19,8 +19,9 @@ def cmd_upload(args, out: _Out) -> int:
         from ..app.inputs import scenario_of
 
         scenario = scenario_of(args.files)
-    _limit_step(out, args, conn, missions, scenario, key)
-    reports = _upload_step(out, conn, missions, key, args.timeout)
+    with open_vehicles(conn, missions, signing_key=key) as session:  # one socket for both steps
+        _limit_step(out, args, session, missions, scenario, key)
+        reports = _upload_step(out, session, missions, key, args.timeout)
     out.doc.update(ok=all(r.ok for r in reports.values()), vehicles=_upload_doc(reports))
     _print_uploads(out, reports)
     bad = _upload_failure(reports)

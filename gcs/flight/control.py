@@ -1,4 +1,5 @@
-"""Vehicle control over MAVLink for replay: discover, check home, wait until armable, start, record.
+"""Vehicle control over MAVLink for replay: check home, wait until armable, start, record (which
+vehicles answer: :func:`gcs.link.discovery.discover`).
 
 The ground side of a flight (the uploader does the mission protocol; this module does the rest).
 :func:`fly_missions` runs one state machine per vehicle, all in one receive loop:
@@ -29,7 +30,7 @@ The parts are pure state machines on an injected clock, as the uploader's: one c
 (:mod:`gcs.link.command_op`: COMMAND_ACK awaited, re-sent with the confirmation incremented
 every ``retry_s``, ``attempts`` times at most; IN_PROGRESS and TEMPORARILY_REJECTED waited out;
 a mode confirmed by HEARTBEAT ``custom_mode``), one vehicle (:mod:`gcs.flight.vehicle_run`),
-the fleet (:mod:`gcs.flight.fleet`: :class:`Discovery`, :class:`FleetFlight`), all run by the
+the fleet (:mod:`gcs.flight.fleet`: :class:`FleetFlight`), all run by the
 session's one loop (:class:`gcs.link.dispatcher.Dispatcher`).  The facades take a
 :class:`gcs.link.session.Session` (or build one from a URL); its ``clock`` and ``wait`` are
 injectable, so tests fly on fake time (tests/gcs/test_control_fleet.py).  Times in a :class:`FlightLog`
@@ -45,25 +46,9 @@ from typing import Callable, Mapping
 from ..link.dispatcher import Dispatcher
 from ..link.session import session_for
 from ..mission.items import Mission
-from .fleet import HOME_WAIT_S, Discovery, FleetFlight  # noqa: F401
+from .fleet import HOME_WAIT_S, FleetFlight  # noqa: F401
 from .vehicle_run import (ControlError, FlightLog, FlightSettings, HomeMismatch, VehicleRun,  # noqa: F401
                           goal_seq, start_sequence, takeoff_seq, vehicle_kind)
-
-
-def discover(session, *, timeout_s: float = 3.0, **connect) -> list[int]:
-    """System ids of the vehicles (not ground stations) heard by HEARTBEAT within ``timeout_s``.
-
-    Listens for the whole ``timeout_s`` when nothing was heard, else returns 0.5 s after the
-    last new vehicle (so a fleet is complete).  ``session``: a
-    :class:`~gcs.link.session.Session`, a URL or a list of URLs (or links: anything with
-    ``poll`` / ``send``); ``connect``: :func:`gcs.link.session.open_session`'s keywords for those.
-    """
-    machine = Discovery(timeout_s)
-    with session_for(session, **connect) as ses:
-        d = Dispatcher(ses)
-        d.add(machine)
-        d.run(max_seconds=timeout_s + 1.0)
-    return sorted(machine.found)
 
 
 def fly_missions(session, missions: Mapping[int, Mission], *, homes: Mapping | None = None,

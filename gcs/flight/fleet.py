@@ -1,7 +1,7 @@
-"""The fleet's side of a flight as pure state machines: which vehicles answer
-(:class:`Discovery`) and the flight itself (:class:`FleetFlight`).
+"""The fleet's side of a flight as a pure state machine (:class:`FleetFlight`; which vehicles
+answer is :class:`gcs.link.discovery.Discovery`).
 
-Both are fleet operations of the session's one loop (:class:`gcs.link.dispatcher.Operation`
+It is a fleet operation of the session's one loop (:class:`gcs.link.dispatcher.Operation`
 with ``sysid`` None: every vehicle's messages, their messages sent by target_system), with
 ``start`` / ``on_message`` / ``poll`` returning the messages to send and ``done`` when finished.
 No sockets and no clock of their own: ``now`` is seconds of the session's (injected) clock, so
@@ -9,52 +9,15 @@ tests fly a fleet on fake time (tests/gcs/test_control_fleet.py).
 """
 from __future__ import annotations
 
-import math
 from typing import Callable, Mapping
 
-from ..dialect import MAV
 from ..link.dispatcher import Operation
 from .vehicle_run import HomeMismatch, VehicleRun
 
-__all__ = ["Discovery", "FleetFlight", "HOME_WAIT_S"]
+__all__ = ["FleetFlight", "HOME_WAIT_S"]
 
 HOME_WAIT_S = 5.0  # s to hear the other vehicles' homes once one is wrong
 POLL_S = 0.01  # a flight is polled this often (its runs' timers are many and short)
-
-
-class Discovery(Operation):
-    """The system ids of the vehicles (not ground stations) heard by HEARTBEAT.
-
-    Done ``timeout_s`` after the start when nothing was heard, else ``settle_s`` after the last
-    new vehicle (so a fleet is complete)."""
-
-    heartbeat_s = 0.5  # our HEARTBEAT period (s): a vehicle behind udpout learns us from it
-
-    def __init__(self, timeout_s: float = 3.0, settle_s: float = 0.5):
-        self.timeout_s, self.settle_s = timeout_s, settle_s
-        self.found: set[int] = set()
-        self.t_end = math.inf
-        self.last_new: float | None = None
-        self.done = False
-
-    def start(self, now: float) -> list:
-        self.t_end = now + self.timeout_s
-        self.deadline = self.t_end
-        return []
-
-    def on_message(self, msg, now: float) -> list:
-        if msg.get_type() == "HEARTBEAT" and msg.type != MAV.MAV_TYPE_GCS \
-                and msg.autopilot != MAV.MAV_AUTOPILOT_INVALID \
-                and msg.get_srcSystem() not in self.found:
-            self.found.add(msg.get_srcSystem())
-            self.last_new = now
-            self.deadline = min(self.t_end, now + self.settle_s)
-        return []
-
-    def poll(self, now: float) -> list:
-        if now >= self.t_end or (self.last_new is not None and now - self.last_new >= self.settle_s):
-            self.done = True
-        return []
 
 
 class FleetFlight(Operation):

@@ -150,8 +150,13 @@ def open_session(connection, sysids: Iterable[int] | None = None, *, gcs_sysid: 
 @contextlib.contextmanager
 def session_for(connection, sysids: Iterable[int] | None = None, **kw) -> Iterator[Session]:
     """``connection`` itself when it is a :class:`Session`, else :func:`open_session` over it
-    (the facades' way to take either)."""
+    (the facades' way to take either).  With a session, a keyword that is not None must agree
+    with it (a signing key the session does not have is an error, not ignored)."""
     if isinstance(connection, Session):
+        for k, v in kw.items():
+            mine = getattr(connection, k, None)
+            if v is not None and (load_signing_key(v) if k == "signing_key" else v) != mine:
+                raise ValueError(f"{k} given beside a session that has its own")
         yield connection
         return
     with open_session(connection, sysids, **kw) as session:

@@ -8,7 +8,8 @@ from __future__ import annotations
 import pytest
 from pymavlink.dialects.v20 import ardupilotmega as mav
 
-from gcs.flight.control import ControlError, FlightSettings, HomeMismatch, discover, fly_missions
+from gcs.flight.control import ControlError, FlightSettings, HomeMismatch, fly_missions
+from gcs.link.discovery import discover
 from gcs.link.job import VehicleJob
 from gcs.link.uploader import run_jobs
 from gcs.link.settings import UploadSettings
