@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import os
 import select
+import socket
 import time
 from pathlib import Path
 from typing import Iterable, Protocol
@@ -91,7 +92,24 @@ def open_connection(url: str, *, gcs_sysid: int = GCS_SYSID, gcs_compid: int = G
     """
     conn = dialect.mavutil.mavlink_connection(url, source_system=gcs_sysid, source_component=gcs_compid)
     setup_signing(conn, signing_key)
+    _large_receive_buffer(conn)
     return conn
+
+
+RECEIVE_BUFFER_BYTES = 1 << 20
+
+
+def _large_receive_buffer(conn) -> None:
+    """A UDP socket's receive buffer raised to ``RECEIVE_BUFFER_BYTES`` (the kernel caps it at
+    net.core.rmem_max): the answers of many vehicles behind one port come in bursts (50 vehicles'
+    PARAM_VALUEs: 300 datagrams), and Linux's default of about 200 small datagrams drops the rest,
+    each drop a re-ask half a second later."""
+    sock = getattr(conn, "port", None)
+    if isinstance(sock, socket.socket) and sock.type == socket.SOCK_DGRAM:
+        try:
+            sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, RECEIVE_BUFFER_BYTES)
+        except OSError:
+            pass  # a smaller buffer still works, with re-sends under bursts
 
 
 def setup_signing(conn, signing_key) -> None:

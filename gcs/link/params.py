@@ -31,14 +31,21 @@ def _pid(msg) -> str:
     return p.split("\x00", 1)[0]
 
 
+MIN_RESEND_S = 0.15  # the soonest re-ask, however short the measured round trip
+
+
 class _Resending(Operation):
-    """The shared timing of a parameter operation: its messages re-sent every ``RESEND_S``
-    until it is done, everything within ``timeout_s`` of its start."""
+    """The shared timing of a parameter operation: its messages re-sent every ``resend_s``
+    (``RESEND_S``, or 4 round trips once one was measured, at least ``MIN_RESEND_S``, doubled
+    after each re-send up to ``RESEND_S``) until it is done, everything within ``timeout_s`` of
+    its start."""
 
     def __init__(self, sysid: int, timeout_s: float):
         self.sysid, self.timeout_s = sysid, timeout_s
         self.sent_s = -math.inf
         self.t_end = math.inf
+        self.resend_s = RESEND_S
+        self._sends = 0
 
     def messages(self, now: float) -> list:
         """The messages to (re-)send now."""
@@ -55,10 +62,12 @@ class _Resending(Operation):
         if self.finished(now) or now >= self.t_end:
             self.done, self.deadline = True, math.inf
             return []
-        out = self.messages(now) if now - self.sent_s >= RESEND_S else []
+        out = self.messages(now) if now - self.sent_s >= self.resend_s else []
         if out:
-            self.sent_s = now
-        resend = self.sent_s + RESEND_S if self.sent_s > -math.inf else math.inf
+            if self._sends:  # a re-send: the answers take longer than thought
+                self.resend_s = min(RESEND_S, 2 * self.resend_s)
+            self.sent_s, self._sends = now, self._sends + 1
+        resend = self.sent_s + self.resend_s if self.sent_s > -math.inf else math.inf
         self.deadline = min(self.t_end, resend, self._wake())
         return out
 
@@ -77,6 +86,7 @@ class ParamRead(_Resending):
         self.compid = MAV.MAV_COMP_ID_AUTOPILOT1
         self.pending: dict[str, tuple[str, float]] = {}  # param_id -> (logical, scale)
         self.asked = False
+        self.asks = 0  # rounds of PARAM_REQUEST_READ sent
         self.required_done_s: float | None = None
 
     def on_message(self, msg, now: float) -> list:
@@ -88,8 +98,10 @@ class ParamRead(_Resending):
                 self.info.mav_type, self.info.autopilot = msg.type, msg.autopilot
                 self.compid = msg.get_srcComponent()
             if not self.asked:
+                if self.sent_s > -math.inf:  # the answer to our request (or a periodic one: less)
+                    self.resend_s = min(RESEND_S, max(MIN_RESEND_S, 4 * (now - self.sent_s)))
                 self._ask()
-                self.sent_s = -math.inf  # at once
+                self.sent_s, self._sends = -math.inf, 0  # at once
                 return self.poll(now)
         elif t == "PARAM_VALUE":
             self._on_value(msg)
@@ -132,11 +144,16 @@ class ParamRead(_Resending):
         return self.required_done_s + OPTIONAL_GRACE_S if self.required_done_s is not None else math.inf
 
     def messages(self, now: float) -> list:
+        """The HEARTBEAT request until one came; then each pending name, the older alias names
+        only from the second ask on (the firmware of today answers the current names: half the
+        requests, a burst the receiving socket of many vehicles still holds)."""
         s = self.info.sysid
         if not self.asked:
             return [request_heartbeat(s, self.compid)]
+        self.asks += 1
+        first = {names[0][0] for names in (PARAMS.get(self.info.kind) or {}).values()}
         return [MAV.MAVLink_param_request_read_message(s, self.compid, pid.encode(), -1)
-                for pid in self.pending]
+                for pid in self.pending if self.asks > 1 or pid in first]
 
 
 class ParamWrite(_Resending):

@@ -213,7 +213,11 @@ def test_read_with_loss_re_asks_until_answered():
     infos = read_vehicles(vs, [1, 2], timeout_s=10.0)
     assert infos[1].kind == "plane" and infos[1].params == PLANE_DEFAULTS
     assert infos[2].kind == "copter" and infos[2].params == COPTER_DEFAULTS
-    assert all(n >= 3 for n in vs[1].asked.values()) and all(n >= 2 for n in vs[2].asked.values())
+    # every name it knows asked until answered (the first two answers to each lost); the older
+    # alias names (unknown to it) only from the second round on, so asked fewer times
+    assert all(vs[1].asked[n] >= 3 for n in PLANE_DEFAULTS) and all(vs[2].asked[n] >= 2 for n in COPTER_DEFAULTS)
+    aliases = set(vs[1].asked) - set(PLANE_DEFAULTS)
+    assert aliases and all(0 < vs[1].asked[a] < vs[1].asked["AIRSPEED_MIN"] for a in aliases)
 
 
 def test_read_bounded_when_a_name_is_never_answered():
