@@ -11,9 +11,11 @@ import numpy as np
 from .paths.frames import terrain_frame_split
 from .problem.geometry import path_length_km
 from .problem.path_check import check_path
-from .result import PlanResult, VehiclePlan
-from .separation.pairs import separation_summary
+from .result import PairSlip, PlanResult, VehiclePlan, Wind
+from .separation.legs import leg_speeds, mission_lower_bound_s
+from .separation.pairs import leg_speeds as per_leg, separation_summary
 from .separation.schedule import Timing, closest_spread, schedule
+from .separation.slip import fleet_slips
 
 
 def frame_paths(setup, separated) -> tuple[np.ndarray, ...]:
@@ -88,9 +90,16 @@ def plan_result(run, t0: float) -> PlanResult:
     vplans = []
     for k, v in enumerate(sc.vehicles):
         straight = float(np.linalg.norm(np.subtract(v.goal_km, v.start_km)))
-        vplans.append(VehiclePlan(v.sysid, paths[k], path_length_km(paths[k]), straight, float(tm.speeds[k]),
+        ground = per_leg(paths[k], tm.speeds[k])
+        air = leg_speeds(sc, v, paths[k]).air(ground)
+        length = path_length_km(paths[k])
+        mean = float(tm.speeds[k]) if np.ndim(tm.speeds[k]) == 0 else 1000.0 * length / (tm.arrivals[k] - tm.delays[k])
+        vplans.append(VehiclePlan(v.sysid, paths[k], length, straight, mean,
                                   float(tm.arrivals[k]), colonies.vehicle_cost(k), float(tm.delays[k]),
-                                  int(tm.holds[k])))
+                                  int(tm.holds[k]), tuple(float(x) for x in ground), tuple(float(x) for x in air)))
+    T = float(np.max(tm.arrivals))
+    slips = fleet_slips(sc, paths, tm.speeds, tm.delays, tm.holds, T)
+    pairs = tuple(PairSlip((sc.vehicles[a].sysid, sc.vehicles[b].sysid), s[0]) for (a, b), s in slips.items())
     success = not verdict.violations
     if success:
         msg = f"planned {V} UAV{'s' if V > 1 else ''} with {sc.algorithm.name}"
@@ -111,7 +120,14 @@ def plan_result(run, t0: float) -> PlanResult:
         min_separation_margin_km=verdict.margin_km, arrival_spread_s=tm.spread, history=colonies.history,
         nit=colonies.nit, seconds=time.perf_counter() - t0, seed=seed_used(sc, run.rng),
         violations=verdict.violations, **colonies.figures(),
+        tolerated_slip_s=min((p.slip_s for p in pairs), default=math.inf), pair_slips=pairs, mission_time_s=T,
+        mission_lower_bound_s=mission_lower_bound_s(sc), wind=_wind(sc),
     )
+
+
+def _wind(scenario) -> Wind:
+    env = scenario.environment
+    return Wind(env.wind_speed_m_s, env.wind_from_deg, env.gust_m_s)
 
 
 def failed_result(run, message: str, t0: float) -> PlanResult:

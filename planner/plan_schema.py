@@ -8,7 +8,7 @@ vertex of the path) by the model validators.  ``PlanResult.from_dict`` validates
 """
 from __future__ import annotations
 
-from typing import Annotated, Optional
+from typing import Annotated, Literal, Optional
 
 from pydantic import BaseModel, ConfigDict, Field, StrictBool, StrictInt, StrictStr, ValidationError, model_validator
 
@@ -20,6 +20,7 @@ PLAN_VERSION = 1
 _NUM = "must be a finite number"
 Finite = Annotated[float, Field(strict=True, allow_inf_nan=False)]
 NonNeg = Annotated[float, Field(strict=True, allow_inf_nan=False, ge=0.0)]
+Positive = Annotated[float, Field(strict=True, allow_inf_nan=False, gt=0.0)]
 Point = Annotated[list[Finite], Field(min_length=3, max_length=3)]
 
 
@@ -41,12 +42,39 @@ class VehicleJson(BaseModel):
     colony_cost: Optional[Finite] = _d(f"{_NUM} or null", default=None)
     start_delay_s: NonNeg = _d(f"{_NUM} >= 0", default=0.0)
     hold_vertex: Annotated[StrictInt, Field(ge=0)] = _d("must be an integer >= 0 (a vertex of path_km)", default=0)
+    leg_ground_speed_m_s: list[Positive] = _d("must be a list of numbers > 0 (m/s), one per leg",
+                                               default_factory=list)
+    leg_airspeed_m_s: list[NonNeg] = _d("must be a list of numbers >= 0 (m/s), one per leg", default_factory=list)
 
     @model_validator(mode="after")
     def _hold_on_path(self):
         if self.hold_vertex > len(self.path_km) - 2:
             raise ValueError(f"'hold_vertex' must be an integer in 0..{len(self.path_km) - 2}, got {self.hold_vertex}")
+        legs = len(self.path_km) - 1
+        for name in ("leg_ground_speed_m_s", "leg_airspeed_m_s"):
+            n = len(getattr(self, name))
+            if n not in (0, legs):
+                raise ValueError(f"'{name}' must hold one speed per leg ({legs}), got {n}")
         return self
+
+
+class PairSlipJson(BaseModel):
+    """``pair_slips[i]``: two sysids, their tolerated slip (s, null: inf) and what separates them."""
+
+    model_config = ConfigDict(extra="forbid")
+    sysids: Annotated[list[Annotated[StrictInt, Field(ge=1, le=255)]], Field(min_length=2, max_length=2)] = _d(
+        "must be a list of two sysids")
+    slip_s: Optional[NonNeg] = _d(f"{_NUM} >= 0 or null (no shift breaks them)", default=None)
+    by: Literal["space", "time"] = _d("must be 'space' or 'time'")
+
+
+class WindJson(BaseModel):
+    """``wind``: the wind the plan was made for."""
+
+    model_config = ConfigDict(extra="forbid")
+    speed_m_s: NonNeg = _d(f"{_NUM} >= 0", default=0.0)
+    from_deg: Finite = _d(_NUM, default=0.0)
+    gust_m_s: NonNeg = _d(f"{_NUM} >= 0", default=0.0)
 
 
 class PlanJson(BaseModel):
@@ -73,6 +101,12 @@ class PlanJson(BaseModel):
     history: dict[Annotated[str, Field(pattern=r"^[0-9]+$")], list[Finite]] = _d(
         "must be an object {sysid: [route cost km, ...]}", default_factory=dict)
     scenario_path: Optional[StrictStr] = _d("must be a string (a scenario .toml)", default=None)
+    schedule_tolerance_s: NonNeg = _d(f"{_NUM} >= 0", default=0.0)
+    tolerated_slip_s: Optional[NonNeg] = _d(f"{_NUM} >= 0 or null", default=None)
+    pair_slips: list[PairSlipJson] = _d("must be a list of pairs", default_factory=list)
+    mission_time_s: Optional[NonNeg] = _d(f"{_NUM} >= 0 or null", default=None)
+    mission_lower_bound_s: Optional[NonNeg] = _d(f"{_NUM} >= 0 or null", default=None)
+    wind: WindJson = _d("must be an object {speed_m_s, from_deg, gust_m_s}", default_factory=WindJson)
 
     @model_validator(mode="before")
     @classmethod
@@ -96,7 +130,7 @@ class PlanJson(BaseModel):
         return self
 
 
-_MODELS = {"vehicles": VehicleJson}
+_MODELS = {"vehicles": VehicleJson, "pair_slips": PairSlipJson, "wind": WindJson}
 
 
 def _message(source: str, err: ValidationError) -> str:
@@ -106,9 +140,11 @@ def _message(source: str, err: ValidationError) -> str:
     e = next((x for x in errors if x.get("type") == "extra_forbidden"), errors[0])
     loc, kind = tuple(e.get("loc", ())), e.get("type", "")
     model, where, key, at_key = PlanJson, "", None, False
-    for part in loc:  # walk the models: vehicles -> [i] -> field
+    for part in loc:  # walk the models: vehicles -> [i] -> field, wind -> field
         if isinstance(part, int) and key in _MODELS and model is PlanJson:
             model, where, key = _MODELS[key], f"{where}{key}[{part}]: ", None
+        elif isinstance(part, str) and key == "wind" and model is PlanJson:
+            model, where, key, at_key = WindJson, "wind: ", part, True
         elif isinstance(part, str) and key is None and model is not None:
             key, at_key = part, True
         else:

@@ -14,13 +14,17 @@ PLAN_VERSION = 1
 
 @dataclass(frozen=True, eq=False)
 class VehiclePlan:
-    """One UAV's planned path.
+    """One UAV's planned path and schedule.
 
     ``path_km`` is an (N, 3) array of local x, y, z in km; ``length_km`` its polyline length;
-    ``straight_km`` the straight-line lower bound |goal - start|; ``speed_m_s`` the commanded
-    ground speed that makes the arrivals coincide; ``start_delay_s`` a hold (s) at vertex
-    ``hold_vertex`` (1: the top of a vertical take-off leg, 0: the start) before flying on, so
-    ``arrival_s`` = start_delay_s + length / speed.
+    ``straight_km`` the straight-line lower bound |goal - start|; ``start_delay_s`` a hold (s) at
+    vertex ``hold_vertex`` (1: the top of a vertical take-off leg, 0: the start) before flying on.
+    Leg i (vertex i to i + 1) is flown at ground speed ``leg_ground_speed_m_s[i]`` (m/s, along the
+    leg, wind included) with airspeed ``leg_airspeed_m_s[i]`` (what it flies through the air);
+    a plane's mission commands the airspeed, a copter's the ground speed
+    (:meth:`command_speeds_m_s`).  ``speed_m_s`` is the mean ground speed, length / (arrival_s -
+    start_delay_s), so ``arrival_s`` = start_delay_s + length / speed; a plan without per-leg
+    speeds (an older plan.json) flies every leg at ``speed_m_s``, in still air.
     """
 
     sysid: int
@@ -32,11 +36,63 @@ class VehiclePlan:
     colony_cost: float = math.nan
     start_delay_s: float = 0.0
     hold_vertex: int = 0
+    leg_ground_speed_m_s: tuple[float, ...] = ()
+    leg_airspeed_m_s: tuple[float, ...] = ()
 
     @property
     def efficiency(self) -> float:
         """length / straight-line bound (1.0 is the bound itself)."""
         return self.length_km / self.straight_km if self.straight_km > 0 else math.inf
+
+    def ground_speeds_m_s(self) -> np.ndarray:
+        """Ground speed (m/s) of each leg (len(path_km) - 1 of them)."""
+        n = len(self.path_km) - 1
+        return np.asarray(self.leg_ground_speed_m_s, float) if len(self.leg_ground_speed_m_s) == n \
+            else np.full(n, float(self.speed_m_s))
+
+    def airspeeds_m_s(self) -> np.ndarray:
+        """Airspeed (m/s) of each leg (still air: its ground speed)."""
+        n = len(self.path_km) - 1
+        return np.asarray(self.leg_airspeed_m_s, float) if len(self.leg_airspeed_m_s) == n \
+            else self.ground_speeds_m_s()
+
+    def command_speeds_m_s(self, vehicle_type: str) -> np.ndarray:
+        """The speed each leg's mission commands (DO_CHANGE_SPEED): a plane's airspeed (ArduPlane
+        flies airspeed), a copter's ground speed (ArduCopter's WPNAV_SPEED)."""
+        return self.airspeeds_m_s() if vehicle_type == "plane" else self.ground_speeds_m_s()
+
+    def vertex_times_s(self) -> np.ndarray:
+        """Time (s after take-off) at which it reaches each vertex; it leaves ``hold_vertex``
+        ``start_delay_s`` later."""
+        p = np.asarray(self.path_km, float)
+        t = np.concatenate([[0.0], np.cumsum(1000.0 * np.linalg.norm(np.diff(p, axis=0), axis=1)
+                                             / self.ground_speeds_m_s())])
+        t[self.hold_vertex + 1:] += self.start_delay_s
+        return t
+
+
+@dataclass(frozen=True)
+class PairSlip:
+    """The schedule margin of two UAVs: ``slip_s`` the largest shift (s) of either one's whole
+    schedule, earlier or later, that keeps them d_ss(t) apart (inf: their paths never come that
+    close, they are separated in space); ``by`` is "space" or "time" (only the schedule keeps them
+    apart)."""
+
+    sysids: tuple[int, int]
+    slip_s: float
+
+    @property
+    def by(self) -> str:
+        return "space" if math.isinf(self.slip_s) else "time"
+
+
+@dataclass(frozen=True)
+class Wind:
+    """The wind a plan was made for (``[environment]``): m/s, the compass direction it blows from."""
+
+    speed_m_s: float = 0.0
+    from_deg: float = 0.0
+    gust_m_s: float = 0.0
 
 
 @dataclass(frozen=True, eq=False)
@@ -65,12 +121,24 @@ class PlanResult:
     de_changed_fraction: float = math.nan  # mean share of pheromone entries a DE trial matrix changes
     de_acceptance: float = math.nan  # share of DE trial matrices kept by greedy selection (eq. 16)
     ant_evaluations: int = 0  # ant routes built and costed, trial walks included
+    # the schedule: the margin asked for and kept (s), per pair; the mission time against its bound
+    schedule_tolerance_s: float = 0.0
+    tolerated_slip_s: float = math.inf
+    pair_slips: tuple[PairSlip, ...] = ()
+    mission_time_s: float = math.nan  # take-off to the common arrival (s)
+    mission_lower_bound_s: float = math.nan  # the longest straight line at top ground speed (s)
+    wind: Wind = field(default_factory=Wind)
 
     def vehicle(self, sysid: int) -> VehiclePlan:
         for v in self.vehicles:
             if v.sysid == sysid:
                 return v
         raise KeyError(sysid)
+
+    @property
+    def time_separated(self) -> tuple[PairSlip, ...]:
+        """The pairs only the schedule keeps apart (their paths come within d_ss of each other)."""
+        return tuple(p for p in self.pair_slips if p.by == "time")
 
     # ---------------------------------------------------------------- plan.json
     def to_dict(self) -> dict:
@@ -89,6 +157,12 @@ class PlanResult:
             "seconds": self.seconds,
             "seed": self.seed,
             "violations": list(self.violations),
+            "schedule_tolerance_s": self.schedule_tolerance_s,
+            "tolerated_slip_s": _num(self.tolerated_slip_s),
+            "pair_slips": [{"sysids": list(p.sysids), "slip_s": _num(p.slip_s), "by": p.by} for p in self.pair_slips],
+            "mission_time_s": _num(self.mission_time_s),
+            "mission_lower_bound_s": _num(self.mission_lower_bound_s),
+            "wind": {"speed_m_s": self.wind.speed_m_s, "from_deg": self.wind.from_deg, "gust_m_s": self.wind.gust_m_s},
             "vehicles": [
                 {
                     "sysid": v.sysid,
@@ -100,6 +174,8 @@ class PlanResult:
                     "colony_cost": _num(v.colony_cost),
                     "start_delay_s": v.start_delay_s,
                     "hold_vertex": v.hold_vertex,
+                    "leg_ground_speed_m_s": [float(x) for x in v.ground_speeds_m_s()],
+                    "leg_airspeed_m_s": [float(x) for x in v.airspeeds_m_s()],
                 }
                 for v in self.vehicles
             ],
@@ -144,7 +220,8 @@ class PlanResult:
         m = validate_plan_json(d, source)
         vs = tuple(VehiclePlan(v.sysid, np.asarray(v.path_km, dtype=float), v.length_km, v.straight_km, v.speed_m_s,
                                v.arrival_s, math.nan if v.colony_cost is None else v.colony_cost,
-                               v.start_delay_s, v.hold_vertex) for v in m.vehicles)
+                               v.start_delay_s, v.hold_vertex, tuple(v.leg_ground_speed_m_s),
+                               tuple(v.leg_airspeed_m_s)) for v in m.vehicles)
         return cls(
             scenario=m.scenario,
             algorithm=m.algorithm,
@@ -160,6 +237,12 @@ class PlanResult:
             seconds=m.seconds,
             seed=m.seed,
             violations=tuple(m.violations),
+            schedule_tolerance_s=m.schedule_tolerance_s,
+            tolerated_slip_s=_unnum(m.tolerated_slip_s),
+            pair_slips=tuple(PairSlip(tuple(p.sysids), _unnum(p.slip_s)) for p in m.pair_slips),
+            mission_time_s=_unnum(m.mission_time_s, math.nan),
+            mission_lower_bound_s=_unnum(m.mission_lower_bound_s, math.nan),
+            wind=Wind(m.wind.speed_m_s, m.wind.from_deg, m.wind.gust_m_s),
         )
 
 
@@ -168,5 +251,5 @@ def _num(x):
     return None if x is None or not math.isfinite(x) else float(x)
 
 
-def _unnum(x):
-    return math.inf if x is None else float(x)
+def _unnum(x, missing=math.inf):
+    return missing if x is None else float(x)

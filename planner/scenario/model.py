@@ -150,6 +150,18 @@ class Constraints(Table):
 
 
 @dataclass(frozen=True)
+class Environment(Table):
+    """The air the vehicles fly in: a steady wind (m/s, the compass direction it blows from, deg)
+    and gusts up to ``gust_m_s`` above it (planner.wind)."""
+
+    wind_speed_m_s: Annotated[Number, key("steady wind speed", ge=0, le=60)] = 0.0
+    wind_from_deg: Annotated[Number, key("the compass direction the wind blows from (0 north, 90 east)", ge=0,
+                                         le=360)] = 0.0
+    gust_m_s: Annotated[Number, key("gusts reach this much above `wind_speed_m_s`: every leg must be flyable in "
+                                    "them and a plane's turns are judged at them", ge=0, le=40)] = 0.0
+
+
+@dataclass(frozen=True)
 class NoFly(Table):
     """Vertical cylinder from the ground up to ``top_km`` (km above datum)."""
 
@@ -252,6 +264,7 @@ class Scenario:
     mission: MissionSettings = field(default_factory=MissionSettings)
     source: str = ""
     threats: tuple[Threat, ...] = ()  # [[threat]]: known in flight only; planner.plan ignores them
+    environment: Environment = field(default_factory=Environment)
 
     def vehicle(self, sysid: int) -> Vehicle:
         for v in self.vehicles:
@@ -263,6 +276,7 @@ class Scenario:
         """A copy with some fields changed; ``algorithm=dict(...)`` updates single settings."""
         if isinstance(changes.get("algorithm"), dict):
             changes["algorithm"] = dataclasses.replace(self.algorithm, **changes["algorithm"])
-        if isinstance(changes.get("constraints"), dict):
-            changes["constraints"] = dataclasses.replace(self.constraints, **changes["constraints"])
+        for name in ("constraints", "environment", "mission"):
+            if isinstance(changes.get(name), dict):
+                changes[name] = dataclasses.replace(getattr(self, name), **changes[name])
         return dataclasses.replace(self, **changes)

@@ -1,5 +1,5 @@
-"""Cooperation constraints (1)-(2) in continuous time: where a vehicle is at time t (its path at
-constant speed, with a start delay held at a vertex), the required separation d_ss(t), and the
+"""Cooperation constraints (1)-(2) in continuous time: where a vehicle is at time t (its path's legs
+at their ground speeds, with a start delay held at a vertex), the required separation d_ss(t), and the
 exact separation of two vehicles and of a whole fleet.  Distances km, times s, speeds m/s."""
 from __future__ import annotations
 
@@ -12,8 +12,29 @@ from ..scenario import Scenario
 SEPARATION_TOL_KM = 1e-6  # 1 mm of floating-point slack (goals may sit exactly d apart)
 
 
-def positions_at(path_km: np.ndarray, speed_m_s: float, t_s, delay_s: float = 0.0, hold_vertex: int = 0) -> np.ndarray:
-    """Position (km) at times ``t_s`` (s) of a vehicle flying ``path_km`` at constant speed.
+def leg_speeds(path_km, speed_m_s) -> np.ndarray:
+    """Per-leg ground speeds (m/s) of ``path_km``: ``speed_m_s`` is one speed for every leg or one
+    per leg (len(path) - 1)."""
+    n = len(path_km) - 1
+    v = np.asarray(speed_m_s, float)
+    return np.full(n, float(v)) if v.ndim == 0 else v.reshape(n)
+
+
+def knots_s(path_km, speed_m_s, delay_s: float = 0.0, hold_vertex: int = 0):
+    """(times s, arc lengths km) of the vehicle's motion, piecewise linear between them: its legs
+    flown at their ground speeds (``speed_m_s``: one, or one per leg) from t = 0, with a stop of
+    ``delay_s`` at vertex ``hold_vertex`` (the hold vertex appears twice).  Before the first time
+    it is at its start, after the last at its goal."""
+    s = arc_lengths_km(path_km)
+    t = _leg_times(s, speed_m_s)
+    t[hold_vertex + 1:] += delay_s
+    h = hold_vertex
+    return np.insert(t, h + 1, t[h] + delay_s), np.insert(s, h + 1, s[h])
+
+
+def positions_at(path_km: np.ndarray, speed_m_s, t_s, delay_s: float = 0.0, hold_vertex: int = 0) -> np.ndarray:
+    """Position (km) at times ``t_s`` (s) of a vehicle flying ``path_km`` at its ground speed
+    (``speed_m_s``: one for every leg, or one per leg).
 
     Before t = 0 it is at the start, after arrival it holds at the goal.  A start delay
     ``delay_s`` (s) is a hold at vertex ``hold_vertex`` (the top of the take-off leg, or the start
@@ -21,25 +42,49 @@ def positions_at(path_km: np.ndarray, speed_m_s: float, t_s, delay_s: float = 0.
     """
     path_km = np.asarray(path_km, float)
     s = arc_lengths_km(path_km)
-    return _at_distance(path_km, s, flown_km(s, speed_m_s, t_s, delay_s, hold_vertex))
+    return _at_distance(path_km, s, flown_km(s, speed_m_s, t_s, delay_s, hold_vertex, path_km))
 
 
-def flown_km(s_km: np.ndarray, speed_m_s: float, t_s, delay_s: float = 0.0, hold_vertex: int = 0) -> np.ndarray:
+def flown_km(s_km: np.ndarray, speed_m_s, t_s, delay_s: float = 0.0, hold_vertex: int = 0, path_km=None) -> np.ndarray:
     """Distance flown (km) along a path with vertex arc lengths ``s_km`` at times ``t_s`` (s):
-    speed x time, less the hold of ``delay_s`` s at vertex ``hold_vertex``, clipped to [0, length]."""
+    its legs at their ground speeds (one speed, or one per leg), less the hold of ``delay_s`` s at
+    vertex ``hold_vertex``, clipped to [0, length]."""
     t = np.asarray(t_s, float)
-    v = speed_m_s / 1000.0
-    t_hold = s_km[hold_vertex] / v
-    tt = np.where(t <= t_hold, t, np.maximum(t_hold, t - delay_s))
-    return np.clip(tt * v, 0.0, s_km[-1])
+    v = np.asarray(speed_m_s, float)
+    if v.ndim == 0:
+        v = v / 1000.0
+        t_hold = s_km[hold_vertex] / v
+        tt = np.where(t <= t_hold, t, np.maximum(t_hold, t - delay_s))
+        return np.clip(tt * v, 0.0, s_km[-1])
+    tk = _leg_times(s_km, v)
+    tk[hold_vertex + 1:] += delay_s
+    tk = np.insert(tk, hold_vertex + 1, tk[hold_vertex] + delay_s)
+    return np.interp(t, tk, np.insert(s_km, hold_vertex + 1, s_km[hold_vertex]))
 
 
-def vertex_times_s(path_km, speed_m_s: float, delay_s: float = 0.0, hold_vertex: int = 0) -> np.ndarray:
-    """Times (s) at which a vehicle passes its vertices, and the end of its hold (knots of eqs. 1-2)."""
+def flight_s(path_km, speed_m_s) -> float:
+    """Time (s) to fly ``path_km`` at its ground speeds (one, or one per leg), no hold."""
+    v = np.asarray(speed_m_s, float)
+    if v.ndim == 0:
+        return path_length_km(path_km) * 1000.0 / float(v)
+    return float((1000.0 * np.linalg.norm(np.diff(np.asarray(path_km, float), axis=0), axis=1) / v).sum())
+
+
+def vertex_times_s(path_km, speed_m_s, delay_s: float = 0.0, hold_vertex: int = 0) -> np.ndarray:
+    """Times (s) at which a vehicle passes its vertices, and the end of its hold (knots of eqs. 1-2);
+    ``speed_m_s`` one ground speed or one per leg."""
     s = arc_lengths_km(path_km)
-    t = 1000.0 * s / speed_m_s
+    t = _leg_times(s, speed_m_s)
     t[hold_vertex + 1:] += delay_s
     return np.append(t, t[hold_vertex] + delay_s)
+
+
+def _leg_times(s_km, speed_m_s) -> np.ndarray:
+    """Times (s) at the vertices of arc lengths ``s_km`` flown from t = 0 at one speed or one per leg."""
+    v = np.asarray(speed_m_s, float)
+    if v.ndim == 0:
+        return 1000.0 * s_km / float(v)
+    return np.concatenate([[0.0], np.cumsum(1000.0 * np.diff(s_km) / v)])
 
 
 def _at_distance(path_km, s, d):
@@ -54,7 +99,8 @@ def required_separation_km(t_s, horizon_s: float, D_km: float, d_km: float, frac
 
 def pair_separation(path_a, speed_a, path_b, speed_b, horizon_s: float, D_km: float, d_km: float, fraction: float,
                     timing_a=(0.0, 0), timing_b=(0.0, 0)):
-    """Exact continuous-time separation of two vehicles at constant speeds (eqs. 1-2).
+    """Exact continuous-time separation of two vehicles (eqs. 1-2), each at its ground speeds (one
+    speed, or one per leg).
 
     ``timing_a`` / ``timing_b``: (start delay s, hold vertex) of each (see :func:`positions_at`).
     Between consecutive knots (either vehicle's vertex times, its hold, its arrival, T_lm) both
@@ -75,7 +121,7 @@ def pair_rows(scenario: Scenario, paths, speeds, delays=None, holds=None):
     n = len(paths)
     delays = np.zeros(n) if delays is None else delays
     holds = (0,) * n if holds is None else holds
-    horizon = max(d + path_length_km(p) * 1000.0 / v for p, v, d in zip(paths, speeds, delays))
+    horizon = max(d + flight_s(p, v) for p, v, d in zip(paths, speeds, delays))
     c = scenario.constraints
     return [(a, b) + pair_separation(paths[a], speeds[a], paths[b], speeds[b], horizon, c.safe_distance_km,
                                      c.final_safe_distance_km, c.final_phase_fraction, (delays[a], holds[a]),

@@ -31,14 +31,21 @@ def test_plan_writes_plan_json_pictures_and_table(planned, capsys):
     code, out, err = run(capsys, "plan", SCENARIO2, "--out", planned / "again", "--no-pictures")
     assert code == 0, err
     lines = out.splitlines()
-    assert lines[1].split() == ["UAV", "length", "km", "straight", "km", "ratio", "arrival", "s", "speed", "m/s"]
+    assert lines[1].split() == ["UAV", "length", "km", "straight", "km", "ratio", "hold", "s", "arrival", "s",
+                                "ground", "m/s"]
     rows = [ln.split() for ln in lines[3:6]]
     assert [r[0] for r in rows] == ["1", "2", "3"]
     for r, v in zip(rows, doc["vehicles"]):
         assert float(r[1]) == pytest.approx(v["length_km"], abs=1e-3)
         assert float(r[2]) == pytest.approx(v["straight_km"], abs=1e-3)
         assert float(r[3]) == pytest.approx(v["length_km"] / v["straight_km"], abs=1e-4)
+        assert float(r[4]) == pytest.approx(v["start_delay_s"], abs=0.5)
+        assert float(r[5]) == pytest.approx(v["arrival_s"], abs=0.05)
     assert "min separation 0.200 km" in out and "best colony: UAV" in out
+    # the schedule margin and the mission time, as plan.json has them
+    assert f"mission {doc['mission_time_s']:.0f} s" in out and "its lower bound" in out
+    assert "schedule margin" in out and "separated by time alone:" in out
+    assert {tuple(p["sysids"]) for p in doc["pair_slips"]} == {(1, 2), (1, 3), (2, 3)}
     assert not list((planned / "again").glob("*.png"))
 
 
