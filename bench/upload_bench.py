@@ -36,7 +36,7 @@ from gcs.mission.items import Mission, MissionItem
 from gcs.link.compare import compare_items
 from gcs.link.job import VehicleJob
 from gcs.link.phases import JobPhase
-from gcs.link.uploader import upload_missions
+from gcs.link.uploader import UploadSettings, upload_missions
 
 from sitl_mock import MockFleet
 
@@ -45,6 +45,7 @@ from bench.mavsdk_side import MavsdkVehicle, held_by, mavsdk_upload  # noqa: E40
 
 SYSIDS = (1, 2, 3)
 FAILURES: list[str] = []  # our failed reports, printed after the table
+SETTINGS = UploadSettings()  # ours in the mavsdk section (--set NAME=VALUE changes one)
 TRACE: list | None = None  # with --trace: (sysid, phase, start s, op) of every transfer begun
 
 
@@ -173,7 +174,7 @@ def trial_mavsdk_vehicles(loss, seed, n_items, mavsdk, timeout_s):
                 t0 = time.monotonic()
                 if who == "ours":
                     reps = upload_missions({s: r.url for s, r in relays.items()}, missions,
-                                           max_seconds=timeout_s)
+                                           settings=SETTINGS, max_seconds=timeout_s)
                     if TRACE is not None:
                         print(f"  {loss * 100:.0f} % trial {seed}: "
                               f"{time.monotonic() - t0:.2f} s", flush=True)
@@ -323,6 +324,24 @@ def signing_times(n_items=20):
     return out
 
 
+def _with_settings(pairs: list[str]) -> UploadSettings:
+    """UploadSettings with each NAME=VALUE of ``pairs`` (the field's own type; a bad one exits)."""
+    import dataclasses
+
+    fields = {f.name: f for f in dataclasses.fields(UploadSettings)}
+    changes = {}
+    for pair in pairs:
+        name, _, value = pair.partition("=")
+        if name not in fields or not value:
+            raise SystemExit(f"upload_bench: error: --set {pair!r}: not NAME=VALUE of an UploadSettings field")
+        kind = type(getattr(UploadSettings(), name))
+        try:
+            changes[name] = value.lower() in ("1", "true", "yes") if kind is bool else kind(value)
+        except ValueError:
+            raise SystemExit(f"upload_bench: error: --set {pair!r}: not a {kind.__name__}") from None
+    return dataclasses.replace(UploadSettings(), **changes)
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--sections", default="mavsdk,fleet,signing,gone",
@@ -338,9 +357,14 @@ def main(argv=None):
     ap.add_argument("--no-mavsdk", action="store_true", help="skip MAVSDK's uploader")
     ap.add_argument("--mavsdk-timeout", type=float, default=60.0,
                     help="seconds before a trial counts as failed (ours and MAVSDK's)")
+    ap.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
+                    help="one of our UploadSettings for the mavsdk section, e.g. window=16 (repeatable)")
     ap.add_argument("--trace", action="store_true",
                     help="mavsdk section: print each transfer's time and re-sends per trial")
     a = ap.parse_args(argv)
+    if a.set:
+        global SETTINGS
+        SETTINGS = _with_settings(a.set)
     if a.trace:
         global TRACE
         TRACE = []
