@@ -34,53 +34,17 @@ import time
 
 from gcs.mission.items import Mission, MissionItem
 from gcs.link.compare import compare_items
-from gcs.link.job import VehicleJob
-from gcs.link.phases import JobPhase
 from gcs.link.uploader import UploadSettings, upload_missions
 
 from sitl_mock import MockFleet
 
 from bench.udp_relay import UdpRelay  # noqa: E402
+from bench import upload_trace
 from bench.mavsdk_side import MavsdkVehicle, held_by, mavsdk_upload  # noqa: E402
 
 SYSIDS = (1, 2, 3)
 FAILURES: list[str] = []  # our failed reports, printed after the table
 SETTINGS = UploadSettings()  # ours in the mavsdk section (--set NAME=VALUE changes one)
-TRACE: list | None = None  # with --trace: (sysid, phase, start s, op) of every transfer begun
-
-
-def _traced_begin(begin):
-    """``VehicleJob._begin`` that also notes each transfer (bench instrument, --trace)."""
-    def wrapped(job, op, phase, now):
-        if TRACE is not None:
-            TRACE.append((job.sysid, phase, now, op))
-        return begin(job, op, phase, now)
-    return wrapped
-
-
-def _traced_start(start):
-    """``VehicleJob.start`` that also notes the backup download begun with discovery."""
-    def wrapped(job, now):
-        out = start(job, now)
-        if TRACE is not None and job.early is not None:
-            TRACE.append((job.sysid, JobPhase.BACKUP, now, job.early))
-        return out
-    return wrapped
-
-
-def _print_trace(t0, reps):
-    """Per vehicle: each transfer's seconds (to the next one or the report), its re-sends
-    (our timer fired) and how it ended."""
-    for s in SYSIDS:
-        rows = [r for r in TRACE if r[0] == s]
-        end = t0 + reps[s].seconds
-        for i, (_, phase, start, op) in enumerate(rows):
-            stop = rows[i + 1][2] if i + 1 < len(rows) else end
-            print(f"    UAV {s} {phase.value:13s} {start - t0:6.2f} +{stop - start:5.2f} s, "
-                  f"{op.retries:4d} re-sends: {op.message}")
-    TRACE.clear()
-
-
 def make_mission(variant: int, n: int, sysid: int | None = None) -> Mission:
     """Home at seq 0 (current=1: MAVSDK insists on exactly one current item), then waypoints
     (GLOBAL_RELATIVE_ALT_INT, degE7, metres); ``variant`` shifts the latitudes by its degE7
@@ -175,10 +139,10 @@ def trial_mavsdk_vehicles(loss, seed, n_items, mavsdk, timeout_s):
                 if who == "ours":
                     reps = upload_missions({s: r.url for s, r in relays.items()}, missions,
                                            settings=SETTINGS, max_seconds=timeout_s)
-                    if TRACE is not None:
+                    if upload_trace.on():
                         print(f"  {loss * 100:.0f} % trial {seed}: "
                               f"{time.monotonic() - t0:.2f} s", flush=True)
-                        _print_trace(t0, reps)
+                        upload_trace.print_trial(t0, reps, SYSIDS)
                     ok = {s: reps[s].ok for s in SYSIDS}
                     FAILURES.extend(f"{loss * 100:.0f}% trial {seed} UAV {s}: "
                                     f"{reps[s].result.value} after {reps[s].seconds:.1f} s: "
@@ -342,7 +306,7 @@ def _with_settings(pairs: list[str]) -> UploadSettings:
     return dataclasses.replace(UploadSettings(), **changes)
 
 
-def main(argv=None):
+def _parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--sections", default="mavsdk,fleet,signing,gone",
                     help="comma list of mavsdk, fleet, mock, signing, gone")
@@ -361,15 +325,16 @@ def main(argv=None):
                     help="one of our UploadSettings for the mavsdk section, e.g. window=16 (repeatable)")
     ap.add_argument("--trace", action="store_true",
                     help="mavsdk section: print each transfer's time and re-sends per trial")
-    a = ap.parse_args(argv)
+    return ap
+
+
+def main(argv=None):
+    a = _parser().parse_args(argv)
     if a.set:
         global SETTINGS
         SETTINGS = _with_settings(a.set)
     if a.trace:
-        global TRACE
-        TRACE = []
-        VehicleJob._begin = _traced_begin(VehicleJob._begin)
-        VehicleJob.start = _traced_start(VehicleJob.start)
+        upload_trace.install()
     if a.quick:
         a.trials = 3
     sections = set(a.sections.split(","))

@@ -12,7 +12,7 @@ from ..mission.items import MissionItem
 from ..mission.verify import compare_mission, summary, wire_item
 from ..dialect import MAV
 from .download_op import DownloadOp
-from .phases import JobKind, JobPhase
+from .phases import JobPhase
 from .results import Holds, UploadResult
 from .short_ops import ClearOp
 from .upload_op import UploadOp

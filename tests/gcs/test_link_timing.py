@@ -15,7 +15,8 @@ from gcs.link.rtt import RttEstimator
 from gcs.link.settings import UploadSettings
 from gcs.link.upload_op import UploadOp
 
-from tests.gcs.test_upload_state import GENERIC, ack, fleet, items, missions, req, run, types
+from tests.gcs.test_upload_state import GENERIC, fleet, missions, run
+from tests.support.link_messages import ack, items, req, types
 from tests.support.fake_link import FakeClock, FakeNet, MissionVehicle, session
 
 S = UploadSettings()

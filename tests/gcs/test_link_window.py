@@ -17,7 +17,8 @@ from gcs.link.rtt import RttEstimator
 from gcs.link.settings import UploadSettings
 from gcs.mission.items import MissionItem
 
-from tests.gcs.test_upload_state import item_msg, items, missions, wire
+from tests.gcs.test_upload_state import missions
+from tests.support.link_messages import item_msg, items, wire
 from tests.support.fake_link import FakeClock, FakeNet, session
 
 S = UploadSettings()
