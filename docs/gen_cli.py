@@ -27,7 +27,7 @@ HERE = pathlib.Path(__file__).resolve().parent
 OUT = HERE / "cli.md"
 MODULES_OUT = HERE / "modules.md"
 SCENARIO_OUT = HERE / "scenario.md"
-PACKAGES = ("planner", "gcs", "sitl_mock")  # the installed packages (pyproject's packages.find)
+PACKAGES = ("planner", "gcs", "sitl_mock", "ap_mission")  # the installed packages (pyproject's packages.find)
 REFRESH = ".venv/bin/python docs/gen_cli.py"
 WIDTH = 100  # usage lines wrapped at a fixed width, whatever the terminal
 

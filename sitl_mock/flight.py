@@ -32,6 +32,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import ap_mission
 from ._mav import mavlink2 as m
 from .airframe import Airframe
 from .flight_params import G_M_S2, FlightParams  # noqa: F401  (G_M_S2: the g of the docstrings)
@@ -179,6 +180,8 @@ class Flight:
                 seq += 1
             elif cmd == m.MAV_CMD_DO_JUMP:
                 seq = self._jump(seq, it)
+            elif not ap_mission.has_location(cmd) and cmd != m.MAV_CMD_NAV_RETURN_TO_LAUNCH:
+                seq += 1  # a DO / CONDITION command the mock does not act on: passed at once
             else:
                 self.seq = seq
                 self._targets = {}

@@ -17,6 +17,7 @@ from dataclasses import dataclass
 
 from ._mav import mavlink2 as m
 from .items import MISSION, MISSION_TYPES, Item, check_item
+from .storage import ardupilot_verdict
 
 
 @dataclass
@@ -134,7 +135,10 @@ class Uploads:
             self._request(up, now_s)
             return
         item = Item.from_message(msg, up.mission_type)
-        result = check_item(item, up.mission_type, sv.p.terrain_frames)
+        if sv.normalise_for and up.mission_type == MISSION:  # ArduPilot's own verdict
+            result = ardupilot_verdict(item, sv.normalise_for, up.count)
+        else:
+            result = check_item(item, up.mission_type, sv.p.terrain_frames)
         if result != m.MAV_MISSION_ACCEPTED:
             self._finish(up, result, now_s)
             return

@@ -32,7 +32,7 @@ import pytest
 from pymavlink.dialects.v20 import ardupilotmega, common
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
-PACKAGES = ("gcs", "sitl_mock")
+PACKAGES = ("gcs", "sitl_mock", "ap_mission")
 
 
 def _message_classes():

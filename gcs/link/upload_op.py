@@ -9,6 +9,7 @@ import math
 from dataclasses import replace
 from typing import Callable, Sequence
 
+from ..mission.encoding import command_name
 from ..mission.items import MissionItem
 from ..dialect import MAV
 from .results import UploadResult, result_from_ack
@@ -246,7 +247,16 @@ class UploadOp(Transfer):
                 self.state = UploadState.NO_SPACE_WAIT
                 self.deadline = now + self.s.no_space_backoff_s
                 return []
-        return self._finish(res, f"vehicle answered {res.value} (MAV_MISSION_RESULT {ack})")
+        return self._finish(res, self._refusal(ack, res))
+
+    def _refusal(self, ack: int, res: UploadResult) -> str:
+        """The vehicle's own error, named, and the item it answered (the last one sent)."""
+        e = MAV.enums["MAV_MISSION_RESULT"].get(ack)
+        name = e.name if e is not None else f"MAV_MISSION_RESULT {ack}"
+        seq = self.last_sent
+        if seq is None or not 0 <= seq < self.count:
+            return f"vehicle answered {res.value} ({name})"
+        return f"vehicle refused item {seq} ({command_name(self.items[seq].command)}): {name}"
 
     def _on_statustext(self, msg) -> None:
         text = msg.text if isinstance(msg.text, str) else bytes(msg.text).decode("ascii",

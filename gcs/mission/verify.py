@@ -6,61 +6,40 @@ download differs from the upload in predictable ways.  :func:`compare_mission` c
 vehicle reports with what it was sent *by what that firmware keeps*: a difference it cannot
 explain by storage is a :class:`Difference` (a failure); one it can is not.
 
-Sources of the ArduPilot rules (each rule below names its own):
+ArduPilot's stored form is :mod:`ap_mission` (derived from ArduPilot's
+``libraries/AP_Mission/AP_Mission.cpp`` and held to real ArduCopter / ArduPlane SITL), the same
+model the mock vehicles store by (``sitl_mock.storage``), so the verifier and the mock cannot
+disagree.  Every field of an ArduPilot download is compared exactly with that stored form (or
+with the item exactly as sent: a vehicle that keeps more holds the mission too); item 0 (the
+vehicle's own home) and ``current`` are not compared.
 
-* [AP] ArduPilot ``libraries/AP_Mission/AP_Mission.cpp``: ``mavlink_int_to_mission_cmd`` (upload
-  -> storage) and ``mission_cmd_to_mavlink_int`` (storage -> download), and ``AP_Mission.h``
-  (``Change_Speed_Command``: uint8 speed_type, float target_ms, float throttle_pct).
-* [SITL] Experiments on this machine's ArduCopter V4.7.0-dev and ArduPlane SITL (commit
-  2598e9d4, ``../shared/ardupilot``): every command and frame our missions use uploaded with a
-  raw pymavlink script and downloaded again (``tests/sitl/test_sitl_upload.py`` repeats the
-  relevant ones).
-
-PX4 (``MAV_AUTOPILOT_PX4``) and any other autopilot keep the strict comparison the uploader
-always had (every field exact after float32 rounding; ``current`` not compared): PX4's dataman
-``mission_item_s`` keeps the four params and the altitude as floats and we had no PX4 SITL to
-learn otherwise.
+PX4 (``MAV_AUTOPILOT_PX4``) and any other autopilot keep the strict comparison (every field
+exact after float32 rounding; ``current`` not compared).
 """
 from __future__ import annotations
 
 import math
 import struct
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Sequence
+
+import ap_mission
 
 from ..dialect import MAV
 from .items import MissionItem
 
 __all__ = ["Firmware", "Difference", "compare_mission", "compare_exact", "expected_item",
-           "ALT_PRECISION_M", "ARDUPILOT_FRAME_CLASS", "summary", "ardupilot_wire_z", "wire_item"]
+           "ALT_PRECISION_M", "summary", "ardupilot_wire_z", "wire_item"]
 
 # [AP] Location.alt is an int32 in centimetres: ``alt = packet.z * 100.0f`` (truncated toward 0),
-# read back as ``alt / 100.0f``.  [SITL] 100.01197 -> 100.01, 262.50897 -> 262.50, -5.55555 -> -5.55.
+# read back as ``alt * 0.01f``.  [SITL] 100.01197 -> 100.01, 262.50897 -> 262.50, -5.55555 -> -5.55.
 ALT_PRECISION_M = 0.01
 
-# [AP] frames of location commands: MISSION / GLOBAL / GLOBAL_INT -> relative_alt 0, reported as
-# GLOBAL (0); RELATIVE_ALT(_INT) -> 3; TERRAIN_ALT(_INT) -> 10.  [SITL] 5 -> 0, 6 -> 3, 11 -> 10.
-ARDUPILOT_FRAME_CLASS = {
-    MAV.MAV_FRAME_MISSION: MAV.MAV_FRAME_GLOBAL, MAV.MAV_FRAME_GLOBAL: MAV.MAV_FRAME_GLOBAL,
-    MAV.MAV_FRAME_GLOBAL_INT: MAV.MAV_FRAME_GLOBAL,
-    MAV.MAV_FRAME_GLOBAL_RELATIVE_ALT: MAV.MAV_FRAME_GLOBAL_RELATIVE_ALT,
-    MAV.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT: MAV.MAV_FRAME_GLOBAL_RELATIVE_ALT,
-    MAV.MAV_FRAME_GLOBAL_TERRAIN_ALT: MAV.MAV_FRAME_GLOBAL_TERRAIN_ALT,
-    MAV.MAV_FRAME_GLOBAL_TERRAIN_ALT_INT: MAV.MAV_FRAME_GLOBAL_TERRAIN_ALT,
-}
-
-# [AP] ``stored_in_location``: commands whose x / y / z / frame are kept (the ones of this
-# project's missions and the usual NAV commands).  Any other command's x, y, z and frame are not
-# stored and read back as 0 [SITL: DO_CHANGE_SPEED frame 2 -> 0].
-_LOCATION_COMMANDS = frozenset({
-    MAV.MAV_CMD_NAV_WAYPOINT, MAV.MAV_CMD_NAV_LOITER_UNLIM, MAV.MAV_CMD_NAV_LOITER_TURNS,
-    MAV.MAV_CMD_NAV_LOITER_TIME, MAV.MAV_CMD_NAV_LAND, MAV.MAV_CMD_NAV_TAKEOFF,
-    MAV.MAV_CMD_NAV_CONTINUE_AND_CHANGE_ALT, MAV.MAV_CMD_NAV_LOITER_TO_ALT,
-    MAV.MAV_CMD_NAV_SPLINE_WAYPOINT, MAV.MAV_CMD_NAV_VTOL_TAKEOFF, MAV.MAV_CMD_NAV_VTOL_LAND,
-    MAV.MAV_CMD_DO_SET_HOME, MAV.MAV_CMD_DO_LAND_START, MAV.MAV_CMD_DO_SET_ROI,
-})
-_NO_LOCATION_COMMANDS = frozenset({MAV.MAV_CMD_DO_CHANGE_SPEED, MAV.MAV_CMD_DO_JUMP,
-                                   MAV.MAV_CMD_CONDITION_DELAY, MAV.MAV_CMD_DO_SET_SERVO})
+# Frames a vehicle may report for the plain frame ArduPilot reports (a vehicle answering with
+# the _INT twin holds the same item).
+_PLAIN_FRAME = {MAV.MAV_FRAME_GLOBAL_INT: MAV.MAV_FRAME_GLOBAL,
+                MAV.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT: MAV.MAV_FRAME_GLOBAL_RELATIVE_ALT,
+                MAV.MAV_FRAME_GLOBAL_TERRAIN_ALT_INT: MAV.MAV_FRAME_GLOBAL_TERRAIN_ALT}
 
 # HEARTBEAT types of the ArduCopter build (multirotors, helicopters) and of the ArduPlane build
 # (fixed wing and QuadPlane VTOLs, which ArduPlane reports as MAV_TYPE_VTOL_*).
@@ -146,86 +125,35 @@ def _same(a, b) -> bool:
     return a == b
 
 
-def _u16(v: float) -> int:
-    """C's float -> uint16 conversion as ArduPilot's x86-64 SITL does it: truncation toward zero,
-    wrapped modulo 2^16 (a negative value is undefined in C; [SITL] -20 -> 65516)."""
-    if not math.isfinite(v):
-        return 0
-    return int(math.trunc(v)) & 0xFFFF
-
-
-def _u8(v: float) -> int:
-    return _u16(v) & 0xFF
-
-
-def _ardupilot_params(cmd: int, p: tuple, build: str) -> tuple | None:
-    """(param1..4) an ArduPilot ``build`` reports after storing ``p``; None: command not modelled."""
-    p1, p2, p3, p4 = p
-    if cmd == MAV.MAV_CMD_NAV_WAYPOINT:
-        if build == "plane":
-            # [AP] Plane: p1 = min(255, passby) << 8 | min(255, acceptance radius); no delay, no yaw.
-            # [SITL] (2.5, 87.77, 3.3, 45.6) -> (0, 87, 3, 0); passby -20 -> 255.
-            return (0.0, float(min(0xFF, _u16(p2))), float(min(0xFF, _u16(p3))), 0.0)
-        # [AP] Copter (and every non-Plane build): p1 = delay (uint16 s); radius, pass-by and yaw
-        # are not stored.  [SITL] (2.5, 87.77, 3.3, 45.6) -> (2, 0, 0, 0).
-        return (float(_u16(p1)), 0.0, 0.0, 0.0)
-    if cmd == MAV.MAV_CMD_NAV_LOITER_UNLIM:
-        # [AP] p1 = |radius| (uint16 m), loiter_ccw = radius < 0.  [SITL] -80.4 -> -80, yaw -> 0.
-        r = float(_u16(abs(p3)))
-        return (0.0, 0.0, -r if p3 < 0 else r, 0.0)
-    if cmd == MAV.MAV_CMD_NAV_LAND:
-        # [AP] p1 = abort altitude (uint16 m), param4 only as its sign (yaw direction, -1 / 1).
-        # [SITL] (3, 1, 0, 33) -> (3, 0, 0, 1).
-        return (float(_u16(p1)), 0.0, 0.0, -1.0 if p4 < 0 else 1.0)
-    if cmd == MAV.MAV_CMD_NAV_TAKEOFF:
-        # [AP] p1 = minimum pitch (uint16 deg); nothing else.  [SITL] 15 -> 15.
-        return (float(_u16(p1)), 0.0, 0.0, 0.0)
-    if cmd == MAV.MAV_CMD_DO_CHANGE_SPEED:
-        # [AP] Change_Speed_Command: uint8 speed_type, float target_ms, float throttle_pct; no
-        # param4.  [SITL] (1, 22.292814, -1, 0) -> same; (0, 12.5, 50, 1) -> (0, 12.5, 50, 0).
-        return (float(_u8(p1)), _f32(p2), _f32(p3), 0.0)
-    return None
-
-
 @dataclass(frozen=True)
 class Expected:
-    """What the vehicle should report for one uploaded item: ``item`` with the kept values, the
-    fields not compared (``ignored``, with the reason) and the altitude tolerance in metres."""
+    """What the vehicle should report for one uploaded item: ``item`` (the stored form), the
+    fields not compared (``ignored``, with the reason) and ``alternatives``: other forms that
+    hold the item too (the item exactly as sent; ArduPilot's stored form of it without the
+    wire altitude of :func:`wire_item`)."""
 
     item: MissionItem
     ignored: dict
-    z_tol_m: float
+    alternatives: tuple = ()
 
 
 def expected_item(item: MissionItem, fw: Firmware, seq: int) -> Expected:
     """What firmware ``fw`` keeps of ``item`` uploaded at ``seq`` (see the module docstring)."""
     ignored = {"current": "the vehicle reports its own current item"}
     if not fw.ardupilot:
-        return Expected(item, ignored, 0.0)
+        return Expected(item, ignored)
     if seq == 0:
         # [AP][SITL] item 0 is the vehicle's own home, whatever was uploaded there.
-        return Expected(item, {f: "seq 0 is the vehicle's home" for f in _FIELDS}, 0.0)
-    # [AP] packet.autocontinue = 1 on every download: not stored.
-    ignored["autocontinue"] = "not stored (always reported as 1)"
-    cmd = item.command
-    params = _ardupilot_params(cmd, (item.param1, item.param2, item.param3, item.param4), fw.build)
-    kept = item
-    if params is not None:
-        kept = MissionItem(**{**item.__dict__, "param1": params[0], "param2": params[1],
-                              "param3": params[2], "param4": params[3]})
-    if cmd in _LOCATION_COMMANDS:
-        kept = MissionItem(**{**kept.__dict__,
-                              "frame": ARDUPILOT_FRAME_CLASS.get(item.frame, item.frame)})
-        # float32 z times 100 truncated to int32 cm: under 1 cm plus the float32 rounding.
-        tol = ALT_PRECISION_M + 4 * _ulp32(item.z)
-        return Expected(kept, ignored, tol)
-    if cmd in _NO_LOCATION_COMMANDS:
-        for f in ("frame", "x", "y", "z"):
-            ignored[f] = "not stored for this command (reported as 0)"
-        return Expected(kept, ignored, 0.0)
-    # A command not modelled here: strict, except the frame names ArduPilot reports.
-    kept = MissionItem(**{**kept.__dict__, "frame": ARDUPILOT_FRAME_CLASS.get(item.frame, item.frame)})
-    return Expected(kept, ignored, 0.0)
+        return Expected(item, {f: "seq 0 is the vehicle's home" for f in _FIELDS})
+    build = _ap_build(fw)
+    if ap_mission.refusal(item, build) != MAV.MAV_MISSION_ACCEPTED:
+        return Expected(item, ignored)  # the vehicle refuses it: nothing to predict
+    kept = ap_mission.stored(wire_item(item, fw), build)
+    return Expected(kept, ignored, (item, ap_mission.stored(item, build)))
+
+
+def _ap_build(fw: Firmware) -> str:
+    return ap_mission.PLANE if fw.build == "plane" else ap_mission.COPTER
 
 
 def ardupilot_wire_z(z: float) -> float:
@@ -244,19 +172,13 @@ def ardupilot_wire_z(z: float) -> float:
 
 
 def wire_item(item: MissionItem, fw: Firmware) -> MissionItem:
-    """``item`` as sent to firmware ``fw``: for ArduPilot location commands the altitude of
-    :func:`ardupilot_wire_z`; otherwise unchanged."""
-    if fw.ardupilot and item.command in _LOCATION_COMMANDS:
+    """``item`` as sent to firmware ``fw``: for ArduPilot commands kept with a location the
+    altitude of :func:`ardupilot_wire_z`; otherwise unchanged."""
+    if fw.ardupilot and ap_mission.has_location(item.command):
         z = ardupilot_wire_z(item.z)
         if z != item.z:
-            return MissionItem(**{**item.__dict__, "z": z})
+            return replace(item, z=z)
     return item
-
-
-def _ulp32(v: float) -> float:
-    if not math.isfinite(v) or v == 0:
-        return 0.0
-    return 2.0 ** (math.frexp(abs(v))[1] - 24)
 
 
 _FIELDS = ("seq", "command", "frame", "current", "autocontinue", "param1", "param2", "param3",
@@ -264,7 +186,7 @@ _FIELDS = ("seq", "command", "frame", "current", "autocontinue", "param1", "para
 
 
 def _frame_of(got: MissionItem, fw: Firmware) -> int:
-    return ARDUPILOT_FRAME_CLASS.get(got.frame, got.frame) if fw.ardupilot else got.frame
+    return _PLAIN_FRAME.get(got.frame, got.frame) if fw.ardupilot else got.frame
 
 
 def compare_mission(sent: Sequence[MissionItem], got: Sequence[MissionItem],
@@ -272,9 +194,8 @@ def compare_mission(sent: Sequence[MissionItem], got: Sequence[MissionItem],
     """Every difference between the uploaded ``sent`` and the downloaded ``got`` that firmware
     ``fw`` does not explain by how it stores items (empty: the vehicle holds the mission).
 
-    A field matches when it reads back as this firmware keeps it or exactly as sent; an
-    altitude of a location command within :data:`ALT_PRECISION_M`; fields the firmware does
-    not store are not compared (see :func:`expected_item`)."""
+    A field matches when it reads back as this firmware keeps it (:func:`expected_item`) or
+    exactly as sent; fields the firmware does not report are not compared."""
     if len(sent) != len(got):
         return [Difference(-1, "item count", len(sent), len(got))]
     out: list[Difference] = []
@@ -288,13 +209,8 @@ def compare_mission(sent: Sequence[MissionItem], got: Sequence[MissionItem],
                 want = i
             if name == "frame":
                 have = _frame_of(b, fw)
-            if name == "z" and exp.z_tol_m > 0:
-                if not (abs(_f32(want) - _f32(have)) <= exp.z_tol_m):
-                    out.append(Difference(i, name, getattr(a, name), have, f"kept within {exp.z_tol_m:.3g} m"))
-                continue
-            # A vehicle that kept more than this firmware stores (exactly what was sent) holds
-            # the mission too (e.g. a simulator).
-            if not (_same(want, have) or _same(getattr(a, name), getattr(b, name))):
+            forms = [want] + [getattr(alt, name) for alt in exp.alternatives if name != "seq"]
+            if not any(_same(w, have) for w in forms):
                 out.append(Difference(i, name, getattr(a, name), have, want))
     return out
 

@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 
 from gcs.mission.items import MissionItem
+from gcs.mission.waypoints import parse_waypoints
 from gcs.dialect import MAV as M
 from gcs.mission.verify import (Firmware, ardupilot_wire_z, compare_exact, compare_mission, expected_item,
                         summary, wire_item)
@@ -171,10 +172,32 @@ def test_summary_counts_and_keeps_the_first_three():
     assert summary([]) == "no differences"
 
 
-def test_expected_item_names_why_a_field_is_not_compared():
-    e = expected_item(it(2, 2, 178, (1, 20, -1, 0), 0, 0, 0), COPTER, 2)
-    assert "not stored" in e.ignored["frame"] and "autocontinue" in e.ignored
+def test_expected_item_is_ardupilots_stored_form():
+    e = expected_item(it(2, 2, 178, (1, 20, -1, 7), 5, 6, 7), COPTER, 2)
+    assert (e.item.frame, e.item.x, e.item.y, e.item.z, e.item.param4) == (0, 0, 0, 0.0, 0.0)
+    assert "current" in e.ignored and "frame" not in e.ignored
     assert "home" in expected_item(HOME_SENT, COPTER, 0).ignored["x"]
+
+
+@pytest.mark.parametrize("fw", [COPTER, PLANE])
+def test_mission_planners_rtl_line_verifies(fw):
+    """Issue 22: ``4 0 3 20 0 0 0 0 0 0 0 1`` (Mission Planner's RTL, frame 3) is stored without
+    a location and downloaded with frame 0: held, not "frame 6 != 0"."""
+    text = "QGC WPL 110\n0\t1\t0\t16\t0\t0\t0\t0\t-35.363261\t149.165230\t584\t1\n" \
+           "1\t0\t3\t22\t0\t0\t0\t0\t-35.36\t149.16\t30\t1\n4\t0\t3\t20\t0\t0\t0\t0\t0\t0\t0\t1\n"
+    sent = list(parse_waypoints(text.replace("\n4\t", "\n2\t")).items)
+    got = [HOME_GOT, it(1, 3, 22, x=-353600000, y=1491600000, z=30), it(2, 0, 20, x=0, y=0, z=0)]
+    assert compare_mission(sent, got, fw) == []
+    assert [d.field for d in compare_mission(sent, got[:2] + [it(2, 0, 21, x=0, y=0)], fw)] == ["command"]
+
+
+def test_loiter_time_keeps_the_sign_of_param3_and_vtol_land_only_param1():
+    sent = it(1, 6, 19, (30, 0, -70, 1), z=60)
+    assert diffs(sent, it(1, 3, 19, (30, 0, -1, 1), z=60), COPTER) == []
+    assert [d.field for d in compare_mission(*pair(sent, it(1, 3, 19, (30, 0, 1, 1), z=60)), COPTER)] \
+        == ["param3"]
+    vtol = it(1, 6, M.MAV_CMD_NAV_VTOL_LAND, (2, 3, math.nan, 12), z=0)
+    assert diffs(vtol, it(1, 3, M.MAV_CMD_NAV_VTOL_LAND, (2, 0, 0, 0), z=0), PLANE) == []
 
 
 # ----------------------------------------------------------- altitude sent to ArduPilot ----

@@ -13,7 +13,7 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[2]
 HEAVY = ("matplotlib", "scipy", "planner", "PIL")
-PARTS = ("gcs/mission", "gcs/link", "gcs/flight", "gcs/plots", "planner", "sitl_mock")
+PARTS = ("gcs/mission", "gcs/link", "gcs/flight", "gcs/plots", "planner", "sitl_mock", "ap_mission")
 
 
 def _imports(path: Path) -> set[str]:

@@ -107,7 +107,7 @@ def test_upload_rejected_capacity_too_small_keeps_previous(mission_dir, capsys):
         code, out, err = run(capsys, "upload", mission_dir / "uav2.waypoints", "--connect", fleet.urls[2])
         assert code == 3
         assert error_line(err) == ("gcs upload: error: upload failed: UAV 2: no space: vehicle answered no space "
-                                   "(MAV_MISSION_RESULT 4); the vehicle kept its previous mission [holds: previous mission (kept)]")
+                                   "(MAV_MISSION_NO_SPACE); the vehicle kept its previous mission [holds: previous mission (kept)]")
         assert "no space" in out
         assert len(fleet.mission(2)) == 1 and fleet.mission(2)[0].x == -353632610
 

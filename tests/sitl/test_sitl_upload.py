@@ -275,3 +275,23 @@ def test_refused_item_leaves_the_previous_mission_restored(copters, capsys, tmp_
     assert "[holds: previous mission (restored, verified)]" in err
     got = raw_download(copters.by_sysid(1).serial_url(2), 1)
     assert len(got) == len(file_items(prev)) and ardupilot_diffs(file_items(prev), got) == []
+
+
+MISSION_PLANNER_RTL = """QGC WPL 110
+0\t1\t0\t16\t0\t0\t0\t0\t-35.363262\t149.165237\t584.000000\t1
+1\t0\t3\t22\t15.000000\t0.000000\t0.000000\t0.000000\t-35.361500\t149.165200\t40.000000\t1
+2\t0\t3\t16\t0.000000\t0.000000\t0.000000\t0.000000\t-35.359000\t149.168000\t60.000000\t1
+3\t0\t3\t16\t0.000000\t0.000000\t0.000000\t0.000000\t-35.362000\t149.171000\t60.000000\t1
+4\t0\t3\t20\t0\t0\t0\t0\t0\t0\t0\t1
+"""
+
+
+def test_mission_planners_rtl_line_verifies_on_two_planes(planes, capsys, tmp_path):
+    """Issue 22: the RTL line as Mission Planner writes it (frame 3) is stored by ArduPlane
+    without a location (downloaded with frame 0): verified, not refused and rolled back."""
+    for s in (1, 2):
+        wait_home(planes.by_sysid(s).url, s)
+        (tmp_path / f"uav{s}.waypoints").write_text(MISSION_PLANNER_RTL)
+    code, doc, err = gcs(capsys, "upload", tmp_path, *connects(planes, planes.urls[:2]))
+    assert_verified(code, doc, err, n=2)
+    assert_holds(planes, tmp_path, sysids=(1, 2))

@@ -1,0 +1,21 @@
+"""What ArduPilot's AP_Mission keeps of a mission item: one model for the ground station's
+verification by download (``gcs.mission.verify``) and for the mock vehicles' storage
+(``sitl_mock.storage``), so the two cannot disagree.
+
+ArduPilot packs every item into a 15-byte ``Mission_Command`` (a uint16 ``p1`` and 12 bytes of
+per-command content, or a location) and rebuilds a MISSION_ITEM_INT from it on download.
+:func:`refusal` says whether a build accepts an item and, if not, with which
+MAV_MISSION_RESULT; :func:`stored` is what a download then reports.  The rules
+(:mod:`ap_mission.commands`, the C conversions in :mod:`ap_mission.cnum`) are derived from
+ArduPilot's ``libraries/AP_Mission/AP_Mission.cpp`` and ``AP_Mission.h`` (commit 2598e9d4, the
+source of the SITL builds in ``../shared/ardupilot``) and held to real ArduCopter and ArduPlane
+SITL by ``tests/sitl/test_contract_stored.py``.  It knows only pymavlink (the ``ardupilotmega``
+dialect, whose names cover ArduPilot's own commands such as DO_AUX_FUNCTION): neither ``gcs``
+nor ``sitl_mock``.
+"""
+from .commands import RULES, Rule
+from .stored import (ALT_MAX_M, COPTER, PLANE, has_location, known, refusal, result_name, stored,
+                     stored_alt)
+
+__all__ = ["RULES", "Rule", "ALT_MAX_M", "COPTER", "PLANE", "has_location", "known", "refusal",
+           "result_name", "stored", "stored_alt"]
