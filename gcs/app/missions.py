@@ -13,12 +13,13 @@ from ..mission.schema import check_mission
 from ..mission.waypoints import read_plan, read_waypoints
 from .errors import InputError
 
-_MISSION_EXT = (".waypoints", ".plan")
+_MISSION_EXT = (".waypoints", ".plan", ".txt")  # .txt: QGC WPL 110 as MAVProxy saves it
 PLAN_FILE = "plan.json"
 
 
 def mission_files(paths) -> list[str]:
-    """Expand FILES|DIR: a folder gives its ``*.waypoints`` (else its ``*.plan``) files."""
+    """Expand FILES|DIR: a folder gives its ``*.waypoints`` (else its ``*.plan``) files; a file
+    named on its own may also be a ``.txt`` (QGC WPL 110, as MAVProxy's ``wp save`` writes it)."""
     out = []
     for a in paths:
         p = Path(a)
@@ -29,7 +30,7 @@ def mission_files(paths) -> list[str]:
             out += [str(x) for x in wps]
         elif p.exists():
             if p.suffix.lower() not in _MISSION_EXT:
-                raise InputError(f"{a}: not a mission file (expected .waypoints or .plan)")
+                raise InputError(f"{a}: not a mission file (expected .waypoints, .plan or a QGC WPL .txt)")
             out.append(str(p))
         else:
             raise InputError(f"{a}: no such file or folder")

@@ -10,6 +10,11 @@ from .steps import _limit_step, _print_uploads, _signing_key, _upload_doc, _uplo
 
 def cmd_upload(args, out: _Out) -> int:
     missions = load_missions(args.files)
+    notes = [n for m in missions.values() for n in m.notes]
+    for n in notes:  # what reading a file changed (a renumbered gap): said before anything is sent
+        out.print(f"note: {n}")
+    if notes:
+        out.doc["notes"] = notes
     key = _signing_key(args)
     conn = connection_arg(args.connect, missions)
     scenario = None

@@ -131,7 +131,7 @@ def _add_plan_export(sub):
 
 def _add_vehicle_commands(sub):
     sp = sub.add_parser("upload", help="upload mission files, verified by download")
-    sp.add_argument("files", nargs="+", metavar="FILES|DIR", help="uav<sysid>.waypoints / .plan files or a folder")
+    sp.add_argument("files", nargs="+", metavar="FILES|DIR", help="uav<sysid>.waypoints / .plan / .txt (QGC WPL) files or a folder")
     _link(sp)
     _limits(sp)
     _common(sp)

@@ -1,11 +1,18 @@
 """MAVLink encoding basics shared by building and checking missions: float32 rounding, command
-names, the turn radius and the ``[mission] frame`` -> MAV_FRAME table."""
+names, the turn radius and the ``[mission] frame`` -> MAV_FRAME table.
+
+The commands a mission file may hold are MAVLink's common ones and ArduPilot's own
+(pymavlink's ``ardupilotmega`` dialect: DO_AUX_FUNCTION 218, NAV_ALTITUDE_WAIT 83, NAV_SCRIPT_TIME
+...), which ArduPilot vehicles take and others refuse with their own error; the ArduPilot
+dialect is loaded only when a command is not a common one."""
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
 
+from .. import dialect
 from ..dialect import MAV
 
 G_M_S2 = 9.80665  # standard gravity, m/s^2
@@ -24,8 +31,11 @@ def f32(v: float) -> float:
 
 
 def command_name(command: int) -> str:
-    """``16 -> "NAV_WAYPOINT"`` (the MAV_CMD name without its prefix)."""
+    """``16 -> "NAV_WAYPOINT"``, ``218 -> "DO_AUX_FUNCTION"`` (the MAV_CMD name without its
+    prefix, from the common dialect or ArduPilot's)."""
     e = MAV.enums["MAV_CMD"].get(command)
+    if e is None and command in ardupilot_commands():
+        e = dialect.ARDUPILOT.enums["MAV_CMD"][command]
     return e.name.removeprefix("MAV_CMD_") if e is not None else f"MAV_CMD {command}"
 
 
@@ -40,4 +50,17 @@ def _known(enum: str) -> frozenset[int]:
 
 
 KNOWN_FRAMES = _known("MAV_FRAME")
-KNOWN_COMMANDS = _known("MAV_CMD")
+KNOWN_COMMANDS = _known("MAV_CMD")  # the common dialect's
+
+
+@functools.cache
+def ardupilot_commands() -> frozenset[int]:
+    """The commands of ArduPilot's own dialect that the common one lacks (218 DO_AUX_FUNCTION,
+    83 NAV_ALTITUDE_WAIT, ...): ``gcs.dialect.ARDUPILOT``, loaded on first use."""
+    ap = dialect.ARDUPILOT.enums["MAV_CMD"]
+    return frozenset(k for k, e in ap.items() if not e.name.endswith("_ENUM_END")) - KNOWN_COMMANDS
+
+
+def known_command(command: int) -> bool:
+    """A MAV_CMD of the common dialect or of ArduPilot's own."""
+    return command in KNOWN_COMMANDS or command in ardupilot_commands()

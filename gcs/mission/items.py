@@ -46,11 +46,13 @@ class MissionItem:
 
 @dataclass(frozen=True)
 class Mission:
-    """The items one vehicle (``sysid``) flies, in seq order 0..n-1."""
+    """The items one vehicle (``sysid``) flies, in seq order 0..n-1; ``notes``: what reading
+    its file changed, in words (e.g. a gap in the sequence numbers renumbered)."""
 
     sysid: int
     items: tuple[MissionItem, ...] = field(default_factory=tuple)
     mission_type: int = MAV.MAV_MISSION_TYPE_MISSION
+    notes: tuple[str, ...] = ()
 
     def __len__(self) -> int:
         return len(self.items)

@@ -25,7 +25,7 @@ from pydantic import (AfterValidator, BaseModel, ConfigDict, Field, StrictBool, 
 
 from .items import Mission
 from ..dialect import MAV
-from .encoding import KNOWN_COMMANDS, KNOWN_FRAMES
+from .encoding import KNOWN_FRAMES, known_command
 
 
 class WaypointsFileError(ValueError):
@@ -51,9 +51,9 @@ MAX_ITEMS = 65535  # MISSION_COUNT.count and MISSION_ITEM_INT.seq are uint16
 F32_MAX = float(np.finfo(np.float32).max)
 
 
-def _known(values, what):
+def _known(is_known, what):
     def check(v: int) -> int:
-        if v not in values:
+        if not is_known(v):
             raise ValueError(f"unknown {what} {v} (not a {what})")
         return v
     return AfterValidator(check)
@@ -69,8 +69,8 @@ def _f32(v: float) -> float:
 Float32 = Annotated[float, Field(strict=True, allow_inf_nan=False), AfterValidator(_f32)]
 Latitude = Annotated[float, Field(strict=True, allow_inf_nan=False, ge=-90.0, le=90.0)]
 Longitude = Annotated[float, Field(strict=True, allow_inf_nan=False, ge=-180.0, le=180.0)]
-Frame = Annotated[StrictInt, _known(KNOWN_FRAMES, "MAV_FRAME")]
-Command = Annotated[StrictInt, _known(KNOWN_COMMANDS, "MAV_CMD")]
+Frame = Annotated[StrictInt, _known(KNOWN_FRAMES.__contains__, "MAV_FRAME")]
+Command = Annotated[StrictInt, _known(known_command, "MAV_CMD")]
 
 
 class ItemSchema(BaseModel):

@@ -15,7 +15,9 @@
 
 A malformed file raises :class:`WaypointsFileError` ``"<path>:<line>: <what>"`` and nothing of it is
 returned: wrong header, wrong column count, a non-numeric or non-finite field, an unknown frame or
-command, ``current``/``autocontinue`` not 0/1, seq not 0, 1, 2, ... in order.
+command (MAVLink's common dialect and ArduPilot's own are known), ``current``/``autocontinue`` not
+0/1, a seq not greater than the one before.  Sequence numbers with gaps (0, 1, 2, 4, ...) are
+renumbered in file order, as MAVProxy's ``wp load`` does, and :attr:`Mission.notes` says so.
 
 ``.plan``: QGroundControl's JSON (``fileType "Plan"``, ``version 1``, ``mission`` version 2 with
 ``plannedHomePosition`` [lat, lon, alt AMSL], ``cruiseSpeed``, ``firmwareType``, ``items`` of
@@ -34,7 +36,7 @@ import numpy as np
 
 from ..dialect import MAV
 
-from .encoding import KNOWN_COMMANDS, KNOWN_FRAMES  # noqa: F401  (re-exported)
+from .encoding import KNOWN_COMMANDS, KNOWN_FRAMES, known_command  # noqa: F401  (re-exported)
 from .items import Mission, MissionItem
 from .schema import WaypointsFileError, finite_or_nan, validate_plan_doc  # noqa: F401  (re-exported)
 
@@ -153,8 +155,7 @@ def parse_waypoints(text: str, source="<waypoints>", sysid: int = 0) -> Mission:
         got = lines[0].strip()[:40] if lines else ""
         raise WaypointsFileError(source, 1, f"header must be {HEADER!r}, got {got!r}")
     frames = KNOWN_FRAMES
-    commands = KNOWN_COMMANDS
-    items = []
+    items, gaps, last_seq = [], [], -1
     for n, line in enumerate(lines[1:], start=2):
         s = line.strip()
         if not s or s.startswith("#"):
@@ -192,19 +193,37 @@ def parse_waypoints(text: str, source="<waypoints>", sysid: int = 0) -> Mission:
             e7.append(v)
         if ints["frame"] not in frames:
             raise WaypointsFileError(source, n, f"unknown frame {ints['frame']} (not a MAV_FRAME)")
-        if ints["command"] not in commands:
-            raise WaypointsFileError(source, n, f"unknown command {ints['command']} (not a MAV_CMD)")
+        if not known_command(ints["command"]):
+            raise WaypointsFileError(source, n, f"unknown command {ints['command']} (not a MAV_CMD "
+                                     "of MAVLink's common dialect or of ArduPilot's)")
         for name in ("current", "autocontinue"):
             if ints[name] not in (0, 1):
                 raise WaypointsFileError(source, n, f"{name} must be 0 or 1, got {ints[name]}")
+        if not items and ints["seq"] != 0:
+            raise WaypointsFileError(source, n, f"seq {ints['seq']} out of order: expected 0 (the "
+                                     "first item, ArduPilot's home)")
+        if ints["seq"] <= last_seq:
+            raise WaypointsFileError(source, n, f"seq {ints['seq']} out of order: after seq {last_seq} "
+                                     "(numbers must increase; a gap is renumbered)")
         if ints["seq"] != len(items):
-            raise WaypointsFileError(source, n, f"seq {ints['seq']} out of order: expected {len(items)} "
-                                     "(items are numbered 0, 1, 2, ... without gaps)")
+            gaps.append((n, ints["seq"], len(items)))
+        last_seq = ints["seq"]
         items.append(MissionItem(
-            seq=ints["seq"], frame=item_frame(ints["frame"]), command=ints["command"], current=ints["current"],
+            seq=len(items), frame=item_frame(ints["frame"]), command=ints["command"], current=ints["current"],
             autocontinue=ints["autocontinue"], param1=floats[0], param2=floats[1], param3=floats[2],
             param4=floats[3], x=e7[0], y=e7[1], z=floats[4]))
-    return Mission(sysid, tuple(items))
+    return Mission(sysid, tuple(items), notes=_gap_note(source, gaps))
+
+
+def _gap_note(source, gaps) -> tuple[str, ...]:
+    """One line on renumbered sequence numbers (MAVProxy's ``wp load`` renumbers the same way:
+    items keep their order and are numbered 0, 1, 2, ...; DO_JUMP targets are not changed)."""
+    if not gaps:
+        return ()
+    line, seq, new = gaps[0]
+    more = f" and {len(gaps) - 1} more" if len(gaps) > 1 else ""
+    return (f"{os.fspath(source)}:{line}: seq {seq} read as {new}{more}: a gap in the sequence "
+            "numbers, renumbered in file order as MAVProxy does (DO_JUMP targets unchanged)",)
 
 
 # --------------------------------------------------------------------------------------------

@@ -121,8 +121,9 @@ def test_corrupt_files_fail_with_line_number(m, data):
         if kind in ("drop_field", "extra_field", "drop_line", "dup_line"):
             assert e.line >= 2  # the header is intact: the error is on an item line
         return
-    # a mutation that left a valid file: only these can (e.g. a junk "#..." comment line)
-    assert kind in ("field", "junk_line", "any"), kind
+    # a mutation that left a valid file: only these can (e.g. a junk "#..." comment line); a
+    # dropped middle line leaves a gap in the sequence numbers, renumbered (as MAVProxy) and said
+    assert kind in ("field", "junk_line", "any") or (kind == "drop_line" and got.notes), kind
     assert isinstance(got, Mission)
 
 

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 from pymavlink.dialects.v20 import common as mav2
 
+from gcs.mission.encoding import command_name
 from gcs.mission.items import Mission, MissionItem
 from gcs.mission.build import build_missions
 from gcs.mission.geodesy import mission_home
@@ -202,7 +203,7 @@ def corrupt(line_no: int, field: int, value: str) -> str:
     (corrupt(3, 3, "22.0"), 3, "command '22.0' is not an integer"),
     (corrupt(2, 1, "2"), 2, "current must be 0 or 1"),
     (corrupt(2, 11, "7"), 2, "autocontinue must be 0 or 1"),
-    (corrupt(4, 0, "3"), 4, "seq 3 out of order: expected 2"),
+    (corrupt(4, 0, "1"), 4, "seq 1 out of order: after seq 1 \\(numbers must increase"),
     (corrupt(2, 0, "1"), 2, "seq 1 out of order: expected 0"),
 ])
 def test_malformed_files_name_the_line(tmp_path, text, line, what):
@@ -212,6 +213,27 @@ def test_malformed_files_name_the_line(tmp_path, text, line, what):
         read_waypoints(p)
     assert e.value.line == line
     assert "\n" not in str(e.value)
+
+
+def test_a_gap_in_the_sequence_numbers_is_renumbered_and_said(tmp_path):
+    """As MAVProxy's ``wp load`` (ArduPilot's autotest Weathervane mission has 0 1 2 4 5 ...)."""
+    p = tmp_path / "uav1.waypoints"
+    p.write_text(corrupt(4, 0, "7"))
+    m = read_waypoints(p)
+    assert [it.seq for it in m.items] == [0, 1, 2]
+    assert m.notes == (f"{p}:4: seq 7 read as 2: a gap in the sequence numbers, renumbered in file "
+                       "order as MAVProxy does (DO_JUMP targets unchanged)",)
+    assert read_waypoints(tmp_path.joinpath("uav1.waypoints")).items == m.items
+    p.write_text(GOOD)
+    assert read_waypoints(p).notes == ()
+
+
+def test_ardupilots_own_commands_are_known(tmp_path):
+    p = tmp_path / "uav1.waypoints"
+    p.write_text(corrupt(3, 3, "218"))
+    m = read_waypoints(p)
+    assert m.items[1].command == 218  # DO_AUX_FUNCTION, ArduPilot's dialect
+    assert command_name(218) == "DO_AUX_FUNCTION" and command_name(83) == "NAV_ALTITUDE_WAIT"
 
 
 def test_reader_accepts_comments_blank_lines_spaces_crlf(tmp_path):

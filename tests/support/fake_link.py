@@ -15,7 +15,7 @@ from gcs.dialect import MAV
 from gcs.link.session import Session
 from gcs.mission.items import MissionItem
 from sitl_mock.mission import MISSION, Item, MissionServer
-from sitl_mock.personality import ARDUPILOT, PX4, Personality
+from sitl_mock.personality import ARDUPILOT, PX4, Personality, with_vehicle
 
 __all__ = ["FakeClock", "FakeNet", "MissionVehicle", "GENERIC", "personality", "session"]
 
@@ -56,9 +56,11 @@ class MissionVehicle:
     during an upload)."""
 
     def __init__(self, sysid, net, autopilot=MAV.MAV_AUTOPILOT_ARDUPILOTMEGA, capacity=1000,
-                 rerequest_s=None, cancel_s=None, boot_no_space_s=0.0, initial=(), home=None):
+                 rerequest_s=None, cancel_s=None, boot_no_space_s=0.0, initial=(), home=None,
+                 vehicle=None):
         self.sysid, self.net = sysid, net
-        self.p = personality(autopilot, re_request_s=rerequest_s, stall_s=cancel_s)
+        self.p = with_vehicle(personality(autopilot, re_request_s=rerequest_s, stall_s=cancel_s),
+                              vehicle)  # vehicle: "copter" / "plane" (ArduPilot's build)
         self.tx = MAV.MAVLink(None, srcSystem=sysid, srcComponent=MAV.MAV_COMP_ID_AUTOPILOT1)
         self.parser = MAV.MAVLink(None)
         self.home = home  # (lat degE7, lon degE7, alt mm) answered to REQUEST_MESSAGE, or None
