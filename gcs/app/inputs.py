@@ -67,6 +67,12 @@ def load_inputs(arg, scenario_path=None) -> tuple[Scenario, PlanResult | None, s
         if not p.exists():
             raise InputError(f"{arg}: folder has no {PLAN_FILE} (write one with 'gcs plan SCENARIO --out {arg}')")
     if p.suffix.lower() == ".toml":
+        if scenario_path is not None:  # --scenario is for a plan.json: never silently ignored
+            if not Path(scenario_path).is_file():
+                raise InputError(f"{scenario_path}: no such file (--scenario)")
+            if Path(scenario_path).resolve() != p.resolve():
+                raise InputError(f"--scenario {scenario_path}: {arg} is a scenario already; --scenario "
+                                 "names the scenario of a plan.json")
         return load_scenario(p), None, folder
     plan, recorded = load_plan(p)
     sp = scenario_path or recorded

@@ -36,6 +36,10 @@ def plan_problems(plan, scenario) -> list[str]:
     out = [f"UAV {vp.sysid}: not in scenario {scenario.name!r}" for vp in plan.vehicles if vp.sysid not in known]
     if out:
         return out
+    outside = {vp.sysid: _outside(scenario, np.asarray(vp.path_km, float)) for vp in plan.vehicles}
+    out = [f"UAV {s}: {why}" for s, why in outside.items() if why]
+    if out:  # far outside the airspace: not sampled every 10 m (1e9 km would take terabytes)
+        return out
     for vp in plan.vehicles:
         v = known[vp.sysid]
         path = np.asarray(vp.path_km, float)
@@ -59,6 +63,23 @@ def plan_problems(plan, scenario) -> list[str]:
             out.append(f"UAV {vp.sysid}: arrival_s {vp.arrival_s:.1f} s is not start delay + length / speed = "
                        f"{flight_s:.1f} s")
     return out
+
+
+def _outside(scenario, path) -> str:
+    """The first path point outside the scenario's airspace box (x, y in its ``x_km`` / ``y_km``,
+    z in [-1, z_max] km, with 1 km of slack: the fine checks judge the edges), or ""."""
+    a = scenario.airspace
+    lo = np.array([a.x_km[0] - 1.0, a.y_km[0] - 1.0, -1.0])
+    hi = np.array([a.x_km[1] + 1.0, a.y_km[1] + 1.0, a.z_max_km + 1.0])
+    if path.ndim != 2 or path.shape[1] != 3:
+        return ""  # the path checks name the shape
+    bad = np.nonzero(~((path >= lo) & (path <= hi)).all(axis=1))[0]
+    if not len(bad):
+        return ""
+    k = int(bad[0])
+    x, y, z = (f"{v:.6g}" for v in path[k])
+    return (f"path point {k} ({x}, {y}, {z}) km is outside the airspace x {a.x_km[0]:g}..{a.x_km[1]:g}, "
+            f"y {a.y_km[0]:g}..{a.y_km[1]:g}, z up to {a.z_max_km:g} km")
 
 
 def recheck_plan(plan, scenario, source) -> None:

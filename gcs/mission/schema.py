@@ -51,6 +51,13 @@ MAX_ITEMS = 65535  # MISSION_COUNT.count and MISSION_ITEM_INT.seq are uint16
 F32_MAX = float(np.finfo(np.float32).max)
 
 
+def has_location(command: int) -> bool:
+    """Whether MAVLink says ``command``'s params 5-7 are a position (``hasLocation`` of its
+    MAV_CMD entry in pymavlink's common dialect; ArduPilot's own commands have none)."""
+    e = MAV.enums["MAV_CMD"].get(command)
+    return bool(getattr(e, "has_location", False))
+
+
 def _known(is_known, what):
     def check(v: int) -> int:
         if not is_known(v):
@@ -135,7 +142,9 @@ class PlanItem(BaseModel):
 
     @model_validator(mode="after")
     def _position(self):
-        positional = self.frame != MAV.MAV_FRAME_MISSION  # else params 5-7 are plain params (null: unset)
+        # a located command (MAVLink's hasLocation) or a global frame: params 5-7 are a position;
+        # else plain params (null: unset)
+        positional = self.frame != MAV.MAV_FRAME_MISSION or has_location(self.command)
         lat, lon, alt = self.params[4], self.params[5], self.params[6]
         for name, v, lim in (("latitude (params[4])", lat, 90.0), ("longitude (params[5])", lon, 180.0)):
             if (v is None and positional) or (v is not None and not -lim <= v <= lim):

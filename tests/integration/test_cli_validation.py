@@ -49,6 +49,49 @@ def test_upload_of_a_plan_with_a_bad_position_is_refused(tmp_path, capsys, col, 
     assert json.loads(out)["exit_code"] == 2
 
 
+def test_upload_of_a_located_item_with_a_null_latitude_in_the_mission_frame_is_refused(tmp_path, capsys):
+    """Issue 22: a NAV_WAYPOINT in frame 2 (MAV_FRAME_MISSION) with latitude null was read as
+    latitude 0 and uploaded "verified": a located command (MAVLink's hasLocation) needs its
+    position whatever its frame."""
+    doc = json.loads((GOLDEN / "uav1.plan").read_text())
+    k = next(i for i, d in enumerate(doc["mission"]["items"]) if d["command"] == 16)
+    doc["mission"]["items"][k]["frame"] = 2
+    doc["mission"]["items"][k]["params"][4] = None
+    f = tmp_path / "uav1.plan"
+    f.write_text(json.dumps(doc))
+    code, out, err = run(capsys, "upload", f, "--connect", DEAD, "--no-limit-check")
+    assert code == 2
+    assert error_line(err) == (f"gcs upload: error: {f}: mission.items[{k}]: latitude (params[4]) must "
+                               "be a number in [-90, 90] deg, got None")
+
+
+def test_export_with_a_scenario_option_naming_no_file_writes_nothing(tmp_path, capsys):
+    """Issue 22: ``gcs export SCENARIO --scenario MISSING`` ignored the option, exit 0."""
+    out_dir = tmp_path / "out"
+    code, out, err = run(capsys, "export", REPO / "missions" / "low_ceiling.toml", "--scenario",
+                         tmp_path / "missing.toml", "--out", out_dir)
+    assert code == 2
+    assert error_line(err) == f"gcs export: error: {tmp_path / 'missing.toml'}: no such file (--scenario)"
+    assert not out_dir.exists()
+    code, out, err = run(capsys, "export", REPO / "missions" / "low_ceiling.toml", "--scenario", SCENARIO,
+                         "--out", out_dir)
+    assert code == 2 and "is a scenario already" in error_line(err) and not out_dir.exists()
+
+
+def test_a_plan_json_path_a_billion_km_away_is_one_line_not_a_memory_error(tmp_path, capsys):
+    """Issue 22: a path point at 1e9 km was sampled every 10 m (1 TiB): MemoryError, exit 4."""
+    doc = json.loads((GOLDEN / "plan.json").read_text())
+    p = doc["vehicles"][0]["path_km"]
+    p[3] = [1e9, 1e9, p[3][2]]
+    f = tmp_path / "plan.json"
+    f.write_text(json.dumps(doc))
+    code, out, err = run(capsys, "export", f, "--scenario", SCENARIO, "--out", tmp_path / "out")
+    assert code == 2
+    line = error_line(err)
+    assert line.startswith(f"gcs export: error: {f}: says success but UAV 1: path point 3 (1e+09, 1e+09,")
+    assert "is outside the airspace x 0..20, y 0..20" in line and not (tmp_path / "out").exists()
+
+
 def test_plan_json_unknown_key_names_the_nearest_and_writes_nothing(tmp_path, capsys):
     doc = json.loads((GOLDEN / "plan.json").read_text())
     doc["vehicles"][0]["speed"] = doc["vehicles"][0].pop("speed_m_s")
