@@ -9,6 +9,9 @@ Imports only pymavlink (and pymap3d/numpy for flight geodesy), never ``planner``
     from sitl_mock import MockFleet
     with MockFleet(sysids=(1, 2, 3), personality="px4") as fleet:
         fleet.urls   # {sysid: "udpout:127.0.0.1:PORT"}; send something first (a HEARTBEAT)
+
+    MockFleet(sysids=(1, 2), vehicle="plane", wind="7,250,1.5")   # wind, see docs/mock.md
+    fleet.slow(2, 14.0, for_s=180.0); fleet.stall(1, 60.0)        # faults in flight
 """
 from ._mav import MissionAckOpaque, MissionCountOpaque, opaque_id_of
 from .faults import FaultSettings
@@ -22,11 +25,13 @@ from .params import ParamServer
 from .personality import ARDUPILOT, PX4, Personality, get_personality, with_vehicle
 from .track import TrackSample
 from .vehicle import MockVehicle
+from .flight_faults import FlightFault
+from .wind import CALM, Wind
 
 __all__ = [
     "MockFleet", "FaultSettings", "FlightParams", "Item", "MissionServer", "MockVehicle",
     "TrackSample", "Personality", "ARDUPILOT", "PX4", "get_personality", "MISSION", "FENCE",
     "RALLY", "mission_crc32", "opaque_id_of", "MissionAckOpaque", "MissionCountOpaque",
     "DEFAULT_HOME", "default_home", "ParamServer", "with_vehicle", "ardupilot_flight",
-    "copter_top_speed_m_s",
+    "copter_top_speed_m_s", "Wind", "CALM", "FlightFault",
 ]

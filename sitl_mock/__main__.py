@@ -11,6 +11,15 @@ import sys
 import threading
 
 from .fleet import MockFleet
+from .flight_faults import FlightFault
+from .wind import Wind
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse with one-line errors (exit 2)."""
+
+    def error(self, message):
+        self.exit(2, f"{self.prog}: error: {message} (see '{self.prog} --help')\n")
 
 
 def _sysids(text: str) -> tuple[int, ...]:
@@ -96,8 +105,45 @@ def _param(text: str) -> tuple[str, float]:
         raise argparse.ArgumentTypeError(f"--param wants NAME=VALUE, got {text!r}") from None
 
 
+def _for_vehicle(text: str, what: str) -> tuple[int | None, list[float]]:
+    """``[SYSID=]X,Y,...`` -> (sysid or None, the numbers)."""
+    sid, eq, rest = text.partition("=") if "=" in text else ("", "", text)
+    try:
+        if eq and not sid.strip().isdigit():
+            raise ValueError
+        return (int(sid) if eq else None), [float(x) for x in rest.split(",")]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"wants {what}, got {text!r}") from None
+
+
+def _wind(text: str) -> tuple[int | None, Wind]:
+    """``[SYSID=]SPEED,FROM_DEG[,TURB[,GUST]]``: the wind of every vehicle, or of one."""
+    what = "[SYSID=]SPEED,FROM_DEG[,TURB[,GUST]] (m/s, deg it blows from, m/s, m/s)"
+    sid, v = _for_vehicle(text, what)
+    if not 2 <= len(v) <= 4:
+        raise argparse.ArgumentTypeError(f"wants {what}, got {text!r}")
+    try:
+        return sid, Wind(*v)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(f"{exc} (in {text!r})") from None
+
+
+def _fault(kind: str, what: str, n_speed: int):
+    """An argparse type: ``SYSID=[MAX_M_S,]FOR_S[,AFTER_ARM_S]`` -> (sysid, FlightFault)."""
+    def parse(text: str) -> tuple[int, FlightFault]:
+        sid, v = _for_vehicle(text, what)
+        if sid is None or not n_speed + 1 <= len(v) <= n_speed + 2:
+            raise argparse.ArgumentTypeError(f"wants {what}, got {text!r}")
+        after = v[n_speed + 1] if len(v) == n_speed + 2 else 0.0
+        try:
+            return sid, FlightFault(kind, v[n_speed], v[0] if n_speed else None, after)
+        except ValueError as exc:
+            raise argparse.ArgumentTypeError(f"{exc} (in {text!r})") from None
+    return parse
+
+
 def build_parser() -> argparse.ArgumentParser:
-    ap = argparse.ArgumentParser(
+    ap = _Parser(
         prog="sitl-mock",
         description="Mock MAVLink 2 vehicles on 127.0.0.1. A ground station connects with "
                     "udpout:127.0.0.1:PORT and must send first (e.g. its HEARTBEAT).")
@@ -132,8 +178,88 @@ def build_parser() -> argparse.ArgumentParser:
                     help="ArduPilot: answer NO_SPACE for this many simulated seconds after the "
                          "first client (default 1.6, as real SITL; 0 = off)")
     ap.add_argument("--speedup", type=_finite(0.0, 1e5, lo_open=True), default=1.0, help="simulated seconds per wall second")
-    ap.add_argument("--seed", type=int, default=0, help="seed of the fault generators")
+    ap.add_argument("--seed", type=int, default=0, help="seed of the fault generators, turbulence and gusts")
+    ap.add_argument("--wind", type=_wind, action="append", default=[],
+                    metavar="[SYSID=]SPEED,FROM_DEG[,TURB[,GUST]]",
+                    help="wind for every vehicle (or one, with SYSID=): m/s, the direction it blows "
+                         "from (deg), turbulence as SITL's SIM_WIND_TURB (m/s), gust peak (m/s); "
+                         "e.g. --wind 7,250,1.5 --wind 2=12,70")
+    ap.add_argument("--wind-full-alt-m", type=_finite(0.0, 1e5), default=60.0,
+                    help="height above home (m) of the full wind, weaker below by sqrt(h / this) "
+                         "as SITL's SIM_WIND_T_ALT (default 60; 0 = the same at every height)")
+    ap.add_argument("--slow", type=_fault("slow", "SYSID=MAX_M_S,FOR_S[,AFTER_ARM_S]", 1),
+                    action="append", default=[], metavar="SYSID=MAX_M_S,FOR_S[,AFTER_ARM_S]",
+                    help="fault: vehicle SYSID flies at most MAX_M_S for FOR_S simulated s, from "
+                         "AFTER_ARM_S simulated s after it arms (default 0)")
+    ap.add_argument("--stall", type=_fault("stall", "SYSID=FOR_S[,AFTER_ARM_S]", 0),
+                    action="append", default=[], metavar="SYSID=FOR_S[,AFTER_ARM_S]",
+                    help="fault: vehicle SYSID loiters where it is for FOR_S simulated s, from "
+                         "AFTER_ARM_S simulated s after it arms (default 0; once in the air)")
     return ap
+
+
+def _winds(args) -> dict[int, Wind]:
+    """{sysid: Wind} of --wind (the last for all, then the per-vehicle ones) and --wind-full-alt-m."""
+    everyone = [w for s, w in args.wind if s is None]
+    base = everyone[-1] if everyone else Wind()
+    out = {s: base for s in args.sysids}
+    out.update({s: w for s, w in args.wind if s is not None})
+    return {s: w.updated(full_alt_m=args.wind_full_alt_m) for s, w in out.items()}
+
+
+def _weather_lines(args, winds: dict[int, Wind]) -> list[str]:
+    """What the vehicles fly in, and the faults to come, for the start-up output."""
+    out = []
+    if any(not w.calm for w in winds.values()):
+        kinds = {w.describe() for w in winds.values()}
+        if len(kinds) == 1:
+            out.append(f"wind: {kinds.pop()} (every vehicle)")
+        else:
+            out += [f"wind of vehicle {s}: {w.describe()}" for s, w in winds.items()]
+    out += [f"fault of vehicle {s}: {f.describe()}" for s, f in args.slow + args.stall]
+    return out
+
+
+def _start_fleet(args, port: int, homes: dict, winds: dict) -> MockFleet:
+    """The started fleet the arguments ask for (ValueError / OSError: nothing left running)."""
+    fleet = MockFleet(sysids=args.sysids, personality=args.personality, port=port,
+                      port_per_vehicle=args.port_per_vehicle, capacity=args.capacity,
+                      signing_key=args.signing_key, boot_no_space_s=args.boot_no_space_s,
+                      speedup=args.speedup, seed=args.seed, vehicle=args.vehicle,
+                      params=dict(args.param), ready_s=args.ready_s, homes=homes, wind=winds)
+    fleet.start()
+    try:
+        for s, _, hdg in args.home:  # boot heading, as SITL's --home
+            fleet.vehicle(s).flight.body.heading_rad = math.radians(hdg)
+        for s, f in args.slow + args.stall:
+            try:
+                if f.kind == "slow":
+                    fleet.slow(s, f.max_speed_m_s, f.for_s, after_arm_s=f.after_arm_s)
+                else:
+                    fleet.stall(s, f.for_s, after_arm_s=f.after_arm_s)
+            except ValueError as exc:
+                raise ValueError(f"--{f.kind} for vehicle {s}: {exc}") from None
+        fleet.set_faults(None, "both", loss=args.loss, duplicate=args.duplicate,
+                         reorder=args.reorder, latency_ms=args.latency_ms, jitter_ms=args.jitter_ms)
+    except ValueError:
+        fleet.stop()
+        raise
+    return fleet
+
+
+def _print_start(fleet: MockFleet, args, winds: dict) -> None:
+    print(fleet.describe(), flush=True)
+    extras = []
+    if args.signing_key:
+        extras.append("signing on")
+    if args.loss or args.duplicate or args.reorder or args.latency_ms:
+        extras.append(f"faults loss={args.loss} duplicate={args.duplicate} "
+                      f"reorder={args.reorder} latency={args.latency_ms}+-{args.jitter_ms} ms")
+    if extras:
+        print("; ".join(extras), flush=True)
+    for line in _weather_lines(args, winds):
+        print(line, flush=True)
+    print("running; Ctrl-C to stop", flush=True)
 
 
 def main(argv=None) -> int:
@@ -141,19 +267,15 @@ def main(argv=None) -> int:
     args = build_parser().parse_args(argv)
     port = args.port if args.port is not None else (14540 if args.port_per_vehicle else 14550)
     homes = {s: h for s, h, _ in args.home}
-    if set(homes) - set(args.sysids):
-        print(f"sitl-mock: error: --home for sysid {sorted(set(homes) - set(args.sysids))[0]}, "
-              f"not one of --sysids {','.join(map(str, args.sysids))}", file=sys.stderr)
-        return 2
+    for option, ids in (("--home", homes), ("--wind", [s for s, _ in args.wind if s is not None]),
+                        ("--slow", [s for s, _ in args.slow]), ("--stall", [s for s, _ in args.stall])):
+        if set(ids) - set(args.sysids):
+            print(f"sitl-mock: error: {option} for sysid {sorted(set(ids) - set(args.sysids))[0]}, "
+                  f"not one of --sysids {','.join(map(str, args.sysids))}", file=sys.stderr)
+            return 2
+    winds = _winds(args)
     try:
-        fleet = MockFleet(sysids=args.sysids, personality=args.personality, port=port,
-                          port_per_vehicle=args.port_per_vehicle, capacity=args.capacity,
-                          signing_key=args.signing_key, boot_no_space_s=args.boot_no_space_s,
-                          speedup=args.speedup, seed=args.seed, vehicle=args.vehicle,
-                          params=dict(args.param), ready_s=args.ready_s, homes=homes)
-        fleet.start()
-        for s, _, hdg in args.home:  # boot heading, as SITL's --home
-            fleet.vehicle(s).flight.body.heading_rad = math.radians(hdg)
+        fleet = _start_fleet(args, port, homes, winds)
     except (ValueError, OSError) as exc:
         print(f"sitl-mock: error: {exc}", file=sys.stderr)
         return 2
@@ -163,19 +285,7 @@ def main(argv=None) -> int:
     signal.signal(signal.SIGINT, lambda *_: done.set())
     signal.signal(signal.SIGTERM, lambda *_: done.set())
     try:
-        fleet.set_faults(None, "both", loss=args.loss, duplicate=args.duplicate,
-                         reorder=args.reorder, latency_ms=args.latency_ms,
-                         jitter_ms=args.jitter_ms)
-        print(fleet.describe(), flush=True)
-        extras = []
-        if args.signing_key:
-            extras.append("signing on")
-        if args.loss or args.duplicate or args.reorder or args.latency_ms:
-            extras.append(f"faults loss={args.loss} duplicate={args.duplicate} "
-                          f"reorder={args.reorder} latency={args.latency_ms}+-{args.jitter_ms} ms")
-        if extras:
-            print("; ".join(extras), flush=True)
-        print("running; Ctrl-C to stop", flush=True)
+        _print_start(fleet, args, winds)
         while not done.wait(0.5):
             if fleet.errors:
                 print(fleet.errors[-1], file=sys.stderr)

@@ -1,5 +1,7 @@
 """The one place sitl_mock loads pymavlink: MAVLink 2, common dialect, and pymavlink's names.
 
+ArduPilot's WIND message is taken from pymavlink's ``all`` dialect (:data:`WindMessage`).
+
 ``MAVLINK20=1`` is set here, once, before pymavlink is imported, so that any ``mavutil`` use in
 the same process also speaks MAVLink 2; the vehicles themselves use the generated v2.0 common
 dialect directly (``pymavlink.dialects.v20.common``), which is MAVLink 2 whatever the environment
@@ -24,9 +26,16 @@ os.environ.setdefault("MAVLINK20", "1")
 
 from pymavlink import mavutil  # noqa: E402
 from pymavlink.dialects.v20 import common as mavlink2  # noqa: E402
+# ArduPilot's own messages (WIND): the dialect mavutil loads by default, so no extra import cost
+from pymavlink.dialects.v20 import all as ardupilot_dialect  # noqa: E402
 
 MAVLink = mavlink2.MAVLink
 MAVError = mavlink2.MAVError
+#: WIND (ardupilotmega, not in the common dialect): packed by the vehicles' common-dialect
+#: MAVLink objects like any message (its own id and CRC_EXTRA); ground stations on mavutil's
+#: default dialect (gcs) decode it, common-dialect parsers skip it.
+WindMessage = ardupilot_dialect.MAVLink_wind_message
+MAVLINK_MSG_ID_WIND: int = ardupilot_dialect.MAVLINK_MSG_ID_WIND
 
 #: HEARTBEAT.mavlink_version: the dialect's XML version (pymavlink's heartbeat_encode default).
 MAVLINK_XML_VERSION: int = inspect.signature(

@@ -29,13 +29,16 @@ from .clock import VehicleClock
 from .endpoint import LOCALHOST, Endpoint
 from .faults import DIRECTIONS, FaultSettings, FaultyPipe
 from .flight_params import FlightParams
-from .items import MISSION, Item
-from .fleet_config import boot_params, check_sysids, personalities, vehicle_homes
+from .items import MISSION, Item, items_from
+from .fleet_config import (boot_params, check_sysids, describe_endpoints, personalities,
+                           vehicle_homes, vehicle_winds)
+from .flight_faults import FlightFault
 from .personality import Personality
 from .router import Router
 from .signing import parse_key
 from .track import TrackSample, to_samples
 from .vehicle import MockVehicle
+from .wind import Wind
 
 class MockFleet:
     """Mock MAVLink vehicles for tests and the ``sitl-mock`` command.
@@ -61,7 +64,10 @@ class MockFleet:
     re_request_s / stall_s: override the personality's upload timers (vehicle s: wall s
     outside pauses; tests shorten them).  telemetry_on_request: override whether telemetry waits for REQUEST_DATA_STREAM /
     SET_MESSAGE_INTERVAL (ArduPilot default True, PX4 False).  max_wall_rate_hz: wall-clock
-    cap of each telemetry stream.
+    cap of each telemetry stream.  wind: the air of every vehicle, or a mapping sysid -> one
+    (a :class:`~sitl_mock.wind.Wind`, ``"SPEED,FROM_DEG[,TURB[,GUST]]"`` or None for calm; the
+    turbulence and gusts seeded by ``seed``); :meth:`set_wind` changes it in flight, and
+    :meth:`slow` / :meth:`stall` put faults in flight.
 
     Use as a context manager (or :meth:`start` / :meth:`stop`).  All methods are thread-safe.
     """
@@ -73,7 +79,7 @@ class MockFleet:
                  re_request_s: float | None = None, stall_s: float | None = None,
                  telemetry_on_request: bool | None = None, max_wall_rate_hz: float = 25.0,
                  vehicle=None, params: Mapping | None = None, ready_s: float = 0.0,
-                 home_set_s: float = 0.0, serial_ports: int = 0):
+                 home_set_s: float = 0.0, serial_ports: int = 0, wind=None):
         self.sysids = check_sysids(sysids)
         if speedup <= 0:
             raise ValueError(f"speedup must be > 0, got {speedup!r}")
@@ -93,6 +99,7 @@ class MockFleet:
             self.sysids, personality, vehicle, re_request_s=re_request_s, stall_s=stall_s,
             boot_no_space_s=boot_no_space_s, telemetry_on_request=telemetry_on_request)
         self.params = boot_params(self.sysids, params, self.personalities)
+        self._winds: dict[int, Wind] = vehicle_winds(self.sysids, wind)
         self._lock = threading.RLock()
         self._thread: threading.Thread | None = None
         self._stop = threading.Event()
@@ -125,7 +132,8 @@ class MockFleet:
                               self.speedup, self.signing_key, self.flight,
                               lambda d, p=to_gcs: p.offer(d, time.monotonic()), now,
                               self.max_wall_rate_hz, params=self.params[s] or None,
-                              ready_s=self.ready_s, home_set_s=self.home_set_s)
+                              ready_s=self.ready_s, home_set_s=self.home_set_s,
+                              wind=self._winds[s], seed=self.seed)
             from_gcs = FaultyPipe(lambda msgs, v=veh: v.accept(msgs, self._clock.now()),
                                   f"{self.seed}/{s}/from_gcs")
             self._vehicles[s] = veh
@@ -247,13 +255,7 @@ class MockFleet:
 
     def set_mission(self, sysid: int, items, mission_type: int = MISSION) -> None:
         """Put items straight into storage (objects or dicts with MISSION_ITEM_INT fields)."""
-        conv = []
-        for i, it in enumerate(items):
-            d = it if isinstance(it, Mapping) else {k: getattr(it, k) for k in Item.__dataclass_fields__ if hasattr(it, k)}
-            d = dict(d)
-            d.setdefault("mission_type", mission_type)
-            d["seq"] = i
-            conv.append(Item(**{k: d[k] for k in Item.__dataclass_fields__}))
+        conv = items_from(items, mission_type)
         with self._lock:
             self._vehicle(sysid).mission.store[mission_type] = conv
 
@@ -320,18 +322,47 @@ class MockFleet:
 
     def state(self, sysid: int) -> dict:
         """A snapshot: armed, mode, current seq, lat/lon (deg), alt_amsl_m, rel_alt_m,
-        speed_m_s (also as speed_mps, its old name), time_boot_ms, airborne, mission_complete,
-        uploading, home, down."""
+        speed_m_s (over the ground; also as speed_mps, its old name), airspeed_m_s (as VFR_HUD
+        reports it), heading_deg, time_boot_ms, airborne, mission_complete, uploading, home,
+        down, wind (:class:`~sitl_mock.wind.Wind`), speed_cap_m_s (a slow fault's, or None),
+        held_s (a stall fault's seconds to go)."""
         with self._lock:
-            v = self._vehicle(sysid)
-            body = v.flight.body
-            lat, lon, alt = body.geodetic()
-            return {"armed": v.armed, "mode": v.mode, "seq": v.mission.current_seq,
-                    "lat": lat, "lon": lon, "alt_amsl_m": alt, "rel_alt_m": alt - v.home[2],
-                    "speed_m_s": body.speed_m_s, "speed_mps": body.speed_m_s,
-                    "time_boot_ms": v.time_boot_ms(), "airborne": body.airborne,
-                    "mission_complete": v.flight.complete, "uploading": v.mission.uploading,
-                    "home": v.home, "down": v.down}
+            return self._vehicle(sysid).snapshot()
+
+    # --- weather and faults in flight ----------------------------------------------------
+    def set_wind(self, wind, sysid: int | None = None) -> None:
+        """Change the wind now, for vehicle ``sysid`` or (None) every vehicle: a
+        :class:`~sitl_mock.wind.Wind`, ``"SPEED,FROM_DEG[,TURB[,GUST]]"`` or None (calm).  The
+        vehicles fly on in it; their turbulence and gusts carry on from the same seed."""
+        w = Wind.of(wind)
+        with self._lock:
+            for s in (self.sysids if sysid is None else (sysid,)):
+                self._vehicle(s).air.set(w)
+                self._winds[s] = w
+
+    def wind(self, sysid: int) -> Wind:
+        """The wind vehicle ``sysid`` flies in."""
+        return self._winds[self._vehicle(sysid).sysid]
+
+    def slow(self, sysid: int, max_speed_m_s: float | None, for_s: float | None = None,
+             after_arm_s: float | None = None) -> None:
+        """Slow vehicle ``sysid``: its top speed ``max_speed_m_s`` (a plane's airspeed, not below
+        AIRSPEED_MIN; a copter's speed) for ``for_s`` simulated seconds (None: until
+        ``slow(sysid, None)`` lifts it), now or ``after_arm_s`` simulated seconds after it arms.
+        Mode, current item and reports stay as they were: only its motion shows it."""
+        with self._lock:
+            faults = self._vehicle(sysid).flight_faults
+            if max_speed_m_s is None:
+                faults.lift_slow()
+            else:
+                faults.add(FlightFault("slow", for_s, max_speed_m_s, after_arm_s))
+
+    def stall(self, sysid: int, for_s: float, after_arm_s: float | None = None) -> None:
+        """Hold vehicle ``sysid`` where it is (a plane circles, a copter hovers) for ``for_s``
+        simulated seconds, now (it must be in the air) or ``after_arm_s`` simulated seconds
+        after it arms (once it is in the air); then it flies on with its mission."""
+        with self._lock:
+            self._vehicle(sysid).flight_faults.add(FlightFault("stall", for_s, None, after_arm_s))
 
     def set_home(self, sysid: int, lat_deg: float, lon_deg: float, alt_amsl_m: float) -> None:
         """Move a vehicle's home (and, on the ground, the vehicle) to the given position."""
@@ -357,18 +388,4 @@ class MockFleet:
 
     def describe(self) -> str:
         """One line per listening socket: where a ground station connects."""
-        lines = []
-        seen = set()
-        for s in self.sysids:
-            ep = self._endpoints[s]
-            if id(ep) in seen:
-                continue
-            seen.add(id(ep))
-            names = ", ".join(f"{v} ({_label(self.personalities[v])})" for v in ep.vehicles)
-            lines.append(f"udp {LOCALHOST}:{ep.port}  vehicles {names}  "
-                         f"connect with udpout:{LOCALHOST}:{ep.port}")
-        return "\n".join(lines)
-
-
-def _label(p: Personality) -> str:
-    return f"ardupilot {p.vehicle}" if p.is_ardupilot else p.name
+        return describe_endpoints([self._endpoints[s] for s in self.sysids], self.personalities)

@@ -8,8 +8,10 @@ from collections.abc import Mapping
 
 import pymap3d
 
+from .endpoint import LOCALHOST
 from .params import ParamServer
 from .personality import Personality, get_personality, with_vehicle
+from .wind import Wind
 
 #: Default home of vehicle 1 (deg, deg, m AMSL); vehicle k sits 20 m * (k - 1) east of it.
 DEFAULT_HOME = (47.397742, 8.545594, 488.0)
@@ -69,3 +71,32 @@ def vehicle_homes(sysids, homes) -> dict[int, tuple]:
     """{sysid: (lat_deg, lon_deg, alt_amsl_m)}: the given ones, else :func:`default_home`."""
     homes = dict(homes or {})
     return {s: tuple(homes.get(s, default_home(s))) for s in sysids}
+
+
+def describe_endpoints(endpoints, pers: dict[int, Personality]) -> str:
+    """One line per distinct endpoint: its port, its vehicles and how to connect."""
+    lines, seen = [], set()
+    for ep in endpoints:
+        if id(ep) in seen:
+            continue
+        seen.add(id(ep))
+        names = ", ".join(f"{v} ({_label(pers[v])})" for v in ep.vehicles)
+        lines.append(f"udp {LOCALHOST}:{ep.port}  vehicles {names}  "
+                     f"connect with udpout:{LOCALHOST}:{ep.port}")
+    return "\n".join(lines)
+
+
+def _label(p: Personality) -> str:
+    return f"ardupilot {p.vehicle}" if p.is_ardupilot else p.name
+
+
+def vehicle_winds(sysids, wind) -> dict[int, Wind]:
+    """{sysid: Wind}: ``wind`` for every vehicle (a Wind, its text, a mapping of its fields or
+    None for calm), or a mapping sysid -> one of those (the others calm)."""
+    if isinstance(wind, Mapping) and wind and all(isinstance(k, int) for k in wind):
+        unknown = sorted(set(wind) - set(sysids))
+        if unknown:
+            raise ValueError(f"wind for sysid {unknown[0]}, not one of the fleet's {list(sysids)}")
+        return {s: Wind.of(wind.get(s)) for s in sysids}
+    w = Wind.of(dict(wind) if isinstance(wind, Mapping) else wind)
+    return {s: w for s in sysids}

@@ -9,9 +9,8 @@ is reached within its acceptance radius (param2, or the default) or once past th
 perpendicular to the leg (as ArduPlane does, so a waypoint inside the turning circle is not
 orbited forever).
 
-Mission items: NAV_TAKEOFF climbs vertically at the climb-rate limit to its altitude (a VTOL /
-multirotor-like take-off), then legs fly at the speed of the last DO_CHANGE_SPEED (param2 m/s)
-or the cruise speed; NAV_WAYPOINT (param1 hold s, param2 acceptance m), NAV_LOITER_UNLIM /
+Mission items: NAV_TAKEOFF climbs vertically at the climb-rate limit to its altitude (VTOL-like),
+then legs fly at the last DO_CHANGE_SPEED (param2 m/s) or the cruise speed; NAV_WAYPOINT (param1 hold s, param2 acceptance m), NAV_LOITER_UNLIM /
 LOITER_TIME (param1 s) / LOITER_TURNS (param1 turns) orbit at param3 metres (sign: + clockwise;
 0 -> default radius, never tighter than the turning radius v^2 / (g tan phi_max)), NAV_LAND flies
 to the point and descends at the sink-rate limit, then disarms; NAV_RETURN_TO_LAUNCH flies home
@@ -20,12 +19,14 @@ at its altitude and loiters (a "copter" lands there and disarms, as ArduCopter's
 loiters where it is.  Terrain frames are flown as relative to home (the mock has
 no terrain model).
 
-That is the "generic" model (``FlightParams.kind``).  :func:`sitl_mock.limits.ardupilot_flight` gives the limits of
-an ArduPilot vehicle from its parameters, with two more kinds measured on real SITL: "copter"
-(top speed from ANGLE_MAX whatever DO_CHANGE_SPEED asks, straight 3-D legs slowed to the climb /
-descent limits, hover at the end and at loiters) and "plane" (airspeed within its limits,
-DO_CHANGE_SPEED rules of ArduPlane, an L1-like turn-rate cap, take-off along the heading, no
-MISSION_ITEM_REACHED / completion for LOITER_UNLIM).
+That is the "generic" model (``FlightParams.kind``); :func:`sitl_mock.limits.ardupilot_flight`
+gives an ArduPilot vehicle's limits from its parameters, with two kinds measured on SITL: "copter"
+(top speed from ANGLE_MAX, straight 3-D legs slowed to the climb / descent limits, hover at the
+end and at loiters) and "plane" (ArduPlane's airspeed and DO_CHANGE_SPEED rules, an L1-like
+turn-rate cap, take-off along the heading, no MISSION_ITEM_REACHED for LOITER_UNLIM).  In wind
+(:attr:`Flight.air`, :mod:`sitl_mock.wind`) a plane or generic vehicle flies its airspeed and
+crabs so that its track follows the leg; a copter leans into it (:mod:`sitl_mock.speeds`).
+Faults (:mod:`sitl_mock.flight_faults`): a hold loiters where it is, ``speeds.slow`` caps speed.
 """
 from __future__ import annotations
 
@@ -35,9 +36,11 @@ from dataclasses import dataclass
 import ap_mission
 from ._mav import mavlink2 as m
 from .airframe import Airframe
+from .navigation import course_on_leg, l1_steer, turn_distance_m
 from .flight_params import G_M_S2, FlightParams  # noqa: F401  (G_M_S2: the g of the docstrings)
+from .speeds import SpeedRules
+from .wind import CALM, WindField, tas_per_eas
 
-ABSOLUTE_FRAMES = {m.MAV_FRAME_GLOBAL, m.MAV_FRAME_GLOBAL_INT}
 LOITERS = {m.MAV_CMD_NAV_LOITER_UNLIM, m.MAV_CMD_NAV_LOITER_TIME, m.MAV_CMD_NAV_LOITER_TURNS}
 #: A copter's landing slows to LAND_SPEED this many metres above the ground.
 LAND_SPEED_BELOW_M = 10.0
@@ -63,9 +66,12 @@ class Flight:
         self.landed = False  # touched down at the end of a NAV_LAND
         self.items: list = []
         self.seq = 0
-        self.commanded_speed_m_s: float | None = None
+        self.speeds = SpeedRules()
+        self.air = WindField(CALM, "calm")  # the vehicle's air (the vehicle gives its own)
+        self.hold: tuple | None = None  # a stall fault's orbit (here_orbit, for so many seconds)
         self._orbit: tuple | None = None  # (ce, cn, radius, clockwise, u_target, seconds_left or None)
         self._leg_from: tuple[float, float, float] | None = None  # (e, n, u) where the leg began
+        self._line_from: tuple | None = None  # the waypoint the leg's line starts at, if any
         self._jumps: dict = {}
         self._landing = False
         self._targets: dict = {}
@@ -88,22 +94,14 @@ class Flight:
             return hit
         if len(self._targets) > 64:
             self._targets.clear()
-        self._targets[key] = self._item_target(it)
+        self._targets[key] = self.body.target_of(it)
         return self._targets[key]
-
-    def _item_target(self, it) -> tuple[float, float, float]:
-        b = self.body
-        alt = it.z if it.frame in ABSOLUTE_FRAMES else b.home[2] + it.z
-        if it.x == 0 and it.y == 0:
-            lat, lon, _ = b.geodetic()
-        else:
-            lat, lon = it.x * 1e-7, it.y * 1e-7
-        return b.to_local(lat, lon, alt)
 
     def _new_leg(self) -> None:
         self._orbit = None
         self._landing = False
         self._leg_from = (self.body.e, self.body.n, self.body.u)
+        self._line_from = None
 
     # --- control -------------------------------------------------------------------------
     def start(self, items, first_seq: int) -> list[Event]:
@@ -153,11 +151,9 @@ class Flight:
         return False, []
 
     def cruise_m_s(self) -> float:
-        """The speed legs are flown at: the last DO_CHANGE_SPEED or the cruise speed, within
-        the limits."""
-        p = self.params
-        v = self.commanded_speed_m_s or p.cruise_speed_m_s
-        return min(max(v, p.min_speed_m_s), p.max_speed_m_s)
+        """The speed legs are flown at in calm air (a plane's indicated airspeed): the last
+        DO_CHANGE_SPEED or the cruise speed, within the limits (:mod:`sitl_mock.speeds`)."""
+        return self.speeds.nominal_m_s(self.params)
 
     def _enter(self, seq: int) -> list[Event]:
         """Make ``seq`` current, executing DO items on the way; returns events."""
@@ -198,79 +194,58 @@ class Flight:
         return int(it.param1)
 
     def change_speed(self, speed_type: int, v: float) -> bool:
-        """DO_CHANGE_SPEED (mission item or COMMAND_LONG; v m/s): generic takes it as is; a
-        copter up to its top speed; a plane an airspeed (type 0) only within [min, max] (else
-        ignored, as ArduPlane does), a ground speed (type 1) as a minimum, clamped to the
-        airspeed limits.  False when the speed was not taken."""
-        if v <= 0:
-            return False
-        p = self.params
-        if p.kind == "copter":
-            self.commanded_speed_m_s = min(v, p.max_speed_m_s)
-        elif p.kind == "plane":
-            if speed_type == m.SPEED_TYPE_GROUNDSPEED:
-                self.commanded_speed_m_s = min(max(v, p.cruise_speed_m_s), p.max_speed_m_s)
-            elif p.min_speed_m_s <= v <= p.max_speed_m_s:
-                self.commanded_speed_m_s = v
-            else:
-                return False
-        else:
-            self.commanded_speed_m_s = v
-        return True
+        """DO_CHANGE_SPEED (mission item or COMMAND_LONG; v m/s), by ArduPilot's rules
+        (:meth:`sitl_mock.speeds.SpeedRules.change`); False when the speed was not taken."""
+        return self.speeds.change(self.params, speed_type, v)
+
+    def here_orbit(self, left_s: float | None = None) -> tuple:
+        """An orbit where the vehicle is: a copter hovers, others circle (clockwise, starting
+        on the circle along their heading)."""
+        b = self.body
+        if self.params.kind == "copter":
+            return (b.e, b.n, 0.0, True, b.u, left_s)
+        r = max(self.params.loiter_radius_m, 1.05 * self.params.turn_radius_m(self.cruise_m_s()))
+        return (b.e - r * math.cos(b.heading_rad), b.n + r * math.sin(b.heading_rad), r, True,
+                b.u, left_s)
 
     def _finish_mission(self) -> None:
         self.complete = True
-        b = self.body
-        if b.airborne and self.params.kind == "copter":
-            self._orbit = (b.e, b.n, 0.0, True, b.u, None)  # hover where it is
-        elif b.airborne:
-            r = max(self.params.loiter_radius_m, 1.05 * self.params.turn_radius_m(self.cruise_m_s()))
-            ce = b.e - r * math.cos(b.heading_rad)
-            cn = b.n + r * math.sin(b.heading_rad)
-            self._orbit = (ce, cn, r, True, b.u, None)
+        if self.body.airborne:
+            self._orbit = self.here_orbit()
 
-    def _advance(self, events: list[Event]) -> None:
+    def _advance(self, events: list[Event], line_from: tuple | None = None) -> None:
         events.append(Event("reached", self.seq))
         self._leg_from = (self.body.e, self.body.n, self.body.u)
+        self._line_from = line_from
         self._orbit = None
         events.extend(self._enter(self.seq + 1))
 
-    def _slope_target(self, te: float, tn: float, tu: float) -> float:
-        """Altitude target (m) on the leg toward (te, tn, tu): linear in horizontal progress."""
-        if self._leg_from is None:
-            return tu
-        fe, fn, fu = self._leg_from
-        total = math.hypot(te - fe, tn - fn)
-        if total < 1e-6:
-            return tu
+    def _fly_orbit(self, dt: float, orbit: tuple | None = None) -> None:
+        ce, cn, r, cw, ut, _ = orbit or self._orbit
         b = self.body
-        left = math.hypot(te - b.e, tn - b.n)
-        frac = min(1.0, max(0.0, 1.0 - left / total))
-        return fu + frac * (tu - fu)
+        v = self.cruise_m_s()
+        if self.params.kind == "plane":
+            v *= tas_per_eas(b.home[2] + b.height_m)
+        b.orbit(ce, cn, r, cw, ut, v, dt)
 
-    def _copter_leg(self, de: float, dn: float, tu: float) -> None:
-        """A copter points straight at the waypoint and slows down so that its climb or descent
-        limit keeps it on the straight 3-D leg."""
+    def _feel_air(self, dt: float) -> None:
+        """Step the vehicle's air; the body drifts with it (a copter with what is beyond its
+        top speed only)."""
         b = self.body
-        b.heading_rad = math.atan2(de, dn) if (de or dn) else b.heading_rad
-        if self._leg_from is None:
-            return
-        fe, fn, fu = self._leg_from
-        h = math.hypot(de + b.e - fe, dn + b.n - fn)
-        dz = tu - fu
-        if h < 1e-6 or abs(dz) < 1e-6:
-            return
-        rate = self.params.climb_rate_m_s if dz > 0 else self.params.sink_rate_m_s
-        b.speed_m_s = min(b.speed_m_s, rate * h / abs(dz))
-
-    def _fly_orbit(self, dt: float) -> None:
-        ce, cn, r, cw, ut, _ = self._orbit
-        self.body.orbit(ce, cn, r, cw, ut, self.cruise_m_s(), dt)
+        self.air.step(dt, b.height_m, b.airborne)
+        top = self.speeds.top_m_s(self.params) if self.params.kind == "copter" else None
+        b.feel(self.air.drift, top)
 
     # --- a step ------------------------------------------------------------------------------
     def step(self, dt: float) -> list[Event]:
         """Advance ``dt`` simulated seconds; returns the events (reached, current, landed)."""
         events: list[Event] = []
+        self._feel_air(dt)
+        if self.hold is not None and self.body.airborne:  # a stall fault (flight_faults)
+            self._fly_orbit(dt, self.hold)
+            left = self.hold[5] - dt
+            self.hold = self.hold[:5] + (left,) if left > 1e-9 else None
+            return events
         if not self.active:
             if self.body.airborne:  # not following the mission but still in the air: keep orbiting
                 if self._orbit is None or (self.params.kind == "copter" and self._orbit[2] > 0):
@@ -304,7 +279,8 @@ class Flight:
         b.speed_m_s = 0.0 if not b.airborne else b.speed_m_s
         b.airborne = True
         if self.params.kind == "plane":  # climb-out along the heading at cruise speed
-            b.speed_m_s = self.cruise_m_s()
+            b.speed_m_s = self.speeds.flown_m_s(self.params, b.heading_rad, self.air.drift,
+                                                b.home[2] + b.height_m)[0]
             rate = self.params.takeoff_climb_m_s or self.params.climb_rate_m_s
             du = max(0.0, min(rate * dt, ut - b.u))
             b.u += du
@@ -329,6 +305,7 @@ class Flight:
         """NAV_LAND (or a copter's RTL) over its point: down to ``tu``, then landed."""
         b, p = self.body, self.params
         b.speed_m_s = 0.0
+        b.drift_e_m_s = b.drift_n_m_s = 0.0  # over its point, as a VTOL / copter lands
         if p.kind == "copter" and p.land_speed_m_s > 0 and b.u - tu < LAND_SPEED_BELOW_M:
             du = max(-p.land_speed_m_s * dt, tu - b.u)
             b.u += du
@@ -351,21 +328,31 @@ class Flight:
         b, cmd = self.body, it.command
         te, tn, tu = target
         b.airborne = True
-        b.speed_m_s = self.cruise_m_s()
         de, dn = te - b.e, tn - b.n
         if self.params.kind == "copter":
-            self._copter_leg(de, dn, tu)
+            course = math.atan2(de, dn) if (de or dn) else b.heading_rad
         else:
-            b.steer(math.atan2(de, dn), dt)
-        b.climb(self._slope_target(te, tn, tu), dt)
+            course = course_on_leg(b, self._line_from or self._leg_from, te, tn,
+                                   self.params.l1_distance_m(b.ground_speed_m_s))
+        b.speed_m_s, off = self.speeds.flown_m_s(self.params, course, self.air.drift,
+                                                 b.home[2] + b.height_m)
+        if self.params.kind == "copter":
+            b.drift_e_m_s, b.drift_n_m_s = off * math.cos(course), -off * math.sin(course)
+            b.point_along_leg(self._leg_from, de, dn, tu, self.params)
+        elif self.params.l1_damping > 0:
+            l1_steer(b, self._line_from or self._leg_from, te, tn, dt)
+        else:
+            b.steer_track(course, dt)
+        b.climb(b.slope_target(self._leg_from, te, tn, tu), dt)
         b.move(dt)
         dist = math.hypot(te - b.e, tn - b.n)
         radius = it.param2 if (cmd == m.MAV_CMD_NAV_WAYPOINT and it.param2 > 0) \
             else self.params.acceptance_radius_m
-        fe, fn = self._leg_from[:2] if self._leg_from else (b.e, b.n)
+        line = self._line_from or self._leg_from
+        fe, fn = line[:2] if line else (b.e, b.n)
         le, ln = te - fe, tn - fn
         passed = (le * (b.e - te) + ln * (b.n - tn)) > 0 and math.hypot(le, ln) > radius
-        if dist > radius and not passed:
+        if not passed and (dist > radius or dist > turn_distance_m(self, it, radius, le, ln)):
             return
         if cmd == m.MAV_CMD_NAV_LAND or (cmd == m.MAV_CMD_NAV_RETURN_TO_LAUNCH and self.params.kind == "copter"):
             self._landing = True  # ArduCopter's RTL lands and disarms (measured on SITL 4.7)
@@ -373,7 +360,7 @@ class Flight:
                 or cmd == m.MAV_CMD_NAV_RETURN_TO_LAUNCH:
             self._begin_loiter(it, te, tn, tu, events)
         else:
-            self._advance(events)
+            self._advance(events, line_from=(te, tn))
 
     def _begin_loiter(self, it, te: float, tn: float, tu: float, events: list[Event]) -> None:
         """A loiter, a waypoint's hold or an RTL reached its point: orbit there (a copter holds

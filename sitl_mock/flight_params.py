@@ -36,6 +36,10 @@ class FlightParams:
     takeoff_climb_m_s: float = 0.0
     #: copter: final descent rate of a landing below 10 m (m/s); 0 = sink_rate_m_s
     land_speed_m_s: float = 0.0
+    #: plane: ArduPlane's L1 navigation on legs, NAVL1_PERIOD (s) and NAVL1_DAMPING (0: none,
+    #: the vehicle aims at a point ahead on the leg instead)
+    l1_period_s: float = 0.0
+    l1_damping: float = 0.0
     cruise_speed_mps: InitVar[float | None] = None
     climb_rate_mps: InitVar[float | None] = None
     sink_rate_mps: InitVar[float | None] = None
@@ -57,3 +61,11 @@ class FlightParams:
         if math.isfinite(self.turn_rate_cap_rad_s):
             r = max(r, speed_m_s / self.turn_rate_cap_rad_s)
         return r
+
+    def l1_distance_m(self, speed_m_s: float) -> float:
+        """How far ahead on a leg's line the vehicle aims (m): ArduPlane's L1 distance
+        v / (the L1 turn-rate cap) = NAVL1_PERIOD * NAVL1_DAMPING * v / pi, else two turning
+        radii (at least 10 m)."""
+        if math.isfinite(self.turn_rate_cap_rad_s):
+            return max(speed_m_s, 1.0) / self.turn_rate_cap_rad_s
+        return max(2.0 * self.turn_radius_m(speed_m_s), 10.0)

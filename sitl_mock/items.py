@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import struct
 import zlib
+from collections.abc import Mapping
 from dataclasses import asdict, dataclass
 
 from ._mav import mavlink2 as m
@@ -82,6 +83,18 @@ class Item:
                    int(msg.autocontinue), float(msg.param1), float(msg.param2),
                    float(msg.param3), float(msg.param4), int(x), int(y), float(msg.z),
                    int(getattr(msg, "mission_type", mission_type)))
+
+
+def items_from(items, mission_type: int) -> list[Item]:
+    """Items (objects or dicts with MISSION_ITEM_INT fields) as stored Items, numbered from 0."""
+    out = []
+    for i, it in enumerate(items):
+        d = dict(it) if isinstance(it, Mapping) else \
+            {k: getattr(it, k) for k in Item.__dataclass_fields__ if hasattr(it, k)}
+        d.setdefault("mission_type", mission_type)
+        d["seq"] = i
+        out.append(Item(**{k: d[k] for k in Item.__dataclass_fields__}))
+    return out
 
 
 def mission_crc32(items) -> int:

@@ -16,6 +16,11 @@ from .flight_params import FlightParams
 #: the same figures as the measurement of commit 1289f10).  A climbing leg briefly shows up to
 #: ~0.7 m/s (30 deg) / 1.7 m/s (45 deg) more; not modelled.
 COPTER_TOP_SPEED = ((30.0, 10.3), (45.0, 15.2), (60.0, 18.6))
+#: ArduCopter SITL's drag on each body axis grows as v^2 + COPTER_DRAG_LINEAR_M_S * v (a
+#: quadratic body drag plus the rotors' linear momentum drag, libraries/SITL/SIM_Frame.cpp);
+#: fitted to one measured leg: 9.0 m/s over the ground across a 7 m/s wind at ANGLE_MAX 30 deg
+#: (bench/results/wind_bench.txt).
+COPTER_DRAG_LINEAR_M_S = 10.7
 
 
 def copter_top_speed_m_s(angle_max_deg: float) -> float:
@@ -31,6 +36,22 @@ def copter_top_speed_m_s(angle_max_deg: float) -> float:
         if a0 <= a <= a1:
             return v0 + (v1 - v0) * (a - a0) / (a1 - a0)
     return pts[-1][1]
+
+
+def _copter_drag(v_m_s: float) -> float:
+    return v_m_s * v_m_s + COPTER_DRAG_LINEAR_M_S * v_m_s
+
+
+def copter_air_limit_m_s(top_m_s: float, across_m_s: float) -> float | None:
+    """How fast (m/s) a copter with level top speed ``top_m_s`` can move through the air along
+    its track while it also leans against ``across_m_s`` of wind across it: its lean holds a
+    drag with D(along)^2 + D(across)^2 <= D(top)^2, D(v) = v^2 + COPTER_DRAG_LINEAR_M_S v per
+    axis.  None when the crosswind alone needs more than its lean."""
+    room = _copter_drag(top_m_s) ** 2 - _copter_drag(abs(across_m_s)) ** 2
+    if room <= 0:
+        return None
+    c = COPTER_DRAG_LINEAR_M_S
+    return (-c + math.sqrt(c * c + 4.0 * math.sqrt(room))) / 2.0
 
 
 def ardupilot_flight(vehicle: str, params, step_s: float = 0.1) -> FlightParams:
@@ -55,4 +76,5 @@ def ardupilot_flight(vehicle: str, params, step_s: float = 0.1) -> FlightParams:
         loiter_radius_m=max(abs(params["WP_LOITER_RAD"]), 1.0), step_s=step_s, kind="plane",
         min_speed_m_s=lo, max_speed_m_s=hi,
         turn_rate_cap_rad_s=math.pi / l1 if l1 > 0 else math.inf,
+        l1_period_s=params["NAVL1_PERIOD"], l1_damping=params["NAVL1_DAMPING"],
         takeoff_climb_m_s=cruise * math.sin(math.radians(params["PTCH_LIM_MAX_DEG"])))

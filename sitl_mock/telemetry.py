@@ -3,25 +3,35 @@ streams (rates in simulated time, each capped in wall rate).
 
 Units as MAVLink wants them: degE7, mm, cm/s NED, centidegrees; VFR_HUD in m/s, deg, m.
 Streams: GLOBAL_POSITION_INT 4 Hz and MISSION_CURRENT 1 Hz by default (ArduPlane: both 1 Hz
-from boot, its MAVn_* defaults), VFR_HUD on request; REQUEST_DATA_STREAM sets every rate,
-MAV_CMD_SET_MESSAGE_INTERVAL one.  ArduCopter (``telemetry_on_request``) streams nothing until
-asked.
+from boot, its MAVn_* defaults), VFR_HUD and (ArduPilot) WIND on request; REQUEST_DATA_STREAM
+sets every rate, MAV_CMD_SET_MESSAGE_INTERVAL one.  ArduCopter (``telemetry_on_request``)
+streams nothing until asked.
+
+In wind, as ArduPilot SITL reports it: GLOBAL_POSITION_INT's velocity and VFR_HUD's groundspeed
+are over the ground, their heading where the nose points; VFR_HUD airspeed is a plane's
+indicated (equivalent) airspeed, the gusts its motion has not taken up included, a generic
+vehicle's airspeed, and a copter's ground speed (ArduCopter estimates no airspeed).  WIND is
+ArduPlane's estimate (the wind it drifts with, learnt in flight with a 5 s lag: direction it
+blows from in degrees, -180..180, speed m/s, speed_z 0); ArduCopter's is always (-180, 0, 0).
 """
 from __future__ import annotations
 
 import math
 
 from . import ardupilot as ap
-from ._mav import MAVLINK_XML_VERSION, mavlink2 as m
+from ._mav import MAVLINK_MSG_ID_WIND, MAVLINK_XML_VERSION, WindMessage, mavlink2 as m
 from .items import MISSION
+from .wind import tas_per_eas
 
 MSG_POS = m.MAVLINK_MSG_ID_GLOBAL_POSITION_INT
 MSG_CUR = m.MAVLINK_MSG_ID_MISSION_CURRENT
 MSG_HUD = m.MAVLINK_MSG_ID_VFR_HUD
-DEFAULT_RATES_HZ = {MSG_POS: 4.0, MSG_CUR: 1.0, MSG_HUD: 0.0}
+MSG_WIND = MAVLINK_MSG_ID_WIND
+DEFAULT_RATES_HZ = {MSG_POS: 4.0, MSG_CUR: 1.0, MSG_HUD: 0.0, MSG_WIND: 0.0}
 #: ArduPlane's stream rates from boot (MAVn_POSITION / EXT_STAT default 1 Hz; the real one also
-#: streams VFR_HUD and more, left out here: a sped-up mock would flood the ground side).
-PLANE_RATES_HZ = {MSG_POS: 1.0, MSG_CUR: 1.0, MSG_HUD: 0.0}  # VFR_HUD: on request only
+#: streams VFR_HUD, WIND and more at 1 Hz, left out here: a sped-up mock would flood the ground
+#: side).
+PLANE_RATES_HZ = {MSG_POS: 1.0, MSG_CUR: 1.0, MSG_HUD: 0.0, MSG_WIND: 0.0}  # on request
 
 CAPABILITIES = (m.MAV_PROTOCOL_CAPABILITY_MISSION_INT | m.MAV_PROTOCOL_CAPABILITY_MAVLINK2
                 | m.MAV_PROTOCOL_CAPABILITY_MISSION_FENCE | m.MAV_PROTOCOL_CAPABILITY_MISSION_RALLY
@@ -52,6 +62,8 @@ class Telemetry:
         p = self.v.p
         plane = p.is_ardupilot and p.vehicle == "plane"
         self.rates_hz = dict(PLANE_RATES_HZ if plane else DEFAULT_RATES_HZ)
+        if not p.is_ardupilot:
+            del self.rates_hz[MSG_WIND]  # PX4 has no WIND message
         self.streaming = not p.telemetry_on_request
         self._next_sim = {k: 0.0 for k in self.rates_hz}
         self._next_wall = {k: now for k in self.rates_hz}
@@ -86,22 +98,40 @@ class Telemetry:
         """GLOBAL_POSITION_INT of the current flight state (degE7, mm, cm/s NED, cdeg)."""
         b = self.v.flight.body
         lat, lon, alt = b.geodetic()
-        vn = b.speed_m_s * math.cos(b.heading_rad)
-        ve = b.speed_m_s * math.sin(b.heading_rad)
+        ve, vn = b.ground_velocity()
         hdg = int(round(math.degrees(b.heading_rad) * 100)) % 36000
         return m.MAVLink_global_position_int_message(
             self.v.time_boot_ms(), round(lat * 1e7), round(lon * 1e7), round(alt * 1000),
             round((alt - self.v.home[2]) * 1000), round(vn * 100), round(ve * 100),
             round(-b.vz_m_s * 100), hdg)
 
+    def airspeed_m_s(self) -> float:
+        """What VFR_HUD reports as airspeed (m/s): a plane's indicated airspeed, a generic
+        vehicle's airspeed (both with the gust not yet taken up), a copter's ground speed."""
+        f = self.v.flight
+        b = f.body
+        if f.params.kind == "copter":
+            return b.ground_speed_m_s
+        ue, un = f.air.unfelt
+        v = b.speed_m_s - (ue * math.sin(b.heading_rad) + un * math.cos(b.heading_rad))
+        return max(v, 0.0) / (tas_per_eas(b.home[2] + b.height_m) if f.params.kind == "plane" else 1.0)
+
     def vfr_hud(self):
-        """VFR_HUD: speeds m/s (the mock has no wind: airspeed = ground speed), heading deg,
+        """VFR_HUD: airspeed (:meth:`airspeed_m_s`) and ground speed m/s, heading deg,
         altitude m AMSL, climb m/s."""
         b = self.v.flight.body
         _, _, alt = b.geodetic()
         hdg = int(round(math.degrees(b.heading_rad))) % 360
         thr = ARMED_THROTTLE_PCT if self.v.armed else 0
-        return m.MAVLink_vfr_hud_message(b.speed_m_s, b.speed_m_s, hdg, thr, alt, b.vz_m_s)
+        return m.MAVLink_vfr_hud_message(self.airspeed_m_s(), b.ground_speed_m_s, hdg, thr, alt,
+                                         b.vz_m_s)
+
+    def wind(self):
+        """WIND (ArduPilot): the wind estimate, direction it blows from (deg, -180..180), speed
+        m/s, speed_z m/s (down; the estimate has none).  A copter estimates none."""
+        f = self.v.flight
+        we, wn = (0.0, 0.0) if f.params.kind == "copter" else f.air.estimate
+        return WindMessage(math.degrees(math.atan2(-we, -wn)), math.hypot(we, wn), 0.0)
 
     def mission_current(self):
         """MISSION_CURRENT: seq, total items, mission_state, mission_mode (after ArduPlane's RTL
@@ -134,7 +164,8 @@ class Telemetry:
         return {m.MAVLINK_MSG_ID_AUTOPILOT_VERSION: self.autopilot_version,
                 m.MAVLINK_MSG_ID_HOME_POSITION: self.home_position,
                 MSG_POS: self.global_position_int, MSG_CUR: self.mission_current,
-                MSG_HUD: self.vfr_hud, m.MAVLINK_MSG_ID_HEARTBEAT: self.heartbeat}.get(msg_id)
+                MSG_HUD: self.vfr_hud, m.MAVLINK_MSG_ID_HEARTBEAT: self.heartbeat,
+                MSG_WIND: self.wind if self.v.p.is_ardupilot else None}.get(msg_id)
 
     # --- streams -----------------------------------------------------------------------------
     def request_data_stream(self, msg) -> None:
@@ -173,4 +204,5 @@ class Telemetry:
             self._next_sim[mid] = nxt if nxt > sim_s else sim_s + period
             self._next_wall[mid] = now + 1.0 / self.max_wall_rate_hz
             self.v.send(self.global_position_int() if mid == MSG_POS else
-                        self.vfr_hud() if mid == MSG_HUD else self.mission_current())
+                        self.vfr_hud() if mid == MSG_HUD else
+                        self.wind() if mid == MSG_WIND else self.mission_current())

@@ -16,8 +16,9 @@ import pymap3d
 @dataclass(frozen=True)
 class TrackSample:
     """One flown state.  time_s: simulated seconds since boot (= time_boot_ms / 1000);
-    lat/lon in degrees, altitudes in metres (AMSL and above home), speed m/s (horizontal),
-    heading degrees clockwise from north, climb m/s (up), seq the current item, armed, mode."""
+    lat/lon in degrees, altitudes in metres (AMSL and above home), speed m/s (horizontal, over
+    the ground), heading degrees clockwise from north (where the nose points), climb m/s (up),
+    seq the current item, armed, mode."""
 
     time_s: float
     lat: float
@@ -43,8 +44,8 @@ class Recorder:
         self.samples = []
 
     def record(self, time_s: float, body, seq: int, armed: bool, mode: str, home) -> None:
-        """One sample of ``body`` (e, n, u, speed_m_s, heading_rad, vz_m_s) at ``time_s``."""
-        self.samples.append((time_s, body.e, body.n, body.u, body.speed_m_s,
+        """One sample of ``body`` (e, n, u, ground speed, heading_rad, vz_m_s) at ``time_s``."""
+        self.samples.append((time_s, body.e, body.n, body.u, body.ground_speed_m_s,
                              math.degrees(body.heading_rad) % 360.0, body.vz_m_s, seq, armed,
                              mode, home))
 

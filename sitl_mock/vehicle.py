@@ -21,12 +21,14 @@ speed-up.  ArduPilot SITL boots when its first client connects: the boot window,
 """
 from __future__ import annotations
 
+import math
 from typing import Callable
 
 from ._mav import mavlink2 as m
 from .autopilot import Autopilot
 from .commands import Commands
 from .flight import Flight
+from .flight_faults import FlightFaults
 from .flight_params import FlightParams
 from .items import MISSION
 from .limits import ardupilot_flight
@@ -36,6 +38,7 @@ from .personality import Personality
 from .telemetry import Telemetry
 from .track import Recorder
 from .vehicle_link import VehicleLink, parse_datagram
+from .wind import COPTER_RESPONSE_S, RESPONSE_S, Wind, WindField
 
 #: STATUSTEXT.text holds at most this many bytes.
 STATUSTEXT_LEN = 50
@@ -53,14 +56,15 @@ class MockVehicle:
     vehicle clock at boot; max_wall_rate_hz: cap on each telemetry stream's rate; params:
     ArduPilot parameter values at boot {name: value}; ready_s: ArduPilot, simulated seconds after
     the first client until the GPS / EKF allow arming; home_set_s: ArduPilot, simulated seconds
-    after the first client until home is set (item 0, count 1 of an empty mission).
+    after the first client until home is set (item 0, count 1 of an empty mission); wind: its
+    air (:class:`~sitl_mock.wind.Wind` or its text; None: calm), seeded by ``seed``.
     """
 
     def __init__(self, sysid: int, personality: Personality, capacity: int,
                  home: tuple[float, float, float], speedup: float, signing_key: bytes | None,
                  flight: FlightParams | None, emit: Callable[[bytes], None], now: float,
                  max_wall_rate_hz: float = 25.0, params=None, ready_s: float = 0.0,
-                 home_set_s: float = 0.0):
+                 home_set_s: float = 0.0, wind=None, seed=0):
         self.sysid = sysid
         self.p = personality
         self.speedup = float(speedup)
@@ -88,6 +92,9 @@ class MockVehicle:
         if self.params is not None:
             self.params.live("MIS_TOTAL", lambda: self.mission.reported_count(MISSION))
         self.track = Recorder()
+        lag = COPTER_RESPONSE_S if flight.kind == "copter" else RESPONSE_S
+        self.air = WindField(Wind.of(wind), f"{seed}/{sysid}/wind", lag)  # kept over reboots
+        self.flight_faults = FlightFaults(self)
         self._down_until: float | None = None
         self._boot(now)
 
@@ -101,13 +108,18 @@ class MockVehicle:
             self.mode = "STABILIZE" if self.p.is_copter else "MANUAL"
         else:
             self.mode = "READY"
-        self.flight = Flight(self.flight_params, self.home)
+        self._new_flight()
+        self.flight_faults.reset()
         self.autopilot.reset()
         self.mission.reboot(now)
         self.telemetry.reset(now)
         self._next_hb: float | None = None  # wall time of the next HEARTBEAT (None: at once)
         self.track.clear()
         self._record()
+
+    def _new_flight(self) -> None:
+        self.flight = Flight(self.flight_params, self.home)
+        self.flight.air = self.air
 
     def reboot(self, now: float, downtime_s: float = 0.0) -> None:
         """Lose all volatile state (transfers, arming, flight, streams); stored missions stay.
@@ -152,10 +164,25 @@ class MockVehicle:
         """Move home (deg, deg, m AMSL); on the ground the vehicle moves there too."""
         self.home = tuple(float(v) for v in home)
         if not self.flight.body.airborne:
-            self.flight = Flight(self.flight_params, self.home)
+            self._new_flight()
         if self.p.is_ardupilot and self.contact_sim_s is not None:
             self.mission.write_home()
         self._record()
+
+    def snapshot(self) -> dict:
+        """The state :meth:`sitl_mock.MockFleet.state` reports (see there)."""
+        f = self.flight
+        body = f.body
+        lat, lon, alt = body.geodetic()
+        return {"armed": self.armed, "mode": self.mode, "seq": self.mission.current_seq,
+                "lat": lat, "lon": lon, "alt_amsl_m": alt, "rel_alt_m": alt - self.home[2],
+                "speed_m_s": body.ground_speed_m_s, "speed_mps": body.ground_speed_m_s,
+                "airspeed_m_s": self.telemetry.airspeed_m_s(),
+                "heading_deg": math.degrees(body.heading_rad) % 360.0,
+                "time_boot_ms": self.time_boot_ms(), "airborne": body.airborne,
+                "mission_complete": f.complete, "uploading": self.mission.uploading,
+                "home": self.home, "down": self.down, "wind": self.air.wind,
+                "speed_cap_m_s": f.speeds.cap_m_s, "held_s": f.hold[5] if f.hold else 0.0}
 
     # --- sending -------------------------------------------------------------------------
     def send(self, msg) -> None:
@@ -246,6 +273,7 @@ class MockVehicle:
             moving = self.flight.active or self.flight.body.airborne
             self.sim_s += dt
             steps += 1
+            self.flight_faults.step(dt)
             if moving:
                 self.autopilot.handle_events(self.flight.step(dt))
                 self.autopilot.mission_end()

@@ -8,6 +8,7 @@ import time
 
 import pytest
 
+from sitl_mock.__main__ import main as sitl_main
 from sitl_mock._mav import mavlink2 as m
 from sitl_mock.testing import GroundSide, waypoints
 
@@ -63,17 +64,44 @@ def test_cli_router_with_signing_and_faults_runs_until_ctrl_c():
     assert "stopped" in out
 
 
-def test_cli_port_per_vehicle():
-    proc = start("--sysids", "1,2,3", "--port", "0", "--port-per-vehicle")
+def test_cli_port_per_vehicle_with_wind_and_faults_in_flight():
+    proc = start("--sysids", "1,2,3", "--port", "0", "--port-per-vehicle", "--wind", "7,250,1.5",
+                 "--wind", "2=12,70", "--slow", "2=14,180,60", "--stall", "1=45")
     try:
         ports, lines = read_ports(proc, 3)
         assert len(set(ports)) == 3
         with GroundSide(ports[2]) as gs:
             hb = gs.wait_heartbeat(3, timeout=5)
             assert hb is not None and hb.autopilot == m.MAV_AUTOPILOT_ARDUPILOTMEGA
+        lines = []
+        while not lines or not lines[-1].startswith("running"):
+            lines.append(proc.stdout.readline().strip())
+            assert lines[-1], lines  # the command ended early
     finally:
         code, _, err = stop(proc)
     assert code == 0, err
+    assert lines == ["wind of vehicle 1: 7 m/s from 250 deg, turbulence 1.5 m/s",
+                     "wind of vehicle 2: 12 m/s from 70 deg",
+                     "wind of vehicle 3: 7 m/s from 250 deg, turbulence 1.5 m/s",
+                     "fault of vehicle 2: slowed to 14 m/s for 180 s, 60 s after arming",
+                     "fault of vehicle 1: held where it is for 45 s, 0 s after arming",
+                     "running; Ctrl-C to stop"]
+
+
+@pytest.mark.parametrize("args,needle", [
+    (["--wind", "7"], "argument --wind: wants [SYSID=]SPEED,FROM_DEG"),
+    (["--wind=-3,20"], "wind speed (m/s) must be >= 0, got -3"),
+    (["--stall", "4=10"], "--stall for sysid 4, not one of --sysids 1,2,3"),
+    (["--port", "0", "--slow", "2=5,100"], "--slow for vehicle 2: a plane cannot fly slower than its minimum airspeed"),
+])
+def test_bad_wind_and_faults_exit_2_with_one_line(args, needle, capsys):
+    """In-process (a process start costs seconds on a loaded machine): the same main()."""
+    try:
+        code = sitl_main(args)
+    except SystemExit as exc:  # argparse's own errors
+        code = exc.code
+    err = capsys.readouterr().err
+    assert code == 2 and needle in err and err.count("\n") == 1, err
 
 
 @pytest.mark.parametrize("args,needle", [

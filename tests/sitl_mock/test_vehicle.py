@@ -143,7 +143,7 @@ def test_do_change_speed_command_follows_the_mission_rules():
             7, 1, m.MAV_CMD_DO_CHANGE_SPEED, 0, m.SPEED_TYPE_AIRSPEED, speed, -1, 0, 0, 0, 0)), 0.0)
         (ack,) = link.take("COMMAND_ACK")
         assert ack.result == (m.MAV_RESULT_ACCEPTED if ok else m.MAV_RESULT_FAILED)
-    assert v.flight.commanded_speed_m_s == (lo + hi) / 2
+    assert v.flight.speeds.commanded_m_s == (lo + hi) / 2
 
 
 def test_mis_total_reports_the_stored_mission_when_read():

@@ -6,6 +6,7 @@ Every receive has a deadline (wall seconds); nothing sleeps for a fixed time.
 """
 from __future__ import annotations
 
+import math
 import os
 import time
 
@@ -253,7 +254,7 @@ class MockBackend:
 
     sitl = False
 
-    def __init__(self, kind: str, sysids=(1, 2, 3), **kw):
+    def __init__(self, kind: str, sysids=(1, 2, 3), heading_deg: float | None = None, **kw):
         from sitl_mock import MockFleet
 
         self.kind = kind
@@ -261,6 +262,9 @@ class MockBackend:
         self.fleet = MockFleet(sysids=tuple(sysids), personality="ardupilot", vehicle=kind,
                                port_per_vehicle=True, homes={s: CMAC for s in sysids},
                                **kw).start()
+        if heading_deg is not None:  # boot heading, as SITL's --home
+            for s in sysids:
+                self.fleet.vehicle(s).flight.body.heading_rad = math.radians(heading_deg)
         self.urls = [self.fleet.urls[s] for s in sysids]
 
     def serial_url(self, sysid: int, n: int = 1) -> str:
@@ -302,15 +306,25 @@ def backend(request):
 @pytest.fixture
 def fresh(sitl_fleet):
     """A factory: ``fresh("sitl-plane")`` / ``fresh("mock-copter", **MockFleet options)`` gives
-    a newly booted one-vehicle backend (sysid 1 at CMAC), stopped after the test."""
+    a newly booted one-vehicle backend (sysid 1 at CMAC), stopped after the test.  ``wind``
+    (speed m/s, from deg, turbulence m/s) is SITL's SIM_WIND_SPD / DIR / TURB from boot and the
+    mock's Wind; ``heading_deg`` the boot heading of both (SITL's ``--home``)."""
     made = []
 
-    def make(name: str, speedup: float = 10.0, **mock_kw):
+    def make(name: str, speedup: float = 10.0, wind=None, heading_deg=None, **mock_kw):
         source, kind = name.split("-")
         if source == "sitl":
-            return SitlBackend(kind, sitl_fleet(kind, sysids=(1,), speedup=speedup))
+            kw = {}
+            if wind is not None:
+                kw["params"] = dict(zip(("SIM_WIND_SPD", "SIM_WIND_DIR", "SIM_WIND_TURB"), wind))
+            if heading_deg is not None:
+                kw["homes"] = [CMAC + (heading_deg,)]
+            return SitlBackend(kind, sitl_fleet(kind, sysids=(1,), speedup=speedup, **kw))
         mock_kw["speedup"] = speedup
-        b = MockBackend(kind, sysids=(1,), **mock_kw)
+        if wind is not None:
+            from sitl_mock.wind import Wind
+            mock_kw["wind"] = Wind(*wind)
+        b = MockBackend(kind, sysids=(1,), heading_deg=heading_deg, **mock_kw)
         made.append(b)
         return b
 
