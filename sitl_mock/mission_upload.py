@@ -16,8 +16,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from ._mav import mavlink2 as m
-from .items import MISSION, MISSION_TYPES, Item, check_item
-from .storage import ardupilot_verdict
+from .items import FENCE, MISSION, MISSION_TYPES, Item, check_item
+from .storage import ardupilot_verdict, fence_problem, fence_verdict
 
 
 @dataclass
@@ -137,6 +137,8 @@ class Uploads:
         item = Item.from_message(msg, up.mission_type)
         if sv.normalise_for and up.mission_type == MISSION:  # ArduPilot's own verdict
             result = ardupilot_verdict(item, sv.normalise_for, up.count)
+        elif sv.normalise_for and up.mission_type == FENCE:
+            result = fence_verdict(item)
         else:
             result = check_item(item, up.mission_type, sv.p.terrain_frames)
         if result != m.MAV_MISSION_ACCEPTED:
@@ -159,9 +161,15 @@ class Uploads:
             else:
                 sv.ack(src, d.result, mt, d.opaque_id)
 
+    def _atomic(self, up: _Upload) -> bool:
+        """Items kept aside until the upload completes: PX4, and ArduPilot's fence (written
+        whole by AC_PolyFence_loader::write_fence once valid)."""
+        sv = self.server
+        return sv.p.atomic or bool(sv.normalise_for and up.mission_type == FENCE)
+
     def _store(self, up: _Upload, item: Item, seq: int) -> None:
         sv = self.server
-        if sv.p.atomic:
+        if self._atomic(up):
             up.items.append(item)
             return
         st = sv.store[up.mission_type]
@@ -194,8 +202,13 @@ class Uploads:
     def _finish(self, up: _Upload, result: int, now_s: float) -> None:
         sv = self.server
         opaque = 0
+        problem = (fence_problem(up.items) if result == m.MAV_MISSION_ACCEPTED and sv.normalise_for
+                   and up.mission_type == FENCE else None)
+        if problem:  # ArduPilot checks the whole fence at the end: MAV_MISSION_ERROR, old one kept
+            sv.statustext(m.MAV_SEVERITY_WARNING, problem[:50])
+            result = m.MAV_MISSION_ERROR
         if result == m.MAV_MISSION_ACCEPTED:
-            if sv.p.atomic:
+            if self._atomic(up):
                 sv.store[up.mission_type] = list(up.items)
             opaque = sv.opaque_id(up.mission_type)
             if up.mission_type == MISSION:
@@ -203,7 +216,7 @@ class Uploads:
             sv.stats.uploads_accepted += 1
         else:
             sv.stats.uploads_failed += 1
-        if result == m.MAV_MISSION_ACCEPTED or not sv.p.atomic:
+        if result == m.MAV_MISSION_ACCEPTED or not self._atomic(up):
             sv.on_change(up.mission_type)
         sv.ack(up.src, result, up.mission_type, opaque)
         self.active = None

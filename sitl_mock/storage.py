@@ -38,3 +38,18 @@ def ardupilot_verdict(it, vehicle: str, count: int) -> int:
     """MAV_MISSION_ACCEPTED, or ArduPilot's error for a mission item ``it`` of an upload of
     ``count`` items (:func:`ap_mission.refusal`)."""
     return ap_mission.refusal(it, vehicle, count)
+
+
+def fence_verdict(it) -> int:
+    """MAV_MISSION_ACCEPTED, or ArduPilot's error for one fence item (:func:`ap_mission.fence_refusal`)."""
+    return ap_mission.fence_refusal(it)
+
+
+def fence_problem(items) -> str | None:
+    """Why ArduPilot refuses a whole fence at the end of its upload, or None."""
+    return ap_mission.fence_problem(items)
+
+
+def fence_stored(it):
+    """A fence item as ArduPilot reports it on download (:func:`ap_mission.fence_stored`)."""
+    return ap_mission.fence_stored(it)

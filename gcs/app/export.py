@@ -9,6 +9,7 @@ from planner import PlanResult, Scenario
 
 from ..mission.build import build_missions
 from ..mission.geodesy import mission_home
+from ..mission.fence import fence_mission
 from ..mission.geojson import write_geojson
 from ..mission.items import Mission
 from ..mission.waypoints import write_plan, write_waypoints
@@ -42,8 +43,9 @@ def export(plan: PlanResult, scenario: Scenario, out_dir, formats=FORMATS) -> tu
             written.append(p)
         if "plan" in formats:
             p = os.path.join(out_dir, f"uav{sysid}.plan")
+            fence = fence_mission(scenario, sysid, plan, skip_overflown=True)  # the no-fly zones
             write_plan(m, p, firmware=scenario.mission.firmware, home=mission_home(vp, scenario),
-                       cruise_speed_m_s=vp.speed_m_s)
+                       cruise_speed_m_s=vp.speed_m_s, fence=fence)
             written.append(p)
     if "geojson" in formats:
         written.append(write_geojson(plan, scenario, os.path.join(out_dir, "plan.geojson")))

@@ -91,18 +91,25 @@ def load_inputs(arg, scenario_path=None) -> tuple[Scenario, PlanResult | None, s
     return scenario, plan, folder
 
 
+def plan_inputs_of(paths) -> tuple[Scenario | None, PlanResult | None]:
+    """(scenario, plan) behind mission files that are one folder with a ``plan.json`` naming its
+    scenario, else (None, None); raises as :func:`scenario_of`."""
+    if len(paths) != 1 or not Path(paths[0]).is_dir():
+        return None, None
+    try:
+        scenario, plan, _ = load_inputs(paths[0])
+        return scenario, plan
+    except PlanCheckError:
+        raise
+    except (InputError, ScenarioError, OSError, ValueError):
+        return None, None
+
+
 def scenario_of(paths) -> Scenario | None:
     """The scenario behind mission files, when they are one folder whose ``plan.json`` records
     it (``gcs plan`` / ``gcs fly`` write that); None otherwise.  Raises only
     :class:`gcs.app.plan_checks.PlanCheckError`: a ``plan.json`` that breaks its scenario."""
-    if len(paths) != 1 or not Path(paths[0]).is_dir():
-        return None
-    try:
-        return load_inputs(paths[0])[0]
-    except PlanCheckError:
-        raise
-    except (InputError, ScenarioError, OSError, ValueError):
-        return None
+    return plan_inputs_of(paths)[0]
 
 
 def missions_to_fly(scenario: Scenario, plan: PlanResult, folder: str | None) -> dict[int, Mission]:

@@ -2,6 +2,7 @@
 after the vehicles' limits are checked against them (matplotlib is never loaded)."""
 from __future__ import annotations
 
+from ..app.fences import fences_for
 from ..app.missions import load_missions, plan_file_in
 from ..app.vehicles import connection_arg, open_vehicles
 from .output import EXIT_OK, EXIT_VEHICLE, _Fail, _Out
@@ -17,19 +18,31 @@ def cmd_upload(args, out: _Out) -> int:
         out.doc["notes"] = notes
     key = _signing_key(args)
     conn = connection_arg(args.connect, missions)
-    scenario = None
+    scenario = plan = None
     if plan_file_in(args.files):
         # the planner (scipy: about 0.6 s to load) only for a folder with a plan.json: its scenario
-        # gives the vehicle types, and the plan is checked against it before anything is sent
-        from ..app.inputs import scenario_of
+        # gives the vehicle types and the no-fly zones, and the plan is checked against it
+        # before anything is sent
+        from ..app.inputs import plan_inputs_of
 
-        scenario = scenario_of(args.files)
-    with open_vehicles(conn, missions, signing_key=key) as session:  # one socket for both steps
+        scenario, plan = plan_inputs_of(args.files)
+    fences = fences_for(scenario, plan, missions) if args.fence else {}
+    for n in sorted({n for f in fences.values() for n in f.notes}):
+        out.print(f"note: {n}")
+    with open_vehicles(conn, missions, signing_key=key) as session:  # one socket for every step
         _limit_step(out, args, session, missions, scenario, key)
         reports = _upload_step(out, session, missions, key, args.timeout)
-    out.doc.update(ok=all(r.ok for r in reports.values()), vehicles=_upload_doc(reports))
+        freports = {}
+        if fences and not _upload_failure(reports):  # the no-fly zones once the missions are on board
+            freports = _upload_step(out, session, fences, key, args.timeout)
+    out.doc.update(ok=all(r.ok for r in (*reports.values(), *freports.values())),
+                   vehicles=_upload_doc(reports))
     _print_uploads(out, reports)
-    bad = _upload_failure(reports)
+    if freports:
+        out.doc["fences"] = _upload_doc(freports)
+        out.print("fences (no-fly zones as exclusion circles):")
+        _print_uploads(out, freports)
+    bad = _upload_failure(reports) or (_upload_failure(freports) and f"fence: {_upload_failure(freports)}")
     if bad:
         raise _Fail(EXIT_VEHICLE, f"upload failed: {bad}")
     return EXIT_OK

@@ -28,6 +28,8 @@ import os
 import numpy as np
 import pymap3d
 
+from .fence import zone_ring
+
 VERTICAL = ("datum", "enu")
 _DEG_DIGITS = 10  # 1e-10 deg is ~0.01 mm
 _ALT_DIGITS = 4  # 0.1 mm
@@ -81,7 +83,8 @@ def plan_to_geojson(plan, scenario, *, vertical: str = "datum") -> dict:
 
     Per vehicle: a ``LineString`` of its path (``role = "path"``, with ``sysid``, ``length_km``,
     ``straight_km``, ``speed_m_s``, ``arrival_s``, ``best_colony``), and two ``Point`` features
-    ``role = "start"`` / ``"goal"``.  Coordinates ``[lon_deg, lat_deg, alt_m]`` (see the module
+    ``role = "start"`` / ``"goal"``; per no-fly zone a ``Polygon`` (``role = "no_fly"``, 48 sides
+    around the circle, with its radius and top).  Coordinates ``[lon_deg, lat_deg, alt_m]`` (see the module
     docstring for ``vertical``).  Foreign members at the top say which scenario, algorithm and
     vertical reading produced it.
     """
@@ -110,6 +113,14 @@ def plan_to_geojson(plan, scenario, *, vertical: str = "datum") -> dict:
                 "geometry": {"type": "Point", "coordinates": c},
                 "properties": {"role": role, "name": f"UAV {v.sysid} {role}", "sysid": int(v.sysid)},
             })
+    for k, z in enumerate(scenario.no_fly):
+        feats.append({
+            "type": "Feature",
+            "geometry": {"type": "Polygon", "coordinates": [zone_ring(z, o)]},
+            "properties": {"role": "no_fly", "name": f"no-fly zone {k + 1}", "x_km": z.x_km, "y_km": z.y_km,
+                           "radius_km": z.radius_km, "top_km": z.top_km,
+                           "top_m_amsl": _num(o.alt_m + 1000.0 * z.top_km)},
+        })
     return {
         "type": "FeatureCollection",
         "features": feats,

@@ -9,7 +9,8 @@ explain by storage is a :class:`Difference` (a failure); one it can is not.
 ArduPilot's stored form is :mod:`ap_mission` (derived from ArduPilot's
 ``libraries/AP_Mission/AP_Mission.cpp`` and held to real ArduCopter / ArduPlane SITL), the same
 model the mock vehicles store by (``sitl_mock.storage``), so the verifier and the mock cannot
-disagree.  Every field of an ArduPilot download is compared exactly with that stored form (or
+disagree; fences (MAV_MISSION_TYPE_FENCE) by ``ap_mission.fence_stored`` (AC_PolyFence's storage,
+no home item).  Every field of an ArduPilot download is compared exactly with that stored form (or
 with the item exactly as sent: a vehicle that keeps more holds the mission too); item 0 (the
 vehicle's own home) and ``current`` are not compared.
 
@@ -142,6 +143,12 @@ def expected_item(item: MissionItem, fw: Firmware, seq: int) -> Expected:
     ignored = {"current": "the vehicle reports its own current item"}
     if not fw.ardupilot:
         return Expected(item, ignored)
+    if item.mission_type == MAV.MAV_MISSION_TYPE_FENCE:  # no home item; AC_PolyFence's storage
+        if ap_mission.fence_refusal(item) != MAV.MAV_MISSION_ACCEPTED:
+            return Expected(item, ignored)
+        return Expected(ap_mission.fence_stored(item), ignored, (item,))
+    if item.mission_type != MAV.MAV_MISSION_TYPE_MISSION:
+        return Expected(item, ignored)  # rally points: compared strictly
     if seq == 0:
         # [AP][SITL] item 0 is the vehicle's own home, whatever was uploaded there.
         return Expected(item, {f: "seq 0 is the vehicle's home" for f in _FIELDS})

@@ -235,12 +235,14 @@ def _has_position(it: MissionItem) -> bool:
 
 
 def plan_dict(mission: Mission, *, firmware: str = "ardupilot", home: tuple[int, int, float] | None = None,
-              cruise_speed_m_s: float | None = None, vehicle_type: int = MAV.MAV_TYPE_FIXED_WING) -> dict:
+              cruise_speed_m_s: float | None = None, vehicle_type: int = MAV.MAV_TYPE_FIXED_WING,
+              fence: Mission | None = None) -> dict:
     """The QGroundControl ``.plan`` document of ``mission``.
 
     ``firmware`` "ardupilot": seq 0 must be the home item and becomes ``plannedHomePosition``;
     "px4": ``home`` = (lat degE7, lon degE7, alt m AMSL) is required.  ``cruise_speed_m_s``
-    defaults to the first DO_CHANGE_SPEED's speed.
+    defaults to the first DO_CHANGE_SPEED's speed.  ``fence``: its circles go to ``geoFence``
+    (QGroundControl's ``{"circle": {"center": [lat, lon], "radius": m}, "inclusion": bool}``).
     """
     items = list(mission.items)
     if firmware == "ardupilot":
@@ -274,7 +276,7 @@ def plan_dict(mission: Mission, *, firmware: str = "ardupilot", home: tuple[int,
         json_items.append(d)
     return {
         "fileType": "Plan",
-        "geoFence": {"circles": [], "polygons": [], "version": 2},
+        "geoFence": {"circles": _fence_circles(fence), "polygons": [], "version": 2},
         "groundStation": "mmaco-gcs",
         "mission": {
             "cruiseSpeed": float(cruise_speed_m_s),
@@ -289,6 +291,43 @@ def plan_dict(mission: Mission, *, firmware: str = "ardupilot", home: tuple[int,
         "rallyPoints": {"points": [], "version": 2},
         "version": 1,
     }
+
+
+_CIRCLES = {MAV.MAV_CMD_NAV_FENCE_CIRCLE_EXCLUSION: False, MAV.MAV_CMD_NAV_FENCE_CIRCLE_INCLUSION: True}
+
+
+def _fence_circles(fence: Mission | None) -> list[dict]:
+    if fence is None:
+        return []
+    return [{"circle": {"center": [it.x / 1e7, it.y / 1e7], "radius": float(it.param1)},
+             "inclusion": _CIRCLES[it.command], "version": 1}
+            for it in fence.items if it.command in _CIRCLES]
+
+
+def read_plan_fence(path, sysid: int = 0) -> Mission:
+    """The circles of a ``.plan``'s ``geoFence`` as a fence (MAV_MISSION_TYPE_FENCE items:
+    NAV_FENCE_CIRCLE_EXCLUSION / _INCLUSION, radius m, centre degE7); polygons are not read."""
+    try:
+        with open(path) as f:
+            doc = json.load(f)
+    except (OSError, ValueError) as e:
+        raise WaypointsFileError(path, None, f"cannot read the geoFence: {e}") from None
+    circles = (doc.get("geoFence") or {}).get("circles") or [] if isinstance(doc, dict) else []
+    items = []
+    for k, c in enumerate(circles):
+        try:
+            (lat, lon), r = c["circle"]["center"], float(c["circle"]["radius"])
+            inclusion = bool(c.get("inclusion", False))
+            x, y = parse_e7(repr(float(lat))), parse_e7(repr(float(lon)))
+        except (KeyError, TypeError, ValueError, InvalidOperation):
+            raise WaypointsFileError(path, None, f"geoFence.circles[{k}]: needs circle.center [lat, lon] "
+                                     "and circle.radius (m)") from None
+        if not (math.isfinite(r) and r > 0 and abs(x) <= 900_000_000 and abs(y) <= 1_800_000_000):
+            raise WaypointsFileError(path, None, f"geoFence.circles[{k}]: centre or radius out of range")
+        cmd = next(c for c, inc in _CIRCLES.items() if inc == inclusion)
+        items.append(MissionItem(k, MAV.MAV_FRAME_GLOBAL_INT, cmd, 0, 1, _f32(r), 0.0, 0.0, 0.0, x, y, 0.0,
+                                 MAV.MAV_MISSION_TYPE_FENCE))
+    return Mission(sysid, tuple(items), mission_type=MAV.MAV_MISSION_TYPE_FENCE)
 
 
 def write_plan(mission: Mission, path, **kw) -> None:

@@ -80,13 +80,14 @@ max_bank_deg = 30.0
 """ for s, y in ((1, 1.0), (2, 3.0), (3, 5.0)))
 
 
-def small_plan_dir(folder: Path) -> Path:
+def small_plan_dir(folder: Path, toml: str | None = None) -> Path:
     """A small scenario and a hand-made plan of it (straight, gently climbing paths 2 km apart, over
     a 250 m hill under UAV 3), saved with ``gcs.app.planning.save_plan`` and exported as .waypoints.
 
     Hand-made so the replay tests test the replay, not the planner of the day: takeoff to 0.105 km
     (5 m above the clearance at the hill's foot, so the plan.json re-check passes it), a 2.5 % climb to 0.45 km by x = 3 km (over the hill, 0.45 - 0.25 = 200 m above its top), level
-    to the goal.  Flights take about 270 s of vehicle time.
+    to the goal.  Flights take about 270 s of vehicle time.  ``toml``: the scenario's text
+    (default :data:`SMALL_TOML`; e.g. with a ``[[no_fly]]`` zone the paths keep clear of).
     """
     import numpy as np
 
@@ -98,8 +99,9 @@ def small_plan_dir(folder: Path) -> Path:
 
     folder.mkdir(parents=True, exist_ok=True)
     sc_path = folder / "small.toml"
-    sc_path.write_text(SMALL_TOML)
-    scenario = scenario_from_dict(tomllib.loads(SMALL_TOML), source=str(sc_path))
+    text = SMALL_TOML if toml is None else toml
+    sc_path.write_text(text)
+    scenario = scenario_from_dict(tomllib.loads(text), source=str(sc_path))
     vps = []
     lengths = []
     paths = []

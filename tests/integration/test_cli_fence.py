@@ -1,0 +1,62 @@
+"""No-fly zones on board (issue 22): ``gcs upload`` of a folder whose plan.json names a scenario
+with zones sends each zone as an exclusion circle of every vehicle's fence after the missions,
+verified by download (mock ArduPilot vehicles here; real SITL: tests/sitl/test_contract_fence.py);
+the .plan files carry them as geoFence circles and the GeoJSON as polygons."""
+from __future__ import annotations
+
+import json
+
+from sitl_mock import MockFleet
+from sitl_mock.items import FENCE
+
+import ap_mission
+from gcs.dialect import MAV
+from gcs.mission.waypoints import read_plan_fence, write_plan, read_plan
+from tests.support.cli_helpers import SMALL_TOML, run_json, small_plan_dir
+
+ZONES = SMALL_TOML + """
+[[no_fly]]
+x_km = 3.0
+y_km = 2.0
+radius_km = 0.3
+top_km = 0.6
+
+[[no_fly]]
+x_km = 4.5
+y_km = 4.0
+radius_km = 0.25
+top_km = 0.6
+"""
+
+
+def test_upload_sends_the_no_fly_zones_as_verified_fences(tmp_path, capsys):
+    folder = small_plan_dir(tmp_path / "m", ZONES)
+    with MockFleet(sysids=(1, 2, 3), vehicle="plane") as fleet:
+        code, doc, err = run_json(capsys, "upload", folder, "--connect", fleet.urls[1], "--no-limit-check")
+        assert code == 0, err
+        assert [f["verified"] for f in doc["fences"]] == [True, True, True]
+        for s in (1, 2, 3):
+            held = fleet.mission(s, FENCE, as_reported=True)
+            assert [(it.command, it.param1) for it in held] == \
+                [(MAV.MAV_CMD_NAV_FENCE_CIRCLE_EXCLUSION, 300.0), (MAV.MAV_CMD_NAV_FENCE_CIRCLE_EXCLUSION, 250.0)]
+            assert all(it.frame == MAV.MAV_FRAME_GLOBAL and it.autocontinue == 0 for it in held)
+        code, doc, err = run_json(capsys, "upload", folder, "--connect", fleet.urls[1], "--no-limit-check",
+                             "--no-fence")
+        assert code == 0 and "fences" not in doc
+
+
+def test_fences_in_the_plan_files_and_the_geojson(tmp_path, capsys):
+    folder = small_plan_dir(tmp_path / "m", ZONES)
+    code, doc, err = run_json(capsys, "export", folder / "plan.json", "--out", tmp_path / "out")
+    assert code == 0, err
+    fence = read_plan_fence(tmp_path / "out" / "uav1.plan", sysid=1)
+    assert [(it.command, it.param1) for it in fence.items] == \
+        [(MAV.MAV_CMD_NAV_FENCE_CIRCLE_EXCLUSION, 300.0), (MAV.MAV_CMD_NAV_FENCE_CIRCLE_EXCLUSION, 250.0)]
+    assert all(ap_mission.fence_refusal(it) == MAV.MAV_MISSION_ACCEPTED for it in fence.items)
+    assert ap_mission.fence_problem(fence.items) is None
+    read_plan(tmp_path / "out" / "uav1.plan")  # still a valid .plan
+    geo = json.loads((tmp_path / "out" / "plan.geojson").read_text())
+    zones = [f for f in geo["features"] if f["properties"]["role"] == "no_fly"]
+    assert len(zones) == 2 and all(f["geometry"]["type"] == "Polygon" for f in zones)
+    ring = zones[0]["geometry"]["coordinates"][0]
+    assert ring[0] == ring[-1] and len(ring) == 49
