@@ -39,6 +39,12 @@ class VehicleClock:
         self._depth += 1
         return self.now()
 
+    def lose(self, seconds: float) -> None:
+        """Let ``seconds`` of wall time pass without the vehicles (a starved thread that could not
+        run them): the clock goes on from where it stood that long ago.  Ignored while paused."""
+        if self._depth == 0 and seconds > 0:
+            self._paused_s += seconds
+
     def resume(self) -> float:
         """Undo one :meth:`pause`; the last one restarts the clock where it stood.  Returns the
         vehicle time."""

@@ -25,6 +25,11 @@ from .vehicle_link import OUR_COMPONENTS, parse_datagram
 
 #: Wall seconds between two ticks of the vehicles (protocol timers, flight, telemetry).
 TICK_S = 0.005
+#: A starved thread (held off the CPU longer than this, wall s) does not catch up: the rest of the
+#: gap is lost to every vehicle alike (:meth:`VehicleClock.lose`), so the fleet runs slower than
+#: its speed-up for that moment, as a starved ArduPilot SITL does, instead of jumping many
+#: simulated seconds between two looks of the ground station.
+MAX_CATCH_UP_WALL_S = 0.05
 #: Exceptions of the vehicles' thread kept before it gives up.
 MAX_ERRORS = 20
 
@@ -107,7 +112,7 @@ class Router:
         sel = selectors.DefaultSelector()
         for ep in self.endpoints:
             sel.register(ep.sock, selectors.EVENT_READ, ep)
-        next_tick = self.wall()
+        next_tick = last_tick = self.wall()
         try:
             while not stop.is_set():
                 ready = sel.select(self._timeout(next_tick))
@@ -119,8 +124,9 @@ class Router:
                                 self.route(key.data, data, now)
                         self._run_pipes(now)
                         if now >= next_tick:
+                            self.clock.lose(now - last_tick - MAX_CATCH_UP_WALL_S)
                             self.tick(now)
-                            next_tick = now + TICK_S
+                            next_tick, last_tick = now + TICK_S, now
                     except Exception:  # keep the vehicles alive, report at exit
                         errors.append(traceback.format_exc())
                         if len(errors) > MAX_ERRORS:

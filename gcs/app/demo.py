@@ -154,7 +154,7 @@ def _fly_step(scenario, plan, missions, out_dir, speedup: float, summary: dict, 
         t = time.monotonic()
         try:
             res = replay(scenario, plan, missions, url, out_dir, speedup=speedup, tol=Tolerances(),
-                         progress=progress)
+                         progress=progress, pause=fleet)
         finally:
             stage("flown")
         timings["flight_and_checks"] = time.monotonic() - t

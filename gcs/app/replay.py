@@ -124,7 +124,7 @@ def default_swap(signing_key=None, settings=None):
 def replay(scenario, plan, missions: dict[int, Mission], connection, out_dir, *, speedup: float = 1.0,
            signing_key=None, tol: Tolerances = Tolerances(), rate_hz: float = 4.0,
            time_limit_s: float | None = None, sitl_hint: str | None = None, progress=None,
-           pictures: bool = True, keep_schedule: bool = True, swap=None) -> ReplayResult:
+           pictures: bool = True, keep_schedule: bool = True, swap=None, pause=None) -> ReplayResult:
     """Fly already-uploaded ``missions`` over ``connection`` and check the flown tracks.
 
     Writes ``track_uav<sysid>.csv``, ``replay_tracks.png`` and ``replay_separation.png`` into
@@ -137,7 +137,8 @@ def replay(scenario, plan, missions: dict[int, Mission], connection, out_dir, *,
     (:mod:`gcs.flight.schedule`).  A scenario with ``[[threat]]`` tables is re-planned and the
     missions swapped in flight at each threat's known_s (:mod:`gcs.flight.dynamic`; ``swap``
     the swap call, default :func:`default_swap`), checked by :mod:`gcs.flight.threat_checks`,
-    drawn with the threats and swaps, and animated (``replay.gif``).  Raises
+    drawn with the threats and swaps, and animated (``replay.gif``); ``pause``: the in-process
+    mock fleet, whose time stands still while the ground station re-plans.  Raises
     :class:`gcs.flight.control.ControlError` when a vehicle cannot be flown.
     """
     t_wall = time.monotonic()
@@ -145,7 +146,7 @@ def replay(scenario, plan, missions: dict[int, Mission], connection, out_dir, *,
     limit = time_limit_s if time_limit_s is not None else flight_time_limit_s(plan, scenario, missions)
     st = FlightSettings(rate_hz=rate_hz, time_limit_s=limit, speedup=speedup,
                         adaptive_limit=time_limit_s is None)
-    dyn = (ThreatResponder(scenario, plan, missions, swap=swap or default_swap(signing_key))
+    dyn = (ThreatResponder(scenario, plan, missions, swap=swap or default_swap(signing_key), pause=pause)
            if scenario.threats else None)
     try:
         logs = fly_missions(connection, missions, homes={s: homes[s] for s in missions}, settings=st,
@@ -232,7 +233,8 @@ def upload_and_replay(scenario, plan, missions: dict[int, Mission], out_dir, *, 
             if not all(r.ok for r in reports.values()):
                 return ReplayOutcome(reports, None, landed)
             res = replay(scenario, plan, missions, ses, out_dir, speedup=speedup, signing_key=signing_key,
-                         tol=tol, time_limit_s=time_limit_s, sitl_hint=sitl_hint, progress=flight_progress)
+                         tol=tol, time_limit_s=time_limit_s, sitl_hint=sitl_hint, progress=flight_progress,
+                         pause=fleet)
         return ReplayOutcome(reports, res, landed)
     finally:
         if fleet is not None:

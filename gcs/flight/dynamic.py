@@ -92,9 +92,14 @@ def _worker() -> ProcessPoolExecutor | None:
 class ThreatResponder:
     """Re-plans and swaps at each threat's known_s (module docstring).  ``plan``: the plan the
     vehicles took off with; ``missions``: what they fly; ``swap``: the swap call; ``replan``:
-    planner.replan (injectable)."""
+    planner.replan (injectable); ``pause``: the in-process mock fleet (anything with ``pause()`` /
+    ``resume()`` of the vehicles' time), whose time then stands still from a threat's known_s
+    until the swaps are done (the mock answers uploads and MISSION_SET_CURRENT while paused), as
+    a lock-stepped simulator does, so the re-plan and the swap cost no flight time whatever the
+    speed-up and the load; real vehicles fly on, and their state is predicted ahead by the
+    measured latency instead."""
 
-    def __init__(self, scenario, plan, missions: dict, *, swap, replan=None, threats=None):
+    def __init__(self, scenario, plan, missions: dict, *, swap, replan=None, threats=None, pause=None):
         # the module (planner.replan is also the function), imported here: a flight without
         # threats never loads the planner (scipy)
         rp = importlib.import_module("planner.replan")
@@ -118,6 +123,9 @@ class ThreatResponder:
         self._event_i = 0
         self._known_wall = None
         self.held: dict = {}
+        self.pause = pause
+        self._paused = False
+        self._held_runs: list = []
 
     # ---------------------------------------------------------------------------- the loop
     def absolute_plan(self):
@@ -138,6 +146,7 @@ class ThreatResponder:
             ev.message = ev.message or why
             self.messages.append(f"threat(s) {', '.join(ev.threats)} known at {ev.known_s:g} s: {ev.message}")
         self._event_i = len(self.events)
+        self._hold(False, time.monotonic())
         if self.pool is not None:
             self.pool.shutdown(wait=False, cancel_futures=True)
             self.pool = None
@@ -165,7 +174,7 @@ class ThreatResponder:
             if t is None or t < ev.known_s:
                 return
             self._known_wall = self._known_wall or now
-            self._start_job(ev, t, runs)
+            self._start_job(ev, t, runs, now)
             return
         if not self._job["future"].done():
             return
@@ -175,9 +184,12 @@ class ThreatResponder:
         rates = [r.log.speedup for r in runs.values() if r.log.speedup]
         return min(rates) if rates else max(r.st.speedup for r in runs.values())
 
-    def _start_job(self, ev: ReplanEvent, t: float, runs) -> None:
+    def _start_job(self, ev: ReplanEvent, t: float, runs, now: float) -> None:
         known = [th for th in self.threats if th.known_s <= t]  # what the ground station knows now
-        latency = min(self.latency_wall_s * self._rate(runs), self._latency_cap(runs, t, known))  # vehicle s
+        # vehicle s until the new missions are active: the re-plan and the swap, or none where the
+        # vehicles' time stands still from now until the swap is done (an in-process mock)
+        wall = 0.0 if self.pause is not None else self.latency_wall_s
+        latency = min(wall * self._rate(runs), self._latency_cap(runs, t, known))
         states = {s: self._state(r, t, latency) for s, r in runs.items()}
         lead = max(MIN_LEAD_S, latency)
         args = (self.scenario, self.plan, t + latency, states, known)
@@ -186,9 +198,24 @@ class ThreatResponder:
         except BrokenProcessPool:  # no worker process (e.g. a script without a __main__ guard)
             self.pool = ThreadPoolExecutor(1)
             fut = self.pool.submit(self.replan, *args, lead_s=lead, arrival_abs_s=dict(self.arrival_abs))
+        self._hold(True, now, runs)
         job = {"t_s": t + latency, "wall0": time.monotonic(), "future": fut}
         ev.attempts += 1
         self._job = job
+
+    def _hold(self, on: bool, now: float, runs=None) -> None:
+        """Stop (``on``) or restart the vehicles' time, where a ``pause`` was given, and tell the
+        runs (whose wall clocks then leave the pause out); idempotent."""
+        if self.pause is None or on == self._paused:
+            return
+        self._paused = on
+        if on:
+            self.pause.pause()
+            self._held_runs = list((runs or {}).values())
+        else:
+            self.pause.resume()
+        for r in self._held_runs:
+            (r.hold_time if on else r.release_time)(now)
 
     def _latency_cap(self, runs, t: float, known) -> float:
         """The furthest ahead (vehicle s) a state may be predicted: a third of the least time any
@@ -262,7 +289,7 @@ class ThreatResponder:
         if late and ev.attempts < REPLAN_ATTEMPTS:
             t = self.fleet_time(runs)
             if t is not None:
-                self._start_job(ev, t, runs)
+                self._start_job(ev, t, runs, now)
                 return
         ev.t_s, ev.message, ev.success = job["t_s"], res.message, res.success
         ev.replanned, ev.holds = list(res.replanned), dict(res.holds)
@@ -354,6 +381,7 @@ class ThreatResponder:
                           hold is not None, pos)
 
     def _close(self, ev: ReplanEvent, now: float, error: str | None) -> None:
+        self._hold(False, now)  # the re-plan and its swaps are over: the vehicles' time runs again
         if error:
             ev.message = error
         ok_t = [w.t_s for w in ev.swaps if w.ok and w.t_s is not None]

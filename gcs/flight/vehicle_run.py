@@ -136,6 +136,7 @@ class VehicleRun(RouteMixin):
         self.ready_t0_s: float | None = None
         self.next_home_req = 0.0
         self.sample_wall = None
+        self.held_wall: float | None = None  # since when its time stands still (a paused mock)
         self.start_attempts = 0
         self.start_ack_wall = None
         self.tail_until_s: float | None = None
@@ -332,8 +333,24 @@ class VehicleRun(RouteMixin):
     def _phase_starting(self, now: float) -> None:
         """The start commands are queued; the last one's COMMAND_ACK moves it to flying."""
 
+    def hold_time(self, now: float) -> None:
+        """Its time stands still from ``now`` (an in-process mock paused while the ground station
+        re-plans): no telemetry is due and no wall time counts until :meth:`release_time`."""
+        self.held_wall = now
+
+    def release_time(self, now: float) -> None:
+        """Its time runs again: the wall seconds it stood still are taken out of its wall clocks."""
+        if self.held_wall is None:
+            return
+        d, self.held_wall = now - self.held_wall, None
+        self.phase_wall += d
+        self.sample_wall = None if self.sample_wall is None else self.sample_wall + d
+        self.log.started_wall = None if self.log.started_wall is None else self.log.started_wall + d
+
     def _phase_flying(self, now: float) -> None:
         log = self.log
+        if self.held_wall is not None:
+            return
         if self.sample_wall is not None and now - self.sample_wall > TELEMETRY_LOSS_S:
             self._stop(f"no GLOBAL_POSITION_INT for {now - self.sample_wall:.0f} s wall", now)
             return

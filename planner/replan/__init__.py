@@ -75,7 +75,7 @@ from typing import Mapping, Sequence
 import numpy as np
 
 from ..result import PlanResult
-from .checks import final_check, hold
+from .checks import final_check, hold, hold_flight
 from .flights import remaining_flight, state_of, state_on_plan, touched_by
 from .job import Job, clear_cache
 from .result import replan_result, unchanged_result
@@ -127,8 +127,10 @@ def replan(scenario, plan: PlanResult, t_s: float, states: Mapping[int, VehicleS
             del new[sysid]
             speeds.pop(sysid)
     speeds, spread = retime(job, new)
+    others = {s: f for s, f in job.flights(new, speeds).items() if s not in why}  # a held one leaves its path
     for sysid, reason in sorted(why.items()):
-        holds[sysid] = hold(job, sysid, reason, taken=list(holds.values()))
+        holds[sysid] = hold(job, sysid, reason, taken=list(holds.values()), others=others)
+        others[sysid] = hold_flight(job, sysid, holds[sysid])
     return replan_result(job, new, speeds, holds, touched, spread, cpu0)
 
 

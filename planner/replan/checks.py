@@ -2,6 +2,7 @@
 its heading, every threat in space and time), and a hold clear of every threat when it has none.  km, s."""
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -10,7 +11,7 @@ from ..problem.geometry import turn_angles_deg
 from ..problem.path_check import check_path
 from ..problem.vehicle import vehicle_ends
 from .space import circle_clear
-from ..replan_threat import path_intrusion, timed_intrusion
+from ..replan_threat import path_intrusion, timed_intrusion, timed_separation
 from .types import Hold
 
 
@@ -43,11 +44,14 @@ def final_check(job, sysid, path, speed) -> str:
     return ""
 
 
-def hold(job, sysid, reason, taken=()) -> Hold:
+def hold(job, sysid, reason, taken=(), others=None) -> Hold:
     """A loiter circle clear of every threat (grown by the margin) for as long as it exists,
     the free airspace and the terrain, reached by a straight leg that keeps half the margin
-    from every threat, its centre at least D + two radii from the holds in ``taken``;
-    preferred near the current heading and near the vehicle."""
+    from every threat, its centre at least D + two radii from the holds in ``taken``, and the
+    leg and the circle kept d_ss(t) from every flight of ``others`` ({sysid: (times, points)},
+    the other vehicles' remaining flights, holds included) in time, exactly; preferred near the
+    current heading and near the vehicle.  Where no circle keeps d_ss from the others, the one
+    that comes closest to it (and the reason says so)."""
     st, v = job.states[sysid], job.sc.vehicle(sysid)
     e = vehicle_ends(job.base_space, v)
     radius = max(job.sc.mission.loiter_radius_m / 1000.0, e.turn_radius_km)
@@ -61,6 +65,7 @@ def hold(job, sysid, reason, taken=()) -> Hold:
         base = math.atan2(p0[1] - float(cy), p0[0] - float(cx))
         reason += f"; it is inside {inside[0].ident} now and leaves it by the shortest way"
     check = [th for th in job.threats if th not in inside]
+    best = None  # (margin km to d_ss from the others, hold) of the best circle clear of the threats
     for dev in (0, 20, -20, 40, -40, 60, -60, 90, -90, 120, -120, 150, -150, 180):
         for dist in (2.5 * radius, 1.0, 2.0, 3.0, 5.0, 8.0):
             ang = base + math.radians(dev)
@@ -77,9 +82,47 @@ def hold(job, sysid, reason, taken=()) -> Hold:
             if any(path_intrusion(leg, job.t_s, max(st.speed_m_s, v.min_speed_m_s), th, 0.5 * job.margin) is not None
                    for th in check):
                 continue
-            return Hold(float(c[0]), float(c[1]), float(z), float(radius), reason)
+            h = Hold(float(c[0]), float(c[1]), float(z), float(radius), reason)
+            m = _separation_margin_km(job, hold_flight(job, sysid, h), others or {}, radius)
+            if m >= 0.0:
+                return h
+            if best is None or m > best[0]:
+                best = (m, h)
+    if best is not None:
+        m, h = best
+        return dataclasses.replace(h, reason=h.reason + f"; no hold point keeps d_ss from the others' flights: "
+                                                       f"the nearest to it is {1000 * -m:.0f} m short")
     return Hold(float(p0[0]), float(p0[1]), float(z), float(radius),
                 reason + "; no hold point clear of the threats was found near it: it loiters where it is")
+
+
+def hold_speed_m_s(job, sysid) -> float:
+    """The speed a held vehicle flies to its hold point at: its current speed within its limits."""
+    v = job.sc.vehicle(sysid)
+    return float(np.clip(job.states[sysid].speed_m_s, v.min_speed_m_s, v.max_speed_m_s))
+
+
+def hold_flight(job, sysid, h: Hold):
+    """(times, points) of a held vehicle: straight from its state to the hold centre from t_s (then
+    it stays there, for the separation checks, which take its loiter radius off the distance)."""
+    p0, c = job.states[sysid].position_km, np.array([h.x_km, h.y_km, h.z_km])
+    t1 = job.t_s + 1000.0 * float(np.linalg.norm(c - p0)) / hold_speed_m_s(job, sysid)
+    return np.array([job.t_s, max(t1, job.t_s + 1e-6)]), np.stack([p0, c])
+
+
+def _separation_margin_km(job, flight, others, radius_km) -> float:
+    """The least distance - (d_ss(t) + ``radius_km``) between ``flight`` and each flight of
+    ``others``, over the time both exist (d_ss as planner.replan.timing.conflicts: D until
+    final_phase_fraction of the last arrival, d after; the last arrival of any flight, the
+    remaining ones as planned included); inf without others."""
+    c = job.sc.constraints
+    T = max(float(f[0][-1]) for f in [flight, *others.values(), *job.fl.values()])
+    worst = math.inf
+    for f in others.values():
+        _, m, _, _, _ = timed_separation(flight, f, c.final_phase_fraction * T, c.safe_distance_km + radius_km,
+                                         c.final_safe_distance_km + radius_km)
+        worst = min(worst, m)
+    return worst
 
 
 def _inside_now(th, p, t_s) -> bool:

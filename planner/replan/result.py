@@ -10,6 +10,7 @@ import numpy as np
 
 from ..problem.geometry import path_length_km
 from ..replan_threat import position_at
+from .checks import hold_speed_m_s
 from .timing import conflicts
 from .types import Hold, ReplanResult
 
@@ -21,10 +22,9 @@ def replan_result(job, new, speeds, holds, touched, spread, cpu0) -> ReplanResul
     vps, start, arr = [], {}, {}
     paths, spd = dict(new), dict(speeds)
     for s, h in holds.items():
-        v = job.sc.vehicle(s)
         job.pending[s] = (0, 0.0)  # a held vehicle flies to its hold point now
         paths[s] = _hold_path(job.rem[s], h)
-        spd[s] = float(np.clip(job.states[s].speed_m_s, v.min_speed_m_s, v.max_speed_m_s))
+        spd[s] = hold_speed_m_s(job, s)
     for vp in job.plan.vehicles:
         s = vp.sysid
         if s in paths:

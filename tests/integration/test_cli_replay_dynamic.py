@@ -163,17 +163,20 @@ def test_shipped_dynamic_scenario_replays_with_every_check_passing(tmp_path, cap
 @pytest.mark.timeout(1200)  # a whole flight at 40x: 20-45 s wall, several times that under load
 def test_static_and_moving_threats_elsewhere_on_the_paths(tmp_path, capsys):
     """A static threat ahead of UAV 1 (known at 200 s, ~4.7 km ahead of it) and one moving south
-    across UAV 3's path (known at 300 s): both re-planned around, every check passes."""
+    across UAV 3's path (known at 316 s): both re-planned around, every check passes.  (Known
+    between 306 and 322 s the re-plan finds UAV 3 a path from where the mock puts it; earlier or
+    later, the goal's approach on the airspace's edge is cut off by the threat's space-time cover
+    and UAV 3 holds instead: a test of a hold is below.)"""
     scen = tmp_path / "s.toml"
     scen.write_text(SMALL + _threat("static A", 6.4, 6.15, 0.5, 200.0)
-                    + _threat("moving B", 6.85, 9.77, 0.5, 300.0, v=(0.0, -0.006), until=650.0))
+                    + _threat("moving B", 6.85, 9.77, 0.5, 316.0, v=(0.0, -0.006), until=650.0))
     out = tmp_path / "out"
     code, doc, err = _replay(capsys, scen, out)
     checks = _checks(doc)
     assert code == 0, (err, checks)
     assert all(c["ok"] for c in checks.values()), checks
     replans = {r["known_s"]: r for r in doc["replay"]["replans"]}
-    assert 1 in replans[200.0]["replanned"] and 3 in replans[300.0]["replanned"]
+    assert 1 in replans[200.0]["replanned"] and 3 in replans[316.0]["replanned"]
     _assert_clear_of_threats(scen, out, doc)
 
 
@@ -249,7 +252,8 @@ def test_failed_swap_leaves_the_old_mission_and_says_so(tmp_path):
         url = fleet.urls[1]
         assert all(r.ok for r in upload_missions(url, missions).values())
         before = [(it.command, it.x, it.y) for it in fleet.mission(1)]
-        res = replay(scenario, plan, missions, url, tmp_path, speedup=SPEEDUP, swap=faulty_swap, pictures=False)
+        res = replay(scenario, plan, missions, url, tmp_path, speedup=SPEEDUP, swap=faulty_swap, pictures=False,
+                         pause=fleet)
     finally:
         fleet.stop()
     ev = res.events[0]

@@ -188,6 +188,38 @@ def test_threat_covering_a_goal_gets_a_hold_outside_it(paper2):
     assert (space.margin(pts) >= 0).all()
 
 
+def _job(sc, p0, t, states, threats):
+    """The shared state of a re-plan at ``t`` (what planner.replan builds before its steps)."""
+    from planner.replan.flights import remaining_flight, state_of
+    from planner.replan.job import Job
+
+    fl = {vp.sysid: remaining_flight(vp, state_of(states, vp.sysid, t), t, sc.vehicle(vp.sysid), None)
+          for vp in p0.vehicles}
+    return Job(sc, p0, t, states, threats, fl, 0.1, 10.0)
+
+
+def test_a_hold_keeps_clear_of_the_other_vehicles_flights(paper2):
+    """A held vehicle circles for as long as the threat lasts: its hold is chosen d_ss + its radius
+    from every other vehicle's remaining flight in time, not only clear of the threats.  Here
+    another vehicle is parked on the hold the threats alone would give (from two minutes on, when
+    UAV 1 is long at its hold): the hold moves away."""
+    from planner.replan.checks import hold
+
+    sc, p0 = paper2
+    t = 600.0
+    g = sc.vehicle(1).goal_km
+    th = Threat("over the goal", g[0] - 0.3, g[1] - 0.3, 0.9, 2.0, t)
+    job = _job(sc, p0, t, _states(p0, t), [th])
+    free = hold(job, 1, "a threat covers its goal")
+    c0 = np.array([free.x_km, free.y_km, free.z_km])
+    parked = (np.array([t + 120.0, t + 121.0]), np.stack([c0, c0]))  # UAV 2 there from 2 min on
+    h = hold(job, 1, "a threat covers its goal", others={2: parked})
+    D = sc.constraints.safe_distance_km
+    assert math.dist((h.x_km, h.y_km, h.z_km), c0) >= D + h.radius_km
+    assert oracle.loiter_clear_km(h.x_km, h.y_km, h.z_km, h.radius_km, [th], t) > 0
+    assert "keeps d_ss" not in h.reason  # a clear one was found
+
+
 def test_same_seed_same_result(paper2):
     sc, p0 = paper2
     th = Threat("t", *_on_path(p0, 2, 800.0), 0.8, 2.0, 500.0)

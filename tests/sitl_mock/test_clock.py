@@ -18,6 +18,50 @@ class Wall:
         return self.t
 
 
+def test_time_a_starved_thread_loses_is_lost_not_caught_up():
+    """VehicleClock.lose: the serving thread held off the CPU gives the lost wall time up (the
+    clock goes on from where it stood that long ago); while paused there is nothing to lose."""
+    wall = Wall()
+    c = VehicleClock(wall)
+    t0 = c.now()
+    wall.t += 1.0
+    c.lose(0.75)
+    assert c.now() == pytest.approx(t0 + 0.25)
+    wall.t += 1.0
+    assert c.now() == pytest.approx(t0 + 1.25)  # runs on at the wall's rate
+    c.pause()
+    c.lose(5.0)
+    wall.t += 1.0
+    assert c.resume() == pytest.approx(t0 + 1.25)
+    c.lose(-1.0)  # never gains
+    assert c.now() == pytest.approx(t0 + 1.25)
+
+
+def test_a_starved_fleet_loses_the_time_instead_of_jumping_ahead():
+    """The serving thread held off for 1 s of wall time (here: its lock held) does not catch the
+    vehicles up by 1 s x the speed-up afterwards: they lose all but MAX_CATCH_UP_WALL_S of it
+    (an upper bound on what they flew: a busier machine only makes them lose more)."""
+    import time
+
+    from sitl_mock import MockFleet
+    from sitl_mock.router import MAX_CATCH_UP_WALL_S
+
+    speedup = 20.0
+    with MockFleet(sysids=(1,), speedup=speedup, homes={1: HOME}) as fleet:
+        fleet.sim_time_s(1)
+        with fleet._lock:  # the thread cannot tick meanwhile
+            t0 = fleet._vehicle(1).sim_s
+            time.sleep(1.0)
+            released = time.monotonic()
+        deadline = released + 5.0
+        while fleet.sim_time_s(1) <= t0 and time.monotonic() < deadline:
+            time.sleep(0.01)  # the first tick after it
+        gained = fleet.sim_time_s(1) - t0
+        since = time.monotonic() - released  # wall time it may have flown since, at most
+    # without the loss: 1 s x 20 = 20 s more than the time since the release allows
+    assert MAX_CATCH_UP_WALL_S < 0.5 and 0 < gained <= speedup * (since + 0.5), (gained, since)
+
+
 def test_clock_stands_still_while_paused_and_nests():
     wall = Wall()
     c = VehicleClock(wall)
