@@ -36,7 +36,7 @@ from dataclasses import dataclass
 import ap_mission
 from ._mav import mavlink2 as m
 from .airframe import Airframe
-from .navigation import course_on_leg, l1_steer, turn_distance_m
+from .navigation import copter_speed_m_s, course_on_leg, l1_steer, turn_distance_m
 from .flight_params import G_M_S2, FlightParams  # noqa: F401  (G_M_S2: the g of the docstrings)
 from .speeds import SpeedRules
 from .wind import CALM, WindField, tas_per_eas
@@ -329,6 +329,7 @@ class Flight:
         te, tn, tu = target
         b.airborne = True
         de, dn = te - b.e, tn - b.n
+        was = b.speed_m_s
         if self.params.kind == "copter":
             course = math.atan2(de, dn) if (de or dn) else b.heading_rad
         else:
@@ -339,6 +340,9 @@ class Flight:
         if self.params.kind == "copter":
             b.drift_e_m_s, b.drift_n_m_s = off * math.cos(course), -off * math.sin(course)
             b.point_along_leg(self._leg_from, de, dn, tu, self.params)
+            fe, fn = self._leg_from[:2] if self._leg_from else (b.e, b.n)
+            b.speed_m_s = copter_speed_m_s(self, it, b.speed_m_s, was, math.hypot(de, dn),
+                                           te - fe, tn - fn, dt)
         elif self.params.l1_damping > 0:
             l1_steer(b, self._line_from or self._leg_from, te, tn, dt)
         else:

@@ -40,6 +40,11 @@ class FlightParams:
     #: the vehicle aims at a point ahead on the leg instead)
     l1_period_s: float = 0.0
     l1_damping: float = 0.0
+    #: copter: how fast it speeds up and slows down along its legs (m/s^2; 0 = at once), and
+    #: the speed it slows to for a corner of 90 deg or more (m/s), :mod:`sitl_mock.navigation`
+    accel_m_s2: float = 0.0
+    brake_m_s2: float = 0.0
+    corner_speed_m_s: float = 0.0
     cruise_speed_mps: InitVar[float | None] = None
     climb_rate_mps: InitVar[float | None] = None
     sink_rate_mps: InitVar[float | None] = None

@@ -21,6 +21,12 @@ COPTER_TOP_SPEED = ((30.0, 10.3), (45.0, 15.2), (60.0, 18.6))
 #: fitted to one measured leg: 9.0 m/s over the ground across a 7 m/s wind at ANGLE_MAX 30 deg
 #: (bench/results/wind_bench.txt).
 COPTER_DRAG_LINEAR_M_S = 10.7
+#: ArduCopter SITL's corners (S-curves; bench/results/wind_bench.txt, legs in wind): it slows
+#: down at WPNAV_ACCEL, speeds up again at about 0.42 of it (its jerk limit stretches that
+#: out), and slows to about 2.6 m/s for a 90 deg corner; fitted to what the corners cost (4.6 s
+#: on a 10 m/s leg from a corner to a stop) with full speed over the middle of a 150 m leg.
+COPTER_ACCEL_SHARE = 0.42
+COPTER_CORNER_M_S = 2.6
 
 
 def copter_top_speed_m_s(angle_max_deg: float) -> float:
@@ -65,7 +71,10 @@ def ardupilot_flight(vehicle: str, params, step_s: float = 0.1) -> FlightParams:
             sink_rate_m_s=params["WPNAV_SPEED_DN"] / 100.0,
             acceptance_radius_m=max(params["WPNAV_RADIUS"] / 100.0, 0.05), loiter_radius_m=10.0,
             step_s=step_s, kind="copter", max_speed_m_s=top,
-            land_speed_m_s=params["LAND_SPEED"] / 100.0)
+            land_speed_m_s=params["LAND_SPEED"] / 100.0,
+            accel_m_s2=COPTER_ACCEL_SHARE * params["WPNAV_ACCEL"] / 100.0,
+            brake_m_s2=params["WPNAV_ACCEL"] / 100.0,
+            corner_speed_m_s=COPTER_CORNER_M_S)
     lo, hi = params["AIRSPEED_MIN"], params["AIRSPEED_MAX"]
     cruise = min(max(params["AIRSPEED_CRUISE"], lo), hi)
     l1 = params["NAVL1_PERIOD"] * params["NAVL1_DAMPING"]

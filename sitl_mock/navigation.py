@@ -8,7 +8,11 @@
   (:func:`turn_distance_m`), shorter where the next leg turns less, or once passed;
 * a generic vehicle: toward a point L1 ahead on the leg's line (:func:`course_on_leg`), its
   heading crabbing into the wind (:meth:`sitl_mock.airframe.Airframe.steer_track`);
-* a copter points straight at the waypoint (:meth:`sitl_mock.airframe.Airframe.point_along_leg`).
+* a copter points straight at the waypoint (:meth:`sitl_mock.airframe.Airframe.point_along_leg`),
+  speeding up at its ``accel_m_s2`` and slowing down at ``brake_m_s2``: before a waypoint to the
+  speed it can turn the corner at (``corner_speed_m_s`` for 90 deg or more, v cos(turn) up to
+  the leg's speed for less; :func:`copter_corner_m_s`), and to a stop where it stops (a hold,
+  the last waypoint, a loiter, landing or RTL next), :func:`copter_speed_m_s`.
 """
 from __future__ import annotations
 
@@ -18,6 +22,9 @@ from ._mav import mavlink2 as m
 from .airframe import wrap_rad
 from .flight_params import G_M_S2
 from .wind import tas_per_eas
+
+#: A copter coming to a stop at a waypoint covers its last centimetres at this speed (m/s).
+STOP_CREEP_M_S = 0.3
 
 
 def course_on_leg(b, leg_from, te: float, tn: float, l1_m: float) -> float:
@@ -75,6 +82,44 @@ def l1_steer(b, line_from, te: float, tn: float, dt: float) -> None:
     air = max(b.speed_m_s, 1.0)
     w = min(abs(acc) / air, G_M_S2 * math.tan(math.radians(p.max_bank_deg)) / air)
     b.heading_rad = wrap_rad(b.heading_rad - math.copysign(w, acc) * dt)
+
+
+def copter_corner_m_s(flight, it, le: float, ln: float, v: float) -> float:
+    """The speed (m/s) ``flight``'s copter may pass waypoint ``it`` at, flying the leg (``le``,
+    ``ln``) at ``v``: 0 where it stops there, ``v`` straight on, else the corner's speed."""
+    p = flight.params
+    if it.command != m.MAV_CMD_NAV_WAYPOINT or it.param1 > 0:
+        return 0.0
+    nxt = next((x for x in flight.items[flight.seq + 1:] if x.command < m.MAV_CMD_NAV_LAST), None)
+    if nxt is None or nxt.command != m.MAV_CMD_NAV_WAYPOINT:
+        return 0.0
+    te, tn, _ = flight.item_target(it)
+    ne, nn, _ = flight.item_target(nxt)
+    if math.hypot(ne - te, nn - tn) < 1.0 or not (le or ln):
+        return 0.0
+    turn = abs(wrap_rad(math.atan2(ne - te, nn - tn) - math.atan2(le, ln)))
+    if turn >= math.pi / 2:
+        return min(p.corner_speed_m_s, v)
+    return min(max(p.corner_speed_m_s, v * math.cos(turn)), v)
+
+
+def copter_speed_m_s(flight, it, v: float, was_m_s: float, dist_m: float, le: float, ln: float,
+                     dt: float) -> float:
+    """A copter's speed (m/s) this step toward waypoint ``it`` ``dist_m`` away: ``v`` at most,
+    at most ``accel_m_s2 dt`` more than ``was_m_s``, and slow enough to be at the corner's
+    speed (:func:`copter_corner_m_s`) when it reaches it (its acceptance radius; where it stops,
+    creeping the last of the way at ``STOP_CREEP_M_S``)."""
+    p = flight.params
+    if p.accel_m_s2 <= 0:
+        return v
+    corner = copter_corner_m_s(flight, it, le, ln, v)
+    if corner >= v - 1e-6:  # straight on
+        return min(v, was_m_s + p.accel_m_s2 * dt)
+    left = max(dist_m - p.acceptance_radius_m, 0.0)
+    b = p.brake_m_s2 or p.accel_m_s2
+    bdt = b * dt  # v^2 = corner^2 + 2 b (left - v dt): at most b of braking per step
+    slow = max(math.sqrt(bdt * bdt + corner * corner + 2.0 * b * left) - bdt, STOP_CREEP_M_S)
+    return min(v, was_m_s + p.accel_m_s2 * dt, slow)
 
 
 def turn_distance_m(flight, it, radius: float, le: float, ln: float) -> float:

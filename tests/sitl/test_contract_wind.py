@@ -93,6 +93,8 @@ def test_copter_leans_into_the_wind_and_holds_its_track(fresh, source):
     got = [into.time_s, across.time_s, with_.time_s]
     for g, leg in zip(got, (into, across, with_)):  # SITL slows down in the corners: up to 5 s
         assert side / leg.gs_m_s - 2.0 <= g <= side / leg.gs_m_s + 7.0, (g, leg)
+    for g, leg in zip(got[1:], (across, with_)):  # the corner before them costs (SITL: 2.8, 4.2 s)
+        assert g >= side / leg.gs_m_s + 1.5, (g, leg)
     assert into.time_s >= 1.5 * with_.time_s  # the headwind leg takes about twice as long (corners: 1.7)
     # WIND: ArduCopter has no wind estimate; it reports (-180, 0, 0)
     assert len(rec.wind) >= 10

@@ -142,12 +142,12 @@ def test_copter_leans_into_the_wind_up_to_its_lean_limit():
     tail, _, _ = leg_flight("copter", Wind(7.0, FROM), 70.0, 200.0)
     cross, _, _ = leg_flight("copter", Wind(7.0, FROM), 340.0, 200.0)
     top = 10.3  # ANGLE_MAX 30 deg
-    assert head[20:, 3] == pytest.approx(top - 7.0, abs=0.01)  # measured on SITL: 3.22
-    assert tail[20:, 3] == pytest.approx(10.0, abs=0.01)  # WPNAV_SPEED, as in calm air
-    assert cross[20:, 3] == pytest.approx(copter_air_limit_m_s(top, 7.0), abs=0.01)  # SITL: 9.0
+    assert head[120:, 3] == pytest.approx(top - 7.0, abs=0.01)  # measured on SITL: 3.22
+    assert tail[120:, 3] == pytest.approx(10.0, abs=0.01)  # WPNAV_SPEED, as in calm air
+    assert cross[120:, 3] == pytest.approx(copter_air_limit_m_s(top, 7.0), abs=0.01)  # SITL: 9.0
     assert 8.8 < copter_air_limit_m_s(top, 7.0) < 9.2
-    assert cross[20:, 4] == pytest.approx(340.0, abs=0.1)
-    assert cross[20:, 5] == pytest.approx(cross[20:, 4], abs=1e-6)  # no crab: it leans instead
+    assert cross[120:, 4] == pytest.approx(340.0, abs=0.1)
+    assert cross[120:, 5] == pytest.approx(cross[120:, 4], abs=1e-6)  # no crab: it leans instead
 
 
 def test_copter_in_a_wind_beyond_its_top_speed_is_blown_away():
@@ -206,3 +206,28 @@ def test_wind_estimate_learns_in_flight():
         field.step(0.1, 100.0, True)
     e, n = field.estimate
     assert math.hypot(e, n) == pytest.approx(7.0, abs=0.01)
+
+
+def test_copter_slows_for_its_corners_and_stops_at_the_last_waypoint():
+    """ArduCopter's S-curves, as fitted to SITL: up at 0.42 of WPNAV_ACCEL (1.05 m/s^2), down at
+    WPNAV_ACCEL (2.5 m/s^2), 2.6 m/s through a 90 deg corner, a stop where it stops; calm air."""
+    f = vehicle("copter", None, u=100.0)
+    c1, c2 = along(0.0, 300.0), (300.0, 300.0)
+    f.start([wp(0, *c1, 100.0), wp(1, *c2, 100.0), wp(2, *c2, 100.0, cmd=m.MAV_CMD_NAV_LOITER_UNLIM)], 0)
+    rows, t, seq_at = [], 0.0, {}
+    while t < 200.0 and f.seq < 2:
+        f.step(0.1)
+        t += 0.1
+        seq_at.setdefault(f.seq, t)
+        rows.append((t, f.seq, f.body.speed_m_s, math.hypot(f.body.e - c1[0], f.body.n - c1[1])))
+    r = np.array(rows)
+    assert f.seq == 2 and r[:, 2].max() == pytest.approx(10.0)
+    accel = np.diff(r[:, 2]) / 0.1
+    assert accel.max() == pytest.approx(1.05, abs=1e-6) and accel.min() >= -2.5 - 1e-6
+    at_corner = r[np.argmin(r[:, 3]), 2]
+    assert at_corner == pytest.approx(2.6, abs=0.3)  # through the 90 deg corner
+    assert r[-1, 2] <= 0.5  # stopped at the last waypoint (reached within 2 m)
+    # the second leg: 300 m at 10 m/s and the corner's cost (from 2.6 up, down to a stop)
+    leg2 = seq_at[2] - seq_at[1]
+    cost = (10.0 - 2.6) ** 2 / (2 * 1.05 * 10.0) + 10.0 / (2 * 2.5)
+    assert leg2 == pytest.approx(300.0 / 10.0 + cost, abs=0.6)
