@@ -20,8 +20,8 @@ from tests.support.cli_helpers import small_plan_dir
 from tests.support.contract_client import ContractClient
 
 HOME = (47.397742, 8.545594, 488.0)
-ALT = 50.0
-SPEEDUP = 100.0
+ALT = 80.0
+SPEEDUP = 50.0
 
 
 def wp(seq, e, n, alt, cmd=m.MAV_CMD_NAV_WAYPOINT):
@@ -83,8 +83,8 @@ def test_set_wind_while_flying_changes_one_vehicles_ground_speed():
         after = between(fleet.track(1), t1 + 0.2, t1 + 30.0)
         assert before and after
         assert all(s.speed_m_s == pytest.approx(tas(22.0), abs=0.02) for s in before)
-        head = math.hypot(*Wind(8.0, 0.0).steady_m_s(ALT))  # SITL's profile: weaker below 60 m
-        # (0.05: the wind is weaker below 60 m, and the leg's end 2 m lower in the flat frame)
+        head = math.hypot(*Wind(8.0, 0.0).steady_m_s(ALT))  # 8 m/s: above the 60 m of the profile
+        # (0.05: the leg's end is 2 m lower in the flat frame, and the true airspeed with it)
         assert all(s.speed_m_s == pytest.approx(tas(22.0) - head, abs=0.05) for s in after)
         other = between(fleet.track(2), t1 + 0.2, t1 + 30.0)
         assert other and all(s.speed_m_s == pytest.approx(tas(22.0), abs=0.02) for s in other)
@@ -176,18 +176,21 @@ def test_vfr_hud_and_wind_as_a_ground_station_receives_them():
         hud = c.recv("VFR_HUD", 5.0)  # the ones after it: as recent
         wind = c.recv("WIND", 5.0)
         assert hud is not None and pos is not None and wind is not None
-        # heading north; wind from 250: from behind-left, a crab to the left, faster over the ground
-        te, tn = Wind(7.0, 250.0).steady_m_s(ALT)  # SITL's profile: weaker below 60 m
-        gs_expect = math.sqrt(tas(22.0) ** 2 - te ** 2) + tn
-        assert hud.airspeed == pytest.approx(22.0, abs=0.01)
-        assert hud.groundspeed == pytest.approx(gs_expect, abs=0.05)
-        assert math.hypot(pos.vx, pos.vy) / 100.0 == pytest.approx(gs_expect, abs=0.05)
-        # the track is the leg's line: from where the take-off ended to the waypoint (ArduPlane)
+        # the track is the leg's line: from where the take-off ended to the waypoint (ArduPlane),
+        # about north; the wind from 250 comes from behind-left: a crab to the left, faster
         start = next(s for s in fleet.track(1) if s.seq == 2)
         se, sn, _ = pymap3d.geodetic2enu(start.lat, start.lon, 0.0, HOME[0], HOME[1], 0.0)
         bearing = math.atan2(-se, 5000.0 - sn)
-        assert pos.vy / 100.0 == pytest.approx(gs_expect * math.sin(bearing), abs=0.03)
-        assert hud.heading == round(-math.degrees(math.asin(te / tas(22.0)))) % 360
+        te, tn = Wind(7.0, 250.0).steady_m_s(ALT)
+        along = te * math.sin(bearing) + tn * math.cos(bearing)
+        across = te * math.cos(bearing) - tn * math.sin(bearing)
+        v = 22.0 * tas_per_eas(HOME[2] + pos.relative_alt / 1000.0)  # at the height it flies
+        gs_expect = math.sqrt(v ** 2 - across ** 2) + along
+        assert hud.airspeed == pytest.approx(22.0, abs=0.01)
+        assert hud.groundspeed == pytest.approx(gs_expect, abs=0.02)
+        assert math.hypot(pos.vx, pos.vy) / 100.0 == pytest.approx(gs_expect, abs=0.02)
+        assert math.atan2(pos.vy, pos.vx) == pytest.approx(bearing, abs=0.002)
+        assert hud.heading == round(math.degrees(bearing - math.asin(across / v))) % 360
         assert wind.direction == pytest.approx(-110.0, abs=0.5)  # 250 deg, as -180..180
         assert wind.speed == pytest.approx(math.hypot(te, tn), abs=0.1) and wind.speed_z == 0.0
 

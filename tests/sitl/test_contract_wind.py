@@ -3,8 +3,9 @@
 A fresh vehicle of each backend boots at CMAC facing 250 deg in 7 m/s of wind from 250 deg with
 1.5 m/s turbulence (SITL: SIM_WIND_SPD / SIM_WIND_DIR / SIM_WIND_TURB from its defaults file; the
 mock: the same Wind) and flies a box of three legs, into, across and with the wind
-(tests/support/wind_flight.py), SITL at speed-up 20, the mock at 100 (judged in simulated time).  The expectations are physics with ArduPilot
-SITL's own figures (bench/results/wind_bench.txt), not the mock's code: a plane flies its
+(tests/support/wind_flight.py), SITL at speed-up 20, the mock at 30 (judged in simulated time;
+at 100 a starved mock thread under load sent too few positions).  The expectations are physics
+with ArduPilot SITL's own figures (bench/results/wind_bench.txt), not the mock's code: a plane flies its
 airspeed (AIRSPEED_CRUISE 22 m/s indicated, 1.03-1.09 times that true) and its ground velocity
 is air velocity plus wind, crabbing to hold its track; a copter holds its ground speed and track
 up to its lean limit (10.3 m/s through the air at ANGLE_MAX 30 deg), in SITL's wind profile
@@ -21,7 +22,7 @@ from tests.support.contract_client import ContractClient, fresh  # noqa: F401
 from tests.support.wind_flight import box, fly, legs, wrap_deg
 
 WIND = (7.0, 250.0, 1.5)
-SPEEDUP = {"sitl": 20.0, "mock": 100.0}
+SPEEDUP = {"sitl": 20.0, "mock": 30.0}
 MOCK = {"boot_no_space_s": 0.0, "max_wall_rate_hz": 400.0}
 AIRSPEED = 22.0  # AIRSPEED_CRUISE, m/s indicated
 TAS_PER_EAS = (1.03, 1.09)  # SITL: 23.46 / 22 = 1.066 at 684 m AMSL

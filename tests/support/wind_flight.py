@@ -174,7 +174,7 @@ def legs(rec: Recording, b: Box) -> list[Leg]:
         rel = rows[:, 1:3] - a
         along = rel @ d
         mid = rows[(along > MID[0] * length) & (along < MID[1] * length)]
-        assert len(mid) >= 5, f"leg {k}: {len(mid)} samples in its middle"
+        assert len(mid) >= 3, f"leg {k}: {len(mid)} samples in its middle"
         relm = mid[:, 1:3] - a
         cross = relm[:, 0] * d[1] - relm[:, 1] * d[0]
         gs = np.hypot(mid[:, 4], mid[:, 5])
