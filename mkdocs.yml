@@ -8,6 +8,7 @@ theme:
 # the generator script is not a page
 exclude_docs: |
   gen_cli.py
+  make_pictures.py
 markdown_extensions:
   - tables
   - toc:
@@ -28,6 +29,7 @@ nav:
   - Replay and checks: replay.md
   - Real SITL: sitl.md
   - Pictures: pictures.md
+  - The map in the browser: view.md
   - Tests: tests.md
   - The gcs command: cli.md
   - Where the code is: modules.md

@@ -43,6 +43,7 @@ PAGES = {
     "replay": "replay.md",
     "sitl": "sitl.md#gcs-sitl",
     "demo": "index.md#the-demo",
+    "view": "view.md",
 }
 
 PREFACE = """\
@@ -52,7 +53,7 @@ PREFACE = """\
      Refresh with: {refresh} -->
 
 `gcs COMMAND ...` (or `python -m gcs COMMAND ...`). Each command parses its arguments and calls
-the application layer (`gcs.app`: plan, export, upload, download, replay, demo, SITL); the
+the application layer (`gcs.app`: plan, export, upload, download, replay, view, demo, SITL); the
 package `gcs/cli/` only turns results into tables, JSON and exit codes
 (`gcs/cli/parser.py` builds the parser, `gcs/cli/entry.py` maps errors to exit codes). This page
 is generated from the parsers and from the exit-code table in `gcs/cli/__init__.py`'s docstring

@@ -2,15 +2,23 @@
 
 ``docs/paper_scenario2_terrain_3d.png`` (README and docs/index.md) is the ``terrain_3d.png`` that
 ``gcs plan missions/paper_scenario2.toml`` draws, planned here with the scenario's own seed
-(through :mod:`gcs.app.planning`, as the command plans)::
+(through :mod:`gcs.app.planning`, as the command plans).  With ``--view``, also the web view's
+screenshots on docs/view.md, taken by headless Chromium (Debian's ``chromium`` and
+``chromium-driver``): ``docs/view_plan.png``, the plan's ``plan.html`` opened from disk with the
+slider at mid-flight, and ``docs/view_live.png``, the live page of a mock replay of
+``missions/paper_scenario2_dynamic.toml`` (``gcs replay --mock --view``) once both threats are
+known::
 
-    .venv/bin/python docs/make_pictures.py
+    .venv/bin/python docs/make_pictures.py           # the plan picture
+    .venv/bin/python docs/make_pictures.py --view    # and the view's screenshots
 """
 from __future__ import annotations
 
 import argparse
 import pathlib
+import re
 import shutil
+import subprocess
 import sys
 import tempfile
 
@@ -34,10 +42,48 @@ def plan_picture(work: pathlib.Path) -> pathlib.Path:
     return work
 
 
+def view_pictures(work: pathlib.Path) -> None:
+    """The web view's screenshots into docs/ (plan.html from disk, a live replay's page)."""
+    sys.path.insert(0, str(ROOT))
+    from tests.support.browser import Browser, missing
+
+    if missing():
+        raise SystemExit(f"make_pictures: no browser for --view: {missing()}")
+    with Browser(width=1400, height=960) as b:  # the legend under the map in the picture
+        b.open((work / "plan.html").as_uri())
+        b.wait_for_page()
+        b.set_slider(0.5)
+        b.wait_for("Bokeh.documents[0].get_model_by_name('trails').data_source.data.x0.length > 0")
+        b.screenshot(HERE / "view_plan.png")
+        print("wrote docs/view_plan.png")
+        live_picture(b, work / "live")
+
+
+def live_picture(b, out: pathlib.Path) -> None:
+    """The live page of a mock replay of the dynamic scenario once both threats are known."""
+    cmd = [sys.executable, "-m", "gcs", "replay", str(ROOT / "missions" / "paper_scenario2_dynamic.toml"), "--mock",
+           "--speedup", "20", "--out", str(out), "--view", "--view-wait-s", "120", "-q"]
+    proc = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    try:
+        url = next(m.group(1) for line in proc.stdout if (m := re.search(r"view: (http://\S+)", line)))
+        b.open(url)
+        b.wait_for_page()
+        b.wait_for("Bokeh.documents[0].get_model_by_name('time').value >= 640", 600)
+        b.screenshot(HERE / "view_live.png")
+        print("wrote docs/view_live.png")
+    finally:
+        proc.kill()
+        proc.wait(60)
+
+
 def main(argv=None) -> int:
-    argparse.ArgumentParser(description=__doc__.splitlines()[0]).parse_args(argv)
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--view", action="store_true", help="also the web view's screenshots (needs chromium)")
+    args = ap.parse_args(argv)
     with tempfile.TemporaryDirectory(prefix="gcs-docs-") as tmp:
-        plan_picture(pathlib.Path(tmp))
+        work = plan_picture(pathlib.Path(tmp))
+        if args.view:
+            view_pictures(work)
     return 0
 
 

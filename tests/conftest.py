@@ -11,6 +11,7 @@ import pytest
 #: Units handed out first, longest first (by their figures in docs/tests.md); then the rest in order.
 FIRST = ("sitl-flights", "sitl-protocol", "tests/integration/test_cli_replay_dynamic.py",
          "tests/integration/test_cli_replay_twice.py", "tests/integration/test_cli_replay.py",
+         "tests/integration/test_view_browser.py",
          "tests/integration/test_docs.py", "tests/integration/test_upload_sitl.py")
 
 

@@ -52,10 +52,13 @@ def save_plan(plan: PlanResult, path, scenario: Scenario) -> str:
 
 def save_plan_and_pictures(plan: PlanResult, scenario: Scenario, out_dir, *, pictures: bool = True) -> list[str]:
     """Write ``out_dir/plan.json`` and, with ``pictures`` and a plan that has vehicles, the plan's
-    pictures (:func:`gcs.plots.plot_plan`); returns the files written."""
+    pictures (:func:`gcs.plots.plot_plan`) and its page ``plan.html`` (:mod:`gcs.app.view`);
+    returns the files written."""
     files = [save_plan(plan, os.path.join(out_dir, PLAN_FILE), scenario)]
     if pictures and plan.vehicles:
         from ..plots import plot_plan  # matplotlib (about 0.5 s to load) only when pictures are drawn
+        from .view import write_plan_page  # and Bokeh (about 1 s) only when the page is written
 
         files += plot_plan(scenario, plan, out_dir)
+        files.append(write_plan_page(scenario, plan, out_dir))
     return files

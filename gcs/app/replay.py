@@ -32,7 +32,9 @@ from ..link.uploader import upload_missions
 from ..mission.items import Mission
 from .mock import THREAT_SPEEDUP, mock_homes, start_mock_fleet
 from .sitl import plan_homes
+from .live import ReplayFeed, chain
 from .tracks import record_logs
+from .view import write_plan_page
 
 REPLAY_SPEEDUP = 100.0  # vehicle seconds per wall second unless told
 
@@ -124,7 +126,8 @@ def default_swap(signing_key=None, settings=None):
 def replay(scenario, plan, missions: dict[int, Mission], connection, out_dir, *, speedup: float = 1.0,
            signing_key=None, tol: Tolerances = Tolerances(), rate_hz: float = 4.0,
            time_limit_s: float | None = None, sitl_hint: str | None = None, progress=None,
-           pictures: bool = True, keep_schedule: bool = True, swap=None, pause=None) -> ReplayResult:
+           pictures: bool = True, keep_schedule: bool = True, swap=None, pause=None, observer=None,
+           warn_margin_m: float = 0.0) -> ReplayResult:
     """Fly already-uploaded ``missions`` over ``connection`` and check the flown tracks.
 
     Writes ``track_uav<sysid>.csv``, ``replay_tracks.png`` and ``replay_separation.png`` into
@@ -138,8 +141,11 @@ def replay(scenario, plan, missions: dict[int, Mission], connection, out_dir, *,
     missions swapped in flight at each threat's known_s (:mod:`gcs.flight.dynamic`; ``swap``
     the swap call, default :func:`default_swap`), checked by :mod:`gcs.flight.threat_checks`,
     drawn with the threats and swaps, and animated (``replay.gif``); ``pause``: the in-process
-    mock fleet, whose time stands still while the ground station re-plans.  Raises
-    :class:`gcs.flight.control.ControlError` when a vehicle cannot be flown.
+    mock fleet, whose time stands still while the ground station re-plans.  ``observer``: a
+    :class:`gcs.flight.observer.FlightObserver` told the flight as it flies (the web view's
+    state, :class:`gcs.app.live.ReplayFeed`; separation warnings within d_ss(t) +
+    ``warn_margin_m``).  With ``pictures``, ``plan.html`` (the flight on a time slider) is written
+    too.  Raises :class:`gcs.flight.control.ControlError` when a vehicle cannot be flown.
     """
     t_wall = time.monotonic()
     homes = plan_homes(plan, scenario)
@@ -148,14 +154,17 @@ def replay(scenario, plan, missions: dict[int, Mission], connection, out_dir, *,
                         adaptive_limit=time_limit_s is None)
     dyn = (ThreatResponder(scenario, plan, missions, swap=swap or default_swap(signing_key), pause=pause)
            if scenario.threats else None)
+    feed = ReplayFeed(observer, scenario, plan, responder=dyn, warn_margin_m=warn_margin_m) if observer else None
     try:
         logs = fly_missions(connection, missions, homes={s: homes[s] for s in missions}, settings=st,
-                            signing_key=signing_key, sitl_hint=sitl_hint, progress=progress,
+                            signing_key=signing_key, sitl_hint=sitl_hint, progress=chain(progress, feed),
                             schedules=schedules(plan, scenario, missions) if keep_schedule else None,
                             dynamic=dyn)
     finally:
         if dyn:
             dyn.close()
+        if feed:
+            feed.publish()  # what came after the last publication
     tracks, files, msgs, takeoff, rejoin = record_logs(logs, scenario, out_dir)
     final = dyn.absolute_plan() if dyn else plan
     flown_missions = dyn.missions if dyn else missions
@@ -167,15 +176,21 @@ def replay(scenario, plan, missions: dict[int, Mission], connection, out_dir, *,
         checks += threat_checks(scenario, tracks, dyn.events, dyn.held)
         msgs += dyn.messages
     if pictures and any(len(t) for t in tracks.values()):
-        # matplotlib (half a second to load) only once there is a flight to draw
-        from ..plots import plot_replay
-
-        files += plot_replay(scenario, plan, tracks, arrivals, out_dir, dyn.events if dyn else None)
+        files += _pictures(scenario, plan, tracks, arrivals, out_dir, dyn.events if dyn else [])
     speed = [lg.speedup for lg in logs.values() if lg.speedup]
     return ReplayResult(tracks, arrivals, checks, files, time.monotonic() - t_wall, msgs,
                         speedup=min(speed) if speed else None, time_limit_s=limit,
                         speed_commands={s: list(lg.speed_commands) for s, lg in logs.items()},
                         events=dyn.events if dyn else [], final_plan=final if dyn else None)
+
+
+def _pictures(scenario, plan, tracks, arrivals, out_dir, events) -> list[str]:
+    """The replay's pictures (gcs.plots.plot_replay) and its page, plan.html with the flight."""
+    # matplotlib (half a second to load) only once there is a flight to draw
+    from ..plots import plot_replay
+
+    files = plot_replay(scenario, plan, tracks, arrivals, out_dir, events or None)
+    return files + [write_plan_page(scenario, plan, out_dir, tracks=tracks, replans=events)]
 
 
 def flown_segments(plan, events) -> dict[int, list]:
@@ -211,13 +226,14 @@ def upload_and_replay(scenario, plan, missions: dict[int, Mission], out_dir, *, 
                       mock: bool = False, speedup: float = REPLAY_SPEEDUP, signing_key=None,
                       tol: Tolerances = Tolerances(), upload_settings=None, upload_progress=None,
                       flight_progress=None, time_limit_s: float | None = None,
-                      sitl_hint: str | None = None) -> ReplayOutcome:
+                      sitl_hint: str | None = None, observer=None, warn_margin_m: float = 0.0) -> ReplayOutcome:
     """Upload (verified) and replay ``missions``; ``mock`` starts mock vehicles in-process.
 
     With ``mock`` the mock fleet runs at ``speedup`` and ``connection`` is ignored.  When an
     upload fails nothing flies (``result`` None).  Over ``connection``, copters still in the air
     from an earlier flight are first brought home (RTL, landed, disarmed: ``landed`` says so), an
     airborne plane is a :class:`gcs.flight.control.ControlError` (:func:`gcs.flight.landing.land_airborne`).
+    ``observer``, ``warn_margin_m``: see :func:`replay`.
     """
     settings = upload_settings or UploadSettings()
     fleet = None
@@ -234,7 +250,7 @@ def upload_and_replay(scenario, plan, missions: dict[int, Mission], out_dir, *, 
                 return ReplayOutcome(reports, None, landed)
             res = replay(scenario, plan, missions, ses, out_dir, speedup=speedup, signing_key=signing_key,
                          tol=tol, time_limit_s=time_limit_s, sitl_hint=sitl_hint, progress=flight_progress,
-                         pause=fleet)
+                         pause=fleet, observer=observer, warn_margin_m=warn_margin_m)
         return ReplayOutcome(reports, res, landed)
     finally:
         if fleet is not None:

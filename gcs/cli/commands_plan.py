@@ -8,6 +8,7 @@ from ..app.inputs import load_inputs, load_scenario
 from ..app.planning import save_plan, save_plan_and_pictures, with_overrides
 from ..app.vehicles import connection_arg, open_vehicles
 from ..mission.build import MissionError
+from .commands_view import watch_uploaded
 from .output import EXIT_CHECK, EXIT_OK, EXIT_VEHICLE, _Fail, _Out, _table
 from .plan_steps import _plan_doc, _plan_step, _print_plan, _stem
 from .steps import _limit_step, _print_uploads, _signing_key, _upload_doc, _upload_failure, _upload_step
@@ -57,12 +58,13 @@ def cmd_fly(args, out: _Out) -> int:
         raise _Fail(EXIT_CHECK, f"mission check failed, nothing uploaded: {e}") from None
     files += written
     out.print(f"wrote {len(files)} files to {out_dir}/")
-    with open_vehicles(conn, missions, signing_key=key) as session:  # one socket for both steps
+    with open_vehicles(conn, missions, signing_key=key) as session:  # one socket for every step
         _limit_step(out, args, session, missions, scenario, key)
         reports = _upload_step(out, session, missions, key, args.timeout)
-    out.doc.update(ok=all(r.ok for r in reports.values()), vehicles=_upload_doc(reports), files=files)
-    _print_uploads(out, reports)
-    bad = _upload_failure(reports)
-    if bad:
-        raise _Fail(EXIT_VEHICLE, f"upload failed: {bad}")
+        out.doc.update(ok=all(r.ok for r in reports.values()), vehicles=_upload_doc(reports), files=files)
+        _print_uploads(out, reports)
+        bad = _upload_failure(reports)
+        if bad:
+            raise _Fail(EXIT_VEHICLE, f"upload failed: {bad}")
+        watch_uploaded(args, out, session, scenario, plan, missions)
     return EXIT_OK

@@ -1,13 +1,10 @@
 """``gcs replay``, ``gcs sitl`` and ``gcs demo``: flying missions and checking the flown tracks."""
 from __future__ import annotations
 
-import contextlib
 import json
 import math
 import os
-import signal
 import sys
-import threading
 import time
 
 from ..app.demo import find_demo_scenario, run_demo
@@ -19,7 +16,9 @@ from ..app.vehicles import check_url, connection_arg
 from ..link.uploader import UploadSettings
 from ..mission.build import MissionError
 from .output import EXIT_CHECK, EXIT_INPUT, EXIT_OK, EXIT_VEHICLE, _Fail, _Out, _f, _table
+from .commands_view import live_view
 from .plan_steps import _plan_step, _print_plan, _stem
+from .signals import interrupt_on_stop_signals
 from .steps import _limit_step, _print_uploads, _signing_key, _upload_doc, _upload_failure
 
 SITL_ALIAS_NOTE = "gcs replay: --sitl is now --mock (mock vehicles); real ArduPilot SITL is `gcs sitl`"
@@ -115,15 +114,22 @@ def cmd_replay(args, out: _Out) -> int:
     bars, progress = _flight_bars(out, plan)
     tol = Tolerances(alt_m=args.alt_tolerance_m, separation_km=args.separation_tolerance_m / 1000.0,
                      spread_s=args.spread_tolerance_s, deviation_m=args.deviation_tolerance_m)
-    try:
-        outcome = upload_and_replay(scenario, plan, missions, out_dir, connection=conn, mock=args.mock,
-                                    speedup=args.speedup, signing_key=key, tol=tol,
-                                    upload_settings=UploadSettings(discover_timeout_s=args.timeout),
-                                    flight_progress=progress, time_limit_s=args.time_limit_s,
-                                    sitl_hint=_sitl_hint(args, scenario))
-    finally:
-        for b in bars.values():
-            b.close()
+    with live_view(args, out, scenario, plan) as observer:  # with --view-keep-s, served after the report too
+        try:
+            outcome = upload_and_replay(scenario, plan, missions, out_dir, connection=conn, mock=args.mock,
+                                        speedup=args.speedup, signing_key=key, tol=tol,
+                                        upload_settings=UploadSettings(discover_timeout_s=args.timeout),
+                                        flight_progress=progress, time_limit_s=args.time_limit_s,
+                                        sitl_hint=_sitl_hint(args, scenario), observer=observer,
+                                        warn_margin_m=args.warn_margin_m)
+        finally:
+            for b in bars.values():
+                b.close()
+        return _report_replay(out, outcome, out_dir)
+
+
+def _report_replay(out: _Out, outcome, out_dir) -> int:
+    """The replay's uploads, flight and checks printed (and in the JSON document); its exit."""
     out.doc.update(_replay_doc(outcome))
     for note in outcome.landed:  # copters still in the air from an earlier flight, brought home first
         out.print(note)
@@ -147,28 +153,6 @@ def _sitl_hint(args, scenario) -> str:
     return f"gcs sitl {args.input} --vehicle {kind} --speedup {args.speedup:g}"
 
 
-@contextlib.contextmanager
-def _interrupt_on_stop_signals():
-    """SIGINT and SIGTERM raise KeyboardInterrupt while inside, whatever was inherited: a shell
-    starts background jobs with SIGINT ignored, and a supervisor stops with SIGTERM; either way
-    the SITL children (in their own sessions) must be stopped, not orphaned.  Yields ``shield()``,
-    which ignores both from then on (while stopping).  Outside the main thread: no change."""
-    names = (signal.SIGINT, signal.SIGTERM)
-    if threading.current_thread() is not threading.main_thread():
-        yield lambda: None
-        return
-
-    def interrupt(*_):
-        raise KeyboardInterrupt
-
-    old = {s: signal.signal(s, interrupt) for s in names}
-    try:
-        yield lambda: [signal.signal(s, signal.SIG_IGN) for s in names]
-    finally:
-        for s, h in old.items():
-            signal.signal(s, h)
-
-
 def cmd_sitl(args, out: _Out) -> int:
     """Start real ArduPilot SITL vehicles at the homes of a scenario's or plan's missions and run
     until Ctrl-C."""
@@ -182,13 +166,13 @@ def cmd_sitl(args, out: _Out) -> int:
             raise _Fail(EXIT_CHECK, f"plan failed, no home to start SITL at: {plan.message}")
     homes = plan_homes(plan, scenario)
     sysids = sorted(homes)
-    with _interrupt_on_stop_signals() as shield:
+    with interrupt_on_stop_signals() as shield:
         return _run_sitl(args, out, homes, sysids, shield)
 
 
 def _run_sitl(args, out: _Out, homes, sysids, shield) -> int:
     """Boot the SITL fleet at ``homes`` and run until a stop signal (``shield``: see
-    :func:`_interrupt_on_stop_signals`) or a vehicle exits."""
+    :func:`gcs.cli.signals.interrupt_on_stop_signals`) or a vehicle exits."""
     try:
         fleet = SitlFleet(args.vehicle, sysids, homes=[homes[s] for s in sysids], speedup=args.speedup,
                           folder=args.sitl_dir).start()

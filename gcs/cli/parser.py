@@ -31,15 +31,21 @@ def _number(low: float, high: float = math.inf, *, low_open: bool = False):
     return parse
 
 
-def _seed(text: str) -> int:
-    """An argparse type: a seed in 0 .. 2**63 - 1 (what plan.json and numpy keep)."""
-    try:
-        v = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
-    if not 0 <= v < 2**63:
-        raise argparse.ArgumentTypeError(f"must be in 0 .. 2**63 - 1, got {text}")
-    return v
+def _integer(low: int, high: int, what: str):
+    """An argparse type: an integer in ``low`` .. ``high``, ``what`` naming the range in errors."""
+    def parse(text: str) -> int:
+        try:
+            v = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
+        if not low <= v <= high:
+            raise argparse.ArgumentTypeError(f"must be in {what}, got {text}")
+        return v
+    return parse
+
+
+_seed = _integer(0, 2**63 - 1, "0 .. 2**63 - 1")  # a seed: what plan.json and numpy keep
+_port = _integer(0, 65535, "0 .. 65535 (0: a free port)")  # a TCP port on 127.0.0.1
 
 
 def _out_dir(text: str) -> str:
@@ -72,6 +78,7 @@ cmd_upload = _command("commands_upload", "cmd_upload")
 cmd_download, cmd_clear, cmd_setup_signing = (
     _command("commands_vehicle", n) for n in ("cmd_download", "cmd_clear", "cmd_setup_signing"))
 cmd_replay, cmd_sitl, cmd_demo = (_command("commands_replay", n) for n in ("cmd_replay", "cmd_sitl", "cmd_demo"))
+cmd_view = _command("commands_view", "cmd_view")
 
 _POSITIVE = _number(0.0, low_open=True)
 _NONNEG = _number(0.0)
@@ -94,6 +101,17 @@ def _link(sp, required=True):
     sp.add_argument("--signing-key", metavar="HEX|FILE", help="MAVLink 2 signing key: 64 hex digits or a file")
     sp.add_argument("--timeout", type=_POSITIVE, default=5.0, metavar="S",
                     help="seconds to wait for each vehicle's heartbeat (default 5)")
+
+
+def _view_options(sp, port_option: str):
+    """The web view's options (``gcs view``; ``gcs replay --view``)."""
+    sp.add_argument(port_option, type=_port, default=0, metavar="PORT",
+                    help="port of the page on 127.0.0.1 (default 0: a free one, printed)")
+    sp.add_argument("--tiles", metavar="URL", help="a basemap under the map from a tile server: its URL "
+                    "template with {z}, {x} and {y} (default: none, the page works offline)")
+    sp.add_argument("--warn-margin-m", type=_NONNEG, default=0.0, metavar="M",
+                    help="warn of a pair within d_ss(t) + this many metres (default 0: within d_ss)")
+    sp.add_argument("--open", action="store_true", help="open the page in the default browser")
 
 
 def _limits(sp):
@@ -164,6 +182,10 @@ def _add_vehicle_commands(sub):
     sp = sub.add_parser("fly", help="plan, check, export and upload to every vehicle in one step")
     sp.add_argument("scenario", metavar="SCENARIO")
     sp.add_argument("--out", type=_out_dir, metavar="DIR", help="output folder (default out/<scenario name>)")
+    sp.add_argument("--view", action="store_true",
+                    help="after the upload, watch the vehicles on a live page on 127.0.0.1 until Ctrl-C (their "
+                         "missions are started from your transmitter or ground station)")
+    _view_options(sp, "--view-port")
     _planning(sp)
     _link(sp)
     _limits(sp)
@@ -196,10 +218,29 @@ def _add_replay(sub):
                     help="simulated (vehicle) seconds each vehicle may take from its start to its goal "
                          "(default: 1.5 x (the plan's duration + take-off climb) + 120, extended for a slower "
                          "vehicle still making progress); the wall-clock bound is it / the measured speed-up")
+    sp.add_argument("--view", action="store_true",
+                    help="serve the flight's page live on 127.0.0.1 while it flies (its address is printed)")
+    sp.add_argument("--view-wait-s", type=_NONNEG, default=0.0, metavar="S",
+                    help="with --view: wait up to S seconds for the page to be opened before flying (default 0)")
+    sp.add_argument("--view-keep-s", type=_NONNEG, default=0.0, metavar="S",
+                    help="with --view: keep serving the page S seconds after the replay (Ctrl-C ends it sooner; "
+                         "default 0)")
+    _view_options(sp, "--view-port")
     _link(sp, required=False)
     _limits(sp)
     _common(sp)
     sp.set_defaults(func=cmd_replay)
+
+    sp = sub.add_parser("view", help="the map in the browser: a scenario, a plan or a replayed flight "
+                        "(until Ctrl-C)", description="Serve the web view on 127.0.0.1: the terrain, the "
+                        "planned paths, no-fly zones and threats, and a replay folder's flown tracks on a "
+                        "time slider.  A live flight: gcs replay --view.")
+    sp.add_argument("input", metavar="SCENARIO|plan.json|DIR",
+                    help="a folder with track_uav<sysid>.csv (a replay's) shows the flown tracks")
+    sp.add_argument("--scenario", metavar="FILE", help="scenario of a plan.json (default: the one recorded in it)")
+    _view_options(sp, "--port")
+    _common(sp)
+    sp.set_defaults(func=cmd_view)
 
 
 def _add_sitl_demo(sub):

@@ -11,7 +11,7 @@ import math
 from dataclasses import dataclass, field
 
 from ..mission.items import Mission
-from ..dialect import ARDUPILOT, MAV
+from ..dialect import ARDUPILOT, MAV, mavutil
 from .route import RouteMixin
 from ..link.command_op import drive, feed
 from .commands import (_Cmd, goal_seq, home_distance_m, start_sequence, takeoff_seq,  # noqa: F401
@@ -21,6 +21,7 @@ START_ATTEMPTS = 3
 HOME_REQUEST_S = 1.0  # wall seconds between HOME_POSITION requests until one comes
 TELEMETRY_LOSS_S = 10.0  # wall seconds without GLOBAL_POSITION_INT that end a vehicle's run
 ADAPTIVE_CAP = 3.0  # the in-flight extension of the time limit goes no further than this factor
+NO_HEADING = 65535  # GLOBAL_POSITION_INT.hdg when the vehicle does not know it (UINT16_MAX)
 STREAMS = ("MISSION_CURRENT", "SYS_STATUS", "GPS_RAW_INT", "EKF_STATUS_REPORT", "HOME_POSITION")
 PREARM = MAV.MAV_SYS_STATUS_PREARM_CHECK
 EKF_NEEDED = ARDUPILOT.EKF_ATTITUDE | ARDUPILOT.EKF_VELOCITY_HORIZ | ARDUPILOT.EKF_POS_HORIZ_ABS  # (ArduPilot's)
@@ -95,6 +96,9 @@ class FlightLog:
     swaps: list[tuple] = field(default_factory=list)  # (s since start, resume seq, old goal seq, sample)
     speedup: float | None = None
     message: str = ""
+    heading_deg: float | None = None  # its last GLOBAL_POSITION_INT's hdg (None: not reported)
+    mode: str = ""                    # its last HEARTBEAT's mode, by pymavlink's names
+    armed: bool = False               # ... and whether it was armed
 
     @property
     def last_time_s(self) -> float | None:
@@ -161,6 +165,7 @@ class VehicleRun(RouteMixin):
             if msg.type == MAV.MAV_TYPE_GCS or msg.autopilot == MAV.MAV_AUTOPILOT_INVALID:
                 return
             self.hb = msg
+            log.mode, log.armed = mavutil.mode_string_v10(msg), bool(msg.base_mode & MAV.MAV_MODE_FLAG_SAFETY_ARMED)
             if self.phase is RunPhase.FLYING:
                 self._check_still_started(msg, now)
         elif t == "STATUSTEXT":
@@ -173,6 +178,7 @@ class VehicleRun(RouteMixin):
                 return  # reordered or from before a reboot: keep the track monotonic
             log.samples.append((ts, int(msg.lat), int(msg.lon), msg.alt / 1000.0, msg.relative_alt / 1000.0))
             self.sample_wall = now
+            log.heading_deg = None if msg.hdg == NO_HEADING else msg.hdg / 100.0
             if self.schedule is not None and self._cruising():
                 self.schedule.sample(math.hypot(msg.vx, msg.vy) / 100.0)
             if self.tail_until_s is not None and ts >= self.tail_until_s:

@@ -1,6 +1,7 @@
 """The house's one direction of dependency (cli -> app -> the parts) and what each command loads:
 ``gcs download`` and ``clear`` start without the planner, scipy or matplotlib (``gcs upload`` of
-many vehicles must be quick as a whole command), and no command loads matplotlib before it draws."""
+many vehicles must be quick as a whole command), and no command loads matplotlib before it draws
+nor Bokeh before it shows or writes a page."""
 from __future__ import annotations
 
 import ast
@@ -12,8 +13,8 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[2]
-HEAVY = ("matplotlib", "scipy", "planner", "PIL")
-PARTS = ("gcs/mission", "gcs/link", "gcs/flight", "gcs/plots", "planner", "sitl_mock", "ap_mission")
+HEAVY = ("matplotlib", "scipy", "planner", "PIL", "bokeh")
+PARTS = ("gcs/mission", "gcs/link", "gcs/flight", "gcs/plots", "gcs/view", "planner", "sitl_mock", "ap_mission")
 
 
 def _imports(path: Path) -> set[str]:
@@ -68,6 +69,6 @@ def test_vehicle_commands_load_no_planner_scipy_or_matplotlib(argv):
 
 def test_export_and_a_plan_without_pictures_never_load_matplotlib(tmp_path):
     rc, heavy = _loaded_by("plan", ROOT / "missions" / "paper_scenario2.toml", "--no-pictures", "--out", tmp_path, "-q")
-    assert rc == 0 and "matplotlib" not in heavy, heavy
+    assert rc == 0 and "matplotlib" not in heavy and "bokeh" not in heavy, heavy
     rc, heavy = _loaded_by("export", tmp_path / "plan.json", "--out", tmp_path, "-q")
-    assert rc == 0 and "matplotlib" not in heavy, heavy
+    assert rc == 0 and "matplotlib" not in heavy and "bokeh" not in heavy, heavy
