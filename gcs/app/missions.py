@@ -10,7 +10,7 @@ from pathlib import Path
 
 from ..mission.items import Mission
 from ..mission.schema import check_mission
-from ..mission.waypoints import read_plan, read_waypoints
+from ..mission.waypoints import read_plan, read_plan_fence, read_waypoints
 from .errors import InputError
 
 _MISSION_EXT = (".waypoints", ".plan", ".txt")  # .txt: QGC WPL 110 as MAVProxy saves it
@@ -72,4 +72,17 @@ def load_missions(paths) -> dict[int, Mission]:
         else:
             mission = read_waypoints(f, sysid=sysid)
         out[sysid] = check_mission(mission, f)  # the item schema (ranges, count) whatever the format
+    return dict(sorted(out.items()))
+
+
+def load_fences(paths) -> dict[int, Mission]:
+    """{sysid: fence} from the ``geoFence`` of the ``.plan`` files among FILES|DIR (only those
+    that have one): what ``gcs upload`` sends as each vehicle's fence."""
+    out = {}
+    for f in mission_files(paths):
+        m = re.search(r"uav(\d+)", os.path.basename(f))
+        if f.lower().endswith(".plan") and m:
+            fence = read_plan_fence(f, sysid=int(m.group(1)))
+            if fence.items:
+                out[fence.sysid] = fence
     return dict(sorted(out.items()))

@@ -3,7 +3,7 @@ after the vehicles' limits are checked against them (matplotlib is never loaded)
 from __future__ import annotations
 
 from ..app.fences import fences_for
-from ..app.missions import load_missions, plan_file_in
+from ..app.missions import load_fences, load_missions, plan_file_in
 from ..app.vehicles import connection_arg, open_vehicles
 from .output import EXIT_OK, EXIT_VEHICLE, _Fail, _Out
 from .steps import _limit_step, _print_uploads, _signing_key, _upload_doc, _upload_failure, _upload_step
@@ -26,7 +26,8 @@ def cmd_upload(args, out: _Out) -> int:
         from ..app.inputs import plan_inputs_of
 
         scenario, plan = plan_inputs_of(args.files)
-    fences = fences_for(scenario, plan, missions) if args.fence else {}
+    # the fences: a .plan's own geoFence, else the no-fly zones of the folder's scenario
+    fences = (load_fences(args.files) or fences_for(scenario, plan, missions)) if args.fence else {}
     for n in sorted({n for f in fences.values() for n in f.notes}):
         out.print(f"note: {n}")
     with open_vehicles(conn, missions, signing_key=key) as session:  # one socket for every step

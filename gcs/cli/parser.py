@@ -151,8 +151,8 @@ def _add_vehicle_commands(sub):
     sp = sub.add_parser("upload", help="upload mission files, verified by download")
     sp.add_argument("files", nargs="+", metavar="FILES|DIR", help="uav<sysid>.waypoints / .plan / .txt (QGC WPL) files or a folder")
     sp.add_argument("--no-fence", dest="fence", action="store_false",
-                    help="do not send the scenario's no-fly zones as fences (sent by default when the "
-                         "folder's plan.json names a scenario with zones)")
+                    help="do not send fences (sent by default: a .plan's geoFence, else the no-fly zones "
+                         "of the scenario the folder's plan.json names)")
     _link(sp)
     _limits(sp)
     _common(sp)

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import functools
 import math
+from decimal import ROUND_HALF_EVEN, Decimal
 
 import numpy as np
 
@@ -37,6 +38,14 @@ def command_name(command: int) -> str:
     if e is None and command in ardupilot_commands():
         e = dialect.ARDUPILOT.enums["MAV_CMD"][command]
     return e.name.removeprefix("MAV_CMD_") if e is not None else f"MAV_CMD {command}"
+
+
+def parse_e7(s: str) -> int:
+    """Decimal degrees text -> degE7 integer, rounded half-even from the exact decimal value."""
+    d = Decimal(s)
+    if not d.is_finite():
+        raise ValueError(f"{s!r} is not finite")
+    return int(d.scaleb(7).to_integral_value(rounding=ROUND_HALF_EVEN))
 
 
 def turn_radius_m(speed_m_s: float, bank_deg: float) -> float:

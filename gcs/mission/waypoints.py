@@ -30,14 +30,15 @@ import json
 import math
 import os
 import re
-from decimal import ROUND_HALF_EVEN, Decimal, InvalidOperation
+from decimal import InvalidOperation
 
 import numpy as np
 
 from ..dialect import MAV
 
-from .encoding import KNOWN_COMMANDS, KNOWN_FRAMES, known_command  # noqa: F401  (re-exported)
+from .encoding import KNOWN_COMMANDS, KNOWN_FRAMES, known_command, parse_e7  # noqa: F401  (re-exported)
 from .items import Mission, MissionItem
+from .plan_fence import fence_circles, fence_polygons, read_plan_fence  # noqa: F401  (re-exported)
 from .schema import WaypointsFileError, finite_or_nan, validate_plan_doc  # noqa: F401  (re-exported)
 
 HEADER = "QGC WPL 110"
@@ -79,14 +80,6 @@ def format_e7(v: int) -> str:
     sign = "-" if v < 0 else ""
     a = abs(v)
     return f"{sign}{a // 10_000_000}.{a % 10_000_000:07d}"
-
-
-def parse_e7(s: str) -> int:
-    """Decimal degrees text -> degE7 integer, rounded half-even from the exact decimal value."""
-    d = Decimal(s)
-    if not d.is_finite():
-        raise ValueError(f"{s!r} is not finite")
-    return int(d.scaleb(7).to_integral_value(rounding=ROUND_HALF_EVEN))
 
 
 def format_f32(v: float) -> str:
@@ -276,7 +269,7 @@ def plan_dict(mission: Mission, *, firmware: str = "ardupilot", home: tuple[int,
         json_items.append(d)
     return {
         "fileType": "Plan",
-        "geoFence": {"circles": _fence_circles(fence), "polygons": [], "version": 2},
+        "geoFence": {"circles": fence_circles(fence), "polygons": fence_polygons(fence), "version": 2},
         "groundStation": "mmaco-gcs",
         "mission": {
             "cruiseSpeed": float(cruise_speed_m_s),
@@ -291,43 +284,6 @@ def plan_dict(mission: Mission, *, firmware: str = "ardupilot", home: tuple[int,
         "rallyPoints": {"points": [], "version": 2},
         "version": 1,
     }
-
-
-_CIRCLES = {MAV.MAV_CMD_NAV_FENCE_CIRCLE_EXCLUSION: False, MAV.MAV_CMD_NAV_FENCE_CIRCLE_INCLUSION: True}
-
-
-def _fence_circles(fence: Mission | None) -> list[dict]:
-    if fence is None:
-        return []
-    return [{"circle": {"center": [it.x / 1e7, it.y / 1e7], "radius": float(it.param1)},
-             "inclusion": _CIRCLES[it.command], "version": 1}
-            for it in fence.items if it.command in _CIRCLES]
-
-
-def read_plan_fence(path, sysid: int = 0) -> Mission:
-    """The circles of a ``.plan``'s ``geoFence`` as a fence (MAV_MISSION_TYPE_FENCE items:
-    NAV_FENCE_CIRCLE_EXCLUSION / _INCLUSION, radius m, centre degE7); polygons are not read."""
-    try:
-        with open(path) as f:
-            doc = json.load(f)
-    except (OSError, ValueError) as e:
-        raise WaypointsFileError(path, None, f"cannot read the geoFence: {e}") from None
-    circles = (doc.get("geoFence") or {}).get("circles") or [] if isinstance(doc, dict) else []
-    items = []
-    for k, c in enumerate(circles):
-        try:
-            (lat, lon), r = c["circle"]["center"], float(c["circle"]["radius"])
-            inclusion = bool(c.get("inclusion", False))
-            x, y = parse_e7(repr(float(lat))), parse_e7(repr(float(lon)))
-        except (KeyError, TypeError, ValueError, InvalidOperation):
-            raise WaypointsFileError(path, None, f"geoFence.circles[{k}]: needs circle.center [lat, lon] "
-                                     "and circle.radius (m)") from None
-        if not (math.isfinite(r) and r > 0 and abs(x) <= 900_000_000 and abs(y) <= 1_800_000_000):
-            raise WaypointsFileError(path, None, f"geoFence.circles[{k}]: centre or radius out of range")
-        cmd = next(c for c, inc in _CIRCLES.items() if inc == inclusion)
-        items.append(MissionItem(k, MAV.MAV_FRAME_GLOBAL_INT, cmd, 0, 1, _f32(r), 0.0, 0.0, 0.0, x, y, 0.0,
-                                 MAV.MAV_MISSION_TYPE_FENCE))
-    return Mission(sysid, tuple(items), mission_type=MAV.MAV_MISSION_TYPE_FENCE)
 
 
 def write_plan(mission: Mission, path, **kw) -> None:

@@ -12,7 +12,7 @@ from sitl_mock.items import FENCE
 import ap_mission
 from gcs.dialect import MAV
 from gcs.mission.waypoints import read_plan_fence, write_plan, read_plan
-from tests.support.cli_helpers import SMALL_TOML, run_json, small_plan_dir
+from tests.support.cli_helpers import SMALL_TOML, error_line, run, run_json, small_plan_dir
 
 ZONES = SMALL_TOML + """
 [[no_fly]]
@@ -60,3 +60,45 @@ def test_fences_in_the_plan_files_and_the_geojson(tmp_path, capsys):
     assert len(zones) == 2 and all(f["geometry"]["type"] == "Polygon" for f in zones)
     ring = zones[0]["geometry"]["coordinates"][0]
     assert ring[0] == ring[-1] and len(ring) == 49
+
+
+def test_a_plan_files_own_geofence_is_uploaded_as_its_fence(tmp_path, capsys):
+    """QGroundControl's geoFence (circles and polygons) read from a .plan and sent, verified."""
+    folder = small_plan_dir(tmp_path / "m", SMALL_TOML)
+    mission, home = read_plan_of(folder)
+    lat, lon = home[0] / 1e7, home[1] / 1e7
+    fence = {"circles": [{"circle": {"center": [lat + 0.01, lon], "radius": 120.5}, "inclusion": False,
+                          "version": 1}],
+             "polygons": [{"polygon": [[lat, lon + 0.01], [lat + 0.002, lon + 0.01], [lat + 0.002, lon + 0.012]],
+                           "inclusion": False, "version": 1}], "version": 2}
+    f = tmp_path / "uav1.plan"
+    write_plan(mission, f, home=home)
+    doc = json.loads(f.read_text())
+    doc["geoFence"] = fence
+    f.write_text(json.dumps(doc))
+    got = read_plan_fence(f, sysid=1)
+    assert [it.command for it in got.items] == [MAV.MAV_CMD_NAV_FENCE_CIRCLE_EXCLUSION] + \
+        [MAV.MAV_CMD_NAV_FENCE_POLYGON_VERTEX_EXCLUSION] * 3
+    with MockFleet(sysids=(1,), vehicle="copter") as fleet:
+        code, doc, err = run_json(capsys, "upload", f, "--connect", fleet.urls[1], "--no-limit-check")
+        assert code == 0, err
+        assert doc["fences"][0]["verified"] and doc["fences"][0]["items"] == 4
+        held = fleet.mission(1, FENCE, as_reported=True)
+        fields = ("command", "frame", "param1", "x", "y", "z", "autocontinue")
+        assert [tuple(getattr(ap_mission.fence_stored(it), k) for k in fields) for it in got.items] == \
+            [tuple(getattr(it, k) for k in fields) for it in held]
+        assert [it.param1 for it in held] == [120.5, 3, 3, 3]
+    bad = json.loads(f.read_text())
+    bad["geoFence"]["polygons"][0]["polygon"] = bad["geoFence"]["polygons"][0]["polygon"][:2]
+    f.write_text(json.dumps(bad))
+    code, out, err = run(capsys, "upload", f, "--connect", "udpout:127.0.0.1:9", "--no-limit-check")
+    assert code == 2 and error_line(err) == f"gcs upload: error: {f}: geoFence.polygons[0]: 2 vertices (3 to 255)"
+
+
+def read_plan_of(folder):
+    """The mission of UAV 1 and its home, from the folder's export (a .plan written for it)."""
+    from gcs.mission.waypoints import read_waypoints
+
+    m = read_waypoints(folder / "uav1.waypoints", sysid=1)
+    h = m.items[0]
+    return m, (h.x, h.y, h.z)
