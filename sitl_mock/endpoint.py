@@ -14,6 +14,9 @@ PEER_TIMEOUT_S = 120.0
 MAX_PEERS = 16
 
 
+#: The receive buffer asked for each port (bytes; Linux caps it at net.core.rmem_max).
+RECEIVE_BUFFER_BYTES = 1 << 20
+
 class Endpoint:
     """A non-blocking UDP socket bound to 127.0.0.1:``port`` (0: ephemeral).
 
@@ -24,6 +27,9 @@ class Endpoint:
     def __init__(self, port: int, vehicles=(), port_index: int = 0):
         self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         try:
+            # a ground station's burst to 50 vehicles behind one port (about 300 datagrams) is
+            # kept while the serving thread waits for the CPU (Linux's default held about 200)
+            self.sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, RECEIVE_BUFFER_BYTES)
             self.sock.bind((LOCALHOST, port))
         except OSError:
             self.sock.close()

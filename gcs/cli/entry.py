@@ -6,7 +6,7 @@ import os
 import sys
 
 from ..app.errors import InputError
-from ..flight.control import ControlError
+from ..flight.errors import ControlError
 from ..mission.waypoints import WaypointsFileError
 from .output import EXIT_CHECK, EXIT_INPUT, EXIT_INTERNAL, EXIT_OK, EXIT_VEHICLE, _Fail, _Out, _json_default
 from .parser import build_parser

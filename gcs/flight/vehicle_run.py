@@ -12,6 +12,7 @@ from dataclasses import dataclass, field
 
 from ..mission.items import Mission
 from ..dialect import ARDUPILOT, MAV, mavutil
+from .errors import ControlError  # noqa: F401  (re-exported: gcs.flight.control, landing)
 from .route import RouteMixin
 from ..link.command_op import drive, feed
 from .commands import (_Cmd, goal_seq, home_distance_m, start_sequence, takeoff_seq,  # noqa: F401
@@ -37,15 +38,6 @@ class RunPhase(enum.Enum):
     HOLD = "hold"
     STARTING = "starting"
     FLYING = "flying"
-
-
-class ControlError(RuntimeError):
-    """A vehicle that cannot be flown (no heartbeat, a command denied or unanswered)."""
-
-    def __init__(self, message: str, sysid: int | None = None, unreachable: bool = False):
-        super().__init__(message)
-        self.sysid = sysid
-        self.unreachable = unreachable
 
 
 class HomeMismatch(ControlError):

@@ -6,15 +6,18 @@ origin.alt_m + 1000 z_km`` (see :mod:`gcs.mission.build`).
 """
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 import pymap3d
-
-from planner.result import VehiclePlan
-from planner.scenario import Scenario
 
 from ..dialect import MAV
 from .encoding import f32
 from .items import MissionItem
+
+if TYPE_CHECKING:  # for the annotations only: gcs upload / download need not load the planner
+    from planner.result import VehiclePlan
+    from planner.scenario import Scenario
 
 
 def local_to_latlon_e7(x_km, y_km, origin) -> tuple[np.ndarray, np.ndarray]:

@@ -36,14 +36,14 @@ def test_duplication_and_reordering_do_not_corrupt_the_mission():
         fleet.set_faults(1, "both", duplicate=0.3, reorder=0.3, latency_ms=2, jitter_ms=2)
         gs.hello()
         items = waypoints(40)
-        ack, _, _ = gs.upload(1, items, timeout=20)
+        ack, _, _ = gs.upload(1, items, timeout=60)  # bounded: only a failure waits it out
         assert ack.type == m.MAV_MISSION_ACCEPTED
         assert fleet.mission(1) == items
         st = fleet.stats(1)
         assert st["from_gcs"]["duplicated"] > 0 and st["to_gcs"]["duplicated"] > 0
         assert st["from_gcs"]["reordered"] > 0 and st["to_gcs"]["reordered"] > 0
         assert st["mission"]["out_of_sequence"] > 0  # duplicates/reordered items were dropped
-        got, _ = gs.download(1, timeout=20)
+        got, _ = gs.download(1, timeout=60)
         assert [(g.seq, g.x, g.z) for g in got] == [(i.seq, i.x, i.z) for i in items]
 
 

@@ -51,6 +51,7 @@ def test_swaps_on_a_flying_vehicle(sitl_fleet, kind):
         r = swap_missions(gcs_url, {1: (as_mission(b), 2)}, old={1: as_mission(a)})[1]
         assert r.ok and r.action is SwapAction.SWAPPED, r.message
         print(f"\n{kind}: swap wall {r.seconds:.3f} s ({r.message})")
+        c.flush()  # what came while the swap ran on the other port is old
         rows, _ = record(c, 25.0, kind)
         n2, e2, _ = B_POINTS[0]
         d = dist(rows, n2, e2)
@@ -61,13 +62,16 @@ def test_swaps_on_a_flying_vehicle(sitl_fleet, kind):
         r = swap_missions(gcs_url, {1: (as_mission(a, bad_at=3), 2)}, old={1: as_mission(b)})[1]
         assert not r.ok and r.action is SwapAction.RESTORED, r.message
         print(f"{kind}: refused swap restored in {r.seconds:.3f} s ({r.message})")
-        assert same_points(c.download(), b) and current(c) == r.current
+        c.flush()
+        # set back where it was; it may have flown on to the next item since
+        assert same_points(c.download(), b) and current(c) in (r.current, r.current + 1)
         # 3. the restore refused too: hold at a safe point 400 m south-west of home
         safe = (*ll(-400.0, -400.0), 60.0)
         r = swap_missions(gcs_url, {1: (as_mission(a, bad_at=3), 2)},
                           old={1: as_mission(b, bad_at=2)}, hold_at={1: safe})[1]
         assert not r.ok and r.action is SwapAction.HOLD, r.message
         print(f"{kind}: hold after {r.seconds:.3f} s ({r.message})")
+        c.flush()  # what came while the swap ran on the other port is old
         rows, _ = record(c, 30.0, kind)
         assert (rows[-20:, 5] == GUIDED[kind]).all() and rows[:, 3].min() > 25.0
         d = dist(rows, -400.0, -400.0)
@@ -76,5 +80,6 @@ def test_swaps_on_a_flying_vehicle(sitl_fleet, kind):
         r = swap_missions(gcs_url, {1: (as_mission(a, bad_at=3), 2)},
                           old={1: as_mission(b, bad_at=2)})[1]
         assert not r.ok and r.action is SwapAction.HOLD and "LOITER" in r.message, r.message
+        c.flush()  # what came while the swap ran on the other port is old
         rows, _ = record(c, 10.0, kind)
         assert (rows[-5:, 5] == LOITER[kind]).all() and rows[:, 3].min() > 25.0

@@ -71,6 +71,14 @@ class ContractClient:
         """The vehicle's first HEARTBEAT from component 1 (autopilot)."""
         return self.recv("HEARTBEAT", timeout, lambda h: h.get_srcComponent() == 1)
 
+    def flush(self) -> int:
+        """Drop what is already waiting to be read (a backlog kept while another connection did
+        the work), so what is read next is what the vehicle sends from now on; the count dropped."""
+        n = 0
+        while self.conn.recv_match(blocking=False) is not None:
+            n += 1
+        return n
+
     def drain(self, seconds: float) -> list:
         """Everything our vehicle sends during ``seconds`` wall (for "is X sent?" checks)."""
         start = len(self.seen)
