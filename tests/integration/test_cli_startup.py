@@ -67,6 +67,14 @@ def test_vehicle_commands_load_no_planner_scipy_or_matplotlib(argv):
     assert heavy == [], f"gcs {argv[0]} loaded {heavy}"
 
 
+def test_upload_of_waypoints_files_loads_no_planner_scipy_or_matplotlib(tmp_path):
+    """``gcs upload`` of a folder of .waypoints files (no plan.json beside them: no fences to make)."""
+    (tmp_path / "uav1.waypoints").write_text((ROOT / "missions" / "paper_scenario2" / "uav1.waypoints").read_text())
+    rc, heavy = _loaded_by("upload", tmp_path, "--connect", "udpout:127.0.0.1:9", "--timeout", "0.2", "-q")
+    assert rc in (0, 3), rc
+    assert heavy == [], f"gcs upload loaded {heavy}"
+
+
 def test_export_and_a_plan_without_pictures_never_load_matplotlib(tmp_path):
     rc, heavy = _loaded_by("plan", ROOT / "missions" / "paper_scenario2.toml", "--no-pictures", "--out", tmp_path, "-q")
     assert rc == 0 and "matplotlib" not in heavy and "bokeh" not in heavy, heavy
