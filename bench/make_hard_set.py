@@ -144,7 +144,26 @@ def scenarios(seed):
                               vehicles=[((0, 2, 0.4), (24, 2, 0.4)), ((0, 6, 0.4), (24, 6, 0.4)), ((0, 10, 0.4), (24, 10, 0.4))],
                               no_fly=[(4.0, 3.0, 1.6, 1.0), (8.0, 9.0, 1.6, 1.0), (12.0, 5.0, 1.8, 1.0), (16.0, 9.5, 1.6, 1.0), (20.0, 2.5, 1.6, 1.0)],
                               grid_z_km=0.2))
+    S["field_20uav_40x40"] = ("20 fixed-wing UAVs from the edges of a 40 x 40 km field over 20 random peaks, crossing to "
+                              "a ring of goals 0.4 km apart (each goal 45 degrees round from its start's bearing).",
+                              dict(x=[0.0, 40.0], y=[0.0, 40.0], zmax=1.5, vehicles=field_ring(20),
+                                   terrain=("peaks", random_peaks(rng, 20, (4, 36), (4, 36), [(20, 20)], h=(0.3, 0.8),
+                                                                  s=(1.0, 3.0)))))
     return S
+
+
+def field_ring(n, centre=(20.0, 20.0), half=20.0, chord_km=0.4, turn_deg=45.0, z_km=0.8):
+    """n (start, goal): starts on the edges of the square of half-side ``half`` round ``centre``
+    at even bearings, goals on a ring ``chord_km`` apart, each ``turn_deg`` round from its start."""
+    r = 0.5 * chord_km / np.sin(np.pi / n)
+    out = []
+    for k in range(n):
+        a = 2.0 * np.pi * (k + 0.5) / n
+        d = np.array([np.cos(a), np.sin(a)])
+        s = np.asarray(centre) + d * half / np.max(np.abs(d))
+        g = np.asarray(centre) + r * np.array([np.cos(a + np.radians(turn_deg)), np.sin(a + np.radians(turn_deg))])
+        out.append(((round(float(s[0]), 4), round(float(s[1]), 4), 0.0), (round(float(g[0]), 4), round(float(g[1]), 4), z_km)))
+    return out
 
 
 def main(argv=None):

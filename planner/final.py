@@ -47,9 +47,10 @@ class Verdict:
 
 
 def final_checks(setup, separated, paths, timing: Timing) -> Verdict:
-    """Stage 7, final checks: every path (planner.problem.path_check), every speed within its
-    limits, the separation d_ss(t) of every pair, exact; when a conflict is left, the closest
-    feasible alternative with spread arrivals (if no other constraint is broken)."""
+    """Stage 7, final checks: every path (planner.problem.path_check), every leg flyable in the
+    wind at a ground speed within the vehicle's limits, the separation d_ss(t) of every pair, exact,
+    under the schedule tolerance, each flight within its endurance; when a conflict is left, the
+    closest feasible alternative with spread arrivals (if no other constraint is broken)."""
     problem = setup.problem
     sc, tm = problem.scenario, timing
     min_sep, margin, conflict = separation_summary(sc, list(paths), tm.speeds, tm.delays, tm.holds)
@@ -58,24 +59,76 @@ def final_checks(setup, separated, paths, timing: Timing) -> Verdict:
         if separated.reasons[k]:
             violations.append(f"UAV {v.sysid}: {separated.reasons[k]}")
         violations += [f"UAV {v.sysid}: {why}" for why in check_path(problem.space, sc, problem.ends[k], paths[k])]
-        if not (v.min_speed_m_s - 1e-9 <= tm.speeds[k] <= v.max_speed_m_s + 1e-9):
-            violations.append(f"UAV {v.sysid}: speed {tm.speeds[k]:.2f} m/s outside [{v.min_speed_m_s}, {v.max_speed_m_s}]")
+        violations += [f"UAV {v.sysid}: {why}" for why in leg_problems(sc, v, paths[k], tm.speeds[k])]
+    alt = None
     if conflict is not None:
-        a, b, t, d, need = conflict
-        why = (f"no cooperative plan with a common arrival: UAV {sc.vehicles[a].sysid} and UAV {sc.vehicles[b].sysid} "
-               f"are {1000 * d:.1f} m apart at t = {t:.1f} s; d_ss requires {1000 * need:.1f} m (after "
-               f"{separated.repairs} re-plans; the speed limits leave no start delay that keeps them apart)")
-        alt = closest_spread(sc, list(paths), tm) if not violations else None
-        if alt is not None:  # the failed plan carries the alternative's timing, so it can be inspected
-            tm = alt
-            min_sep, margin, _ = separation_summary(sc, list(paths), tm.speeds, tm.delays, tm.holds)
-            waits = ", ".join(f"UAV {v.sysid} {tm.delays[k]:.0f} s" for k, v in enumerate(sc.vehicles))
-            why += (f"; closest feasible alternative: arrivals spread over {alt.spread:.0f} s (start delays {waits}; "
-                    "these paths with these delays keep d_ss)")
-        else:
-            why += "; no feasible alternative found by delaying starts either"
-        violations.append(why)
+        line, alt = _conflict_line(sc, list(paths), tm, conflict, separated.repairs, not violations)
+        violations.append(line)
+    elif tm.slip < sc.constraints.schedule_tolerance_s - 1e-6:
+        violations.append(_margin_line(sc, tm))
+    violations += endurance_problems(sc, paths, tm)
+    if alt is not None:  # the failed plan carries the alternative's timing, so it can be inspected
+        tm = alt
+        min_sep, margin, _ = separation_summary(sc, list(paths), tm.speeds, tm.delays, tm.holds)
     return Verdict(tm, min_sep, margin, tuple(violations))
+
+
+def leg_problems(scenario, vehicle, path, ground) -> list[str]:
+    """Each leg that the wind makes unflyable, and each ground speed outside the leg's range."""
+    legs = leg_speeds(scenario, vehicle, path)
+    if legs.why:
+        return [legs.why]
+    g = per_leg(path, ground)
+    bad = np.nonzero((g < legs.lo - 1e-6) | (g > legs.hi + 1e-6))[0]
+    return [f"leg {i}: ground speed {g[i]:.2f} m/s outside the {legs.lo[i]:.2f}-{legs.hi[i]:.2f} m/s its limits "
+            f"allow there ({vehicle.min_speed_m_s:g}-{vehicle.max_speed_m_s:g} m/s "
+            f"{'airspeed' if vehicle.type == 'plane' else 'ground speed'})" for i in bad[:1]]
+
+
+def endurance_problems(scenario, paths, tm: Timing) -> list[str]:
+    """The vehicles whose flight, holds included (take-off at 0 to the arrival), outlasts their
+    endurance, each with the closest plan that fits: the earliest common arrival these paths allow
+    (every vehicle at its top speed, no hold) and what to change."""
+    fastest = [leg_speeds(scenario, v, p).min_flight_s() for v, p in zip(scenario.vehicles, paths)]
+    k0 = int(np.argmax(fastest))
+    out = []
+    for k, v in enumerate(scenario.vehicles):
+        if tm.arrivals[k] <= v.endurance_s + 1e-6:
+            continue
+        if fastest[k0] > v.endurance_s:
+            fix = (f"no common arrival fits: the earliest is {fastest[k0]:.0f} s (UAV {scenario.vehicles[k0].sysid}'s "
+                   f"{path_length_km(paths[k0]):.1f} km at top speed, no hold); raise endurance_s to at least "
+                   f"{math.ceil(fastest[k0])}")
+        else:
+            fix = (f"the closest plan that fits arrives at {fastest[k0]:.0f} s (every UAV at its top speed, no hold), "
+                   "which these paths cannot keep apart: lower schedule_tolerance_s, raise endurance_s or give the "
+                   "UAVs more room")
+        out.append(f"UAV {v.sysid}: its flight of {tm.arrivals[k]:.0f} s (holds included) is longer than its "
+                   f"endurance_s = {v.endurance_s:g}; {fix}")
+    return out
+
+
+def _margin_line(sc, tm: Timing) -> str:
+    return (f"no schedule keeps d_ss(t) with schedule_tolerance_s = {sc.constraints.schedule_tolerance_s:g}: the best "
+            f"keeps every pair apart only while no UAV is more than {tm.slip:.0f} s off its schedule")
+
+
+def _conflict_line(sc, paths, tm: Timing, conflict, repairs: int, alone: bool):
+    """(the line of a conflict left on the nominal schedule, the closest alternative or None)."""
+    a, b, t, d, need = conflict
+    if not math.isfinite(d):  # a conflict only a slip off the schedule makes
+        return (f"no schedule keeps UAV {sc.vehicles[a].sysid} and UAV {sc.vehicles[b].sysid} d_ss(t) apart with "
+                f"schedule_tolerance_s = {sc.constraints.schedule_tolerance_s:g} (after {repairs} re-plans; the best "
+                f"keeps them apart only while neither is more than {tm.slip:.0f} s off its schedule)"), None
+    why = (f"no cooperative plan with a common arrival: UAV {sc.vehicles[a].sysid} and UAV {sc.vehicles[b].sysid} "
+           f"are {1000 * d:.1f} m apart at t = {t:.1f} s; d_ss requires {1000 * need:.1f} m (after "
+           f"{repairs} re-plans; the speed limits leave no timetable that keeps them apart)")
+    alt = closest_spread(sc, paths, tm) if alone else None
+    if alt is None:
+        return why + "; no feasible alternative found by delaying starts either", None
+    waits = ", ".join(f"UAV {v.sysid} {alt.delays[k]:.0f} s" for k, v in enumerate(sc.vehicles))
+    return why + (f"; closest feasible alternative: arrivals spread over {alt.spread:.0f} s (start delays {waits}; "
+                  "these paths with these delays keep d_ss)"), alt
 
 
 def seed_used(scenario, rng):
@@ -120,6 +173,7 @@ def plan_result(run, t0: float) -> PlanResult:
         min_separation_margin_km=verdict.margin_km, arrival_spread_s=tm.spread, history=colonies.history,
         nit=colonies.nit, seconds=time.perf_counter() - t0, seed=seed_used(sc, run.rng),
         violations=verdict.violations, **colonies.figures(),
+        schedule_tolerance_s=sc.constraints.schedule_tolerance_s,
         tolerated_slip_s=min((p.slip_s for p in pairs), default=math.inf), pair_slips=pairs, mission_time_s=T,
         mission_lower_bound_s=mission_lower_bound_s(sc), wind=_wind(sc),
     )

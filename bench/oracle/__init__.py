@@ -5,6 +5,6 @@ height grid, no-fly cylinders, vehicles, constraints), as the attributes of a ``
 object.  Tests and benchmarks import it as ``bench.oracle`` (``from bench.oracle import checker``;
 benchmarks run from the repository root as ``python -m bench.NAME``).
 """
-from .checker import FreeSpace, Violation, check_path, check_plan, separation
+from .checker import FreeSpace, Violation, check_path, check_plan, plan_motion, separation, shift_breaches
 
-__all__ = ["FreeSpace", "Violation", "check_path", "check_plan", "separation"]
+__all__ = ["FreeSpace", "Violation", "check_path", "check_plan", "plan_motion", "separation", "shift_breaches"]

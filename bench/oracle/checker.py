@@ -20,6 +20,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import minimize_scalar
 
+from .timing import leg_ground_speeds, wind
+
 TOL_KM = 1e-5  # 1 cm of slack on every distance inequality
 STEP_KM = 0.005  # dense clearance sampling: every 5 m
 G = 9.80665
@@ -168,7 +170,8 @@ def check_path(scenario, vehicle, path, *, skip=()) -> list[Violation]:
     vertical_end[-1] |= landing and hor[-1] < 1e-9
     for i, (a, b) in enumerate(zip(p[:-1], p[1:])):
         out += _leg(sp, c, vehicle, i, a, b, L[i], vertical_end[i])
-    out += _turns(p, L, vertical_end, c, vehicle)
+    gusts = float(np.linalg.norm(wind(scenario, gusts=True))) if vehicle.type == "plane" else 0.0
+    out += _turns(p, L, vertical_end, c, vehicle, gusts)
     return [v for v in out if v.kind not in skip]
 
 
@@ -205,12 +208,13 @@ def _leg(sp: FreeSpace, c, vehicle, i, a, b, L, vertical) -> list[Violation]:
     return out
 
 
-def _turns(p, L, vertical_end, c, vehicle) -> list[Violation]:
+def _turns(p, L, vertical_end, c, vehicle, wind_m_s=0.0) -> list[Violation]:
     """Turns over eq. (18) (not at a take-off / landing corner) and legs too short for the
-    coordinated turns at their ends (r tan(theta / 2) each, r from the top speed and bank)."""
+    coordinated turns at their ends (r tan(theta / 2) each, r over the ground from the top speed
+    and bank: a plane's turn flown downwind in a wind of ``wind_m_s`` is (v + w)^2 / (g tan bank))."""
     out = []
     ang = turn_angles_deg(p) if len(p) > 2 else np.zeros(0)
-    radius = vehicle.max_speed_m_s ** 2 / (G * math.tan(math.radians(vehicle.max_bank_deg))) / 1000.0
+    radius = (vehicle.max_speed_m_s + wind_m_s) ** 2 / (G * math.tan(math.radians(vehicle.max_bank_deg))) / 1000.0
     need = np.zeros(len(p))
     for j, th in enumerate(ang):
         if vertical_end[j] or vertical_end[j + 1]:
@@ -226,52 +230,56 @@ def _turns(p, L, vertical_end, c, vehicle) -> list[Violation]:
     return out
 
 
-def _timeline(path, speed_m_s, delay_s, hold):
-    """(times s, distances km) of the piecewise-linear distance-flown function: at ``speed_m_s``
-    from t = 0, a stop of ``delay_s`` at vertex ``hold``, then on at the same speed to the goal."""
-    s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(path, axis=0), axis=1))])
-    th = 1000.0 * s[hold] / speed_m_s
-    ta = th + delay_s + 1000.0 * (s[-1] - s[hold]) / speed_m_s
-    return np.array([0.0, th, th + delay_s, ta]), np.array([0.0, s[hold], s[hold], s[-1]]), s
+def _timeline(path, speed_m_s, delay_s, hold, shift_s=0.0):
+    """(times s, distances km, vertex arc lengths km) of the piecewise-linear distance-flown
+    function: each leg at its ground speed (``speed_m_s`` one for all or one per leg) from t =
+    ``shift_s``, a stop of ``delay_s`` at vertex ``hold``."""
+    L = np.linalg.norm(np.diff(path, axis=0), axis=1)
+    s = np.concatenate([[0.0], np.cumsum(L)])
+    v = np.broadcast_to(np.asarray(speed_m_s, float), L.shape)
+    t = shift_s + np.concatenate([[0.0], np.cumsum(1000.0 * L / v)])
+    t[hold + 1:] += delay_s
+    return np.insert(t, hold + 1, t[hold] + delay_s), np.insert(s, hold + 1, s[hold]), s
 
 
-def _pos(path, speed_m_s, t, delay_s=0.0, hold=0):
-    tk, dk, s = _timeline(path, speed_m_s, delay_s, hold)
-    d = np.interp(np.asarray(t, float), tk, dk)  # held at the start before 0 and at the goal after arrival
+def _pos(path, speed_m_s, t, delay_s=0.0, hold=0, shift_s=0.0):
+    tk, dk, s = _timeline(path, speed_m_s, delay_s, hold, shift_s)
+    d = np.interp(np.asarray(t, float), tk, dk)  # held at the start before it leaves and at the goal after arrival
     return np.stack([np.interp(d, s, path[:, k]) for k in range(3)], axis=-1), s
 
 
-def separation(scenario, paths, speeds, delays=None, holds=None):
+def separation(scenario, paths, speeds, delays=None, holds=None, shifts=None, horizon_s=None, only=None):
     """Exact continuous-time separation of every pair (eqs. 1-2).
 
-    Each vehicle flies its path at ``speeds[k]`` m/s from t = 0, stops ``delays[k]`` s at vertex
-    ``holds[k]`` (default none), flies on at the same speed and holds at its goal after arriving;
-    T is the last arrival, d_ss(t) = D for t <= final_phase_fraction * T, d after.  Returns (min
-    distance km, min of distance - d_ss km, list of (i, j, t_s, dist_km, need_km) breaches, the
-    worst per pair).
+    Each vehicle flies its path at its ground speeds ``speeds[k]`` (m/s, one or one per leg) from
+    t = ``shifts[k]`` (default 0), stops ``delays[k]`` s at vertex ``holds[k]`` (default none)
+    and holds at its goal after arriving; T is ``horizon_s`` (default the last arrival, unshifted),
+    d_ss(t) = D for t <= final_phase_fraction * T, d after, on the clock (a shifted vehicle does
+    not move T_lm); ``only``: the pairs of that vehicle index alone.  Returns (min distance km, min of distance - d_ss km, list of (i, j, t_s,
+    dist_km, need_km) breaches, the worst per pair).
     """
     c = scenario.constraints
     paths = [np.asarray(p, float) for p in paths]
     n = len(paths)
     delays = [0.0] * n if delays is None else [float(d) for d in delays]
     holds = [0] * n if holds is None else [int(h) for h in holds]
-    lens = [float(np.linalg.norm(np.diff(p, axis=0), axis=1).sum()) for p in paths]
-    arr = [d + 1000.0 * L / v for L, v, d in zip(lens, speeds, delays)]
-    T = max(arr) if arr else 0.0
+    shifts = [0.0] * n if shifts is None else [float(x) for x in shifts]
+    lines = [_timeline(p, v, d, h, x) for p, v, d, h, x in zip(paths, speeds, delays, holds, shifts)]
+    arr = [tk[-1] - x for (tk, _, _), x in zip(lines, shifts)]
+    T = (max(arr) if arr else 0.0) if horizon_s is None else float(horizon_s)
     t_lm = c.final_phase_fraction * T
+    t0, t1 = min([0.0] + shifts), max([T] + [tk[-1] for tk, _, _ in lines])
     dmin, mmin, breaches = math.inf, math.inf, []
     for i in range(len(paths)):
         for j in range(i + 1, len(paths)):
-            knots = [0.0, t_lm, T, arr[i], arr[j]]
+            if only is not None and only not in (i, j):
+                continue
+            knots = [t0, t_lm, T, t1, lines[i][0][-1], lines[j][0][-1]]
             for k in (i, j):
-                tk, dk, s = _timeline(paths[k], speeds[k], delays[k], holds[k])
-                # vertex passing times: invert the distance-flown function at every vertex
-                t_v = 1000.0 * s / speeds[k] + np.where(np.arange(len(s)) > holds[k], delays[k], 0.0)
-                knots.extend(t_v)
-                knots.extend(tk)
-            t = np.unique(np.clip(knots, 0.0, T))
-            pa, _ = _pos(paths[i], speeds[i], t, delays[i], holds[i])
-            pb, _ = _pos(paths[j], speeds[j], t, delays[j], holds[j])
+                knots.extend(lines[k][0])  # every vertex passing time and the ends of the hold
+            t = np.unique(np.clip(knots, t0, t1))
+            pa, _ = _pos(paths[i], speeds[i], t, delays[i], holds[i], shifts[i])
+            pb, _ = _pos(paths[j], speeds[j], t, delays[j], holds[j], shifts[j])
             r0, r1 = (pa - pb)[:-1], (pa - pb)[1:]
             dv = r1 - r0
             den = np.einsum("ij,ij->i", dv, dv)
@@ -295,9 +303,9 @@ def separation(scenario, paths, speeds, delays=None, holds=None):
     return dmin, mmin, breaches
 
 
-def _check_timing(scenario, vehicle, vp) -> list[str]:
+def _check_timing(scenario, vehicle, vp, ground) -> list[str]:
     """A start delay must be >= 0 and held at the start or at the top of a vertical take-off leg;
-    the arrival must be the delay plus the flight at the plan's speed."""
+    the arrival must be the delay plus the flight at these ground speeds."""
     p = np.asarray(vp.path_km, float)
     delay, hold = float(getattr(vp, "start_delay_s", 0.0)), int(getattr(vp, "hold_vertex", 0))
     out = []
@@ -307,15 +315,48 @@ def _check_timing(scenario, vehicle, vp) -> list[str]:
     _, _, takeoff, _ = _ends(sp, vehicle)
     if hold not in (0, 1) or (hold == 1 and not (takeoff and np.hypot(*(p[1] - p[0])[:2]) < 1e-9)):
         out.append(f"hold at vertex {hold}: a delay is held at the start or at the top of a vertical take-off leg")
-    L = float(np.linalg.norm(np.diff(p, axis=0), axis=1).sum())
-    if vp.speed_m_s > 0 and abs(delay + 1000.0 * L / vp.speed_m_s - vp.arrival_s) > 1e-3 * max(1.0, vp.arrival_s):
-        out.append(f"arrival {vp.arrival_s:.2f} s is not delay {delay:.2f} s + length / speed "
-                   f"{1000.0 * L / vp.speed_m_s:.2f} s")
+    flight = float((1000.0 * np.linalg.norm(np.diff(p, axis=0), axis=1) / ground).sum())
+    if abs(delay + flight - vp.arrival_s) > 1e-3 * max(1.0, vp.arrival_s):
+        out.append(f"arrival {vp.arrival_s:.2f} s is not delay {delay:.2f} s + the flight at its ground speeds "
+                   f"{flight:.2f} s")
+    endurance = float(getattr(vehicle, "endurance_s", math.inf) or math.inf)
+    if vp.arrival_s > endurance + 1e-6:
+        out.append(f"its flight of {vp.arrival_s:.1f} s is longer than its endurance {endurance:g} s")
+    return out
+
+
+def plan_motion(scenario, result):
+    """((paths, ground speeds, delays, holds), problems) of a plan by this oracle's time model."""
+    vs = {v.sysid: v for v in scenario.vehicles}
+    paths, speeds, problems = [], [], []
+    for vp in result.vehicles:
+        ground, why = leg_ground_speeds(scenario, vs[vp.sysid], vp)
+        why += _check_timing(scenario, vs[vp.sysid], vp, ground)
+        problems += [f"UAV {vp.sysid}: {x}" for x in why]
+        paths.append(np.asarray(vp.path_km, float)), speeds.append(ground)
+    return (paths, speeds, [float(getattr(vp, "start_delay_s", 0.0)) for vp in result.vehicles],
+            [int(getattr(vp, "hold_vertex", 0)) for vp in result.vehicles]), problems
+
+
+def shift_breaches(scenario, motion, tolerance_s: float, steps=(-1.0, -0.5, 0.5, 1.0)):
+    """[(vehicle index, shift s, breaches)] of every vehicle shifted alone by each of ``steps``
+    times ``tolerance_s`` (its whole schedule earlier or later; T_lm stays the planned one)."""
+    paths, speeds, delays, holds = motion
+    T = max(_timeline(p, v, d, h)[0][-1] for p, v, d, h in zip(*motion))
+    out = []
+    for k in range(len(paths)):
+        for f in steps:
+            shifts = [0.0] * len(paths)
+            shifts[k] = f * tolerance_s
+            _, _, br = separation(scenario, paths, speeds, delays, holds, shifts=shifts, horizon_s=T, only=k)
+            if br:
+                out.append((k, shifts[k], br))
     return out
 
 
 def check_plan(scenario, result, *, skip=()) -> list[str]:
-    """Every violation of a returned plan (paths and separation), as messages naming the UAV."""
+    """Every violation of a returned plan (paths, speeds in the wind, timing, separation on the
+    schedule and with any one vehicle off it by ``schedule_tolerance_s``), as messages naming the UAV."""
     out = []
     vs = {v.sysid: v for v in scenario.vehicles}
     if len(result.vehicles) != len(scenario.vehicles):
@@ -323,17 +364,21 @@ def check_plan(scenario, result, *, skip=()) -> list[str]:
     for vp in result.vehicles:
         v = vs.get(vp.sysid)
         if v is None:
-            out.append(f"UAV {vp.sysid}: not in the scenario")
-            continue
+            return out + [f"UAV {vp.sysid}: not in the scenario"]
         out.extend(f"UAV {vp.sysid}: {x}" for x in check_path(scenario, v, vp.path_km, skip=skip))
-        if not v.min_speed_m_s - 1e-9 <= vp.speed_m_s <= v.max_speed_m_s + 1e-9:
-            out.append(f"UAV {vp.sysid}: speed {vp.speed_m_s:.2f} m/s outside [{v.min_speed_m_s}, {v.max_speed_m_s}]")
-        out.extend(f"UAV {vp.sysid}: {x}" for x in _check_timing(scenario, v, vp))
-    if len(result.vehicles) > 1 and "separation" not in skip:
-        ids = [vp.sysid for vp in result.vehicles]
-        _, _, br = separation(scenario, [vp.path_km for vp in result.vehicles], [vp.speed_m_s for vp in result.vehicles],
-                              [getattr(vp, "start_delay_s", 0.0) for vp in result.vehicles],
-                              [getattr(vp, "hold_vertex", 0) for vp in result.vehicles])
-        out.extend(f"UAVs {ids[i]} and {ids[j]}: {1000 * d:.2f} m apart at t = {t:.2f} s, d_ss = {1000 * n:.0f} m "
-                   f"({1000 * (n - d):.2f} m short)" for i, j, t, d, n in br)
+    motion, problems = plan_motion(scenario, result)
+    out += problems
+    if len(result.vehicles) < 2 or "separation" in skip:
+        return out
+    ids = [vp.sysid for vp in result.vehicles]
+    _, _, br = separation(scenario, *motion)
+    out.extend(f"UAVs {ids[i]} and {ids[j]}: {1000 * d:.2f} m apart at t = {t:.2f} s, d_ss = {1000 * n:.0f} m "
+               f"({1000 * (n - d):.2f} m short)" for i, j, t, d, n in br)
+    tau = float(getattr(scenario.constraints, "schedule_tolerance_s", 0.0) or 0.0)
+    if br or tau <= 0 or "schedule" in skip:
+        return out
+    for k, shift, brs in shift_breaches(scenario, motion, tau):
+        i, j, t, d, n = min(brs, key=lambda b: b[3] - b[4])
+        out.append(f"UAV {ids[k]} {abs(shift):g} s {'late' if shift > 0 else 'early'}: UAVs {ids[i]} and {ids[j]} "
+                   f"{1000 * d:.2f} m apart at t = {t:.2f} s, d_ss = {1000 * n:.0f} m")
     return out

@@ -192,6 +192,20 @@ def _shape(vp: VehiclePlan, scenario: Scenario, tolerance_m: float) -> _Shape:
     return _Shape(p, finite, takeoff, landing, first, last, home_z)
 
 
+def _command_speed(vp: VehiclePlan, vehicle: Vehicle, s: _Shape) -> float:
+    """The one speed the mission commands (DO_CHANGE_SPEED): the plan's command on its legs between
+    take-off and landing (a plane's airspeed, a copter's ground speed); a plan that changes speed
+    between those legs ([mission] speeds = "per-leg") is refused: one speed per mission is written."""
+    cmd = np.asarray(vp.command_speeds_m_s(vehicle.type), float)[s.first:max(s.first + 1, s.last)]
+    if not len(cmd) or not np.all(np.isfinite(cmd)):
+        return float(vp.speed_m_s)
+    if float(cmd.max() - cmd.min()) > 0.05:
+        raise MissionError(f"vehicle {vp.sysid}: the plan changes its speed between legs ({cmd.min():.1f}-"
+                           f"{cmd.max():.1f} m/s); the mission writes one speed: plan with [mission] speeds = \"one\"",
+                           sysid=vp.sysid, limit="speed")
+    return float(np.median(cmd))
+
+
 def _steps(vp: VehiclePlan, vehicle: Vehicle, scenario: Scenario, tolerance_m: float) -> list[_Step]:
     """The mission's items as :class:`_Step` (module docstring's table), positions in local km."""
     ms = scenario.mission
@@ -211,12 +225,12 @@ def _steps(vp: VehiclePlan, vehicle: Vehicle, scenario: Scenario, tolerance_m: f
         pitch = ms.takeoff_pitch_deg if plane else 0.0
         steps.append(_Step("takeoff", MAV.MAV_CMD_NAV_TAKEOFF, frame, (pitch, 0.0, 0.0, 0.0), (p[0, 0], p[0, 1], top)))
     # param1 speed type, param2 m/s, param3 throttle -1 = no change, param4 0 = absolute speed.
-    # ArduPlane flies an airspeed (a ground speed only sets its minimum); in still air the plan's
-    # ground speed is that airspeed.  ArduCopter takes the ground speed.
+    # ArduPlane flies an airspeed (a ground speed only sets its minimum): the plan's airspeed, its
+    # ground speed in still air.  ArduCopter takes the ground speed.
     kind = MAV.SPEED_TYPE_AIRSPEED if plane else MAV.SPEED_TYPE_GROUNDSPEED
+    speed = _command_speed(vp, vehicle, s)
     steps.append(_Step("speed", MAV.MAV_CMD_DO_CHANGE_SPEED, MAV.MAV_FRAME_MISSION,
-                       (float(kind), float(vp.speed_m_s), -1.0, 0.0), None))
-    speed = float(vp.speed_m_s)
+                       (float(kind), speed, -1.0, 0.0), None))
     accept = turn_radius_m(speed, vehicle.max_bank_deg) if math.isfinite(speed) and speed > 0 else 0.0
     wps = [_Step("waypoint", MAV.MAV_CMD_NAV_WAYPOINT, frame, (0.0, accept, 0.0, 0.0), tuple(q))
            for q in p[s.first:s.last + 1]]  # param1 hold s, param2 acceptance m, param3 pass radius m, param4 yaw

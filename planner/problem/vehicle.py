@@ -8,10 +8,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..scenario import Vehicle
+from ..wind import ground_turn_radius_km, scenario_wind
 from .space import SAMPLE_KM, TOL_KM, Space
 
 
-G_M_S2 = 9.80665
 
 
 @dataclass(frozen=True)
@@ -20,7 +20,8 @@ class Ends:
     G' above the goal (== G when airborne) and goal G, all km; and the vehicle's own geometric
     limits: ``max_slope`` (dz / horizontal distance of a climb, from its climb rate at its top
     speed), ``max_descent_slope`` (the same for a descent, from its descent rate) and
-    ``turn_radius_km`` (v_max^2 / (g tan bank))."""
+    ``turn_radius_km`` (v_max^2 / (g tan bank); a plane's over the ground in the gusts, (v_max +
+    w)^2 / (g tan bank), planner.wind)."""
 
     start: np.ndarray
     top: np.ndarray
@@ -55,10 +56,12 @@ def vehicle_ends(space: Space, v: Vehicle) -> Ends:
     Ga = np.array([G[0], G[1], gg]) if G[2] < gg - TOL_KM else G.copy()
     slope = v.max_climb_m_s / v.max_speed_m_s
     down = v.max_descent_m_s / v.max_speed_m_s
-    radius = v.max_speed_m_s**2 / (G_M_S2 * np.tan(np.radians(v.max_bank_deg))) / 1000.0
+    # a plane's turns and climb-out over the ground: at its top airspeed with the gusts behind it
+    gusts = float(np.linalg.norm(scenario_wind(space.scenario, gusts=True))) if v.type == "plane" else 0.0
+    radius = ground_turn_radius_km(v.max_speed_m_s, v.max_bank_deg, gusts)
     climb_out = 0.0
     if v.type == "plane" and S[2] < gs - TOL_KM:  # it climbs out along its first leg at its climb rate
-        climb_out = space.scenario.mission.takeoff_alt_m / v.max_climb_m_s * v.max_speed_m_s / 1000.0 + radius
+        climb_out = space.scenario.mission.takeoff_alt_m / v.max_climb_m_s * (v.max_speed_m_s + gusts) / 1000.0 + radius
     return Ends(S, T, Ga, G, slope, radius, down, climb_out)
 
 

@@ -14,7 +14,7 @@ from pydantic import ConfigDict
 from ..keys import Bound, DefaultFrom, Number, Of, Rule, Table, Text, Vec, default_of, key
 from ..replan_threat import Threat
 from ..terrain import Peak
-from .model import Airspace, Algorithm, Constraints, MissionSettings, NoFly, Origin, Vehicle
+from .model import Airspace, Algorithm, Constraints, Environment, MissionSettings, NoFly, Origin, Vehicle
 
 
 @dataclass(frozen=True)
@@ -133,6 +133,7 @@ class ScenarioFile(Table):
     no_fly: Annotated[_TABLES, key("no-fly cylinders, " + _SEE), Of(NoFly)] = field(default_factory=list)
     algorithm: Annotated[dict, key(_SEE), Of(Algorithm)] = field(default_factory=dict)
     mission: Annotated[dict, key(_SEE), Of(MissionSettings)] = field(default_factory=dict)
+    environment: Annotated[dict, key("the wind, " + _SEE), Of(Environment)] = field(default_factory=dict)
     vehicle: Annotated[_TABLES, key("one per UAV, " + _SEE, min_length=1), Of(Vehicle)]
     threat: Annotated[_TABLES, key("threats known only in flight, " + _SEE), Of(ThreatTable)] = field(
         default_factory=list)

@@ -4,7 +4,7 @@ its declaration, in the order the tables depend on each other; the first problem
 
 The order: a misspelled key anywhere first, then the top level, ``[origin]``, ``[airspace]``,
 ``[constraints]`` (its clearance below the airspace's ceiling), ``[terrain]`` (its file read),
-``[[no_fly]]``, ``[algorithm]`` (its lattice within the airspace), ``[mission]``, ``[[vehicle]]``
+``[[no_fly]]``, ``[algorithm]`` (its lattice within the airspace), ``[mission]``, ``[environment]``, ``[[vehicle]]``
 (starts and goals in the airspace, above the terrain, outside the no-fly zones), ``[[threat]]``.
 """
 from __future__ import annotations
@@ -21,7 +21,7 @@ from ..keys import specs
 from ..terrain import GridTerrain, PeaksTerrain, hgt_to_local_grid
 from .file import TERRAIN_KEYS, HgtTable, NpyTable, PeaksTable, ScenarioFile, TerrainKind, ThreatTable
 from .messages import Label, ScenarioError, error_line, join, unknown_key
-from .model import Airspace, Algorithm, Constraints, MissionSettings, NoFly, Origin, Scenario, Vehicle
+from .model import Airspace, Algorithm, Constraints, Environment, MissionSettings, NoFly, Origin, Scenario, Vehicle
 
 
 @functools.cache
@@ -129,11 +129,13 @@ def scenario_from_dict(doc: dict, source: str = "<scenario>") -> Scenario:
     no_fly = tuple(read(NoFly, z, f"[[no_fly]] #{i + 1}") for i, z in enumerate(top["no_fly"]))
     algo = read(Algorithm, top["algorithm"], "[algorithm]", airspace=airspace)
     mission = read(MissionSettings, top["mission"], "[mission]")
+    environment = read(Environment, top["environment"], "[environment]")
     vehicles = _vehicles(read, top["vehicle"], airspace=airspace, terrain=terrain, clearance_km=cons.clearance_km)
     _outside_no_fly(read, vehicles, no_fly)
     threats = tuple(read(ThreatTable, t, f"[[threat]] #{i + 1}", default_name=f"threat {i + 1}",
                          x_km=airspace.x_km, y_km=airspace.y_km).threat() for i, t in enumerate(top["threat"]))
-    return Scenario(top["name"], origin, airspace, terrain, vehicles, cons, no_fly, algo, mission, source, threats)
+    return Scenario(top["name"], origin, airspace, terrain, vehicles, cons, no_fly, algo, mission, source, threats,
+                    environment)
 
 
 def _vehicles(read: _Reader, tables: list[dict], **context) -> tuple[Vehicle, ...]:

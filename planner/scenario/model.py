@@ -23,6 +23,7 @@ TAU_INITS = ("max", "random")
 FIRMWARES = ("ardupilot", "px4")
 FRAMES = ("relative", "amsl", "terrain")
 ENDS = ("loiter", "land", "none")
+SPEEDS = ("one", "per-leg")
 VEHICLE_TYPES = ("plane", "copter")
 MAX_LATTICE_NODES = 400_000
 MAX_SPAN_KM = 500
@@ -126,6 +127,9 @@ class Vehicle(Table):
         "(vertical take-off, ground speed, hover or land at the goal). See [Vehicle types and their limits]"
         "(missions.md#vehicle-types-and-their-limits)", **_CHECKED),
         Rule("not the start", _goal_not_start, key="goal_km")] = "plane"
+    endurance_s: Annotated[Number, key("how long it can fly (s): a plan whose flight, holds included, is longer is "
+                                       "refused, naming the closest plan that fits (no limit when left out)",
+                                       gt=0)] = math.inf
 
 
 def _final_within_safe(d, known):
@@ -147,6 +151,9 @@ class Constraints(Table):
     final_safe_distance_km: Annotated[Number, key("eq. (2): d", ge=0, **_CHECKED),
                                       Rule("at most `safe_distance_km`", _final_within_safe)] = 0.2
     final_phase_fraction: Annotated[Number, key("T_lm / T: d_ss switches from D to d", ge=0, le=1)] = 0.85
+    schedule_tolerance_s: Annotated[Number, key(
+        "the schedule margin: every pair keeps d_ss(t) while any one vehicle is up to this many seconds ahead of "
+        "or behind its whole schedule (T_lm stays the planned one)", ge=0, le=600)] = 30.0
 
 
 @dataclass(frozen=True)
@@ -249,6 +256,10 @@ class MissionSettings(Table):
                                            ge=0, le=10_000)] = 80.0
     takeoff_pitch_deg: Annotated[Number, key("a plane's NAV_TAKEOFF param1: the minimum pitch of its climb-out",
                                              ge=0, le=45)] = 15.0
+    speeds: Annotated[Literal[SPEEDS], key(
+        '"one": each vehicle commands one speed after its hold (a plane its airspeed, a copter its ground '
+        'speed); "per-leg": a speed per run of about 1 km where one speed would force a hold or a later '
+        'arrival (a DO_CHANGE_SPEED between legs)')] = "one"
 
 
 @dataclass(frozen=True, eq=False)

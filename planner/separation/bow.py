@@ -16,13 +16,15 @@ length; the first that keeps every flight limit and leaves this pair clear on a 
 """
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from ..problem.geometry import arc_lengths_km, path_length_km, split_long
 from ..problem.path_check import check_path
 from ..problem.vehicle import slope_limits, slopes
 from .pairs import flown_km, pair_separation, positions_at
-from .schedule import equal_arrival_speeds
+from .legs import leg_speeds
 
 SNAP_KM = 0.35  # a break point this close to a vertex moves onto it (no leg shorter than a turn needs)
 BASES_KM = (np.inf, 6.0, 3.0, 1.5)  # half-widths of the tent tried (inf: as far as the path allows)
@@ -206,20 +208,22 @@ def _moved_bad(space, pa, qa, pb, qb):
 
 def timings(scenario, paths, tm, a, b, n_grid: int = 16, every: int = 5):
     """The timings ((delay a, delay b) s, (flight a, flight b) s, horizon s) a bow is designed on:
-    that of ``tm``, and at the first and the last common arrival the schedule tries, one of the
-    two waiting (every ``every``-th of the schedule's ``n_grid`` whole-second delays) while the
-    other leaves at once: where they meet moves along the paths, so a bow can be placed where the
-    terrain and the ceiling leave room."""
-    L = np.array([path_length_km(p) * 1000.0 for p in paths])
+    that of ``tm``, and at its common arrival and the slowest the two can make, one of the two
+    waiting (every ``every``-th of ``n_grid`` whole-second delays) while the other leaves at once:
+    where they meet moves along the paths, so a bow can be placed where the terrain and the ceiling
+    leave room.  Flights from the vehicles' speed ranges in the wind (planner.separation.legs)."""
     out = [((tm.delays[a], tm.delays[b]), (tm.arrivals[a] - tm.delays[a], tm.arrivals[b] - tm.delays[b]),
             float(tm.arrivals.max()))]
-    _, arr0, _ = equal_arrival_speeds(scenario, paths)
-    T0 = float(arr0.max())
-    vs = scenario.vehicles
-    T_hi = max(T0, float(np.max(L / np.array([v.min_speed_m_s for v in vs[:len(paths)]]))))
+    legs = {k: leg_speeds(scenario, scenario.vehicles[k], paths[k]) for k in (a, b)}
+    fast = {k: legs[k].min_flight_s() for k in (a, b)}
+    slow = {k: legs[k].max_flight_s() for k in (a, b)}
+    T0 = float(tm.T)
+    T_hi = max(T0, max(slow.values()))
     for T in ((T0, T_hi) if T_hi > T0 + 1.0 else (T0,)):
-        lo = {k: float(np.ceil(max(0.0, T - L[k] / vs[k].min_speed_m_s) - 1e-9)) for k in (a, b)}
-        hi = {k: max(lo[k], float(np.floor(T - L[k] / vs[k].max_speed_m_s + 1e-9))) for k in (a, b)}
+        if not all(math.isfinite(x) for x in (fast[a], fast[b], slow[a], slow[b])):
+            break
+        lo = {k: float(np.ceil(max(0.0, T - slow[k]) - 1e-9)) for k in (a, b)}
+        hi = {k: max(lo[k], float(np.floor(T - fast[k] + 1e-9))) for k in (a, b)}
         for k in (a, b):
             for d in np.unique(np.round(np.linspace(lo[k], hi[k], n_grid)))[::every]:
                 da = d if k == a else lo[a]

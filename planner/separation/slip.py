@@ -116,10 +116,9 @@ def _bisect(u_in, u_out, args, R2):
     return 0.5 * (u_in + u_out)
 
 
-def pair_slip(traj_a, traj_b, t_lm: float, D_km: float, d_km: float):
-    """(tolerated slip s, t_a s, t_b s) of two motions ``(times, positions)`` (see the module): the
-    slip, inf when their paths never come within d_ss, and the times of the conflict that bounds
-    it (nan when none)."""
+def _hit_cells(traj_a, traj_b, t_lm: float, D_km: float, d_km: float):
+    """The cells (pairs of pieces) whose conflict set is not empty: (args of :func:`_g`, R^2, the
+    cell minimiser's u = t_a - t_b, the cell's u range (lo, hi)), or None when there is none."""
     ta0, ta1, Pa, va = _pieces(*traj_a, t_lm)
     tb0, tb1, Pb, vb = _pieces(*traj_b, t_lm)
     I, J = np.meshgrid(np.arange(len(ta0)), np.arange(len(tb0)), indexing="ij")
@@ -134,19 +133,43 @@ def pair_slip(traj_a, traj_b, t_lm: float, D_km: float, d_km: float):
     near = np.linalg.norm(ma[I] - mb[J], axis=1) - ha[I] - hb[J] < R
     I, J, R = I[near], J[near], R[near]
     if not len(I):
-        return math.inf, math.nan, math.nan
+        return None
     c, la, lb = Pa[I] - Pb[J], ta1[I] - ta0[I], tb1[J] - tb0[J]
     f, x, y = _cell_min(c, va[I], vb[J], la, lb)
     hit = f < R * R
     if not hit.any():
-        return math.inf, math.nan, math.nan
+        return None
     I, J, R, c, x, y = I[hit], J[hit], R[hit], c[hit], x[hit], y[hit]
     a0, a1, b0, b1 = ta0[I], ta1[I], tb0[J], tb1[J]
     # the cell's relative position at (t_a, t_b): Pa + va (t_a - a0) - Pb - vb (t_b - b0)
-    args = (c, va[I], vb[J], a0, a1, b0, b1)
-    u_star = (a0 + x) - (b0 + y)
-    R2 = R * R
-    u_min, u_max = a0 - b1, a1 - b0
+    return (c, va[I], vb[J], a0, a1, b0, b1), R * R, (a0 + x) - (b0 + y), (a0 - b1, a1 - b0)
+
+
+def holds_slip(traj_a, traj_b, t_lm: float, D_km: float, d_km: float, tau_s: float) -> bool:
+    """Whether two motions keep d_ss(t) for every slip of either one up to ``tau_s`` (the tolerated
+    slip is at least ``tau_s``): g(u) is convex on each cell, so its least value over |u| <= tau is
+    at the cell's minimiser when that lies within, else at the nearer end (one evaluation a cell)."""
+    cells = _hit_cells(traj_a, traj_b, t_lm, D_km, d_km)
+    if cells is None:
+        return True
+    args, R2, u_star, (u_min, u_max) = cells
+    if np.any(np.abs(u_star) <= tau_s):
+        return False
+    lo, hi = np.maximum(u_min, -tau_s), np.minimum(u_max, tau_s)
+    u = np.clip(u_star, lo, hi)
+    inside = lo <= hi
+    return not np.any(inside & (_g(u, *args) < R2))
+
+
+def pair_slip(traj_a, traj_b, t_lm: float, D_km: float, d_km: float):
+    """(tolerated slip s, t_a s, t_b s) of two motions ``(times, positions)`` (see the module): the
+    slip, inf when their paths never come within d_ss, and the times of the conflict that bounds
+    it (nan when none)."""
+    cells = _hit_cells(traj_a, traj_b, t_lm, D_km, d_km)
+    if cells is None:
+        return math.inf, math.nan, math.nan
+    args, R2, u_star, (u_min, u_max) = cells
+    a0, a1, b0, b1 = args[3:]
     lo = np.where(_g(u_min, *args) < R2, u_min, _bisect(u_star, u_min, args, R2))
     hi = np.where(_g(u_max, *args) < R2, u_max, _bisect(u_star, u_max, args, R2))
     slip = np.where((lo <= 0) & (hi >= 0), 0.0, np.minimum(np.abs(lo), np.abs(hi)))

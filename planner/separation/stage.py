@@ -1,6 +1,7 @@
 """Stage 4, separation in space and time: every pair keeps d_ss(t) (eqs. 1-2) on a schedule.
 
-Until no conflict and no broken path is left (at most ``max_repairs`` rounds): schedule in time
+Until no conflict and no broken path is left (at most ``max_repairs`` rounds): every final approach
+clear of the other goals (planner.paths.approach), then schedule in time
 (:func:`planner.separation.schedule.schedule`: a common arrival and start delays, vehicles placed
 in order against space-time reservations); a conflict timing cannot clear is resolved in space
 (:func:`planner.separation.repair.try_resolve`: a bow, an altitude offset, vertex pushes), else the
@@ -13,6 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..paths.approach import clear_approaches
 from ..paths.own import own_path
 from ..problem.path_check import check_path
 from .repair import cooperative_path, try_resolve
@@ -41,6 +43,8 @@ def separate(setup, colonies, flyable) -> Separated:
     repairs = 0
     reserve = dict(flyable.reserve)
     while repairs < sc.algorithm.max_repairs:
+        if V > 1:  # final approaches clear of the goals where neighbours may already sit
+            paths[:] = clear_approaches(problem.space, sc, problem.ends, paths)
         tm = schedule(sc, paths, problem.holds)
         conflict = tm.conflict
         broken = [k for k in range(V) if reasons[k] or check_path(problem.space, sc, problem.ends[k], paths[k])]

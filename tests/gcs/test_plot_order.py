@@ -141,9 +141,8 @@ def test_planned_separation_holds_the_start_delays():
     got = separation_plots.plan_separation_km(plan, t)
     paths = [np.asarray(v.path_km) for v in vs]
     for i, j in [(0, 1), (0, 2), (1, 2)]:
-        pa = checker._pos(paths[i], vs[i].speed_m_s, t, vs[i].start_delay_s, vs[i].hold_vertex)[0]
-        pb = checker._pos(paths[j], vs[j].speed_m_s, t, vs[j].start_delay_s, vs[j].hold_vertex)[0]
+        pa = checker._pos(paths[i], vs[i].ground_speeds_m_s(), t, vs[i].start_delay_s, vs[i].hold_vertex)[0]
+        pb = checker._pos(paths[j], vs[j].ground_speeds_m_s(), t, vs[j].start_delay_s, vs[j].hold_vertex)[0]
         assert np.allclose(got[(vs[i].sysid, vs[j].sysid)], np.linalg.norm(pa - pb, axis=1), atol=1e-9)
-    dmin, _, _ = checker.separation(sc, paths, [v.speed_m_s for v in vs], [v.start_delay_s for v in vs],
-                                    [v.hold_vertex for v in vs])
+    dmin, _, _ = checker.separation(sc, *checker.plan_motion(sc, plan)[0])
     assert min(d.min() for d in got.values()) >= dmin - 1e-6

@@ -277,7 +277,7 @@ def test_cli_refuses_before_upload_and_no_limit_check_skips(capsys):
         assert code == 1
         lines = [ln for ln in err.splitlines() if ln.strip()]
         assert len(lines) == 1 and lines[0].startswith("gcs upload: error: check failed, nothing uploaded: ")
-        assert "UAV 3: ANGLE_MAX = 3000 cdeg (30 deg) allows about 10.3 m/s but the plan flies 17.6 m/s" in lines[0]
+        assert "UAV 3: ANGLE_MAX = 3000 cdeg (30 deg) allows about 10.3 m/s but the plan flies 17.5 m/s" in lines[0]
         printed = [ln for ln in out.splitlines() if ln.startswith("UAV ")]  # one line per problem
         for s in (1, 2, 3):
             assert sum(ln.startswith(f"UAV {s}: HEARTBEAT type MAV_TYPE_QUADROTOR") for ln in printed) == 1

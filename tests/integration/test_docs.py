@@ -233,7 +233,7 @@ def _base_doc() -> dict:
                      "cruise_speed_m_s": 20.0, "min_speed_m_s": 15.0, "max_speed_m_s": 25.0}],
         "no_fly": [{"x_km": 15.0, "y_km": 5.0, "radius_km": 1.0, "top_km": 1.0}],
         "threat": [{"x_km": 5.0, "y_km": 15.0, "radius_km": 1.0, "top_km": 1.0, "known_s": 100.0}],
-        "constraints": {}, "algorithm": {}, "mission": {},
+        "constraints": {}, "algorithm": {}, "mission": {}, "environment": {},
     }
 
 

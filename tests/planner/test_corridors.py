@@ -72,7 +72,10 @@ def test_ten_uavs_over_paper_terrain_plan_within_2_percent_of_the_optimum_each()
     # (bench/results/hard_bench_issue9_final10.txt), the verdict the independent checker's
     from bench.oracle import checker
 
-    sc = planner.load_scenario(os.path.join(ROOT, "bench", "scenarios", "paper2_10uav.toml"))
+    # the lengths are this test's subject: planned to the second (schedule_tolerance_s = 0), as when the
+    # references were measured; with the default 30 s margin ten goals 0.5 km apart on one edge do not plan
+    sc = planner.load_scenario(os.path.join(ROOT, "bench", "scenarios", "paper2_10uav.toml")).replace(
+        constraints={"schedule_tolerance_s": 0.0})
     ref = {1: 25.429, 2: 24.202, 3: 23.101, 4: 22.141, 5: 21.338, 6: 20.711, 7: 20.278, 8: 20.125, 9: 20.062,
            10: 20.177}
     for seed in (4, 7):

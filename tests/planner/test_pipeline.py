@@ -36,7 +36,7 @@ def test_running_the_stages_by_hand_is_plan(tmp_path, small_toml):
     r = planner.plan(sc, rng=5)
     assert r.success and not run.verdict.violations
     np.testing.assert_array_equal(r.vehicles[0].path_km, run.final_paths[0])
-    assert r.vehicles[0].speed_m_s == run.verdict.timing.speeds[0]
+    np.testing.assert_array_equal(r.vehicles[0].ground_speeds_m_s(), run.verdict.timing.speeds[0])
 
 
 def test_a_failing_stage_keeps_what_it_made():

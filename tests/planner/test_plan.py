@@ -44,8 +44,9 @@ def test_paper_scenario2_plans_cooperatively(scenario2, plan2):
     arr = [v.arrival_s for v in r.vehicles]
     assert max(arr) - min(arr) < 1e-6  # equal arrival is within the speed limits here
     # separation d_ss(t) holds in continuous time, re-checked by the oracle (exact per linear piece)
-    dmin, margin, breaches = checker.separation(scenario2, [v.path_km for v in r.vehicles], [v.speed_m_s for v in r.vehicles],
-                                                [v.start_delay_s for v in r.vehicles], [v.hold_vertex for v in r.vehicles])
+    motion, problems = checker.plan_motion(scenario2, r)  # the oracle's own time model
+    assert problems == []
+    dmin, margin, breaches = checker.separation(scenario2, *motion)
     assert breaches == [] and margin >= -1e-5  # 1 cm slack
     # the planner samples every 0.25 s: its minimum is never below the exact one, and close to it
     assert dmin - 1e-9 <= r.min_separation_km <= dmin + 0.005

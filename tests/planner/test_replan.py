@@ -317,19 +317,20 @@ def test_compass_heading_conversion():
 
 
 def test_a_kept_vehicle_behind_its_schedule_is_timed_to_its_target_arrival():
-    """UAV 2 keeps its mission but flies 30 s behind its schedule (its state is the plan's at
+    """UAV 3 keeps its mission but flies 30 s behind its schedule (its state is the plan's at
     t - 30 s): told where its schedule keeper steers it (arrival_abs_s), the re-plan times it to
-    make that arrival within its speed limits, so the common arrival does not inherit the lag."""
+    make that arrival within its speed limits, so the common arrival does not inherit the lag.
+    (UAV 3 flies its cruise speed after its hold: room to catch up; UAV 2 sprints after its hold.)"""
     sc = load_scenario(DYNAMIC)
     p0 = plan(sc)
     t = sc.threats[0].known_s
     states = _states(p0, t)
-    lag = state_on_plan(p0, 2, t - 30.0)
-    states[2] = dataclasses.replace(lag, t_s=t)
+    lag = state_on_plan(p0, 3, t - 30.0)
+    states[3] = dataclasses.replace(lag, t_s=t)
     target = {vp.sysid: vp.arrival_s for vp in p0.vehicles}
     lagging = replan(sc, p0, t, states, sc.threats[:1])
     kept = replan(sc, p0, t, states, sc.threats[:1], arrival_abs_s=target)
     assert lagging.replanned == kept.replanned == (1,)
-    assert lagging.arrival_abs_s[2] > target[2] + 25.0  # timed at its planned speed it stays 30 s late
-    assert abs(kept.arrival_abs_s[2] - target[2]) < 1.0
+    assert lagging.arrival_abs_s[3] > target[3] + 25.0  # timed at its planned speed it stays 30 s late
+    assert abs(kept.arrival_abs_s[3] - target[3]) < 1.0
     assert kept.arrival_spread_s < 1.0 and kept.success, kept.message

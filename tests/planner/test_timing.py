@@ -32,9 +32,8 @@ def crossing(vmin=14.0, vmax=28.0, repairs=10):
 
 
 def oracle_separation(sc, r, delays=None):
-    return checker.separation(sc, [v.path_km for v in r.vehicles], [v.speed_m_s for v in r.vehicles],
-                              [v.start_delay_s for v in r.vehicles] if delays is None else delays,
-                              [v.hold_vertex for v in r.vehicles])
+    paths, speeds, own_delays, holds = checker.plan_motion(sc, r)[0]  # the oracle's own time model
+    return checker.separation(sc, paths, speeds, own_delays if delays is None else delays, holds)
 
 
 def test_crossing_is_resolved_by_a_start_delay_not_a_longer_path():
