@@ -4,7 +4,7 @@ opens the page gets its own document, which the server keeps up to date.
 :class:`ViewServer` serves one page; ``make_doc(doc)`` fills each new document.  A live page
 (:func:`live_document`) has a :class:`LiveSession` that reads the :class:`gcs.view.state.FleetState`
 every ``period_ms`` (250 ms: 4 updates a second) and sends the browser only what changed: the
-vehicles' rows, the new trail segments (streamed), the threats where they are at the fleet's
+vehicles' rows, the new trail segments (streamed; the newest ``TRAIL_ROWS`` kept), the threats where they are at the fleet's
 time, the events, the warnings in force, the re-planned paths.  Moving the time slider stops
 following the flight and shows the fleet at the chosen time (from the trails); "follow the
 flight" goes back to live.  BokehJS comes from the server itself: nothing from a CDN.
@@ -23,6 +23,7 @@ from .state import Cursor, FleetState
 
 PERIOD_MS = 250
 PORT_TRIES = 8
+TRAIL_ROWS = 20000  # trail segments a live page keeps, the newest (the browser redraws them all each update)
 ECHO_S = 2.0  # wall s: the slider's own last value coming back this soon is its echo, not a person's choice
 
 
@@ -59,7 +60,8 @@ class LiveSession:
         segs = [(*self._xy(a, b), *self._xy(c, d), scene.colour(s), t) for s, rows in u.segments.items()
                 for a, b, c, d, t in rows]
         if segs:
-            p.trails.stream({k: [r[i] for r in segs] for i, k in enumerate(("x0", "y0", "x1", "y1", "colour", "t"))})
+            p.trails.stream({k: [r[i] for r in segs] for i, k in enumerate(("x0", "y0", "x1", "y1", "colour", "t"))},
+                            rollover=TRAIL_ROWS)
         if u.paths:
             xy = {s: self.scene.frame.xy(q[:, 0], q[:, 1]) for s, q in u.paths.items()}
             p.replanned.data = {"xs": [xy[s][0].tolist() for s in xy], "ys": [xy[s][1].tolist() for s in xy],

@@ -140,8 +140,10 @@ def test_live_page_follows_the_flight(flight):
     b.screenshot(tmp / "live_mid.png")
     # back in time with the slider (the page's own clock): before the threats' known_s none, then
     # the moving one, then both, the moving one where its velocity puts it each time: it moves
+    times = (MOVING[4] - 40.0, MOVING[4] + 20.0, STATIC[4] + 30.0)
+    b.wait_for(f"Bokeh.documents[0].get_model_by_name('time').value >= {max(times)}", WAIT_S)  # all in the past
     seen = []
-    for t in (MOVING[4] - 40.0, MOVING[4] + 20.0, STATIC[4] + 30.0):
+    for t in times:
         b.driver.execute_script("const s = Bokeh.documents[0].get_model_by_name('time');"
                                 "s.value = arguments[0]; s.value_throttled = arguments[0];", t)
         b.wait_for("Bokeh.documents[0].get_model_by_name('status').text.includes(arguments[0]) && "
