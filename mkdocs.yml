@@ -28,6 +28,7 @@ nav:
   - Mock vehicles: mock.md
   - Replay and checks: replay.md
   - Real SITL: sitl.md
+  - Operating a fleet: operator.md
   - Pictures: pictures.md
   - The map in the browser: view.md
   - Tests: tests.md

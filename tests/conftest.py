@@ -3,8 +3,11 @@ pyproject.toml): each test module is one unit of work, so its module- and packag
 (a plan, a booted fleet) are made once; the tests that fly real ArduPilot SITL form two units,
 the whole flights and the protocol / contract tests, so at most two SITL fleets run at once and
 each package fleet boots once; they and the other long flights are handed out first, so the short
-tests fill the gaps and no worker is left with a long one at the end."""
+tests fill the gaps and no worker is left with a long one at the end.  The commands' flight logs
+go to a temporary folder."""
 from __future__ import annotations
+
+import os
 
 import pytest
 
@@ -27,3 +30,16 @@ def pytest_collection_modifyitems(config, items):
         item.add_marker(pytest.mark.xdist_group(_group(item)))
     rank = {g: i for i, g in enumerate(FIRST)}
     items.sort(key=lambda it: rank.get(_group(it), len(FIRST)))  # stable: the rest keep their order
+
+
+@pytest.fixture(scope="session", autouse=True)
+def _flight_logs_in_a_temporary_folder(tmp_path_factory):
+    """The flight logs of commands without --out (gcs upload, clear, rtl...) go to $GCS_LOG_DIR:
+    a temporary folder here (one per worker), not the repository's out/logs/."""
+    old = os.environ.get("GCS_LOG_DIR")
+    os.environ["GCS_LOG_DIR"] = str(tmp_path_factory.mktemp("gcs_logs"))
+    yield
+    if old is None:
+        os.environ.pop("GCS_LOG_DIR", None)
+    else:
+        os.environ["GCS_LOG_DIR"] = old

@@ -14,6 +14,7 @@ import os
 import time
 from pathlib import Path
 
+from ..link.session import session_for
 from ..link.uploader import upload_missions
 from ..mission.build import MissionError
 from ..plots import plot_plan
@@ -48,7 +49,8 @@ def find_demo_scenario(explicit=None, dynamic: bool = False) -> str:
                      "run from the repository checkout or give --scenario FILE")
 
 
-def run_demo(scenario_path, out_dir, *, speedup: float | None = None, plan_step=None, on_stage=None) -> dict:
+def run_demo(scenario_path, out_dir, *, speedup: float | None = None, plan_step=None, on_stage=None,
+             hooks=(), stopping=None) -> dict:
     """Run the demo into ``out_dir``; returns the summary (also written as summary.json / .md).
 
     ``speedup`` None: 200, or 20 for a scenario with ``[[threat]]`` tables (re-planned and
@@ -59,7 +61,8 @@ def run_demo(scenario_path, out_dir, *, speedup: float | None = None, plan_step=
     ``on_stage(name, **info)`` is told ``planned``, ``exported``, ``uploaded``, ``flying`` (may
     return a flight progress callback) and ``flown``.  ``summary["ok"]`` says whether every step
     and check passed; on failure ``summary["error"]`` and ``summary["exit_code"]`` (1 check,
-    3 vehicle) say why.
+    3 vehicle) say why.  ``hooks``: the flight session's (a flight log, :mod:`gcs.link.tlog`);
+    ``stopping``: what a stop mid-flight does (:mod:`gcs.app.stop`: raises its FlightStop).
     """
     stage = on_stage or (lambda name, **info: None)
     t0 = time.monotonic()
@@ -90,7 +93,7 @@ def run_demo(scenario_path, out_dir, *, speedup: float | None = None, plan_step=
     if error:
         return finish(error, 1)
     done, reports, res = _fly_step(scenario, plan, missions, out_dir, speedup, summary, timings,
-                                   stage, finish)
+                                   stage, finish, hooks, stopping)
     if done is not None:
         return done
     return _judge_step(reports, res, summary, finish)
@@ -130,36 +133,44 @@ def _export_step(plan, scenario, out_dir, summary: dict, stage):
 
 
 def _fly_step(scenario, plan, missions, out_dir, speedup: float, summary: dict, timings: dict,
-              stage, finish):
+              stage, finish, hooks=(), stopping=None):
     """Start the mock fleet (``speedup`` x), upload, fly and check (timings in s); returns
     (None, reports, replay result), or (the finished summary, None, None) when a step failed."""
     fleet = start_mock_fleet(scenario, list(missions), speedup=speedup, homes=mock_homes(plan, scenario))
     try:
         url = fleet.urls[next(iter(missions))]
         summary["vehicles"] = fleet.describe()
-        t = time.monotonic()
-        reports = upload_missions(url, missions)
-        timings["upload"] = time.monotonic() - t
-        summary["uploads"] = [{"sysid": s, "result": r.result.value, "verified": r.verified, "items": r.items,
-                               "retries": r.retries, "seconds": r.seconds, "message": r.message}
-                              for s, r in reports.items()]
-        stage("uploaded", reports=reports)
-        bad = [f"UAV {s}: {r.result.value}: {r.message}" for s, r in reports.items() if not r.ok]
-        if bad:
-            return finish("upload failed: " + "; ".join(bad), 3), None, None
-        stored_ok = all(len(fleet.mission(s)) == len(m) for s, m in missions.items())
-        if not stored_ok:
-            return finish("a mock vehicle does not hold the uploaded mission", 1), None, None
-        progress = stage("flying", plan=plan)
-        t = time.monotonic()
-        try:
-            res = replay(scenario, plan, missions, url, out_dir, speedup=speedup, tol=Tolerances(),
-                         progress=progress, pause=fleet)
-        finally:
-            stage("flown")
-        timings["flight_and_checks"] = time.monotonic() - t
+        with session_for(url, list(missions), hooks=hooks) as ses:  # one socket: upload and flight
+            return _upload_fly(scenario, plan, missions, ses, fleet, out_dir, speedup, summary, timings,
+                               stage, finish, stopping)
     finally:
         fleet.stop()
+
+
+def _upload_fly(scenario, plan, missions, ses, fleet, out_dir, speedup, summary, timings, stage, finish,
+                stopping=None):
+    """_fly_step's upload, flight and checks over the mock fleet's session ``ses``."""
+    t = time.monotonic()
+    reports = upload_missions(ses, missions)
+    timings["upload"] = time.monotonic() - t
+    summary["uploads"] = [{"sysid": s, "result": r.result.value, "verified": r.verified, "items": r.items,
+                           "retries": r.retries, "seconds": r.seconds, "message": r.message}
+                          for s, r in reports.items()]
+    stage("uploaded", reports=reports)
+    bad = [f"UAV {s}: {r.result.value}: {r.message}" for s, r in reports.items() if not r.ok]
+    if bad:
+        return finish("upload failed: " + "; ".join(bad), 3), None, None
+    stored_ok = all(len(fleet.mission(s)) == len(m) for s, m in missions.items())
+    if not stored_ok:
+        return finish("a mock vehicle does not hold the uploaded mission", 1), None, None
+    progress = stage("flying", plan=plan)
+    t = time.monotonic()
+    try:
+        res = replay(scenario, plan, missions, ses, out_dir, speedup=speedup, tol=Tolerances(),
+                     progress=progress, pause=fleet, stopping=stopping)
+    finally:
+        stage("flown")
+    timings["flight_and_checks"] = time.monotonic() - t
     return None, reports, res
 
 

@@ -12,13 +12,14 @@ since its start; positions km in the scenario's local frame.
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..flight.control import FlightSettings, fly_missions
+from ..flight.control import FlightSettings, FlightStopped, fly_missions
 from ..flight.dynamic import ThreatResponder
 from ..flight.landing import land_airborne
 from ..flight.schedule import ScheduleKeeper
@@ -33,6 +34,7 @@ from ..mission.items import Mission
 from .mock import THREAT_SPEEDUP, mock_homes, start_mock_fleet
 from .sitl import plan_homes
 from .live import ReplayFeed, chain
+from .stop import Stopping, stop_flight
 from .tracks import record_logs
 from .view import write_plan_page
 
@@ -127,7 +129,7 @@ def replay(scenario, plan, missions: dict[int, Mission], connection, out_dir, *,
            signing_key=None, tol: Tolerances = Tolerances(), rate_hz: float = 4.0,
            time_limit_s: float | None = None, sitl_hint: str | None = None, progress=None,
            pictures: bool = True, keep_schedule: bool = True, swap=None, pause=None, observer=None,
-           warn_margin_m: float = 0.0) -> ReplayResult:
+           warn_margin_m: float = 0.0, stopping: Stopping | None = None) -> ReplayResult:
     """Fly already-uploaded ``missions`` over ``connection`` and check the flown tracks.
 
     Writes ``track_uav<sysid>.csv``, ``replay_tracks.png`` and ``replay_separation.png`` into
@@ -145,7 +147,9 @@ def replay(scenario, plan, missions: dict[int, Mission], connection, out_dir, *,
     :class:`gcs.flight.observer.FlightObserver` told the flight as it flies (the web view's
     state, :class:`gcs.app.live.ReplayFeed`; separation warnings within d_ss(t) +
     ``warn_margin_m``).  With ``pictures``, ``plan.html`` (the flight on a time slider) is written
-    too.  Raises :class:`gcs.flight.control.ControlError` when a vehicle cannot be flown.
+    too.  Raises :class:`gcs.flight.control.ControlError` when a vehicle cannot be flown; stopped
+    mid-flight (Ctrl-C, SIGTERM, a lost link, an error), :class:`gcs.app.stop.FlightStop` once
+    the vehicles were told what ``stopping`` says (default: fly on) and the tracks so far judged.
     """
     t_wall = time.monotonic()
     homes = plan_homes(plan, scenario)
@@ -155,16 +159,51 @@ def replay(scenario, plan, missions: dict[int, Mission], connection, out_dir, *,
     dyn = (ThreatResponder(scenario, plan, missions, swap=swap or default_swap(signing_key), pause=pause)
            if scenario.threats else None)
     feed = ReplayFeed(observer, scenario, plan, responder=dyn, warn_margin_m=warn_margin_m) if observer else None
-    try:
-        logs = fly_missions(connection, missions, homes={s: homes[s] for s in missions}, settings=st,
-                            signing_key=signing_key, sitl_hint=sitl_hint, progress=chain(progress, feed),
-                            schedules=schedules(plan, scenario, missions) if keep_schedule else None,
-                            dynamic=dyn)
-    finally:
-        if dyn:
-            dyn.close()
-        if feed:
-            feed.publish()  # what came after the last publication
+    stopping = stopping or Stopping()
+    with session_for(connection, list(missions), signing_key=signing_key) as ses:
+        try:
+            logs = fly_missions(ses, missions, homes={s: homes[s] for s in missions}, settings=st,
+                                sitl_hint=sitl_hint, progress=chain(progress, feed),
+                                schedules=schedules(plan, scenario, missions) if keep_schedule else None,
+                                dynamic=dyn)
+        except FlightStopped as e:
+            raise _stopped(ses, missions, e.cause, e.logs, stopping, scenario, plan, out_dir, tol, pictures,
+                           dyn) from None
+        finally:
+            if dyn:
+                dyn.close()
+            if feed:
+                feed.publish()  # what came after the last publication
+        if any(lg.lost_link for lg in logs.values()):
+            raise _stopped(ses, missions, None, logs, stopping, scenario, plan, out_dir, tol, pictures, dyn,
+                           sorted(s for s, lg in logs.items() if lg.lost_link))
+    tracks, arrivals, checks, files, msgs = judge_flight(scenario, plan, missions, logs, out_dir, tol,
+                                                         pictures=pictures, dyn=dyn)
+    final = dyn.absolute_plan() if dyn else plan
+    speed = [lg.speedup for lg in logs.values() if lg.speedup]
+    return ReplayResult(tracks, arrivals, checks, files, time.monotonic() - t_wall, msgs,
+                        speedup=min(speed) if speed else None, time_limit_s=limit,
+                        speed_commands={s: list(lg.speed_commands) for s, lg in logs.items()},
+                        events=dyn.events if dyn else [], final_plan=final if dyn else None)
+
+
+def _stopped(ses, missions, cause, logs, stopping, scenario, plan, out_dir, tol, pictures, dyn, lost=None):
+    """The :class:`FlightStop` of a flight stopped mid-way: the vehicles told, the tracks so far
+    written and checked (as a finished flight's, up to where they end)."""
+    def judge(logs):
+        tracks, arrivals, checks, files, msgs = judge_flight(scenario, plan, missions, logs, out_dir, tol,
+                                                             pictures=pictures, dyn=dyn)
+        return ReplayResult(tracks, arrivals, checks, files, 0.0, msgs)
+
+    return stop_flight(ses, list(missions), cause, logs, stopping, judge, lost)
+
+
+def judge_flight(scenario, plan, missions: dict[int, Mission], logs, out_dir, tol: Tolerances = Tolerances(),
+                 pictures: bool = True, dyn=None):
+    """(tracks, arrivals, checks, files written, messages) of a flight's logs ({sysid: FlightLog},
+    flown or read from a ``.tlog``): the track CSVs written into ``out_dir``, the checks of
+    :func:`gcs.flight.track_checks.check_tracks` (with ``dyn``, the re-planner, the swapped paths
+    and the threat checks) and the replay's pictures and page."""
     tracks, files, msgs, takeoff, rejoin = record_logs(logs, scenario, out_dir)
     final = dyn.absolute_plan() if dyn else plan
     flown_missions = dyn.missions if dyn else missions
@@ -177,11 +216,7 @@ def replay(scenario, plan, missions: dict[int, Mission], connection, out_dir, *,
         msgs += dyn.messages
     if pictures and any(len(t) for t in tracks.values()):
         files += _pictures(scenario, plan, tracks, arrivals, out_dir, dyn.events if dyn else [])
-    speed = [lg.speedup for lg in logs.values() if lg.speedup]
-    return ReplayResult(tracks, arrivals, checks, files, time.monotonic() - t_wall, msgs,
-                        speedup=min(speed) if speed else None, time_limit_s=limit,
-                        speed_commands={s: list(lg.speed_commands) for s, lg in logs.items()},
-                        events=dyn.events if dyn else [], final_plan=final if dyn else None)
+    return tracks, arrivals, checks, files, msgs
 
 
 def _pictures(scenario, plan, tracks, arrivals, out_dir, events) -> list[str]:
@@ -212,6 +247,7 @@ class ReplayOutcome:
     uploads: dict
     result: ReplayResult | None
     landed: list = field(default_factory=list)  # notes of vehicles brought down first (gcs.flight.landing)
+    heard: list = field(default_factory=list)  # the sysids the session heard (a vehicle with another one)
 
     @property
     def uploaded(self) -> bool:
@@ -226,14 +262,17 @@ def upload_and_replay(scenario, plan, missions: dict[int, Mission], out_dir, *, 
                       mock: bool = False, speedup: float = REPLAY_SPEEDUP, signing_key=None,
                       tol: Tolerances = Tolerances(), upload_settings=None, upload_progress=None,
                       flight_progress=None, time_limit_s: float | None = None,
-                      sitl_hint: str | None = None, observer=None, warn_margin_m: float = 0.0) -> ReplayOutcome:
+                      sitl_hint: str | None = None, observer=None, warn_margin_m: float = 0.0, hooks=(),
+                      stopping: Stopping | None = None, pictures: bool = True) -> ReplayOutcome:
     """Upload (verified) and replay ``missions``; ``mock`` starts mock vehicles in-process.
 
     With ``mock`` the mock fleet runs at ``speedup`` and ``connection`` is ignored.  When an
     upload fails nothing flies (``result`` None).  Over ``connection``, copters still in the air
     from an earlier flight are first brought home (RTL, landed, disarmed: ``landed`` says so), an
     airborne plane is a :class:`gcs.flight.control.ControlError` (:func:`gcs.flight.landing.land_airborne`).
-    ``observer``, ``warn_margin_m``: see :func:`replay`.
+    ``observer``, ``warn_margin_m``: see :func:`replay`.  ``hooks``: the session's
+    (:attr:`gcs.link.session.Session.hooks`: a flight log); ``stopping``: what a stop mid-flight
+    does (:func:`replay`).
     """
     settings = upload_settings or UploadSettings()
     fleet = None
@@ -243,14 +282,17 @@ def upload_and_replay(scenario, plan, missions: dict[int, Mission], out_dir, *, 
                                      homes=mock_homes(plan, scenario))
             connection = fleet.urls[next(iter(missions))]
         conn = connection if isinstance(connection, str) or len(connection) > 1 else connection[0]
-        with session_for(conn, list(missions), signing_key=signing_key) as ses:  # one for all three
+        with session_for(conn, list(missions), signing_key=signing_key, hooks=hooks) as ses:  # one for all
             landed = [] if mock else land_airborne(ses, list(missions), speedup=speedup)
             reports = upload_missions(ses, missions, settings=settings, progress=upload_progress)
             if not all(r.ok for r in reports.values()):
-                return ReplayOutcome(reports, None, landed)
+                return ReplayOutcome(reports, None, landed, sorted(ses.heard))
+            if mock and stopping is not None:
+                stopping = dataclasses.replace(stopping, vehicles_outlive=False)
             res = replay(scenario, plan, missions, ses, out_dir, speedup=speedup, signing_key=signing_key,
                          tol=tol, time_limit_s=time_limit_s, sitl_hint=sitl_hint, progress=flight_progress,
-                         pause=fleet, observer=observer, warn_margin_m=warn_margin_m)
+                         pause=fleet, observer=observer, warn_margin_m=warn_margin_m, stopping=stopping,
+                         pictures=pictures)
         return ReplayOutcome(reports, res, landed)
     finally:
         if fleet is not None:

@@ -26,9 +26,35 @@ __all__ = ["check_url", "connection_arg", "link_of", "open_vehicles", "find_vehi
 _NET = ("udp", "udpin", "udpout", "udpbcast", "tcp", "tcpin")
 
 
+_MAVSDK = {"udp": "udpin", "udpin": "udpin", "udpout": "udpout", "tcp": "tcp", "tcpin": "tcpin"}
+
+
+def from_mavsdk_url(url: str) -> str:
+    """A MAVSDK / QGroundControl style URL as pymavlink's connection string: ``udp://:14540`` and
+    ``udpin://HOST:PORT`` listen (``udpin:0.0.0.0:14540``), ``udpout://HOST:PORT`` sends,
+    ``tcp://HOST:PORT`` connects, ``serial:///dev/ttyUSB0:57600`` is ``/dev/ttyUSB0,57600``;
+    anything else is returned as it is."""
+    scheme, sep, rest = url.partition("://")
+    if not sep:
+        return url
+    scheme = scheme.lower()
+    if scheme == "serial":
+        dev, colon, baud = rest.rpartition(":")
+        return f"{dev},{baud}" if colon and baud.isdigit() else rest
+    if scheme not in _MAVSDK:
+        return url
+    host, colon, port = rest.rpartition(":")
+    if not host and _MAVSDK[scheme] in ("udpin", "tcpin"):
+        host = "0.0.0.0"
+    return f"{_MAVSDK[scheme]}:{host}:{port}" if colon else f"{_MAVSDK[scheme]}:{rest}"
+
+
 def check_url(url: str) -> str:
     """A pymavlink connection string checked for shape: ``udpout:HOST:PORT`` (udp, udpin,
-    udpbcast, tcp, tcpin alike) or a serial device ``/dev/ttyUSB0[,BAUD]`` / ``COM3[,BAUD]``."""
+    udpbcast, tcp, tcpin alike) or a serial device ``/dev/ttyUSB0[,BAUD]`` / ``COM3[,BAUD]``;
+    MAVSDK's URLs (``udp://:14540``, ``udpin://``, ``udpout://``, ``tcp://``, ``serial://``)
+    are accepted and returned as pymavlink's (:func:`from_mavsdk_url`)."""
+    url = from_mavsdk_url(url)
     shown = url if url.isprintable() else repr(url)  # one line whatever the string holds
     proto, sep, rest = url.partition(":")
     if sep and proto.lower() in _NET:
@@ -36,14 +62,14 @@ def check_url(url: str) -> str:
         # ASCII digits only: str.isdigit() takes other scripts' digits, which sockets do not
         if not sep2 or not host.strip() or not re.fullmatch(r"[0-9]{1,5}", port) or not 0 < int(port) < 65536:
             raise InputError(f"--connect {shown}: expected {proto}:HOST:PORT with a host and a port 1-65535, "
-                             "e.g. udpout:127.0.0.1:14550")
+                             "e.g. udpout:127.0.0.1:14550 (or MAVSDK's udp://:14540, tcp://HOST:PORT)")
         return url
     dev, comma, baud = url.partition(",")
     if comma and not (re.fullmatch(r"[0-9]{1,8}", baud) and int(baud) > 0):
         raise InputError(f"--connect {shown}: baud rate {baud!r} is not a positive number (e.g. /dev/ttyUSB0,57600)")
     if not dev or (":" in dev and not re.match(r"^[A-Za-z]:\\", dev)):
         raise InputError(f"--connect {shown}: not a connection string (udpout:HOST:PORT, tcp:HOST:PORT, "
-                         "or a serial device such as /dev/ttyUSB0,57600)")
+                         "udp://:14540, or a serial device such as /dev/ttyUSB0,57600)")
     return url
 
 
@@ -64,27 +90,30 @@ def link_of(connection, index: int):
     return connection if isinstance(connection, str) else connection[index]
 
 
-def open_vehicles(connection, sysids, *, signing_key=None):
+def open_vehicles(connection, sysids, *, signing_key=None, hooks=()):
     """One MAVLink session (:func:`gcs.link.session.open_session`, a context manager) for every
     operation of a command with these vehicles: the limit check, the upload, the flight share
-    its links (one socket per --connect) and what it heard of each vehicle."""
-    return open_session(connection, list(sysids), signing_key=signing_key)
+    its links (one socket per --connect) and what it heard of each vehicle.  ``hooks``: see
+    every message in and out (the command's flight log, :mod:`gcs.link.tlog`)."""
+    return open_session(connection, None if sysids is None else list(sysids), signing_key=signing_key,
+                        hooks=hooks)
 
 
-def find_vehicles(urls: list[str], *, timeout_s: float, signing_key=None) -> list[int]:
+def find_vehicles(urls: list[str], *, timeout_s: float, signing_key=None, hooks=()) -> list[int]:
     """System ids of the vehicles heard (HEARTBEAT) on the checked ``urls`` within ``timeout_s``."""
     urls = [check_url(u) for u in urls]
-    return discover(urls if len(urls) > 1 else urls[0], timeout_s=timeout_s, signing_key=signing_key)
+    return discover(urls if len(urls) > 1 else urls[0], timeout_s=timeout_s, signing_key=signing_key,
+                    hooks=hooks)
 
 
 def check_limits(connection, missions: dict[int, Mission], scenario=None, *,
-                 set_params: bool = False, signing_key=None, timeout_s: float = 5.0):
+                 set_params: bool = False, signing_key=None, timeout_s: float = 5.0, **connect):
     """(problems, {sysid: VehicleInfo}): every vehicle's type and limits read over MAVLink and
     compared with its mission (``gcs.link.limit_check.check_vehicles``); with ``set_params`` the
     parameters that make it fit are written first.  Nothing is uploaded here."""
     infos: dict = {}
     problems = check_vehicles(connection, missions, scenario, set_params=set_params, signing_key=signing_key,
-                              timeout_s=timeout_s, infos=infos)
+                              timeout_s=timeout_s, infos=infos, **connect)
     return problems, infos
 
 
@@ -96,10 +125,10 @@ def upload(connection, missions: Mapping[int, Mission], *, timeout_s: float, sig
     return upload_missions(connection, missions, settings=settings, signing_key=signing_key, progress=progress)
 
 
-def download_to_file(connection, sysid: int, out_dir, *, timeout_s: float, signing_key=None):
+def download_to_file(connection, sysid: int, out_dir, *, timeout_s: float, signing_key=None, hooks=()):
     """(DownloadReport, path of ``out_dir/uav<sysid>.waypoints`` or None when it failed)."""
     settings = UploadSettings(discover_timeout_s=timeout_s)
-    r = download_mission(connection, sysid, settings=settings, signing_key=signing_key)
+    r = download_mission(connection, sysid, settings=settings, signing_key=signing_key, hooks=hooks)
     if not r.result.ok:
         return r, None
     os.makedirs(out_dir, exist_ok=True)
@@ -111,14 +140,15 @@ def download_to_file(connection, sysid: int, out_dir, *, timeout_s: float, signi
     return r, path
 
 
-def clear(connection, sysid: int, *, timeout_s: float, signing_key=None):
+def clear(connection, sysid: int, *, timeout_s: float, signing_key=None, hooks=()):
     """Clear the mission of one vehicle (MISSION_CLEAR_ALL): an OperationReport."""
     settings = UploadSettings(discover_timeout_s=timeout_s)
-    return clear_mission(connection, sysid, settings=settings, signing_key=signing_key)
+    return clear_mission(connection, sysid, settings=settings, signing_key=signing_key, hooks=hooks)
 
 
-def install_signing_key(connection, sysid: int, new_key, *, current_key=None, timeout_s: float):
+def install_signing_key(connection, sysid: int, new_key, *, current_key=None, timeout_s: float, hooks=()):
     """Install ``new_key`` on one vehicle (SETUP_SIGNING), talking with ``current_key`` (None:
     unsigned), and confirm it by a HEARTBEAT signed with it: an OperationReport."""
     settings = UploadSettings(discover_timeout_s=timeout_s)
-    return setup_signing_on_vehicle(connection, sysid, new_key, signing_key=current_key, settings=settings)
+    return setup_signing_on_vehicle(connection, sysid, new_key, signing_key=current_key, settings=settings,
+                                    hooks=hooks)

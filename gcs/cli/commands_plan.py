@@ -11,7 +11,8 @@ from ..mission.build import MissionError
 from .commands_view import watch_uploaded
 from .output import EXIT_CHECK, EXIT_OK, EXIT_VEHICLE, _Fail, _Out, _table
 from .plan_steps import _plan_doc, _plan_step, _print_plan, _stem
-from .steps import _limit_step, _print_uploads, _signing_key, _upload_doc, _upload_failure, _upload_step
+from .stops import upload_stops
+from .steps import _limit_step, _print_uploads, _recording, _signing_key, _upload_doc, _upload_failure, _upload_step
 
 
 def cmd_plan(args, out: _Out) -> int:
@@ -58,12 +59,14 @@ def cmd_fly(args, out: _Out) -> int:
         raise _Fail(EXIT_CHECK, f"mission check failed, nothing uploaded: {e}") from None
     files += written
     out.print(f"wrote {len(files)} files to {out_dir}/")
-    with open_vehicles(conn, missions, signing_key=key) as session:  # one socket for every step
-        _limit_step(out, args, session, missions, scenario, key)
-        reports = _upload_step(out, session, missions, key, args.timeout)
+    with _recording(out, args, out_dir, "fly") as hooks, \
+            open_vehicles(conn, missions, signing_key=key, hooks=hooks) as session:  # one socket for every step
+        with upload_stops(out, session, missions):
+            _limit_step(out, args, session, missions, scenario, key)
+            reports = _upload_step(out, session, missions, key, args.timeout)
         out.doc.update(ok=all(r.ok for r in reports.values()), vehicles=_upload_doc(reports), files=files)
         _print_uploads(out, reports)
-        bad = _upload_failure(reports)
+        bad = _upload_failure(reports, args.connect, session.heard, args.timeout)
         if bad:
             raise _Fail(EXIT_VEHICLE, f"upload failed: {bad}")
         watch_uploaded(args, out, session, scenario, plan, missions)

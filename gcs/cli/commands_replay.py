@@ -8,9 +8,11 @@ import sys
 import time
 
 from ..app.demo import find_demo_scenario, run_demo
+from ..app.recorded import recorded_flight
 from ..app.inputs import load_inputs, missions_to_fly
 from ..app.planning import save_plan
 from ..app.replay import Check, Tolerances, default_speedup, upload_and_replay
+from ..app.stop import FlightStop
 from ..app.sitl import SitlError, SitlFleet, find_build, plan_homes
 from ..app.vehicles import check_url, connection_arg
 from ..link.uploader import UploadSettings
@@ -19,7 +21,8 @@ from .output import EXIT_CHECK, EXIT_INPUT, EXIT_OK, EXIT_VEHICLE, _Fail, _Out, 
 from .commands_view import live_view
 from .plan_steps import _plan_step, _print_plan, _stem
 from .signals import interrupt_on_stop_signals
-from .steps import _limit_step, _print_uploads, _signing_key, _upload_doc, _upload_failure
+from .stops import guarded, report_stop
+from .steps import _limit_step, _print_uploads, _recording, _signing_key, _upload_doc, _upload_failure
 
 SITL_ALIAS_NOTE = "gcs replay: --sitl is now --mock (mock vehicles); real ArduPilot SITL is `gcs sitl`"
 
@@ -53,8 +56,7 @@ def _flight_bars(out: _Out, plan):
     return bars, progress
 
 
-def _print_replay(out: _Out, outcome) -> None:
-    res = outcome.result
+def _print_replay(out: _Out, res) -> None:
     rows = [[s, len(res.tracks[s]), _f(res.arrivals.get(s), ".1f")] for s in res.tracks]
     out.print(_table(rows, ["UAV", "samples", "arrival s"]))
     if res.time_limit_s is not None:
@@ -89,6 +91,10 @@ def _replay_doc(outcome) -> dict:
 
 
 def cmd_replay(args, out: _Out) -> int:
+    if args.check_only:
+        return _check_only(args, out)
+    if args.input is None:
+        raise _Fail(EXIT_INPUT, "give the SCENARIO, plan.json or folder to fly (or --check-only LOG.tlog)")
     if args.sitl_alias:  # the old name of --mock
         print(SITL_ALIAS_NOTE, file=sys.stderr, flush=True)
         args.mock = True
@@ -107,42 +113,90 @@ def cmd_replay(args, out: _Out) -> int:
         raise _Fail(EXIT_CHECK, f"mission check failed, nothing flown: {e}") from None
     if args.speedup is None:
         args.speedup = default_speedup(scenario, args.mock)
+    try:
+        with _recording(out, args, out_dir, "replay") as hooks, \
+                guarded(out, args, [] if args.mock else args.connect, outlive=not args.mock) as stopping, \
+                live_view(args, out, scenario, plan) as observer:  # with --view-keep-s, served after the report too
+            outcome = _fly_replay(args, out, scenario, plan, missions, out_dir, key, hooks, stopping, observer)
+            return _judge_replay(out, args, outcome, out_dir)
+    except FlightStop as e:
+        report_stop(out, e, lambda res: _print_stopped(out, res, out_dir))
+
+
+def _fly_replay(args, out: _Out, scenario, plan, missions, out_dir, key, hooks, stopping, observer):
+    """The limit check (over --connect), the upload and the flight, with one bar per vehicle."""
     conn = None
     if not args.mock:
         conn = connection_arg(args.connect, missions)
-        _limit_step(out, args, conn, missions, scenario, key)
+        _limit_step(out, args, conn, missions, scenario, key, hooks)
     bars, progress = _flight_bars(out, plan)
-    tol = Tolerances(alt_m=args.alt_tolerance_m, separation_km=args.separation_tolerance_m / 1000.0,
-                     spread_s=args.spread_tolerance_s, deviation_m=args.deviation_tolerance_m)
-    with live_view(args, out, scenario, plan) as observer:  # with --view-keep-s, served after the report too
-        try:
-            outcome = upload_and_replay(scenario, plan, missions, out_dir, connection=conn, mock=args.mock,
-                                        speedup=args.speedup, signing_key=key, tol=tol,
-                                        upload_settings=UploadSettings(discover_timeout_s=args.timeout),
-                                        flight_progress=progress, time_limit_s=args.time_limit_s,
-                                        sitl_hint=_sitl_hint(args, scenario), observer=observer,
-                                        warn_margin_m=args.warn_margin_m)
-        finally:
-            for b in bars.values():
-                b.close()
-        return _report_replay(out, outcome, out_dir)
+    tol = _tolerances(args)
+    try:
+        return upload_and_replay(scenario, plan, missions, out_dir, connection=conn, mock=args.mock,
+                                 speedup=args.speedup, signing_key=key, tol=tol,
+                                 upload_settings=UploadSettings(discover_timeout_s=args.timeout),
+                                 flight_progress=progress, time_limit_s=args.time_limit_s,
+                                 sitl_hint=_sitl_hint(args, scenario), hooks=hooks, stopping=stopping,
+                                 pictures=not args.no_pictures, observer=observer,
+                                 warn_margin_m=args.warn_margin_m)
+    finally:
+        for b in bars.values():
+            b.close()
 
 
-def _report_replay(out: _Out, outcome, out_dir) -> int:
-    """The replay's uploads, flight and checks printed (and in the JSON document); its exit."""
+def _print_stopped(out: _Out, res, out_dir) -> None:
+    _print_replay(out, res)
+    out.print(f"wrote {len(res.files)} files to {out_dir}/")
+
+
+def _tolerances(args) -> Tolerances:
+    return Tolerances(alt_m=args.alt_tolerance_m, separation_km=args.separation_tolerance_m / 1000.0,
+                      spread_s=args.spread_tolerance_s, deviation_m=args.deviation_tolerance_m)
+
+
+def _judge_replay(out: _Out, args, outcome, out_dir) -> int:
     out.doc.update(_replay_doc(outcome))
     for note in outcome.landed:  # copters still in the air from an earlier flight, brought home first
         out.print(note)
     _print_uploads(out, outcome.uploads)
-    bad = _upload_failure(outcome.uploads)
+    bad = _upload_failure(outcome.uploads, args.connect or (), outcome.heard, args.timeout)
     if bad:
         raise _Fail(EXIT_VEHICLE, f"upload failed, nothing flown: {bad}")
-    _print_replay(out, outcome)
-    out.print(f"wrote {len(outcome.result.files)} files to {out_dir}/")
-    failed = [c for c in outcome.result.checks if not c.ok]
-    if failed or outcome.result.messages:
-        raise _Fail(EXIT_CHECK, "replay check failed: " + "; ".join(
-            outcome.result.messages + [f"{c.name}: {c.detail}" for c in failed]))
+    return _judge_result(out, outcome.result, out_dir, "replay")
+
+
+def _judge_result(out: _Out, res, out_dir, what: str) -> int:
+    """Print a flight's tracks and checks; exit 1 when one failed."""
+    _print_replay(out, res)
+    out.print(f"wrote {len(res.files)} files to {out_dir}/")
+    failed = [c for c in res.checks if not c.ok]
+    if failed or res.messages:
+        raise _Fail(EXIT_CHECK, f"{what} check failed: " + "; ".join(
+            res.messages + [f"{c.name}: {c.detail}" for c in failed]))
+    return EXIT_OK
+
+
+def _check_only(args, out: _Out) -> int:
+    """``gcs replay --check-only LOG.tlog [PLAN]``: the checks of a recorded flight."""
+    out_dir = args.out or os.path.join(os.path.dirname(os.path.abspath(args.check_only)),
+                                       _stem(args.check_only) + "_check")
+    res = recorded_flight(args.check_only, args.input, out_dir, _tolerances(args), args.scenario,
+                          pictures=not args.no_pictures)
+    out.doc["replay"] = res.to_dict()
+    return _judge_result(out, res, out_dir, "recorded flight")
+
+
+def cmd_tracks(args, out: _Out) -> int:
+    """``gcs tracks LOG.tlog [PLAN]``: the track CSVs and pictures of a recorded flight."""
+    out_dir = args.out or os.path.join(os.path.dirname(os.path.abspath(args.tlog)), _stem(args.tlog))
+    res = recorded_flight(args.tlog, args.plan, out_dir, scenario_path=args.scenario,
+                          pictures=not args.no_pictures)
+    rows = [[s, len(t), _f(float(t[0, 0]) if len(t) else None, ".1f"), _f(float(t[-1, 0]) if len(t) else None, ".1f"),
+             _f(res.arrivals.get(s), ".1f")] for s, t in res.tracks.items()]
+    out.print(_table(rows, ["UAV", "samples", "from s", "to s", "arrival s"]))
+    out.print(f"wrote {len(res.files)} files to {out_dir}/")
+    out.doc.update(ok=True, files=res.files, samples={str(s): len(t) for s, t in res.tracks.items()},
+                   arrivals_s={str(s): a for s, a in res.arrivals.items()})
     return EXIT_OK
 
 
@@ -225,8 +279,15 @@ def cmd_demo(args, out: _Out) -> int:
                 b.close()
         return None
 
-    summary = run_demo(scenario_path, args.out, speedup=args.speedup,
-                       plan_step=lambda sc: _plan_step(out, sc), on_stage=on_stage)
+    try:
+        with _recording(out, args, args.out, "demo") as hooks, guarded(out, args, outlive=False) as stopping:
+            summary = run_demo(scenario_path, args.out, speedup=args.speedup,
+                               plan_step=lambda sc: _plan_step(out, sc), on_stage=on_stage, hooks=hooks,
+                               stopping=stopping)
+    except FlightStop as e:
+        for b in stage["bars"].values():
+            b.close()
+        report_stop(out, e, lambda res: _print_stopped(out, res, args.out))
     for r in (summary.get("replay") or {}).get("replans", []):
         swaps = ", ".join(f"UAV {w['sysid']} {'ok' if w['ok'] else 'FAILED'}" for w in r["swaps"]) or "nothing to swap"
         out.print(f"threat {', '.join(r['threats'])} known at {r['known_s']:g} s: {r['message']}; swaps: {swaps}; "

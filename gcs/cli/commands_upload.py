@@ -6,7 +6,7 @@ from ..app.fences import fences_for
 from ..app.missions import load_fences, load_missions, plan_file_in
 from ..app.vehicles import connection_arg, open_vehicles
 from .output import EXIT_OK, EXIT_VEHICLE, _Fail, _Out
-from .steps import _limit_step, _print_uploads, _signing_key, _upload_doc, _upload_failure, _upload_step
+from .steps import _limit_step, _print_uploads, _recording, _signing_key, _upload_doc, _upload_failure, _upload_step
 
 
 def cmd_upload(args, out: _Out) -> int:
@@ -30,7 +30,8 @@ def cmd_upload(args, out: _Out) -> int:
     fences = (load_fences(args.files) or fences_for(scenario, plan, missions)) if args.fence else {}
     for n in sorted({n for f in fences.values() for n in f.notes}):
         out.print(f"note: {n}")
-    with open_vehicles(conn, missions, signing_key=key) as session:  # one socket for every step
+    with _recording(out, args, None, "upload") as hooks, \
+            open_vehicles(conn, missions, signing_key=key, hooks=hooks) as session:  # one socket for every step
         _limit_step(out, args, session, missions, scenario, key)
         reports = _upload_step(out, session, missions, key, args.timeout)
         freports = {}
@@ -43,7 +44,8 @@ def cmd_upload(args, out: _Out) -> int:
         out.doc["fences"] = _upload_doc(freports)
         out.print("fences (no-fly zones as exclusion circles):")
         _print_uploads(out, freports)
-    bad = _upload_failure(reports) or (_upload_failure(freports) and f"fence: {_upload_failure(freports)}")
+    bad = _upload_failure(reports, args.connect, session.heard, args.timeout) or (
+        _upload_failure(freports) and f"fence: {_upload_failure(freports)}")
     if bad:
         raise _Fail(EXIT_VEHICLE, f"upload failed: {bad}")
     return EXIT_OK

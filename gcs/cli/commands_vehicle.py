@@ -5,27 +5,33 @@ from __future__ import annotations
 from ..app.vehicles import (check_url, clear, connection_arg, download_to_file, install_signing_key, link_of,
                             load_signing_key)
 from .output import EXIT_INPUT, EXIT_OK, EXIT_VEHICLE, _Fail, _Out, _table
-from .steps import _signing_key, _sysids
+from .steps import _recording, _signing_key, _sysids
 
 
-def _vehicle_links(args, key):
+def _vehicle_links(args, key, hooks=()):
     """(sysids, connection or one per vehicle) for download / clear / setup-signing: the
     --connect strings checked, the vehicles given by --sysid or heard within --timeout (talking
-    with ``key``)."""
+    with ``key``; ``hooks``: the flight log)."""
     for u in args.connect:
         check_url(u)
-    sysids = _sysids(args, key)
+    sysids = _sysids(args, key, hooks)
     return sysids, connection_arg(args.connect, sysids)
 
 
 def cmd_download(args, out: _Out) -> int:
     key = _signing_key(args)
-    sysids, conn = _vehicle_links(args, key)
+    with _recording(out, args, None, "download") as hooks:  # its --out is for the mission files only
+        return _download(args, out, key, hooks)
+
+
+def _download(args, out: _Out, key, hooks) -> int:
+    sysids, conn = _vehicle_links(args, key, hooks)
     rows, docs, files, bad = [], [], [], []
     for i, s in enumerate(sysids):
         bar = out.bar(total=None, desc=f"download UAV {s}", unit="item")
         try:
-            r, path = download_to_file(link_of(conn, i), s, args.out, timeout_s=args.timeout, signing_key=key)
+            r, path = download_to_file(link_of(conn, i), s, args.out, timeout_s=args.timeout, signing_key=key,
+                                       hooks=hooks)
         finally:
             bar.close()
         if path:
@@ -45,9 +51,10 @@ def cmd_download(args, out: _Out) -> int:
 
 def cmd_clear(args, out: _Out) -> int:
     key = _signing_key(args)
-    sysids, conn = _vehicle_links(args, key)
-    return _each_vehicle(out, "clear", sysids, conn,
-                         lambda c, s: clear(c, s, timeout_s=args.timeout, signing_key=key))
+    with _recording(out, args, None, "clear") as hooks:
+        sysids, conn = _vehicle_links(args, key, hooks)
+        return _each_vehicle(out, "clear", sysids, conn,
+                             lambda c, s: clear(c, s, timeout_s=args.timeout, signing_key=key, hooks=hooks))
 
 
 def _each_vehicle(out: _Out, what: str, sysids, conn, op) -> int:
@@ -76,6 +83,8 @@ def cmd_setup_signing(args, out: _Out) -> int:
         current = load_signing_key(args.current_key) if args.current_key else None
     except ValueError as e:
         raise _Fail(EXIT_INPUT, f"--current-key: {e}") from None
-    sysids, conn = _vehicle_links(args, current)
-    return _each_vehicle(out, "setup-signing", sysids, conn,
-                         lambda c, s: install_signing_key(c, s, new_key, current_key=current, timeout_s=args.timeout))
+    with _recording(out, args, None, "setup-signing") as hooks:
+        sysids, conn = _vehicle_links(args, current, hooks)
+        return _each_vehicle(out, "setup-signing", sysids, conn,
+                             lambda c, s: install_signing_key(c, s, new_key, current_key=current,
+                                                              timeout_s=args.timeout, hooks=hooks))

@@ -59,7 +59,11 @@ def main(argv=None) -> int:
             return EXIT_INPUT
         command = f"gcs {args.command}"
         out = _Out(args, args.command)
-        code = args.func(args, out)
+        try:
+            code = args.func(args, out)
+        finally:
+            for line in out.after:
+                out.print(line)
         if out.json:
             out.doc.setdefault("ok", code == EXIT_OK)
             out.doc["exit_code"] = code

@@ -24,6 +24,7 @@ class _Out:
         self.quiet = bool(getattr(args, "quiet", False)) or self.json
         self.command = command
         self.doc: dict = {"command": command}
+        self.after: list[str] = []  # lines printed when the command ends, failed or not (the flight log)
 
     def print(self, text: str = "") -> None:
         if not self.json:

@@ -6,11 +6,16 @@ import importlib
 import math
 import os
 
+from .help import Help, add_examples, version
 from .output import EXIT_INPUT, _Fail
 
 
 class _Parser(argparse.ArgumentParser):
-    """argparse with one-line errors and exit code 2."""
+    """argparse with one-line errors and exit code 2; help with examples (:data:`gcs.cli.help.EXAMPLES`)."""
+
+    def __init__(self, *a, **kw):
+        kw.setdefault("formatter_class", Help)
+        super().__init__(*a, **kw)
 
     def error(self, message):
         raise _Fail(EXIT_INPUT, f"{message} (see '{self.prog} --help')", prog=self.prog)
@@ -79,6 +84,8 @@ cmd_download, cmd_clear, cmd_setup_signing = (
     _command("commands_vehicle", n) for n in ("cmd_download", "cmd_clear", "cmd_setup_signing"))
 cmd_replay, cmd_sitl, cmd_demo = (_command("commands_replay", n) for n in ("cmd_replay", "cmd_sitl", "cmd_demo"))
 cmd_view = _command("commands_view", "cmd_view")
+cmd_tracks = _command("commands_replay", "cmd_tracks")
+cmd_fleet, cmd_status = (_command("commands_operator", n) for n in ("cmd_fleet", "cmd_status"))
 
 _POSITIVE = _number(0.0, low_open=True)
 _NONNEG = _number(0.0)
@@ -101,6 +108,15 @@ def _link(sp, required=True):
     sp.add_argument("--signing-key", metavar="HEX|FILE", help="MAVLink 2 signing key: 64 hex digits or a file")
     sp.add_argument("--timeout", type=_POSITIVE, default=5.0, metavar="S",
                     help="seconds to wait for each vehicle's heartbeat (default 5)")
+    _tlog(sp)
+
+
+def _tlog(sp):
+    g = sp.add_mutually_exclusive_group()
+    g.add_argument("--tlog", metavar="PATH", help="flight log of every MAVLink message in and out (.tlog, read by "
+                   "mavlogdump.py and MAVExplorer; default <output folder>/logs/<command>-<UTC time>.tlog, "
+                   "out/logs/ for commands without --out)")
+    g.add_argument("--no-tlog", action="store_true", help="write no flight log")
 
 
 def _view_options(sp, port_option: str):
@@ -193,10 +209,22 @@ def _add_vehicle_commands(sub):
     sp.set_defaults(func=cmd_fly)
 
 
+def add_on_stop(sp) -> None:
+    """--on-stop (gcs.app.stop.OnStop's values)."""
+    sp.add_argument("--on-stop", choices=("continue", "loiter", "rtl", "land"), default="continue",
+                    help="what the vehicles are told when the command is stopped mid-flight (Ctrl-C, SIGTERM, "
+                         "a lost link, an error): continue (default: they fly on; the command that brings them "
+                         "home is printed), loiter, rtl or land; each confirmed by its HEARTBEAT")
+
+
 def _add_replay(sub):
     sp = sub.add_parser("replay", help="upload, fly and check the flown tracks (SITL or mock vehicles)")
-    sp.add_argument("input", metavar="SCENARIO|plan.json|DIR",
-                    help="a folder's own uav<sysid>.waypoints are flown as they are")
+    sp.add_argument("input", metavar="SCENARIO|plan.json|DIR", nargs="?",
+                    help="a folder's own uav<sysid>.waypoints are flown as they are (with --check-only: the "
+                         "recorded flight's plan, default the folder above the log's logs/)")
+    sp.add_argument("--check-only", metavar="LOG.tlog",
+                    help="fly nothing: rebuild the tracks of a recorded flight from its flight log and run the "
+                         "checks on them (CSVs and pictures into --out, default <log name>_check/ beside it)")
     sp.add_argument("--mock", action="store_true",
                     help="fly on mock vehicles started in-process (its old name --sitl still works; real "
                          "ArduPilot SITL: gcs sitl, then --connect)")
@@ -208,6 +236,7 @@ def _add_replay(sub):
                          "seconds in which a sped-up vehicle flies on)")
     sp.add_argument("--out", type=_out_dir, metavar="DIR", help="output folder (default: DIR itself, or out/<name>)")
     sp.add_argument("--scenario", metavar="FILE", help="scenario of a plan.json (default: the one recorded in it)")
+    sp.add_argument("--no-pictures", action="store_true", help="the track CSVs and checks only, no PNG pictures")
     sp.add_argument("--alt-tolerance-m", type=_NONNEG, default=10.0, help="slack of clearance and z_max (default 10)")
     sp.add_argument("--separation-tolerance-m", type=_NONNEG, default=25.0, help="slack under d_ss(t) (default 25)")
     sp.add_argument("--spread-tolerance-s", type=_NONNEG, default=15.0,
@@ -228,6 +257,7 @@ def _add_replay(sub):
     _view_options(sp, "--view-port")
     _link(sp, required=False)
     _limits(sp)
+    add_on_stop(sp)
     _common(sp)
     sp.set_defaults(func=cmd_replay)
 
@@ -241,6 +271,55 @@ def _add_replay(sub):
     _view_options(sp, "--port")
     _common(sp)
     sp.set_defaults(func=cmd_view)
+
+
+_FLEET = (("rtl", "return to launch (RTL), confirmed by each vehicle's HEARTBEAT"),
+          ("land", "land where they are (copters: LAND; a plane is refused, it has no LAND mode)"),
+          ("loiter", "hold where they are (LOITER)"),
+          ("resume", "fly the mission on from the current item (AUTO)"),
+          ("arm", "arm (COMMAND_ACK, then the HEARTBEAT's armed flag)"),
+          ("disarm", "disarm (refused in the air unless --force)"),
+          ("mode", "change to mode NAME (pymavlink's names: AUTO, GUIDED, RTL, LOITER, FBWA...)"))
+
+
+def _add_operator(sub):
+    for name, helptext in _FLEET:
+        sp = sub.add_parser(name, help=helptext, description=f"{helptext[0].upper()}{helptext[1:]}, every vehicle heard on the link or "
+                            "those of --sysid; one line per vehicle; exit 0 when every one confirmed it, 3 otherwise.",
+                            epilog="examples:\n"
+                            f"  gcs {name}{' LOITER' if name == 'mode' else ''} --connect udpout:127.0.0.1:14550\n"
+                            f"  gcs {name}{' GUIDED' if name == 'mode' else ''} --connect tcp:127.0.0.1:5760 --sysid 1,3")
+        if name == "mode":
+            sp.add_argument("name", metavar="NAME", help="mode name (case does not matter)")
+        if name == "disarm":
+            sp.add_argument("--force", action="store_true", help="disarm even in the air (the motors stop: it falls)")
+        _sysid_option(sp)
+        _link(sp)
+        _common(sp)
+        sp.set_defaults(func=cmd_fleet)
+    sp = sub.add_parser("status", help="each vehicle's mode, armed, battery, position, mission item and link",
+                        description="One table of every vehicle heard on the link (or those of --sysid), "
+                        "once or live with --watch.",
+                        epilog="examples:\n  gcs status --connect udpout:127.0.0.1:14550\n"
+                        "  gcs status --connect udp://:14540 --watch --interval 2")
+    sp.add_argument("--watch", action="store_true", help="keep showing it (every --interval s) until Ctrl-C")
+    sp.add_argument("--interval", type=_POSITIVE, default=1.0, metavar="S", help="seconds between views (default 1)")
+    _sysid_option(sp)
+    _link(sp)
+    _common(sp)
+    sp.set_defaults(func=cmd_status)
+
+
+def _add_tracks(sub):
+    sp = sub.add_parser("tracks", help="turn a flight log (.tlog) into the track CSVs and pictures of its flight")
+    sp.add_argument("tlog", metavar="LOG.tlog", help="a flight log written by gcs replay / demo (--tlog)")
+    sp.add_argument("plan", metavar="plan.json|DIR", nargs="?",
+                    help="the flight's plan (default: the folder above the log's logs/, or the log's folder)")
+    sp.add_argument("--scenario", metavar="FILE", help="scenario of the plan (default: the one recorded in it)")
+    sp.add_argument("--out", type=_out_dir, metavar="DIR", help="folder for the files (default <log name>/ beside it)")
+    sp.add_argument("--no-pictures", action="store_true", help="the CSVs only")
+    _common(sp)
+    sp.set_defaults(func=cmd_tracks)
 
 
 def _add_sitl_demo(sub):
@@ -267,6 +346,8 @@ def _add_sitl_demo(sub):
     sp.add_argument("--dynamic", action="store_true",
                     help="fly missions/paper_scenario2_dynamic.toml: threats appear in flight, the touched "
                          "vehicles are re-planned and their missions swapped while they fly (replay.gif)")
+    _tlog(sp)
+    add_on_stop(sp)
     _common(sp)
     sp.set_defaults(func=cmd_demo)
 
@@ -275,10 +356,14 @@ def build_parser() -> argparse.ArgumentParser:
     """The ``gcs`` parser with every subcommand (docs/gen_cli.py generates docs/cli.md from it)."""
     p = _Parser(prog="gcs", description="Plan cooperative multi-UAV paths (MMACO-DE), export, upload and replay "
                 "MAVLink missions.", epilog="exit codes: 0 ok, 1 a check failed, 2 bad input, "
-                "3 vehicle unreachable or upload failed, 4 internal error")
+                "3 vehicle unreachable or upload failed, 4 internal error, 130 interrupted (Ctrl-C), 143 stopped by SIGTERM")
+    p.add_argument("--version", action="version", version=f"gcs (mmaco-gcs) {version()}, pymavlink {version('pymavlink')}")
     sub = p.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     _add_plan_export(sub)
     _add_vehicle_commands(sub)
     _add_replay(sub)
+    _add_tracks(sub)
+    _add_operator(sub)
     _add_sitl_demo(sub)
+    add_examples(sub)
     return p

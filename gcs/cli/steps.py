@@ -2,7 +2,12 @@
 upload table, the signing key and --sysid arguments, the vehicle limit check."""
 from __future__ import annotations
 
+import contextlib
+
+from ..app.flightlog import open_tlog, tlog_path
+from ..app.operator import no_vehicle_hint
 from ..app.vehicles import check_limits, find_vehicles, load_signing_key, unchecked, upload
+from ..link.results import UploadResult
 from .output import EXIT_CHECK, EXIT_INPUT, EXIT_VEHICLE, _Fail, _Out, _table
 
 
@@ -38,11 +43,16 @@ def _print_uploads(out: _Out, reports) -> None:
     out.print(_table(rows, ["UAV", "result", "verified", "items", "retries", "s", "vehicle holds", "message"]))
 
 
-def _upload_failure(reports) -> str | None:
+def _upload_failure(reports, urls=(), heard=(), timeout_s: float = 5.0) -> str | None:
+    """Every failed upload in one line; for vehicles not heard, the sysids heard instead and the
+    udpin / udpout hint (``heard``: the sysids the session heard on ``urls``)."""
     bad = [r for r in reports.values() if not r.ok]
     if not bad:
         return None
-    return "; ".join(f"UAV {r.sysid}: {r.result.value}: {r.message} [holds: {r.holds.value}]" for r in bad)
+    text = "; ".join(f"UAV {r.sysid}: {r.result.value}: {r.message} [holds: {r.holds.value}]" for r in bad)
+    if urls and any(r.result is UploadResult.NO_VEHICLE for r in bad):
+        text += "; " + no_vehicle_hint(list(urls), sorted(set(heard) - set(reports)), timeout_s)
+    return text
 
 
 def _signing_key(args):
@@ -71,17 +81,34 @@ def _parse_sysids(texts) -> list[int]:
     return sorted(set(out))
 
 
-def _sysids(args, key) -> list[int]:
+@contextlib.contextmanager
+def _recording(out: _Out, args, out_dir, command: str):
+    """The command's flight log (``--tlog PATH``, default ``<out_dir or out>/logs/...``; none with
+    ``--no-tlog``): yields the session hooks that write it, says where it is at the end."""
+    if getattr(args, "no_tlog", False):
+        yield ()
+        return
+    path = tlog_path(getattr(args, "tlog", None), out_dir, command)
+    writer = open_tlog(path)
+    try:
+        yield (writer,)
+    finally:
+        writer.close()
+        out.doc["tlog"] = path
+        out.after.append(f"flight log: {path} ({writer.count} messages, {writer.out_count} of them sent)")
+
+
+def _sysids(args, key, hooks=()) -> list[int]:
     """The vehicles of ``--sysid``, else every vehicle heard on ``--connect`` within ``--timeout``."""
     if args.sysid:
         return _parse_sysids(args.sysid)
-    found = find_vehicles(args.connect, timeout_s=args.timeout, signing_key=key)
+    found = find_vehicles(args.connect, timeout_s=args.timeout, signing_key=key, hooks=hooks)
     if not found:
-        raise _Fail(EXIT_VEHICLE, f"no vehicle heard on {', '.join(args.connect)} within {args.timeout:g} s")
+        raise _Fail(EXIT_VEHICLE, no_vehicle_hint(args.connect, [], args.timeout))
     return found
 
 
-def _limit_step(out: _Out, args, connection, missions, scenario, key) -> None:
+def _limit_step(out: _Out, args, connection, missions, scenario, key, hooks=()) -> None:
     """Read every vehicle's type and limits and refuse (exit 1, nothing uploaded) a mission it
     cannot fly as planned; ``--set-params`` writes the parameters instead, ``--no-limit-check``
     skips it (vehicles that do not answer parameters)."""
@@ -89,8 +116,9 @@ def _limit_step(out: _Out, args, connection, missions, scenario, key) -> None:
         out.doc["limits"] = "skipped"
         out.print("vehicle limit check skipped (--no-limit-check)")
         return
+    extra = {"hooks": hooks} if hooks else {}  # (a session has its own)
     problems, infos = check_limits(connection, missions, scenario, set_params=args.set_params,
-                                   signing_key=key, timeout_s=args.timeout)
+                                   signing_key=key, timeout_s=args.timeout, **extra)
     out.doc["limits"] = {"problems": [str(p) for p in problems],
                          "vehicles": {str(s): {"mav_type": i.mav_type, "autopilot": i.autopilot, "params": i.params,
                                                "unchecked": unchecked(i)} for s, i in infos.items()}}

@@ -8,10 +8,7 @@ import math
 from ..mission.items import Mission
 from ..dialect import MAV
 from ..link.command_op import CommandOp, ModeOp, result_name
-
-COPTER_TYPES = {MAV.MAV_TYPE_QUADROTOR, MAV.MAV_TYPE_HEXAROTOR, MAV.MAV_TYPE_OCTOROTOR,
-                MAV.MAV_TYPE_TRICOPTER, MAV.MAV_TYPE_COAXIAL, MAV.MAV_TYPE_HELICOPTER,
-                MAV.MAV_TYPE_DODECAROTOR, MAV.MAV_TYPE_DECAROTOR}
+from ..link.vehicle_state import COPTER_TYPES, kind_of as vehicle_kind  # noqa: F401 (part of this API)
 
 
 def goal_seq(mission: Mission) -> int:
@@ -23,13 +20,6 @@ def goal_seq(mission: Mission) -> int:
 def takeoff_seq(mission: Mission) -> int:
     """The seq of the mission's NAV_TAKEOFF, -1 when there is none."""
     return next((it.seq for it in mission.items if it.command == MAV.MAV_CMD_NAV_TAKEOFF), -1)
-
-
-def vehicle_kind(heartbeat) -> str:
-    """"copter", "plane" or "other" from a HEARTBEAT's MAV_TYPE."""
-    if heartbeat.type == MAV.MAV_TYPE_FIXED_WING:
-        return "plane"
-    return "copter" if heartbeat.type in COPTER_TYPES else "other"
 
 
 def home_distance_m(a, b) -> tuple[float, float]:

@@ -51,6 +51,15 @@ from .vehicle_run import (ControlError, FlightLog, FlightSettings, HomeMismatch,
                           goal_seq, start_sequence, takeoff_seq, vehicle_kind)
 
 
+class FlightStopped(Exception):
+    """A flight ended before its end: ``cause`` (a KeyboardInterrupt for Ctrl-C / SIGTERM, a
+    :class:`ControlError`, any other error) and the logs recorded so far ({sysid: FlightLog})."""
+
+    def __init__(self, cause: BaseException, logs: dict):
+        super().__init__(str(cause) or type(cause).__name__)
+        self.cause, self.logs = cause, logs
+
+
 def fly_missions(session, missions: Mapping[int, Mission], *, homes: Mapping | None = None,
                  settings: FlightSettings = FlightSettings(), sitl_hint: str | None = None,
                  schedules: Mapping | None = None,
@@ -71,7 +80,8 @@ def fly_missions(session, missions: Mapping[int, Mission], *, homes: Mapping | N
     message naming where it was.  ``dynamic``: a :class:`gcs.flight.dynamic.ThreatResponder`,
     polled with the runs (re-plans and swaps missions at each threat's known_s, its swaps
     registered with the same loop).  The "wall" times of the settings and the log are the
-    session's clock's.
+    session's clock's.  Interrupted (Ctrl-C), or failing once a vehicle has started, it raises
+    :class:`FlightStopped` with the logs so far (the caller decides what the vehicles do).
     """
     sysids = list(missions)
     with session_for(session, sysids, **connect) as ses:
@@ -81,7 +91,14 @@ def fly_missions(session, missions: Mapping[int, Mission], *, homes: Mapping | N
                               schedules.get(s)) for s in sysids}
         d = Dispatcher(ses)
         d.add(FleetFlight(runs, sitl_hint, progress, dynamic, dispatcher=d))
-        d.run(max_seconds=float("inf"))  # bounded by the runs' own time limits
+        try:
+            d.run(max_seconds=float("inf"))  # bounded by the runs' own time limits
+        except (KeyboardInterrupt, Exception) as e:
+            if not any(r.log.started_wall is not None for r in runs.values()) and not isinstance(e, KeyboardInterrupt):
+                raise  # nothing flew: the error as it is (a home mismatch, a vehicle not heard)
+            for r in runs.values():
+                r.log.finished_wall = ses.clock()
+            raise FlightStopped(e, {s: runs[s].log for s in sysids}) from e
         for r in runs.values():
             r.log.finished_wall = ses.clock()
         return {s: runs[s].log for s in sysids}

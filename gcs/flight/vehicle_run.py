@@ -91,6 +91,7 @@ class FlightLog:
     heading_deg: float | None = None  # its last GLOBAL_POSITION_INT's hdg (None: not reported)
     mode: str = ""                    # its last HEARTBEAT's mode, by pymavlink's names
     armed: bool = False               # ... and whether it was armed
+    lost_link: bool = False  # its telemetry stopped in flight (TELEMETRY_LOSS_S)
 
     @property
     def last_time_s(self) -> float | None:
@@ -350,7 +351,8 @@ class VehicleRun(RouteMixin):
         if self.held_wall is not None:
             return
         if self.sample_wall is not None and now - self.sample_wall > TELEMETRY_LOSS_S:
-            self._stop(f"no GLOBAL_POSITION_INT for {now - self.sample_wall:.0f} s wall", now)
+            log.lost_link = True  # (the replay then stops the flight: gcs.app.stop)
+            self._stop(f"no GLOBAL_POSITION_INT for {now - self.sample_wall:.0f} s wall (link lost?)", now)
             return
         flown = (log.last_time_s or 0.0) - (log.start_s if log.start_s is not None else log.last_time_s or 0.0)
         wall = now - log.started_wall

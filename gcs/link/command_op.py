@@ -25,7 +25,9 @@ from ..dialect import MAV, mavutil
 from .dispatcher import Operation
 from .results import UploadResult
 
-__all__ = ["CommandSettings", "CommandState", "CommandOp", "ModeOp", "drive", "feed", "result_name"]
+__all__ = ["CommandSettings", "CommandState", "CommandOp", "ModeOp", "ArmOp", "drive", "feed", "result_name"]
+
+FORCE_DISARM = 21196  # MAV_CMD_COMPONENT_ARM_DISARM param2: disarm in the air (ArduPilot, PX4)
 
 AUTOPILOT = MAV.MAV_COMP_ID_AUTOPILOT1
 
@@ -235,6 +237,39 @@ class ModeOp(CommandOp):
                                         f"within {self.s.confirm_s:g} s")
             return self._end(False, f"{self.what} accepted, but HEARTBEAT shows mode "
                                     f"{self._names.get(self.seen_mode, self.seen_mode)}")
+        return super().poll(now)
+
+
+class ArmOp(CommandOp):
+    """MAV_CMD_COMPONENT_ARM_DISARM (``arm`` True: arm; False: disarm, ``force`` in the air),
+    confirmed by a HEARTBEAT whose armed flag shows it after the ACCEPTED (or before it: done
+    as soon as one does)."""
+
+    def __init__(self, sysid: int, arm: bool, force: bool = False, settings: CommandSettings = DEFAULT):
+        super().__init__(sysid, MAV.MAV_CMD_COMPONENT_ARM_DISARM,
+                         [1.0 if arm else 0.0, FORCE_DISARM if force and not arm else 0.0],
+                         "arm" if arm else "disarm", settings=settings)
+        self.arm = arm
+        self.accepted = False
+
+    def on_message(self, msg, now: float) -> list:
+        if self._waiting() and self._from_vehicle(msg) and msg.get_type() == "HEARTBEAT" \
+                and msg.type != MAV.MAV_TYPE_GCS:
+            if bool(msg.base_mode & MAV.MAV_MODE_FLAG_SAFETY_ARMED) == self.arm and self.attempts:
+                if self.accepted or self.state is CommandState.SENT:
+                    return self._end(True, f"{self.what} confirmed by HEARTBEAT")
+            return []
+        return super().on_message(msg, now)
+
+    def _accepted(self, now: float) -> list:
+        self.accepted = True
+        self.state, self.deadline = CommandState.CONFIRM, now + self.s.confirm_s
+        return []
+
+    def poll(self, now: float) -> list:
+        if self.state is CommandState.CONFIRM and now >= self.deadline:
+            return self._end(False, f"{self.what} accepted, but no HEARTBEAT showed it within "
+                                    f"{self.s.confirm_s:g} s")
         return super().poll(now)
 
 

@@ -12,7 +12,8 @@ vehicle (``sysid``) sends on that vehicle's link; a fleet operation (``sysid`` N
 vehicle's messages and its messages go by their ``target_system`` (0: every link).
 
 Operations may register while the dispatcher runs (a mission swap during a flight).  Every
-message in and out passes :meth:`Dispatcher.add_hook`'s hooks: the one place for a logger.  Work
+message in and out passes :meth:`Dispatcher.add_hook`'s hooks and the session's own
+(:attr:`Session.hooks`): the one place for a logger (:mod:`gcs.link.tlog`).  Work
 per message and per deadline is constant, so the loop is linear in the number of vehicles.
 """
 from __future__ import annotations
@@ -79,7 +80,7 @@ class Dispatcher:
         self._pending: list[Operation] = []
         self._by_sysid: dict[int, list[Operation]] = {}
         self._fleet: list[Operation] = []
-        self._hooks: list[Callable] = []
+        self._hooks: list[Callable] = list(session.hooks)
         self._active = False
         self._next_hb = -math.inf
 
@@ -182,6 +183,8 @@ class Dispatcher:
                     continue
                 if msg.get_type() == "HEARTBEAT":
                     self._heard(msg, src, now)
+                    if src not in s.links and len(s.others) > 1:
+                        s.links[src] = lk  # several URLs, none tied to it: its link from now on
                 for op in self._by_sysid.get(src, []) + self._fleet:
                     if not op.done:
                         self._send(op, op.on_message(msg, now), now)
@@ -209,8 +212,20 @@ class Dispatcher:
                 self._out(s.link(op.sysid), m, now)
                 continue
             target = getattr(m, "target_system", 0)
-            for lk in ([s.link(target)] if target else s.unique_links()):
+            for lk in self._links_to(target):
                 self._out(lk, m, now)
+
+    def _links_to(self, target: int) -> list[Link]:
+        """The link of vehicle ``target`` (0: every link; one not yet heard among several
+        links tied to no sysid: every link too, until its HEARTBEAT binds it to its own)."""
+        s = self.session
+        if target:
+            try:
+                return [s.link(target)]
+            except ValueError:
+                if not s.others:
+                    raise
+        return s.unique_links()
 
     def _out(self, link: Link, msg, now: float) -> None:
         link.send(msg)

@@ -53,6 +53,7 @@ class Session:
     wait: Callable[[Sequence[Link], float], None] = wait_readable
     heard: dict[int, Heard] = field(default_factory=dict)
     names: dict[int, str] = field(default_factory=dict)  # id(link) -> what it was opened from
+    hooks: tuple[Callable, ...] = ()  # every Dispatcher of the session calls them (a flight log)
 
     def name(self, sysid: int) -> str:
         """What the link of ``sysid`` was opened from (its URL), for messages."""
@@ -133,18 +134,22 @@ def _links(connection, sysids: list[int] | None, make) -> tuple[dict[int, Link],
 def open_session(connection, sysids: Iterable[int] | None = None, *, gcs_sysid: int = GCS_SYSID,
                  gcs_compid: int = GCS_COMPID, signing_key=None,
                  clock: Callable[[], float] = time.monotonic,
-                 wait: Callable[[Sequence[Link], float], None] = wait_readable) -> Iterator[Session]:
+                 wait: Callable[[Sequence[Link], float], None] = wait_readable,
+                 hooks: Iterable[Callable] = ()) -> Iterator[Session]:
     """A :class:`Session` over ``connection`` (a URL, pymavlink connection or Link shared by all
     vehicles, a list of them in the order of ``sysids``, or a dict {sysid: ...}).  URLs are
     opened here and closed on exit, also when a later one fails to open; connections given are
-    left open.  ``signing_key``: 32 bytes, 64 hex digits or a key file."""
+    left open.  ``signing_key``: 32 bytes, 64 hex digits or a key file.  ``hooks``: called by
+    every dispatcher of the session with every message in and out (a
+    :class:`gcs.link.tlog.TlogWriter`)."""
     key = load_signing_key(signing_key)
     sysids = None if sysids is None else list(sysids)
     with contextlib.ExitStack() as stack:
         names: dict[int, str] = {}
         links, others = _links(connection, sysids,
                                lambda c: _as_link(c, stack, key, gcs_sysid, gcs_compid, names))
-        yield Session(links, others, gcs_sysid, gcs_compid, key, clock, wait, names=names)
+        yield Session(links, others, gcs_sysid, gcs_compid, key, clock, wait, names=names,
+                      hooks=tuple(hooks))
 
 
 @contextlib.contextmanager
@@ -155,6 +160,8 @@ def session_for(connection, sysids: Iterable[int] | None = None, **kw) -> Iterat
     if isinstance(connection, Session):
         for k, v in kw.items():
             mine = getattr(connection, k, None)
+            if k == "hooks":
+                v = tuple(v) if v else None
             if v is not None and (load_signing_key(v) if k == "signing_key" else v) != mine:
                 raise ValueError(f"{k} given beside a session that has its own")
         yield connection

@@ -94,8 +94,11 @@ def test_upload_unreachable_vehicle_is_bounded(mission_dir, capsys):
         url = fleet.urls[1]
     code, doc, err = run_json(capsys, "upload", mission_dir / "uav1.waypoints", "--connect", url, "--timeout", "1")
     assert code == 3
+    port = url.rpartition(":")[2]
     assert error_line(err) == ("gcs upload: error: upload failed: UAV 1: no vehicle: no HEARTBEAT from system 1 "
-                               "within 1 s [holds: unchanged (not reached)]")
+                               f"within 1 s [holds: unchanged (not reached)]; no HEARTBEAT within 1 s on {url} "
+                               f"(heard nothing); {url} sends first: the vehicle must listen there; if it sends to "
+                               f"us, use udpin:0.0.0.0:{port}")
     assert doc["exit_code"] == 3 and doc["vehicles"][0]["result"] == "no vehicle"
 
 
@@ -129,7 +132,8 @@ def test_upload_bad_input(mission_dir, tmp_path, capsys):
     code, out, err = run(capsys, "upload", mission_dir, "--connect", "udpout:localhost")
     assert code == 2
     assert error_line(err) == ("gcs upload: error: --connect udpout:localhost: expected udpout:HOST:PORT with a "
-                               "host and a port 1-65535, e.g. udpout:127.0.0.1:14550")
+                               "host and a port 1-65535, e.g. udpout:127.0.0.1:14550 (or MAVSDK's udp://:14540, "
+                               "tcp://HOST:PORT)")
     code, out, err = run(capsys, "upload", mission_dir)
     assert code == 2
     assert error_line(err) == ("gcs upload: error: the following arguments are required: --connect "
@@ -141,7 +145,9 @@ def test_download_clear_nobody_there(capsys):
         url = fleet.urls[1]
     code, out, err = run(capsys, "download", "--connect", url, "--timeout", "0.5")
     assert code == 3
-    assert error_line(err) == f"gcs download: error: no vehicle heard on {url} within 0.5 s"
+    assert error_line(err) == (f"gcs download: error: no HEARTBEAT within 0.5 s on {url} (heard nothing); {url} "
+                               "sends first: the vehicle must listen there; if it sends to us, use "
+                               f"udpin:0.0.0.0:{url.rpartition(':')[2]}")
     code, out, err = run(capsys, "clear", "--connect", url, "--sysid", "4", "--timeout", "0.5")
     assert code == 3
     assert error_line(err) == "gcs clear: error: clear failed: UAV 4: no vehicle: no HEARTBEAT from system 4 within 0.5 s"
@@ -179,7 +185,9 @@ def test_fly_via_subprocess_unreachable(tmp_path):
     nobody = " [holds: unchanged (not reached)]"
     assert error_line(r.stderr) == ("gcs fly: error: upload failed: UAV 1: no vehicle: no HEARTBEAT from system 1 "
                                     f"within 1 s{nobody}; UAV 2: no vehicle: no HEARTBEAT from system 2 within 1 s"
-                                    f"{nobody}; UAV 3: no vehicle: no HEARTBEAT from system 3 within 1 s{nobody}")
+                                    f"{nobody}; UAV 3: no vehicle: no HEARTBEAT from system 3 within 1 s{nobody}; "
+                                    f"no HEARTBEAT within 1 s on {url} (heard nothing); {url} sends first: the vehicle "
+                                    f"must listen there; if it sends to us, use udpin:0.0.0.0:{url.rpartition(':')[2]}")
     assert "UAV" in r.stdout  # the plan table was printed before the upload was tried
 
 
