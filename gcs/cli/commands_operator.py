@@ -6,6 +6,7 @@ from __future__ import annotations
 import sys
 
 from ..app.operator import ACTIONS, command_fleet, fleet_status, no_vehicle_hint
+from ..app.stop import StopGuard
 from .output import EXIT_OK, EXIT_VEHICLE, _Fail, _Out, _table
 from .steps import _parse_sysids, _recording, _signing_key
 
@@ -69,14 +70,17 @@ def cmd_status(args, out: _Out) -> int:
                 print("\x1b[H\x1b[2J", end="")  # a live view: the table in place
             out.print(_status_table(states, now) + ("\n(Ctrl-C stops)" if sys.stdout.isatty() else "\n"))
 
-    with _recording(out, args, None, "status") as hooks:
-        try:
+    guard = StopGuard().install()  # Ctrl-C and SIGTERM end --watch, also where SIGINT was ignored (a job's &)
+    try:
+        with _recording(out, args, None, "status") as hooks:
             res = fleet_status(args.connect, sysids, timeout_s=args.timeout, watch=args.watch,
                                period_s=args.interval, on_round=on_round, signing_key=key, hooks=hooks)
-        except KeyboardInterrupt:
-            if args.watch:
-                return EXIT_OK
-            raise
+    except KeyboardInterrupt:
+        if args.watch:
+            return EXIT_OK
+        raise
+    finally:
+        guard.restore()
     heard = {s: st for s, st in res.states.items() if st.heard}
     if not heard:
         raise _Fail(EXIT_VEHICLE, no_vehicle_hint(args.connect, res.heard_elsewhere, args.timeout))
