@@ -79,6 +79,10 @@ def test_replay_three_planes_paper_scenario2(tmp_path):
 
 
 @pytest.mark.timeout(900)  # 3300 s of flight: ~180 s wall at 20x, more on a loaded machine
+@pytest.mark.skipif(os.environ.get("GCS_SITL_LONG") != "1",
+                    reason="a 3300 s flight of three ArduCopter SITL (3-4 min of the whole CI run's budget, "
+                           "its longest test): set GCS_SITL_LONG=1 to run it; the copters' contract "
+                           "tests (flight, swap, RTL, limits) and the planes' replays run by default")
 def test_replay_three_copters_paper_scenario2_copter(tmp_path):
     doc = _replay("copter", "paper_scenario2_copter.toml", tmp_path)
     assert all(u["verified"] for u in doc["uploads"])
