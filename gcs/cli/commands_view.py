@@ -74,9 +74,9 @@ def _keep(out: _Out, view, keep_s: float) -> None:
     """The page still served ``keep_s`` s after the flight, or until Ctrl-C."""
     if keep_s <= 0:
         return
-    _notice(out, f"view: the flight is over; {view.url} stays up {keep_s:g} s more (Ctrl-C ends it now)")
     with interrupt_on_stop_signals() as shield:
-        try:
+        try:  # told only once a Ctrl-C is taken as the end of the wait, not of the command
+            _notice(out, f"view: the flight is over; {view.url} stays up {keep_s:g} s more (Ctrl-C ends it now)")
             threading.Event().wait(keep_s)
         except KeyboardInterrupt:
             shield()

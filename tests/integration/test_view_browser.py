@@ -270,8 +270,10 @@ def test_gcs_fly_view_watches_vehicles_started_elsewhere(flight):
         b.wait_for("((v) => v.x.length == 3 && [0, 1, 2].every((i) => Math.hypot(v.x[i] - arguments[0][i], "
                    "v.y[i] - arguments[1][i]) > 0.05))(Bokeh.documents[0].get_model_by_name('vehicles').data_source"
                    ".data)", WAIT_S, args=(first["x"], first["y"]))
-        table = b.text("table")
-        assert "AUTO" in table and "<td>yes</td>" in table
+        # the mode and armed state come with the vehicles' HEARTBEATs (1 Hz of wall time on the mock,
+        # when at 50x a marker moves a kilometre a second): the table follows within a few of them
+        b.wait_for("((t) => t.includes('AUTO') && t.includes('<td>yes</td>'))"
+                   "(Bokeh.documents[0].get_model_by_name('table').text)", WAIT_S)
         b.screenshot(tmp / "fly_view.png")
         assert b.errors() == []
     finally:
