@@ -42,7 +42,7 @@ def _one_line(where: str, e: ValidationError) -> str:
     """planner.validation's one-line message of a validation error (imported on the error path
     only: importing planner runs planner/__init__, which loads scipy, 0.6 s of start-up that
     reading a good mission file does not need)."""
-    from planner.validation import one_line
+    from planner.validation import one_line  # deferred: see above (scipy through planner/__init__)
 
     return one_line(where, e)
 

@@ -147,51 +147,12 @@ def parse_waypoints(text: str, source="<waypoints>", sysid: int = 0) -> Mission:
     if not lines or lines[0].strip() != HEADER:
         got = lines[0].strip()[:40] if lines else ""
         raise WaypointsFileError(source, 1, f"header must be {HEADER!r}, got {got!r}")
-    frames = KNOWN_FRAMES
     items, gaps, last_seq = [], [], -1
     for n, line in enumerate(lines[1:], start=2):
         s = line.strip()
         if not s or s.startswith("#"):
             continue
-        f = s.split()
-        if len(f) != 12:
-            raise WaypointsFileError(source, n, f"{len(f)} fields, a QGC WPL 110 line has 12: "
-                                     "seq current frame command p1 p2 p3 p4 lat lon alt autocontinue")
-        names = ("seq", "current", "frame", "command")
-        ints = {}
-        for k, name in zip((0, 1, 2, 3, 11), names + ("autocontinue",)):
-            try:
-                ints[name] = int(f[k])
-            except ValueError:
-                raise WaypointsFileError(source, n, f"{name} {f[k]!r} is not an integer") from None
-        floats = []
-        for k, name in zip((4, 5, 6, 7, 10), ("param1", "param2", "param3", "param4", "altitude")):
-            try:
-                v = float(f[k])
-            except ValueError:
-                raise WaypointsFileError(source, n, f"{name} {f[k]!r} is not a number") from None
-            with np.errstate(over="ignore"):
-                v32 = np.float32(v)
-            if not math.isfinite(v) or not math.isfinite(v32):
-                raise WaypointsFileError(source, n, f"{name} {f[k]!r} is not finite (as float32)")
-            floats.append(_f32(v))
-        e7 = []
-        for k, name, lim in ((8, "latitude", 90), (9, "longitude", 180)):
-            try:
-                v = parse_e7(f[k])
-            except (InvalidOperation, ValueError):
-                raise WaypointsFileError(source, n, f"{name} {f[k]!r} is not a finite number") from None
-            if abs(v) > lim * 10_000_000:
-                raise WaypointsFileError(source, n, f"{name} {f[k]} is outside [-{lim}, {lim}] deg")
-            e7.append(v)
-        if ints["frame"] not in frames:
-            raise WaypointsFileError(source, n, f"unknown frame {ints['frame']} (not a MAV_FRAME)")
-        if not known_command(ints["command"]):
-            raise WaypointsFileError(source, n, f"unknown command {ints['command']} (not a MAV_CMD "
-                                     "of MAVLink's common dialect or of ArduPilot's)")
-        for name in ("current", "autocontinue"):
-            if ints[name] not in (0, 1):
-                raise WaypointsFileError(source, n, f"{name} must be 0 or 1, got {ints[name]}")
+        ints, floats, e7 = _fields(s.split(), source, n)
         if not items and ints["seq"] != 0:
             raise WaypointsFileError(source, n, f"seq {ints['seq']} out of order: expected 0 (the "
                                      "first item, ArduPilot's home)")
@@ -206,6 +167,49 @@ def parse_waypoints(text: str, source="<waypoints>", sysid: int = 0) -> Mission:
             autocontinue=ints["autocontinue"], param1=floats[0], param2=floats[1], param3=floats[2],
             param4=floats[3], x=e7[0], y=e7[1], z=floats[4]))
     return Mission(sysid, tuple(items), notes=_gap_note(source, gaps))
+
+
+def _fields(f: list[str], source, n: int) -> tuple[dict, list, list]:
+    """One item line's 12 fields checked: (the integers by name, param1-4 and altitude as
+    float32 values, latitude and longitude in degE7); a WaypointsFileError names the first wrong."""
+    if len(f) != 12:
+        raise WaypointsFileError(source, n, f"{len(f)} fields, a QGC WPL 110 line has 12: "
+                                 "seq current frame command p1 p2 p3 p4 lat lon alt autocontinue")
+    ints = {}
+    for k, name in zip((0, 1, 2, 3, 11), ("seq", "current", "frame", "command", "autocontinue")):
+        try:
+            ints[name] = int(f[k])
+        except ValueError:
+            raise WaypointsFileError(source, n, f"{name} {f[k]!r} is not an integer") from None
+    floats = []
+    for k, name in zip((4, 5, 6, 7, 10), ("param1", "param2", "param3", "param4", "altitude")):
+        try:
+            v = float(f[k])
+        except ValueError:
+            raise WaypointsFileError(source, n, f"{name} {f[k]!r} is not a number") from None
+        with np.errstate(over="ignore"):
+            v32 = np.float32(v)
+        if not math.isfinite(v) or not math.isfinite(v32):
+            raise WaypointsFileError(source, n, f"{name} {f[k]!r} is not finite (as float32)")
+        floats.append(_f32(v))
+    e7 = []
+    for k, name, lim in ((8, "latitude", 90), (9, "longitude", 180)):
+        try:
+            v = parse_e7(f[k])
+        except (InvalidOperation, ValueError):
+            raise WaypointsFileError(source, n, f"{name} {f[k]!r} is not a finite number") from None
+        if abs(v) > lim * 10_000_000:
+            raise WaypointsFileError(source, n, f"{name} {f[k]} is outside [-{lim}, {lim}] deg")
+        e7.append(v)
+    if ints["frame"] not in KNOWN_FRAMES:
+        raise WaypointsFileError(source, n, f"unknown frame {ints['frame']} (not a MAV_FRAME)")
+    if not known_command(ints["command"]):
+        raise WaypointsFileError(source, n, f"unknown command {ints['command']} (not a MAV_CMD "
+                                 "of MAVLink's common dialect or of ArduPilot's)")
+    for name in ("current", "autocontinue"):
+        if ints[name] not in (0, 1):
+            raise WaypointsFileError(source, n, f"{name} must be 0 or 1, got {ints[name]}")
+    return ints, floats, e7
 
 
 def _gap_note(source, gaps) -> tuple[str, ...]:

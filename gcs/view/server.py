@@ -16,6 +16,13 @@ import logging
 import threading
 import time
 
+from bokeh.application import Application
+from bokeh.application.handlers.function import FunctionHandler
+from bokeh.events import DocumentReady
+from bokeh.server.server import Server
+from bokeh.server.util import bind_sockets
+from tornado.ioloop import IOLoop
+
 from ..flight.observer import EventKind
 from .page import Page, build_page, columns_of, events_html, fleet_html, status_text, vehicle_row
 from .scene import Scene, threat_rows
@@ -118,7 +125,6 @@ class LiveSession:
 def live_document(scene: Scene, state: FleetState, *, tiles: str | None = None, period_ms: int = PERIOD_MS,
                   shown: threading.Event | None = None):
     """``make_doc`` of a live page over ``state``; ``shown`` is set once a browser has rendered one."""
-    from bokeh.events import DocumentReady
 
     def make_doc(doc) -> None:
         page = build_page(scene, live=True, tiles=tiles)
@@ -177,11 +183,6 @@ class ViewServer:
         return self
 
     def _run(self) -> None:
-        from bokeh.application import Application
-        from bokeh.application.handlers.function import FunctionHandler
-        from bokeh.server.server import Server
-        from tornado.ioloop import IOLoop
-
         asyncio.set_event_loop(asyncio.new_event_loop())
         logging.getLogger("bokeh").setLevel(logging.ERROR)
         try:
@@ -197,7 +198,6 @@ class ViewServer:
 
     def _bind(self, Server, app):
         """The server on ``port`` (given), or on a free port found by binding (a few tries)."""
-        from bokeh.server.util import bind_sockets
 
         tries = 1 if self.port else PORT_TRIES
         for i in range(tries):

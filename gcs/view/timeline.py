@@ -25,7 +25,7 @@ MAX_POINTS = 1500  # samples per vehicle sent to the page (a trail point every ~
 def planned_flight(plan, step_s: float = 2.0) -> RecordedFlight:
     """Every vehicle flying its planned path at its planned speed with its start delay
     (planner.positions_at), sampled every ``step_s``, mode "planned"."""
-    from planner import positions_at
+    from planner import positions_at  # deferred: the planner's package loads scipy; a recorded flight needs none
 
     tracks = {}
     for v in plan.vehicles:
