@@ -198,9 +198,10 @@ class UploadPhases:
 
     def _upload_failed(self, result, message, op: UploadOp | None, now, held=None) -> list:
         if (op is not None and result is UploadResult.ERROR and self.ardupilot and op.count
-                and len(op.requested) == op.count and held is None and not self._silent(now)):
-            # ArduPilot answers a re-sent last item with MAV_MISSION_ERROR once it has stored the
-            # whole mission and its final ACK was lost: look at what it holds before uploading
+                and op.all_taken() and held is None and not self._silent(now)):
+            # ArduPilot answers a re-sent item with MAV_MISSION_ERROR once it has stored the
+            # whole mission and its final ACK was lost (every item was sent, the last perhaps
+            # ahead in a window whose request was lost): look at what it holds before uploading
             # again (a second upload over a lossy link can leave it partial).
             self.failure = (result, message)
             self.touched = True

@@ -18,6 +18,10 @@ from .transfer import Transfer, opaque_id_of, to_us
 
 __all__ = ["UploadOp", "UploadState"]
 
+#: ArduPilot's answers to an item that comes while no upload is open (MAV_MISSION_ERROR) and to
+#: its own upload timeout (OPERATION_CANCELLED): stale while our MISSION_COUNT is unanswered
+_STALE_BEFORE_REQUEST = frozenset({MAV.MAV_MISSION_ERROR, MAV.MAV_MISSION_OPERATION_CANCELLED})
+
 
 class UploadState(enum.Enum):
     """Where an :class:`UploadOp` is: not started, MISSION_COUNT sent (no request yet), items
@@ -37,7 +41,10 @@ class UploadOp(Transfer):
     MISSION_ITEM_INT; MISSION_COUNT is re-sent while no request comes; the last item is re-sent
     after a stall; NO_SPACE before any request is retried for ``no_space_retry_s`` when the
     vehicle may still be booting (``boot_retry``); INVALID_SEQUENCE is not terminal on
-    ArduPilot or a vehicle whose autopilot is not yet known (``ardupilot``).  With ``lookahead`` a mid-mission re-send carries the next item
+    ArduPilot or a vehicle whose autopilot is not yet known (``ardupilot``), nor are
+    MAV_MISSION_ERROR and OPERATION_CANCELLED before its first request (answers to an earlier
+    attempt's items), and there a request for any seq but 0 is an earlier transfer's, ignored.
+    With ``lookahead`` a mid-mission re-send carries the next item
     too; a request the vehicle makes after such an item counts it as taken (vehicles take
     items in order), and the final ACK after it is accepted.  A request for the item sent
     less than the duplicate window ago is not answered again (see :class:`UploadSettings`).
@@ -150,6 +157,11 @@ class UploadOp(Transfer):
 
     def _on_request(self, msg, now) -> list:
         seq = int(msg.seq)
+        if self.ardupilot and self.state is UploadState.COUNT and seq != 0:
+            # ArduPilot's first request after MISSION_COUNT is for seq 0: any other is a
+            # re-request of an earlier transfer (another mission's perhaps), sent before our
+            # MISSION_COUNT reached it; our re-sent COUNT brings its request for 0.
+            return []
         if seq >= self.count:
             return self._finish(UploadResult.PROTOCOL_ERROR,
                                 f"vehicle requested seq {seq} of a {self.count}-item mission")
@@ -186,8 +198,9 @@ class UploadOp(Transfer):
         """A request on a lossy link to a vehicle that takes items in order: a request for a
         new seq says it holds every item below (a cumulative ACK); the window slides on.  A
         request for an item whose last copy went out more than a timeout ago means that copy
-        was lost: re-send from it.  Echoes (a vehicle that re-requests on every item out of
-        order) come within a timeout of our copy and change nothing."""
+        was lost: re-send from it; one that comes more than a round trip after that copy, the
+        item alone.  Echoes (a vehicle that re-requests on every item out of order) come
+        within a timeout of our copy and change nothing more."""
         self.state = UploadState.ITEMS
         stale = now - self.sent_at.get(seq, -math.inf) >= min(self.rtt.rto(),
                                                               self.s.vehicle_timer_s)
@@ -212,7 +225,19 @@ class UploadOp(Transfer):
         if seq == self.highest and stale:
             self._arm(now, fresh=False)  # the vehicle's own re-request: no RTT sample
             return self._go_back(now)
+        if seq == self.highest and now - self.sent_at.get(seq, -math.inf) >= self._lone_after():
+            # It still waits for this item, asked after our last copy could have reached it:
+            # that copy was lost.  The item alone, at once: ArduPilot re-requests every second
+            # of its own time and cancels after 8 (0.8 s of wall time for SITL at 10x), too
+            # soon to wait for a whole window's timeout; one item brings no echoes.
+            return self._items_out([seq], now)
         return []
+
+    def _lone_after(self) -> float:
+        """Seconds after our last copy of an item that a request for it means it was lost
+        (a request sent before that copy arrived comes within about one round trip)."""
+        srtt = self.rtt.srtt
+        return self.s.duplicate_window_s if srtt is None else min(self.s.duplicate_window_s, srtt)
 
     def _progress_unsampled(self, now: float) -> None:
         self._consecutive, self._progress_at = 0, now
@@ -239,6 +264,12 @@ class UploadOp(Transfer):
         res = result_from_ack(ack)
         if res is UploadResult.INVALID_SEQUENCE and self.ardupilot:
             return []  # ArduPilot: not terminal, it will re-request
+        if self.ardupilot and self.state is UploadState.COUNT and ack in _STALE_BEFORE_REQUEST:
+            # ArduPilot answers MISSION_COUNT with a request (or NO_SPACE / DENIED), never with
+            # these: they answer items of an earlier attempt that reached it after it ended that
+            # transfer (cancelled on its 8 s timer, or complete with its final ACK lost).  One
+            # comes per item then in flight, so ending on it would end the next attempts too.
+            return []
         if (res is UploadResult.NO_SPACE and not self.requested and self.boot_retry
                 and not self.no_space_definitive):
             if self.no_space_since is None:

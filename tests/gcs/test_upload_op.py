@@ -89,6 +89,24 @@ def test_invalid_sequence_not_terminal_on_ardupilot_but_terminal_otherwise():
     assert other.result is UploadResult.INVALID_SEQUENCE
 
 
+def test_stale_answers_before_the_first_request_are_ignored_on_ardupilot():
+    """ArduPilot answers MISSION_COUNT with a request for seq 0, never MAV_MISSION_ERROR or
+    OPERATION_CANCELLED: before that request these answer an earlier attempt's items, and a
+    request for another seq is an earlier transfer's."""
+    for code in (MAV.MAV_MISSION_ERROR, MAV.MAV_MISSION_OPERATION_CANCELLED):
+        ap = UploadOp(1, items(3), S, ardupilot=True)
+        ap.start(0)
+        assert ap.on_message(ack(code), 0.01) == [] and not ap.done
+        assert ap.on_message(req(0), 0.02)[0].seq == 0
+        ap.on_message(ack(code), 0.03)  # after a request: the vehicle ended this transfer
+        assert ap.done and ap.result is not UploadResult.ACCEPTED
+    # a re-request of an earlier, longer transfer (a restore of a shorter mission after it)
+    ap = UploadOp(1, items(2), S, ardupilot=True)
+    ap.start(0)
+    assert ap.on_message(req(5), 0.01) == [] and ap.on_message(req(1), 0.02) == [] and not ap.done
+    assert ap.on_message(req(0), 0.03)[0].seq == 0 and ap.on_message(req(1), 0.04)[0].seq == 1
+
+
 def test_invalid_sequence_not_terminal_while_the_autopilot_is_unknown():
     """A job whose vehicle's HEARTBEAT (naming the autopilot) was lost: an INVALID_SEQUENCE (an
     ArduPilot NAK of a duplicate item) must not end the upload; at 20 % loss it ended all three

@@ -299,3 +299,30 @@ def test_mission_error_to_a_resent_last_item_after_a_lost_ack_is_checked_not_re_
     assert r.ok and r.verified and r.holds is Holds.NEW_VERIFIED, r
     assert vs[2].received_counts == 1  # one upload, then a download that found it complete
     assert compare_items(ms[2].items, vs[2].stored, ardupilot=True) == []
+
+
+@pytest.mark.parametrize("loss,seed", [(0.0, 0), (0.2, 3)])
+def test_stale_errors_after_a_vehicle_timeout_do_not_end_the_next_attempts(loss, seed):
+    """A ground station starved for longer than ArduPilot's upload timeout (8 s of its own time:
+    0.8 s of wall time in SITL at 10x) mid-upload: the vehicle cancels (OPERATION_CANCELLED); the
+    items answered to its re-requests, read late in one burst, reach it after the cancel and each
+    gets MAV_MISSION_ERROR, which come back after the next MISSION_COUNT.  They answer the old
+    attempt: the new one goes on (one new upload, verified), not one attempt lost per ERROR until
+    the backup is restored.  Seen on ArduPlane SITL through a 20 % loss relay under load."""
+    clock, net, vs = fleet(loss=loss, seed=seed, autopilot=AP, initial=items(4))
+    v = vs[2]
+    frozen = []
+
+    def starve(now):  # once vehicle 2 holds 6 items: 9 s of its time without the ground side
+        up = v.server.uploads.active
+        if not frozen and up is not None and up.expected >= 6:
+            frozen.append(now)
+            while clock.t < now + 9.0:  # vehicles and deliveries to them run, nothing is read
+                net.wait([], 0.05)
+    reps = run(net, missions(20), clock, hooks=[starve])
+    r = reps[2]
+    assert frozen and v.server.stats.uploads_failed >= 1  # it did cancel the first upload
+    assert r.ok and r.verified and r.holds is Holds.NEW_VERIFIED, r
+    # the first attempt's MISSION_COUNT, then one new attempt (its COUNT re-sent where lost)
+    assert v.received_counts == 2 if loss == 0 else v.received_counts <= 4, v.received_counts
+    assert reps[1].ok and reps[3].ok
