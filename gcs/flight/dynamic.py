@@ -11,7 +11,10 @@ When it passes a threat's ``known_s``:
    *predicted* ``latency`` vehicle seconds ahead along its path (re-planning and the swap take
    wall time, in which a sped-up vehicle flies on), and the new path's first leg keeps its
    course for at least as long again (``lead_s`` of planner.replan), so the resume item is ahead
-   of the vehicle when the new mission becomes active.
+   of the vehicle when the new mission becomes active.  The prediction is at most half of
+   the time until a vehicle flying on along its path first meets a known threat (exact, a moving
+   one's motion counted), and the re-plan avoids each moving threat grown by its speed times the
+   predicted states' timing error (:mod:`gcs.flight.prediction`).
 2. **re-plan** (planner.replan with every threat known by then) in a worker process, so the
    loop keeps receiving telemetry and the re-plan does not share the loop's (and an in-process
    mock's) interpreter lock.  When it comes back too late (a vehicle already past the new
@@ -43,33 +46,12 @@ import numpy as np
 
 from ..mission.geodesy import home_z_km, latlon_e7_to_local, local_to_latlon_e7
 from ..mission.resume import nav_vertex_index, resume_mission
+from .prediction import MARGIN_KM, MIN_LEAD_S, advance_along, grown_for_prediction
 from .threat_events import ReplanEvent, SwapRecord
 from .vehicle_run import RunPhase
 
 INITIAL_LATENCY_WALL_S = 2.0  # a first guess of re-plan + swap wall time, replaced by measurement
-MIN_LEAD_S = 10.0             # planner.replan's default: the first leg keeps the course this long
 REPLAN_ATTEMPTS = 3
-
-
-def advance_along(pos, path, index: int, dist_km: float) -> tuple[np.ndarray, float, int]:
-    """(point, course rad, next index) ``dist_km`` further from ``pos`` (km) along ``path`` from
-    its vertex ``index`` on (horizontal distances; z interpolated); stops at the last vertex."""
-    p = np.asarray(path, float)
-    cur = np.asarray(pos, float)
-    i = max(1, min(index, len(p) - 1))
-    course = None
-    left = dist_km
-    while True:
-        seg = p[i] - cur
-        L = math.hypot(seg[0], seg[1])
-        if L > 1e-9:
-            course = math.atan2(seg[1], seg[0])
-        if L >= left or i == len(p) - 1:
-            u = 1.0 if L < 1e-9 else min(left / L, 1.0)
-            return cur + u * seg, course, i
-        left -= L
-        cur = p[i]
-        i += 1
 
 
 def _warm() -> None:
@@ -192,12 +174,13 @@ class ThreatResponder:
         latency = min(wall * self._rate(runs), self._latency_cap(runs, t, known))
         states = {s: self._state(r, t, latency) for s, r in runs.items()}
         lead = max(MIN_LEAD_S, latency)
-        args = (self.scenario, self.plan, t + latency, states, known)
+        args = (self.scenario, self.plan, t + latency, states, grown_for_prediction(known, latency))
+        kw = dict(lead_s=lead, margin_km=MARGIN_KM, arrival_abs_s=dict(self.arrival_abs))
         try:
-            fut = self.pool.submit(self.replan, *args, lead_s=lead, arrival_abs_s=dict(self.arrival_abs))
+            fut = self.pool.submit(self.replan, *args, **kw)
         except BrokenProcessPool:  # no worker process (e.g. a script without a __main__ guard)
             self.pool = ThreadPoolExecutor(1)
-            fut = self.pool.submit(self.replan, *args, lead_s=lead, arrival_abs_s=dict(self.arrival_abs))
+            fut = self.pool.submit(self.replan, *args, **kw)
         self._hold(True, now, runs)
         job = {"t_s": t + latency, "wall0": time.monotonic(), "future": fut}
         ev.attempts += 1
@@ -218,22 +201,26 @@ class ThreatResponder:
             (r.hold_time if on else r.release_time)(now)
 
     def _latency_cap(self, runs, t: float, known) -> float:
-        """The furthest ahead (vehicle s) a state may be predicted: a third of the least time any
-        vehicle needs to reach any known threat's wall (straight at its ground speed), at least
-        MIN_LEAD_S.  A slow re-plan on a sped-up simulation must not plan from a point the vehicle
-        reaches only after it met the threat (a late re-plan is re-planned from fresh states)."""
+        """The furthest ahead (vehicle s) a state may be predicted: half the least time until a
+        vehicle, flying on along its path at its ground speed (as it does until its swap), comes
+        within MARGIN_KM of a known threat (exact in space and time: a moving threat's motion
+        counted), at least MIN_LEAD_S; the other half is left to turn away.  A slow re-plan on a
+        sped-up simulation must not plan from a point the vehicle reaches only after it met the
+        threat; nor from one it passes before its new mission is active: that result comes back
+        late and is re-planned from fresh states, a whole re-plan later, closer to the threat
+        (three in a row took 295 s of a plane's time at 10x, when it was 296 s from the storm)."""
         need = math.inf
-        for r in runs.values():
-            g = r.last.get("GLOBAL_POSITION_INT")
-            if g is None:
+        for run in runs.values():
+            if run.log.arrived:
                 continue
-            x, y = latlon_e7_to_local(g.lat, g.lon, self.scenario.origin)
-            v = max(math.hypot(g.vx, g.vy) / 100.0, 1.0)
+            st = self._state(run, t, 0.0)
+            path = np.concatenate([[st.position_km], np.asarray(self.plan.vehicle(run.sysid).path_km,
+                                                                  float)[st.next_index:]])
             for th in known:
-                cx, cy = th.centre_at(t)
-                d = max(math.hypot(float(x) - cx, float(y) - cy) - th.radius_km, 0.0)
-                need = min(need, 1000.0 * d / v)
-        return max(MIN_LEAD_S, need / 3.0)
+                hit = self.rp.path_intrusion(path, t, st.speed_m_s, th, MARGIN_KM)
+                if hit is not None:
+                    need = min(need, hit - t)
+        return max(MIN_LEAD_S, need / 2.0)
 
     def _state(self, run, t: float, latency_s: float):
         """planner.replan.VehicleState of a run, predicted ``latency_s`` vehicle seconds ahead."""
