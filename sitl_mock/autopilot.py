@@ -23,6 +23,7 @@ from __future__ import annotations
 
 from . import ardupilot as ap
 from ._mav import mavlink2 as m
+from .geodesy import LocalFrame
 from .items import MISSION, Item
 
 #: MAV_CMD_COMPONENT_ARM_DISARM param2 that forces a disarm in the air (MAVLink's magic number).
@@ -135,15 +136,29 @@ class Autopilot:
         v = self.v
         if not (v.armed and v.flight.body.airborne):
             return m.MAV_RESULT_DENIED
+        inside = not v.fence.destination_ok(p[4], p[5], float(p[6]))
+        if inside and not v.p.is_copter:  # ArduPlane: a destination past the fence is DENIED
+            return m.MAV_RESULT_DENIED
         if v.mode != "GUIDED" and not int(p[1]) & m.MAV_DO_REPOSITION_FLAGS_CHANGE_MODE:
             return m.MAV_RESULT_DENIED
+        if inside:  # ArduCopter: ModeGuided::set_destination fails
+            return m.MAV_RESULT_FAILED
+        self._hold_at(p[4], p[5], float(p[6]), float(p[2]) if p[2] == p[2] and p[2] > 0 else 0.0)
+        return m.MAV_RESULT_ACCEPTED
+
+    def _hold_at(self, lat: float, lon: float, rel_alt_m: float, radius_m: float = 0.0) -> None:
+        """GUIDED to (lat, lon deg, m above home) and hold there (a copter hovers, a plane circles)."""
+        v = self.v
         v.mode = "GUIDED"
         v.flight.stop()
-        r = float(p[2]) if p[2] == p[2] and p[2] > 0 else 0.0
         hold = Item(0, m.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT, m.MAV_CMD_NAV_LOITER_UNLIM, 0, 1, 0.0,
-                    0.0, r, 0.0, round(p[4] * 1e7), round(p[5] * 1e7), float(p[6]))
+                    0.0, radius_m, 0.0, round(lat * 1e7), round(lon * 1e7), rel_alt_m)
         self.handle_events(v.flight.start([hold], 0))
-        return m.MAV_RESULT_ACCEPTED
+
+    def guided_to(self, e: float, n: float, u: float) -> None:
+        """GUIDED to local (e, n) m of home at ``u`` m (ArduPlane's fence action GUIDED)."""
+        lat, lon, _ = LocalFrame(self.v.flight.body.home).to_geodetic(e, n, 0.0)
+        self._hold_at(lat, lon, u)
 
     # --- the flight's events -----------------------------------------------------------------
     def handle_events(self, events) -> None:

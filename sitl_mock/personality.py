@@ -16,7 +16,7 @@ AP_MODES = {name: PLANE_MODE_NUMBERS[name] for name in
              "QLAND")}
 #: ArduCopter custom modes the mock flies.
 COPTER_MODES = {name: COPTER_MODE_NUMBERS[name] for name in
-                ("STABILIZE", "ALT_HOLD", "AUTO", "GUIDED", "LOITER", "RTL", "CIRCLE", "LAND")}
+                ("STABILIZE", "ALT_HOLD", "AUTO", "GUIDED", "LOITER", "RTL", "CIRCLE", "LAND", "BRAKE")}
 #: Vehicle types an ArduPilot mock can be: HEARTBEAT type and custom modes of each.
 VEHICLE_TYPES = ("plane", "copter")
 

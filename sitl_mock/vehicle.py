@@ -27,6 +27,7 @@ from typing import Callable
 from ._mav import mavlink2 as m
 from .autopilot import Autopilot
 from .commands import Commands
+from .fence import Fence
 from .flight import Flight
 from .flight_faults import FlightFaults
 from .flight_params import FlightParams
@@ -89,6 +90,7 @@ class MockVehicle:
                                      self.autopilot.on_item_written)
         self.telemetry = Telemetry(self, max_wall_rate_hz)
         self.commands = Commands(self)
+        self.fence = Fence(self)
         if self.params is not None:
             self.params.live("MIS_TOTAL", lambda: self.mission.reported_count(MISSION))
         self.track = Recorder()
@@ -154,7 +156,9 @@ class MockVehicle:
         return not self.p.is_ardupilot or self._since_contact() >= self.ready_s
 
     def _on_param(self, name: str, value: float) -> None:
-        """A PARAM_SET changed ``name``: limits derived from the parameters follow at once."""
+        """A PARAM_SET changed ``name``: limits derived from the parameters and the fence follow
+        at once."""
+        self.fence.on_param(name, value)
         if self._derive_flight:
             self.flight_params = ardupilot_flight(self.p.vehicle, self.params,
                                                   self.flight_params.step_s)
@@ -277,6 +281,7 @@ class MockVehicle:
             if moving:
                 self.autopilot.handle_events(self.flight.step(dt))
                 self.autopilot.mission_end()
+                self.fence.step(self.sim_s)
                 self._record()
             self.telemetry.tick(now)
         wall = now if wall is None else wall

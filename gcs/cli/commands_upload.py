@@ -2,10 +2,10 @@
 after the vehicles' limits are checked against them (matplotlib is never loaded)."""
 from __future__ import annotations
 
-from ..app.fences import fences_for
+from ..app.fences import FenceSetting, check_fence_params, fences_for, switch_fences
 from ..app.missions import load_fences, load_missions, plan_file_in
 from ..app.vehicles import connection_arg, open_vehicles
-from .output import EXIT_OK, EXIT_VEHICLE, _Fail, _Out
+from .output import EXIT_CHECK, EXIT_OK, EXIT_VEHICLE, _Fail, _Out
 from .steps import _limit_step, _print_uploads, _recording, _signing_key, _upload_doc, _upload_failure, _upload_step
 
 
@@ -33,10 +33,14 @@ def cmd_upload(args, out: _Out) -> int:
     with _recording(out, args, None, "upload") as hooks, \
             open_vehicles(conn, missions, signing_key=key, hooks=hooks) as session:  # one socket for every step
         _limit_step(out, args, session, missions, scenario, key)
+        setting = FenceSetting(on=not args.fence_off, action=args.fence_action)
+        states = _fence_check(out, session, fences, setting, args.timeout) if fences else {}
         reports = _upload_step(out, session, missions, key, args.timeout)
         freports = {}
         if fences and not _upload_failure(reports):  # the no-fly zones once the missions are on board
             freports = _upload_step(out, session, fences, key, args.timeout)
+            if not _upload_failure(freports):
+                states = switch_fences(session, states, setting, timeout_s=args.timeout)
     out.doc.update(ok=all(r.ok for r in (*reports.values(), *freports.values())),
                    vehicles=_upload_doc(reports))
     _print_uploads(out, reports)
@@ -46,6 +50,28 @@ def cmd_upload(args, out: _Out) -> int:
         _print_uploads(out, freports)
     bad = _upload_failure(reports, args.connect, session.heard, args.timeout) or (
         _upload_failure(freports) and f"fence: {_upload_failure(freports)}")
+    if freports and not _upload_failure(freports):
+        bad = bad or _print_fence_params(out, states)
     if bad:
         raise _Fail(EXIT_VEHICLE, f"upload failed: {bad}")
     return EXIT_OK
+
+
+def _fence_check(out: _Out, session, fences, setting, timeout_s):
+    """The vehicles' fence parameters read and the setting checked before anything is sent."""
+    states = check_fence_params(session, fences, setting, timeout_s=timeout_s)
+    problems = [p for st in states.values() for p in st.problems]
+    if problems:
+        raise _Fail(EXIT_CHECK, "fence check failed, nothing uploaded: " + "; ".join(map(str, problems))
+                    + " (--no-fence sends no fence)")
+    return states
+
+
+def _print_fence_params(out: _Out, states) -> str | None:
+    """Each vehicle's fence parameters as read back; the failure line, or None."""
+    out.doc["fence_params"] = {str(s): {"before": st.before, "after": st.after, "note": st.note,
+                                        "problems": [str(p) for p in st.problems]} for s, st in states.items()}
+    for s, st in states.items():
+        out.print(f"UAV {s}: {st.line()}")
+    problems = [p for st in states.values() for p in st.problems]
+    return problems and "fence parameters: " + "; ".join(map(str, problems))

@@ -6,6 +6,7 @@ import importlib
 import math
 import os
 
+from ..link.fence_actions import CHOICES as FENCE_ACTIONS
 from .help import Help, add_examples, version
 from .output import EXIT_INPUT, _Fail
 
@@ -169,6 +170,12 @@ def _add_vehicle_commands(sub):
     sp.add_argument("--no-fence", dest="fence", action="store_false",
                     help="do not send fences (sent by default: a .plan's geoFence, else the no-fly zones "
                          "of the scenario the folder's plan.json names)")
+    sp.add_argument("--fence-action", default="rtl", choices=FENCE_ACTIONS, metavar="ACTION",
+                    help="what a vehicle does when it breaches its fence (FENCE_ACTION): rtl (default), report, "
+                         "land, brake, smart-rtl (ArduCopter), guided (ArduPlane); the fence is switched on "
+                         "(FENCE_ENABLE 1, FENCE_TYPE 4) and read back")
+    sp.add_argument("--fence-off", action="store_true",
+                    help="send the fence but leave it off (FENCE_ENABLE 0, read back)")
     _link(sp)
     _limits(sp)
     _common(sp)

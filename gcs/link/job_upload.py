@@ -184,8 +184,8 @@ class UploadPhases:
                              "(verified by download)" + how, now)
         self.holds = Holds.NEW_VERIFIED
         fw = self.firmware
-        rules = (f" ({fw.name}: seq 0 is its home, items compared as it stores them)"
-                 if fw.ardupilot else "")
+        home = "seq 0 is its home, " if self.mission_type == MAV.MAV_MISSION_TYPE_MISSION else ""
+        rules = f" ({fw.name}: {home}items compared as it stores them)" if fw.ardupilot else ""
         return self._end(UploadResult.ACCEPTED,
                          f"{n} items accepted and verified by download{how}{rules}", now)
 

@@ -78,10 +78,12 @@ class _Resending(Operation):
 class ParamRead(_Resending):
     """One vehicle's read: its HEARTBEAT (the autopilot component; asked for with
     MAV_CMD_REQUEST_MESSAGE, not waited for at 1 Hz), then PARAM_REQUEST_READ for the limits of
-    its type, re-asked until each PARAM_VALUE comes (``info``: what was heard)."""
+    its type, re-asked until each PARAM_VALUE comes (``info``: what was heard).  ``names``
+    ({logical: [(param_id, scale)]}, all required) asks those instead of the limits."""
 
-    def __init__(self, sysid: int, timeout_s: float):
+    def __init__(self, sysid: int, timeout_s: float, names: dict | None = None):
         super().__init__(sysid, timeout_s)
+        self.names = names
         self.info = VehicleInfo(sysid)
         self.compid = MAV.MAV_COMP_ID_AUTOPILOT1
         self.pending: dict[str, tuple[str, float]] = {}  # param_id -> (logical, scale)
@@ -115,7 +117,7 @@ class ParamRead(_Resending):
         self.asked = True
         if self.info.autopilot != MAV.MAV_AUTOPILOT_ARDUPILOTMEGA:
             return  # ArduPilot's names only: nothing to ask another autopilot
-        for logical, names in (PARAMS.get(self.info.kind) or {}).items():
+        for logical, names in self._table().items():
             for pid, scale in names:
                 self.pending[pid] = (logical, scale)
 
@@ -129,8 +131,12 @@ class ParamRead(_Resending):
         for pid in [p for p, (lg, _) in self.pending.items() if lg == logical]:
             del self.pending[pid]
 
+    def _table(self) -> dict:
+        return self.names if self.names is not None else (PARAMS.get(self.info.kind) or {})
+
     def _required_pending(self) -> bool:
-        return any(lg not in OPTIONAL for lg, _ in self.pending.values())
+        optional = OPTIONAL if self.names is None else ()
+        return any(lg not in optional for lg, _ in self.pending.values())
 
     def finished(self, now: float) -> bool:
         if self.info.mav_type is None or not self.asked or self._required_pending():
@@ -151,7 +157,7 @@ class ParamRead(_Resending):
         if not self.asked:
             return [request_heartbeat(s, self.compid)]
         self.asks += 1
-        first = {names[0][0] for names in (PARAMS.get(self.info.kind) or {}).values()}
+        first = {names[0][0] for names in self._table().values()}
         return [MAV.MAVLink_param_request_read_message(s, self.compid, pid.encode(), -1)
                 for pid in self.pending if self.asks > 1 or pid in first]
 
@@ -219,11 +225,13 @@ def _run(session, ops: list[Operation], timeout_s: float) -> None:
     d.run(max_seconds=timeout_s + 1.0)  # (each ends itself at its own timeout_s)
 
 
-def read_vehicles(session, sysids, *, timeout_s: float = 5.0, **connect) -> dict[int, VehicleInfo]:
+def read_vehicles(session, sysids, *, timeout_s: float = 5.0, names: dict | None = None,
+                  **connect) -> dict[int, VehicleInfo]:
     """{sysid: VehicleInfo} of every vehicle: its HEARTBEAT type and the limit parameters of that
-    type (the vehicle's own type decides what is asked) heard within ``timeout_s`` (s, one
-    wait for all).  ``session`` as for :func:`gcs.link.uploader.upload_missions`."""
-    ops = {s: ParamRead(s, timeout_s) for s in sysids}
+    type (the vehicle's own type decides what is asked; ``names``: those parameters instead,
+    {logical: [(param_id, scale)]}) heard within ``timeout_s`` (s, one wait for all).
+    ``session`` as for :func:`gcs.link.uploader.upload_missions`."""
+    ops = {s: ParamRead(s, timeout_s, names) for s in sysids}
     with session_for(session, list(sysids), **connect) as ses:
         _run(ses, list(ops.values()), timeout_s)
     return {s: op.info for s, op in ops.items()}

@@ -40,9 +40,38 @@ def test_upload_sends_the_no_fly_zones_as_verified_fences(tmp_path, capsys):
             assert [(it.command, it.param1) for it in held] == \
                 [(MAV.MAV_CMD_NAV_FENCE_CIRCLE_EXCLUSION, 300.0), (MAV.MAV_CMD_NAV_FENCE_CIRCLE_EXCLUSION, 250.0)]
             assert all(it.frame == MAV.MAV_FRAME_GLOBAL and it.autocontinue == 0 for it in held)
+        for s in (1, 2, 3):  # switched on as the zones alone, RTL on a breach, read back
+            v = fleet.vehicle(s)
+            assert (v.params["FENCE_ENABLE"], v.params["FENCE_TYPE"], v.params["FENCE_ACTION"]) == (1, 4, 1)
+            assert doc["fence_params"][str(s)]["after"] == {"enable": 1.0, "type": 4.0, "action": 1.0}
+            assert v.fence.enabled == 4  # the mock enforces it (sitl_mock.fence)
+        fleet.vehicle(2).params.values["FENCE_ACTION"] = 0.0  # the others keep theirs
         code, doc, err = run_json(capsys, "upload", folder, "--connect", fleet.urls[1], "--no-limit-check",
                              "--no-fence")
-        assert code == 0 and "fences" not in doc
+        assert code == 0 and "fences" not in doc and "fence_params" not in doc
+        assert fleet.vehicle(2).params["FENCE_ACTION"] == 0
+        code, out, err = run(capsys, "upload", folder, "--connect", fleet.urls[1], "--no-limit-check",
+                             "--fence-off")
+        assert code == 0, err
+        assert "UAV 3: fence off (FENCE_ENABLE 0, read back; FENCE_TYPE 4, FENCE_ACTION 1)" in out
+        assert [fleet.vehicle(s).params["FENCE_ENABLE"] for s in (1, 2, 3)] == [0, 0, 0]
+
+
+def test_a_fence_action_the_vehicle_has_not_is_refused_before_anything_is_sent(tmp_path, capsys):
+    folder = small_plan_dir(tmp_path / "m", ZONES)
+    with MockFleet(sysids=(1, 2, 3), vehicle="plane") as fleet:
+        code, out, err = run(capsys, "upload", folder, "--connect", fleet.urls[1], "--no-limit-check",
+                             "--fence-action", "brake", "--no-tlog")
+        assert code == 1
+        assert error_line(err) == ("gcs upload: error: fence check failed, nothing uploaded: UAV 1: --fence-action "
+                                   "brake is not an ArduPlane fence action (report, rtl, guided); UAV 2: "
+                                   "--fence-action brake is not an ArduPlane fence action (report, rtl, guided); "
+                                   "UAV 3: --fence-action brake is not an ArduPlane fence action (report, rtl, "
+                                   "guided) (--no-fence sends no fence)")
+        assert all(not fleet.mission(s) and not fleet.mission(s, FENCE) for s in (1, 2, 3))
+        assert [fleet.vehicle(s).params["FENCE_ENABLE"] for s in (1, 2, 3)] == [0, 0, 0]
+    code, out, err = run(capsys, "upload", folder, "--connect", "udpout:127.0.0.1:9", "--fence-action", "park")
+    assert code == 2 and "argument --fence-action: invalid choice: 'park'" in error_line(err)
 
 
 def test_fences_in_the_plan_files_and_the_geojson(tmp_path, capsys):
