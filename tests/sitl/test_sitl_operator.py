@@ -10,7 +10,7 @@ import time
 
 import pymap3d
 
-from tests.sitl.test_contract_home_rtl import WALL_S, _airborne
+from tests.sitl.test_contract_home_rtl import WALL_S, _airborne, _home
 from tests.support.cli_helpers import run
 from tests.support.contract_client import CMAC, M, ContractClient
 
@@ -39,9 +39,23 @@ def _landed(c: ContractClient):
     return None
 
 
-def _metres_from_home(p) -> float:
-    e, n, _ = pymap3d.geodetic2enu(p.lat / 1e7, p.lon / 1e7, CMAC[2], *CMAC)
+def _metres_from_home(p, home=None) -> float:
+    """Horizontal metres of position ``p`` from ``home`` (a HOME_POSITION; CMAC, the boot
+    position, when None)."""
+    ref = CMAC if home is None else (home.latitude / 1e7, home.longitude / 1e7, home.altitude / 1e3)
+    e, n, _ = pymap3d.geodetic2enu(p.lat / 1e7, p.lon / 1e7, ref[2], *ref[:3])
     return float((e * e + n * n) ** 0.5)
+
+
+def _story(c: ContractClient) -> str:
+    """The modes (custom_mode, armed) the vehicle went through and its last messages."""
+    modes = []
+    for m in c.seen:
+        if m.get_type() == "HEARTBEAT" and m.get_srcComponent() == 1:
+            k = (m.custom_mode, bool(m.base_mode & M.MAV_MODE_FLAG_SAFETY_ARMED))
+            if not modes or modes[-1] != k:
+                modes.append(k)
+    return f"modes {modes}, texts {c.texts()[-12:]}"
 
 
 def _client(url: str, sysid: int) -> ContractClient:
@@ -64,8 +78,12 @@ def test_loiter_rtl_and_land_on_three_arducopters(copters, capsys):
     try:
         for s, c in clients.items():
             assert _airborne(c, "copter") is not None, f"copter {s} never got to 20 m"
+        # RTL flies to the vehicle's own home (where it armed: its HOME_POSITION, fixed while
+        # it flies), not to a fixed point: each one's is asked by its independent station
+        homes = {s: _home(c) for s, c in clients.items()}
+        assert all(h is not None for h in homes.values()), homes
         for s, c in clients.items():  # on its way north, 300 m: held 60 m out or more
-            assert c.recv("GLOBAL_POSITION_INT", WALL_S, lambda p: _metres_from_home(p) > 60.0) is not None
+            assert c.recv("GLOBAL_POSITION_INT", WALL_S, lambda p: _metres_from_home(p, homes[s]) > 60.0) is not None
         code, out, err = run(capsys, "loiter", *connect, "--no-tlog")
         assert code == 0, (out, err)
         assert all(_mode_seen(c, COPTER["LOITER"]) for c in clients.values())
@@ -78,9 +96,12 @@ def test_loiter_rtl_and_land_on_three_arducopters(copters, capsys):
         assert _mode_seen(clients[1], COPTER["RTL"]) and _mode_seen(clients[3], COPTER["LAND"])
         where = {s: _landed(c) for s, c in clients.items()}
         assert all(p is not None for p in where.values()), where
-        home = {s: _metres_from_home(p) for s, p in where.items()}
+        home = {s: _metres_from_home(p, homes[s]) for s, p in where.items()}
         print(f"\nlanded: {', '.join(f'UAV {s} {d:.0f} m from home' for s, d in home.items())}")
-        assert home[1] < 10.0 and home[2] < 10.0 and home[3] > 50.0  # RTL: home; LAND: where it was
+        why = {s: f"{home[s]:.0f} m from its home, {_metres_from_home(p):.0f} m from CMAC; {_story(clients[s])}"
+               for s, p in where.items()}
+        assert home[1] < 10.0 and home[2] < 10.0, why  # RTL: home
+        assert home[3] > 50.0, why[3]  # LAND: where it was
     finally:
         for c in clients.values():
             c.close()
