@@ -40,7 +40,7 @@ from .items import (DO_COMMANDS, FENCE, GLOBAL_FRAMES, MISSION, MISSION_TYPES, N
                     RALLY, SUPPORTED_COMMANDS, TERRAIN_FRAMES, Item, mission_crc32)
 from .mission_upload import Uploads, mission_type_of
 from .personality import Personality
-from .storage import NON_INT_FRAME, _alt_cm, _f32, ardupilot_stored, fence_stored
+from .storage import NON_INT_FRAME, _alt_cm, _f32, ardupilot_stored, fence_stored, rally_stored
 
 
 @dataclass
@@ -150,6 +150,8 @@ class MissionServer:
                 it = ardupilot_stored(it, self.normalise_for)
             elif self.normalise_for and mission_type == FENCE:
                 it = fence_stored(it)
+            elif self.normalise_for and mission_type == RALLY:
+                it = rally_stored(it)
         if self.p.report_non_int_frames:
             it = replace(it, frame=NON_INT_FRAME.get(it.frame, it.frame))
         cur = self.current_seq if mission_type == MISSION else -1

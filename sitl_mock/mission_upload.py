@@ -16,8 +16,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from ._mav import mavlink2 as m
-from .items import FENCE, MISSION, MISSION_TYPES, Item, check_item
-from .storage import ardupilot_verdict, fence_problem, fence_verdict
+from .items import FENCE, MISSION, MISSION_TYPES, RALLY, Item, check_item
+from .storage import ardupilot_verdict, fence_problem, fence_verdict, rally_verdict
 
 
 @dataclass
@@ -139,6 +139,8 @@ class Uploads:
             result = ardupilot_verdict(item, sv.normalise_for, up.count)
         elif sv.normalise_for and up.mission_type == FENCE:
             result = fence_verdict(item)
+        elif sv.normalise_for and up.mission_type == RALLY:
+            result = rally_verdict(item)
         else:
             result = check_item(item, up.mission_type, sv.p.terrain_frames)
         if result != m.MAV_MISSION_ACCEPTED:

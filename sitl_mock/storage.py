@@ -53,3 +53,13 @@ def fence_problem(items) -> str | None:
 def fence_stored(it):
     """A fence item as ArduPilot reports it on download (:func:`ap_mission.fence_stored`)."""
     return ap_mission.fence_stored(it)
+
+
+def rally_verdict(it) -> int:
+    """MAV_MISSION_ACCEPTED, or ArduPilot's error for one rally item (:func:`ap_mission.rally_refusal`)."""
+    return ap_mission.rally_refusal(it)
+
+
+def rally_stored(it):
+    """A rally item as ArduPilot reports it on download (:func:`ap_mission.rally_stored`)."""
+    return ap_mission.rally_stored(it)

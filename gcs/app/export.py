@@ -10,6 +10,7 @@ from planner import PlanResult, Scenario
 from ..mission.build import build_missions
 from ..mission.geodesy import mission_home
 from ..mission.fence import fence_mission
+from ..mission.rally import rally_mission
 from ..mission.geojson import write_geojson
 from ..mission.items import Mission
 from ..mission.waypoints import write_plan, write_waypoints
@@ -45,7 +46,7 @@ def export(plan: PlanResult, scenario: Scenario, out_dir, formats=FORMATS) -> tu
             p = os.path.join(out_dir, f"uav{sysid}.plan")
             fence = fence_mission(scenario, sysid, plan, skip_overflown=True)  # the no-fly zones
             write_plan(m, p, firmware=scenario.mission.firmware, home=mission_home(vp, scenario),
-                       cruise_speed_m_s=vp.speed_m_s, fence=fence)
+                       cruise_speed_m_s=vp.speed_m_s, fence=fence, rally=rally_mission(scenario, sysid))
             written.append(p)
     if "geojson" in formats:
         written.append(write_geojson(plan, scenario, os.path.join(out_dir, "plan.geojson")))

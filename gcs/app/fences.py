@@ -1,6 +1,7 @@
 """The fences a ``gcs upload`` sends with the missions: a scenario's no-fly zones as exclusion
 circles on every vehicle (``gcs.mission.fence``), when the mission files are a folder whose
-``plan.json`` names a scenario with zones.  A zone some path of the plan passes over is left out
+``plan.json`` names a scenario with zones; its ``[[rally]]`` points as their rally lists
+(``gcs.mission.rally``).  A zone some path of the plan passes over is left out
 (an exclusion fence holds at every altitude) and the fence's notes say so.  Once on board, the
 fence is switched on with the action asked (or left off): ArduPilot's ``FENCE_ENABLE``,
 ``FENCE_TYPE`` and ``FENCE_ACTION``, written and read back (``gcs.link.fence_params``)."""
@@ -9,8 +10,9 @@ from __future__ import annotations
 from ..link.fence_params import ACTIONS, FenceSetting, FenceState, prepare, switch
 from ..mission.fence import fence_mission
 from ..mission.items import Mission
+from ..mission.rally import rally_mission
 
-__all__ = ["ACTIONS", "FenceSetting", "FenceState", "fences_for", "check_fence_params", "switch_fences"]
+__all__ = ["ACTIONS", "FenceSetting", "FenceState", "fences_for", "rally_for", "check_fence_params", "switch_fences"]
 
 
 def fences_for(scenario, plan, sysids) -> dict[int, Mission]:
@@ -18,6 +20,13 @@ def fences_for(scenario, plan, sysids) -> dict[int, Mission]:
     if scenario is None or not scenario.no_fly:
         return {}
     return {s: fence_mission(scenario, s, plan, skip_overflown=True) for s in sysids}
+
+
+def rally_for(scenario, sysids) -> dict[int, Mission]:
+    """{sysid: rally list} for the vehicles ``sysids`` ({} when the scenario has no rally point)."""
+    if scenario is None or not getattr(scenario, "rally", ()):
+        return {}
+    return {s: rally_mission(scenario, s) for s in sysids}
 
 
 def check_fence_params(session, sysids, setting: FenceSetting, *, timeout_s: float) -> dict[int, FenceState]:

@@ -10,7 +10,7 @@ from pathlib import Path
 
 from ..mission.items import Mission
 from ..mission.schema import check_mission
-from ..mission.waypoints import read_plan, read_plan_fence, read_waypoints
+from ..mission.waypoints import read_plan, read_plan_fence, read_plan_rally, read_waypoints
 from .errors import InputError
 
 _MISSION_EXT = (".waypoints", ".plan", ".txt")  # .txt: QGC WPL 110 as MAVProxy saves it
@@ -75,14 +75,20 @@ def load_missions(paths) -> dict[int, Mission]:
     return dict(sorted(out.items()))
 
 
-def load_fences(paths) -> dict[int, Mission]:
+def load_fences(paths, read=read_plan_fence) -> dict[int, Mission]:
     """{sysid: fence} from the ``geoFence`` of the ``.plan`` files among FILES|DIR (only those
-    that have one): what ``gcs upload`` sends as each vehicle's fence."""
+    that have one): what ``gcs upload`` sends as each vehicle's fence (``read=read_plan_rally``:
+    their ``rallyPoints`` instead, :func:`load_rally`)."""
     out = {}
     for f in mission_files(paths):
         m = re.search(r"uav(\d+)", os.path.basename(f))
         if f.lower().endswith(".plan") and m:
-            fence = read_plan_fence(f, sysid=int(m.group(1)))
+            fence = read(f, sysid=int(m.group(1)))
             if fence.items:
                 out[fence.sysid] = fence
     return dict(sorted(out.items()))
+
+
+def load_rally(paths) -> dict[int, Mission]:
+    """{sysid: rally list} from the ``rallyPoints`` of the ``.plan`` files among FILES|DIR."""
+    return load_fences(paths, read_plan_rally)

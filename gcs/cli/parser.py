@@ -174,6 +174,9 @@ def _add_vehicle_commands(sub):
                     help="what a vehicle does when it breaches its fence (FENCE_ACTION): rtl (default), report, "
                          "land, brake, smart-rtl (ArduCopter), guided (ArduPlane); the fence is switched on "
                          "(FENCE_ENABLE 1, FENCE_TYPE 4) and read back")
+    sp.add_argument("--no-rally", dest="rally", action="store_false",
+                    help="do not send rally points (sent by default: a .plan's rallyPoints, else the [[rally]] "
+                         "points of the folder's scenario)")
     sp.add_argument("--fence-off", action="store_true",
                     help="send the fence but leave it off (FENCE_ENABLE 0, read back)")
     _link(sp)

@@ -29,6 +29,7 @@ import numpy as np
 import pymap3d
 
 from .fence import zone_ring
+from .rally import rally_items
 
 VERTICAL = ("datum", "enu")
 _DEG_DIGITS = 10  # 1e-10 deg is ~0.01 mm
@@ -84,7 +85,8 @@ def plan_to_geojson(plan, scenario, *, vertical: str = "datum") -> dict:
     Per vehicle: a ``LineString`` of its path (``role = "path"``, with ``sysid``, ``length_km``,
     ``straight_km``, ``speed_m_s``, ``arrival_s``, ``best_colony``), and two ``Point`` features
     ``role = "start"`` / ``"goal"``; per no-fly zone a ``Polygon`` (``role = "no_fly"``, 48 sides
-    around the circle, with its radius and top).  Coordinates ``[lon_deg, lat_deg, alt_m]`` (see the module
+    around the circle, with its radius and top); per rally point a ``Point`` (``role = "rally"``, at
+    the degE7 position the vehicles get, ``alt_m_above_home``).  Coordinates ``[lon_deg, lat_deg, alt_m]`` (see the module
     docstring for ``vertical``).  Foreign members at the top say which scenario, algorithm and
     vertical reading produced it.
     """
@@ -121,6 +123,7 @@ def plan_to_geojson(plan, scenario, *, vertical: str = "datum") -> dict:
                            "radius_km": z.radius_km, "top_km": z.top_km,
                            "top_m_amsl": _num(o.alt_m + 1000.0 * z.top_km)},
         })
+    feats += _rally_features(scenario)
     return {
         "type": "FeatureCollection",
         "features": feats,
@@ -130,6 +133,12 @@ def plan_to_geojson(plan, scenario, *, vertical: str = "datum") -> dict:
         "origin": {"lat_deg": o.lat_deg, "lon_deg": o.lon_deg, "alt_m": o.alt_m},
         "vertical": vertical,
     }
+
+
+def _rally_features(scenario) -> list[dict]:
+    return [{"type": "Feature", "geometry": {"type": "Point", "coordinates": [it.y / 1e7, it.x / 1e7]},
+             "properties": {"role": "rally", "name": f"rally point {k + 1}", "alt_m_above_home": it.z}}
+            for k, it in enumerate(rally_items(scenario))]
 
 
 def write_geojson(plan, scenario, path, *, vertical: str = "datum") -> str:

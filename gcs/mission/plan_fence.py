@@ -1,5 +1,7 @@
-"""Fences in QGroundControl ``.plan`` files: the ``geoFence`` section written from a fence
-(MAV_MISSION_TYPE_FENCE items) and read back into one.
+"""Fences and rally points in QGroundControl ``.plan`` files: the ``geoFence`` section written from
+a fence (MAV_MISSION_TYPE_FENCE items) and read back into one; ``rallyPoints`` likewise
+(``"rallyPoints": {"points": [[lat, lon, alt m above home], ...], "version": 2}``, each a
+NAV_RALLY_POINT in GLOBAL_RELATIVE_ALT_INT, MAV_MISSION_TYPE_RALLY).
 
 QGroundControl's form: ``"geoFence": {"circles": [{"circle": {"center": [lat, lon], "radius": m},
 "inclusion": bool, "version": 1}], "polygons": [{"polygon": [[lat, lon], ...], "inclusion": bool,
@@ -21,6 +23,7 @@ from .items import Mission, MissionItem
 from .schema import WaypointsFileError
 
 FENCE = MAV.MAV_MISSION_TYPE_FENCE
+RALLY = MAV.MAV_MISSION_TYPE_RALLY
 _CIRCLE = {False: MAV.MAV_CMD_NAV_FENCE_CIRCLE_EXCLUSION, True: MAV.MAV_CMD_NAV_FENCE_CIRCLE_INCLUSION}
 _POLYGON = {False: MAV.MAV_CMD_NAV_FENCE_POLYGON_VERTEX_EXCLUSION,
             True: MAV.MAV_CMD_NAV_FENCE_POLYGON_VERTEX_INCLUSION}
@@ -46,16 +49,44 @@ def fence_polygons(fence: Mission | None) -> list[dict]:
     return out
 
 
-def read_plan_fence(path, sysid: int = 0) -> Mission:
-    """A ``.plan``'s ``geoFence`` as a fence (empty when it has none); raises
-    :class:`WaypointsFileError` naming the entry."""
+def rally_points(rally: Mission | None) -> list[list[float]]:
+    """The ``rallyPoints.points`` of ``rally`` (None: none): [lat, lon, alt m]."""
+    items = rally.items if rally is not None else ()
+    return [[it.x / 1e7, it.y / 1e7, float(it.z)] for it in items if it.command == MAV.MAV_CMD_NAV_RALLY_POINT]
+
+
+def _section(path, name: str):
     try:
         with open(path) as f:
             doc = json.load(f)
     except (OSError, ValueError) as e:
-        raise WaypointsFileError(path, None, f"cannot read the geoFence: {e}") from None
-    geo = doc.get("geoFence") if isinstance(doc, dict) else None
-    geo = geo if isinstance(geo, dict) else {}
+        raise WaypointsFileError(path, None, f"cannot read the {name}: {e}") from None
+    sec = doc.get(name) if isinstance(doc, dict) else None
+    return sec if isinstance(sec, dict) else {}
+
+
+def read_plan_rally(path, sysid: int = 0) -> Mission:
+    """A ``.plan``'s ``rallyPoints`` as a rally list (empty when it has none); raises
+    :class:`WaypointsFileError` naming the point."""
+    items = []
+    for k, p in enumerate(_section(path, "rallyPoints").get("points") or []):
+        try:
+            lat, lon, alt = p
+            x, y = _e7(lat, lon)
+            alt = float(alt)
+        except (TypeError, ValueError, InvalidOperation):
+            raise WaypointsFileError(path, None, f"rallyPoints.points[{k}]: needs [lat, lon, alt m] in range") from None
+        if not (math.isfinite(alt) and -32768 <= alt <= 32767):
+            raise WaypointsFileError(path, None, f"rallyPoints.points[{k}]: altitude {alt!r} m outside -32768..32767")
+        items.append(MissionItem(k, MAV.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT, MAV.MAV_CMD_NAV_RALLY_POINT, 0, 1,
+                                 0.0, 0.0, 0.0, 0.0, x, y, float(np.float32(alt)), RALLY))
+    return Mission(sysid, tuple(items), mission_type=RALLY)
+
+
+def read_plan_fence(path, sysid: int = 0) -> Mission:
+    """A ``.plan``'s ``geoFence`` as a fence (empty when it has none); raises
+    :class:`WaypointsFileError` naming the entry."""
+    geo = _section(path, "geoFence")
     rows = []  # (command, param1, lat degE7, lon degE7)
     for k, c in enumerate(geo.get("circles") or []):
         try:

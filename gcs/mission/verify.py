@@ -147,8 +147,10 @@ def expected_item(item: MissionItem, fw: Firmware, seq: int) -> Expected:
         if ap_mission.fence_refusal(item) != MAV.MAV_MISSION_ACCEPTED:
             return Expected(item, ignored)
         return Expected(ap_mission.fence_stored(item), ignored, (item,))
-    if item.mission_type != MAV.MAV_MISSION_TYPE_MISSION:
-        return Expected(item, ignored)  # rally points: compared strictly
+    if item.mission_type == MAV.MAV_MISSION_TYPE_RALLY:  # no home item; whole metres
+        if ap_mission.rally_refusal(item) != MAV.MAV_MISSION_ACCEPTED:
+            return Expected(item, ignored)
+        return Expected(ap_mission.rally_stored(item), ignored, (item,))
     if seq == 0:
         # [AP][SITL] item 0 is the vehicle's own home, whatever was uploaded there.
         return Expected(item, {f: "seq 0 is the vehicle's home" for f in _FIELDS})

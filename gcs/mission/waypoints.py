@@ -38,7 +38,7 @@ from ..dialect import MAV
 
 from .encoding import KNOWN_COMMANDS, KNOWN_FRAMES, known_command, parse_e7  # noqa: F401  (re-exported)
 from .items import Mission, MissionItem
-from .plan_fence import fence_circles, fence_polygons, read_plan_fence  # noqa: F401  (re-exported)
+from .plan_fence import fence_circles, fence_polygons, rally_points, read_plan_fence, read_plan_rally  # noqa: F401
 from .schema import WaypointsFileError, finite_or_nan, validate_plan_doc  # noqa: F401  (re-exported)
 
 HEADER = "QGC WPL 110"
@@ -233,13 +233,14 @@ def _has_position(it: MissionItem) -> bool:
 
 def plan_dict(mission: Mission, *, firmware: str = "ardupilot", home: tuple[int, int, float] | None = None,
               cruise_speed_m_s: float | None = None, vehicle_type: int = MAV.MAV_TYPE_FIXED_WING,
-              fence: Mission | None = None) -> dict:
+              fence: Mission | None = None, rally: Mission | None = None) -> dict:
     """The QGroundControl ``.plan`` document of ``mission``.
 
     ``firmware`` "ardupilot": seq 0 must be the home item and becomes ``plannedHomePosition``;
     "px4": ``home`` = (lat degE7, lon degE7, alt m AMSL) is required.  ``cruise_speed_m_s``
     defaults to the first DO_CHANGE_SPEED's speed.  ``fence``: its circles go to ``geoFence``
-    (QGroundControl's ``{"circle": {"center": [lat, lon], "radius": m}, "inclusion": bool}``).
+    (QGroundControl's ``{"circle": {"center": [lat, lon], "radius": m}, "inclusion": bool}``);
+    ``rally``: its points go to ``rallyPoints`` (``[lat, lon, alt m above home]``).
     """
     items = list(mission.items)
     if firmware == "ardupilot":
@@ -285,7 +286,7 @@ def plan_dict(mission: Mission, *, firmware: str = "ardupilot", home: tuple[int,
             "vehicleType": vehicle_type,
             "version": 2,
         },
-        "rallyPoints": {"points": [], "version": 2},
+        "rallyPoints": {"points": rally_points(rally), "version": 2},
         "version": 1,
     }
 

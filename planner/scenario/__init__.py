@@ -16,14 +16,14 @@ from .file import TERRAIN_KEYS, HgtTable, NpyTable, PeaksTable, ScenarioFile, Te
 from .load import load_scenario, scenario_from_dict
 from .messages import ScenarioError
 from .model import (ALGORITHMS, ENDS, FIRMWARES, FRAMES, HEURISTICS, TAU_INITS, VEHICLE_TYPES, Airspace, Algorithm,
-                    Constraints, Environment, MissionSettings, NoFly, Origin, Scenario, Vehicle)
+                    Constraints, Environment, MissionSettings, NoFly, Origin, Rally, Scenario, Vehicle)
 
 # every table of a scenario file, by the name docs/scenario.md and the tests use, with its class
 TABLES = {
     "top": ScenarioFile, "origin": Origin, "airspace": Airspace, "terrain": TerrainKind,
     "terrain.peaks": PeaksTable, "terrain.npy": NpyTable, "terrain.hgt": HgtTable, "peaks": Peak,
     "constraints": Constraints, "algorithm": Algorithm, "mission": MissionSettings, "environment": Environment,
-    "vehicle": Vehicle, "no_fly": NoFly, "threat": ThreatTable,
+    "vehicle": Vehicle, "no_fly": NoFly, "threat": ThreatTable, "rally": Rally,
 }
 
 
@@ -36,6 +36,6 @@ def table_keys() -> dict[str, tuple[str, ...]]:
 
 __all__ = [
     "ALGORITHMS", "ENDS", "FIRMWARES", "FRAMES", "HEURISTICS", "TABLES", "TAU_INITS", "VEHICLE_TYPES", "Airspace",
-    "Algorithm", "Constraints", "Environment", "MissionSettings", "NoFly", "Origin", "Scenario", "ScenarioError",
+    "Algorithm", "Constraints", "Environment", "MissionSettings", "NoFly", "Origin", "Rally", "Scenario", "ScenarioError",
     "Vehicle", "load_scenario", "scenario_from_dict", "table_keys",
 ]

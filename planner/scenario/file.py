@@ -14,7 +14,7 @@ from pydantic import ConfigDict
 from ..keys import Bound, DefaultFrom, Number, Of, Rule, Table, Text, Vec, default_of, key
 from ..replan_threat import Threat
 from ..terrain import Peak
-from .model import Airspace, Algorithm, Constraints, Environment, MissionSettings, NoFly, Origin, Vehicle
+from .model import Airspace, Algorithm, Constraints, Environment, MissionSettings, NoFly, Origin, Rally, Vehicle
 
 
 @dataclass(frozen=True)
@@ -137,3 +137,4 @@ class ScenarioFile(Table):
     vehicle: Annotated[_TABLES, key("one per UAV, " + _SEE, min_length=1), Of(Vehicle)]
     threat: Annotated[_TABLES, key("threats known only in flight, " + _SEE), Of(ThreatTable)] = field(
         default_factory=list)
+    rally: Annotated[_TABLES, key("rally points, " + _SEE), Of(Rally)] = field(default_factory=list)

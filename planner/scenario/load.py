@@ -5,7 +5,7 @@ its declaration, in the order the tables depend on each other; the first problem
 The order: a misspelled key anywhere first, then the top level, ``[origin]``, ``[airspace]``,
 ``[constraints]`` (its clearance below the airspace's ceiling), ``[terrain]`` (its file read),
 ``[[no_fly]]``, ``[algorithm]`` (its lattice within the airspace), ``[mission]``, ``[environment]``, ``[[vehicle]]``
-(starts and goals in the airspace, above the terrain, outside the no-fly zones), ``[[threat]]``.
+(starts and goals in the airspace, above the terrain, outside the no-fly zones), ``[[threat]]``, ``[[rally]]``.
 """
 from __future__ import annotations
 
@@ -21,7 +21,8 @@ from ..keys import specs
 from ..terrain import GridTerrain, PeaksTerrain, hgt_to_local_grid
 from .file import TERRAIN_KEYS, HgtTable, NpyTable, PeaksTable, ScenarioFile, TerrainKind, ThreatTable
 from .messages import Label, ScenarioError, error_line, join, unknown_key
-from .model import Airspace, Algorithm, Constraints, Environment, MissionSettings, NoFly, Origin, Scenario, Vehicle
+from .model import (Airspace, Algorithm, Constraints, Environment, MissionSettings, NoFly, Origin, Rally, Scenario,
+                    Vehicle)
 
 
 @functools.cache
@@ -134,8 +135,10 @@ def scenario_from_dict(doc: dict, source: str = "<scenario>") -> Scenario:
     _outside_no_fly(read, vehicles, no_fly)
     threats = tuple(read(ThreatTable, t, f"[[threat]] #{i + 1}", default_name=f"threat {i + 1}",
                          x_km=airspace.x_km, y_km=airspace.y_km).threat() for i, t in enumerate(top["threat"]))
+    rally = tuple(read(Rally, r, f"[[rally]] #{i + 1}", x_km=airspace.x_km, y_km=airspace.y_km)
+                  for i, r in enumerate(top["rally"]))
     return Scenario(top["name"], origin, airspace, terrain, vehicles, cons, no_fly, algo, mission, source, threats,
-                    environment)
+                    environment, rally)
 
 
 def _vehicles(read: _Reader, tables: list[dict], **context) -> tuple[Vehicle, ...]:

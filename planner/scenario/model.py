@@ -178,6 +178,17 @@ class NoFly(Table):
     top_km: Annotated[Number, key("the cylinder reaches from the ground up to this altitude", gt=0)]
 
 
+@dataclass(frozen=True)
+class Rally(Table):
+    """A rally point: where a vehicle in RTL goes instead of home when it is the nearer (ArduPilot's
+    MAV_MISSION_TYPE_RALLY), at ``alt_m`` above home."""
+
+    x_km: Annotated[Number, key("east"), Bound(within="x_km")]
+    y_km: Annotated[Number, key("north"), Bound(within="y_km")]
+    alt_m: Annotated[Number, key("the altitude above home a vehicle returns to it at (ArduPilot keeps whole metres)",
+                                 ge=0, le=32767)] = 50.0
+
+
 def _tau_order(tau_max, known):
     if tau_max <= known["tau_min"]:
         return f"= {tau_max} must be greater than tau_min = {known['tau_min']}"
@@ -276,6 +287,7 @@ class Scenario:
     source: str = ""
     threats: tuple[Threat, ...] = ()  # [[threat]]: known in flight only; planner.plan ignores them
     environment: Environment = field(default_factory=Environment)
+    rally: tuple[Rally, ...] = ()  # [[rally]]: the vehicles' rally points (gcs upload)
 
     def vehicle(self, sysid: int) -> Vehicle:
         for v in self.vehicles:

@@ -1,17 +1,19 @@
-"""No-fly zones on board (issue 22): ``gcs upload`` of a folder whose plan.json names a scenario
-with zones sends each zone as an exclusion circle of every vehicle's fence after the missions,
-verified by download (mock ArduPilot vehicles here; real SITL: tests/sitl/test_contract_fence.py);
-the .plan files carry them as geoFence circles and the GeoJSON as polygons."""
+"""No-fly zones and rally points on board (issue 22): ``gcs upload`` of a folder whose plan.json
+names a scenario with zones sends each zone as an exclusion circle of every vehicle's fence after
+the missions, verified by download, and switches the fence on (FENCE_* read back), then the
+scenario's rally points (mock ArduPilot vehicles here; real SITL: tests/sitl/test_contract_fence.py,
+test_sitl_fence_flight.py); the .plan files carry them as geoFence circles and rallyPoints, the
+GeoJSON as polygons and points."""
 from __future__ import annotations
 
 import json
 
 from sitl_mock import MockFleet
-from sitl_mock.items import FENCE
+from sitl_mock.items import FENCE, RALLY
 
 import ap_mission
 from gcs.dialect import MAV
-from gcs.mission.waypoints import read_plan_fence, write_plan, read_plan
+from gcs.mission.waypoints import read_plan_fence, read_plan_rally, write_plan, read_plan
 from tests.support.cli_helpers import SMALL_TOML, error_line, run, run_json, small_plan_dir
 
 ZONES = SMALL_TOML + """
@@ -26,6 +28,11 @@ x_km = 4.5
 y_km = 4.0
 radius_km = 0.25
 top_km = 0.6
+
+[[rally]]
+x_km = 1.0
+y_km = 1.5
+alt_m = 60.5
 """
 
 
@@ -35,6 +42,9 @@ def test_upload_sends_the_no_fly_zones_as_verified_fences(tmp_path, capsys):
         code, doc, err = run_json(capsys, "upload", folder, "--connect", fleet.urls[1], "--no-limit-check")
         assert code == 0, err
         assert [f["verified"] for f in doc["fences"]] == [True, True, True]
+        assert [f["verified"] for f in doc["rally"]] == [True, True, True]
+        assert [(it.command, it.frame, it.z) for it in fleet.mission(2, RALLY, as_reported=True)] == \
+            [(MAV.MAV_CMD_NAV_RALLY_POINT, MAV.MAV_FRAME_GLOBAL_RELATIVE_ALT, 60.0)]  # whole metres
         for s in (1, 2, 3):
             held = fleet.mission(s, FENCE, as_reported=True)
             assert [(it.command, it.param1) for it in held] == \
@@ -48,7 +58,7 @@ def test_upload_sends_the_no_fly_zones_as_verified_fences(tmp_path, capsys):
         fleet.vehicle(2).params.values["FENCE_ACTION"] = 0.0  # the others keep theirs
         code, doc, err = run_json(capsys, "upload", folder, "--connect", fleet.urls[1], "--no-limit-check",
                              "--no-fence")
-        assert code == 0 and "fences" not in doc and "fence_params" not in doc
+        assert code == 0 and "fences" not in doc and "fence_params" not in doc and doc["rally"]
         assert fleet.vehicle(2).params["FENCE_ACTION"] == 0
         code, out, err = run(capsys, "upload", folder, "--connect", fleet.urls[1], "--no-limit-check",
                              "--fence-off")
@@ -63,11 +73,9 @@ def test_a_fence_action_the_vehicle_has_not_is_refused_before_anything_is_sent(t
         code, out, err = run(capsys, "upload", folder, "--connect", fleet.urls[1], "--no-limit-check",
                              "--fence-action", "brake", "--no-tlog")
         assert code == 1
-        assert error_line(err) == ("gcs upload: error: fence check failed, nothing uploaded: UAV 1: --fence-action "
-                                   "brake is not an ArduPlane fence action (report, rtl, guided); UAV 2: "
-                                   "--fence-action brake is not an ArduPlane fence action (report, rtl, guided); "
-                                   "UAV 3: --fence-action brake is not an ArduPlane fence action (report, rtl, "
-                                   "guided) (--no-fence sends no fence)")
+        assert error_line(err) == ("gcs upload: error: fence check failed, nothing uploaded: UAV 1, 2, 3: "
+                                   "--fence-action brake is not an ArduPlane fence action (report, rtl, guided) "
+                                   "(--no-fence sends no fence)")
         assert all(not fleet.mission(s) and not fleet.mission(s, FENCE) for s in (1, 2, 3))
         assert [fleet.vehicle(s).params["FENCE_ENABLE"] for s in (1, 2, 3)] == [0, 0, 0]
     code, out, err = run(capsys, "upload", folder, "--connect", "udpout:127.0.0.1:9", "--fence-action", "park")
@@ -84,11 +92,16 @@ def test_fences_in_the_plan_files_and_the_geojson(tmp_path, capsys):
     assert all(ap_mission.fence_refusal(it) == MAV.MAV_MISSION_ACCEPTED for it in fence.items)
     assert ap_mission.fence_problem(fence.items) is None
     read_plan(tmp_path / "out" / "uav1.plan")  # still a valid .plan
+    rally = read_plan_rally(tmp_path / "out" / "uav1.plan", sysid=1)
+    assert [(it.command, it.frame, it.z) for it in rally.items] == \
+        [(MAV.MAV_CMD_NAV_RALLY_POINT, MAV.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT, 60.5)]
     geo = json.loads((tmp_path / "out" / "plan.geojson").read_text())
     zones = [f for f in geo["features"] if f["properties"]["role"] == "no_fly"]
     assert len(zones) == 2 and all(f["geometry"]["type"] == "Polygon" for f in zones)
     ring = zones[0]["geometry"]["coordinates"][0]
     assert ring[0] == ring[-1] and len(ring) == 49
+    points = [f for f in geo["features"] if f["properties"]["role"] == "rally"]
+    assert [f["geometry"]["coordinates"] for f in points] == [[rally.items[0].y / 1e7, rally.items[0].x / 1e7]]
 
 
 def test_a_plan_files_own_geofence_is_uploaded_as_its_fence(tmp_path, capsys):
@@ -104,6 +117,7 @@ def test_a_plan_files_own_geofence_is_uploaded_as_its_fence(tmp_path, capsys):
     write_plan(mission, f, home=home)
     doc = json.loads(f.read_text())
     doc["geoFence"] = fence
+    doc["rallyPoints"] = {"points": [[lat + 0.003, lon, 45.0]], "version": 2}
     f.write_text(json.dumps(doc))
     got = read_plan_fence(f, sysid=1)
     assert [it.command for it in got.items] == [MAV.MAV_CMD_NAV_FENCE_CIRCLE_EXCLUSION] + \
@@ -117,11 +131,18 @@ def test_a_plan_files_own_geofence_is_uploaded_as_its_fence(tmp_path, capsys):
         assert [tuple(getattr(ap_mission.fence_stored(it), k) for k in fields) for it in got.items] == \
             [tuple(getattr(it, k) for k in fields) for it in held]
         assert [it.param1 for it in held] == [120.5, 3, 3, 3]
+        assert doc["rally"][0]["verified"] and [it.z for it in fleet.mission(1, RALLY, as_reported=True)] == [45.0]
     bad = json.loads(f.read_text())
     bad["geoFence"]["polygons"][0]["polygon"] = bad["geoFence"]["polygons"][0]["polygon"][:2]
     f.write_text(json.dumps(bad))
     code, out, err = run(capsys, "upload", f, "--connect", "udpout:127.0.0.1:9", "--no-limit-check")
     assert code == 2 and error_line(err) == f"gcs upload: error: {f}: geoFence.polygons[0]: 2 vertices (3 to 255)"
+    bad = json.loads(f.read_text())
+    bad["geoFence"] = {}
+    bad["rallyPoints"]["points"] = [[lat, lon]]
+    f.write_text(json.dumps(bad))
+    code, out, err = run(capsys, "upload", f, "--connect", "udpout:127.0.0.1:9", "--no-limit-check")
+    assert code == 2 and error_line(err) == f"gcs upload: error: {f}: rallyPoints.points[0]: needs [lat, lon, alt m] in range"
 
 
 def read_plan_of(folder):

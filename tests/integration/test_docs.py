@@ -233,6 +233,7 @@ def _base_doc() -> dict:
                      "cruise_speed_m_s": 20.0, "min_speed_m_s": 15.0, "max_speed_m_s": 25.0}],
         "no_fly": [{"x_km": 15.0, "y_km": 5.0, "radius_km": 1.0, "top_km": 1.0}],
         "threat": [{"x_km": 5.0, "y_km": 15.0, "radius_km": 1.0, "top_km": 1.0, "known_s": 100.0}],
+        "rally": [{"x_km": 2.0, "y_km": 3.0}],
         "constraints": {}, "algorithm": {}, "mission": {}, "environment": {},
     }
 
@@ -258,7 +259,7 @@ def _interval(valid: str):
 
 def _set(doc: dict, table: str, key: str, value):
     where = {"top": doc, "peaks": doc["terrain"]["peaks"][0], "vehicle": doc["vehicle"][0],
-             "no_fly": doc["no_fly"][0], "threat": doc["threat"][0]}.get(table) or doc[table]
+             "no_fly": doc["no_fly"][0], "threat": doc["threat"][0], "rally": doc["rally"][0]}.get(table) or doc[table]
     where[key] = value
 
 
