@@ -33,6 +33,7 @@ from ..link.uploader import upload_missions
 from ..mission.items import Mission
 from .mock import THREAT_SPEEDUP, mock_homes, start_mock_fleet
 from .sitl import plan_homes
+from .joining import with_start
 from .live import ReplayFeed, chain
 from .stop import Stopping, stop_flight
 from .tracks import record_logs
@@ -129,7 +130,7 @@ def replay(scenario, plan, missions: dict[int, Mission], connection, out_dir, *,
            signing_key=None, tol: Tolerances = Tolerances(), rate_hz: float = 4.0,
            time_limit_s: float | None = None, sitl_hint: str | None = None, progress=None,
            pictures: bool = True, keep_schedule: bool = True, swap=None, pause=None, observer=None,
-           warn_margin_m: float = 0.0, stopping: Stopping | None = None) -> ReplayResult:
+           warn_margin_m: float = 0.0, stopping: Stopping | None = None, joins=None) -> ReplayResult:
     """Fly already-uploaded ``missions`` over ``connection`` and check the flown tracks.
 
     Writes ``track_uav<sysid>.csv``, ``replay_tracks.png`` and ``replay_separation.png`` into
@@ -149,8 +150,8 @@ def replay(scenario, plan, missions: dict[int, Mission], connection, out_dir, *,
     ``warn_margin_m``).  With ``pictures``, ``plan.html`` (the flight on a time slider) is written
     too.  Raises :class:`gcs.flight.control.ControlError` when a vehicle cannot be flown; stopped
     mid-flight (Ctrl-C, SIGTERM, a lost link, an error), :class:`gcs.app.stop.FlightStop` once
-    the vehicles were told what ``stopping`` says (default: fly on) and the tracks so far judged.
-    """
+    the vehicles were told what ``stopping`` says (default: fly on) and the tracks so far judged;
+    ``joins``: the vehicles flying their missions already (:func:`gcs.flight.control.fly_missions`)."""
     t_wall = time.monotonic()
     homes = plan_homes(plan, scenario)
     limit = time_limit_s if time_limit_s is not None else flight_time_limit_s(plan, scenario, missions)
@@ -165,7 +166,7 @@ def replay(scenario, plan, missions: dict[int, Mission], connection, out_dir, *,
             logs = fly_missions(ses, missions, homes={s: homes[s] for s in missions}, settings=st,
                                 sitl_hint=sitl_hint, progress=chain(progress, feed),
                                 schedules=schedules(plan, scenario, missions) if keep_schedule else None,
-                                dynamic=dyn)
+                                dynamic=dyn, joins=joins)
         except FlightStopped as e:
             raise _stopped(ses, missions, e.cause, e.logs, stopping, scenario, plan, out_dir, tol, pictures,
                            dyn) from None
@@ -248,6 +249,7 @@ class ReplayOutcome:
     result: ReplayResult | None
     landed: list = field(default_factory=list)  # notes of vehicles brought down first (gcs.flight.landing)
     heard: list = field(default_factory=list)  # the sysids the session heard (a vehicle with another one)
+    joined: list = field(default_factory=list)  # one line per vehicle joined in flight (gcs.flight.attach)
 
     @property
     def uploaded(self) -> bool:
@@ -258,21 +260,35 @@ class ReplayOutcome:
         return self.uploaded and self.result is not None and self.result.ok
 
 
+def _airborne(ses, plan, scenario, missions, speedup, on_joined):
+    """(notes of copters brought down, {sysid: Joining} with its start, one line each) of the
+    vehicles in the air before a replay (:func:`gcs.flight.landing.land_airborne`); the lines
+    told to ``on_joined`` at once, before anything is uploaded or flown."""
+    landed, joins = land_airborne(ses, list(missions), speedup=speedup, missions=missions)
+    joins = {s: with_start(j, plan, scenario) for s, j in joins.items()}
+    joined = [j.line() for j in joins.values()]
+    if joined and on_joined is not None:
+        on_joined(joined)
+    return landed, joins, joined
+
+
 def upload_and_replay(scenario, plan, missions: dict[int, Mission], out_dir, *, connection=None,
                       mock: bool = False, speedup: float = REPLAY_SPEEDUP, signing_key=None,
                       tol: Tolerances = Tolerances(), upload_settings=None, upload_progress=None,
                       flight_progress=None, time_limit_s: float | None = None,
                       sitl_hint: str | None = None, observer=None, warn_margin_m: float = 0.0, hooks=(),
-                      stopping: Stopping | None = None, pictures: bool = True) -> ReplayOutcome:
+                      stopping: Stopping | None = None, pictures: bool = True, on_joined=None) -> ReplayOutcome:
     """Upload (verified) and replay ``missions``; ``mock`` starts mock vehicles in-process.
 
     With ``mock`` the mock fleet runs at ``speedup`` and ``connection`` is ignored.  When an
-    upload fails nothing flies (``result`` None).  Over ``connection``, copters still in the air
-    from an earlier flight are first brought home (RTL, landed, disarmed: ``landed`` says so), an
-    airborne plane is a :class:`gcs.flight.control.ControlError` (:func:`gcs.flight.landing.land_airborne`).
+    upload fails nothing flies (``result`` None).  Over ``connection``, a vehicle in the air flying
+    its plan's mission (downloaded and compared) is joined: not uploaded, armed or started again,
+    followed from its current item (``joined`` says so); other copters still in the air are first
+    brought home (RTL, landed, disarmed: ``landed`` says so), another airborne plane is a
+    :class:`gcs.flight.control.ControlError` (:func:`gcs.flight.landing.land_airborne`).
     ``observer``, ``warn_margin_m``: see :func:`replay`.  ``hooks``: the session's
     (:attr:`gcs.link.session.Session.hooks`: a flight log); ``stopping``: what a stop mid-flight
-    does (:func:`replay`).
+    does (:func:`replay`); ``on_joined(lines)``: told the joined vehicles as soon as they are known.
     """
     settings = upload_settings or UploadSettings()
     fleet = None
@@ -283,17 +299,19 @@ def upload_and_replay(scenario, plan, missions: dict[int, Mission], out_dir, *, 
             connection = fleet.urls[next(iter(missions))]
         conn = connection if isinstance(connection, str) or len(connection) > 1 else connection[0]
         with session_for(conn, list(missions), signing_key=signing_key, hooks=hooks) as ses:  # one for all
-            landed = [] if mock else land_airborne(ses, list(missions), speedup=speedup)
-            reports = upload_missions(ses, missions, settings=settings, progress=upload_progress)
+            landed, joins, joined = ([], {}, []) if mock else _airborne(ses, plan, scenario, missions, speedup,
+                                                                       on_joined)
+            to_upload = {s: m for s, m in missions.items() if s not in joins}  # (a joined one flies it)
+            reports = upload_missions(ses, to_upload, settings=settings, progress=upload_progress) if to_upload else {}
             if not all(r.ok for r in reports.values()):
-                return ReplayOutcome(reports, None, landed, sorted(ses.heard))
+                return ReplayOutcome(reports, None, landed, sorted(ses.heard), joined)
             if mock and stopping is not None:
                 stopping = dataclasses.replace(stopping, vehicles_outlive=False)
             res = replay(scenario, plan, missions, ses, out_dir, speedup=speedup, signing_key=signing_key,
                          tol=tol, time_limit_s=time_limit_s, sitl_hint=sitl_hint, progress=flight_progress,
                          pause=fleet, observer=observer, warn_margin_m=warn_margin_m, stopping=stopping,
-                         pictures=pictures)
-        return ReplayOutcome(reports, res, landed)
+                         pictures=pictures, joins=joins)
+        return ReplayOutcome(reports, res, landed, joined=joined)
     finally:
         if fleet is not None:
             fleet.stop()

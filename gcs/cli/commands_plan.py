@@ -5,6 +5,7 @@ import os
 
 from ..app.export import export, parse_formats
 from ..app.inputs import load_inputs, load_scenario
+from ..app.joining import joined_in_flight
 from ..app.planning import save_plan, save_plan_and_pictures, with_overrides
 from ..app.vehicles import connection_arg, open_vehicles
 from ..mission.build import MissionError
@@ -63,7 +64,11 @@ def cmd_fly(args, out: _Out) -> int:
             open_vehicles(conn, missions, signing_key=key, hooks=hooks) as session:  # one socket for every step
         with upload_stops(out, session, missions):
             _limit_step(out, args, session, missions, scenario, key)
-            reports = _upload_step(out, session, missions, key, args.timeout)
+            joins = joined_in_flight(session, missions)  # flying the plan already: left as they are
+            for j in joins.values():
+                out.print(j.upload_line())
+            to_upload = {s: m for s, m in missions.items() if s not in joins}
+            reports = _upload_step(out, session, to_upload, key, args.timeout) if to_upload else {}
         out.doc.update(ok=all(r.ok for r in reports.values()), vehicles=_upload_doc(reports), files=files)
         _print_uploads(out, reports)
         bad = _upload_failure(reports, args.connect, session.heard, args.timeout)

@@ -84,7 +84,8 @@ def _replan_table(events) -> str:
 
 
 def _replay_doc(outcome) -> dict:
-    d = {"uploads": _upload_doc(outcome.uploads), "ok": outcome.ok, "landed": list(outcome.landed)}
+    d = {"uploads": _upload_doc(outcome.uploads), "ok": outcome.ok, "landed": list(outcome.landed),
+         "joined": list(outcome.joined)}
     if outcome.result is not None:
         d["replay"] = outcome.result.to_dict()
     return d
@@ -138,7 +139,8 @@ def _fly_replay(args, out: _Out, scenario, plan, missions, out_dir, key, hooks, 
                                  flight_progress=progress, time_limit_s=args.time_limit_s,
                                  sitl_hint=_sitl_hint(args, scenario), hooks=hooks, stopping=stopping,
                                  pictures=not args.no_pictures, observer=observer,
-                                 warn_margin_m=args.warn_margin_m)
+                                 warn_margin_m=args.warn_margin_m,
+                                 on_joined=lambda lines: [out.print(ln) for ln in lines])
     finally:
         for b in bars.values():
             b.close()

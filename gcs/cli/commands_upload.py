@@ -7,6 +7,7 @@ from ..app.fences import FenceSetting, check_fence_params, fences_for, rally_for
 from ..app.missions import load_fences, load_missions, load_rally, plan_file_in
 from ..app.vehicles import connection_arg, open_vehicles
 from .output import EXIT_CHECK, EXIT_OK, EXIT_VEHICLE, _Fail, _Out
+from .stops import upload_guard
 from .steps import _limit_step, _print_uploads, _recording, _signing_key, _upload_doc, _upload_failure, _upload_step
 
 
@@ -33,7 +34,7 @@ def cmd_upload(args, out: _Out) -> int:
     rally = (load_rally(args.files) or rally_for(scenario, missions)) if args.rally else {}
     for n in sorted({n for f in fences.values() for n in f.notes}):
         out.print(f"note: {n}")
-    with _recording(out, args, None, "upload") as hooks, \
+    with _recording(out, args, None, "upload") as hooks, upload_guard(out), \
             open_vehicles(conn, missions, signing_key=key, hooks=hooks) as session:  # one socket for every step
         _limit_step(out, args, session, missions, scenario, key)
         done = _board_step(out, args, session, (missions, fences, rally), key)

@@ -8,7 +8,8 @@ import signal
 
 from ..app.stop import FlightStop, OnStop, StopGuard, Stopping, tell_vehicles
 from ..flight.errors import ControlError
-from .output import EXIT_INTERNAL, EXIT_VEHICLE, _Fail, _Out
+from ..link.uploader import UploadStopped
+from .output import EXIT_INTERNAL, EXIT_VEHICLE, _Fail, _Out, _table
 
 EXIT_SIGINT, EXIT_SIGTERM = 130, 143
 _TOLD = {OnStop.CONTINUE: "left them flying (--on-stop continue)", OnStop.LOITER: "told each one to LOITER",
@@ -19,35 +20,73 @@ def home_command(urls) -> str:
     return "gcs rtl " + " ".join(f"--connect {u}" for u in urls)
 
 
+def _signal_name(guard: StopGuard) -> str:
+    return "SIGTERM" if guard.signum == signal.SIGTERM else "Ctrl-C (SIGINT)"
+
+
+def _exit_code(guard: StopGuard) -> int:
+    return EXIT_SIGTERM if guard.signum == signal.SIGTERM else EXIT_SIGINT
+
+
+def upload_stopped(out: _Out, e: UploadStopped, guard: StopGuard, started: str = "") -> None:
+    """The uploads a stop cut short, each wound up (gcs.link.uploader.UploadStopped): what each
+    vehicle holds, one row each, then fail with 130 / 143."""
+    reports = e.reports
+    out.print(f"stopped by {_signal_name(guard)} during the upload{started}; each vehicle was left with a whole "
+              "mission:")
+    out.print(_table([[s, r.holds.value if hasattr(r, "holds") else r.result.value, r.message]
+                      for s, r in reports.items()], ["UAV", "vehicle holds", "message"]))
+    out.doc["stopped_upload"] = {str(s): getattr(r, "holds", r.result).value for s, r in reports.items()}
+    held = ", ".join(f"UAV {s} {r.holds.value}" for s, r in reports.items() if hasattr(r, "holds"))
+    raise _Fail(_exit_code(guard), f"stopped by {_signal_name(guard)} during the upload" + (f": {held}" if held else ""))
+
+
 @contextlib.contextmanager
 def guarded(out: _Out, args, urls=(), outlive: bool = True):
     """The :class:`Stopping` of a flight command, its signal guard installed while inside; the
-    vehicles' state is printed as soon as they were told (the tracks take a while longer)."""
+    vehicles' state is printed as soon as they were told (the tracks take a while longer); a
+    stop during its upload says what each vehicle holds (nothing was started)."""
     guard = StopGuard().install()
     try:
         yield Stopping(OnStop(args.on_stop), guard, home_command(urls) if urls else "", outlive,
                        on_told=lambda report: print_told(out, report))
+    except UploadStopped as e:
+        upload_stopped(out, e, guard, ": no vehicle was started")
+    finally:
+        guard.restore()
+
+
+@contextlib.contextmanager
+def upload_guard(out: _Out):
+    """``gcs upload``: Ctrl-C or SIGTERM winds the uploads up (each vehicle keeps its previous
+    mission or the new one verified; a second signal is held until then), exit 130 / 143."""
+    guard = StopGuard().install()
+    try:
+        yield
+    except UploadStopped as e:
+        upload_stopped(out, e, guard)
     finally:
         guard.restore()
 
 
 @contextlib.contextmanager
 def upload_stops(out: _Out, session, sysids):
-    """Ctrl-C or SIGTERM during ``gcs fly``'s limit check and upload: nothing was started; each
-    vehicle's state is read and printed (a second signal is held until then), exit 130 / 143."""
+    """Ctrl-C or SIGTERM during ``gcs fly``'s limit check and upload: nothing was started; the
+    uploads are wound up (what each holds is printed), each vehicle's state is read and printed
+    (a second signal is held until then), exit 130 / 143."""
     guard = StopGuard().install()
     try:
         yield
-    except KeyboardInterrupt:
+    except KeyboardInterrupt as e:
         outcomes, states, now = tell_vehicles(session, list(sysids), OnStop.CONTINUE)
-        why = "SIGTERM" if guard.signum == signal.SIGTERM else "Ctrl-C (SIGINT)"
-        out.print(f"stopped by {why} during the upload: no vehicle was started")
         for s, o in outcomes.items():
             st = states.get(s)
             out.print(f"UAV {s} ({st.kind if st is not None else '?'}): {st.line() if st is not None else 'not heard'}")
-        raise _Fail(EXIT_SIGTERM if guard.signum == signal.SIGTERM else EXIT_SIGINT,
-                    f"stopped by {why} during the upload (a vehicle may hold part of the new mission: "
-                    "upload again, or gcs download to see what it holds)") from None
+        if isinstance(e, UploadStopped):
+            upload_stopped(out, e, guard, ": no vehicle was started")
+        why = _signal_name(guard)
+        raise _Fail(_exit_code(guard), f"stopped by {why} before the upload: no vehicle was started, none "
+                                       "was sent a mission") from None
     finally:
         guard.restore()
 

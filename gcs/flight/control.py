@@ -44,6 +44,7 @@ from __future__ import annotations
 from typing import Callable, Mapping
 
 from ..link.dispatcher import Dispatcher
+from ..link.uploader import WIND_UP_S
 from ..link.session import session_for
 from ..mission.items import Mission
 from .fleet import HOME_WAIT_S, FleetFlight  # noqa: F401
@@ -64,7 +65,7 @@ def fly_missions(session, missions: Mapping[int, Mission], *, homes: Mapping | N
                  settings: FlightSettings = FlightSettings(), sitl_hint: str | None = None,
                  schedules: Mapping | None = None,
                  progress: Callable[[int, FlightLog], None] | None = None,
-                 dynamic=None, **connect) -> dict[int, FlightLog]:
+                 dynamic=None, joins: Mapping | None = None, **connect) -> dict[int, FlightLog]:
     """Fly the (already uploaded) missions and record the telemetry; one :class:`FlightLog` each.
 
     ``session``: a :class:`~gcs.link.session.Session`, or a URL or a list of URLs (one, or one
@@ -79,16 +80,21 @@ def fly_missions(session, missions: Mapping[int, Mission], *, homes: Mapping | N
     vehicle that has not arrived when time is up is returned with ``arrived`` False and a
     message naming where it was.  ``dynamic``: a :class:`gcs.flight.dynamic.ThreatResponder`,
     polled with the runs (re-plans and swaps missions at each threat's known_s, its swaps
-    registered with the same loop).  The "wall" times of the settings and the log are the
+    registered with the same loop).  ``joins``: {sysid: :class:`gcs.flight.attach.Joining`}, the
+    vehicles flying their missions already: followed from their current item (AUTO where they
+    are in another mode), neither armed nor started, their track's t = 0 at the join's
+    ``start_s``; the others start together as usual.  The "wall" times of the settings and the log are the
     session's clock's.  Interrupted (Ctrl-C), or failing once a vehicle has started, it raises
-    :class:`FlightStopped` with the logs so far (the caller decides what the vehicles do).
+    :class:`FlightStopped` with the logs so far (the caller decides what the vehicles do); after
+    Ctrl-C a mission swap under way is wound up first (:meth:`gcs.link.swap.SwapJob.stop`).
     """
     sysids = list(missions)
     with session_for(session, sysids, **connect) as ses:
         homes = homes or {}
         schedules = schedules or {}
+        joins = joins or {}
         runs = {s: VehicleRun(s, missions[s], homes.get(s), settings, sitl_hint, ses.name(s),
-                              schedules.get(s)) for s in sysids}
+                              schedules.get(s), joins.get(s)) for s in sysids}
         d = Dispatcher(ses)
         d.add(FleetFlight(runs, sitl_hint, progress, dynamic, dispatcher=d))
         try:
@@ -96,6 +102,8 @@ def fly_missions(session, missions: Mapping[int, Mission], *, homes: Mapping | N
         except (KeyboardInterrupt, Exception) as e:
             if not any(r.log.started_wall is not None for r in runs.values()) and not isinstance(e, KeyboardInterrupt):
                 raise  # nothing flew: the error as it is (a home mismatch, a vehicle not heard)
+            if isinstance(e, KeyboardInterrupt):
+                d.wind_up(WIND_UP_S)  # a mission swap under way ends in a whole mission (gcs.link.swap)
             for r in runs.values():
                 r.log.finished_wall = ses.clock()
             raise FlightStopped(e, {s: runs[s].log for s in sysids}) from e

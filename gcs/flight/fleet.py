@@ -48,9 +48,10 @@ class FleetFlight(Operation):
 
     def poll(self, now: float) -> list:
         runs = self.runs
-        if not self.started and all(r.waiting_for_start for r in runs.values()):
+        ground = [r for r in runs.values() if r.join is None]  # (a joined one flies already)
+        if not self.started and ground and all(r.waiting_for_start for r in ground):
             self.started = True  # everyone armable: the common start, in this one poll
-            for r in runs.values():
+            for r in ground:
                 r.release(now)
         out = []
         for r in runs.values():

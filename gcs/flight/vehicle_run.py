@@ -8,13 +8,15 @@ from __future__ import annotations
 
 import enum
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 from ..mission.items import Mission
 from ..dialect import ARDUPILOT, MAV, mavutil
 from .errors import ControlError  # noqa: F401  (re-exported: gcs.flight.control, landing)
 from .route import RouteMixin
 from ..link.command_op import drive, feed
+from .attach import JoinMixin
+from .flight_log import FlightLog  # noqa: F401  (re-exported: gcs.flight.control)
 from .commands import (_Cmd, goal_seq, home_distance_m, start_sequence, takeoff_seq,  # noqa: F401
                        vehicle_kind)
 
@@ -59,56 +61,14 @@ class FlightSettings:
     adaptive_limit: bool = False     # extend time_limit_s for a slow vehicle still making progress
 
 
-@dataclass
-class FlightLog:
-    """What one vehicle reported while flying.
-
-    ``samples``: GLOBAL_POSITION_INT as (time_s, lat_e7, lon_e7, alt_amsl_m, rel_alt_m), in the
-    order received.  ``reached``: {seq: time_s of the last position before the
-    MISSION_ITEM_REACHED}.  ``start_s``: the vehicle's time of the last position received before
-    its start was acknowledged (None: no position yet).  ``takeoff_end_s``: its time when it
-    left its NAV_TAKEOFF item (None: none, or never left).  ``kind``: "copter", "plane" or
-    "other" (HEARTBEAT).  ``speedup``: vehicle seconds per wall second measured in flight.
-    """
-
-    sysid: int
-    goal_seq: int
-    takeoff_seq: int = -1
-    kind: str = "other"
-    samples: list[tuple[float, int, int, float, float]] = field(default_factory=list)
-    reached: dict[int, float] = field(default_factory=dict)
-    current_seq: int = -1
-    start_s: float | None = None
-    takeoff_end_s: float | None = None
-    started_wall: float | None = None
-    finished_wall: float | None = None
-    speed_commands: list[tuple[float, float]] = field(default_factory=list)  # (s since start, m/s)
-    hold_seq: int = -1                # its start-delay NAV_LOITER_TIME item (-1: none)
-    hold_end_s: float | None = None   # its time when it reached the item after it (back on its path)
-    swaps: list[tuple] = field(default_factory=list)  # (s since start, resume seq, old goal seq, sample)
-    speedup: float | None = None
-    message: str = ""
-    heading_deg: float | None = None  # its last GLOBAL_POSITION_INT's hdg (None: not reported)
-    mode: str = ""                    # its last HEARTBEAT's mode, by pymavlink's names
-    armed: bool = False               # ... and whether it was armed
-    lost_link: bool = False  # its telemetry stopped in flight (TELEMETRY_LOSS_S)
-
-    @property
-    def last_time_s(self) -> float | None:
-        return self.samples[-1][0] if self.samples else None
-
-    @property
-    def arrived(self) -> bool:
-        return self.goal_seq in self.reached or self.current_seq > self.goal_seq
-
-
-class VehicleRun(RouteMixin):
+class VehicleRun(RouteMixin, JoinMixin):
     """The state machine of one vehicle: hello -> setup -> ready -> pre -> hold -> starting ->
     flying -> done.  ``poll`` raises :class:`ControlError` for a vehicle that cannot be flown."""
 
     def __init__(self, sysid: int, mission: Mission, home, st: FlightSettings, hint: str | None,
-                 url: str, schedule=None):
+                 url: str, schedule=None, join=None):
         self.sysid, self.st, self.hint, self.url = sysid, st, hint, url
+        self.join = join  # a gcs.flight.attach.Joining: flying its mission already, joined (not started)
         self.schedule = schedule  # a gcs.flight.schedule.ScheduleKeeper, or None: the mission's speed as is
         self.speed_type = next((int(it.param1) for it in mission.items
                                 if it.command == MAV.MAV_CMD_DO_CHANGE_SPEED), MAV.SPEED_TYPE_GROUNDSPEED)
@@ -205,7 +165,9 @@ class VehicleRun(RouteMixin):
                 self.fail(f"{c.message}{why}")
         if c.ok and c.command == MAV.MAV_CMD_SET_MESSAGE_INTERVAL:
             self.expect.add(ARDUPILOT.mavlink_map[int(c.params[0])].msgname)
-        if not self.queue and self.phase is RunPhase.STARTING:
+        if not self.queue and self.phase is RunPhase.STARTING and self.join is not None:
+            self._joined(now)
+        elif not self.queue and self.phase is RunPhase.STARTING:
             self.log.start_s = self.log.last_time_s
             self.log.started_wall = self.start_ack_wall = now
             self.phase = RunPhase.FLYING
@@ -215,8 +177,12 @@ class VehicleRun(RouteMixin):
             self.tail_until_s = (self.log.last_time_s or 0.0) + self.st.tail_s
 
     def _check_still_started(self, hb, now: float) -> None:
-        """A vehicle seen disarmed on the ground soon after its start never left: start again."""
+        """A vehicle seen disarmed on the ground soon after its start never left: start again
+        (a joined one is not started: its run ends)."""
         armed = bool(hb.base_mode & MAV.MAV_MODE_FLAG_SAFETY_ARMED)
+        if self.join is not None and not armed and not self.log.arrived:
+            self._stop(f"disarmed after it was joined ({self._where()})", now)
+            return
         rel = self.log.samples[-1][4] if self.log.samples else 0.0
         if armed or self.log.arrived or rel > 2.0 or now - self.start_ack_wall < 0.05:
             return
@@ -291,6 +257,9 @@ class VehicleRun(RouteMixin):
         if h is not None and self.home is not None:
             self._check_home(h)
         why = "no HOME_POSITION (home not set yet)" if h is None else self._not_ready()
+        if why is None and self.cleared and self.join is not None:  # flying already: joined
+            self._begin_join(now)
+            return
         if why is None and self.cleared:  # every vehicle's home is right: prepare to start
             self.queue = list(start_sequence(self.sysid, self.hb)[0])
             self._goto(RunPhase.PRE, now)
@@ -330,7 +299,10 @@ class VehicleRun(RouteMixin):
         """Armable and prepared: waits for the common start (:meth:`release`, by fly_missions)."""
 
     def _phase_starting(self, now: float) -> None:
-        """The start commands are queued; the last one's COMMAND_ACK moves it to flying."""
+        """The start commands are queued; the last one's COMMAND_ACK moves it to flying (a
+        joined vehicle with nothing to send: at once)."""
+        if self.join is not None and not self.queue:
+            self._joined(now)
 
     def hold_time(self, now: float) -> None:
         """Its time stands still from ``now`` (an in-process mock paused while the ground station
@@ -369,6 +341,7 @@ class VehicleRun(RouteMixin):
             self._stop(f"did not reach its goal (item {log.goal_seq}) within the time limit of {limit:.0f} s of "
                        f"its time ({flown:.0f} s flown, {wall:.0f} s wall at {rate:.1f}x); {self._where()}", now)
 
+    _PHASE_STARTING, _PHASE_FLYING = RunPhase.STARTING, RunPhase.FLYING  # (JoinMixin's)
     _PHASES = {RunPhase.HELLO: _phase_hello, RunPhase.SETUP: _phase_setup, RunPhase.READY: _phase_ready,
                RunPhase.PRE: _phase_pre, RunPhase.HOLD: _phase_hold, RunPhase.STARTING: _phase_starting,
                RunPhase.FLYING: _phase_flying}

@@ -56,6 +56,13 @@ class Operation(abc.ABC):
         result); it is done."""
         self.done = True
 
+    def stop(self, now: float) -> list:
+        """The command was stopped (Ctrl-C, SIGTERM: :meth:`Dispatcher.wind_up`): end now, or
+        go on to a known state (a mission upload restores the previous mission); the messages
+        to send.  By default it ends at once."""
+        self.expire(now, "stopped")
+        return []
+
 
 def addressed_elsewhere(msg, gcs_sysid: int, gcs_compid: int) -> bool:
     """Addressed to another ground station (a broadcast, target 0, is for us too)."""
@@ -144,6 +151,21 @@ class Dispatcher:
                     self.session.wait(links, min(max(0.0, nxt - clock()), WAIT_CAP_S))
         finally:
             self._active = False
+
+    def wind_up(self, max_seconds: float = 60.0) -> None:
+        """After :meth:`run` was interrupted (a KeyboardInterrupt: Ctrl-C, SIGTERM): each
+        operation still running is told to stop (:meth:`Operation.stop`), then the loop runs
+        until they are done, ``max_seconds`` at most.  Signals during it are the caller's to
+        hold back (:class:`gcs.app.stop.StopGuard`)."""
+        now = self.session.clock()
+        pending, self._pending = self._pending, []
+        for op in pending:  # never started: nothing to wind up
+            op.stop(now)
+        for op in list(self.running):
+            self._send(op, op.stop(now), now)
+            if op.done:
+                self._drop(op)
+        self.run(max_seconds=max_seconds)
 
     def _step(self, links: list[Link]) -> None:
         clock = self.session.clock

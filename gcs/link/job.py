@@ -342,6 +342,18 @@ class VehicleJob(UploadPhases, Operation):
     def expire(self, now: float, why: str) -> None:
         self._end(UploadResult.TIMEOUT, why, now)
 
+    def stop(self, now: float) -> list:
+        """The command was stopped (:meth:`gcs.link.dispatcher.Dispatcher.wind_up`): an upload
+        ends in a whole mission (:meth:`~gcs.link.job_upload.UploadPhases.stop_upload`); a
+        download ends at once; a clear or set-current (one short exchange) runs to its end."""
+        if self.done:
+            return []
+        if self.kind is JobKind.UPLOAD:
+            return self.stop_upload(now)
+        if self.kind is JobKind.DOWNLOAD or self.phase is JobPhase.DISCOVER:
+            return self._end(UploadResult.CANCELLED, "stopped (Ctrl-C / SIGTERM); nothing changed", now)
+        return []
+
     def _end(self, result: UploadResult, message: str, now: float) -> list:
         if self.phase is JobPhase.DISCOVER and self.kind is JobKind.UPLOAD:
             self.holds = Holds.NOT_REACHED  # nothing was sent that changes a mission

@@ -42,6 +42,7 @@ class UploadPhases:
         self.backup_attempts = 0
         self.verify_attempts = 1
         self.ack_lost = 0  # upload attempts that ended with every item taken but no ACK
+        self.stopping = False  # the command was stopped: no new attempt (stop_upload)
 
     def _begin_upload_job(self, now) -> list:
         early, self.early = self.early, None
@@ -147,22 +148,31 @@ class UploadPhases:
         return self._decide(held, now)
 
     def _budget(self) -> int:
+        if self.stopping:
+            return self.attempts  # no attempt after this one
         return self.s.upload_attempts + min(self.ack_lost, self.s.final_ack_attempts)
 
     def _after_restore(self, op, now) -> list:
         self.restored = bool(op.result.ok)
-        if not self.restored:
+        if not self.restored and self._silent(now):
             self.holds = Holds.UNKNOWN
             return self._fail(f"restoring the previous mission failed ({op.message}); "
                               f"the vehicle may hold a partial mission", now)
+        # (failed but answering: a download says what it holds; ArduPilot answers a re-sent
+        # last item with MAV_MISSION_ERROR once it has stored the whole mission, its ACK lost)
         return self._begin(self._download(), JobPhase.RESTORE_CHECK, now)
 
     def _after_restore_check(self, op: DownloadOp, now) -> list:
         self.last_download_ack = op
+        if not op.result.ok and not self.restored:
+            self.holds = Holds.UNKNOWN
+            return self._fail(f"restoring the previous mission failed, and so did the download after it "
+                              f"({op.message}); the vehicle may hold a partial mission", now)
         if not op.result.ok:
             self.holds = Holds.PREVIOUS_RESTORED_UNVERIFIED
             return self._fail(f"previous mission restored (not verified: {op.message})", now)
         if self._is_backup(op.items):
+            self.restored = True
             self.holds = Holds.NOTHING if not self.backup else Holds.PREVIOUS_RESTORED
             return self._fail("previous mission restored and verified by download"
                               + (" (it had no mission)" if not self.backup else ""), now)
@@ -173,6 +183,39 @@ class UploadPhases:
     _UPLOAD_PHASES = {JobPhase.BACKUP: _after_backup, JobPhase.UPLOAD: _after_upload,
                       JobPhase.VERIFY: _after_verify, JobPhase.INSPECT: _after_inspect,
                       JobPhase.RESTORE: _after_restore, JobPhase.RESTORE_CHECK: _after_restore_check}
+
+    # -- a stop ---------------------------------------------------------------------------
+    def stop_upload(self, now) -> list:
+        """Ctrl-C / SIGTERM: leave the vehicle with a whole mission, its previous one or the new
+        one verified, never a half one.  Before anything was uploaded it ends (the previous
+        mission kept); mid-upload with a backup, the previous mission is restored at once
+        (ArduPilot takes a new MISSION_COUNT from the same ground station as a restart; a
+        MISSION_CLEAR_ALL ends its upload) and checked by download; with every item sent
+        already, or without a backup, the upload runs to its end and is verified; a verification, inspection or
+        restore under way runs to its end.  No new upload attempt is made after a stop."""
+        self.stopping = True
+        why = "stopped (Ctrl-C / SIGTERM)"
+        if self.phase in (JobPhase.DISCOVER, JobPhase.BACKUP):
+            if self.phase is JobPhase.BACKUP:
+                self.holds = Holds.NOTHING if self.backup == () else Holds.PREVIOUS_KEPT
+            return self._end(UploadResult.CANCELLED, f"{why} before the upload: the vehicle kept its previous "
+                                                     "mission", now)
+        if self.phase is JobPhase.UPLOAD and self.backup is not None and not self.op.all_taken():
+            self.op.done = True
+            self.last_upload = None  # its late item requests are not answered any more
+            self.failure = (UploadResult.CANCELLED, f"{why} during the upload")
+            self.touched = True
+            return self._restore(now, cut_off=True)
+        return []
+
+    def _restore(self, now, cut_off: bool = False) -> list:
+        """Put the backup back: cleared when it was empty, else uploaded (then checked);
+        ``cut_off``: right after an upload stopped mid-way (its requests may still come)."""
+        if not self.backup:
+            return self._begin(ClearOp(self.sysid, self.s, self.rtt, self.mission_type), JobPhase.RESTORE, now)
+        op = self._upload_op(self.backup)
+        op.after_transfer = cut_off
+        return self._begin(op, JobPhase.RESTORE, now)
 
     # -- outcomes -------------------------------------------------------------------------
     def _verified(self, now, how: str) -> list:
@@ -253,7 +296,4 @@ class UploadPhases:
             why = self.backup_note or "no backup taken"
             self.holds = Holds.PARTIAL if held is not None else Holds.UNKNOWN
             return self._fail(f"not restored ({why})", now)
-        if not self.backup:
-            return self._begin(ClearOp(self.sysid, self.s, self.rtt, self.mission_type),
-                               JobPhase.RESTORE, now)
-        return self._begin(self._upload_op(self.backup), JobPhase.RESTORE, now)
+        return self._restore(now)

@@ -144,6 +144,16 @@ class SwapJob(Operation):
         out = self.sub.poll(now)
         return out + self._after(now)
 
+    def stop(self, now: float) -> list:
+        """The command was stopped (Ctrl-C, SIGTERM): the step under way runs to a whole mission
+        (:meth:`gcs.link.job.VehicleJob.stop`: no backup is taken here, so an upload under way is
+        finished and verified, one not yet begun ends) and the chain goes on as after it: the new
+        mission set current, or the old one kept."""
+        if self.done:
+            return []
+        out = self.sub.stop(now) if isinstance(self.sub, VehicleJob) else []
+        return out + self._after(now)
+
     def expire(self, now: float, why: str) -> None:
         """The whole run timed out."""
         if not self.done:

@@ -51,7 +51,9 @@ class UploadOp(Transfer):
     With ``lookahead`` on a lossy link the upload is windowed (:meth:`_window_request`): up
     to ``window`` items ahead of the vehicle's latest request are in flight, and a timeout
     re-sends from that request on (go-back-N), so the item the vehicle waits for is in every
-    re-send and a lost request costs nothing.
+    re-send and a lost request costs nothing.  ``after_transfer``: it follows an upload cut
+    off mid-way (a stop), whose item requests may still arrive: those before the vehicle's
+    first request for seq 0 are not answered.
     """
 
     name = "upload"
@@ -59,8 +61,9 @@ class UploadOp(Transfer):
     def __init__(self, sysid, items: Sequence[MissionItem], settings: UploadSettings,
                  rtt=None, mission_type: int = MAV.MAV_MISSION_TYPE_MISSION, boot_retry: bool = False,
                  ardupilot: bool = False, progress: Callable[[int, int], None] | None = None,
-                 lookahead: bool = False):
+                 lookahead: bool = False, after_transfer: bool = False):
         super().__init__(sysid, settings, rtt, mission_type)
+        self.after_transfer = after_transfer  # sent while an interrupted upload's traffic may be on its way
         self.items = tuple(it if it.seq == i and it.mission_type == mission_type
                            else replace(it, seq=i, mission_type=mission_type)
                            for i, it in enumerate(items))
@@ -157,10 +160,11 @@ class UploadOp(Transfer):
 
     def _on_request(self, msg, now) -> list:
         seq = int(msg.seq)
-        if self.ardupilot and self.state is UploadState.COUNT and seq != 0:
+        if (self.ardupilot or self.after_transfer) and self.state is UploadState.COUNT and seq != 0:
             # ArduPilot's first request after MISSION_COUNT is for seq 0: any other is a
-            # re-request of an earlier transfer (another mission's perhaps), sent before our
-            # MISSION_COUNT reached it; our re-sent COUNT brings its request for 0.
+            # re-request of an earlier transfer (another mission's perhaps, or the one a stop cut
+            # off: ``after_transfer``), sent before our MISSION_COUNT reached it; our re-sent
+            # COUNT brings its request for 0.
             return []
         if seq >= self.count:
             return self._finish(UploadResult.PROTOCOL_ERROR,

@@ -35,17 +35,38 @@ from .session import session_for
 from .settings import UploadSettings
 
 __all__ = ["upload_missions", "download_mission", "clear_mission", "set_current_item",
-           "run_jobs", "UploadSettings", "UploadResult", "UploadReport", "DownloadReport",
+           "run_jobs", "UploadStopped", "WIND_UP_S", "UploadSettings", "UploadResult", "UploadReport", "DownloadReport",
            "OperationReport", "Holds"]
+
+
+WIND_UP_S = 60.0  # s for the jobs of a stopped command to reach a known state (a restore)
+
+
+class UploadStopped(KeyboardInterrupt):
+    """Ctrl-C or SIGTERM came while jobs ran: each was wound up first (an upload restored the
+    previous mission, or finished verifying the new one: :meth:`gcs.link.job.VehicleJob.stop`);
+    ``reports`` ({sysid: report}) say what each vehicle holds now."""
+
+    def __init__(self, reports: dict):
+        super().__init__("stopped")
+        self.reports = reports
 
 
 def run_jobs(session, jobs: Mapping, settings: UploadSettings, max_seconds: float) -> None:
     """Drive ``jobs`` (operations by sysid) to completion in one dispatcher over ``session``;
-    ``max_seconds`` bounds the whole run (the jobs still running end as timeouts)."""
+    ``max_seconds`` bounds the whole run (the jobs still running end as timeouts).  Interrupted
+    (KeyboardInterrupt), the jobs are wound up (:meth:`Dispatcher.wind_up`, ``WIND_UP_S`` at
+    most) and :class:`UploadStopped` raised with their reports."""
     d = Dispatcher(session, heartbeat_period_s=settings.heartbeat_period_s)
     for job in jobs.values():
         d.add(job)
-    d.run(max_seconds=max_seconds)
+    try:
+        d.run(max_seconds=max_seconds)
+    except UploadStopped:
+        raise
+    except KeyboardInterrupt as e:
+        d.wind_up(WIND_UP_S)
+        raise UploadStopped({s: j.report for s, j in jobs.items()}) from e
 
 
 def upload_missions(session, missions: Mapping[int, Mission], *,

@@ -220,3 +220,32 @@ def test_loiter_hold_uses_each_autopilots_mode_numbers(autopilot, mav_type, mode
     assert msg.command == m.MAV_CMD_DO_SET_MODE
     p = get_personality(*mode)
     assert p.mode_from_command(msg.param1, msg.param2, msg.param3) == "LOITER"
+
+
+def test_a_stop_mid_swap_leaves_each_plane_a_whole_mission(flying):
+    """Ctrl-C (a KeyboardInterrupt in the loop, as the signal raises it) while the new missions
+    are part-way up: each swap is wound up (gcs.link.swap.SwapJob.stop), so every plane flies a
+    whole mission, read back by the mock's own ground side: the new one, verified and set
+    current, or its old one where nothing of the new had reached it."""
+    from gcs.link.session import open_session
+    from gcs.link.uploader import UploadStopped
+
+    fleet, sides = flying
+    new = {s: mission(s, NEW) for s in SYSIDS}
+    items_out = []
+
+    def hook(direction, msg, link, now):
+        if direction == "out" and msg.get_type() == "MISSION_ITEM_INT":
+            items_out.append(msg.target_system)
+            if len(items_out) == 4:
+                raise KeyboardInterrupt
+    with open_session({s: fleet.urls[s] for s in SYSIDS}, list(SYSIDS), hooks=(hook,)) as ses:
+        with pytest.raises(UploadStopped) as e:
+            swap_missions(ses, {s: (new[s], 2) for s in SYSIDS}, old={s: mission(s, OLD) for s in SYSIDS})
+    for s in SYSIDS:
+        r = e.value.reports[s]
+        assert r.action in (SwapAction.SWAPPED, SwapAction.KEPT), r.message
+        want = new[s] if r.action is SwapAction.SWAPPED else mission(s, OLD)
+        assert holds(sides[s], s, want), (s, r.message)
+        assert fleet.state(s)["mode"] == "AUTO" and (r.action is SwapAction.KEPT or fleet.state(s)["seq"] == 2)
+    assert SwapAction.SWAPPED in {r.action for r in e.value.reports.values()}  # one was part-way: finished

@@ -3,7 +3,8 @@
 After a replay every vehicle is still armed in the air at its goal.  As measured on ArduPilot
 SITL 4.7 (docs/replay.md): ArduCopter in RTL flies home, lands and disarms, so the second replay
 sends the copters home first and then flies as the first did; ArduPlane does not land by itself,
-so the second replay refuses with one line saying what to do, before anything is uploaded.
+so the second replay refuses with one line saying what to do, before anything is uploaded (its
+mission is the plan's, but finished: nothing to join).
 """
 from __future__ import annotations
 
@@ -127,7 +128,8 @@ def test_second_plane_replay_says_what_to_do(tmp_path, mock_of, capsys):
     code, out, err = run(capsys, "replay", d, "--connect", mock.url, "--speedup", SPEEDUP, "--out", tmp_path / "r2")
     assert code == 3
     line = error_line(err)
-    assert re.match(r"gcs replay: error: vehicle 1 \(plane\) is still armed in the air \(mode \w+, \d+ m above home\), "
-                    r"likely from an earlier flight; a replay starts on the ground at home and a plane does not land "
+    assert re.match(r"gcs replay: error: vehicle 1 \(plane\) is still armed in the air \(mode \w+, \d+ m above home\) "
+                    r"and it has finished this plan's mission \(item \d+/\d+, past its goal\); a replay joins a vehicle "
+                    r"flying its plan's mission, starts the others on the ground at home, and a plane does not land "
                     r"by itself: restart its SITL or sitl-mock \(or land it\), then run the replay again$", line), line
     assert not (tmp_path / "r2").exists() or not list((tmp_path / "r2").glob("track_*.csv"))

@@ -2,14 +2,17 @@
 SIGINT / SIGTERM tells the vehicles what --on-stop says, each confirmed; an independent pymavlink
 reader (a second ground station on the mock's port) sees them in the stated mode afterwards; the
 partial tracks are written; a second Ctrl-C while stopping is held until the vehicles are told;
-a lost link stops the flight the same way."""
+a lost link stops the flight the same way; the next replay joins vehicles left flying the plan's
+mission; a stop mid-upload leaves each vehicle a whole mission."""
 from __future__ import annotations
 
+import dataclasses
 import os
 import shutil
 import signal
 import threading
 
+import numpy as np
 import pytest
 
 from gcs.app.inputs import load_inputs, missions_to_fly
@@ -20,7 +23,7 @@ from gcs.link.session import open_session
 from gcs.link.uploader import upload_missions
 from gcs.dialect import MAV, mavutil
 
-from tests.support.cli_helpers import run, small_plan_dir
+from tests.support.cli_helpers import error_line, run, small_plan_dir
 from tests.support.upload_helpers import wait_for
 
 SPEEDUP = 100
@@ -62,29 +65,6 @@ def _when_airborne(fleet, then):
     t = threading.Thread(target=watch, daemon=True)
     t.start()
     return t
-
-
-def test_a_replay_stopped_by_ctrl_c_returns_them_home_as_told(planned, tmp_path, capsys):
-    d = _copy(planned, tmp_path / "d")
-    scenario, plan, _ = load_inputs(d)
-    fleet = start_mock_fleet(scenario, [1, 2, 3], speedup=SPEEDUP, homes=mock_homes(plan, scenario))
-    try:
-        t = _when_airborne(fleet, lambda: os.kill(os.getpid(), signal.SIGINT))
-        got, out, err = run(capsys, "replay", d, "--connect", fleet.urls[1], "--speedup", SPEEDUP,
-                            "--no-limit-check", "--tlog", tmp_path / "r.tlog", "--on-stop", "rtl", "-q", "--no-pictures")
-        t.join(5)
-        assert got == 130, (out, err)
-        assert "flight stopped: Ctrl-C (SIGINT); told each one to return to launch (RTL)" in out
-        assert "--on-stop rtl" in err and "Traceback" not in err
-        for s in (1, 2, 3):
-            line = next(ln for ln in out.splitlines() if ln.startswith(f"UAV {s} (plane): "))
-            assert "mode RTL confirmed by HEARTBEAT; mode RTL, armed, item" in line and "m above home" in line, line
-        assert modes_seen(fleet.urls[1], [1, 2, 3]) == {s: ("RTL", True) for s in (1, 2, 3)}
-    finally:
-        fleet.stop()
-    assert "the tracks so far, checked up to where they end:" in out and "arrival_spread: FAILED" in out
-    for s in (1, 2, 3):
-        assert len((d / f"track_uav{s}.csv").read_text().splitlines()) > 10  # the tracks so far
 
 
 def _stopped_replay(planned, tmp_path, on_stop, trigger):
@@ -147,13 +127,12 @@ def test_a_second_ctrl_c_is_held_until_the_vehicles_are_told(planned, tmp_path):
             fired.append("second")
             os.kill(os.getpid(), signal.SIGINT)
 
-    r, fleet, d = _stopped_replay(planned, tmp_path, OnStop.LOITER, trigger)
+    r, fleet, d = _stopped_replay(planned, tmp_path, OnStop.RTL, trigger)
     try:
         assert fired == ["first", "second"]
         assert r.cause == "Ctrl-C (SIGINT)" and all(o.ok for o in r.outcomes.values()), r.outcomes
         assert r.result is None and "interrupted again" in r.tracks_skipped
-        assert {s: m for s, (m, _) in modes_seen(fleet.urls[1], [1, 2, 3]).items()} == \
-            {1: "LOITER", 2: "LOITER", 3: "LOITER"}
+        assert modes_seen(fleet.urls[1], [1, 2, 3]) == {s: ("RTL", True) for s in (1, 2, 3)}
     finally:
         fleet.stop()
 
@@ -177,3 +156,97 @@ def test_a_lost_link_stops_the_flight_and_tells_the_others(planned, tmp_path, mo
     finally:
         fleet.stop()
     assert r.result is not None and len(r.result.tracks[2]) > 5
+
+
+def test_ctrl_c_mid_upload_leaves_each_vehicle_its_previous_mission(planned, tmp_path, capsys):
+    """SIGINT while vehicle 2 is half way through its new mission (the links slowed to 20 ms
+    each way so that there is a middle): the upload is wound up, vehicle 2 gets its previous
+    mission back (the mock's own storage is the oracle), nothing is started, exit 130."""
+    d = _copy(planned, tmp_path / "d")
+    scenario, plan, folder = load_inputs(d)
+    missions = missions_to_fly(scenario, plan, folder)
+    fleet = start_mock_fleet(scenario, [1, 2, 3], speedup=SPEEDUP, homes=mock_homes(plan, scenario))
+    try:
+        for s in (1, 2, 3):  # an older mission on board: the first three items of the plan's
+            fleet.set_mission(s, [dataclasses.asdict(it) for it in missions[s].items[:3]])
+            fleet.set_faults(s, direction="both", latency_ms=20.0)
+        before = {s: fleet.mission(s, as_reported=True) for s in (1, 2, 3)}
+
+        def half_way():
+            up = fleet.vehicle(2).mission.uploads.active
+            return up is not None and up.count == len(missions[2]) and up.expected >= len(missions[2]) // 2
+        t = threading.Thread(target=lambda: wait_for(half_way, 60.0, step_s=0.002) and os.kill(os.getpid(), signal.SIGINT),
+                             daemon=True)
+        t.start()
+        got, out, err = run(capsys, "replay", d, "--connect", fleet.urls[1], "--speedup", SPEEDUP,
+                            "--no-limit-check", "--no-tlog", "-q", "--no-pictures")
+        t.join(5)
+        after = {s: fleet.mission(s, as_reported=True) for s in (1, 2, 3)}
+        states = {s: fleet.state(s) for s in (1, 2, 3)}
+    finally:
+        fleet.stop()
+    assert got == 130, (out, err)
+    assert "stopped by Ctrl-C (SIGINT) during the upload: no vehicle was started; each vehicle was left with a " \
+           "whole mission:" in out, out
+    assert "UAV 2 previous mission (restored, verified)" in error_line(err)
+    assert after[2][1:] == before[2][1:]  # (item 0: the home, its own)
+    for s in (1, 3):  # the others: their previous mission, or the new one whole
+        assert after[s][1:] == before[s][1:] or len(after[s]) == len(missions[s]), (s, out)
+    assert not any(st["armed"] for st in states.values()), states
+
+
+def test_ctrl_c_holds_them_and_the_next_replay_joins_them(planned, tmp_path, capsys):
+    """The issue's case.  ``gcs replay --connect`` stopped by SIGINT mid-flight with --on-stop
+    loiter: each vehicle told and confirmed, its state printed, an independent pymavlink reader
+    (a second ground station on the mock's port) sees them in LOITER, armed, the tracks so far
+    written and checked.  Then the next ``gcs replay`` of the same plan downloads each one's
+    mission, finds the plan's, and joins them: nothing uploaded, armed or started again (the
+    mock's upload count; the log of what the ground station sent, read by pymavlink), AUTO again
+    from the current item, followed to the goal, the checks judged from where each joined."""
+    d = _copy(planned, tmp_path / "d")
+    scenario, plan, _ = load_inputs(d)
+    fleet = start_mock_fleet(scenario, [1, 2, 3], speedup=SPEEDUP, homes=mock_homes(plan, scenario))
+    try:
+        t = _when_airborne(fleet, lambda: os.kill(os.getpid(), signal.SIGINT))
+        got, out, err = run(capsys, "replay", d, "--connect", fleet.urls[1], "--speedup", SPEEDUP,
+                            "--no-limit-check", "--no-tlog", "--on-stop", "loiter", "-q", "--no-pictures",
+                            "--out", tmp_path / "r1")
+        t.join(5)
+        assert got == 130, (out, err)
+        assert "flight stopped: Ctrl-C (SIGINT); told each one to LOITER" in out
+        assert "--on-stop loiter" in err and "Traceback" not in err
+        for s in (1, 2, 3):
+            line = next(ln for ln in out.splitlines() if ln.startswith(f"UAV {s} (plane): "))
+            assert "mode LOITER confirmed by HEARTBEAT; mode LOITER, armed, item" in line and "m above home" in line, line
+        assert modes_seen(fleet.urls[1], [1, 2, 3]) == {s: ("LOITER", True) for s in (1, 2, 3)}
+        assert "the tracks so far, checked up to where they end:" in out and "arrival_spread: FAILED" in out
+        for s in (1, 2, 3):
+            assert len((tmp_path / "r1" / f"track_uav{s}.csv").read_text().splitlines()) > 10  # the tracks so far
+        held = {s: fleet.state(s)["seq"] for s in (1, 2, 3)}
+        uploads = {s: fleet.stats(s)["mission"]["uploads_started"] for s in (1, 2, 3)}
+        # (the schedule and the turn back from the loiter circle are not what is tested here: a
+        # starved mock on a loaded machine flies them unevenly)
+        got, out, err = run(capsys, "replay", d, "--connect", fleet.urls[1], "--speedup", SPEEDUP,
+                            "--no-limit-check", "--tlog", tmp_path / "r2.tlog", "-q", "--no-pictures",
+                            "--out", tmp_path / "r2", "--spread-tolerance-s", 120, "--deviation-tolerance-m", 300)
+        after = {s: fleet.stats(s)["mission"]["uploads_started"] for s in (1, 2, 3)}
+    finally:
+        fleet.stop()
+    assert got == 0, (out, err)
+    for s in (1, 2, 3):
+        line = next(ln for ln in out.splitlines() if ln.startswith(f"UAV {s} (plane) is flying"))
+        assert f"(item {held[s]}/" in line and "joined, not started again; put back in AUTO from there (it was in " \
+               "LOITER)" in line, line
+        assert after[s] == uploads[s], (s, uploads, after)  # the mock saw no upload begin
+        track = np.loadtxt(tmp_path / "r2" / f"track_uav{s}.csv", delimiter=",", skiprows=1)
+        assert track[0, 0] > 20.0  # it joined part-way: its track starts at the plan's time there
+    assert "arrival_spread: ok" in out and "path_deviation: ok" in out, out
+    # what the ground station sent, read back by pymavlink from its log: no upload, arming or start
+    conn = mavutil.mavlink_connection(str(tmp_path / "r2.tlog"))
+    sent = []
+    while (m := conn.recv_match()) is not None:
+        if m.get_srcSystem() == 255:
+            sent.append(m.command if m.get_type() == "COMMAND_LONG" else m.get_type())
+    conn.close()
+    assert "MISSION_COUNT" not in sent and MAV.MAV_CMD_COMPONENT_ARM_DISARM not in sent
+    assert MAV.MAV_CMD_MISSION_START not in sent and MAV.MAV_CMD_DO_SET_MODE in sent
