@@ -7,10 +7,11 @@ FENCE_ENABLE 1, read back), and read back once more by a raw pymavlink client on
 Airborne, the vehicle is sent (MAV_CMD_DO_REPOSITION, GUIDED) to the zone's centre: refused
 (ArduCopter FAILED, ArduPlane DENIED: ``check_destination_within_fence``); then to a point beyond
 the zone: it flies GUIDED toward it, the fence says "Polygon fence breached" and the vehicle
-changes to RTL short of the zone's centre and never gets near the point.  SITL: vehicle 3 of the
-package's shared fleets, booted long before by the contract tests (this module sorts after them,
-so their GPS and EKF are ready); left in RTL, which brings a copter home to land and disarm by
-itself and keeps a plane circling home; the fence is switched off and cleared after.
+changes to RTL short of the zone's centre and never gets near the point.  SITL: ArduPlane is
+vehicle 3 of the package's shared planes, booted long before by the contract tests (this module
+sorts after them, so its GPS and EKF are ready), left circling home in RTL, its fence switched off
+and cleared; ArduCopter is a copter of its own (test_sitl_operator flies the shared copters after
+this module and failed its AUTO when one of them had flown this test first).
 """
 from __future__ import annotations
 
@@ -19,6 +20,7 @@ import time
 import pymap3d
 import pytest
 
+from gcs.app.sitl import CMAC as SITL_CMAC
 from gcs.app.vehicles import upload
 from gcs.dialect import MAV
 from gcs.link.fence_params import FenceSetting, prepare, switch
@@ -53,7 +55,10 @@ def vehicle(request):
     """(url of SERIAL0 for gcs, url of a second port for the raw client, kind, sitl)."""
     source, kind = request.param.split("-")
     if source == "sitl":
-        fleet = request.getfixturevalue("copters" if kind == "copter" else "planes")
+        if kind == "copter":  # a copter of its own: test_sitl_operator flies the shared ones
+            fleet = request.getfixturevalue("sitl_fleet")("copter", (S,), homes=[SITL_CMAC], speedup=10.0)
+        else:
+            fleet = request.getfixturevalue("planes")
         v = fleet.by_sysid(S)
         yield v.url, v.serial_url(1), kind, True
         return
