@@ -31,6 +31,7 @@ nav:
   - Operating a fleet: operator.md
   - Pictures: pictures.md
   - The map in the browser: view.md
+  - Sweeps: sweep.md
   - Tests: tests.md
   - The gcs command: cli.md
   - Where the code is: modules.md

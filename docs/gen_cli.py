@@ -44,6 +44,7 @@ PAGES = {
     "sitl": "sitl.md#gcs-sitl",
     "demo": "index.md#the-demo",
     "view": "view.md",
+    "sweep": "sweep.md",
 }
 
 PREFACE = """\

@@ -277,7 +277,8 @@ def upload_and_replay(scenario, plan, missions: dict[int, Mission], out_dir, *, 
                       tol: Tolerances = Tolerances(), upload_settings=None, upload_progress=None,
                       flight_progress=None, time_limit_s: float | None = None,
                       sitl_hint: str | None = None, observer=None, warn_margin_m: float = 0.0, hooks=(),
-                      stopping: Stopping | None = None, pictures: bool = True, on_joined=None) -> ReplayOutcome:
+                      stopping: Stopping | None = None, pictures: bool = True, on_joined=None,
+                      mock_options=None, mock_setup=None) -> ReplayOutcome:
     """Upload (verified) and replay ``missions``; ``mock`` starts mock vehicles in-process.
 
     With ``mock`` the mock fleet runs at ``speedup`` and ``connection`` is ignored.  When an
@@ -289,13 +290,18 @@ def upload_and_replay(scenario, plan, missions: dict[int, Mission], out_dir, *, 
     ``observer``, ``warn_margin_m``: see :func:`replay`.  ``hooks``: the session's
     (:attr:`gcs.link.session.Session.hooks`: a flight log); ``stopping``: what a stop mid-flight
     does (:func:`replay`); ``on_joined(lines)``: told the joined vehicles as soon as they are known.
+    With ``mock``: ``mock_options``, more keywords of :func:`gcs.app.mock.start_mock_fleet`
+    (``wind``, ``seed``); ``mock_setup(fleet)``, called with the started fleet before the upload
+    (faults: a sweep's Monte-Carlo flight, :mod:`gcs.app.sweep`).
     """
     settings = upload_settings or UploadSettings()
     fleet = None
     try:
         if mock:
             fleet = start_mock_fleet(scenario, list(missions), speedup=speedup, signing_key=signing_key,
-                                     homes=mock_homes(plan, scenario))
+                                     homes=mock_homes(plan, scenario), **(mock_options or {}))
+            if mock_setup is not None:
+                mock_setup(fleet)
             connection = fleet.urls[next(iter(missions))]
         conn = connection if isinstance(connection, str) or len(connection) > 1 else connection[0]
         with session_for(conn, list(missions), signing_key=signing_key, hooks=hooks) as ses:  # one for all

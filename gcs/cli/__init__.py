@@ -1,4 +1,5 @@
-"""The ``gcs`` command: plan, export, upload, download, clear, setup-signing, fly, replay, view, sitl, demo.
+"""The ``gcs`` command: plan, export, upload, download, clear, setup-signing, fly, replay, view, sitl,
+demo, sweep.
 
 Each subcommand parses its arguments, calls the application layer (:mod:`gcs.app`) and turns
 its results into a printed table (or, with ``--json``, one JSON document on stdout) and an exit
@@ -23,8 +24,8 @@ only when it runs), ``output`` (tables, JSON, the failure exception), ``plan_ste
 with a progress bar, the plan's table), ``steps`` (upload, limit-check, key and --sysid steps),
 ``commands_plan`` (plan, export, fly), ``commands_upload`` (upload), ``commands_vehicle``
 (download, clear, setup-signing: none loads the planner or matplotlib), ``commands_replay``
-(replay, sitl, demo), ``commands_view`` (view, and replay's --view), ``signals`` (Ctrl-C for the
-commands that run until it) and ``entry`` (main: errors to exit codes).
+(replay, sitl, demo), ``commands_view`` (view, and replay's --view), ``commands_sweep`` (sweep),
+``signals`` (Ctrl-C for the commands that run until it) and ``entry`` (main: errors to exit codes).
 """
 from __future__ import annotations
 

@@ -34,6 +34,7 @@ EXAMPLES = {
     "sitl": ["gcs sitl missions/paper_scenario2.toml --vehicle plane --speedup 20"],
     "demo": ["gcs demo", "gcs demo --dynamic --out out/dyn"],
     "view": ["gcs view out/s2", "gcs view missions/paper_scenario2.toml --open"],
+    "sweep": ["gcs sweep missions/sweep_small.toml", "gcs sweep big.toml --scheduler tcp://10.0.0.5:8786 --out out/big"],
 }
 
 

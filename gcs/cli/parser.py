@@ -87,6 +87,7 @@ cmd_replay, cmd_sitl, cmd_demo = (_command("commands_replay", n) for n in ("cmd_
 cmd_view = _command("commands_view", "cmd_view")
 cmd_tracks = _command("commands_replay", "cmd_tracks")
 cmd_fleet, cmd_status = (_command("commands_operator", n) for n in ("cmd_fleet", "cmd_status"))
+cmd_sweep = _command("commands_sweep", "cmd_sweep")
 
 _POSITIVE = _number(0.0, low_open=True)
 _NONNEG = _number(0.0)
@@ -362,6 +363,21 @@ def _add_sitl_demo(sub):
     sp.set_defaults(func=cmd_demo)
 
 
+def _add_sweep(sub):
+    sp = sub.add_parser("sweep", help="many plans and Monte-Carlo flights on a Dask cluster: a Parquet table "
+                        "(resumed when run again), a summary and pictures")
+    sp.add_argument("spec", metavar="SPEC.toml", help="the sweep: scenarios x algorithms x seeds x overrides, flights")
+    sp.add_argument("--out", type=_out_dir, metavar="DIR", help="results folder (default out/sweep/<spec file name>)")
+    g = sp.add_mutually_exclusive_group()
+    g.add_argument("--scheduler", metavar="tcp://HOST:PORT", help="run on this Dask cluster (default: a local one)")
+    g.add_argument("--workers", type=_integer(1, 1024, "1 .. 1024"), metavar="N",
+                   help="worker processes of the local cluster (default: one per core)")
+    sp.add_argument("--restart", action="store_true", help="delete the folder's earlier results first")
+    sp.add_argument("--no-pictures", action="store_true", help="the table and summary only")
+    _common(sp)
+    sp.set_defaults(func=cmd_sweep)
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The ``gcs`` parser with every subcommand (docs/gen_cli.py generates docs/cli.md from it)."""
     p = _Parser(prog="gcs", description="Plan cooperative multi-UAV paths (MMACO-DE), export, upload and replay "
@@ -375,5 +391,6 @@ def build_parser() -> argparse.ArgumentParser:
     _add_tracks(sub)
     _add_operator(sub)
     _add_sitl_demo(sub)
+    _add_sweep(sub)
     add_examples(sub)
     return p

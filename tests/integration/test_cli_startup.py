@@ -13,7 +13,7 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[2]
-HEAVY = ("matplotlib", "scipy", "planner", "PIL", "bokeh")
+HEAVY = ("matplotlib", "scipy", "planner", "PIL", "bokeh", "dask", "distributed", "pyarrow")
 PARTS = ("gcs/mission", "gcs/link", "gcs/flight", "gcs/plots", "gcs/view", "planner", "sitl_mock", "ap_mission")
 
 
