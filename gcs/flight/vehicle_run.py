@@ -53,7 +53,7 @@ class FlightSettings:
     rate_hz: float = 4.0             # GLOBAL_POSITION_INT rate asked for (vehicle time)
     tail_s: float = 10.0             # recorded after the goal
     time_limit_s: float = 600.0      # from each vehicle's start to its goal
-    ready_timeout_s: float = 300.0   # from the first position to armable (GPS / EKF settle)
+    ready_timeout_s: float = 300.0   # from the wait's first position to armable (GPS / EKF settle)
     speedup: float = 1.0             # expected vehicle s per wall s, until one is measured
     discover_timeout_s: float = 5.0  # wall: for each vehicle's first HEARTBEAT
     home_tolerance_m: float = 5.0    # SITL boots within centimetres of --home
@@ -214,6 +214,8 @@ class VehicleRun(RouteMixin, JoinMixin):
 
     def _goto(self, phase: "RunPhase", now: float) -> None:
         self.phase, self.phase_wall = phase, now
+        if phase is RunPhase.READY:
+            self.ready_t0_s = None  # the armable wait counts from here, not from the first position ever
 
     def _phase_hello(self, now: float) -> None:
         if self.hb is None:
@@ -265,7 +267,7 @@ class VehicleRun(RouteMixin, JoinMixin):
             self._goto(RunPhase.PRE, now)
             return
         if self.log.samples and self.ready_t0_s is None:
-            self.ready_t0_s, self.ready_t0_wall = self.log.samples[0][0], now
+            self.ready_t0_s, self.ready_t0_wall = self.log.samples[-1][0], now
         waited = self.log.samples[-1][0] - self.ready_t0_s if self.log.samples else 0.0
         rate = self.st.speedup
         if self.ready_t0_s is not None and now - self.ready_t0_wall > 2.0 and waited > 0:

@@ -133,6 +133,17 @@ def test_never_armable_gives_the_prearm_reason():
     assert _flow(sim.commands) == []
 
 
+def test_the_armable_wait_counts_from_when_it_begins_not_from_the_first_position_ever():
+    """Telemetry seen long before the run waits for armable (a vehicle booted long ago, a start
+    delayed by uploads or a re-plan) is not time waited: found on SITL, where such a run failed
+    "not armable after 3185 s of its time (0 s wall)" the moment it began to wait."""
+    sim = Sim(mav.MAV_TYPE_FIXED_WING, ready_timeout_s=300.0)
+    for _ in range(2000):  # 500 s of the vehicle's time before the run is polled
+        sim.telemetry()
+    run = sim.start()
+    assert run.phase is not RunPhase.READY and _flow(sim.commands) == ["mode 10", "arm"]
+
+
 def test_arm_refused_names_the_reason():
     sim = Sim(mav.MAV_TYPE_FIXED_WING)
     sim.refuse[mav.MAV_CMD_COMPONENT_ARM_DISARM] = mav.MAV_RESULT_FAILED
