@@ -1,14 +1,15 @@
 """A replay told to an observer as it flies (``gcs replay --view``), or vehicles watched flying
 missions started elsewhere (``gcs fly --view``, :func:`watch_fleet`): the vehicles' states,
 separation warnings, threats, re-plans and swaps, from the telemetry and the re-planner the
-flight already has.
+flight already has, and what its separation monitor did.
 
 :class:`ReplayFeed` is the flight's progress callback (``fly_missions(progress=...)``, called on
 every position a flying vehicle reports).  At most every ``interval_s`` wall seconds it tells its
 :class:`gcs.flight.observer.FlightObserver` (the web view's :class:`gcs.view.state.FleetState`)
 the states of the vehicles heard since, the warnings of a
 :class:`gcs.flight.watch.SeparationWatch` on the plan's d_ss(t), the arrivals, and what the
-:class:`gcs.flight.dynamic.ThreatResponder` did since (a threat known, the re-plan, each swap).
+:class:`gcs.flight.dynamic.ThreatResponder` did since (a threat known, the re-plan, each swap)
+and the actions of its :class:`gcs.flight.sepmon.SeparationMonitor`.
 Positions km in the scenario's local frame, times the vehicles' seconds since their start.
 """
 from __future__ import annotations
@@ -34,10 +35,11 @@ class ReplayFeed:
 
     def __init__(self, observer, scenario, plan, *, responder=None, warn_margin_m: float = 0.0,
                  interval_s: float = FEED_INTERVAL_S, clock: Callable[[], float] = time.monotonic,
-                 armed_only: bool = False):
+                 armed_only: bool = False, monitor=None):
         c = scenario.constraints
         horizon = max(v.arrival_s for v in plan.vehicles)
         self.observer, self.scenario, self.responder = observer, scenario, responder
+        self.monitor, self.told = monitor, 0  # the separation monitor, its actions told so far
         self.watch = SeparationWatch(c.safe_distance_km, c.final_safe_distance_km,
                                      c.final_phase_fraction * horizon, warn_margin_m / 1000.0, armed_only=armed_only)
         self.interval_s, self.clock = interval_s, clock
@@ -81,6 +83,9 @@ class ReplayFeed:
                 events.append(FlightEvent(EventKind.ARRIVED, st.t_s, f"UAV {st.sysid} reached its goal at "
                                                                      f"t = {st.t_s:.0f} s", (st.sysid,)))
         events += responder_events(self.responder.events if self.responder is not None else [], t, self._seen)
+        if self.monitor is not None:
+            new, self.told = self.monitor.actions[self.told:], len(self.monitor.actions)
+            events += [FlightEvent(EventKind.SEPARATION_ACTION, a.t_s, a.text, (a.sysid,)) for a in new]
         for e in events:
             self.observer.on_event(e)
 

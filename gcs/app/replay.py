@@ -23,6 +23,8 @@ from ..flight.control import FlightSettings, FlightStopped, fly_missions
 from ..flight.dynamic import ThreatResponder
 from ..flight.landing import land_airborne
 from ..flight.schedule import ScheduleKeeper
+from ..flight.avoid import AvoidSettings  # noqa: F401  (part of this API: the monitor's settings)
+from ..flight.sepmon import MonitorSettings, SeparationMonitor
 from ..flight.threat_checks import threat_checks
 from ..flight.track_checks import Check, Tolerances, check_tracks  # Check, Tolerances: part of this API
 from ..dialect import MAV
@@ -57,6 +59,7 @@ class ReplayResult:
     speed_commands: dict[int, list] = field(default_factory=dict)  # {sysid: [(s since start, m/s)]}
     events: list = field(default_factory=list)  # gcs.flight.dynamic.ReplanEvent, one per known_s
     final_plan: object = None  # the plan flown at the end (re-planned paths), None: the first
+    separation_actions: list = field(default_factory=list)  # gcs.flight.sepmon.SeparationAction
 
     @property
     def ok(self) -> bool:
@@ -70,7 +73,8 @@ class ReplayResult:
                 "speedup": self.speedup, "time_limit_s": self.time_limit_s,
                 "speed_commands": {str(k): [[round(t, 1), round(v, 2)] for t, v in c]
                                    for k, c in self.speed_commands.items()},
-                "replans": [e.to_dict() for e in self.events]}
+                "replans": [e.to_dict() for e in self.events],
+                "separation_actions": [a.to_dict() for a in self.separation_actions]}
 
 
 def _num(x):
@@ -130,7 +134,8 @@ def replay(scenario, plan, missions: dict[int, Mission], connection, out_dir, *,
            signing_key=None, tol: Tolerances = Tolerances(), rate_hz: float = 4.0,
            time_limit_s: float | None = None, sitl_hint: str | None = None, progress=None,
            pictures: bool = True, keep_schedule: bool = True, swap=None, pause=None, observer=None,
-           warn_margin_m: float = 0.0, stopping: Stopping | None = None, joins=None) -> ReplayResult:
+           warn_margin_m: float = 0.0, stopping: Stopping | None = None, joins=None,
+           separation: MonitorSettings | None = None, say=None) -> ReplayResult:
     """Fly already-uploaded ``missions`` over ``connection`` and check the flown tracks.
 
     Writes ``track_uav<sysid>.csv``, ``replay_tracks.png`` and ``replay_separation.png`` into
@@ -147,26 +152,25 @@ def replay(scenario, plan, missions: dict[int, Mission], connection, out_dir, *,
     mock fleet, whose time stands still while the ground station re-plans.  ``observer``: a
     :class:`gcs.flight.observer.FlightObserver` told the flight as it flies (the web view's
     state, :class:`gcs.app.live.ReplayFeed`; separation warnings within d_ss(t) +
-    ``warn_margin_m``).  With ``pictures``, ``plan.html`` (the flight on a time slider) is written
-    too.  Raises :class:`gcs.flight.control.ControlError` when a vehicle cannot be flown; stopped
+    ``warn_margin_m``); ``separation``, ``say``: the separation monitor's settings (None: none)
+    and its lines (:mod:`gcs.flight.sepmon`).  With ``pictures`` ``plan.html`` is written too.  Raises :class:`gcs.flight.control.ControlError` when a vehicle cannot be flown; stopped
     mid-flight (Ctrl-C, SIGTERM, a lost link, an error), :class:`gcs.app.stop.FlightStop` once
     the vehicles were told what ``stopping`` says (default: fly on) and the tracks so far judged;
     ``joins``: the vehicles flying their missions already (:func:`gcs.flight.control.fly_missions`)."""
     t_wall = time.monotonic()
     homes = plan_homes(plan, scenario)
     limit = time_limit_s if time_limit_s is not None else flight_time_limit_s(plan, scenario, missions)
-    st = FlightSettings(rate_hz=rate_hz, time_limit_s=limit, speedup=speedup,
-                        adaptive_limit=time_limit_s is None)
+    st = FlightSettings(rate_hz=rate_hz, time_limit_s=limit, speedup=speedup, adaptive_limit=time_limit_s is None)
     dyn = (ThreatResponder(scenario, plan, missions, swap=swap or default_swap(signing_key), pause=pause)
            if scenario.threats else None)
-    feed = ReplayFeed(observer, scenario, plan, responder=dyn, warn_margin_m=warn_margin_m) if observer else None
+    mon, feed = _watchers(scenario, plan, missions, separation, say, dyn, pause, observer, warn_margin_m)
     stopping = stopping or Stopping()
     with session_for(connection, list(missions), signing_key=signing_key) as ses:
         try:
             logs = fly_missions(ses, missions, homes={s: homes[s] for s in missions}, settings=st,
                                 sitl_hint=sitl_hint, progress=chain(progress, feed),
                                 schedules=schedules(plan, scenario, missions) if keep_schedule else None,
-                                dynamic=dyn, joins=joins)
+                                dynamic=dyn, joins=joins, monitor=mon)
         except FlightStopped as e:
             raise _stopped(ses, missions, e.cause, e.logs, stopping, scenario, plan, out_dir, tol, pictures,
                            dyn) from None
@@ -178,14 +182,23 @@ def replay(scenario, plan, missions: dict[int, Mission], connection, out_dir, *,
         if any(lg.lost_link for lg in logs.values()):
             raise _stopped(ses, missions, None, logs, stopping, scenario, plan, out_dir, tol, pictures, dyn,
                            sorted(s for s, lg in logs.items() if lg.lost_link))
-    tracks, arrivals, checks, files, msgs = judge_flight(scenario, plan, missions, logs, out_dir, tol,
-                                                         pictures=pictures, dyn=dyn)
-    final = dyn.absolute_plan() if dyn else plan
-    speed = [lg.speedup for lg in logs.values() if lg.speedup]
+    tracks, arrivals, checks, files, msgs = judge_flight(scenario, plan, missions, logs, out_dir, tol, pictures=pictures,
+                                                         dyn=dyn, held_s=mon.hold_windows() if mon else None)
+    final, speed = dyn.absolute_plan() if dyn else plan, [lg.speedup for lg in logs.values() if lg.speedup]
     return ReplayResult(tracks, arrivals, checks, files, time.monotonic() - t_wall, msgs,
                         speedup=min(speed) if speed else None, time_limit_s=limit,
                         speed_commands={s: list(lg.speed_commands) for s, lg in logs.items()},
-                        events=dyn.events if dyn else [], final_plan=final if dyn else None)
+                        events=dyn.events if dyn else [], final_plan=final if dyn else None,
+                        separation_actions=list(mon.actions) if mon else [])
+
+
+def _watchers(scenario, plan, missions, separation, say, dyn, pause, observer, warn_margin_m):
+    """(the separation monitor or None, the observer's feed or None) of a flight."""
+    mon = (SeparationMonitor(scenario, plan, missions, separation, say=say, dynamic=dyn, pause=pause)
+           if separation is not None and len(missions) > 1 else None)
+    feed = (ReplayFeed(observer, scenario, plan, responder=dyn, warn_margin_m=warn_margin_m, monitor=mon)
+            if observer else None)
+    return mon, feed
 
 
 def _stopped(ses, missions, cause, logs, stopping, scenario, plan, out_dir, tol, pictures, dyn, lost=None):
@@ -200,18 +213,19 @@ def _stopped(ses, missions, cause, logs, stopping, scenario, plan, out_dir, tol,
 
 
 def judge_flight(scenario, plan, missions: dict[int, Mission], logs, out_dir, tol: Tolerances = Tolerances(),
-                 pictures: bool = True, dyn=None):
+                 pictures: bool = True, dyn=None, held_s=None):
     """(tracks, arrivals, checks, files written, messages) of a flight's logs ({sysid: FlightLog},
     flown or read from a ``.tlog``): the track CSVs written into ``out_dir``, the checks of
     :func:`gcs.flight.track_checks.check_tracks` (with ``dyn``, the re-planner, the swapped paths
-    and the threat checks) and the replay's pictures and page."""
+    and the threat checks; ``held_s`` the separation monitor's holds) and the replay's pictures
+    and page."""
     tracks, files, msgs, takeoff, rejoin = record_logs(logs, scenario, out_dir)
     final = dyn.absolute_plan() if dyn else plan
     flown_missions = dyn.missions if dyn else missions
     segs = flown_segments(plan, dyn.events) if dyn else None
     checks, arrivals = check_tracks(scenario, final, flown_missions, tracks, tol, takeoff_end_s=takeoff,
                                     segments=segs, holding=frozenset(dyn.held) if dyn else frozenset(),
-                                    hold_end_s=rejoin)
+                                    hold_end_s=rejoin, held_s=held_s)
     if dyn:
         checks += threat_checks(scenario, tracks, dyn.events, dyn.held)
         msgs += dyn.messages
@@ -278,7 +292,8 @@ def upload_and_replay(scenario, plan, missions: dict[int, Mission], out_dir, *, 
                       flight_progress=None, time_limit_s: float | None = None,
                       sitl_hint: str | None = None, observer=None, warn_margin_m: float = 0.0, hooks=(),
                       stopping: Stopping | None = None, pictures: bool = True, on_joined=None,
-                      mock_options=None, mock_setup=None) -> ReplayOutcome:
+                      mock_options=None, mock_setup=None, separation: MonitorSettings | None = None,
+                      say=None, pause=None) -> ReplayOutcome:
     """Upload (verified) and replay ``missions``; ``mock`` starts mock vehicles in-process.
 
     With ``mock`` the mock fleet runs at ``speedup`` and ``connection`` is ignored.  When an
@@ -293,6 +308,9 @@ def upload_and_replay(scenario, plan, missions: dict[int, Mission], out_dir, *, 
     With ``mock``: ``mock_options``, more keywords of :func:`gcs.app.mock.start_mock_fleet`
     (``wind``, ``seed``); ``mock_setup(fleet)``, called with the started fleet before the upload
     (faults: a sweep's Monte-Carlo flight, :mod:`gcs.app.sweep`).
+    ``separation`` and ``say``: the separation monitor's (:func:`replay`); ``pause``: a mock fleet
+    of the caller's behind ``connection`` (``mock`` pauses its own), whose time stands still while
+    the ground station re-plans or the monitor chooses.
     """
     settings = upload_settings or UploadSettings()
     fleet = None
@@ -315,8 +333,8 @@ def upload_and_replay(scenario, plan, missions: dict[int, Mission], out_dir, *, 
                 stopping = dataclasses.replace(stopping, vehicles_outlive=False)
             res = replay(scenario, plan, missions, ses, out_dir, speedup=speedup, signing_key=signing_key,
                          tol=tol, time_limit_s=time_limit_s, sitl_hint=sitl_hint, progress=flight_progress,
-                         pause=fleet, observer=observer, warn_margin_m=warn_margin_m, stopping=stopping,
-                         pictures=pictures, joins=joins)
+                         pause=fleet or pause, observer=observer, warn_margin_m=warn_margin_m, stopping=stopping,
+                         pictures=pictures, joins=joins, separation=separation, say=say)
         return ReplayOutcome(reports, res, landed, joined=joined)
     finally:
         if fleet is not None:

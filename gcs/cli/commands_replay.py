@@ -11,7 +11,7 @@ from ..app.demo import find_demo_scenario, run_demo
 from ..app.recorded import recorded_flight
 from ..app.inputs import load_inputs, missions_to_fly
 from ..app.planning import save_plan
-from ..app.replay import Check, Tolerances, default_speedup, upload_and_replay
+from ..app.replay import AvoidSettings, Check, MonitorSettings, Tolerances, default_speedup, upload_and_replay
 from ..app.stop import FlightStop
 from ..app.sitl import SitlError, SitlFleet, find_build, plan_homes
 from ..app.vehicles import check_url, connection_arg
@@ -64,6 +64,10 @@ def _print_replay(out: _Out, res) -> None:
                   f"time limit {res.time_limit_s:.0f} s of vehicle time (--time-limit-s)")
     if res.events:
         out.print(_replan_table(res.events))
+    acts = [a for a in res.separation_actions if a.kind in ("speed", "hold", "layer")]
+    if acts:
+        out.print(f"separation monitor: {len(acts)} action(s) on predicted breaches, "
+                  f"{sum(1 for a in acts if a.ok)} confirmed by the vehicles (lines above; --json: separation_actions)")
     for m in res.messages:
         out.print(m)
     for c in res.checks:
@@ -140,10 +144,20 @@ def _fly_replay(args, out: _Out, scenario, plan, missions, out_dir, key, hooks, 
                                  sitl_hint=_sitl_hint(args, scenario), hooks=hooks, stopping=stopping,
                                  pictures=not args.no_pictures, observer=observer,
                                  warn_margin_m=args.warn_margin_m,
-                                 on_joined=lambda lines: [out.print(ln) for ln in lines])
+                                 on_joined=lambda lines: [out.print(ln) for ln in lines],
+                                 separation=monitor_settings(args), say=out.print)
     finally:
         for b in bars.values():
             b.close()
+
+
+def monitor_settings(args) -> MonitorSettings | None:
+    """The separation monitor's settings from ``--separation-*`` (None: no ``--separation-monitor``)."""
+    if not args.separation_monitor:
+        return None
+    acts = set(args.separation_actions)
+    return MonitorSettings(AvoidSettings(horizon_s=args.separation_horizon_s, margin_m=args.separation_margin_m,
+                                         retime="retime" in acts, hold="hold" in acts, layer="layer" in acts))
 
 
 def _print_stopped(out: _Out, res, out_dir) -> None:

@@ -9,6 +9,7 @@ import os
 from ..link.fence_actions import CHOICES as FENCE_ACTIONS
 from .help import Help, add_examples, version
 from .output import EXIT_INPUT, _Fail
+from .parser_separation import separation_options
 
 
 class _Parser(argparse.ArgumentParser):
@@ -266,6 +267,7 @@ def _add_replay(sub):
                     help="with --view: keep serving the page S seconds after the replay (Ctrl-C ends it sooner; "
                          "default 0)")
     _view_options(sp, "--view-port")
+    separation_options(sp, _POSITIVE, _NONNEG)
     _link(sp, required=False)
     _limits(sp)
     add_on_stop(sp)

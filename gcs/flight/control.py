@@ -65,7 +65,7 @@ def fly_missions(session, missions: Mapping[int, Mission], *, homes: Mapping | N
                  settings: FlightSettings = FlightSettings(), sitl_hint: str | None = None,
                  schedules: Mapping | None = None,
                  progress: Callable[[int, FlightLog], None] | None = None,
-                 dynamic=None, joins: Mapping | None = None, **connect) -> dict[int, FlightLog]:
+                 dynamic=None, joins: Mapping | None = None, monitor=None, **connect) -> dict[int, FlightLog]:
     """Fly the (already uploaded) missions and record the telemetry; one :class:`FlightLog` each.
 
     ``session``: a :class:`~gcs.link.session.Session`, or a URL or a list of URLs (one, or one
@@ -83,7 +83,9 @@ def fly_missions(session, missions: Mapping[int, Mission], *, homes: Mapping | N
     registered with the same loop).  ``joins``: {sysid: :class:`gcs.flight.attach.Joining`}, the
     vehicles flying their missions already: followed from their current item (AUTO where they
     are in another mode), neither armed nor started, their track's t = 0 at the join's
-    ``start_s``; the others start together as usual.  The "wall" times of the settings and the log are the
+    ``start_s``; the others start together as usual.  ``monitor``: a
+    :class:`gcs.flight.sepmon.SeparationMonitor`, polled with the runs (predicts separation,
+    commands the vehicles through their runs).  The "wall" times of the settings and the log are the
     session's clock's.  Interrupted (Ctrl-C), or failing once a vehicle has started, it raises
     :class:`FlightStopped` with the logs so far (the caller decides what the vehicles do); after
     Ctrl-C a mission swap under way is wound up first (:meth:`gcs.link.swap.SwapJob.stop`).
@@ -96,7 +98,7 @@ def fly_missions(session, missions: Mapping[int, Mission], *, homes: Mapping | N
         runs = {s: VehicleRun(s, missions[s], homes.get(s), settings, sitl_hint, ses.name(s),
                               schedules.get(s), joins.get(s)) for s in sysids}
         d = Dispatcher(ses)
-        d.add(FleetFlight(runs, sitl_hint, progress, dynamic, dispatcher=d))
+        d.add(FleetFlight(runs, sitl_hint, progress, dynamic, dispatcher=d, monitor=monitor))
         try:
             d.run(max_seconds=float("inf"))  # bounded by the runs' own time limits
         except (KeyboardInterrupt, Exception) as e:

@@ -24,11 +24,13 @@ class FleetFlight(Operation):
     """Every vehicle's run in one machine: telemetry to the runs, the common start once all
     are armable, the runs' commands, the home check (:class:`HomeMismatch` once every home is
     known, or ``HOME_WAIT_S`` after the first wrong one), the re-planner (``dynamic``, polled
-    with the runs and the ``dispatcher`` it registers its swaps with)."""
+    with the runs and the ``dispatcher`` it registers its swaps with), the separation monitor
+    (``monitor``, :class:`gcs.flight.sepmon.SeparationMonitor`, polled with the runs)."""
 
     def __init__(self, runs: Mapping[int, VehicleRun], sitl_hint: str | None = None,
-                 progress: Callable | None = None, dynamic=None, dispatcher=None):
+                 progress: Callable | None = None, dynamic=None, dispatcher=None, monitor=None):
         self.runs = dict(runs)
+        self.monitor = monitor
         self.sitl_hint, self.progress, self.dynamic = sitl_hint, progress, dynamic
         self.dispatcher = dispatcher
         self.wrong: dict[int, str] = {}
@@ -63,6 +65,8 @@ class FleetFlight(Operation):
         self._check_homes(now)
         if self.dynamic is not None:
             self.dynamic.poll(now, runs, self.dispatcher)
+        if self.monitor is not None:
+            self.monitor.poll(now, runs)
         self.done = all(r.done for r in runs.values())
         self.deadline = now + POLL_S
         return out

@@ -4,7 +4,7 @@ vehicle and the events as they arise, made from the telemetry the flight already
 A :class:`FlightObserver` gets :meth:`~FlightObserver.on_states` (one :class:`VehicleState` per
 vehicle whose telemetry changed) and :meth:`~FlightObserver.on_event` (a
 :class:`FlightEvent`: a separation warning and its end, a threat becoming known, a re-plan, a
-mission swap, an arrival).  :func:`state_from_log` reads a state off a
+mission swap, an arrival, an action of the separation monitor).  :func:`state_from_log` reads a state off a
 :class:`gcs.flight.vehicle_run.FlightLog`.  Times are each vehicle's seconds since its start
 (the plan's t), positions km in the scenario's local frame (x east, y north, z up above the
 datum), headings degrees clockwise from north.
@@ -43,6 +43,7 @@ class EventKind(enum.Enum):
     REPLAN = "re-plan"                     # the fleet was re-planned around it
     SWAP = "swap"                          # a vehicle's mission was swapped in flight
     ARRIVED = "arrived"                    # a vehicle reached its goal item
+    SEPARATION_ACTION = "separation action"  # the separation monitor acted on a predicted breach
 
 
 @dataclass(frozen=True)

@@ -59,21 +59,28 @@ class ScheduleKeeper:
             r = ground_speed_m_s / self.cmd_m_s
             self.ratio += RATIO_ALPHA * (r - self.ratio)
 
+    def wanted(self, flown_s: float, remaining_m: float) -> float | None:
+        """The speed (m/s) :meth:`update` would ask for now, without sending or remembering it
+        (None: none, near or past the goal)."""
+        if not (math.isfinite(remaining_m) and math.isfinite(flown_s) and math.isfinite(self.arrival_s)) \
+                or remaining_m < self.final_m:
+            return None
+        left_s = self.arrival_s - flown_s
+        need = remaining_m / left_s if left_s > 1.0 else math.inf
+        return min(max(need / max(self.ratio, 0.2), self.min_speed_m_s), self.max_speed_m_s)
+
     def update(self, flown_s: float, remaining_m: float) -> float | None:
         """The speed to command now (m/s), or None to leave the current one.
 
         flown_s: vehicle seconds since the start; remaining_m: horizontal metres still to fly
         along the route to the goal.
         """
-        if not (math.isfinite(remaining_m) and math.isfinite(flown_s) and math.isfinite(self.arrival_s)) \
-                or remaining_m < self.final_m:
-            return None
         if self.last_s is not None and flown_s - self.last_s < self.update_s:
             return None
+        cmd = self.wanted(flown_s, remaining_m)
+        if cmd is None:
+            return None
         self.last_s = flown_s
-        left_s = self.arrival_s - flown_s
-        need = remaining_m / left_s if left_s > 1.0 else math.inf
-        cmd = min(max(need / max(self.ratio, 0.2), self.min_speed_m_s), self.max_speed_m_s)
         if abs(cmd - self.cmd_m_s) < self.min_change_m_s:
             return None
         self.cmd_m_s = cmd

@@ -126,7 +126,7 @@ def _column_mask(track, path, scenario, tol: Tolerances) -> np.ndarray:
 def check_tracks(scenario, plan, missions: dict[int, Mission], tracks: dict[int, np.ndarray],
                  tol: Tolerances = Tolerances(), takeoff_end_s: dict[int, float] | None = None,
                  segments: dict | None = None, holding: frozenset = frozenset(),
-                 hold_end_s: dict[int, float] | None = None
+                 hold_end_s: dict[int, float] | None = None, held_s: dict | None = None
                  ) -> tuple[list[Check], dict[int, float | None]]:
     """The five checks of the module docstring on flown ``tracks``; returns (checks, arrivals).
 
@@ -143,7 +143,9 @@ def check_tracks(scenario, plan, missions: dict[int, Mission], tracks: dict[int,
     ``hold_end_s``: {sysid: track time (s) when it reached the item after its start-delay hold
     (NAV_LOITER_TIME)}: it circles there (the autopilot's loiter radius, not the plan's point) and
     turns out of the circle onto its path, so path_deviation counts its samples from when it is
-    back within the allowance after that on.
+    back within the allowance after that on.  ``held_s``: {sysid: [(from s, to s)]} the holds the
+    separation monitor commanded (gcs.flight.sepmon): it circles or hovers where it was, so
+    path_deviation skips those samples until it is back within the allowance after each.
     """
     takeoff_end_s = takeoff_end_s or {}
     vps = {vp.sysid: vp for vp in plan.vehicles}
@@ -154,7 +156,7 @@ def check_tracks(scenario, plan, missions: dict[int, Mission], tracks: dict[int,
     checks += _check_arrival_spread(plan, arrivals, got, holding, tol)
     checks += _check_separation(scenario, plan, tracks, got, tol)
     checks += _check_path_deviation(missions, tracks, vps, arrivals, tol, takeoff_end_s, segments,
-                                    holding, hold_end_s)
+                                    holding, hold_end_s, held_s or {})
     return checks, arrivals
 
 
@@ -247,13 +249,15 @@ def _check_separation(scenario, plan, tracks, got: list[float], tol: Tolerances)
 
 
 def _check_path_deviation(missions, tracks, vps, arrivals, tol: Tolerances, takeoff_end_s,
-                          segments, holding, hold_end_s) -> list[Check]:
+                          segments, holding, hold_end_s, held_s=None) -> list[Check]:
     """path_deviation: the largest distance (m) of a judged sample from the path in effect,
     against the acceptance radius + tolerance (m)."""
     worst = (-math.inf, None)
     for s, tr in tracks.items():
         got = _judged_deviation(s, tr, missions, vps, arrivals, tol, takeoff_end_s, segments,
                                 holding, hold_end_s)
+        if got is not None:
+            got = _outside_holds(*got, (held_s or {}).get(s, ()))
         if got is None:
             continue
         tr, dev, allow = got
@@ -294,6 +298,16 @@ def _judged_deviation(s, tr, missions, vps, arrivals, tol: Tolerances, takeoff_e
         if len(tr) == 0:
             return None
     return tr, dev, allow
+
+
+def _outside_holds(tr, dev, allow, windows):
+    """The judged samples outside each (from, to) window and until back within ``allow`` after it."""
+    keep = np.ones(len(tr), bool)
+    for t0, t1 in windows:
+        back = np.nonzero((tr[:, 0] > t1) & (dev <= allow))[0]
+        end = tr[back[0], 0] if len(back) else math.inf
+        keep &= ~((tr[:, 0] >= t0) & (tr[:, 0] < end))
+    return (tr[keep], dev[keep], allow) if keep.any() else None
 
 
 def _first_path(segments, sysid, vps):

@@ -81,6 +81,7 @@ class VehicleRun(RouteMixin, JoinMixin):
         self.route_t0: float = 0.0  # time flown when the route began (a swapped mission's later)
         self.await_seq: tuple[int, float] | None = None  # (resume seq, wall s) after a swap
         self.swapping = False  # its mission is being swapped: its progress waits (RouteMixin)
+        self.keeper_paused = False  # the separation monitor commands its speed (gcs.flight.sepmon)
         self.phase = RunPhase.HELLO
         self.hb = None
         self.queue: list[_Cmd] = []
@@ -356,7 +357,7 @@ class VehicleRun(RouteMixin, JoinMixin):
 
     def _keep_schedule(self, flown: float) -> None:
         """Queue a DO_CHANGE_SPEED when the schedule keeper asks for one (gcs.flight.schedule)."""
-        if self.schedule is None or self.queue or self.swapping or not self._cruising():
+        if self.schedule is None or self.queue or self.swapping or self.keeper_paused or not self._cruising():
             return
         cmd = self.schedule.update(flown, self._remaining_m()[0])
         if cmd is not None:

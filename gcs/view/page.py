@@ -29,9 +29,11 @@ VEHICLE_COLUMNS = ("sysid", "x", "y", "angle", "colour", "label", "short", "t_s"
                    "item", "armed")
 FULL_LABELS = 12  # past this many vehicles a marker is labelled by its sysid only
 EVENT_CLASS = {EventKind.SEPARATION: "warning", EventKind.SEPARATION_CLEAR: "clear", EventKind.THREAT: "threat",
-               EventKind.REPLAN: "replan", EventKind.SWAP: "swap", EventKind.ARRIVED: "arrived"}
+               EventKind.REPLAN: "replan", EventKind.SWAP: "swap", EventKind.ARRIVED: "arrived",
+               EventKind.SEPARATION_ACTION: "action"}
 EVENT_STYLE = ("<style>.ev{font:12px sans-serif;margin:1px 0}.ev.warning{color:#c00;font-weight:bold}"
-               ".ev.threat{color:#808}.ev.replan,.ev.swap{color:#05a}.ev.clear{color:#070}</style>")
+               ".ev.threat{color:#808}.ev.replan,.ev.swap{color:#05a}.ev.clear{color:#070}"
+               ".ev.action{color:#a50;font-weight:bold}</style>")
 
 
 @dataclass
