@@ -49,11 +49,11 @@ def view_pictures(work: pathlib.Path) -> None:
 
     if missing():
         raise SystemExit(f"make_pictures: no browser for --view: {missing()}")
-    with Browser(width=1400, height=960) as b:  # the legend under the map in the picture
+    with Browser(width=1400, height=1150) as b:  # a viewport ~900 px high: the legend under the map in the picture
         b.open((work / "plan.html").as_uri())
         b.wait_for_page()
         b.set_slider(0.5)
-        b.wait_for("Bokeh.documents[0].get_model_by_name('trails').data_source.data.x0.length > 0")
+        b.wait_for("Bokeh.documents[0].get_model_by_name('trails').data_source.data.xs.length > 0")
         b.screenshot(HERE / "view_plan.png")
         print("wrote docs/view_plan.png")
         live_picture(b, work / "live")

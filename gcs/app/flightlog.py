@@ -15,7 +15,7 @@ import time
 from ..link.tlog import TlogWriter
 from .errors import InputError
 
-__all__ = ["tlog_path", "open_tlog", "flight_folder", "LOG_FOLDER"]
+__all__ = ["tlog_path", "open_tlog", "flight_folder", "newest_log", "LOG_FOLDER"]
 
 LOG_FOLDER = "logs"
 
@@ -51,3 +51,12 @@ def flight_folder(tlog: str) -> str:
     default place), else the log's own folder."""
     folder = os.path.dirname(os.path.abspath(tlog))
     return os.path.dirname(folder) if os.path.basename(folder) == LOG_FOLDER else folder
+
+
+def newest_log(folder) -> str | None:
+    """The newest ``.tlog`` in ``folder/logs/`` (last modified), or None."""
+    logs = os.path.join(os.fspath(folder), LOG_FOLDER)
+    if not os.path.isdir(logs):
+        return None
+    found = [os.path.join(logs, n) for n in os.listdir(logs) if n.lower().endswith(".tlog")]
+    return max(found, key=lambda p: (os.path.getmtime(p), p)) if found else None

@@ -4,6 +4,7 @@ confirmed by the vehicles (:mod:`gcs.link.fleet_command`).  What a ``gcs rtl`` /
 calls; loads neither the planner nor matplotlib."""
 from __future__ import annotations
 
+import contextlib
 import math
 from dataclasses import dataclass, field
 
@@ -13,7 +14,7 @@ from ..link.session import open_session
 from ..link.vehicle_state import VehicleState
 from .vehicles import check_url
 
-__all__ = ["FleetResult", "command_fleet", "fleet_status", "ACTIONS", "Action", "no_vehicle_hint"]
+__all__ = ["FleetResult", "command_fleet", "fleet_status", "status_session", "ACTIONS", "Action", "no_vehicle_hint"]
 
 COMMAND_BOUND_S = 30.0  # s after the listening for the commands' ACKs and HEARTBEATs (theirs: ~5 s)
 
@@ -68,6 +69,13 @@ def fleet_status(urls: list[str], sysids=None, *, timeout_s: float = 5.0, watch:
         elsewhere = sorted(s for s in ses.heard if sysids is not None and s not in sysids)
     outcomes = {s: Outcome(s, "ok" if st.heard else "not heard", st.line()) for s, st in op.states.items()}
     return FleetResult(dict(sorted(outcomes.items())), op.states, now, elsewhere)
+
+
+@contextlib.contextmanager
+def status_session(urls: list[str], *, signing_key=None, hooks=()):
+    """One session over ``urls`` (one socket each) to watch the fleet on (``gcs status --view``)."""
+    with open_session(_connection(urls), None, signing_key=signing_key, hooks=hooks) as ses:
+        yield ses
 
 
 def no_vehicle_hint(urls: list[str], heard_sysids, timeout_s: float) -> str:

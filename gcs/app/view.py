@@ -14,6 +14,7 @@ from ..view.recorded import RecordedFlight, RecordedTrack, RecordingError, has_r
 from ..view.scene import build_scene
 from ..view.state import FleetState
 from .errors import InputError
+from .flightlog import flight_folder, newest_log
 from .inputs import load_inputs
 from .live import responder_events
 
@@ -48,23 +49,28 @@ def check_tiles(tiles: str | None) -> None:
 
 
 def serve_view(path, scenario_path=None, *, port: int = 0, tiles: str | None = None, warn_margin_m: float = 0.0):
-    """Serve the page of a scenario, a ``plan.json`` or a folder (with its replay's tracks, if
-    any, on the time slider) on 127.0.0.1; returns ``(server, what)``, the server started
+    """Serve the page of a scenario, a ``plan.json``, a folder (with its replay's tracks, or else
+    the newest flight log in its ``logs/``, on the time slider) or a flight log (``.tlog``: the
+    plan of its flight's folder) on 127.0.0.1; returns ``(server, what)``, the server started
     (:class:`gcs.view.server.ViewServer`, its ``url``) and a line saying what it shows."""
     from ..view.server import ViewServer, static_document  # Bokeh loads only when a page is served
     from ..view.standalone import page_document
 
     check_tiles(tiles)
-    scenario, plan, folder = load_inputs(path, scenario_path)
-    recorded = None
+    log = os.fspath(path) if os.path.isfile(path) and os.fspath(path).lower().endswith(".tlog") else None
+    scenario, plan, folder = load_inputs(flight_folder(log) if log else path, scenario_path)
     where = folder or (os.path.dirname(os.fspath(path)) if os.path.isfile(path) else None)
-    if where and has_recording(where):
+    found = newest_log(where) if log is None and where and not has_recording(where) else None
+    recorded, note = None, ""
+    if log or found or (where and has_recording(where)):
         try:
-            recorded = read_recorded(where, scenario)
+            recorded = read_recorded(log or found or where, scenario)
         except RecordingError as e:
-            raise InputError(str(e)) from None
+            if not found:
+                raise InputError(str(e)) from None
+            note = f" (its newest log shows no flight: {e})"  # a log of an upload, say: the plan then
     what = (f"{scenario.name}: " + ("the recorded flight in " + recorded.source if recorded else
-                                    "the plan" if plan is not None else "the scenario (not planned)"))
+                                    "the plan" if plan is not None else "the scenario (not planned)") + note)
 
     def make_page():
         return page_document(scenario, plan, recorded=recorded, tiles=tiles, warn_margin_m=warn_margin_m)

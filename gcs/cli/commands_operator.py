@@ -1,13 +1,13 @@
 """``gcs rtl``, ``land``, ``loiter``, ``resume``, ``arm``, ``disarm``, ``mode NAME`` and ``status``:
 the operator's commands to a fleet over one link, one line per vehicle (neither the planner nor
-matplotlib is loaded)."""
+matplotlib is loaded; ``gcs status --view PLAN`` loads the plan and the web view)."""
 from __future__ import annotations
 
 import sys
 
-from ..app.operator import ACTIONS, command_fleet, fleet_status, no_vehicle_hint
+from ..app.operator import ACTIONS, command_fleet, fleet_status, no_vehicle_hint, status_session
 from ..app.stop import StopGuard
-from .output import EXIT_OK, EXIT_VEHICLE, _Fail, _Out, _table
+from .output import EXIT_INPUT, EXIT_OK, EXIT_VEHICLE, _Fail, _Out, _table
 from .steps import _parse_sysids, _recording, _signing_key
 
 _DONE = {"rtl": "returning to launch", "land": "landing", "loiter": "holding", "resume": "flying its mission",
@@ -60,9 +60,33 @@ def _status_table(states, now) -> str:
     return _table(rows, ["UAV", "type", "mode", "armed", "battery", "position", "mission", "link"])
 
 
+def _status_view(args, out: _Out, key, sysids) -> int:
+    """``gcs status --view PLAN``: the vehicles of the plan heard on the link, on the live page over
+    the plan's map (position, altitude, heading, mode, item, arming, trails, separation) until Ctrl-C."""
+    from ..app.inputs import load_inputs, missions_to_fly  # deferred: the planner's inputs only for --view
+    from .commands_view import watch_uploaded  # deferred: the web view only for --view (gcs status starts without)
+
+    scenario, plan, folder = load_inputs(args.view, args.scenario)
+    if plan is None:
+        raise _Fail(EXIT_INPUT, f"--view {args.view}: a scenario, not a plan; give the flight's plan.json or its "
+                    "folder (the vehicles are those of its missions)")
+    missions = {s: m for s, m in missions_to_fly(scenario, plan, folder).items() if sysids is None or s in sysids}
+    if not missions:
+        have = ", ".join(str(v.sysid) for v in plan.vehicles)
+        raise _Fail(EXIT_INPUT, f"--sysid {args.sysid}: none of the plan's vehicles ({have})")
+    with _recording(out, args, None, "status") as hooks, \
+            status_session(args.connect, signing_key=key, hooks=hooks) as session:
+        watch_uploaded(args, out, session, scenario, plan, missions,
+                       "the vehicles heard on the link, live over the plan's map; Ctrl-C stops")
+    out.doc.update(ok=True)
+    return EXIT_OK
+
+
 def cmd_status(args, out: _Out) -> int:
     key = _signing_key(args)
     sysids = _parse_sysids(args.sysid) if args.sysid else None
+    if getattr(args, "view", None):
+        return _status_view(args, out, key, sysids)
 
     def on_round(states, now):
         if args.watch and not out.json:

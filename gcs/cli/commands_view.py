@@ -15,7 +15,9 @@ from .signals import interrupt_on_stop_signals
 
 
 def cmd_view(args, out: _Out) -> int:
-    """Serve the page of a scenario, plan or replay folder until Ctrl-C."""
+    """Serve the page of a scenario, plan, replay folder or flight log until Ctrl-C."""
+    from ..app import tlog_view  # noqa: F401  deferred: registers the .tlog reader (the replay's code) for gcs view only
+
     server, what = serve_view(args.input, args.scenario, port=args.port, tiles=args.tiles,
                               warn_margin_m=args.warn_margin_m)
     try:
@@ -82,10 +84,13 @@ def _keep(out: _Out, view, keep_s: float) -> None:
             shield()
 
 
-def watch_uploaded(args, out: _Out, session, scenario, plan, missions) -> None:
-    """``gcs fly --view``: the vehicles just uploaded to, watched on the live page until Ctrl-C
-    (their missions are started from elsewhere: a transmitter, another ground station)."""
-    note = "the vehicles, live: start their missions from your transmitter or ground station; Ctrl-C stops"
+FLY_NOTE = "the vehicles, live: start their missions from your transmitter or ground station; Ctrl-C stops"
+
+
+def watch_uploaded(args, out: _Out, session, scenario, plan, missions, note: str = FLY_NOTE) -> None:
+    """``gcs fly --view`` (and ``gcs status --view``): the vehicles of ``missions``, watched on the
+    live page until Ctrl-C (their missions are started from elsewhere: a transmitter, another
+    ground station)."""
     with live_view(args, out, scenario, plan, note) as observer:
         if observer is None:
             return

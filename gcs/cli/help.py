@@ -33,7 +33,8 @@ EXAMPLES = {
     "tracks": ["gcs tracks out/s2/logs/replay-20261225-065534.tlog", "gcs tracks flight.tlog out/s2 --out tracks"],
     "sitl": ["gcs sitl missions/paper_scenario2.toml --vehicle plane --speedup 20"],
     "demo": ["gcs demo", "gcs demo --dynamic --out out/dyn"],
-    "view": ["gcs view out/s2", "gcs view missions/paper_scenario2.toml --open"],
+    "view": ["gcs view out/s2", "gcs view out/s2/logs/replay-20261225-101500.tlog",
+             "gcs view missions/paper_scenario2.toml --open"],
     "sweep": ["gcs sweep missions/sweep_small.toml", "gcs sweep big.toml --scheduler tcp://10.0.0.5:8786 --out out/big"],
 }
 

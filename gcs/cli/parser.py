@@ -274,12 +274,11 @@ def _add_replay(sub):
     _common(sp)
     sp.set_defaults(func=cmd_replay)
 
-    sp = sub.add_parser("view", help="the map in the browser: a scenario, a plan or a replayed flight "
-                        "(until Ctrl-C)", description="Serve the web view on 127.0.0.1: the terrain, the "
-                        "planned paths, no-fly zones and threats, and a replay folder's flown tracks on a "
-                        "time slider.  A live flight: gcs replay --view.")
-    sp.add_argument("input", metavar="SCENARIO|plan.json|DIR",
-                    help="a folder with track_uav<sysid>.csv (a replay's) shows the flown tracks")
+    sp = sub.add_parser("view", help="the map in the browser: a scenario, a plan, a replayed or logged flight (until "
+                        "Ctrl-C)", description="Serve the web view on 127.0.0.1: the terrain, paths, zones and threats, "
+                        "and a recorded flight (replay tracks, a flight log) on a time slider; live: gcs replay --view.")
+    sp.add_argument("input", metavar="SCENARIO|plan.json|DIR|LOG.tlog", help="a folder shows its replay's tracks, "
+                    "else its newest logs/*.tlog; a .tlog its flight, over the plan of the folder above logs/")
     sp.add_argument("--scenario", metavar="FILE", help="scenario of a plan.json (default: the one recorded in it)")
     _view_options(sp, "--port")
     _common(sp)
@@ -314,9 +313,12 @@ def _add_operator(sub):
                         description="One table of every vehicle heard on the link (or those of --sysid), "
                         "once or live with --watch.",
                         epilog="examples:\n  gcs status --connect udpout:127.0.0.1:14550\n"
-                        "  gcs status --connect udp://:14540 --watch --interval 2")
+                        "  gcs status --connect udp://:14540 --watch --interval 2\n  gcs status --connect udp://:14540 --view out/s2")
     sp.add_argument("--watch", action="store_true", help="keep showing it (every --interval s) until Ctrl-C")
     sp.add_argument("--interval", type=_POSITIVE, default=1.0, metavar="S", help="seconds between views (default 1)")
+    sp.add_argument("--view", metavar="PLAN|DIR", help="instead: the plan's vehicles on the live map until Ctrl-C")
+    sp.add_argument("--scenario", metavar="FILE", help="with --view: the scenario of its plan.json")
+    _view_options(sp, "--view-port")
     _sysid_option(sp)
     _link(sp)
     _common(sp)

@@ -5,8 +5,11 @@ fleet's table, the time slider and the list of events.
 :func:`build_page` makes the models; :class:`Page` holds the data sources the live server
 (:mod:`gcs.view.server`) and the standalone page (:mod:`gcs.view.standalone`) fill.  Each
 renderer and widget has a ``name`` (``vehicles``, ``trails``, ``threats``, ``warnings``,
-``replanned``, ``path <sysid>``, ``nofly``, ``table``, ``time``, ``status``, ``events``), so a script or
-a test finds it with ``Bokeh.documents[0].get_model_by_name(name)``.  Coordinates are the scene's
+``trails new``, ``replanned``, ``paths``, ``starts``, ``goals``, ``nofly``, ``table``, ``time``, ``status``, ``events``),
+so a script or a test finds it with ``Bokeh.documents[0].get_model_by_name(name)``.  Each kind of
+thing is one renderer over one source (the paths are one multi-line, a row per vehicle; the trails
+two, ``trails`` and ``trails new``): the page's cost grows with its renderers and models (the browser
+paints each, the server walks them all for every message), not with the vehicles.  Coordinates are the scene's
 frame (:class:`gcs.view.scene.Frame`), headings degrees clockwise from north, altitudes m above
 the datum in the table.
 """
@@ -16,8 +19,11 @@ import html
 import math
 from dataclasses import dataclass
 
+import numpy as np
+
 from bokeh.layouts import column, row
-from bokeh.models import ColumnDataSource, Div, HoverTool, Legend, LegendItem, Range1d, Slider, Toggle, WMTSTileSource
+from bokeh.models import (ColumnDataSource, CustomJS, Div, HoverTool, Legend, LegendItem, Range1d, Slider, Toggle,
+                          WMTSTileSource)
 from bokeh.plotting import figure
 
 from ..flight.observer import EventKind
@@ -27,6 +33,7 @@ MAP_PX = (860, 760)
 EVENTS_SHOWN = 40
 VEHICLE_COLUMNS = ("sysid", "x", "y", "angle", "colour", "label", "short", "t_s", "alt_m", "heading_deg", "mode",
                    "item", "armed")
+NUMERIC = frozenset(("x", "y", "angle", "t_s", "alt_m", "heading_deg"))  # sent as binary arrays, not JSON lists
 FULL_LABELS = 12  # past this many vehicles a marker is labelled by its sysid only
 EVENT_CLASS = {EventKind.SEPARATION: "warning", EventKind.SEPARATION_CLEAR: "clear", EventKind.THREAT: "threat",
                EventKind.REPLAN: "replan", EventKind.SWAP: "swap", EventKind.ARRIVED: "arrived",
@@ -43,7 +50,6 @@ class Page:
     layout: object
     fig: object
     vehicles: ColumnDataSource
-    trails: ColumnDataSource
     threats: ColumnDataSource
     warnings: ColumnDataSource
     replanned: ColumnDataSource
@@ -53,10 +59,17 @@ class Page:
     table: Div
     events: Div
     scene: Scene
+    trails: ColumnDataSource      # xs, ys, colour, sysid: each vehicle's trail (live: its older part)
+    trails_new: ColumnDataSource  # live: each vehicle's trail from the older part on (gcs.view.trails)
+    ack: ColumnDataSource | None = None  # live: {"seen": [the vehicles' updates the browser has drawn]}
 
 
 def empty_vehicles() -> dict:
-    return {k: [] for k in VEHICLE_COLUMNS}
+    return columns_of([])
+
+
+def empty_trails() -> dict:
+    return {"xs": [], "ys": [], "colour": [], "sysid": []}
 
 
 def vehicle_row(scene: Scene, sysid: int, x: float, y: float, t_s: float, z_km: float, heading: float | None,
@@ -71,7 +84,8 @@ def vehicle_row(scene: Scene, sysid: int, x: float, y: float, t_s: float, z_km: 
 
 
 def columns_of(rows: list[dict], keys=VEHICLE_COLUMNS) -> dict:
-    return {k: [r[k] for r in rows] for k in keys}
+    """The rows as the vehicles' source's columns (the numbers as float arrays)."""
+    return {k: np.array([r[k] for r in rows], float) if k in NUMERIC else [r[k] for r in rows] for k in keys}
 
 
 FLEET_HEAD = ("UAV", "t (s)", "alt (m)", "heading (deg)", "mode", "item", "armed")
@@ -128,13 +142,15 @@ def build_page(scene: Scene, *, live: bool, tiles: str | None = None, end_s: flo
     """The page's models for ``scene``: ``live`` (a flight being flown: the slider follows it)
     or not (a plan, or a recorded flight of ``end_s`` s)."""
     fig, nf = _map(scene, tiles)
-    items = []
-    for v in scene.vehicles:
-        r = fig.line(v["xs"], v["ys"], line_color=v["colour"], line_width=2, line_dash="dashed", line_alpha=0.9,
-                     name=f"path {v['sysid']}")
-        fig.scatter([v["xs"][0]], [v["ys"][0]], marker="circle", size=9, fill_color=v["colour"], line_color="black")
-        fig.scatter([v["xs"][-1]], [v["ys"][-1]], marker="star", size=15, fill_color=v["colour"], line_color="black")
-        items.append(LegendItem(label=v["label"], renderers=[r]))
+    vs = scene.vehicles
+    pr = fig.multi_line(xs="xs", ys="ys", line_color="colour", line_width=2, line_dash="dashed", line_alpha=0.9,
+                        name="paths", source=ColumnDataSource({"xs": [v["xs"] for v in vs], "ys": [v["ys"] for v in vs],
+                                                               "colour": [v["colour"] for v in vs],
+                                                               "sysid": [v["sysid"] for v in vs]}))
+    for name, k, marker, size in (("starts", 0, "circle", 9), ("goals", -1, "star", 15)):
+        fig.scatter(x=[v["xs"][k] for v in vs], y=[v["ys"][k] for v in vs], fill_color=[v["colour"] for v in vs],
+                    marker=marker, size=size, line_color="black", name=name)
+    items = [LegendItem(label=v["label"], renderers=[pr], index=i) for i, v in enumerate(vs)]
     replanned = ColumnDataSource({"xs": [], "ys": [], "colour": []})
     fig.multi_line(xs="xs", ys="ys", line_color="colour", source=replanned, line_dash="dashed", line_width=2.2,
                    name="replanned")
@@ -143,9 +159,10 @@ def build_page(scene: Scene, *, live: bool, tiles: str | None = None, end_s: flo
                     line_color="purple", line_width=2, name="threats")
     fig.text(x="lx", y="ly", text="text", source=threats, text_font_size="8pt", text_color="purple",
              text_baseline="bottom", text_align="align", background_fill_color="white", background_fill_alpha=0.85)
-    trails = ColumnDataSource({"x0": [], "y0": [], "x1": [], "y1": [], "colour": [], "t": []})
-    fig.segment(x0="x0", y0="y0", x1="x1", y1="y1", line_color="colour", line_width=4, line_alpha=0.75,
-                line_cap="round", source=trails, name="trails")
+    trails, trails_new = ColumnDataSource(empty_trails()), ColumnDataSource(empty_trails())
+    for src, name in ((trails, "trails"), (trails_new, "trails new")):
+        fig.multi_line(xs="xs", ys="ys", line_color="colour", line_width=4, line_alpha=0.75, line_cap="round",
+                       line_join="round", source=src, name=name)
     warnings = ColumnDataSource({"x0": [], "y0": [], "x1": [], "y1": [], "text": []})
     fig.segment(x0="x0", y0="y0", x1="x1", y1="y1", line_color="red", line_width=3, line_dash="dotted",
                 source=warnings, name="warnings")
@@ -167,13 +184,27 @@ def build_page(scene: Scene, *, live: bool, tiles: str | None = None, end_s: flo
     slider = Slider(start=0.0, end=max(end, 1.0), value=0.0, step=1.0, title="time since start (s)",
                     width=350 if live else 520, name="time")
     follow = Toggle(label="follow the flight", active=live, name="follow", visible=live, width=150)
-    status = Div(text=status_text(scene, 0.0, "live" if live else "plan", 0, 0), name="status", width=520)
+    status = Div(text=status_text(scene, 0.0, "live" if live else "plan", 0, 0), name="status", width=520, height=40)
     table = Div(text=fleet_html([]), name="table", width=520, height=260, styles={"overflow-y": "auto"})
     events = Div(text=events_html([]), name="events", width=520, height=300, styles={"overflow-y": "auto"})
     side = column(status, row(slider, follow), table, events)
     layout = row(fig, side)
-    return Page(layout, fig, vehicles, trails, threats, warnings, replanned, slider, follow, status, table, events,
-                scene)
+    page = Page(layout, fig, vehicles, threats, warnings, replanned, slider, follow, status, table, events, scene,
+                trails, trails_new)
+    if live:
+        page.ack = ColumnDataSource({"seen": [0]}, name="ack")
+        vehicles.js_on_change("data", CustomJS(args={"ack": page.ack}, code=ACK_JS))
+    return page
+
+
+# The live page tells the server how many updates of the vehicles it has drawn: counted as they
+# come, told once the browser has painted (after its next animation frame), so the server sends
+# the next one when this one is on the screen (gcs.view.server.LiveSession).
+ACK_JS = """
+cb_obj.__drawn = (cb_obj.__drawn || 0) + 1;
+const n = cb_obj.__drawn;
+requestAnimationFrame(() => setTimeout(() => { if (ack.data.seen[0] < n) ack.data = {seen: [n]}; }, 0));
+"""
 
 
 def status_text(scene: Scene, t_s: float, what: str, vehicles: int, warnings: int) -> str:

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import contourpy
 import numpy as np
@@ -69,7 +70,11 @@ class Scene:
     scenario: object = None
 
     def colour(self, sysid: int) -> str:
-        return next((v["colour"] for v in self.vehicles if v["sysid"] == sysid), "#000000")
+        return self._colours.get(sysid, "#000000")
+
+    @cached_property
+    def _colours(self) -> dict:
+        return {v["sysid"]: v["colour"] for v in self.vehicles}
 
 
 def hillshade(z_km: np.ndarray, cell_km: tuple[float, float], azimuth_deg: float = 315.0,

@@ -4,8 +4,12 @@ opens the page gets its own document, which the server keeps up to date.
 :class:`ViewServer` serves one page; ``make_doc(doc)`` fills each new document.  A live page
 (:func:`live_document`) has a :class:`LiveSession` that reads the :class:`gcs.view.state.FleetState`
 every ``period_ms`` (250 ms: 4 updates a second) and sends the browser only what changed: the
-vehicles' rows, the new trail segments (streamed; the newest ``TRAIL_ROWS`` kept), the threats where they are at the fleet's
-time, the events, the warnings in force, the re-planned paths.  Moving the time slider stops
+vehicles' columns that changed, the trails' newest parts (:mod:`gcs.view.trails`: a few points a
+vehicle, the whole trail bounded), the threats where they are at the fleet's time, the events,
+the warnings in force, the re-planned paths; the fleet's table and the status line at most every
+``TEXT_PERIOD_S``; a text or a column that did not change is not sent again.  The page tells when
+it has drawn an update of the vehicles; the next is sent only then (or ``ACK_WAIT_S`` later), so
+a busy browser gets fewer, fresher updates instead of a queue.  Moving the time slider stops
 following the flight and shows the fleet at the chosen time (from the trails); "follow the
 flight" goes back to live.  BokehJS comes from the server itself: nothing from a CDN.
 """
@@ -13,9 +17,11 @@ from __future__ import annotations
 
 import asyncio
 import logging
+import math
 import threading
 import time
 
+import numpy as np
 from bokeh.application import Application
 from bokeh.application.handlers.function import FunctionHandler
 from bokeh.events import DocumentReady
@@ -27,10 +33,12 @@ from ..flight.observer import EventKind
 from .page import Page, build_page, columns_of, events_html, fleet_html, status_text, vehicle_row
 from .scene import Scene, threat_rows
 from .state import Cursor, FleetState
+from .trails import TrailFeed
 
 PERIOD_MS = 250
 PORT_TRIES = 8
-TRAIL_ROWS = 20000  # trail segments a live page keeps, the newest (the browser redraws them all each update)
+TEXT_PERIOD_S = 1.0  # wall s between two redraws of the table and the status line (each lays the page out)
+ACK_WAIT_S = 2.0  # wall s a page may take to draw an update before the next is sent all the same
 ECHO_S = 2.0  # wall s: the slider's own last value coming back this soon is its echo, not a person's choice
 
 
@@ -38,88 +46,160 @@ class ViewError(RuntimeError):
     """The page could not be served (no free port, the port taken)."""
 
 
-class LiveSession:
-    """One browser's live page: ``tick`` brings it up to date with ``state``."""
+def _same(a, b) -> bool:
+    """Whether two columns hold the same values (NaN equal to NaN)."""
+    if isinstance(a, np.ndarray) or isinstance(b, np.ndarray):
+        a, b = np.asarray(a), np.asarray(b)
+        return a.shape == b.shape and a.dtype.kind == b.dtype.kind and \
+            bool(np.array_equal(a, b, equal_nan=a.dtype.kind == "f"))
+    return list(a) == list(b)
 
-    def __init__(self, page: Page, state: FleetState):
-        self.page, self.state, self.scene = page, state, page.scene
+
+def put_columns(source, data: dict) -> list[str]:
+    """Give ``source`` the columns ``data``, sending the browser only the columns that changed
+    (every column when the rows changed in number or the columns in name); returns those sent."""
+    old = source.data
+    if set(old) != set(data) or any(len(old[k]) != len(v) for k, v in data.items()):
+        source.data = data
+        return sorted(data)
+    changed = {k: v for k, v in data.items() if not _same(old[k], v)}
+    if changed:
+        source.data.update(changed)
+    return sorted(changed)
+
+
+def put(model, attr: str, value) -> bool:
+    """Set ``model.attr`` only if it differs (an unchanged text is not sent again)."""
+    if getattr(model, attr) == value:
+        return False
+    setattr(model, attr, value)
+    return True
+
+
+class LiveSession:
+    """One browser's live page: ``tick`` brings it up to date with ``state``.  ``clock``: wall
+    seconds (the texts' throttle, the wait for the browser, the slider's echo)."""
+
+    def __init__(self, page: Page, state: FleetState, clock=time.monotonic):
+        self.page, self.state, self.scene, self.clock = page, state, page.scene, clock
         self.cursor = Cursor()
         self.events: list = []
         self.follow = True
         self.t_live = 0.0
         self.warned: set = set()
         self.states: dict = {}
+        self.trails = TrailFeed(page.trails, page.trails_new, self.scene.frame, self.scene.colour)
+        self._held: dict = {}  # id(Div) -> (Div, the text it shows once its time comes)
+        self._texts_at = -math.inf  # wall s the held texts were last sent
         self._set = (None, -1.0)  # (value, wall s): the slider value this session set last (its echo ignored)
+        self._drawn = [0, 0, -math.inf]  # the vehicles' updates sent, drawn by the browser; wall s of the last sent
         page.slider.on_change("value_throttled", self._on_time)
+        if page.ack is not None:
+            page.ack.on_change("data", self._on_drawn)
         page.follow.on_change("active", self._on_follow)
 
-    def _xy(self, x_km, y_km) -> tuple[float, float]:
-        x, y = self.scene.frame.xy(x_km, y_km)
-        return float(x), float(y)
-
     def tick(self) -> None:
+        sent, drawn, at = self._drawn
+        if sent > drawn and self.clock() - at < ACK_WAIT_S:
+            return  # the browser has not drawn the last update yet: the next waits (a busy one falls no further back)
         u = self.state.since(self.cursor)
-        if u is None:
-            return
-        p, scene = self.page, self.scene
+        if u is not None:
+            self._update(u)
+        self._send_held()
+
+    def _update(self, u) -> None:
+        p = self.page
         self.t_live, self.warned, self.states = u.t_s, u.warned, u.states
         self.events += u.events
-        segs = [(*self._xy(a, b), *self._xy(c, d), scene.colour(s), t) for s, rows in u.segments.items()
-                for a, b, c, d, t in rows]
-        if segs:
-            p.trails.stream({k: [r[i] for r in segs] for i, k in enumerate(("x0", "y0", "x1", "y1", "colour", "t"))},
-                            rollover=TRAIL_ROWS)
+        self.trails.add(u.trail)
         if u.paths:
             xy = {s: self.scene.frame.xy(q[:, 0], q[:, 1]) for s, q in u.paths.items()}
             p.replanned.data = {"xs": [xy[s][0].tolist() for s in xy], "ys": [xy[s][1].tolist() for s in xy],
-                                "colour": [scene.colour(s) for s in xy]}
-        p.slider.end = max(u.t_s, 1.0)
+                                "colour": [self.scene.colour(s) for s in xy]}
+        if u.t_s > p.slider.end:  # the flight outlasts the slider: room for a while more (a change lays it out)
+            p.slider.end = u.t_s + max(60.0, 0.1 * u.t_s)
         if self.follow:
             self._show_live()
 
+    def _send_held(self, now: bool = False) -> None:
+        """The texts held back by their throttle, once their time has come (``now``: at once)."""
+        if self._held and (now or self.clock() - self._texts_at >= TEXT_PERIOD_S):
+            self._texts_at = self.clock()
+            for model, text in self._held.values():
+                put(model, "text", text)
+            self._held = {}
+
+    def _show_vehicles(self, rows: list) -> None:
+        if put_columns(self.page.vehicles, columns_of(rows)) and self.page.ack is not None:
+            self._drawn[0] += 1
+            self._drawn[2] = self.clock()
+
+    def _on_drawn(self, attr, old, new) -> None:
+        self._drawn[1] = max(self._drawn[1], int(new["seen"][0]))
+
+    def started(self) -> None:
+        """The page's document is made (what it holds so far goes with it, not as updates)."""
+        self._drawn = [0, 0, -math.inf]
+
+    def _hold(self, model, text: str) -> None:
+        self._held[id(model)] = (model, text)
+
+    def _at(self, sysids, x_km, y_km) -> dict:
+        """{sysid: (x, y)} in the page's frame, converted at once."""
+        if not len(sysids):
+            return {}
+        x, y = self.scene.frame.xy(np.asarray(x_km, float), np.asarray(y_km, float))
+        return {s: (float(a), float(b)) for s, a, b in zip(sysids, np.atleast_1d(x), np.atleast_1d(y))}
+
     def _show_live(self) -> None:
         p, scene = self.page, self.scene
-        rows = [vehicle_row(scene, s, *self._xy(st.x_km, st.y_km), st.t_s, st.z_km, st.heading_deg, st.mode, st.item,
-                            st.armed) for s, st in sorted(self.states.items())]
-        p.vehicles.data = columns_of(rows)
-        p.table.text = fleet_html(rows)
+        sts = [st for _, st in sorted(self.states.items())]
+        at = self._at([st.sysid for st in sts], [st.x_km for st in sts], [st.y_km for st in sts])
+        rows = [vehicle_row(scene, st.sysid, *at[st.sysid], st.t_s, st.z_km, st.heading_deg, st.mode, st.item,
+                            st.armed) for st in sts]
+        self._show_vehicles(rows)
+        self._hold(p.table, fleet_html(rows))
         p.slider.value = self.t_live
-        self._set = (self.t_live, time.monotonic())
-        self._show_common(self.t_live, {s: self._xy(st.x_km, st.y_km) for s, st in self.states.items()},
-                          self.warned, len(rows), live=True)
+        self._set = (self.t_live, self.clock())
+        self._show_common(self.t_live, at, self.warned, len(rows), live=True)
 
     def _show_common(self, t: float, at: dict, warned: set, n: int, live: bool) -> None:
         p = self.page
-        p.threats.data = threat_rows(self.scene, t)
+        put_columns(p.threats, threat_rows(self.scene, t))
         pairs = [(a, b) for a, b in sorted(warned) if a in at and b in at]
-        p.warnings.data = {"x0": [at[a][0] for a, _ in pairs], "y0": [at[a][1] for a, _ in pairs],
-                           "x1": [at[b][0] for _, b in pairs], "y1": [at[b][1] for _, b in pairs],
-                           "text": [f"UAV {a} - UAV {b}" for a, b in pairs]}
-        p.events.text = events_html(self.events, None if live else t)
+        put_columns(p.warnings, {"x0": [at[a][0] for a, _ in pairs], "y0": [at[a][1] for a, _ in pairs],
+                                 "x1": [at[b][0] for _, b in pairs], "y1": [at[b][1] for _, b in pairs],
+                                 "text": [f"UAV {a} - UAV {b}" for a, b in pairs]})
+        put(p.events, "text", events_html(self.events, None if live else t))
         what = "live" if live else (f"the flight at a past time (live: t = {self.t_live:.0f} s; "
                                        "follow the flight to go back)")
-        p.status.text = status_text(self.scene, t, what, n, len(pairs))
+        self._hold(p.status, status_text(self.scene, t, what, n, len(pairs)))
 
     def _on_time(self, attr, old, new) -> None:
         """The person moved the slider: the fleet at that time, no longer following."""
         v, at = self._set
-        if new is None or (v is not None and abs(new - v) < 1e-6 and time.monotonic() - at < ECHO_S):
+        if new is None or (v is not None and abs(new - v) < 1e-6 and self.clock() - at < ECHO_S):
             return  # the value this session set just now, echoed back by the browser
         self.follow = False
         self.page.follow.active = False
-        self.page.slider.value = new  # the person's choice stands over a live value sent meanwhile
-        pos = self.state.positions_at(float(new))
-        rows = [vehicle_row(self.scene, s, *self._xy(x, y), float(new), z, h) for s, (x, y, z, h) in sorted(pos.items())]
-        self.page.vehicles.data = columns_of(rows)
-        self.page.table.text = fleet_html(rows)
+        new = min(float(new), self.t_live)  # past times only: the flight is known up to its live time
+        self.page.slider.value = new
+        self.page.slider.trigger("value", new, new)  # sent even if equal here: over a live value sent meanwhile
+        pos = sorted(self.state.positions_at(new).items())
+        at = self._at([s for s, _ in pos], [q[0] for _, q in pos], [q[1] for _, q in pos])
+        rows = [vehicle_row(self.scene, s, *at[s], new, z, h) for s, (_, _, z, h) in pos]
+        self._show_vehicles(rows)
+        self._hold(self.page.table, fleet_html(rows))
         warned = {e.sysids for e in self.events if e.kind is EventKind.SEPARATION and e.t_s <= new}
         warned -= {e.sysids for e in self.events if e.kind is EventKind.SEPARATION_CLEAR and e.t_s <= new}
-        self._show_common(float(new), {s: self._xy(x, y) for s, (x, y, _, _) in pos.items()}, warned, len(rows), False)
+        self._show_common(new, at, warned, len(rows), False)
+        self._send_held(now=True)  # a person's choice: shown at once
 
     def _on_follow(self, attr, old, new) -> None:
         self.follow = bool(new)
         if self.follow:
             self._show_live()
+            self._send_held(now=True)
 
 
 def live_document(scene: Scene, state: FleetState, *, tiles: str | None = None, period_ms: int = PERIOD_MS,
@@ -130,8 +210,10 @@ def live_document(scene: Scene, state: FleetState, *, tiles: str | None = None, 
         page = build_page(scene, live=True, tiles=tiles)
         session = LiveSession(page, state)
         doc.add_root(page.layout)
+        doc.add_root(page.ack)
         doc.title = f"{scene.title}: live"
         session.tick()
+        session.started()
         doc.add_periodic_callback(session.tick, period_ms)
         if shown is not None:
             doc.on_event(DocumentReady, lambda _: shown.set())

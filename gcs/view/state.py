@@ -30,12 +30,13 @@ class Cursor:
 
 @dataclass
 class Update:
-    """What is new to a reader: the latest states ({sysid: VehicleState}), trail segments
-    ({sysid: [(x0, y0, x1, y1, t)]} km, s), events, re-planned paths ({sysid: (N, 3) km}), the
-    fleet's time (s) and the pairs under a separation warning now."""
+    """What is new to a reader: the latest states ({sysid: VehicleState}), the trail points it has
+    not seen ({sysid: [(t, x, y)]} s, km: each trail goes on from the reader's last point), events,
+    re-planned paths ({sysid: (N, 3) km}), the fleet's time (s) and the pairs under a separation
+    warning now."""
 
     states: dict
-    segments: dict
+    trail: dict
     events: list
     paths: dict
     t_s: float
@@ -83,17 +84,16 @@ class FleetState:
             if cursor.version == self.version:
                 return None
             cursor.version = self.version
-            segs = {}
-            for s, tr in self._trails.items():  # segment i joins points i - 1 and i
+            points = {}
+            for s, tr in self._trails.items():
                 k = cursor.trail.get(s, 0)
-                new = [(tr[i - 1][1], tr[i - 1][2], tr[i][1], tr[i][2], tr[i][0]) for i in range(max(k, 1), len(tr))]
-                if new:
-                    segs[s] = new
+                if k < len(tr):
+                    points[s] = [(p[0], p[1], p[2]) for p in tr[k:]]
                 cursor.trail[s] = len(tr)
             events = self._events[cursor.events:]
             cursor.events = len(self._events)
             t = max((st.t_s for st in self._states.values()), default=0.0)
-            return Update(dict(self._states), segs, events, dict(self._paths), t, set(self._warned))
+            return Update(dict(self._states), points, events, dict(self._paths), t, set(self._warned))
 
     def positions_at(self, t_s: float) -> dict:
         """{sysid: (x_km, y_km, z_km, heading_deg or None)} along each trail at ``t_s`` (s), held at

@@ -104,7 +104,7 @@ SLIDER_JS = """
 const t = slider.value, R = rec.data, n = R.sysid.length;
 const V = {sysid: [], x: [], y: [], angle: [], colour: [], label: [], short: [], t_s: [], alt_m: [], heading_deg: [],
            mode: [], item: [], armed: []};
-const S = {x0: [], y0: [], x1: [], y1: [], colour: [], t: []};
+const S = {xs: [], ys: [], colour: [], sysid: []};
 const at = {};
 function index(ts, v) {  // the last sample at or before v
   let lo = 0, hi = ts.length - 1;
@@ -119,10 +119,9 @@ for (let i = 0; i < n; i++) {
   const k = index(ts, t), k1 = Math.min(k + 1, ts.length - 1);
   const u = k1 > k ? Math.min(Math.max((t - ts[k]) / (ts[k1] - ts[k]), 0), 1) : 0;
   const x = xs[k] + u * (xs[k1] - xs[k]), y = ys[k] + u * (ys[k1] - ys[k]), z = zs[k] + u * (zs[k1] - zs[k]);
-  for (let j = 1; j <= k; j++) {
-    S.x0.push(xs[j - 1]); S.y0.push(ys[j - 1]); S.x1.push(xs[j]); S.y1.push(ys[j]); S.colour.push(R.colour[i]); S.t.push(ts[j]);
-  }
-  S.x0.push(xs[k]); S.y0.push(ys[k]); S.x1.push(x); S.y1.push(y); S.colour.push(R.colour[i]); S.t.push(t);
+  const TX = Array.from(xs.slice(0, k + 1)), TY = Array.from(ys.slice(0, k + 1));
+  TX.push(x); TY.push(y);  // its trail up to the slider's time
+  S.xs.push(TX); S.ys.push(TY); S.colour.push(R.colour[i]); S.sysid.push(R.sysid[i]);
   const h = hs[k], mode = R.mode[i].length ? R.mode[i][k] : "-", item = R.item[i].length ? R.item[i][k] : -1;
   at[R.sysid[i]] = [x, y];
   V.sysid.push(R.sysid[i]); V.x.push(x); V.y.push(y); V.angle.push(isFinite(h) ? -h * Math.PI / 180 : 0);

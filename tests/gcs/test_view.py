@@ -63,15 +63,15 @@ def test_fleet_state_gives_each_reader_only_what_is_new():
     fs.on_states([_st(1, 1.0, 0.02, 0), _st(2, 1.0, 5, 5.02)])
     u = fs.since(a)
     assert u.states[1].x_km == 0.02 and u.t_s == 1.0
-    assert u.segments == {1: [(0, 0, 0.02, 0, 1.0)], 2: [(5, 5, 5, 5.02, 1.0)]}
+    assert u.trail == {1: [(0.0, 0, 0), (1.0, 0.02, 0)], 2: [(0.0, 5, 5), (1.0, 5, 5.02)]}
     assert fs.since(a) is None  # nothing new
     fs.on_states([_st(1, 2.0, 0.04, 0)])
     fs.on_event(FlightEvent(EventKind.SEPARATION, 2.0, "close", (1, 2)))
     u = fs.since(a)
-    assert u.segments == {1: [(0.02, 0, 0.04, 0, 2.0)]} and [e.text for e in u.events] == ["close"]
+    assert u.trail == {1: [(2.0, 0.04, 0)]} and [e.text for e in u.events] == ["close"]  # on from its last point
     assert u.warned == {(1, 2)}
     ub = fs.since(b)  # a reader that comes late gets the whole trail at once
-    assert len(ub.segments[1]) == 2 and len(ub.events) == 1
+    assert len(ub.trail[1]) == 3 and len(ub.events) == 1
     fs.on_event(FlightEvent(EventKind.SEPARATION_CLEAR, 3.0, "apart", (1, 2), {1: np.zeros((2, 3))}))
     u = fs.since(a)
     assert u.warned == set() and set(u.paths) == {1}
@@ -302,3 +302,134 @@ def test_separation_watch_armed_only_skips_vehicles_on_the_ground():
     assert [e.kind for e in w.update(flying)] == [EventKind.SEPARATION]
     ev = w.update({1: VehicleState(1, 6, 0, 0, 0), 2: flying[2]})  # one disarmed (landed): no longer watched
     assert [e.kind for e in ev] == [EventKind.SEPARATION_CLEAR] and "not both armed" in ev[0].text
+
+
+def test_live_session_sends_only_what_changed(scenario):
+    """A live page's tick without a browser: the columns that changed only, the trails' newest
+    parts (moved onto the older parts, which keep the newest points, once one has its fill), the
+    table and the status at most every TEXT_PERIOD_S of the fake clock, nothing again that did not
+    change, the next update of the vehicles only once the browser has drawn the last (or
+    ACK_WAIT_S on)."""
+    from bokeh.document import Document
+
+    from gcs.view import server
+    from gcs.view.page import build_page
+
+    scene = build_scene(scenario, _plan2(), grid=20)
+    page, fs, now = build_page(scene, live=True), FleetState(trail_step_s=1.0), [0.0]
+    doc = Document()
+    sess = server.LiveSession(page, fs, clock=lambda: now[0])
+    sess.trails.max_points, sess.trails.new_points = 5, 3
+    doc.add_root(page.layout)
+    sent = []
+    doc.callbacks.on_change(lambda ev: sent.append(ev))
+    names = {id(m): n for n, m in (("vehicles", page.vehicles), ("threats", page.threats), ("table", page.table),
+                                    ("warnings", page.warnings), ("events", page.events), ("status", page.status),
+                                    ("time", page.slider), ("trails", page.trails),
+                                    ("trails new", page.trails_new))}
+
+    assert server.TEXT_PERIOD_S == 1.0  # the wall times below
+
+    def tick(t, dt_wall=0.5, mode="AUTO", drawn=True):  # {model: [the columns sent, or the kind of event]}
+        now[0] += dt_wall
+        fs.on_states([VehicleState(1, t, 1.0 + 0.02 * t, 3.0, 0.5, 90.0, mode, 4, True),
+                      VehicleState(2, t, 2.0, 3.5 + 0.01 * t, 0.6, 0.0, "AUTO", 3, True)])
+        sent.clear()
+        sess.tick()
+        if drawn:  # the browser tells it has drawn the vehicles' updates so far
+            page.ack.data = {"seen": [sess._drawn[0]]}
+        out = {}
+        for e in sent:
+            cols = getattr(e, "cols", None)
+            out.setdefault(names.get(id(e.model), "?"), []).append(sorted(cols) if cols else type(e).__name__)
+        return out
+
+    def xs(src, s):
+        d = src.data
+        return [float(x) for row, q in zip(d["xs"], d["sysid"]) if q == s for x in row]
+
+    tick(0.0)
+    assert list(page.vehicles.data["sysid"]) == [1, 2] and "AUTO" in page.table.text
+    got = tick(1.0)
+    assert got["vehicles"] == [["t_s", "x", "y"]]  # the mode, heading, labels... unchanged: not sent
+    assert "table" not in got and "status" not in got  # 0.5 s of wall time since they were drawn: held back
+    assert "threats" not in got and "warnings" not in got and "events" not in got  # unchanged: not sent
+    assert got["trails new"] == ["ColumnDataChangedEvent"] and "trails" not in got
+    assert xs(page.trails_new, 1) == pytest.approx([1.0, 1.02]) and xs(page.trails, 1) == []
+    got = tick(2.0)
+    assert "table" in got and "2.0" in page.table.text  # a second of wall time on: drawn again
+    tick(3.0)  # 4 points > 3: onto the older part, the newest part starts at its last point
+    assert xs(page.trails, 1) == pytest.approx([1.0, 1.02, 1.04, 1.06]) and xs(page.trails_new, 1) == \
+        pytest.approx([1.06])
+    assert page.trails.data["sysid"] == page.trails_new.data["sysid"] == [1, 2]  # a row a vehicle
+    for t in (4.0, 5.0, 6.0, 7.0):
+        tick(t)
+    assert xs(page.trails, 1) == pytest.approx([1.04, 1.06, 1.08, 1.10, 1.12])  # the newest TRAIL_POINTS
+    assert xs(page.trails_new, 1) == pytest.approx([1.12, 1.14])
+    assert tick(7.5, drawn=False)["vehicles"] == [["t_s", "x", "y"]]
+    assert tick(7.6, drawn=False) == {}  # the browser has not drawn the last update: the next one waits
+    assert tick(7.7, dt_wall=server.ACK_WAIT_S, drawn=False)["vehicles"] == [["t_s", "x", "y"]]  # ... so long
+    page.ack.data = {"seen": [sess._drawn[0]]}
+    got = tick(8.0, mode="RTL")  # a mode change goes out with the markers' labels
+    assert "label" in got["vehicles"][0] and "mode" in got["vehicles"][0]
+    sent.clear()
+    sess.tick()  # nothing new: nothing sent until the held table's time comes
+    assert sent == []
+    now[0] += 1.0
+    sess.tick()
+    assert "RTL" in page.table.text
+
+
+def _flight_folder_with_a_log(tmp_path, scenario, positions):
+    """A flight's folder: plan.json (paper scenario 2's, its scenario beside it) and logs/fly.tlog
+    holding each vehicle's HEARTBEAT and GLOBAL_POSITION_INT at ``positions`` ({sysid: [(t_s, x_km,
+    y_km)]}), framed by pymavlink, as a gcs fly would have logged them."""
+    import json
+    import shutil
+
+    from gcs.dialect import MAV, mavutil
+    from gcs.link.tlog import TlogWriter
+
+    folder = tmp_path / "flight"
+    folder.mkdir()
+    shutil.copy(SCENARIO2, folder / "s.toml")
+    doc = json.loads((REPO / "missions" / "paper_scenario2" / "plan.json").read_text())
+    (folder / "plan.json").write_text(json.dumps({**doc, "scenario_path": str(folder / "s.toml")}))
+    now = [1_798_000_000.0]
+    with TlogWriter(folder / "logs" / "fly-20261225-101500.tlog", clock=lambda: now[0]) as w:
+        for s, pts in positions.items():
+            mav = mavutil.mavlink.MAVLink(None, srcSystem=s, srcComponent=1)
+            for t, x, y in pts:
+                lat, lon = local_to_latlon_e7(np.array([x]), np.array([y]), scenario.origin)
+                for m in (mav.heartbeat_encode(MAV.MAV_TYPE_FIXED_WING, MAV.MAV_AUTOPILOT_ARDUPILOTMEGA, 0, 10, 4),
+                          mav.global_position_int_encode(int(1000 * t), int(lat[0]), int(lon[0]),
+                                                         int(1000 * (scenario.origin.alt_m + 500)), 500000, 0, 0, 0,
+                                                         9000)):
+                    m.pack(mav)
+                    w("in", m, None, 0.0)
+                    now[0] += 0.01
+    return folder
+
+
+def test_a_flight_log_on_the_time_slider(tmp_path, scenario):
+    """gcs view LOG.tlog / a flight's folder with logs/: the log's positions, rebuilt by the
+    replay's rules, as the recorded flight (times from each vehicle's first position: no start
+    command in it); a log without its plan is one clear line."""
+    from gcs.app.tlog_view import newest_log, tlog_flight
+
+    pts = {1: [(10.0, 1.0, 2.0), (11.0, 1.1, 2.0), (12.0, 1.2, 2.05)], 2: [(20.0, 5.0, 5.0), (22.0, 5.0, 5.2)]}
+    folder = _flight_folder_with_a_log(tmp_path, scenario, pts)
+    log = newest_log(folder)
+    assert log is not None and log.endswith("fly-20261225-101500.tlog") and newest_log(tmp_path) is None
+    flight = recorded.read_recorded(log, scenario)  # the reader registered for .tlog
+    assert set(flight.tracks) == {1, 2} and flight.source == log
+    tr = flight.tracks[1]
+    assert list(tr.t_s) == pytest.approx([0.0, 1.0, 2.0])
+    assert list(tr.x_km) == pytest.approx([1.0, 1.1, 1.2], abs=2e-4) and list(tr.y_km) == pytest.approx(
+        [2.0, 2.0, 2.05], abs=2e-4)
+    assert list(flight.tracks[2].t_s) == pytest.approx([0.0, 2.0]) and flight.end_s == pytest.approx(2.0)
+    assert tlog_flight(log, scenario).tracks[2].y_km[-1] == pytest.approx(5.2, abs=2e-4)
+    lone = tmp_path / "lone.tlog"
+    lone.write_bytes(open(log, "rb").read())
+    with pytest.raises(recorded.RecordingError, match="lone.tlog: the plan of its flight is needed"):
+        recorded.read_recorded(lone, scenario)

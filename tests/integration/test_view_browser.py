@@ -9,8 +9,10 @@ slider takes the page back in time: no threat before the known_s, then the movin
 velocity puts it, later farther on.  Then the files the replay wrote: ``plan.html`` opened from
 disk with the paths, the no-fly zone, the threats and the flown tracks on the slider; ``gcs view
 DIR`` serving the same folder until Ctrl-C (the replay keeps its page up after the flight,
-``--view-keep-s``, until the live checks are done, then is stopped with Ctrl-C).  Last ``gcs fly
---view`` on mock vehicles of its own, started by another ground station.  Screenshots go to the
+``--view-keep-s``, until the live checks are done, then is stopped with Ctrl-C), and the replay's
+flight log (``gcs view LOG.tlog``) on the slider.  Last ``gcs fly
+--view`` on mock vehicles of its own, started by another ground station, and ``gcs status
+--view`` watching them.  Screenshots go to the
 test's folder.  Every wait is bounded (the browser's waits, the process's); no wall-clock
 duration is asserted.
 """
@@ -170,11 +172,12 @@ def test_plan_html_opens_from_disk(flight):
     b.open((out / "plan.html").as_uri())
     b.wait_for_page()
     assert b.errors() == []
-    for s in (1, 2, 3):  # each planned path, as planned
-        assert len(b.data(f"path {s}")["x"]) >= 2
+    paths = b.data("paths")  # each planned path, as planned
+    assert paths["sysid"] == [1, 2, 3] and all(len(x) >= 2 for x in paths["xs"])
     assert b.data("nofly")["r"] == [0.6]
     b.set_slider(0.5)
-    b.wait_for("Bokeh.documents[0].get_model_by_name('trails').data_source.data.x0.length > 10", 30)
+    b.wait_for("((d) => d.sysid.length == 3 && d.xs.every((x) => x.length > 10))"
+               "(Bokeh.documents[0].get_model_by_name('trails').data_source.data)", 30)
     _threats_hold_at(*_now(b))
     assert len(b.data("vehicles")["x"]) == 3
     b.screenshot(tmp / "plan_html_replay.png")
@@ -204,6 +207,31 @@ def test_gcs_view_serves_a_replay_folder_until_ctrl_c(flight):
     while (line := vq.get(timeout=60)) is not None:
         rest.append(line)
     assert code == 0 and "Traceback" not in "".join(rest), "".join(rest)
+
+
+@pytest.mark.timeout(300)
+def test_gcs_view_of_the_replays_flight_log(flight):
+    """gcs view LOG.tlog: the replay's own flight log (its folder's logs/) on the time slider, its
+    vehicles rebuilt from the log over the plan of the folder above logs/."""
+    from gcs.app import tlog_view  # noqa: F401  (registers the .tlog reader, as gcs view does)
+    from gcs.app.view import serve_view
+
+    proc, q, url, out, b, tmp = flight
+    _end_replay(proc, q)
+    log = next((out / "logs").glob("replay-*.tlog"))
+    server, what = serve_view(log)
+    try:
+        assert what.endswith(f"the recorded flight in {log}"), what
+        b.open(server.url)
+        b.wait_for_page()
+        b.set_slider(0.8)
+        b.wait_for("Bokeh.documents[0].get_model_by_name('vehicles').data_source.data.x.length == 3", 30)
+        assert "recorded flight" in b.text("status")
+        b.screenshot(tmp / "gcs_view_tlog.png")
+        assert b.errors() == []
+    finally:
+        b.open("about:blank")
+        server.stop()
 
 
 def _start_missions(url: str, sysids, timeout_s: float = WAIT_S) -> None:
@@ -276,12 +304,40 @@ def test_gcs_fly_view_watches_vehicles_started_elsewhere(flight):
                    "(Bokeh.documents[0].get_model_by_name('table').text)", WAIT_S)
         b.screenshot(tmp / "fly_view.png")
         assert b.errors() == []
+        fly.send_signal(signal.SIGINT)
+        code = fly.wait(60)
+        _status_view(b, fleet.urls[1], out, tmp)  # the same vehicles, watched by gcs status
     finally:
-        if fly is not None:
+        if fly is not None and fly.poll() is None:
             fly.send_signal(signal.SIGINT)
             code = fly.wait(60)
         fleet.stop()
     rest = []
     while (line := fq.get(timeout=60)) is not None:
+        rest.append(line)
+    assert code == 0 and "Traceback" not in "".join(rest), "".join(rest)
+
+
+def _status_view(b, url: str, plan_dir, tmp) -> None:
+    """gcs status --view PLAN: the plan's vehicles heard on the link on the live page, their
+    arming in the table; Ctrl-C ends it with 0."""
+    st = subprocess.Popen([sys.executable, "-m", "gcs", "status", "--connect", url, "--view", str(plan_dir),
+                           "--no-tlog"], cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    sq: queue.Queue = queue.Queue()
+    threading.Thread(target=_lines, args=(st, sq), daemon=True).start()
+    try:
+        b.open(_url(sq))
+        b.wait_for_page()
+        b.wait_for("Bokeh.documents[0].get_model_by_name('vehicles').data_source.data.x.length == 3", WAIT_S)
+        assert b.data("vehicles")["sysid"] == [1, 2, 3]
+        b.wait_for("(Bokeh.documents[0].get_model_by_name('table').text.match(/<td>(yes|no)<\\/td>/g) || [])"
+                   ".length == 3", WAIT_S)  # each one's arming, from its HEARTBEATs
+        b.screenshot(tmp / "status_view.png")
+        assert b.errors() == []
+    finally:
+        st.send_signal(signal.SIGINT)
+        code = st.wait(60)
+    rest = []
+    while (line := sq.get(timeout=60)) is not None:
         rest.append(line)
     assert code == 0 and "Traceback" not in "".join(rest), "".join(rest)

@@ -68,7 +68,9 @@ class Browser:
             shutil.rmtree(self.profile, ignore_errors=True)
 
     def open(self, url: str) -> None:
-        """Go to ``url``; the console messages of the page before are dropped."""
+        """Go to ``url``; the console messages of the page before are dropped (it is left for a
+        blank page first, so none of its messages, a lost server's say, comes after)."""
+        self.driver.get("about:blank")
         self.logs()
         self.console = []
         self.driver.get(url)
