@@ -104,6 +104,11 @@ def _parts(out) -> int:
     return sum(pq.read_metadata(p).num_rows for p in (Path(out) / "parts").glob("part-*.parquet"))
 
 
+def _runs(keys) -> list[str]:
+    """The keys of run tasks (``plan-``, ``make-``, ``row-``, ``fly-``) among a worker's."""
+    return [k for k in keys if str(k).split("-", 1)[0] in ("plan", "make", "row", "fly")]
+
+
 def test_a_worker_killed_mid_sweep_loses_no_run_and_counts_none_twice(cluster, spec, reference, tmp_path):
     address, sf, log = cluster
     extra = _worker(sf, log)  # a third worker, the one killed: the fixture keeps its two
@@ -114,8 +119,10 @@ def test_a_worker_killed_mid_sweep_loses_no_run_and_counts_none_twice(cluster, s
             run = subprocess.Popen([sys.executable, "-m", "gcs", "sweep", str(spec), "--scheduler", address,
                                     "--out", str(tmp_path / "out"), "-q", "--no-pictures"],
                                    stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-            _wait(lambda: c.processing(workers=[victim])[victim] or run.poll() is not None, "a run on the victim")
-            held = list(c.processing(workers=[victim])[victim])
+            # a run, not a scenario's own task (it may hold that first: that one is simply recomputed)
+            _wait(lambda: _runs(c.processing(workers=[victim])[victim]) or run.poll() is not None,
+                  "a run on the victim")
+            held = _runs(c.processing(workers=[victim])[victim])
             extra.kill()  # by its PID: SIGKILL, no goodbye to the scheduler
             extra.wait(timeout=WAIT_S)
             out, err = run.communicate(timeout=WAIT_S * 2)
