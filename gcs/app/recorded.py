@@ -63,16 +63,9 @@ class _Rebuild:
             log.start_s = log.last_time_s
             log.started_wall = t_s
         elif t == "GLOBAL_POSITION_INT":
-            ts = m.time_boot_ms / 1000.0
-            if not (log.samples and ts < log.samples[-1][0]):
-                log.samples.append((ts, int(m.lat), int(m.lon), m.alt / 1000.0, m.relative_alt / 1000.0))
+            log.add_position(m)
         elif t == "MISSION_CURRENT" and self.started:
-            seq = int(m.seq)
-            if 0 <= log.takeoff_seq < seq and log.takeoff_end_s is None:
-                log.takeoff_end_s = log.last_time_s
-            if 0 <= log.hold_seq and seq > log.hold_seq + 1 and log.hold_end_s is None:
-                log.hold_end_s = log.last_time_s
-            log.current_seq = max(log.current_seq, seq)
+            log.passed_item(int(m.seq))
         elif t == "MISSION_ITEM_REACHED" and self.started:
             log.reached.setdefault(int(m.seq), log.last_time_s if log.last_time_s is not None else 0.0)
 

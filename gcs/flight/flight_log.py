@@ -48,3 +48,21 @@ class FlightLog:
     @property
     def arrived(self) -> bool:
         return self.goal_seq in self.reached or self.current_seq > self.goal_seq
+
+    def add_position(self, m) -> bool:
+        """A GLOBAL_POSITION_INT appended as a sample, unless it is older than the last one
+        (reordered, or from before a reboot: the track stays monotonic); True if appended."""
+        ts = m.time_boot_ms / 1000.0
+        if self.samples and ts < self.samples[-1][0]:
+            return False
+        self.samples.append((ts, int(m.lat), int(m.lon), m.alt / 1000.0, m.relative_alt / 1000.0))
+        return True
+
+    def passed_item(self, seq: int) -> None:
+        """MISSION_CURRENT of a started flight at ``seq``: the end of the take-off and of the start
+        hold noted (at the last sample's time) as the vehicle goes past them."""
+        if 0 <= self.takeoff_seq < seq and self.takeoff_end_s is None:
+            self.takeoff_end_s = self.last_time_s
+        if 0 <= self.hold_seq and seq > self.hold_seq + 1 and self.hold_end_s is None:
+            self.hold_end_s = self.last_time_s
+        self.current_seq = max(self.current_seq, seq)

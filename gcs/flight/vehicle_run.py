@@ -127,10 +127,9 @@ class VehicleRun(RouteMixin, JoinMixin):
             if text.startswith(("PreArm:", "Arm:")):
                 self.arm_text = text
         elif t == "GLOBAL_POSITION_INT":
-            ts = msg.time_boot_ms / 1000.0
-            if log.samples and ts < log.samples[-1][0]:
+            if not log.add_position(msg):
                 return  # reordered or from before a reboot: keep the track monotonic
-            log.samples.append((ts, int(msg.lat), int(msg.lon), msg.alt / 1000.0, msg.relative_alt / 1000.0))
+            ts = log.samples[-1][0]
             self.sample_wall = now
             log.heading_deg = None if msg.hdg == NO_HEADING else msg.hdg / 100.0
             if self.schedule is not None and self._cruising():
@@ -141,12 +140,7 @@ class VehicleRun(RouteMixin, JoinMixin):
                 progress(self.sysid, log)
         elif t == "MISSION_CURRENT" and not self.swapping:
             if log.started_wall is not None and not self._stale(int(msg.seq), now):
-                seq = int(msg.seq)
-                if 0 <= log.takeoff_seq < seq and log.takeoff_end_s is None:
-                    log.takeoff_end_s = log.last_time_s
-                if 0 <= log.hold_seq and seq > log.hold_seq + 1 and log.hold_end_s is None:
-                    log.hold_end_s = log.last_time_s
-                log.current_seq = max(log.current_seq, seq)
+                log.passed_item(int(msg.seq))
                 self._check_arrival()
         elif t == "MISSION_ITEM_REACHED" and not self.swapping:
             if log.started_wall is not None and self.await_seq is None:
